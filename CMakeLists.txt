@@ -1,0 +1,30 @@
+cmake_minimum_required(VERSION 3.25)
+project(tilf VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(TILF_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TILF_BUILD_TESTS "Build the unit tests" ON)
+option(TILF_BUILD_BENCHMARKS "Build the benchmarks under tests/bench" ON)
+
+include(cmake/TilfDependencies.cmake)
+include(cmake/TilfTargets.cmake)
+
+# Module libraries; dependencies point one way (DESIGN.md §2):
+#   render <- ilf <- server,  capture <- tracking <- server,  capture may use render.
+add_subdirectory(render)
+add_subdirectory(ilf)
+add_subdirectory(capture)
+add_subdirectory(tracking)
+add_subdirectory(server)
+
+if(TILF_BUILD_TESTS OR TILF_BUILD_BENCHMARKS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

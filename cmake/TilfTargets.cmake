@@ -1,0 +1,21 @@
+# Compile options shared by every tilf target. Warnings apply to project code only: imported
+# targets' include directories are SYSTEM, so dependency headers stay quiet.
+add_library(tilf_options INTERFACE)
+target_compile_options(tilf_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                                              -Wnon-virtual-dtor -Wno-missing-field-initializers)
+target_compile_definitions(tilf_options INTERFACE GLM_ENABLE_EXPERIMENTAL)
+if(TILF_SANITIZE)
+  target_compile_options(tilf_options INTERFACE -fsanitize=address,undefined
+                                                -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(tilf_options INTERFACE -fsanitize=address,undefined)
+endif()
+
+# tilf_module(NAME folder SOURCES ... PUBLIC_DEPS ... PRIVATE_DEPS ...)
+# One library per module folder, public headers under <folder>/include/tilf/<folder>/.
+function(tilf_module name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(tilf_${name} STATIC ${ARG_SOURCES})
+  add_library(tilf::${name} ALIAS tilf_${name})
+  target_include_directories(tilf_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(tilf_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE tilf_options ${ARG_PRIVATE_DEPS})
+endfunction()

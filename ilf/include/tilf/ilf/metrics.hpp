@@ -1,0 +1,23 @@
+#pragma once
+// Accuracy metrics of DESIGN.md §6, comparing a prediction with a ground truth sample by
+// sample (ILF entries or image pixels).
+#include <tilf/render/math.hpp>
+
+#include <cstddef>
+#include <span>
+
+namespace tilf::ilf {
+
+struct ErrorMetrics {
+  std::size_t count = 0;
+  Rgb nrmse{0.0f};          // RMSE / mean(gt), per channel
+  float nrmse_luma = 0.0f;  // the same on luminance
+  float mape = 0.0f;        // % on luminance: mean |p - g| / max(g, 0.01 mean(g))
+  float rmse_max = 0.0f;    // RMSE of luminance normalised by max(gt luminance)
+};
+
+// Samples where either side is not finite are skipped (and not counted). Empty input or an
+// all-zero ground truth gives zeros, never NaN.
+ErrorMetrics compare(std::span<const Rgb> prediction, std::span<const Rgb> ground_truth);
+
+}  // namespace tilf::ilf

@@ -1,0 +1,76 @@
+#pragma once
+// RAII over one Embree 3 device and one static triangle scene: closest hit and occlusion for
+// single rays and for batches (rtcIntersect1M / rtcOccluded1M streams). Thread-safe for
+// queries once committed.
+#include <tilf/render/math.hpp>
+
+#include <embree3/rtcore.h>
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+
+namespace tilf {
+
+class EmbreeDevice {
+ public:
+  // config is Embree's device string, e.g. "threads=2" or "isa=avx2"; errors throw.
+  explicit EmbreeDevice(const std::string& config = "");
+  RTCDevice get() const { return device_.get(); }
+
+ private:
+  struct Release {
+    void operator()(RTCDevice d) const { rtcReleaseDevice(d); }
+  };
+  std::unique_ptr<RTCDeviceTy, Release> device_;
+};
+
+struct Ray {
+  Vec3 origin{0.0f};
+  Vec3 dir{0.0f, 0.0f, 1.0f};
+  float tnear = 0.0f;
+  float tfar = INFINITY;
+};
+
+struct Hit {
+  float t = INFINITY;
+  std::uint32_t geom_id = RTC_INVALID_GEOMETRY_ID;
+  std::uint32_t prim_id = RTC_INVALID_GEOMETRY_ID;
+  Vec2 uv{0.0f};  // barycentrics of vertices 1 and 2
+  Vec3 ng{0.0f};  // geometric normal, unnormalised, as Embree returns it (v0v1 x v0v2 order)
+
+  bool valid() const { return geom_id != RTC_INVALID_GEOMETRY_ID; }
+};
+
+class RayScene {
+ public:
+  explicit RayScene(const EmbreeDevice& device);
+
+  // Adds a triangle mesh; returns its geometry id (0, 1, 2, ... in order of addition).
+  // Degenerate triangles are kept in the index space and never hit.
+  std::uint32_t add_triangles(std::span<const Vec3> vertices, std::span<const glm::uvec3> indices);
+  void commit();
+
+  std::optional<Hit> intersect(const Ray& ray) const;
+  bool occluded(const Ray& ray) const;
+
+  // Batch forms: out[i] / blocked[i] for rays[i]; incoherent streams, no ordering assumed.
+  void intersect(std::span<const Ray> rays, std::span<Hit> out) const;
+  void occluded(std::span<const Ray> rays, std::span<std::uint8_t> blocked) const;
+
+  Bounds3 bounds() const;
+
+ private:
+  struct Release {
+    void operator()(RTCScene s) const { rtcReleaseScene(s); }
+  };
+  RTCDevice device_;
+  std::unique_ptr<RTCSceneTy, Release> scene_;
+  bool committed_ = false;
+};
+
+std::string embree_version();
+
+}  // namespace tilf

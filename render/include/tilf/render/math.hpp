@@ -1,0 +1,49 @@
+#pragma once
+// The one vector-math vocabulary of tilf: glm, single precision (Embree's), with a few
+// helpers that glm lacks. Scene frame: right-handed, +Y up, metres (DESIGN.md §3).
+#include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/mat4x4.hpp>
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+#include <cmath>
+#include <numbers>
+
+namespace tilf {
+
+using Vec2 = glm::vec2;
+using Vec3 = glm::vec3;
+using Mat3 = glm::mat3;
+using Mat4 = glm::mat4;
+using Rgb = glm::vec3;  // linear radiance per channel
+
+inline constexpr float kPi = std::numbers::pi_v<float>;
+inline constexpr float kInvPi = 1.0f / kPi;
+
+inline bool is_finite(const Vec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+inline float max_component(const Vec3& v) { return std::fmax(v.x, std::fmax(v.y, v.z)); }
+
+// Rec. 709 luminance of linear RGB.
+inline float luminance(const Rgb& c) { return 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b; }
+
+// Axis-aligned box.
+struct Bounds3 {
+  Vec3 lo{INFINITY};
+  Vec3 hi{-INFINITY};
+
+  void extend(const Vec3& p) {
+    lo = glm::min(lo, p);
+    hi = glm::max(hi, p);
+  }
+  bool empty() const { return lo.x > hi.x || lo.y > hi.y || lo.z > hi.z; }
+  bool contains(const Vec3& p) const {
+    return p.x >= lo.x && p.y >= lo.y && p.z >= lo.z && p.x <= hi.x && p.y <= hi.y && p.z <= hi.z;
+  }
+  Vec3 extent() const { return hi - lo; }
+};
+
+}  // namespace tilf

@@ -1,0 +1,174 @@
+#include <tilf/render/embree.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <vector>
+
+namespace tilf {
+namespace {
+
+void throw_on_error(RTCDevice device, const char* what) {
+  const RTCError err = rtcGetDeviceError(device);
+  if (err != RTC_ERROR_NONE) {
+    throw std::runtime_error(std::string("Embree: ") + what + " failed with error " +
+                             std::to_string(static_cast<int>(err)));
+  }
+}
+
+// Debian's Embree is built with assertions: a NaN/Inf ray aborts the process. Such rays are
+// answered as misses before they reach Embree.
+bool valid(const Ray& r) {
+  constexpr float kLarge = 1e18f;  // below Embree's FLT_LARGE bound on origins
+  return is_finite(r.origin) && is_finite(r.dir) && glm::all(glm::lessThan(glm::abs(r.origin), Vec3(kLarge))) &&
+         !std::isnan(r.tnear) && !std::isnan(r.tfar) && r.tnear >= 0.0f;
+}
+
+RTCRayHit to_rtc(const Ray& r) {
+  RTCRayHit rh{};
+  rh.ray.org_x = r.origin.x;
+  rh.ray.org_y = r.origin.y;
+  rh.ray.org_z = r.origin.z;
+  rh.ray.dir_x = r.dir.x;
+  rh.ray.dir_y = r.dir.y;
+  rh.ray.dir_z = r.dir.z;
+  rh.ray.tnear = r.tnear;
+  rh.ray.tfar = r.tfar;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  return rh;
+}
+
+// Stands in for an invalid ray in a batch: an empty interval that can hit nothing.
+constexpr Ray kEmptyRay{Vec3(0.0f), Vec3(0.0f, 0.0f, 1.0f), 0.0f, -1.0f};
+
+Hit from_rtc(const RTCRayHit& rh) {
+  Hit h;
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
+  h.t = rh.ray.tfar;
+  h.geom_id = rh.hit.geomID;
+  h.prim_id = rh.hit.primID;
+  h.uv = Vec2(rh.hit.u, rh.hit.v);
+  h.ng = Vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  return h;
+}
+
+}  // namespace
+
+EmbreeDevice::EmbreeDevice(const std::string& config)
+    : device_(rtcNewDevice(config.empty() ? nullptr : config.c_str())) {
+  if (!device_) {
+    throw std::runtime_error("Embree: rtcNewDevice(\"" + config + "\") failed with error " +
+                             std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))));
+  }
+}
+
+RayScene::RayScene(const EmbreeDevice& device)
+    : device_(device.get()), scene_(rtcNewScene(device.get())) {
+  throw_on_error(device_, "rtcNewScene");
+  rtcSetSceneBuildQuality(scene_.get(), RTC_BUILD_QUALITY_HIGH);
+}
+
+std::uint32_t RayScene::add_triangles(std::span<const Vec3> vertices,
+                                      std::span<const glm::uvec3> indices) {
+  if (committed_) throw std::logic_error("RayScene: add_triangles after commit");
+  for (const auto& tri : indices) {
+    if (tri.x >= vertices.size() || tri.y >= vertices.size() || tri.z >= vertices.size()) {
+      throw std::invalid_argument("RayScene: triangle index out of range");
+    }
+  }
+  RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+  throw_on_error(device_, "rtcNewGeometry");
+  // Embree reads vertex buffers with 16-byte loads, so one float of padding after the last.
+  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                         RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                         vertices.size() + 1));
+  auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), indices.size()));
+  if (vb == nullptr || ib == nullptr) {
+    rtcReleaseGeometry(geom);
+    throw_on_error(device_, "rtcSetNewGeometryBuffer");
+    throw std::runtime_error("Embree: rtcSetNewGeometryBuffer returned null");
+  }
+  std::memcpy(vb, vertices.data(), vertices.size() * sizeof(Vec3));
+  std::memcpy(ib, indices.data(), indices.size() * sizeof(glm::uvec3));
+  rtcCommitGeometry(geom);
+  const unsigned id = rtcAttachGeometry(scene_.get(), geom);
+  rtcReleaseGeometry(geom);  // the scene holds its own reference
+  throw_on_error(device_, "rtcAttachGeometry");
+  return id;
+}
+
+void RayScene::commit() {
+  rtcCommitScene(scene_.get());
+  throw_on_error(device_, "rtcCommitScene");
+  committed_ = true;
+}
+
+std::optional<Hit> RayScene::intersect(const Ray& ray) const {
+  if (!valid(ray)) return std::nullopt;
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRayHit rh = to_rtc(ray);
+  rtcIntersect1(scene_.get(), &ctx, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+  return from_rtc(rh);
+}
+
+bool RayScene::occluded(const Ray& ray) const {
+  if (!valid(ray)) return false;
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRay r = to_rtc(ray).ray;
+  rtcOccluded1(scene_.get(), &ctx, &r);
+  return r.tfar == -INFINITY;  // Embree marks an occluded ray by setting tfar to -inf
+}
+
+void RayScene::intersect(std::span<const Ray> rays, std::span<Hit> out) const {
+  if (out.size() < rays.size()) throw std::invalid_argument("RayScene::intersect: out too small");
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  constexpr std::size_t kChunk = 256;
+  std::vector<RTCRayHit> buf(std::min(kChunk, rays.size()));
+  for (std::size_t start = 0; start < rays.size(); start += kChunk) {
+    const std::size_t n = std::min(kChunk, rays.size() - start);
+    for (std::size_t i = 0; i < n; ++i) buf[i] = to_rtc(valid(rays[start + i]) ? rays[start + i] : kEmptyRay);
+    rtcIntersect1M(scene_.get(), &ctx, buf.data(), static_cast<unsigned>(n), sizeof(RTCRayHit));
+    for (std::size_t i = 0; i < n; ++i) out[start + i] = from_rtc(buf[i]);
+  }
+}
+
+void RayScene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> blocked) const {
+  if (blocked.size() < rays.size()) throw std::invalid_argument("RayScene::occluded: out too small");
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  constexpr std::size_t kChunk = 256;
+  std::vector<RTCRay> buf(std::min(kChunk, rays.size()));
+  for (std::size_t start = 0; start < rays.size(); start += kChunk) {
+    const std::size_t n = std::min(kChunk, rays.size() - start);
+    for (std::size_t i = 0; i < n; ++i) {
+      buf[i] = to_rtc(valid(rays[start + i]) ? rays[start + i] : kEmptyRay).ray;
+    }
+    rtcOccluded1M(scene_.get(), &ctx, buf.data(), static_cast<unsigned>(n), sizeof(RTCRay));
+    for (std::size_t i = 0; i < n; ++i) blocked[start + i] = buf[i].tfar == -INFINITY ? 1 : 0;
+  }
+}
+
+Bounds3 RayScene::bounds() const {
+  RTCBounds b;
+  rtcGetSceneBounds(scene_.get(), &b);
+  Bounds3 out;
+  out.lo = Vec3(b.lower_x, b.lower_y, b.lower_z);
+  out.hi = Vec3(b.upper_x, b.upper_y, b.upper_z);
+  return out;
+}
+
+std::string embree_version() { return RTC_VERSION_STRING; }
+
+}  // namespace tilf

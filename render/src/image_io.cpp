@@ -1,0 +1,137 @@
+#include <tilf/render/image_io.hpp>
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfInputFile.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/OpenEXRConfig.h>
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <opencv2/core/version.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
+
+namespace tilf {
+namespace {
+
+constexpr std::size_t kStride = sizeof(Rgb);
+
+float linear_to_srgb(float c) {
+  if (!std::isfinite(c) || c <= 0.0f) return 0.0f;
+  if (c >= 1.0f) return 1.0f;
+  return c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
+}
+
+float srgb_to_linear(float c) {
+  return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+cv::Mat to_bgr8(const Image& image, float exposure) {
+  const float scale = std::exp2(exposure);
+  cv::Mat bgr(image.height, image.width, CV_8UC3);
+  for (int y = 0; y < image.height; ++y) {
+    auto* row = bgr.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < image.width; ++x) {
+      const Rgb c = image.at(x, y) * scale;
+      for (int k = 0; k < 3; ++k) {
+        const float v = linear_to_srgb(c[2 - k]);  // OpenCV orders channels B, G, R
+        row[x][k] = static_cast<unsigned char>(std::lround(v * 255.0f));
+      }
+    }
+  }
+  return bgr;
+}
+
+}  // namespace
+
+void write_exr(const std::filesystem::path& path, const Image& image) {
+  if (image.width <= 0 || image.height <= 0) {
+    throw std::runtime_error("write_exr " + path.string() + ": empty image");
+  }
+  try {
+    Imf::Header header(image.width, image.height);
+    header.compression() = Imf::ZIP_COMPRESSION;
+    for (const char* name : {"R", "G", "B"}) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+    Imf::OutputFile file(path.c_str(), header);
+    Imf::FrameBuffer fb;
+    // OpenEXR's Slice takes a mutable char*, though it only reads when writing.
+    auto* base = reinterpret_cast<char*>(const_cast<Rgb*>(image.pixels.data()));
+    const std::size_t row = kStride * image.width;
+    fb.insert("R", Imf::Slice(Imf::FLOAT, base, kStride, row));
+    fb.insert("G", Imf::Slice(Imf::FLOAT, base + sizeof(float), kStride, row));
+    fb.insert("B", Imf::Slice(Imf::FLOAT, base + 2 * sizeof(float), kStride, row));
+    file.setFrameBuffer(fb);
+    file.writePixels(image.height);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("write_exr " + path.string() + ": " + e.what());
+  }
+}
+
+Image read_exr(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path)) {
+    throw std::runtime_error("read_exr " + path.string() + ": no such file");
+  }
+  try {
+    Imf::InputFile file(path.c_str());
+    const Imath::Box2i dw = file.header().dataWindow();
+    const int w = dw.max.x - dw.min.x + 1;
+    const int h = dw.max.y - dw.min.y + 1;
+    Image image(w, h);
+    // The frame buffer is addressed in data-window coordinates, hence the offset base.
+    char* base = reinterpret_cast<char*>(image.pixels.data()) -
+                 (static_cast<std::ptrdiff_t>(dw.min.y) * w + dw.min.x) * kStride;
+    const std::size_t row = kStride * w;
+    Imf::FrameBuffer fb;
+    fb.insert("R", Imf::Slice(Imf::FLOAT, base, kStride, row, 1, 1, 0.0));
+    fb.insert("G", Imf::Slice(Imf::FLOAT, base + sizeof(float), kStride, row, 1, 1, 0.0));
+    fb.insert("B", Imf::Slice(Imf::FLOAT, base + 2 * sizeof(float), kStride, row, 1, 1, 0.0));
+    file.setFrameBuffer(fb);
+    file.readPixels(dw.min.y, dw.max.y);
+    return image;
+  } catch (const std::exception& e) {
+    throw std::runtime_error("read_exr " + path.string() + ": " + e.what());
+  }
+}
+
+std::vector<unsigned char> encode_png(const Image& image, float exposure) {
+  std::vector<unsigned char> bytes;
+  if (!cv::imencode(".png", to_bgr8(image, exposure), bytes)) {
+    throw std::runtime_error("encode_png: OpenCV could not encode the image");
+  }
+  return bytes;
+}
+
+void write_png(const std::filesystem::path& path, const Image& image, float exposure) {
+  if (!cv::imwrite(path.string(), to_bgr8(image, exposure))) {
+    throw std::runtime_error("write_png " + path.string() + ": OpenCV could not write the file");
+  }
+}
+
+Image decode_png(const std::vector<unsigned char>& bytes) {
+  const cv::Mat bgr = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  if (bgr.empty()) throw std::runtime_error("decode_png: not a decodable image");
+  Image image(bgr.cols, bgr.rows);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const auto* row = bgr.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      for (int k = 0; k < 3; ++k) image.at(x, y)[2 - k] = srgb_to_linear(row[x][k] / 255.0f);
+    }
+  }
+  return image;
+}
+
+void write_image(const std::filesystem::path& path, const Image& image, float exposure) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".exr") return write_exr(path, image);
+  if (ext == ".png") return write_png(path, image, exposure);
+  throw std::runtime_error("write_image " + path.string() + ": extension must be .exr or .png");
+}
+
+std::string openexr_version() { return OPENEXR_VERSION_STRING; }
+std::string opencv_version() { return CV_VERSION; }
+
+}  // namespace tilf

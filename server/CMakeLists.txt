@@ -1,0 +1,15 @@
+configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.hpp @ONLY)
+
+tilf_module(server
+  SOURCES
+    src/http_service.cpp
+  PUBLIC_DEPS tilf::ilf tilf::tracking
+  PRIVATE_DEPS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog SQLite::SQLite3
+               Threads::Threads)
+target_include_directories(tilf_server PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+
+add_executable(tilf
+  src/main.cpp
+  src/cli/version.cpp)
+target_include_directories(tilf PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(tilf PRIVATE tilf::server CLI11::CLI11 spdlog::spdlog tilf_options)

@@ -1,0 +1,25 @@
+include(GoogleTest)
+
+# tilf_test(NAME module SOURCES ... [LABELS ...]) — one GoogleTest binary per module folder.
+# Label "unit" marks tests that the test command runs a second time under ASan+UBSan.
+function(tilf_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main tilf_options)
+  target_compile_definitions(${name} PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS unit)
+  endif()
+  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+if(TILF_BUILD_TESTS)
+  add_subdirectory(render)
+  add_subdirectory(ilf)
+  add_subdirectory(capture)
+  add_subdirectory(tracking)
+  add_subdirectory(server)
+endif()
+if(TILF_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,8 @@
+# Benchmarks are built by default and run by hand: build/tests/bench/<name>.
+function(tilf_bench name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark_main tilf_options)
+endfunction()
+
+tilf_bench(bench_embree SOURCES embree_bench.cpp DEPS tilf::render TBB::tbb)
