@@ -1,6 +1,5 @@
+file(GLOB capture_sources CONFIGURE_DEPENDS src/*.cpp)
 tilf_module(capture
-  SOURCES
-    src/libcamera_cameras.cpp
-    src/v4l2_device.cpp
-  PUBLIC_DEPS tilf::render
+  SOURCES ${capture_sources}
+  PUBLIC_DEPS tilf::render nlohmann_json::nlohmann_json
   PRIVATE_DEPS PkgConfig::LIBCAMERA PkgConfig::LIBV4L2)

@@ -1,4 +1,6 @@
 tilf_module(ilf
   SOURCES
     src/metrics.cpp
-  PUBLIC_DEPS tilf::render)
+    src/tilf_file.cpp
+  PUBLIC_DEPS tilf::render nlohmann_json::nlohmann_json
+  PRIVATE_DEPS ZLIB::ZLIB)

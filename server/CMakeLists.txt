@@ -8,8 +8,7 @@ tilf_module(server
                Threads::Threads)
 target_include_directories(tilf_server PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 
-add_executable(tilf
-  src/main.cpp
-  src/cli/version.cpp)
+file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)  # one file per subcommand
+add_executable(tilf src/main.cpp ${cli_sources})
 target_include_directories(tilf PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(tilf PRIVATE tilf::server CLI11::CLI11 spdlog::spdlog tilf_options)

@@ -13,7 +13,9 @@
 namespace tilf::capture {
 namespace {
 
-std::string errno_text(int err) { return std::string(std::strerror(err)) + " (errno " + std::to_string(err) + ")"; }
+std::string errno_text(int err) {
+  return std::string(std::strerror(err)) + " (errno " + std::to_string(err) + ")";
+}
 
 std::string field(const unsigned char* s, std::size_t n) {
   return {reinterpret_cast<const char*>(s), strnlen(reinterpret_cast<const char*>(s), n)};
@@ -26,7 +28,8 @@ V4l2Device::V4l2Device(const std::string& path) : path_(path) {
   if (fd_ < 0) {
     const int err = errno;
     // libv4l2 queries capabilities inside v4l2_open; ENOTTY means the file is no video device.
-    throw std::runtime_error("V4L2 device " + path + (err == ENOTTY ? ": not a V4L2 device: " : ": cannot open: ") +
+    throw std::runtime_error("V4L2 device " + path +
+                             (err == ENOTTY ? ": not a V4L2 device: " : ": cannot open: ") +
                              errno_text(err));
   }
   v4l2_capability cap{};
@@ -34,13 +37,14 @@ V4l2Device::V4l2Device(const std::string& path) : path_(path) {
     const int err = errno;
     v4l2_close(fd_);
     fd_ = -1;
-    throw std::runtime_error("V4L2 device " + path + ": not a V4L2 device (VIDIOC_QUERYCAP): " +
-                             errno_text(err));
+    throw std::runtime_error("V4L2 device " + path +
+                             ": not a V4L2 device (VIDIOC_QUERYCAP): " + errno_text(err));
   }
   caps_.driver = field(cap.driver, sizeof cap.driver);
   caps_.card = field(cap.card, sizeof cap.card);
   caps_.bus = field(cap.bus_info, sizeof cap.bus_info);
-  caps_.device_caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+  caps_.device_caps =
+      (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
   caps_.can_capture = (caps_.device_caps & V4L2_CAP_VIDEO_CAPTURE) != 0;
   caps_.can_stream = (caps_.device_caps & V4L2_CAP_STREAMING) != 0;
 }
@@ -50,7 +54,9 @@ V4l2Device::~V4l2Device() {
 }
 
 V4l2Device::V4l2Device(V4l2Device&& other) noexcept
-    : path_(std::move(other.path_)), fd_(std::exchange(other.fd_, -1)), caps_(std::move(other.caps_)) {}
+    : path_(std::move(other.path_)),
+      fd_(std::exchange(other.fd_, -1)),
+      caps_(std::move(other.caps_)) {}
 
 V4l2Device& V4l2Device::operator=(V4l2Device&& other) noexcept {
   if (this != &other) {

@@ -21,8 +21,9 @@ void throw_on_error(RTCDevice device, const char* what) {
 // answered as misses before they reach Embree.
 bool valid(const Ray& r) {
   constexpr float kLarge = 1e18f;  // below Embree's FLT_LARGE bound on origins
-  return is_finite(r.origin) && is_finite(r.dir) && glm::all(glm::lessThan(glm::abs(r.origin), Vec3(kLarge))) &&
-         !std::isnan(r.tnear) && !std::isnan(r.tfar) && r.tnear >= 0.0f;
+  return is_finite(r.origin) && is_finite(r.dir) &&
+         glm::all(glm::lessThan(glm::abs(r.origin), Vec3(kLarge))) && !std::isnan(r.tnear) &&
+         !std::isnan(r.tfar) && r.tnear >= 0.0f;
 }
 
 RTCRayHit to_rtc(const Ray& r) {
@@ -84,9 +85,8 @@ std::uint32_t RayScene::add_triangles(std::span<const Vec3> vertices,
   RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
   throw_on_error(device_, "rtcNewGeometry");
   // Embree reads vertex buffers with 16-byte loads, so one float of padding after the last.
-  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                         RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-                                                         vertices.size() + 1));
+  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), vertices.size() + 1));
   auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
       geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), indices.size()));
   if (vb == nullptr || ib == nullptr) {
@@ -99,6 +99,81 @@ std::uint32_t RayScene::add_triangles(std::span<const Vec3> vertices,
   rtcCommitGeometry(geom);
   const unsigned id = rtcAttachGeometry(scene_.get(), geom);
   rtcReleaseGeometry(geom);  // the scene holds its own reference
+  throw_on_error(device_, "rtcAttachGeometry");
+  return id;
+}
+
+namespace {
+
+// Point geometries store (x, y, z, r) per primitive.
+void fill_points(RTCGeometry geom, std::span<const Vec3> centers, std::span<const float> radii) {
+  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), centers.size()));
+  if (vb == nullptr) throw std::runtime_error("Embree: rtcSetNewGeometryBuffer returned null");
+  for (std::size_t i = 0; i < centers.size(); ++i) {
+    vb[4 * i + 0] = centers[i].x;
+    vb[4 * i + 1] = centers[i].y;
+    vb[4 * i + 2] = centers[i].z;
+    vb[4 * i + 3] = radii[i];
+  }
+}
+
+void check_points(std::span<const Vec3> centers, std::span<const float> radii) {
+  if (centers.size() != radii.size())
+    throw std::invalid_argument("RayScene: centers and radii differ in size");
+  for (std::size_t i = 0; i < centers.size(); ++i) {
+    if (!is_finite(centers[i]) || !std::isfinite(radii[i]) || radii[i] <= 0.0f) {
+      throw std::invalid_argument("RayScene: point primitive " + std::to_string(i) +
+                                  " needs a finite centre and a radius > 0");
+    }
+  }
+}
+
+}  // namespace
+
+std::uint32_t RayScene::add_spheres(std::span<const Vec3> centers, std::span<const float> radii) {
+  if (committed_) throw std::logic_error("RayScene: add_spheres after commit");
+  check_points(centers, radii);
+  RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_SPHERE_POINT);
+  throw_on_error(device_, "rtcNewGeometry(sphere)");
+  try {
+    fill_points(geom, centers, radii);
+  } catch (...) {
+    rtcReleaseGeometry(geom);
+    throw;
+  }
+  rtcCommitGeometry(geom);
+  const unsigned id = rtcAttachGeometry(scene_.get(), geom);
+  rtcReleaseGeometry(geom);
+  throw_on_error(device_, "rtcAttachGeometry");
+  return id;
+}
+
+std::uint32_t RayScene::add_discs(std::span<const Vec3> centers, std::span<const float> radii,
+                                  std::span<const Vec3> normals) {
+  if (committed_) throw std::logic_error("RayScene: add_discs after commit");
+  check_points(centers, radii);
+  if (normals.size() != centers.size())
+    throw std::invalid_argument("RayScene: one normal per disc");
+  RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT);
+  throw_on_error(device_, "rtcNewGeometry(disc)");
+  try {
+    fill_points(geom, centers, radii);
+    auto* nb = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_NORMAL, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), normals.size() + 1));
+    if (nb == nullptr) throw std::runtime_error("Embree: rtcSetNewGeometryBuffer returned null");
+    for (std::size_t i = 0; i < normals.size(); ++i) {
+      const Vec3 n = glm::normalize(normals[i]);
+      if (!is_finite(n)) throw std::invalid_argument("RayScene: disc normal of zero length");
+      std::memcpy(nb + 3 * i, &n, sizeof n);
+    }
+  } catch (...) {
+    rtcReleaseGeometry(geom);
+    throw;
+  }
+  rtcCommitGeometry(geom);
+  const unsigned id = rtcAttachGeometry(scene_.get(), geom);
+  rtcReleaseGeometry(geom);
   throw_on_error(device_, "rtcAttachGeometry");
   return id;
 }
@@ -137,14 +212,17 @@ void RayScene::intersect(std::span<const Ray> rays, std::span<Hit> out) const {
   std::vector<RTCRayHit> buf(std::min(kChunk, rays.size()));
   for (std::size_t start = 0; start < rays.size(); start += kChunk) {
     const std::size_t n = std::min(kChunk, rays.size() - start);
-    for (std::size_t i = 0; i < n; ++i) buf[i] = to_rtc(valid(rays[start + i]) ? rays[start + i] : kEmptyRay);
+    for (std::size_t i = 0; i < n; ++i)
+      buf[i] = to_rtc(valid(rays[start + i]) ? rays[start + i] : kEmptyRay);
     rtcIntersect1M(scene_.get(), &ctx, buf.data(), static_cast<unsigned>(n), sizeof(RTCRayHit));
-    for (std::size_t i = 0; i < n; ++i) out[start + i] = from_rtc(buf[i]);
+    for (std::size_t i = 0; i < n; ++i)
+      out[start + i] = from_rtc(buf[i]);
   }
 }
 
 void RayScene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> blocked) const {
-  if (blocked.size() < rays.size()) throw std::invalid_argument("RayScene::occluded: out too small");
+  if (blocked.size() < rays.size())
+    throw std::invalid_argument("RayScene::occluded: out too small");
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
@@ -156,7 +234,8 @@ void RayScene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> block
       buf[i] = to_rtc(valid(rays[start + i]) ? rays[start + i] : kEmptyRay).ray;
     }
     rtcOccluded1M(scene_.get(), &ctx, buf.data(), static_cast<unsigned>(n), sizeof(RTCRay));
-    for (std::size_t i = 0; i < n; ++i) blocked[start + i] = buf[i].tfar == -INFINITY ? 1 : 0;
+    for (std::size_t i = 0; i < n; ++i)
+      blocked[start + i] = buf[i].tfar == -INFINITY ? 1 : 0;
   }
 }
 
@@ -169,6 +248,8 @@ Bounds3 RayScene::bounds() const {
   return out;
 }
 
-std::string embree_version() { return RTC_VERSION_STRING; }
+std::string embree_version() {
+  return RTC_VERSION_STRING;
+}
 
 }  // namespace tilf

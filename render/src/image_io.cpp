@@ -54,7 +54,8 @@ void write_exr(const std::filesystem::path& path, const Image& image) {
   try {
     Imf::Header header(image.width, image.height);
     header.compression() = Imf::ZIP_COMPRESSION;
-    for (const char* name : {"R", "G", "B"}) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+    for (const char* name : {"R", "G", "B"})
+      header.channels().insert(name, Imf::Channel(Imf::FLOAT));
     Imf::OutputFile file(path.c_str(), header);
     Imf::FrameBuffer fb;
     // OpenEXR's Slice takes a mutable char*, though it only reads when writing.
@@ -117,7 +118,8 @@ Image decode_png(const std::vector<unsigned char>& bytes) {
   for (int y = 0; y < bgr.rows; ++y) {
     const auto* row = bgr.ptr<cv::Vec3b>(y);
     for (int x = 0; x < bgr.cols; ++x) {
-      for (int k = 0; k < 3; ++k) image.at(x, y)[2 - k] = srgb_to_linear(row[x][k] / 255.0f);
+      for (int k = 0; k < 3; ++k)
+        image.at(x, y)[2 - k] = srgb_to_linear(row[x][k] / 255.0f);
     }
   }
   return image;
@@ -125,13 +127,18 @@ Image decode_png(const std::vector<unsigned char>& bytes) {
 
 void write_image(const std::filesystem::path& path, const Image& image, float exposure) {
   std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   if (ext == ".exr") return write_exr(path, image);
   if (ext == ".png") return write_png(path, image, exposure);
   throw std::runtime_error("write_image " + path.string() + ": extension must be .exr or .png");
 }
 
-std::string openexr_version() { return OPENEXR_VERSION_STRING; }
-std::string opencv_version() { return CV_VERSION; }
+std::string openexr_version() {
+  return OPENEXR_VERSION_STRING;
+}
+std::string opencv_version() {
+  return CV_VERSION;
+}
 
 }  // namespace tilf

@@ -55,14 +55,18 @@ HttpService::HttpService(const HttpOptions& options) : state_(std::make_unique<S
     state_->port = state_->server.bind_to_port(options.host, options.port) ? options.port : -1;
   }
   if (state_->port <= 0) {
-    throw std::runtime_error("HTTP: cannot bind " + options.host + ":" + std::to_string(options.port));
+    throw std::runtime_error("HTTP: cannot bind " + options.host + ":" +
+                             std::to_string(options.port));
   }
   state_->thread = std::thread([this] { state_->server.listen_after_bind(); });
   // 0.11 has no wait_until_ready(); the socket is already bound, so this is short.
-  while (!state_->server.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  while (!state_->server.is_running())
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
 }
 
-HttpService::~HttpService() { stop(); }
+HttpService::~HttpService() {
+  stop();
+}
 
 void HttpService::stop() {
   if (!state_->thread.joinable()) return;
@@ -70,10 +74,16 @@ void HttpService::stop() {
   state_->thread.join();
 }
 
-int HttpService::port() const { return state_->port; }
-const std::string& HttpService::host() const { return state_->options.host; }
+int HttpService::port() const {
+  return state_->port;
+}
+const std::string& HttpService::host() const {
+  return state_->options.host;
+}
 
-std::string httplib_version() { return CPPHTTPLIB_VERSION; }
+std::string httplib_version() {
+  return CPPHTTPLIB_VERSION;
+}
 
 std::string json_version() {
   return std::to_string(NLOHMANN_JSON_VERSION_MAJOR) + "." +

@@ -9,6 +9,9 @@ int main(int argc, char** argv) {
   CLI::App app{"tilf: Temporal Incident Light Fields — capture, propagate, render, serve"};
   app.require_subcommand(1);
   tilf::cli::add_version_command(app);
+  tilf::cli::add_scene_command(app);
+  tilf::cli::add_render_command(app);
+  tilf::cli::add_capture_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

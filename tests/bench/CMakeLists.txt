@@ -6,3 +6,5 @@ function(tilf_bench name)
 endfunction()
 
 tilf_bench(bench_embree SOURCES embree_bench.cpp DEPS tilf::render TBB::tbb)
+tilf_bench(bench_render SOURCES render_bench.cpp DEPS tilf::render tilf::capture TBB::tbb)
+target_compile_definitions(bench_render PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

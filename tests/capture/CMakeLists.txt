@@ -1,1 +1,2 @@
-tilf_test(capture_tests SOURCES v4l2_device_test.cpp libcamera_test.cpp DEPS tilf::capture)
+file(GLOB capture_test_sources CONFIGURE_DEPENDS *_test.cpp)
+tilf_test(capture_tests SOURCES ${capture_test_sources} DEPS tilf::capture)

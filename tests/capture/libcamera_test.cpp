@@ -10,7 +10,8 @@ TEST(Libcamera, ManagerStartsAndListsCameras) {
   setenv("LIBCAMERA_LOG_LEVELS", "*:ERROR", 0);
   // This machine has no cameras; the call must still succeed and list what exists.
   const auto ids = list_libcamera_cameras();
-  for (const auto& id : ids) EXPECT_FALSE(id.empty());
+  for (const auto& id : ids)
+    EXPECT_FALSE(id.empty());
   EXPECT_FALSE(libcamera_version().empty());
 }
 

@@ -1,3 +1,2 @@
-tilf_test(render_tests
-  SOURCES embree_test.cpp image_io_test.cpp
-  DEPS tilf::render)
+file(GLOB render_test_sources CONFIGURE_DEPENDS *_test.cpp)
+tilf_test(render_tests SOURCES ${render_test_sources} DEPS tilf::render)

@@ -86,8 +86,9 @@ TEST(Embree, OutOfRangeIndicesAreRejected) {
 TEST(Embree, NonFiniteRaysInABatchAreMisses) {
   const EmbreeDevice device;
   const RayScene scene = one_triangle(device);
-  const std::vector<Ray> rays{Ray{Vec3(0, 0, -1), Vec3(0, 0, 1)}, Ray{Vec3(0, INFINITY, -1), Vec3(0, 0, 1)},
-                              Ray{Vec3(0, 0, -1), Vec3(0, 0, 1), NAN, 10.0f}, Ray{Vec3(0, 0, -1), Vec3(0, 0, 1)}};
+  const std::vector<Ray> rays{
+      Ray{Vec3(0, 0, -1), Vec3(0, 0, 1)}, Ray{Vec3(0, INFINITY, -1), Vec3(0, 0, 1)},
+      Ray{Vec3(0, 0, -1), Vec3(0, 0, 1), NAN, 10.0f}, Ray{Vec3(0, 0, -1), Vec3(0, 0, 1)}};
   std::vector<Hit> hits(rays.size());
   std::vector<std::uint8_t> blocked(rays.size());
   scene.intersect(rays, hits);

@@ -17,7 +17,8 @@ TEST(ImageIo, ExrFloatRoundTripIsBitExact) {
   Image image(37, 19);
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  for (auto& p : image.pixels) p = Rgb(u(rng) * 1e4f, u(rng) * 1e-6f, u(rng));
+  for (auto& p : image.pixels)
+    p = Rgb(u(rng) * 1e4f, u(rng) * 1e-6f, u(rng));
   image.at(3, 4) = Rgb(0.0f, 65504.0f * 3.0f, 1.0f / 3.0f);  // beyond half range
   const auto path = temp_path("roundtrip.exr");
   write_exr(path, image);
@@ -42,14 +43,16 @@ TEST(ImageIo, MissingAndCorruptExrAreClearErrors) {
 TEST(ImageIo, PngRoundTripThroughOpenCv) {
   Image image(16, 8);
   for (int y = 0; y < 8; ++y) {
-    for (int x = 0; x < 16; ++x) image.at(x, y) = Rgb(x / 15.0f, y / 7.0f, 0.25f);
+    for (int x = 0; x < 16; ++x)
+      image.at(x, y) = Rgb(x / 15.0f, y / 7.0f, 0.25f);
   }
   const Image back = decode_png(encode_png(image));
   ASSERT_EQ(back.width, 16);
   ASSERT_EQ(back.height, 8);
   for (std::size_t i = 0; i < image.size(); ++i) {
     // 8-bit sRGB quantisation: at most half a code value, ≈ 0.5/255 relative near white.
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(back.pixels[i][c], image.pixels[i][c], 0.01f);
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(back.pixels[i][c], image.pixels[i][c], 0.01f);
   }
 }
 

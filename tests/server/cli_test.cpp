@@ -18,7 +18,8 @@ Output run(const std::string& args) {
   FILE* pipe = popen(cmd.c_str(), "r");
   if (pipe == nullptr) return out;
   std::array<char, 4096> buf{};
-  while (const std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.text.append(buf.data(), n);
+  while (const std::size_t n = fread(buf.data(), 1, buf.size(), pipe))
+    out.text.append(buf.data(), n);
   out.status = pclose(pipe);
   return out;
 }
@@ -26,8 +27,9 @@ Output run(const std::string& args) {
 TEST(Cli, VersionListsEveryLinkedLibrary) {
   const Output out = run("version");
   EXPECT_EQ(out.status, 0) << out.text;
-  for (const char* lib : {"tilf ", "embree        3.", "opencv        4.", "openexr       3.",
-                          "apriltag      3.", "cpp-httplib   0.", "nlohmann-json 3.", "libcamera     "}) {
+  for (const char* lib :
+       {"tilf ", "embree        3.", "opencv        4.", "openexr       3.", "apriltag      3.",
+        "cpp-httplib   0.", "nlohmann-json 3.", "libcamera     "}) {
     EXPECT_NE(out.text.find(lib), std::string::npos) << lib << " missing in\n" << out.text;
   }
 }

@@ -18,7 +18,8 @@ void draw(Page& page, const TagDetector::Cells& cells, int x0, int y0, int scale
     for (int cx = 0; cx < cells.side; ++cx) {
       const auto v = cells.values[cy * cells.side + cx];
       for (int y = 0; y < scale; ++y) {
-        for (int x = 0; x < scale; ++x) page.pixels[(y0 + cy * scale + y) * page.width + x0 + cx * scale + x] = v;
+        for (int x = 0; x < scale; ++x)
+          page.pixels[(y0 + cy * scale + y) * page.width + x0 + cx * scale + x] = v;
       }
     }
   }

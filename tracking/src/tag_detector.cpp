@@ -60,7 +60,8 @@ TagDetector::TagDetector(const TagDetectorOptions& options) : state_(std::make_u
 TagDetector::~TagDetector() = default;
 
 std::vector<TagDetection> TagDetector::detect(const GrayView& image) const {
-  if (image.data == nullptr || image.width <= 0 || image.height <= 0 || image.stride < image.width) {
+  if (image.data == nullptr || image.width <= 0 || image.height <= 0 ||
+      image.stride < image.width) {
     throw std::invalid_argument("TagDetector::detect: empty or malformed image view");
   }
   // AprilTag takes a non-const image but does not write to it.
@@ -103,14 +104,19 @@ TagDetector::Cells TagDetector::tag_cells(int id) const {
   return cells;
 }
 
-int TagDetector::family_size() const { return static_cast<int>(state_->family->ncodes); }
+int TagDetector::family_size() const {
+  return static_cast<int>(state_->family->ncodes);
+}
 
 std::vector<std::string> tag_families() {
   std::vector<std::string> names;
-  for (const auto& ops : kFamilies) names.emplace_back(ops.name);
+  for (const auto& ops : kFamilies)
+    names.emplace_back(ops.name);
   return names;
 }
 
-std::string apriltag_version() { return TILF_APRILTAG_VERSION; }
+std::string apriltag_version() {
+  return TILF_APRILTAG_VERSION;
+}
 
 }  // namespace tilf::tracking

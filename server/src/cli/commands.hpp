@@ -5,5 +5,8 @@
 namespace tilf::cli {
 
 void add_version_command(CLI::App& app);
+void add_scene_command(CLI::App& app);    // tilf scene check
+void add_render_command(CLI::App& app);   // tilf render ref
+void add_capture_command(CLI::App& app);  // tilf capture synth
 
 }  // namespace tilf::cli

@@ -7,8 +7,8 @@
 
 #include <iostream>
 
-#include "version.hpp"  // generated
 #include "commands.hpp"
+#include "version.hpp"  // generated
 
 namespace tilf::cli {
 

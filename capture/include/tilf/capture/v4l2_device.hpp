@@ -12,8 +12,8 @@ struct V4l2Capabilities {
   std::string card;
   std::string bus;
   std::uint32_t device_caps = 0;
-  bool can_capture = false;    // V4L2_CAP_VIDEO_CAPTURE
-  bool can_stream = false;     // V4L2_CAP_STREAMING (memory-mapped buffers)
+  bool can_capture = false;  // V4L2_CAP_VIDEO_CAPTURE
+  bool can_stream = false;   // V4L2_CAP_STREAMING (memory-mapped buffers)
 };
 
 class V4l2Device {

@@ -51,6 +51,12 @@ class RayScene {
   // Adds a triangle mesh; returns its geometry id (0, 1, 2, ... in order of addition).
   // Degenerate triangles are kept in the index space and never hit.
   std::uint32_t add_triangles(std::span<const Vec3> vertices, std::span<const glm::uvec3> indices);
+  // Analytic spheres (Embree's sphere points), one geometry; prim_id is the index in the span.
+  // Rays starting inside a sphere hit its far side.
+  std::uint32_t add_spheres(std::span<const Vec3> centers, std::span<const float> radii);
+  // Analytic discs facing normals (hit from both sides), one geometry.
+  std::uint32_t add_discs(std::span<const Vec3> centers, std::span<const float> radii,
+                          std::span<const Vec3> normals);
   void commit();
 
   std::optional<Hit> intersect(const Ray& ray) const;

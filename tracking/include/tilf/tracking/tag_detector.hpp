@@ -25,7 +25,8 @@ struct TagDetection {
   int hamming = 0;               // bits corrected
   float decision_margin = 0.0f;  // higher is more certain
   Vec2 center{0.0f};
-  std::array<Vec2, 4> corners{};  // pixels, counter-clockwise around the tag as AprilTag orders them
+  std::array<Vec2, 4>
+      corners{};  // pixels, counter-clockwise around the tag as AprilTag orders them
 };
 
 struct TagDetectorOptions {

@@ -1,0 +1,26 @@
+#pragma once
+// Cameras generate primary rays from film coordinates in [0,1)^2 (x right, y down).
+#include <tilf/render/embree.hpp>
+#include <tilf/render/math.hpp>
+
+namespace tilf {
+
+enum class CameraType { Perspective, Equirect };
+
+struct Camera {
+  CameraType type = CameraType::Perspective;
+  Vec3 position{0.0f};
+  // Columns: camera right, up and backward axes in the scene frame (a rotation). The
+  // perspective camera looks along -column 2; the equirect camera maps lat-long directions
+  // through this rotation (identity: the scene frame).
+  Mat3 orientation{1.0f};
+  float fov_y = glm::radians(45.0f);  // perspective, radians
+
+  static Camera look_at(const Vec3& eye, const Vec3& target, const Vec3& up, float fov_y_radians);
+  static Camera probe(const Vec3& position, const Mat3& orientation = Mat3(1.0f));
+
+  // aspect = width / height of the film.
+  Ray generate(const Vec2& film, float aspect) const;
+};
+
+}  // namespace tilf

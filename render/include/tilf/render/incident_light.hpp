@@ -1,0 +1,21 @@
+#pragma once
+// Radiance arriving along a ray that leaves the local scene (nothing was hit). The reference
+// path tracer uses black; the ILF implements it to light synthetic objects with captured light.
+#include <tilf/render/embree.hpp>
+#include <tilf/render/math.hpp>
+
+namespace tilf {
+
+class IncidentLight {
+ public:
+  virtual ~IncidentLight() = default;
+  // Radiance arriving at ray.origin from direction ray.dir (unit).
+  virtual Rgb radiance(const Ray& ray) const = 0;
+};
+
+class BlackIncidentLight final : public IncidentLight {
+ public:
+  Rgb radiance(const Ray&) const override { return Rgb(0.0f); }
+};
+
+}  // namespace tilf

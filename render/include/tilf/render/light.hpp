@@ -1,0 +1,58 @@
+#pragma once
+// Light sources as plain data, each with a physical emitter that rays can hit (so probes see
+// it) and that next-event estimation samples:
+//   point: a sphere of `radius`, uniform radiance; intensity I (W/sr) = L · π r²,
+//   spot:  a one-sided disk of `radius` facing `direction`; on-axis intensity I = L · π r²,
+//          radiance falls to zero at half the `cone_angle` over the outer `falloff` fraction,
+//   rect:  a width × height rectangle facing `direction` (one- or two-sided), radiance L.
+// Emission = base emission (scene) × state intensity × state colour, zero when off.
+#include <tilf/render/math.hpp>
+
+#include <string>
+
+namespace tilf {
+
+enum class LightType { Point, Spot, Rect };
+
+struct Light {
+  std::string id;
+  LightType type = LightType::Point;
+  Vec3 position{0.0f};                     // centre of the emitter
+  Vec3 direction{0.0f, -1.0f, 0.0f};       // unit; spot axis, rect normal
+  Vec3 tangent{1.0f, 0.0f, 0.0f};          // rect: unit direction of the width edge (⊥ direction)
+  Rgb emission{1.0f};                      // point/spot: intensity (W/sr); rect: radiance
+  float radius = 0.05f;                    // point/spot emitter size (m), > 0
+  float cone_angle = glm::radians(60.0f);  // spot: full angle (radians)
+  float falloff = 0.1f;                    // spot: fraction of the half-angle that fades
+  float width = 1.0f, height = 1.0f;       // rect size (m)
+  bool two_sided = false;                  // rect
+  // Light state (DESIGN.md light-state JSON); the scene declares the base values above.
+  float intensity = 1.0f;
+  Rgb color{1.0f};
+  bool on = true;
+
+  Rgb scaled_emission() const { return on ? emission * intensity * color : Rgb(0.0f); }
+  float emitter_area() const;  // m² of the emitting surface
+};
+
+struct LightSample {
+  Vec3 point{0.0f};  // on the emitter
+  Vec3 wi{0.0f};     // unit, from the reference point towards `point`
+  float distance = 0.0f;
+  Rgb radiance{0.0f};  // emitted towards the reference point
+  float pdf = 0.0f;    // solid angle at the reference point; 0: no contribution
+};
+
+// Samples a direction from ref towards the light's emitter.
+LightSample sample_light(const Light& light, const Vec3& ref, const Vec2& u);
+// Density sample_light would give to direction wi from ref, when the ray ref + t·wi hits the
+// emitter at hit_point (BSDF-sampled paths, for MIS).
+float light_pdf(const Light& light, const Vec3& ref, const Vec3& hit_point);
+// Radiance leaving the emitter at point towards direction to_viewer (unit, away from it).
+Rgb light_radiance(const Light& light, const Vec3& point, const Vec3& to_viewer);
+// Spot profile in [0,1] for the angle whose cosine with the axis is cos_angle.
+float spot_profile(const Light& light, float cos_angle);
+// Total emitted power (W), used to choose lights for sampling.
+float light_power(const Light& light);
+
+}  // namespace tilf

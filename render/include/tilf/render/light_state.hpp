@@ -1,0 +1,43 @@
+#pragma once
+// Light states (DESIGN.md, shared by the CLI and the HTTP API):
+//   {"lights": [{"id": "spot", "position": [x,y,z], "direction": [dx,dy,dz],
+//                "intensity": 0.5, "color": [1,0.9,0.8], "on": true}]}
+// Every field but id is optional; intensity scales the scene's declared emission, color
+// multiplies it per channel, position and direction are absolute in the scene frame.
+#include <tilf/render/scene.hpp>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace tilf {
+
+struct LightChange {
+  std::string id;
+  std::optional<Vec3> position;
+  std::optional<Vec3> direction;  // normalised on parse
+  std::optional<float> intensity;
+  std::optional<Rgb> color;
+  std::optional<bool> on;
+};
+
+struct LightState {
+  std::vector<LightChange> lights;
+};
+
+// Parses and validates against the scene: unknown ids, non-finite numbers, negative intensity
+// or colour, zero-length directions and unknown fields are errors: SceneError with field()
+// the JSON path and a message naming the light, e.g. field "lights[0].direction", message
+// "light 'spot': direction has zero length".
+LightState parse_light_state(const nlohmann::json& json, const Scene& scene);
+LightState load_light_state(const std::filesystem::path& path, const Scene& scene);
+// Applies a validated state; unmentioned lights and fields keep their values.
+void apply_light_state(Scene& scene, const LightState& state);
+nlohmann::json to_json(const LightState& state);
+// The full current state of every light in the scene.
+LightState current_light_state(const Scene& scene);
+
+}  // namespace tilf

@@ -1,0 +1,62 @@
+#pragma once
+// Surface scattering behind one narrow interface. Directions are in the local shading frame
+// (z = shading normal, flipped by the caller to the side of wo, so materials are two-sided)
+// and both point away from the surface; wo points towards the viewer.
+#include <tilf/render/image.hpp>
+#include <tilf/render/math.hpp>
+
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace tilf {
+
+struct BsdfSample {
+  Vec3 wi{0.0f};
+  Rgb weight{0.0f};  // f · |cos θi| / pdf (for delta lobes: the lobe's reflectance)
+  float pdf = 0.0f;  // solid-angle density; for delta lobes the probability of picking the lobe
+  bool delta = false;
+};
+
+class Material {
+ public:
+  virtual ~Material() = default;
+
+  // f(wo, wi) · |cos θi|. Delta lobes contribute nothing here.
+  virtual Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2& uv) const = 0;
+  // Solid-angle density with which sample() picks wi, non-delta lobes only.
+  virtual float pdf(const Vec3& wo, const Vec3& wi, const Vec2& uv) const = 0;
+  // u_lobe picks a lobe where there are several; u warps within it. Empty: absorbed.
+  virtual std::optional<BsdfSample> sample(const Vec3& wo, const Vec2& uv, float u_lobe,
+                                           const Vec2& u) const = 0;
+
+  // True when every lobe is a delta (perfect mirror): no light sampling pays there.
+  virtual bool is_delta() const { return false; }
+  // Hemispherical diffuse reflectance at uv (the Lambertian part), used by DCP for albedo priors.
+  virtual Rgb diffuse_albedo(const Vec2& uv) const = 0;
+  // Radiance the surface itself emits (both sides). Only BSDF-sampled paths find it: use light
+  // sources for anything bright and small.
+  virtual Rgb emission(const Vec2& uv) const {
+    (void)uv;
+    return Rgb(0.0f);
+  }
+};
+
+using MaterialPtr = std::shared_ptr<const Material>;
+
+// albedo in [0, 1) per channel.
+MaterialPtr make_lambertian(const Rgb& albedo);
+// Albedo from a texture (linear RGB), looked up bilinearly and wrapping at uv.
+MaterialPtr make_lambertian_textured(Image texture, const Rgb& tint = Rgb(1.0f));
+// Rough GGX conductor with Schlick's Fresnel from the reflectance at normal incidence f0.
+// roughness is GGX alpha in (0, 1]; tiny values are clamped to stay finite.
+MaterialPtr make_conductor(const Rgb& f0, float roughness);
+// A diffuse base under a dielectric GGX coat of index ior: Fresnel-weighted specular lobe plus
+// (1 - F) times the Lambertian base, energy-bounded.
+MaterialPtr make_plastic(const Rgb& diffuse, float roughness, float ior = 1.5f);
+// Perfect specular reflection.
+MaterialPtr make_mirror(const Rgb& reflectance = Rgb(1.0f));
+// base, also emitting a uniform radiance (glowing walls; the white-furnace test).
+MaterialPtr make_emissive(MaterialPtr base, const Rgb& radiance);
+
+}  // namespace tilf

@@ -1,0 +1,45 @@
+#pragma once
+// Images from a camera: TBB-parallel tiles, a seeded RNG stream per (pixel, sample) so that
+// the same seed gives the same image bit for bit whatever the scheduling, and progressive
+// accumulation (add samples to an existing film).
+#include <tilf/render/camera.hpp>
+#include <tilf/render/image.hpp>
+#include <tilf/render/path_tracer.hpp>
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+
+namespace tilf {
+
+struct RenderSettings {
+  int width = 640;
+  int height = 360;
+  std::uint64_t seed = 1;
+  int tile = 16;
+};
+
+class ProgressiveRender {
+ public:
+  ProgressiveRender(const PathTracer& tracer, const Camera& camera, const RenderSettings& settings);
+
+  // Adds spp samples per pixel (samples numbered after those already taken).
+  void add_samples(int spp);
+  int samples() const { return samples_; }
+  Image image() const;  // the mean so far
+  const RayCounts& ray_counts() const { return counts_; }
+
+ private:
+  const PathTracer& tracer_;
+  Camera camera_;
+  RenderSettings settings_;
+  std::vector<glm::dvec3> sum_;
+  int samples_ = 0;
+  RayCounts counts_;
+};
+
+// One-shot form: spp samples per pixel.
+Image render_image(const PathTracer& tracer, const Camera& camera, const RenderSettings& settings,
+                   int spp, RayCounts* counts = nullptr);
+
+}  // namespace tilf

@@ -1,0 +1,42 @@
+#include <tilf/render/camera.hpp>
+#include <tilf/render/latlong.hpp>
+
+#include <stdexcept>
+
+namespace tilf {
+
+Camera Camera::look_at(const Vec3& eye, const Vec3& target, const Vec3& up, float fov_y_radians) {
+  const Vec3 back = glm::normalize(eye - target);
+  const Vec3 right = glm::normalize(glm::cross(up, back));
+  if (!is_finite(back) || !is_finite(right)) {
+    throw std::invalid_argument("camera: eye, target and up must span a frame");
+  }
+  Camera cam;
+  cam.type = CameraType::Perspective;
+  cam.position = eye;
+  cam.orientation = Mat3(right, glm::cross(back, right), back);
+  cam.fov_y = fov_y_radians;
+  return cam;
+}
+
+Camera Camera::probe(const Vec3& position, const Mat3& orientation) {
+  Camera cam;
+  cam.type = CameraType::Equirect;
+  cam.position = position;
+  cam.orientation = orientation;
+  return cam;
+}
+
+Ray Camera::generate(const Vec2& film, float aspect) const {
+  Vec3 local;
+  if (type == CameraType::Equirect) {
+    local = latlong_direction(film);
+  } else {
+    const float h = std::tan(0.5f * fov_y);
+    local = glm::normalize(
+        Vec3((2.0f * film.x - 1.0f) * aspect * h, (1.0f - 2.0f * film.y) * h, -1.0f));
+  }
+  return Ray{position, glm::normalize(orientation * local)};
+}
+
+}  // namespace tilf

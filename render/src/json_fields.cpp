@@ -1,0 +1,294 @@
+// Validated reads from JSON, each error naming its JSON path (see json_fields.hpp).
+#include "json_fields.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+#include <vector>
+
+namespace tilf::detail {
+
+std::string field_key(const std::string& parent, std::string_view key) {
+  return parent.empty() ? std::string(key) : parent + "." + std::string(key);
+}
+
+std::string field_index(const std::string& parent, std::size_t i) {
+  return parent + "[" + std::to_string(i) + "]";
+}
+
+void fail(const std::string& field, const std::string& message) {
+  throw SceneError(field, message);
+}
+
+std::string format_number(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
+std::string format_vec(const Vec3& v) {
+  return cat("[", format_number(v.x), ", ", format_number(v.y), ", ", format_number(v.z), "]");
+}
+
+bool Range::contains(double v) const {
+  const bool above = lo_open ? v > lo : v >= lo;
+  const bool below = hi_open ? v < hi : v <= hi;
+  return above && below;
+}
+
+std::string Range::describe() const {
+  const bool has_lo = std::isfinite(lo);
+  const bool has_hi = std::isfinite(hi);
+  if (has_lo && has_hi) {
+    return std::string("must be in ") + (lo_open ? "(" : "[") + format_number(lo) + ", " +
+           format_number(hi) + (hi_open ? ")" : "]");
+  }
+  if (has_lo) return std::string("must be ") + (lo_open ? "> " : ">= ") + format_number(lo);
+  if (has_hi) return std::string("must be ") + (hi_open ? "< " : "<= ") + format_number(hi);
+  return "must be a number";
+}
+
+namespace {
+
+// What a JSON value is, for "expected X (got Y)" messages.
+std::string describe_value(const json& v) {
+  if (v.is_number()) return format_number(v.get<double>());
+  if (v.is_string()) return "\"" + v.get<std::string>() + "\"";
+  return v.type_name();
+}
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j)
+    row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t substitution = diagonal + (a[i - 1] == b[j - 1] ? 0 : 1);
+      diagonal = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, substitution});
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
+float read_number(const json& v, const std::string& field, const Range& range) {
+  if (!v.is_number()) fail(field, "must be a number (got " + describe_value(v) + ")");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) fail(field, "must be finite (got " + format_number(d) + ")");
+  if (std::fabs(d) > static_cast<double>(std::numeric_limits<float>::max())) {
+    fail(field, "is out of single-precision range (got " + format_number(d) + ")");
+  }
+  if (!range.contains(d)) fail(field, range.describe() + " (got " + format_number(d) + ")");
+  return static_cast<float>(d);
+}
+
+Vec3 read_vec3(const json& v, const std::string& field, const Range& range) {
+  if (!v.is_array() || v.size() != 3) {
+    fail(field, "must be an array of 3 numbers (got " +
+                    (v.is_array() ? std::to_string(v.size()) + " elements" : describe_value(v)) +
+                    ")");
+  }
+  Vec3 out;
+  for (int i = 0; i < 3; ++i) {
+    out[i] = read_number(v[static_cast<std::size_t>(i)], field_index(field, i), range);
+  }
+  return out;
+}
+
+Rgb read_rgb(const json& v, const std::string& field, const Range& range) {
+  if (v.is_number()) return Rgb(read_number(v, field, range));
+  if (!v.is_array()) {
+    fail(field, "must be a number or an array [r, g, b] (got " + describe_value(v) + ")");
+  }
+  return read_vec3(v, field, range);
+}
+
+Vec3 read_direction(const json& v, const std::string& field) {
+  const Vec3 d = read_vec3(v, field);
+  const float len = glm::length(d);
+  const Vec3 n = len > 0.0f ? d / len : Vec3(0.0f);
+  if (!(len > 0.0f) || !is_finite(n)) fail(field, "direction has zero length");
+  return n;
+}
+
+std::string read_string(const json& v, const std::string& field) {
+  if (!v.is_string()) fail(field, "must be a string (got " + describe_value(v) + ")");
+  return v.get<std::string>();
+}
+
+bool read_bool(const json& v, const std::string& field) {
+  if (!v.is_boolean()) fail(field, "must be true or false (got " + describe_value(v) + ")");
+  return v.get<bool>();
+}
+
+JsonObject::JsonObject(const json& value, std::string field)
+    : value_(value), field_(std::move(field)) {
+  if (!value_.is_object()) fail(field_, "must be an object (got " + describe_value(value_) + ")");
+}
+
+void JsonObject::allow(std::initializer_list<std::string_view> keys, std::string_view what) const {
+  for (const auto& [key, unused] : value_.items()) {
+    if (std::find(keys.begin(), keys.end(), key) != keys.end()) continue;
+    std::string message = "unknown key";
+    if (!what.empty()) message += cat(" for ", what);
+    // A near miss is almost always a typo: name it rather than list everything.
+    // Tolerance grows with the key's length; short keys need a closer match.
+    std::string_view nearest;
+    std::size_t best = std::numeric_limits<std::size_t>::max();
+    for (const auto k : keys) {
+      const std::size_t d = edit_distance(key, k);
+      if (d < best && d <= k.size() / 3 + 1 && d < k.size()) best = d, nearest = k;
+    }
+    if (!nearest.empty()) {
+      message += cat(" (did you mean '", nearest, "'?)");
+    } else {
+      message += " (allowed:";
+      for (const auto k : keys)
+        message += cat(" ", k);
+      message += ")";
+    }
+    fail(field(key), message);
+  }
+}
+
+bool JsonObject::has(std::string_view key) const {
+  return value_.contains(key);
+}
+
+const json& JsonObject::at(std::string_view key) const {
+  const auto it = value_.find(key);
+  if (it == value_.end()) fail(field(key), "is required");
+  return *it;
+}
+
+float JsonObject::number(std::string_view key, const Range& range) const {
+  return read_number(at(key), field(key), range);
+}
+
+float JsonObject::number_or(std::string_view key, float fallback, const Range& range) const {
+  return has(key) ? number(key, range) : fallback;
+}
+
+Vec3 JsonObject::vec3(std::string_view key, const Range& range) const {
+  return read_vec3(at(key), field(key), range);
+}
+
+Vec3 JsonObject::vec3_or(std::string_view key, const Vec3& fallback) const {
+  return has(key) ? vec3(key) : fallback;
+}
+
+Rgb JsonObject::rgb(std::string_view key, const Range& range) const {
+  return read_rgb(at(key), field(key), range);
+}
+
+Rgb JsonObject::rgb_or(std::string_view key, const Rgb& fallback, const Range& range) const {
+  return has(key) ? rgb(key, range) : fallback;
+}
+
+Vec3 JsonObject::direction(std::string_view key) const {
+  return read_direction(at(key), field(key));
+}
+
+Vec3 JsonObject::direction_or(std::string_view key, const Vec3& fallback) const {
+  return has(key) ? direction(key) : fallback;
+}
+
+std::string JsonObject::string(std::string_view key) const {
+  return read_string(at(key), field(key));
+}
+
+bool JsonObject::boolean_or(std::string_view key, bool fallback) const {
+  return has(key) ? read_bool(at(key), field(key)) : fallback;
+}
+
+json parse_json_text(const std::string& text) {
+  // The parser callback sees every key; a stack of open containers gives each its path.
+  struct Open {
+    bool is_array = false;
+    std::string field;
+    std::set<std::string> keys;
+    std::string key;        // object: the key whose value comes next
+    std::size_t index = 0;  // array: the index of the next element
+  };
+  std::vector<Open> open;
+  const auto child_field = [&]() -> std::string {
+    if (open.empty()) return "";
+    const Open& parent = open.back();
+    return parent.is_array ? field_index(parent.field, parent.index)
+                           : field_key(parent.field, parent.key);
+  };
+  const auto element_done = [&] {
+    if (!open.empty() && open.back().is_array) ++open.back().index;
+  };
+  const json::parser_callback_t track = [&](int, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+      case json::parse_event_t::array_start:
+        open.push_back({event == json::parse_event_t::array_start, child_field(), {}, {}, 0});
+        break;
+      case json::parse_event_t::key: {
+        Open& object = open.back();
+        object.key = parsed.get<std::string>();
+        if (!object.keys.insert(object.key).second) {
+          fail(field_key(object.field, object.key), "duplicate key");
+        }
+        break;
+      }
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        open.pop_back();
+        element_done();
+        break;
+      case json::parse_event_t::value:
+        element_done();
+        break;
+    }
+    return true;
+  };
+  try {
+    return json::parse(text, track);
+  } catch (const json::exception& e) {
+    // Drop nlohmann's "[json.exception.parse_error.101] " tag; keep line/column and reason.
+    std::string why = e.what();
+    if (const auto end_of_tag = why.find("] ");
+        why.starts_with("[json.") && end_of_tag != std::string::npos) {
+      why.erase(0, end_of_tag + 2);
+    }
+    fail("", "invalid JSON: " + why);
+  }
+}
+
+std::string read_file_bytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path.string() + ": cannot open file");
+  std::string bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  if (in.bad()) throw std::runtime_error(path.string() + ": read error");
+  return bytes;
+}
+
+void Fnv1a64::add(std::string_view bytes) {
+  for (const char c : bytes) {
+    hash_ ^= static_cast<unsigned char>(c);
+    hash_ *= 0x100000001b3ull;
+  }
+}
+
+std::string Fnv1a64::hex() const {
+  static constexpr char kDigits[] = "0123456789abcdef";
+  std::string out(16, '0');
+  for (int i = 15, shift = 0; i >= 0; --i, shift += 4) {
+    out[static_cast<std::size_t>(i)] = kDigits[(hash_ >> shift) & 0xf];
+  }
+  return out;
+}
+
+}  // namespace tilf::detail

@@ -1,0 +1,161 @@
+// Light-state JSON: parse and validate against a scene, apply, and write back.
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+#include <string>
+
+#include "json_fields.hpp"
+
+#include <tilf/render/light_state.hpp>
+
+namespace tilf {
+
+namespace {
+
+using detail::fail;
+using detail::field_index;
+using detail::field_key;
+using detail::json;
+using detail::JsonObject;
+using detail::kNonNegative;
+
+// The double nearest to the shortest decimal that reads back as f, so that 0.1f is written
+// as 0.1 rather than 0.10000000149011612 and still parses back to exactly f.
+double shortest(float f) {
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof(buf) - 1, f);
+  if (ec != std::errc()) return static_cast<double>(f);
+  *end = '\0';
+  return std::strtod(buf, nullptr);
+}
+
+json to_array(const Vec3& v) {
+  return json::array({shortest(v.x), shortest(v.y), shortest(v.z)});
+}
+
+std::string known_ids(const Scene& scene) {
+  std::string ids;
+  for (const auto& l : scene.lights)
+    ids += (ids.empty() ? "" : ", ") + l.id;
+  return ids.empty() ? "the scene has no lights" : "known: " + ids;
+}
+
+// Rotates v by the shortest rotation taking unit a to unit b. When b = -a the rotation axis
+// is free; v itself is used (v ⊥ a for a rect tangent), which leaves v unchanged.
+Vec3 rotate_between(const Vec3& a, const Vec3& b, const Vec3& v) {
+  const Vec3 axis = glm::cross(a, b);
+  const float s = glm::length(axis);
+  const float c = glm::dot(a, b);
+  if (s < 1e-6f) return v;
+  const Vec3 k = axis / s;
+  return v * c + glm::cross(k, v) * s + k * glm::dot(k, v) * (1.0f - c);
+}
+
+LightChange read_change(const JsonObject& l) {
+  LightChange change;
+  change.id = l.string("id");
+  l.allow({"id", "position", "direction", "intensity", "color", "on"}, "a light state");
+  if (l.has("position")) change.position = l.vec3("position");
+  if (l.has("direction")) change.direction = l.direction("direction");
+  if (l.has("intensity")) change.intensity = l.number("intensity", kNonNegative);
+  if (l.has("color")) change.color = l.rgb("color", kNonNegative);
+  if (l.has("on")) change.on = detail::read_bool(l.at("on"), l.field("on"));
+  return change;
+}
+
+}  // namespace
+
+LightState parse_light_state(const nlohmann::json& json, const Scene& scene) {
+  const JsonObject root(json, "");
+  root.allow({"lights"}, "a light state");
+  const auto& list = root.at("lights");
+  if (!list.is_array()) fail("lights", "must be an array");
+  LightState state;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const JsonObject l(list[i], field_index("lights", i));
+    const std::string id = l.string("id");
+    if (scene.find_light(id) == nullptr) {
+      fail(l.field("id"), "unknown light id '" + id + "' (" + known_ids(scene) + ")");
+    }
+    for (std::size_t j = 0; j < state.lights.size(); ++j) {
+      if (state.lights[j].id == id) {
+        fail(l.field("id"),
+             "light '" + id + "' appears twice (also lights[" + std::to_string(j) + "])");
+      }
+    }
+    try {
+      state.lights.push_back(read_change(l));
+    } catch (const SceneError& e) {
+      // Name the light: "lights[3]" alone is hard to trace back in a long state.
+      throw SceneError(e.field(), "light '" + id + "': " + e.message());
+    }
+  }
+  return state;
+}
+
+LightState load_light_state(const std::filesystem::path& path, const Scene& scene) {
+  const std::string file = path.string();
+  try {
+    std::string text;
+    try {
+      text = detail::read_file_bytes(path);
+    } catch (const std::runtime_error&) {
+      fail("", "cannot read the light state file");
+    }
+    return parse_light_state(detail::parse_json_text(text), scene);
+  } catch (const SceneError& e) {
+    throw SceneError(file, e.field(), e.message());
+  }
+}
+
+void apply_light_state(Scene& scene, const LightState& state) {
+  // Check first, so that a state built in code with a bad change leaves the scene untouched.
+  for (std::size_t i = 0; i < state.lights.size(); ++i) {
+    const LightChange& c = state.lights[i];
+    const std::string field = field_index("lights", i);
+    if (scene.find_light(c.id) == nullptr) {
+      fail(field_key(field, "id"), "unknown light id '" + c.id + "' (" + known_ids(scene) + ")");
+    }
+    if (c.direction && !(glm::length(*c.direction) > 0.0f && is_finite(*c.direction))) {
+      fail(field_key(field, "direction"), "light '" + c.id + "': direction has zero length");
+    }
+  }
+  for (const LightChange& c : state.lights) {
+    Light& light = *scene.find_light(c.id);
+    if (c.position) light.position = *c.position;
+    if (c.direction) {
+      const Vec3 d = glm::normalize(*c.direction);
+      // A rect's width edge turns with it and must stay perpendicular to its normal.
+      const Vec3 t = rotate_between(light.direction, d, light.tangent);
+      light.tangent = glm::normalize(t - glm::dot(t, d) * d);
+      light.direction = d;
+    }
+    if (c.intensity) light.intensity = *c.intensity;
+    if (c.color) light.color = *c.color;
+    if (c.on) light.on = *c.on;
+  }
+}
+
+nlohmann::json to_json(const LightState& state) {
+  json lights = json::array();
+  for (const LightChange& c : state.lights) {
+    json entry = {{"id", c.id}};
+    if (c.position) entry["position"] = to_array(*c.position);
+    if (c.direction) entry["direction"] = to_array(*c.direction);
+    if (c.intensity) entry["intensity"] = shortest(*c.intensity);
+    if (c.color) entry["color"] = to_array(*c.color);
+    if (c.on) entry["on"] = *c.on;
+    lights.push_back(std::move(entry));
+  }
+  return json{{"lights", std::move(lights)}};
+}
+
+LightState current_light_state(const Scene& scene) {
+  LightState state;
+  for (const Light& l : scene.lights) {
+    state.lights.push_back({l.id, l.position, l.direction, l.intensity, l.color, l.on});
+  }
+  return state;
+}
+
+}  // namespace tilf

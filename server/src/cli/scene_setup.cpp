@@ -1,0 +1,60 @@
+#include "scene_setup.hpp"
+
+#include <tilf/render/light_state.hpp>
+#include <tilf/render/scene_loader.hpp>
+
+#include <charconv>
+#include <sstream>
+#include <stdexcept>
+
+namespace tilf::cli {
+
+Scene load_scene_and_state(const std::filesystem::path& scene_path,
+                           const std::optional<std::filesystem::path>& state) {
+  Scene scene = load_scene(scene_path);
+  if (state) apply_light_state(scene, load_light_state(*state, scene));
+  return scene;
+}
+
+std::vector<int> parse_dims(const std::string& text, std::size_t count, const std::string& option) {
+  std::vector<int> out;
+  std::stringstream ss(text);
+  std::string part;
+  while (std::getline(ss, part, 'x')) {
+    int v = 0;
+    const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
+    if (ec != std::errc() || end != part.data() + part.size() || v <= 0) {
+      throw std::invalid_argument(option + ": '" + text + "' is not " + std::to_string(count) +
+                                  " positive integers separated by 'x'");
+    }
+    out.push_back(v);
+  }
+  if (out.size() != count) {
+    throw std::invalid_argument(option + ": '" + text + "' needs " + std::to_string(count) +
+                                " parts separated by 'x'");
+  }
+  return out;
+}
+
+Vec3 parse_point(const std::string& text, const std::string& option) {
+  Vec3 p;
+  std::stringstream ss(text);
+  std::string part;
+  int k = 0;
+  while (std::getline(ss, part, ',')) {
+    if (k >= 3) break;
+    try {
+      std::size_t used = 0;
+      p[k] = std::stof(part, &used);
+      if (used != part.size()) throw std::invalid_argument("trailing characters");
+    } catch (const std::exception&) {
+      throw std::invalid_argument(option + ": '" + text + "' is not x,y,z");
+    }
+    ++k;
+  }
+  if (k != 3 || !ss.eof() || !is_finite(p))
+    throw std::invalid_argument(option + ": '" + text + "' is not a finite x,y,z");
+  return p;
+}
+
+}  // namespace tilf::cli

@@ -1,0 +1,320 @@
+#include <cctype>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <tilf/render/light_state.hpp>
+#include <tilf/render/scene_loader.hpp>
+
+namespace tilf {
+namespace {
+
+using nlohmann::json;
+
+// The studio has three lights of two types: panel1, panel2 (rect) and spot.
+Scene studio() {
+  return load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes/studio/scene.json");
+}
+
+void expect_vec(const Vec3& v, const Vec3& expected, float tol = 1e-6f) {
+  EXPECT_NEAR(v.x, expected.x, tol);
+  EXPECT_NEAR(v.y, expected.y, tol);
+  EXPECT_NEAR(v.z, expected.z, tol);
+}
+
+// Field-by-field equality of two lights.
+void expect_same_light(const Light& a, const Light& b) {
+  SCOPED_TRACE(a.id);
+  EXPECT_EQ(a.id, b.id);
+  EXPECT_EQ(a.type, b.type);
+  EXPECT_EQ(a.position, b.position);
+  EXPECT_EQ(a.direction, b.direction);
+  EXPECT_EQ(a.tangent, b.tangent);
+  EXPECT_EQ(a.emission, b.emission);
+  EXPECT_EQ(a.radius, b.radius);
+  EXPECT_EQ(a.cone_angle, b.cone_angle);
+  EXPECT_EQ(a.falloff, b.falloff);
+  EXPECT_EQ(a.width, b.width);
+  EXPECT_EQ(a.height, b.height);
+  EXPECT_EQ(a.two_sided, b.two_sided);
+  EXPECT_EQ(a.intensity, b.intensity);
+  EXPECT_EQ(a.color, b.color);
+  EXPECT_EQ(a.on, b.on);
+}
+
+TEST(LightState, ParsesEveryFieldAndNormalisesDirections) {
+  const Scene scene = studio();
+  const LightState state = parse_light_state(json::parse(R"({"lights": [
+      {"id": "spot", "position": [1, 2.5, 0.5], "direction": [0, 0, -3], "intensity": 0.5,
+       "color": [1, 0.9, 0.8], "on": false},
+      {"id": "panel2", "intensity": 2}
+    ]})"),
+                                             scene);
+  ASSERT_EQ(state.lights.size(), 2u);
+  const LightChange& spot = state.lights[0];
+  EXPECT_EQ(spot.id, "spot");
+  ASSERT_TRUE(spot.position && spot.direction && spot.intensity && spot.color && spot.on);
+  expect_vec(*spot.position, Vec3(1, 2.5f, 0.5f));
+  expect_vec(*spot.direction, Vec3(0, 0, -1));
+  EXPECT_FLOAT_EQ(*spot.intensity, 0.5f);
+  expect_vec(*spot.color, Rgb(1, 0.9f, 0.8f));
+  EXPECT_FALSE(*spot.on);
+  const LightChange& panel = state.lights[1];
+  EXPECT_EQ(panel.id, "panel2");
+  EXPECT_FALSE(panel.position || panel.direction || panel.color || panel.on);
+  ASSERT_TRUE(panel.intensity);
+  EXPECT_FLOAT_EQ(*panel.intensity, 2.0f);
+}
+
+TEST(LightState, EmptyStateIsValid) {
+  EXPECT_TRUE(parse_light_state(json::parse(R"({"lights": []})"), studio()).lights.empty());
+}
+
+struct BadState {
+  const char* what;
+  std::string text;
+  std::string field;
+  std::string message;  // substring of SceneError::message()
+};
+
+class RejectedState : public testing::TestWithParam<BadState> {};
+
+TEST_P(RejectedState, NamesTheFieldAndTheLight) {
+  const BadState& c = GetParam();
+  const Scene scene = studio();
+  try {
+    parse_light_state(json::parse(c.text), scene);
+    FAIL() << "accepted: " << c.text;
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), c.field) << e.what();
+    EXPECT_NE(e.message().find(c.message), std::string::npos) << e.what();
+  }
+}
+
+const BadState kBadStates[] = {
+    {"unknown id", R"({"lights": [{"id": "lamp", "intensity": 1}]})", "lights[0].id",
+     "unknown light id 'lamp'"},
+    {"unknown id after a good one", R"({"lights": [{"id": "spot"}, {"id": "Spot"}]})",
+     "lights[1].id", "unknown light id 'Spot'"},
+    {"missing id", R"({"lights": [{"intensity": 1}]})", "lights[0].id", "required"},
+    {"id not a string", R"({"lights": [{"id": 3}]})", "lights[0].id", "string"},
+    {"same light twice", R"({"lights": [{"id": "spot"}, {"id": "panel1"}, {"id": "spot"}]})",
+     "lights[2].id", "light 'spot' appears twice"},
+    {"zero direction", R"({"lights": [{"id": "spot", "direction": [0, 0, 0]}]})",
+     "lights[0].direction", "light 'spot': direction has zero length"},
+    {"direction of two numbers", R"({"lights": [{"id": "spot", "direction": [0, 1]}]})",
+     "lights[0].direction", "light 'spot': "},
+    {"negative intensity", R"({"lights": [{"id": "panel1", "intensity": -0.5}]})",
+     "lights[0].intensity", "light 'panel1': must be >= 0"},
+    {"intensity as string", R"({"lights": [{"id": "panel1", "intensity": "high"}]})",
+     "lights[0].intensity", "must be a number"},
+    {"huge intensity", R"({"lights": [{"id": "panel1", "intensity": 1e300}]})",
+     "lights[0].intensity", "range"},
+    {"negative colour", R"({"lights": [{"id": "spot"}, {"id": "panel2", "color": [1, -1, 1]}]})",
+     "lights[1].color[1]", "light 'panel2': must be >= 0"},
+    {"position as object", R"({"lights": [{"id": "spot", "position": {"x": 1}}]})",
+     "lights[0].position", "3 numbers"},
+    {"on as number", R"({"lights": [{"id": "spot", "on": 1}]})", "lights[0].on",
+     "light 'spot': must be true or false"},
+    {"unknown key", R"({"lights": [{"id": "spot", "brightness": 1}]})", "lights[0].brightness",
+     "light 'spot': unknown key"},
+    {"typo", R"({"lights": [{"id": "spot", "intensty": 1}]})", "lights[0].intensty",
+     "did you mean 'intensity'"},
+    {"unknown top-level key", R"({"lights": [], "time": 3})", "time", "unknown key"},
+    {"lights missing", R"({})", "lights", "required"},
+    {"lights not a list", R"({"lights": {"id": "spot"}})", "lights", "array"},
+    {"entry not an object", R"({"lights": ["spot"]})", "lights[0]", "object"},
+    {"not an object", R"([1, 2])", "", "object"},
+};
+
+INSTANTIATE_TEST_SUITE_P(LightState, RejectedState, testing::ValuesIn(kBadStates),
+                         [](const testing::TestParamInfo<BadState>& p) {
+                           std::string name;
+                           for (const char* c = p.param.what; *c != '\0'; ++c) {
+                             name += std::isalnum(static_cast<unsigned char>(*c)) ? *c : '_';
+                           }
+                           return name;
+                         });
+
+TEST(LightState, NonFiniteNumbersBuiltInMemoryAreRejected) {
+  // JSON text cannot carry NaN or infinity, but JSON built in code (the HTTP layer) can.
+  const Scene scene = studio();
+  for (const double bad :
+       {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    json j = {{"lights", {{{"id", "spot"}, {"position", {0.0, bad, 0.0}}}}}};
+    try {
+      parse_light_state(j, scene);
+      FAIL() << "accepted " << bad;
+    } catch (const SceneError& e) {
+      EXPECT_EQ(e.field(), "lights[0].position[1]");
+      EXPECT_NE(e.message().find("finite"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(LightState, ApplyChangesOnlyWhatItMentions) {
+  const Scene before = studio();
+  Scene scene = before;
+  apply_light_state(scene, parse_light_state(json::parse(R"({"lights": [
+      {"id": "panel1", "intensity": 0.25},
+      {"id": "spot", "color": [0.5, 0.5, 1], "on": false}
+    ]})"),
+                                             scene));
+  ASSERT_EQ(scene.lights.size(), before.lights.size());
+  expect_same_light(*scene.find_light("panel2"), *before.find_light("panel2"));
+
+  Light panel1 = *before.find_light("panel1");
+  panel1.intensity = 0.25f;
+  expect_same_light(*scene.find_light("panel1"), panel1);
+
+  Light spot = *before.find_light("spot");
+  spot.color = Rgb(0.5f, 0.5f, 1.0f);
+  spot.on = false;
+  expect_same_light(*scene.find_light("spot"), spot);
+  EXPECT_EQ(scene.find_light("spot")->scaled_emission(), Rgb(0.0f));
+
+  // Geometry and everything else in the scene is untouched.
+  EXPECT_EQ(scene.surfaces.size(), before.surfaces.size());
+  EXPECT_EQ(scene.source_hash, before.source_hash);
+}
+
+TEST(LightState, ApplyMovesAndTurnsLights) {
+  Scene scene = studio();
+  apply_light_state(scene, parse_light_state(json::parse(R"({"lights": [
+      {"id": "spot", "position": [1, 2, 1], "direction": [1, 0, 0]},
+      {"id": "panel1", "direction": [1, 0, 0]}
+    ]})"),
+                                             scene));
+  const Light& spot = *scene.find_light("spot");
+  expect_vec(spot.position, Vec3(1, 2, 1));
+  expect_vec(spot.direction, Vec3(1, 0, 0));
+  // The panel faced down with its width along +X; turned to face +X, the width edge follows
+  // the shortest rotation (90° about +Z: it now points up) and stays perpendicular.
+  const Light& panel = *scene.find_light("panel1");
+  expect_vec(panel.direction, Vec3(1, 0, 0));
+  expect_vec(panel.tangent, Vec3(0, 1, 0));
+  // Turning it all the way round (antiparallel) keeps a valid frame too.
+  LightState flip;
+  flip.lights.push_back(
+      {"panel1", std::nullopt, Vec3(-1, 0, 0), std::nullopt, std::nullopt, std::nullopt});
+  apply_light_state(scene, flip);
+  EXPECT_NEAR(glm::dot(panel.tangent, panel.direction), 0.0f, 1e-6f);
+  EXPECT_NEAR(glm::length(panel.tangent), 1.0f, 1e-6f);
+}
+
+TEST(LightState, ApplyRejectsUnknownIdsWithoutChangingAnything) {
+  const Scene before = studio();
+  Scene scene = before;
+  LightState state;
+  state.lights.push_back({"spot", std::nullopt, std::nullopt, 0.0f, std::nullopt, std::nullopt});
+  state.lights.push_back({"lamp", std::nullopt, std::nullopt, 0.0f, std::nullopt, std::nullopt});
+  try {
+    apply_light_state(scene, state);
+    FAIL() << "accepted";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), "lights[1].id");
+  }
+  for (const Light& l : before.lights)
+    expect_same_light(*scene.find_light(l.id), l);
+}
+
+TEST(LightState, ToJsonWritesOnlyPresentFieldsInShortForm) {
+  LightState state;
+  state.lights.push_back({"spot", Vec3(0.1f, 2, 3), std::nullopt, 0.3f, std::nullopt, true});
+  const json j = to_json(state);
+  const json expected = json::parse(
+      R"({"lights": [{"id": "spot", "position": [0.1, 2, 3], "intensity": 0.3, "on": true}]})");
+  EXPECT_EQ(j, expected) << j.dump();
+  EXPECT_EQ(to_json(LightState{}), json::parse(R"({"lights": []})"));
+}
+
+TEST(LightState, ToJsonParseRoundTripIsExact) {
+  const Scene scene = studio();
+  LightState state;
+  state.lights.push_back({"spot", Vec3(0.1f, -1.7f, 2.33333f), glm::normalize(Vec3(1, 2, 3)),
+                          0.123456f, Rgb(1.0f, 0.9f, 0.8f), false});
+  state.lights.push_back(
+      {"panel2", std::nullopt, std::nullopt, std::nullopt, Rgb(3.0f), std::nullopt});
+  // Through text, as a client would send it.
+  const LightState back = parse_light_state(json::parse(to_json(state).dump()), scene);
+  ASSERT_EQ(back.lights.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const LightChange& a = state.lights[i];
+    const LightChange& b = back.lights[i];
+    EXPECT_EQ(a.id, b.id);
+    EXPECT_EQ(a.position, b.position);
+    EXPECT_EQ(a.intensity, b.intensity);
+    EXPECT_EQ(a.color, b.color);
+    EXPECT_EQ(a.on, b.on);
+    ASSERT_EQ(a.direction.has_value(), b.direction.has_value());
+    if (a.direction) expect_vec(*b.direction, *a.direction);  // renormalised on parse
+  }
+}
+
+TEST(LightState, CurrentStateCapturesAndRestoresEveryLight) {
+  const Scene original = studio();
+  const LightState saved = current_light_state(original);
+  ASSERT_EQ(saved.lights.size(), 3u);
+  for (const LightChange& c : saved.lights) {
+    const Light& l = *original.find_light(c.id);
+    ASSERT_TRUE(c.position && c.direction && c.intensity && c.color && c.on);
+    EXPECT_EQ(*c.position, l.position);
+    EXPECT_EQ(*c.direction, l.direction);
+    EXPECT_EQ(*c.intensity, 1.0f);  // scene default
+    EXPECT_EQ(*c.color, Rgb(1.0f));
+    EXPECT_TRUE(*c.on);
+  }
+  // Change everything, then restore from the saved state (through JSON).
+  Scene scene = original;
+  apply_light_state(scene, parse_light_state(json::parse(R"({"lights": [
+      {"id": "spot", "position": [0, 1, 0], "intensity": 3, "color": 0.5, "on": false},
+      {"id": "panel2", "direction": [0, 0, 1]}
+    ]})"),
+                                             scene));
+  EXPECT_NE(scene.find_light("spot")->position, original.find_light("spot")->position);
+  apply_light_state(scene, parse_light_state(to_json(saved), scene));
+  for (const Light& l : original.lights) {
+    const Light& r = *scene.find_light(l.id);
+    expect_vec(r.position, l.position);
+    expect_vec(r.direction, l.direction);
+    expect_vec(r.tangent, l.tangent, 1e-5f);
+    EXPECT_EQ(r.intensity, l.intensity);
+    EXPECT_EQ(r.color, l.color);
+    EXPECT_EQ(r.on, l.on);
+  }
+}
+
+TEST(LightState, LoadPrefixesTheFile) {
+  const Scene scene = studio();
+  const auto path = std::filesystem::path(testing::TempDir()) / "bad-state.json";
+  std::ofstream(path) << R"({"lights": [{"id": "spot", "direction": [0, 0, 0]}]})";
+  try {
+    load_light_state(path, scene);
+    FAIL() << "accepted";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), "lights[0].direction");
+    EXPECT_EQ(std::string(e.what()),
+              path.string() + ": lights[0].direction: light 'spot': direction has zero length");
+  }
+  std::ofstream(path) << R"({"lights": [{"id": "spot", "on": false}]})";
+  const LightState ok = load_light_state(path, scene);
+  ASSERT_EQ(ok.lights.size(), 1u);
+  EXPECT_FALSE(*ok.lights[0].on);
+
+  std::ofstream(path) << R"({"lights": [{"id": "spot", "on": false, "on": true}]})";
+  try {
+    load_light_state(path, scene);
+    FAIL() << "accepted duplicate key";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), "lights[0].on");
+  }
+  EXPECT_THROW(load_light_state(path.string() + ".missing", scene), SceneError);
+}
+
+}  // namespace
+}  // namespace tilf

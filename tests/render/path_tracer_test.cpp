@@ -1,0 +1,194 @@
+// Analytic checks of the reference path tracer. Each compares against a closed form.
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include "test_scenes.hpp"
+
+#include <tilf/render/path_tracer.hpp>
+
+namespace tilf {
+namespace {
+
+struct Estimate {
+  glm::dvec3 mean{0.0};
+  glm::dvec3 stderr_{0.0};
+};
+
+// Mean and standard error of the radiance along one ray over n independent paths.
+Estimate estimate(const PathTracer& tracer, const Ray& ray, int n, std::uint64_t seed) {
+  glm::dvec3 sum(0.0), sum2(0.0);
+  for (int i = 0; i < n; ++i) {
+    Rng rng(seed, static_cast<std::uint64_t>(i));
+    const glm::dvec3 v(tracer.radiance(ray, rng));
+    sum += v;
+    sum2 += v * v;
+  }
+  Estimate e;
+  e.mean = sum / double(n);
+  e.stderr_ = glm::sqrt(glm::max(sum2 / double(n) - e.mean * e.mean, glm::dvec3(0.0)) / double(n));
+  return e;
+}
+
+// A camera ray that hits the floor (y = 0) at x from above, at an angle.
+Ray ray_to_floor(float x) {
+  const Vec3 target(x, 0.0f, 0.0f);
+  const Vec3 origin = target + Vec3(0.3f, 1.0f, 0.2f);
+  return Ray{origin, glm::normalize(target - origin)};
+}
+
+TEST(PathTracer, PointLightOnDiffusePlaneMatchesInverseSquareCosine) {
+  const float rho = 0.5f, intensity = 10.0f, h = 2.0f;
+  Scene sc = test::floor_scene(rho);
+  sc.lights.push_back(test::point_light("bulb", Vec3(0, h, 0), intensity, 0.01f));
+  const EmbreeDevice device;
+  const RenderScene rs(device, sc);
+  const BlackIncidentLight black;
+  const PathTracer tracer(rs, black);
+  for (const float x : {0.0f, 1.0f, 3.0f, 6.0f}) {
+    const float r2 = h * h + x * x;
+    const float cos_theta = h / std::sqrt(r2);
+    const double expected = rho / kPi * intensity * cos_theta / r2;
+    const Estimate e = estimate(tracer, ray_to_floor(x), 4000, 11);
+    EXPECT_NEAR(e.mean.g, expected, 0.01 * expected) << "x = " << x;
+  }
+}
+
+TEST(PathTracer, BulbTouchingTheFloorStaysFiniteAndExact) {
+  // Centre 1 mm above the radius: the exact sphere irradiance I / d² still holds there.
+  const float rho = 0.5f, intensity = 3.0f, radius = 0.05f, h = 0.051f;
+  Scene sc = test::floor_scene(rho);
+  sc.lights.push_back(test::point_light("bulb", Vec3(0, h, 0), intensity, radius));
+  const EmbreeDevice device;
+  const RenderScene rs(device, sc);
+  const BlackIncidentLight black;
+  const PathTracer tracer(rs, black);
+  const Ray ray{Vec3(0.0f, 0.0005f, 0.3f), glm::normalize(Vec3(0.0f, -0.0005f, -0.3f))};
+  const Estimate e = estimate(tracer, ray, 4000, 5);
+  const double expected = rho / kPi * intensity / (h * h);
+  ASSERT_TRUE(std::isfinite(e.mean.r));
+  EXPECT_NEAR(e.mean.r, expected, 0.02 * expected);
+}
+
+TEST(PathTracer, WhiteFurnaceClosedDiffuseEnclosure) {
+  // Every wall emits Le and reflects rho: radiance is Le / (1 - rho) everywhere inside.
+  for (const float rho : {0.3f, 0.5f, 0.8f}) {
+    Scene sc;
+    sc.materials.push_back(make_emissive(make_lambertian(Rgb(rho)), Rgb(1.0f)));
+    sc.material_names.push_back("glow");
+    Surface box;
+    box.name = "box";
+    box.mesh = make_box(Vec3(-1), Vec3(1), true);
+    sc.surfaces.push_back(box);
+    const EmbreeDevice device;
+    const RenderScene rs(device, sc);
+    const BlackIncidentLight black;
+    PathTracerOptions opt;
+    opt.max_depth = 1000;
+    const PathTracer tracer(rs, black, opt);
+    const Estimate e = estimate(
+        tracer, Ray{Vec3(0.1f, 0.2f, 0.3f), glm::normalize(Vec3(1, 0.5f, 0.2f))}, 20000, 3);
+    const double expected = 1.0 / (1.0 - rho);
+    EXPECT_NEAR(e.mean.g, expected, 4.0 * e.stderr_.g + 1e-3) << "rho = " << rho;
+    EXPECT_LT(e.stderr_.g, 0.01 * expected);
+  }
+}
+
+// A glossy floor under a 1 m² area light: every strategy must converge to the same value.
+TEST(PathTracer, NeeBsdfAndMisAgreeWithinNoise) {
+  for (const char* kind : {"lambertian", "plastic", "conductor"}) {
+    Scene sc;
+    const std::string k = kind;
+    sc.materials.push_back(k == "lambertian" ? make_lambertian(Rgb(0.6f))
+                           : k == "plastic"  ? make_plastic(Rgb(0.4f, 0.3f, 0.2f), 0.3f)
+                                             : make_conductor(Rgb(0.9f, 0.7f, 0.4f), 0.4f));
+    sc.material_names.push_back(k);
+    sc.surfaces.push_back(test::quad_surface("floor", 20.0f, 0.0f, 0));
+    sc.lights.push_back(
+        test::rect_light("panel", Vec3(0.5f, 1.5f, 0.0f), Vec3(0, -1, 0), 1.0f, 5.0f));
+    const EmbreeDevice device;
+    const RenderScene rs(device, sc);
+    const BlackIncidentLight black;
+    const Ray ray{Vec3(-1.0f, 1.0f, 0.0f), glm::normalize(Vec3(1.0f, -1.0f, 0.0f))};
+    Estimate e[3];
+    const LightStrategy strategies[3] = {LightStrategy::Mis, LightStrategy::NeeOnly,
+                                         LightStrategy::BsdfOnly};
+    for (int s = 0; s < 3; ++s) {
+      PathTracerOptions opt;
+      opt.strategy = strategies[s];
+      const PathTracer tracer(rs, black, opt);
+      e[s] = estimate(tracer, ray, 60000, 100 + s);
+    }
+    for (int a = 0; a < 3; ++a) {
+      for (int b = a + 1; b < 3; ++b) {
+        const double tol =
+            4.5 * std::sqrt(e[a].stderr_.r * e[a].stderr_.r + e[b].stderr_.r * e[b].stderr_.r);
+        EXPECT_NEAR(e[a].mean.r, e[b].mean.r, tol) << kind << ": strategies " << a << " vs " << b;
+      }
+    }
+    EXPECT_GT(e[0].mean.r, 0.01) << kind;
+    // MIS is never much noisier than the better of the two.
+    EXPECT_LT(e[0].stderr_.r, 1.5 * std::min(e[1].stderr_.r, e[2].stderr_.r)) << kind;
+  }
+}
+
+TEST(PathTracer, MirrorShowsTheLightExactly) {
+  Scene sc;
+  sc.materials.push_back(make_mirror(Rgb(0.8f)));
+  sc.material_names.push_back("mirror");
+  sc.surfaces.push_back(test::quad_surface("floor", 20.0f, 0.0f, 0));
+  sc.lights.push_back(
+      test::rect_light("panel", Vec3(1.0f, 1.0f, 0.0f), Vec3(0, -1, 0), 0.5f, 5.0f));
+  const EmbreeDevice device;
+  const RenderScene rs(device, sc);
+  const BlackIncidentLight black;
+  const PathTracer tracer(rs, black);
+  // Reflected off (0.5, 0, 0) towards (1, 1, 0): inside the panel.
+  const Estimate hit =
+      estimate(tracer, Ray{Vec3(0, 1, 0), glm::normalize(Vec3(0.5f, -1, 0))}, 100, 1);
+  EXPECT_NEAR(hit.mean.g, 0.8 * 5.0, 1e-4);
+  const Estimate miss =
+      estimate(tracer, Ray{Vec3(0, 1, 0), glm::normalize(Vec3(-0.5f, -1, 0))}, 100, 1);
+  EXPECT_EQ(miss.mean.g, 0.0);
+}
+
+TEST(PathTracer, ZeroHugeAndSwitchedOffLightsNeverGiveNaN) {
+  for (const float intensity : {0.0f, 1e-30f, 1e20f, 3e38f}) {
+    for (const bool on : {true, false}) {
+      Scene sc = test::floor_scene(0.5f);
+      Light l = test::point_light("bulb", Vec3(0, 1, 0), intensity, 0.01f);
+      l.on = on;
+      sc.lights.push_back(l);
+      const EmbreeDevice device;
+      const RenderScene rs(device, sc);
+      const BlackIncidentLight black;
+      const PathTracer tracer(rs, black);
+      RayCounts counts;
+      for (int i = 0; i < 200; ++i) {
+        Rng rng(9, i);
+        const Rgb v = tracer.radiance(ray_to_floor(0.5f), rng, &counts);
+        ASSERT_TRUE(is_finite(v)) << intensity;
+        ASSERT_GE(v.r, 0.0f);
+        if (!on || intensity == 0.0f) {
+          ASSERT_EQ(v, Rgb(0.0f));
+        }
+      }
+    }
+  }
+}
+
+TEST(PathTracer, EscapingRaysTakeTheIncidentLight) {
+  struct Sky final : IncidentLight {
+    Rgb radiance(const Ray& ray) const override { return ray.dir.y > 0.0f ? Rgb(2.0f) : Rgb(0.0f); }
+  };
+  // A diffuse floor under a uniform upper-hemisphere sky of 2: radiance rho * 2.
+  const Scene sc = test::floor_scene(0.25f);
+  const EmbreeDevice device;
+  const RenderScene rs(device, sc);
+  const Sky sky;
+  const PathTracer tracer(rs, sky);
+  const Estimate e = estimate(tracer, ray_to_floor(0.0f), 20000, 2);
+  EXPECT_NEAR(e.mean.b, 0.5, 4 * e.stderr_.b + 1e-4);
+}
+
+}  // namespace
+}  // namespace tilf
