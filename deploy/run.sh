@@ -1,8 +1,21 @@
 #!/usr/bin/env bash
-# The README's run command: installs what is missing, builds, and runs the main job.
+# The README's run command: installs what is missing, builds, and runs the main job on the
+# bundled simple-room: check the scene, capture its probes, build the static ILF, cut a slice
+# of it, and render the room. Results land in out/simple-room/.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/deploy/setup.sh"
 "$root/deploy/build.sh" release
 tilf="$root/build/release/server/tilf"
+scene="$root/deploy/scenes/simple-room/scene.json"
+out="$root/out/simple-room"
+mkdir -p "$out"
+
 "$tilf" version
+"$tilf" scene check "$scene"
+"$tilf" capture synth --scene "$scene" --grid 6x2x6 --res 64x32 --spp 64 --seed 1 --out "$out/probes"
+"$tilf" ilf build --probes "$out/probes/probes.json" --scene "$scene" --out "$out/room.tilf"
+"$tilf" ilf info "$out/room.tilf" | head -n 12
+"$tilf" ilf slice "$out/room.tilf" --at 0,1.25,0 --res 256x128 --exposure 2 --out "$out/slice.png"
+"$tilf" render ref --scene "$scene" --camera main --width 640 --height 360 --spp 16 --exposure 2 --out "$out/main.png"
+echo "main job done: $out/{room.tilf,slice.png,main.png}"

@@ -160,4 +160,26 @@ float light_power(const Light& l) {
   return 0.0f;
 }
 
+float intersect_emitter(const Light& l, const Ray& ray) {
+  const Vec3 oc = ray.origin - l.position;
+  if (l.type == LightType::Point) {
+    const float b = glm::dot(oc, ray.dir);
+    const float c = glm::dot(oc, oc) - l.radius * l.radius;
+    const float disc = b * b - c;
+    if (disc < 0.0f) return INFINITY;
+    const float sq = std::sqrt(disc);
+    const float t = -b - sq > ray.tnear ? -b - sq : -b + sq;
+    return t > ray.tnear && t < ray.tfar ? t : INFINITY;
+  }
+  const float denom = glm::dot(ray.dir, l.direction);
+  if (std::abs(denom) < 1e-12f) return INFINITY;
+  const float t = -glm::dot(oc, l.direction) / denom;
+  if (!(t > ray.tnear && t < ray.tfar)) return INFINITY;
+  const Vec3 q = oc + t * ray.dir;
+  if (l.type == LightType::Spot) return glm::dot(q, q) <= l.radius * l.radius ? t : INFINITY;
+  const bool inside = std::abs(glm::dot(q, l.tangent)) <= 0.5f * l.width &&
+                      std::abs(glm::dot(q, rect_bitangent(l))) <= 0.5f * l.height;
+  return inside ? t : INFINITY;
+}
+
 }  // namespace tilf

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   tilf::cli::add_scene_command(app);
   tilf::cli::add_render_command(app);
   tilf::cli::add_capture_command(app);
+  tilf::cli::add_ilf_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

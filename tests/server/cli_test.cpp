@@ -2,6 +2,8 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <string>
 
@@ -40,6 +42,59 @@ TEST(Cli, HelpListsSubcommandsAndUnknownOnesFail) {
   EXPECT_NE(help.text.find("version"), std::string::npos) << help.text;
   const Output bad = run("no-such-command");
   EXPECT_NE(bad.status, 0);
+}
+
+const std::string kScene = std::string(TILF_SOURCE_DIR) + "/deploy/scenes/studio/scene.json";
+
+std::string temp_dir(const std::string& name) {
+  const std::string dir = testing::TempDir() + "/" + name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+TEST(Cli, SceneCheckSummarisesAndBadScenesNameTheField) {
+  const Output ok = run("scene check " + kScene);
+  EXPECT_EQ(ok.status, 0) << ok.text;
+  EXPECT_NE(ok.text.find("panel1"), std::string::npos) << ok.text;
+  const std::string dir = temp_dir("bad-scene");
+  // The bundled simple-room with its spot's emitter shrunk to nothing.
+  std::ifstream in(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/simple-room/scene.json");
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  const auto at = text.find("\"radius\": 0.1");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, std::string("\"radius\": 0.1").size(), "\"radius\": 0.0");
+  std::ofstream(dir + "/bad.json") << text;
+  const Output bad = run("scene check " + dir + "/bad.json");
+  EXPECT_NE(bad.status, 0);
+  EXPECT_NE(bad.text.find("lights[0].radius"), std::string::npos) << bad.text;
+}
+
+TEST(Cli, CaptureBuildInfoSliceAndCompareEndToEnd) {
+  const std::string dir = temp_dir("pipeline");
+  const Output cap = run("capture synth --scene " + kScene +
+                         " --grid 3x2x2 --res 32x16 --spp 4 --out " + dir + "/probes");
+  ASSERT_EQ(cap.status, 0) << cap.text;
+  ASSERT_TRUE(std::filesystem::exists(dir + "/probes/probe_0011.exr"));
+  const Output build = run("ilf build --probes " + dir + "/probes/probes.json --scene " + kScene +
+                           " --face-res 8 --dir-res 4 --out " + dir + "/a.tilf");
+  ASSERT_EQ(build.status, 0) << build.text;
+  const Output info = run("ilf info " + dir + "/a.tilf");
+  EXPECT_EQ(info.status, 0) << info.text;
+  EXPECT_NE(info.text.find("\"format\":\"tilf-ilf\""), std::string::npos) << info.text;
+  EXPECT_NE(info.text.find("hitmap"), std::string::npos);
+  const Output slice =
+      run("ilf slice " + dir + "/a.tilf --at 0,1.0,0 --res 32x16 --out " + dir + "/s.exr");
+  EXPECT_EQ(slice.status, 0) << slice.text;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/s.exr"));
+  const Output face =
+      run("ilf slice " + dir + "/a.tilf --face +y --dir 30,45 --out " + dir + "/f.png");
+  EXPECT_EQ(face.status, 0) << face.text;
+  const Output outside = run("ilf slice " + dir + "/a.tilf --at 0,5,0 --out " + dir + "/o.png");
+  EXPECT_NE(outside.status, 0);
+  const Output same = run("ilf compare " + dir + "/a.tilf " + dir + "/a.tilf --indirect-only");
+  ASSERT_EQ(same.status, 0) << same.text;
+  EXPECT_NE(same.text.find("\"mape_percent\": 0.0"), std::string::npos) << same.text;
 }
 
 }  // namespace

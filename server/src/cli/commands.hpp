@@ -8,5 +8,6 @@ void add_version_command(CLI::App& app);
 void add_scene_command(CLI::App& app);    // tilf scene check
 void add_render_command(CLI::App& app);   // tilf render ref
 void add_capture_command(CLI::App& app);  // tilf capture synth
+void add_ilf_command(CLI::App& app);      // tilf ilf build|info|slice|compare
 
 }  // namespace tilf::cli

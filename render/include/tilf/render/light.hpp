@@ -6,6 +6,7 @@
 //          radiance falls to zero at half the `cone_angle` over the outer `falloff` fraction,
 //   rect:  a width × height rectangle facing `direction` (one- or two-sided), radiance L.
 // Emission = base emission (scene) × state intensity × state colour, zero when off.
+#include <tilf/render/embree.hpp>
 #include <tilf/render/math.hpp>
 
 #include <string>
@@ -54,5 +55,7 @@ Rgb light_radiance(const Light& light, const Vec3& point, const Vec3& to_viewer)
 float spot_profile(const Light& light, float cos_angle);
 // Total emitted power (W), used to choose lights for sampling.
 float light_power(const Light& light);
+// Distance along the ray to the light's emitter (sphere, disk or rectangle), INFINITY if missed.
+float intersect_emitter(const Light& light, const Ray& ray);
 
 }  // namespace tilf

@@ -1,0 +1,39 @@
+#pragma once
+// Building the static ILF from a probe set and the room geometry (DESIGN.md §4).
+//
+// Every table entry's line is traced outward through the room (the hit map). Where it meets
+// a surface at y, the probes that see y are re-projected onto it: probe k contributes the
+// radiance it recorded in direction (y - x_k), weighted by how close that view is to the
+// entry's own direction. This is exact for diffuse walls whatever the probe spacing, and
+// keeps the captured texture. Lines that meet nothing fall back to the nearest parallel
+// probe rays.
+#include <tilf/ilf/ilf.hpp>
+#include <tilf/render/light_probe.hpp>
+#include <tilf/render/scene.hpp>
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace tilf::ilf {
+
+struct BuildOptions {
+  int face_res = 32;         // cells along the capture region's longest edge
+  int dir_res = 32;          // direction bins per side of each cell's hemisphere square
+  int probes_per_entry = 4;  // nearest views blended per entry
+};
+
+struct BuildReport {
+  double seconds = 0.0;
+  std::size_t wall_entries = 0, light_entries = 0, empty_entries = 0;
+  std::size_t unseen_entries = 0;  // wall entries no probe sees (parallel fallback used)
+  std::uint64_t rays = 0;
+};
+
+// room: the scene's surfaces (its declared lights are ignored: the hit map uses the light
+// models instead, as a real capture would). Probes must lie inside room.capture_region.
+Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
+              std::vector<Light> light_models, const BuildOptions& options,
+              BuildReport* report = nullptr);
+
+}  // namespace tilf::ilf

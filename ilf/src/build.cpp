@@ -1,0 +1,259 @@
+#include <tilf/ilf/build.hpp>
+#include <tilf/render/render_scene.hpp>
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <numeric>
+#include <stdexcept>
+
+namespace tilf::ilf {
+namespace {
+
+struct Candidate {
+  float cos_angle;
+  int probe;
+};
+
+struct Counters {
+  std::size_t wall = 0, light = 0, empty = 0, unseen = 0;
+  std::uint64_t rays = 0;
+};
+
+// Angular weight: views within a fraction of a bin count almost equally, farther ones fall off
+// with the square of the angle.
+float view_weight(float cos_angle, float delta) {
+  const float angle = std::acos(std::clamp(cos_angle, -1.0f, 1.0f));
+  return 1.0f / (angle * angle + delta * delta);
+}
+
+class EntryGather {
+ public:
+  EntryGather(std::span<const LightProbe> probes, const RenderScene& scene, int k, float delta)
+      : probes_(probes), scene_(scene), k_(k), delta_(delta) {}
+
+  // Radiance of the line ending at y, seen along dir, from the probes that see y.
+  bool at_point(const Vec3& y, const Vec3& dir, Rgb& out, std::vector<Candidate>& cand,
+                Counters& c) const {
+    cand.clear();
+    for (int i = 0; i < static_cast<int>(probes_.size()); ++i) {
+      const Vec3 to_y = glm::normalize(y - probes_[i].position);
+      cand.push_back({glm::dot(to_y, dir), i});
+    }
+    std::sort(cand.begin(), cand.end(),
+              [](const Candidate& a, const Candidate& b) { return a.cos_angle > b.cos_angle; });
+    Rgb sum(0.0f);
+    float wsum = 0.0f;
+    int taken = 0;
+    const int max_tries = std::min<int>(static_cast<int>(cand.size()), 3 * k_ + 4);
+    for (int t = 0; t < max_tries && taken < k_; ++t) {
+      const LightProbe& p = probes_[cand[t].probe];
+      ++c.rays;
+      if (scene_.occluded(p.position, y)) continue;
+      const float w = view_weight(cand[t].cos_angle, delta_);
+      sum += w * p.radiance(glm::normalize(y - p.position));
+      wsum += w;
+      ++taken;
+    }
+    if (taken == 0) return false;
+    out = sum / wsum;
+    return true;
+  }
+
+  // Nearest parallel probe rays to the line through x along dir.
+  Rgb parallel(const Vec3& x, const Vec3& dir, std::vector<Candidate>& cand) const {
+    cand.clear();
+    for (int i = 0; i < static_cast<int>(probes_.size()); ++i) {
+      const Vec3 d = probes_[i].position - x;
+      const Vec3 perp = d - glm::dot(d, dir) * dir;
+      cand.push_back({-glm::dot(perp, perp), i});  // larger is nearer
+    }
+    const int k = std::min<int>(k_, static_cast<int>(cand.size()));
+    std::partial_sort(
+        cand.begin(), cand.begin() + k, cand.end(),
+        [](const Candidate& a, const Candidate& b) { return a.cos_angle > b.cos_angle; });
+    Rgb sum(0.0f);
+    float wsum = 0.0f;
+    for (int t = 0; t < k; ++t) {
+      const float w = 1.0f / (-cand[t].cos_angle + 1e-4f);
+      sum += w * probes_[cand[t].probe].radiance(dir);
+      wsum += w;
+    }
+    return sum / wsum;
+  }
+
+ private:
+  std::span<const LightProbe> probes_;
+  const RenderScene& scene_;
+  int k_;
+  float delta_;
+};
+
+// A probe with the direct lights painted out: pixels within a light's angular footprint (plus
+// a margin for the pixels it partly covers) take the mean of their filled neighbours, ring by
+// ring from the outside in. Without this, entries whose lines pass near a lamp would blend
+// the lamp's radiance into the wall behind it; direct light comes from the models instead.
+LightProbe without_lights(const LightProbe& probe, std::span<const Light> lights,
+                          float margin_pixels) {
+  LightProbe out = probe;
+  Image& img = out.image;
+  const int w = img.width, h = img.height;
+  const float pixel = 2.0f * kPi / static_cast<float>(w);
+  std::vector<std::uint8_t> hole(static_cast<std::size_t>(w) * h, 0);
+  std::size_t holes = 0;
+  for (const Light& l : lights) {
+    const Vec3 to = l.position - probe.position;
+    const float dist = glm::length(to);
+    const float size = l.type == LightType::Rect ? 0.5f * std::hypot(l.width, l.height) : l.radius;
+    if (!(dist > size)) continue;
+    const float cos_limit = std::cos(std::asin(size / dist) + margin_pixels * pixel);
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        if (glm::dot(probe.pixel_direction(x, y), to / dist) > cos_limit && !hole[y * w + x]) {
+          hole[y * w + x] = 1;
+          ++holes;
+        }
+      }
+    }
+  }
+  while (holes > 0) {
+    std::vector<std::pair<std::size_t, Rgb>> filled;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        if (!hole[y * w + x]) continue;
+        Rgb sum(0.0f);
+        int n = 0;
+        for (int dy = -1; dy <= 1; ++dy) {
+          const int yy = y + dy;
+          if (yy < 0 || yy >= h) continue;
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int xx = (x + dx + w) % w;  // azimuth wraps
+            if (!hole[yy * w + xx]) {
+              sum += img.at(xx, yy);
+              ++n;
+            }
+          }
+        }
+        if (n > 0)
+          filled.emplace_back(static_cast<std::size_t>(y) * w + x, sum / static_cast<float>(n));
+      }
+    }
+    if (filled.empty()) break;  // the lights cover the whole probe: nothing to fill from
+    for (const auto& [i, v] : filled) {
+      img.pixels[i] = v;
+      hole[i] = 0;
+    }
+    holes -= filled.size();
+  }
+  return out;
+}
+
+void validate(std::span<const LightProbe> probes, const Scene& room) {
+  if (probes.empty()) throw std::invalid_argument("ILF build: no probes");
+  for (const LightProbe& p : probes) {
+    const std::string name = "probe " + std::to_string(p.id);
+    if (p.image.width <= 0 || p.image.width != 2 * p.image.height) {
+      throw std::invalid_argument(name + ": image must be lat-long with width = 2 x height");
+    }
+    if (!room.capture_region.contains(p.position))
+      throw std::invalid_argument(name + ": outside the capture region");
+  }
+}
+
+}  // namespace
+
+Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
+              std::vector<Light> light_models, const BuildOptions& options, BuildReport* report) {
+  validate(probes, room);
+  const auto t0 = std::chrono::steady_clock::now();
+  Ilf ilf;
+  ilf.layout = Layout::make(room.capture_region, options.face_res, options.dir_res);
+  ilf.lights = std::move(light_models);
+  ilf.scene_hash = room.source_hash;
+  ilf.table.assign(ilf.layout.entry_count, Rgb(0.0f));
+  ilf.hits.assign(ilf.layout.entry_count, HitRecord{});
+
+  Scene geometry = room;  // the room's surfaces with the fitted light models as emitters
+  geometry.lights = ilf.lights;
+  const EmbreeDevice device;
+  const RenderScene scene(device, std::move(geometry));
+  // Blend views within about a third of a direction bin as equals.
+  const float bin_angle = 0.5f * kPi / static_cast<float>(options.dir_res);
+  std::vector<LightProbe> indirect;
+  indirect.reserve(probes.size());
+  for (const LightProbe& p : probes)
+    indirect.push_back(without_lights(p, ilf.lights, 1.5f));
+  const EntryGather gather(indirect, scene, std::max(1, options.probes_per_entry),
+                           bin_angle / 3.0f);
+
+  struct Cell {
+    int face, i, j;
+  };
+  std::vector<Cell> cells;
+  for (int f = 0; f < kFaceCount; ++f) {
+    for (int j = 0; j < ilf.layout.cells[f].y; ++j) {
+      for (int i = 0; i < ilf.layout.cells[f].x; ++i)
+        cells.push_back({f, i, j});
+    }
+  }
+  tbb::enumerable_thread_specific<Counters> counters;
+  tbb::enumerable_thread_specific<std::vector<Candidate>> scratch;
+  tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t ci) {
+    const Cell& cell = cells[ci];
+    Counters& c = counters.local();
+    std::vector<Candidate>& cand = scratch.local();
+    const Vec3 x = ilf.layout.cell_center(cell.face, cell.i, cell.j);
+    for (int b = 0; b < ilf.layout.dir_res; ++b) {
+      for (int a = 0; a < ilf.layout.dir_res; ++a) {
+        const std::size_t e = ilf.layout.index(cell.face, cell.i, cell.j, a, b);
+        const Vec3 dir = ilf.layout.bin_direction(cell.face, a, b);
+        ++c.rays;
+        const auto hit = scene.intersect(Ray{x, dir, 0.0f, INFINITY});
+        HitRecord& h = ilf.hits[e];
+        Rgb value;
+        if (hit) {
+          h.distance = hit->t;
+          h.kind = hit->light >= 0 ? HitKind::Light : HitKind::Wall;
+          h.surface = hit->surface;
+          h.light = static_cast<std::int16_t>(hit->light);
+          (h.kind == HitKind::Light ? c.light : c.wall) += 1;
+          if (!gather.at_point(hit->p, dir, value, cand, c)) {
+            ++c.unseen;
+            value = gather.parallel(x, dir, cand);
+          }
+        } else {
+          ++c.empty;
+          value = gather.parallel(x, dir, cand);
+        }
+        ilf.table[e] = is_finite(value) ? glm::max(value, Rgb(0.0f)) : Rgb(0.0f);
+      }
+    }
+  });
+  Counters total;
+  for (const Counters& c : counters) {
+    total.wall += c.wall;
+    total.light += c.light;
+    total.empty += c.empty;
+    total.unseen += c.unseen;
+    total.rays += c.rays;
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ilf.provenance = {{"probes", probes.size()},
+                    {"face_res", options.face_res},
+                    {"dir_res", options.dir_res},
+                    {"probes_per_entry", options.probes_per_entry},
+                    {"scene", room.name},
+                    {"build_seconds", secs},
+                    {"entries",
+                     {{"wall", total.wall},
+                      {"light", total.light},
+                      {"empty", total.empty},
+                      {"unseen", total.unseen}}}};
+  if (report != nullptr)
+    *report = {secs, total.wall, total.light, total.empty, total.unseen, total.rays};
+  return ilf;
+}
+
+}  // namespace tilf::ilf

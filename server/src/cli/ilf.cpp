@@ -1,0 +1,224 @@
+// `tilf ilf build|info|slice|compare`: the static ILF database (DESIGN.md §4).
+#include <spdlog/spdlog.h>
+#include <sys/resource.h>
+#include <tilf/capture/probe_set.hpp>
+#include <tilf/ilf/build.hpp>
+#include <tilf/ilf/ilf_file.hpp>
+#include <tilf/ilf/metrics.hpp>
+#include <tilf/ilf/slf.hpp>
+#include <tilf/ilf/slice.hpp>
+#include <tilf/ilf/tilf_file.hpp>
+#include <tilf/render/image_io.hpp>
+#include <tilf/render/scene_loader.hpp>
+
+#include <filesystem>
+#include <iostream>
+
+#include "commands.hpp"
+#include "scene_setup.hpp"
+
+namespace tilf::cli {
+namespace {
+
+struct BuildArgs {
+  std::string probes, scene, out;
+  ilf::BuildOptions options;
+};
+
+double peak_rss_mib() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_maxrss) / 1024.0;
+}
+
+nlohmann::json vec_json(const Vec3& v) {
+  return {v.x, v.y, v.z};
+}
+
+void run_build(const BuildArgs& a) {
+  const capture::ProbeSet set = capture::load_probe_set(a.probes);
+  const Scene room = load_scene(a.scene);
+  if (!set.manifest.scene_hash.empty() && set.manifest.scene_hash != room.source_hash) {
+    spdlog::warn("the probes were captured from a scene with hash {}, {} has hash {}",
+                 set.manifest.scene_hash, a.scene, room.source_hash);
+  }
+  ilf::SlfReport slf_report;
+  std::vector<ilf::FittedLight> fits = ilf::extract_lights(set.probes, {}, &slf_report);
+  ilf::match_lights(fits, room.lights);
+  std::vector<Light> models;
+  nlohmann::json slf = nlohmann::json::array();
+  for (const ilf::FittedLight& f : fits) {
+    models.push_back(f.model);
+    nlohmann::json j = {{"id", f.model.id},
+                        {"matched", f.matched_id},
+                        {"position", vec_json(f.model.position)},
+                        {"observations", f.observations},
+                        {"ray_rms_m", f.ray_rms}};
+    if (const Light* truth = room.find_light(f.matched_id)) {
+      j["position_error_m"] = glm::length(f.model.position - truth->position);
+    }
+    slf.push_back(j);
+    spdlog::info("light {}: fitted at ({:.3f}, {:.3f}, {:.3f}) from {} probes{}", f.model.id,
+                 f.model.position.x, f.model.position.y, f.model.position.z, f.observations,
+                 j.contains("position_error_m") ? fmt::format(", {:.3f} m from the scene's light",
+                                                              j["position_error_m"].get<float>())
+                                                : std::string(", unmatched"));
+  }
+  for (const Light& l : room.lights) {
+    if (std::none_of(fits.begin(), fits.end(),
+                     [&](const auto& f) { return f.matched_id == l.id; })) {
+      spdlog::warn("scene light '{}' was not found in the probes (no probe sees it directly)",
+                   l.id);
+    }
+  }
+  ilf::BuildReport report;
+  ilf::Ilf ilf = ilf::build_ilf(set.probes, room, std::move(models), a.options, &report);
+  ilf.provenance["probe_manifest"] = std::filesystem::absolute(a.probes).string();
+  ilf.provenance["probe_light_state"] = set.manifest.light_state;
+  ilf.provenance["slf"] = slf;
+  ilf::save_ilf(a.out, ilf);
+  spdlog::info(
+      "built {} entries ({} wall, {} light, {} empty, {} unseen) from {} probes in {:.2f} s; {} "
+      "rays; "
+      "{:.1f} MiB file; peak RSS {:.0f} MiB -> {}",
+      ilf.layout.entry_count, report.wall_entries, report.light_entries, report.empty_entries,
+      report.unseen_entries, set.probes.size(), report.seconds, report.rays,
+      std::filesystem::file_size(a.out) / 1048576.0, peak_rss_mib(), a.out);
+}
+
+void run_info(const std::string& path) {
+  const ilf::TilfFile file = ilf::TilfFile::open(path);
+  const ilf::Ilf ilf = ilf::load_ilf(path);
+  std::cout << "file      " << path << " (" << file.file_size() << " bytes)\n"
+            << "header    " << file.header().dump() << "\n"
+            << "sections\n";
+  for (const auto& s : file.sections()) {
+    std::cout << "  " << s.name << std::string(12 - std::min<std::size_t>(11, s.name.size()), ' ')
+              << s.size << " bytes, " << ilf::to_string(s.type) << ", crc32 " << std::hex << s.crc32
+              << std::dec << "\n";
+  }
+  std::cout << "cells    ";
+  for (int f = 0; f < ilf::kFaceCount; ++f) {
+    std::cout << " " << ilf::face_name(f) << " " << ilf.layout.cells[f].x << "x"
+              << ilf.layout.cells[f].y;
+  }
+  std::cout << "\nlights    " << ilf.lights.size() << "\n";
+  for (const Light& l : ilf.lights)
+    std::cout << "  " << ilf::light_to_json(l).dump() << "\n";
+  std::cout << "provenance " << ilf.provenance.dump() << "\n";
+}
+
+struct SliceArgs {
+  std::string ilf, at, res = "128x64", face, dir = "0,0", out;
+  float exposure = 0.0f;
+};
+
+void run_slice(const SliceArgs& a) {
+  const ilf::Ilf ilf = ilf::load_ilf(a.ilf);
+  Image img;
+  if (!a.face.empty()) {
+    const auto face = ilf::face_from_name(a.face);
+    if (!face)
+      throw std::invalid_argument("--face: '" + a.face + "' is not one of -x +x -y +y -z +z");
+    const auto comma = a.dir.find(',');
+    if (comma == std::string::npos)
+      throw std::invalid_argument("--dir: expected theta,phi in degrees");
+    const float theta = std::stof(a.dir.substr(0, comma)), phi = std::stof(a.dir.substr(comma + 1));
+    img = ilf::face_slice(ilf, *face, glm::radians(theta), glm::radians(phi));
+  } else {
+    if (a.at.empty()) throw std::invalid_argument("give --at x,y,z or --face NAME --dir theta,phi");
+    const Vec3 at = parse_point(a.at, "--at");
+    if (!ilf.layout.region.contains(at))
+      throw std::invalid_argument("--at: the point lies outside the capture region");
+    const auto dims = parse_dims(a.res, 2, "--res");
+    img = ilf::slice_at(ilf, at, dims[0], dims[1], true);
+  }
+  write_image(a.out, img, a.exposure);
+  spdlog::info("wrote {}x{} slice -> {}", img.width, img.height, a.out);
+}
+
+void run_compare(const std::string& a_path, const std::string& b_path, bool indirect_only) {
+  const ilf::Ilf a = ilf::load_ilf(a_path);
+  const ilf::Ilf b = ilf::load_ilf(b_path);
+  if (!(a.layout == b.layout))
+    throw std::invalid_argument("the two ILFs have different layouts (region or resolutions)");
+  std::vector<Rgb> pa, pb;
+  for (std::size_t e = 0; e < a.table.size(); ++e) {
+    if (indirect_only &&
+        (a.hits[e].kind != ilf::HitKind::Wall || b.hits[e].kind != ilf::HitKind::Wall))
+      continue;
+    pa.push_back(a.table[e]);
+    pb.push_back(b.table[e]);
+  }
+  const ilf::ErrorMetrics m = ilf::compare(pa, pb);
+  const nlohmann::json j = {
+      {"prediction", a_path},
+      {"ground_truth", b_path},
+      {"entries", m.count},
+      {"indirect_only", indirect_only},
+      {"nrmse",
+       {{"r", m.nrmse.r}, {"g", m.nrmse.g}, {"b", m.nrmse.b}, {"luminance", m.nrmse_luma}}},
+      {"mape_percent", m.mape},
+      {"rmse_over_max", m.rmse_max}};
+  std::cout << j.dump(2) << "\n";
+}
+
+}  // namespace
+
+void add_ilf_command(CLI::App& app) {
+  auto* ilf_cmd = app.add_subcommand("ilf", "Build and inspect the static incident light field");
+  ilf_cmd->require_subcommand(1);
+
+  auto build = std::make_shared<BuildArgs>();
+  auto* b =
+      ilf_cmd->add_subcommand("build", "Build an ILF database from probes and the room geometry");
+  b->add_option("--probes", build->probes, "Probe manifest (probes.json)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  b->add_option("--scene", build->scene, "Scene JSON (room geometry)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  b->add_option("--out", build->out, "Output .tilf")->required();
+  b->add_option("--face-res", build->options.face_res, "Cells along the region's longest edge")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
+  b->add_option("--dir-res", build->options.dir_res,
+                "Direction bins per side of a cell's hemisphere")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
+  b->add_option("--probes-per-entry", build->options.probes_per_entry,
+                "Probe views blended per entry")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
+  b->callback([build] { run_build(*build); });
+
+  auto info_path = std::make_shared<std::string>();
+  auto* i = ilf_cmd->add_subcommand("info", "Print an ILF's header, sections and lights");
+  i->add_option("file", *info_path, ".tilf file")->required();
+  i->callback([info_path] { run_info(*info_path); });
+
+  auto slice = std::make_shared<SliceArgs>();
+  auto* s = ilf_cmd->add_subcommand(
+      "slice", "Write a lat-long slice at a point, or one face for one direction");
+  s->add_option("file", slice->ilf, ".tilf file")->required();
+  s->add_option("--at", slice->at, "Point x,y,z inside the capture region");
+  s->add_option("--res", slice->res, "Lat-long resolution WxH")->capture_default_str();
+  s->add_option("--face", slice->face, "Face: -x +x -y +y -z +z");
+  s->add_option("--dir", slice->dir,
+                "theta,phi in degrees (from the face normal; azimuth from its u axis)")
+      ->capture_default_str();
+  s->add_option("--exposure", slice->exposure, "PNG exposure in stops")->capture_default_str();
+  s->add_option("--out", slice->out, "Output image (.exr, .png)")->required();
+  s->callback([slice] { run_slice(*slice); });
+
+  auto cmp = std::make_shared<std::array<std::string, 2>>();
+  auto indirect = std::make_shared<bool>(false);
+  auto* c = ilf_cmd->add_subcommand(
+      "compare", "NRMSE, MAPE and max-normalised RMSE of A against ground truth B");
+  c->add_option("a", (*cmp)[0], "Prediction .tilf")->required();
+  c->add_option("b", (*cmp)[1], "Ground truth .tilf")->required();
+  c->add_flag("--indirect-only", *indirect, "Only entries whose lines see walls in both");
+  c->callback([cmp, indirect] { run_compare((*cmp)[0], (*cmp)[1], *indirect); });
+}
+
+}  // namespace tilf::cli

@@ -1,0 +1,104 @@
+#include <gtest/gtest.h>
+#include <tilf/ilf/ilf_file.hpp>
+#include <tilf/ilf/tilf_file.hpp>
+#include <tilf/render/rng.hpp>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+namespace tilf::ilf {
+namespace {
+
+Ilf random_ilf() {
+  Bounds3 region;
+  region.lo = Vec3(-1, 0, -2);
+  region.hi = Vec3(1, 1, 2);
+  Ilf ilf;
+  ilf.layout = Layout::make(region, 6, 3);
+  Rng rng(1, 1);
+  for (std::size_t e = 0; e < ilf.layout.entry_count; ++e) {
+    ilf.table.push_back(Rgb(rng.uniform(), rng.uniform() * 1e4f, rng.uniform() * 1e-5f));
+    const bool light = e % 7 == 0;
+    ilf.hits.push_back(HitRecord{rng.uniform() * 10, light ? -1 : int(e % 5),
+                                 std::int16_t(light ? 0 : -1),
+                                 light ? HitKind::Light : HitKind::Wall, 0});
+  }
+  Light l;
+  l.id = "spot";
+  l.type = LightType::Spot;
+  l.position = Vec3(0, 5.5f, 0);
+  l.cone_angle = 0.5f;
+  l.color = Rgb(1, 0.5f, 0.25f);
+  ilf.lights.push_back(l);
+  ilf.scene_hash = "0123456789abcdef";
+  ilf.provenance = {{"probes", 3}};
+  return ilf;
+}
+
+std::filesystem::path temp(const std::string& name) {
+  return std::filesystem::path(testing::TempDir()) / name;
+}
+
+TEST(IlfFile, RoundTripIsBitIdentical) {
+  const Ilf a = random_ilf();
+  save_ilf(temp("a.tilf"), a);
+  const Ilf b = load_ilf(temp("a.tilf"));
+  EXPECT_TRUE(a.layout == b.layout);
+  ASSERT_EQ(b.table.size(), a.table.size());
+  EXPECT_EQ(std::memcmp(a.table.data(), b.table.data(), a.table.size() * sizeof(Rgb)), 0);
+  EXPECT_EQ(std::memcmp(a.hits.data(), b.hits.data(), a.hits.size() * sizeof(HitRecord)), 0);
+  ASSERT_EQ(b.lights.size(), 1u);
+  EXPECT_EQ(b.lights[0].id, "spot");
+  EXPECT_EQ(b.lights[0].type, LightType::Spot);
+  EXPECT_EQ(b.lights[0].color, a.lights[0].color);
+  EXPECT_EQ(b.lights[0].cone_angle, a.lights[0].cone_angle);
+  EXPECT_EQ(b.scene_hash, a.scene_hash);
+  EXPECT_EQ(b.provenance, a.provenance);
+  // Saving what was loaded gives the same bytes.
+  save_ilf(temp("b.tilf"), b);
+  std::ifstream fa(temp("a.tilf"), std::ios::binary), fb(temp("b.tilf"), std::ios::binary);
+  const std::string sa((std::istreambuf_iterator<char>(fa)), {}),
+      sb((std::istreambuf_iterator<char>(fb)), {});
+  EXPECT_EQ(sa, sb);
+}
+
+std::string load_error(const std::filesystem::path& p) {
+  try {
+    load_ilf(p);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(IlfFile, TruncatedCorruptedAndForeignFilesFailClearly) {
+  save_ilf(temp("c.tilf"), random_ilf());
+  std::ifstream in(temp("c.tilf"), std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  const auto write = [&](const std::string& name, const std::string& data) {
+    std::ofstream(temp(name), std::ios::binary) << data;
+    return temp(name);
+  };
+  EXPECT_NE(load_error(write("t.tilf", bytes.substr(0, bytes.size() / 2))).find("truncated"),
+            std::string::npos);
+  std::string flipped = bytes;
+  flipped[bytes.size() - 100] ^= 0x40;  // inside the last sections
+  EXPECT_NE(load_error(write("f.tilf", flipped)).find("checksum"), std::string::npos);
+  EXPECT_NE(load_error(temp("missing.tilf")).find("missing.tilf"), std::string::npos);
+  EXPECT_FALSE(load_error(write("x.tilf", "hello")).empty());
+}
+
+TEST(IlfFile, OtherContainerContentIsRejected) {
+  TilfWriter w;
+  w.set_header({{"format", "something-else"}});
+  w.write(temp("other.tilf"));
+  EXPECT_NE(load_error(temp("other.tilf")).find("not an ILF database"), std::string::npos);
+  TilfWriter v;
+  v.set_header({{"format", kIlfFormat}, {"layout_version", 99}});
+  v.write(temp("v99.tilf"));
+  EXPECT_NE(load_error(temp("v99.tilf")).find("layout version 99"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace tilf::ilf
