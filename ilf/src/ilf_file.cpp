@@ -14,25 +14,6 @@ Vec3 vec(const nlohmann::json& j) {
   return {j.at(0).get<float>(), j.at(1).get<float>(), j.at(2).get<float>()};
 }
 
-const char* type_name(LightType t) {
-  switch (t) {
-    case LightType::Point:
-      return "point";
-    case LightType::Spot:
-      return "spot";
-    case LightType::Rect:
-      return "rect";
-  }
-  return "point";
-}
-
-LightType type_from(const std::string& s) {
-  if (s == "point") return LightType::Point;
-  if (s == "spot") return LightType::Spot;
-  if (s == "rect") return LightType::Rect;
-  throw std::runtime_error("unknown light type '" + s + "'");
-}
-
 std::string text_of(std::span<const std::byte> bytes) {
   return {reinterpret_cast<const char*>(bytes.data()), bytes.size()};
 }
@@ -41,7 +22,7 @@ std::string text_of(std::span<const std::byte> bytes) {
 
 nlohmann::json light_to_json(const Light& l) {
   return {{"id", l.id},
-          {"type", type_name(l.type)},
+          {"type", light_type_name(l.type)},
           {"position", vec(l.position)},
           {"direction", vec(l.direction)},
           {"tangent", vec(l.tangent)},
@@ -60,7 +41,10 @@ nlohmann::json light_to_json(const Light& l) {
 Light light_from_json(const nlohmann::json& j) {
   Light l;
   l.id = j.at("id").get<std::string>();
-  l.type = type_from(j.at("type").get<std::string>());
+  const auto type = light_type_from_name(j.at("type").get<std::string>());
+  if (!type)
+    throw std::runtime_error("unknown light type '" + j.at("type").get<std::string>() + "'");
+  l.type = *type;
   l.position = vec(j.at("position"));
   l.direction = vec(j.at("direction"));
   l.tangent = vec(j.at("tangent"));

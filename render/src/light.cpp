@@ -48,6 +48,25 @@ Vec3 rect_bitangent(const Light& l) {
 
 }  // namespace
 
+const char* light_type_name(LightType type) {
+  switch (type) {
+    case LightType::Point:
+      return "point";
+    case LightType::Spot:
+      return "spot";
+    case LightType::Rect:
+      return "rect";
+  }
+  return "point";
+}
+
+std::optional<LightType> light_type_from_name(std::string_view name) {
+  for (const LightType t : {LightType::Point, LightType::Spot, LightType::Rect}) {
+    if (name == light_type_name(t)) return t;
+  }
+  return std::nullopt;
+}
+
 float Light::emitter_area() const {
   switch (type) {
     case LightType::Point:

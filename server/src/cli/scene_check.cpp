@@ -33,18 +33,6 @@ std::string box(const Bounds3& b) {
   return b.empty() ? "(empty)" : vec(b.lo) + " .. " + vec(b.hi);
 }
 
-const char* type_name(LightType t) {
-  switch (t) {
-    case LightType::Point:
-      return "point";
-    case LightType::Spot:
-      return "spot";
-    case LightType::Rect:
-      return "rect";
-  }
-  return "?";
-}
-
 void print_summary(const Scene& scene, std::ostream& out) {
   std::size_t spheres = 0;
   for (const auto& s : scene.surfaces)
@@ -67,7 +55,7 @@ void print_summary(const Scene& scene, std::ostream& out) {
     out << " " << name;
   out << "\nlights         " << scene.lights.size() << "\n";
   for (const auto& l : scene.lights) {
-    out << "  " << std::left << std::setw(14) << l.id << " " << type_name(l.type) << " at "
+    out << "  " << std::left << std::setw(14) << l.id << " " << light_type_name(l.type) << " at "
         << vec(l.position);
     if (l.type != LightType::Point) out << " facing " << vec(l.direction);
     if (l.type == LightType::Rect) {

@@ -9,11 +9,17 @@
 #include <tilf/render/embree.hpp>
 #include <tilf/render/math.hpp>
 
+#include <optional>
 #include <string>
+#include <string_view>
 
 namespace tilf {
 
 enum class LightType { Point, Spot, Rect };
+
+// "point", "spot", "rect": the names used in scene files, ILF databases and reports.
+const char* light_type_name(LightType type);
+std::optional<LightType> light_type_from_name(std::string_view name);
 
 struct Light {
   std::string id;
