@@ -96,11 +96,7 @@ std::uint32_t RayScene::add_triangles(std::span<const Vec3> vertices,
   }
   std::memcpy(vb, vertices.data(), vertices.size() * sizeof(Vec3));
   std::memcpy(ib, indices.data(), indices.size() * sizeof(glm::uvec3));
-  rtcCommitGeometry(geom);
-  const unsigned id = rtcAttachGeometry(scene_.get(), geom);
-  rtcReleaseGeometry(geom);  // the scene holds its own reference
-  throw_on_error(device_, "rtcAttachGeometry");
-  return id;
+  return attach(geom);
 }
 
 namespace {
@@ -142,11 +138,7 @@ std::uint32_t RayScene::add_spheres(std::span<const Vec3> centers, std::span<con
     rtcReleaseGeometry(geom);
     throw;
   }
-  rtcCommitGeometry(geom);
-  const unsigned id = rtcAttachGeometry(scene_.get(), geom);
-  rtcReleaseGeometry(geom);
-  throw_on_error(device_, "rtcAttachGeometry");
-  return id;
+  return attach(geom);
 }
 
 std::uint32_t RayScene::add_discs(std::span<const Vec3> centers, std::span<const float> radii,
@@ -171,9 +163,13 @@ std::uint32_t RayScene::add_discs(std::span<const Vec3> centers, std::span<const
     rtcReleaseGeometry(geom);
     throw;
   }
+  return attach(geom);
+}
+
+std::uint32_t RayScene::attach(RTCGeometry geom) {
   rtcCommitGeometry(geom);
   const unsigned id = rtcAttachGeometry(scene_.get(), geom);
-  rtcReleaseGeometry(geom);
+  rtcReleaseGeometry(geom);  // the scene holds its own reference
   throw_on_error(device_, "rtcAttachGeometry");
   return id;
 }

@@ -72,6 +72,9 @@ class RayScene {
   struct Release {
     void operator()(RTCScene s) const { rtcReleaseScene(s); }
   };
+  // Commits geom, attaches it and drops our reference; returns its geometry id.
+  std::uint32_t attach(RTCGeometry geom);
+
   RTCDevice device_;
   std::unique_ptr<RTCSceneTy, Release> scene_;
   bool committed_ = false;
