@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 #include <tilf/ilf/slice.hpp>
 
-#include <tilf/render/image_io.hpp>
 
 #include "probe_fixture.hpp"
 
@@ -26,16 +25,6 @@ TEST(IlfAccuracy, SliceAtAProbeReproducesIt) {
     const Image slice = slice_at(ilf, p.position, p.image.width, p.image.height, false);
     const auto keep = test::indirect_mask(room.scene, p.position, p.image.width, p.image.height);
     const ErrorMetrics m = test::compare_masked(slice, p.image, keep);
-    if (std::getenv("TILF_DEBUG_DIR")) {
-      write_png(std::string(std::getenv("TILF_DEBUG_DIR")) + "/slice" + std::to_string(k) + ".png",
-                slice_at(ilf, p.position, 512, 256, false), 2.0f);
-      Image up(512, 256);
-      for (int y = 0; y < 256; ++y)
-        for (int x = 0; x < 512; ++x)
-          up.at(x, y) = p.image.at(x * p.image.width / 512, y * p.image.height / 256);
-      write_png(std::string(std::getenv("TILF_DEBUG_DIR")) + "/probe" + std::to_string(k) + ".png",
-                up, 2.0f);
-    }
     std::printf("probe %d at its own position: NRMSE %.4f MAPE %.2f%% RMSE/max %.4f\n", k,
                 m.nrmse_luma, m.mape, m.rmse_max);
     // Measured 0.072-0.085 NRMSE, 6.1-7.1 % MAPE (studio, 64x32 probes at 128 spp): what is
