@@ -2,22 +2,16 @@
 
 #include <libcamera/libcamera.h>
 
-#include <cstring>
-#include <memory>
-#include <stdexcept>
+#include "libcamera_manager.hpp"
 
 namespace tilf::capture {
 
 std::vector<std::string> list_libcamera_cameras() {
-  auto manager = std::make_unique<libcamera::CameraManager>();
-  if (const int rc = manager->start(); rc != 0) {
-    throw std::runtime_error("libcamera: CameraManager::start failed: " +
-                             std::string(std::strerror(-rc)));
-  }
+  // The shared manager: a second one would abort the process while a source is open.
+  const std::shared_ptr<libcamera::CameraManager> manager = shared_camera_manager();
   std::vector<std::string> ids;
   for (const auto& camera : manager->cameras())
     ids.push_back(camera->id());
-  manager->stop();
   return ids;
 }
 

@@ -1,0 +1,55 @@
+#pragma once
+// Frame sources behind one interface, chosen by URI (DESIGN.md §7):
+//   v4l2:///dev/videoN?width=&height=&fps=&format=yuyv|mjpeg|grey
+//   libcamera://<camera-id>
+//   replay://clip.mkv?timestamps=clip.json&pace=realtime|asap&loop=0|1
+// Open with open_frame_source(); next() hands out frames until the stream ends; the destructor
+// (or close()) releases the device. Every failure is a FrameSourceError naming the source.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace tilf::capture {
+
+enum class PixelFormat { Gray8, Bgr8 };
+
+// One captured frame: tightly packed rows (stride = width * channels), 8 bits per channel.
+struct Frame {
+  int width = 0;
+  int height = 0;
+  PixelFormat format = PixelFormat::Gray8;
+  std::vector<std::uint8_t> pixels;
+  std::int64_t timestamp_ns = 0;  // capture time; strictly increasing within one source
+  std::int64_t sequence = 0;      // 0, 1, 2, ... in delivery order
+};
+
+struct FrameSourceInfo {
+  std::string uri;
+  std::string kind;  // "v4l2", "libcamera", "replay"
+  int width = 0;
+  int height = 0;
+  double fps = 0.0;  // nominal rate; 0 when unknown
+};
+
+class FrameSourceError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // The next frame, or nullopt at the end of a finite stream. Throws FrameSourceError on a
+  // failure (device gone, corrupt frame, ...); after close() it returns nullopt.
+  virtual std::optional<Frame> next() = 0;
+  virtual void close() = 0;
+  virtual const FrameSourceInfo& info() const = 0;
+};
+
+// Parses the URI and opens the source; throws FrameSourceError naming the bad part.
+std::unique_ptr<FrameSource> open_frame_source(const std::string& uri);
+
+}  // namespace tilf::capture
