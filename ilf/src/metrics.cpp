@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <vector>
 
 namespace tilf::ilf {
 
@@ -50,6 +51,22 @@ ErrorMetrics compare(std::span<const Rgb> prediction, std::span<const Rgb> groun
     m.mape = static_cast<float>(100.0 * sum_ape / n);
   }
   return m;
+}
+
+ErrorMetrics compare(const Ilf& prediction, const Ilf& ground_truth, bool walls_only) {
+  if (!(prediction.layout == ground_truth.layout))
+    throw std::invalid_argument("the two ILFs have different layouts (region or resolutions)");
+  std::vector<Rgb> p, g;
+  p.reserve(prediction.table.size());
+  g.reserve(prediction.table.size());
+  for (std::size_t e = 0; e < prediction.table.size(); ++e) {
+    if (walls_only &&
+        (prediction.hits[e].kind != HitKind::Wall || ground_truth.hits[e].kind != HitKind::Wall))
+      continue;
+    p.push_back(prediction.table[e]);
+    g.push_back(ground_truth.table[e]);
+  }
+  return compare(p, g);
 }
 
 }  // namespace tilf::ilf

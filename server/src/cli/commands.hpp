@@ -9,5 +9,6 @@ void add_scene_command(CLI::App& app);    // tilf scene check
 void add_render_command(CLI::App& app);   // tilf render ref
 void add_capture_command(CLI::App& app);  // tilf capture synth
 void add_ilf_command(CLI::App& app);      // tilf ilf build|info|slice|compare
+void add_dcp_command(CLI::App& app);      // tilf dcp
 
 }  // namespace tilf::cli

@@ -74,6 +74,7 @@ void run_build(const BuildArgs& a) {
   ilf::BuildReport report;
   ilf::Ilf ilf = ilf::build_ilf(set.probes, room, std::move(models), a.options, &report);
   ilf.provenance["probe_manifest"] = std::filesystem::absolute(a.probes).string();
+  ilf.provenance["scene_path"] = std::filesystem::absolute(a.scene).string();
   ilf.provenance["probe_light_state"] = set.manifest.light_state;
   ilf.provenance["slf"] = slf;
   ilf::save_ilf(a.out, ilf);
@@ -140,17 +141,7 @@ void run_slice(const SliceArgs& a) {
 void run_compare(const std::string& a_path, const std::string& b_path, bool indirect_only) {
   const ilf::Ilf a = ilf::load_ilf(a_path);
   const ilf::Ilf b = ilf::load_ilf(b_path);
-  if (!(a.layout == b.layout))
-    throw std::invalid_argument("the two ILFs have different layouts (region or resolutions)");
-  std::vector<Rgb> pa, pb;
-  for (std::size_t e = 0; e < a.table.size(); ++e) {
-    if (indirect_only &&
-        (a.hits[e].kind != ilf::HitKind::Wall || b.hits[e].kind != ilf::HitKind::Wall))
-      continue;
-    pa.push_back(a.table[e]);
-    pb.push_back(b.table[e]);
-  }
-  const ilf::ErrorMetrics m = ilf::compare(pa, pb);
+  const ilf::ErrorMetrics m = ilf::compare(a, b, indirect_only);
   const nlohmann::json j = {
       {"prediction", a_path},
       {"ground_truth", b_path},

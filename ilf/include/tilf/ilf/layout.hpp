@@ -49,6 +49,20 @@ struct Layout {
            ((static_cast<std::size_t>(j) * cells[face].x + i) * dir_res + b) * dir_res + a;
   }
   std::size_t entries_per_cell() const { return static_cast<std::size_t>(dir_res) * dir_res; }
+  // Cells in table order (entries of one cell are contiguous, entries_per_cell() of them).
+  struct CellRef {
+    int face = 0, i = 0, j = 0;
+  };
+  std::size_t cell_count() const { return entry_count / entries_per_cell(); }
+  CellRef cell(std::size_t index) const {
+    const std::size_t first = index * entries_per_cell();
+    int face = kFaceCount - 1;
+    while (face > 0 && offset[face] > first)
+      --face;
+    const std::size_t in_face = (first - offset[face]) / entries_per_cell();
+    return {face, static_cast<int>(in_face % cells[face].x),
+            static_cast<int>(in_face / cells[face].x)};
+  }
   Vec3 cell_center(int face, int i, int j) const;
   Vec3 bin_direction(int face, int a, int b) const;  // unit, outward
 

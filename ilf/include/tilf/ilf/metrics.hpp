@@ -1,6 +1,7 @@
 #pragma once
 // Accuracy metrics of DESIGN.md §6, comparing a prediction with a ground truth sample by
 // sample (ILF entries or image pixels).
+#include <tilf/ilf/ilf.hpp>
 #include <tilf/render/math.hpp>
 
 #include <cstddef>
@@ -19,5 +20,9 @@ struct ErrorMetrics {
 // Samples where either side is not finite are skipped (and not counted). Empty input or an
 // all-zero ground truth gives zeros, never NaN.
 ErrorMetrics compare(std::span<const Rgb> prediction, std::span<const Rgb> ground_truth);
+
+// Two ILFs entry by entry (same layout, else std::invalid_argument); walls_only keeps the
+// entries whose lines meet a wall in both (DESIGN.md §6: DCP is judged on indirect light).
+ErrorMetrics compare(const Ilf& prediction, const Ilf& ground_truth, bool walls_only);
 
 }  // namespace tilf::ilf

@@ -1,0 +1,101 @@
+#pragma once
+// Dynamic Change Propagation (DESIGN.md §5): predicts the ILF a new capture would record after
+// the room's lights move, dim, change colour, switch, appear or disappear, from the static
+// capture alone.
+//
+// Once: UPoints over the room, their captured radiance from the ILF entries that see them,
+// albedo ρ = π·L0 / E0 with E0 = direct irradiance of the captured state + irradiance from the
+// *observed* radiance of the other patches, form factors, and one response vector per light
+// (the multi-bounce radiance it alone produces at unit state). Per change: a light whose
+// geometry moved gets its direct term and response recomputed; intensity, colour and on/off
+// only reweight the responses (no rays); untouched lights cost nothing.
+#include <tilf/ilf/snapshot.hpp>
+#include <tilf/ilf/transport.hpp>
+#include <tilf/render/light_state.hpp>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace tilf::ilf {
+
+struct DcpOptions {
+  int upoints = 4096;
+  int light_samples = 1;        // shadow rays per UPoint and light (1: to the emitter's centre)
+  int form_factor_samples = 1;  // visibility rays per UPoint pair
+  int cluster_size = 16;        // UPoints per cluster for the second and later bounces
+  SolveOptions solve;
+  float albedo_radius = 12.0f;  // albedo smoothing radius, in UPoint spacings
+  std::uint64_t seed = 1;
+};
+
+// A rejected light or state; field() is the JSON path of the offending value.
+class DcpError : public std::runtime_error {
+ public:
+  DcpError(std::string field, const std::string& message)
+      : std::runtime_error(message), field_(std::move(field)) {}
+  const std::string& field() const { return field_; }
+
+ private:
+  std::string field_;
+};
+
+struct DcpPrecomputeReport {
+  double seconds = 0.0;
+  std::size_t upoints = 0, observed = 0, borrowed = 0;  // borrowed: albedo from neighbours
+  std::size_t linked_entries = 0;
+  std::size_t clusters = 0;
+  std::uint64_t rays = 0;
+  int bounces = 0;
+  float blur_spacings = 0.0f;  // the capture's fitted blur, in UPoint spacings
+};
+
+// What one change cost and what it skipped.
+struct DcpResult {
+  double seconds = 0.0;
+  std::size_t lights_unchanged = 0;  // cost nothing
+  std::size_t lights_rescaled = 0;   // intensity / colour / on: a weighted sum, no rays
+  std::size_t lights_moved = 0;      // position / direction: direct term and response redone
+  std::size_t lights_added = 0, lights_removed = 0;
+  std::uint64_t rays = 0;
+  std::size_t upoints_updated = 0;  // UPoints whose direct light was recomputed
+  std::size_t upoints_skipped = 0;  // UPoints a moved light cannot reach: no shadow rays
+  int bounces = 0;
+  std::vector<std::string> warnings;  // e.g. a lamp touching a wall
+};
+
+class Dcp {
+ public:
+  // ilf: the static capture with its light models; room: its surfaces (the scene's own lights
+  // are not used); captured: the light state the probes were taken under, so that the models'
+  // fitted emission is read as that state's (intensity, colour) times a base emission.
+  Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& captured,
+      const DcpOptions& options = {});
+  ~Dcp();
+  Dcp(const Dcp&) = delete;
+  Dcp& operator=(const Dcp&) = delete;
+
+  // Applies a light state (ids must be the models'; see lights_scene() for parsing JSON).
+  // Validated as a whole first: on a DcpError or SceneError nothing changes.
+  DcpResult apply(const LightState& state);
+  // A light that the capture did not contain, with its absolute emission and state.
+  DcpResult add_light(const Light& model);
+  DcpResult remove_light(const std::string& id);
+
+  Snapshot snapshot() const;
+  const std::vector<Light>& lights() const;
+  // A scene holding only the current light models: what parse_light_state validates against.
+  const Scene& lights_scene() const;
+
+  const DcpPrecomputeReport& precompute_report() const;
+  std::span<const UPoint> upoints() const;
+  std::span<const Rgb> albedo() const;
+  std::span<const Rgb> captured_radiance() const;  // observed, per UPoint (0 where unseen)
+
+ private:
+  struct State;
+  std::unique_ptr<State> s_;
+};
+
+}  // namespace tilf::ilf

@@ -1,0 +1,81 @@
+#pragma once
+// Light transport between UPoints (DESIGN.md §5.3): direct irradiance from the light models
+// in closed form with Embree visibility, regularised form factors between patches, and the
+// iterative multi-bounce solve L = ρ/π ⊙ (E + G L) for diffuse radiance L.
+#include <tilf/ilf/upoints.hpp>
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace tilf::ilf {
+
+// Irradiance (W/m²) at x with unit normal n from light per unit of its base emission, ignoring
+// occlusion: point I·cos/d², spot I·profile·cos_l·cos/d² (the one-sided disk's projected area),
+// rect by Lambert's polygon formula on the part above x's horizon. d² is taken as d² + R² (R
+// the emitter's radius), which is exact for a sphere and keeps a lamp touching a wall finite.
+float irradiance_factor(const Light& light, const Vec3& x, const Vec3& n);
+
+struct DirectStats {
+  std::uint64_t rays = 0;   // shadow rays cast
+  std::size_t lit = 0;      // UPoints the light reaches before occlusion
+  std::size_t skipped = 0;  // UPoints it cannot reach (behind, outside the cone): no rays
+};
+
+// Direct irradiance of light (its base emission: emission, ignoring the state's intensity,
+// colour and on) at every UPoint, with visibility from `samples` stratified shadow rays to the
+// emitter (1: to its centre). Deterministic for a given seed.
+std::vector<Rgb> direct_irradiance(const Light& light, std::span<const UPoint> upoints,
+                                   const RenderScene& room, int samples, std::uint64_t seed,
+                                   DirectStats* stats = nullptr);
+
+// G[j][k] = V_jk cos_j cos_k A_k / (r² + A_k/π): irradiance at j per unit radiance of k. The
+// A_k/π term bounds near neighbours (a patch never receives more than from a disk of its own
+// area touching it). Visibility is the fraction of `samples` rays between jittered points of
+// the two patches that are unblocked; V is symmetric, so only half the pairs are traced.
+class FormFactors {
+ public:
+  FormFactors() = default;
+  FormFactors(std::span<const UPoint> upoints, const RenderScene& room, int samples,
+              std::uint64_t seed);
+  std::size_t size() const { return n_; }
+  const float* row(std::size_t j) const { return g_.data() + j * n_; }
+  std::uint64_t rays() const { return rays_; }
+
+ private:
+  std::size_t n_ = 0;
+  std::vector<float> g_;
+  std::uint64_t rays_ = 0;
+};
+
+// A coarse level for the higher bounces: the UPoints grouped into clusters of about
+// `per_cluster` neighbours on one surface, and the irradiance at each UPoint per unit radiance
+// of each cluster (Σ of G over its members). Light after one bounce is smooth, so bounces
+// from the second on gather from clusters: N·M instead of N² per bounce.
+class Clusters {
+ public:
+  Clusters() = default;
+  Clusters(std::span<const UPoint> upoints, const FormFactors& g, int per_cluster,
+           std::uint64_t seed);
+  std::size_t size() const { return members_.size(); }
+  const std::vector<std::vector<std::uint32_t>>& members() const { return members_; }
+  const float* row(std::size_t j) const { return gc_.data() + j * members_.size(); }
+
+ private:
+  std::vector<std::vector<std::uint32_t>> members_;
+  std::vector<float> gc_;  // N × M
+};
+
+struct SolveOptions {
+  int max_bounces = 8;      // indirect bounces after the direct one
+  float tolerance = 1e-4f;  // stop when a bounce adds less than this fraction of the total
+};
+
+// Radiance L (W sr⁻¹ m⁻²) of diffuse patches with albedo ρ under irradiance E from the lights:
+// L = ρ/π ⊙ (E + G L), by Jacobi iteration from L = ρ/π ⊙ E. The first bounce is exact and
+// reads only the columns of the patches that the lights reach; later bounces use the
+// clusters when given (nullptr: exact). Returns the bounces done.
+int solve_radiance(const FormFactors& g, const Clusters* clusters, std::span<const Rgb> albedo,
+                   std::span<const Rgb> e, const SolveOptions& options, std::vector<Rgb>& l);
+
+}  // namespace tilf::ilf

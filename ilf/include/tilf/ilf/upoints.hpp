@@ -1,0 +1,58 @@
+#pragma once
+// UPoints (DESIGN.md §5.1): points spread over the room's surfaces by area, the patches on
+// which DCP solves the light transport, and the links from ILF entries to the UPoints around
+// the wall point each entry sees.
+#include <tilf/ilf/ilf.hpp>
+#include <tilf/render/render_scene.hpp>
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace tilf::ilf {
+
+struct UPoint {
+  Vec3 position{0.0f};
+  Vec3 normal{0.0f, 1.0f, 0.0f};  // unit, the side the surface faces
+  float area = 0.0f;              // m² of the patch it stands for
+  int surface = -1;               // Scene::surfaces index
+};
+
+// count points over all surfaces (meshes and spheres), equal patch areas: a stratified sweep
+// along the surfaces' area distribution with a radical-inverse second coordinate, so that
+// each triangle gets a Hammersley set, even where triangles are smaller than a patch.
+// Degenerate (zero-area or non-finite) triangles get no points. seed rotates the pattern.
+std::vector<UPoint> sample_upoints(const Scene& room, int count, std::uint64_t seed);
+
+// Per ILF entry, up to kLinks UPoints around the wall point its line meets, with weights that
+// sum to 1 (weight 0: unused slot). An entry with no links (its line leaves the room) keeps
+// its captured radiance under every light state.
+inline constexpr int kLinks = 4;
+struct EntryLinks {
+  std::vector<std::array<std::uint32_t, kLinks>> upoint;
+  std::vector<std::array<float, kLinks>> weight;
+  std::vector<float> distance;        // from the cell centre to the wall point, m
+  std::vector<std::int32_t> surface;  // the wall's Scene::surfaces index, -1 if none
+  std::size_t linked = 0;             // entries with at least one link
+};
+
+// Traces every entry's line against the room's surfaces only (lights ignored, so that the
+// entries that saw a lamp link to the wall behind it) and links it to the nearest UPoints on
+// the same surface facing the same way, weighted by a smooth kernel of the patch spacing.
+EntryLinks link_entries(const Layout& layout, const RenderScene& room,
+                        std::span<const UPoint> upoints);
+
+// For each UPoint, the UPoints within radius on the same surface facing the same way (itself
+// included).
+std::vector<std::vector<std::uint32_t>> upoint_neighbours(std::span<const UPoint> upoints,
+                                                          float radius);
+
+// Hit points of the entries' lines (for the captured radiance of each UPoint).
+struct UPointObservation {
+  std::vector<Rgb> radiance;  // weighted mean of the linked entries' table values
+  std::vector<float> weight;  // sum of link weights: how well the capture saw the patch
+};
+UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::size_t count);
+
+}  // namespace tilf::ilf

@@ -1,0 +1,111 @@
+#include <tilf/ilf/snapshot.hpp>
+
+#include <tbb/parallel_for.h>
+#include <algorithm>
+
+#include "lookup_kernel.hpp"
+
+namespace tilf::ilf {
+namespace {
+
+// The light model the line from x along dir meets before max_t, or -1.
+int first_light(const std::vector<Light>& lights, const Vec3& x, const Vec3& dir, float max_t,
+                float* t_out) {
+  int best = -1;
+  float nearest = max_t;
+  for (std::size_t i = 0; i < lights.size(); ++i) {
+    if (!lights[i].on) continue;
+    const float t = intersect_emitter(lights[i], Ray{x, dir});
+    if (t < nearest) nearest = t, best = static_cast<int>(i);
+  }
+  if (t_out != nullptr) *t_out = nearest;
+  return best;
+}
+
+}  // namespace
+
+Snapshot::Snapshot(std::shared_ptr<const SnapshotBase> base,
+                   std::shared_ptr<const std::vector<Rgb>> radiance, std::vector<Light> lights,
+                   Rgb max_gain)
+    : base_(std::move(base)),
+      radiance_(std::move(radiance)),
+      lights_(std::move(lights)),
+      max_gain_(glm::max(max_gain, Rgb(1.0f))) {}
+
+Rgb Snapshot::entry(std::size_t e) const {
+  const Ilf& ilf = *base_->ilf;
+  const EntryLinks& links = base_->links;
+  const Rgb captured_entry = ilf.table[e];
+  const auto& w = links.weight[e];
+  if (!(w[0] > 0.0f)) return captured_entry;  // the line leaves the room: nothing changes
+  Rgb now(0.0f), then(0.0f);
+  for (int s = 0; s < kLinks; ++s) {
+    if (!(w[s] > 0.0f)) continue;
+    const std::uint32_t k = links.upoint[e][s];
+    now += w[s] * (*radiance_)[k];
+    then += w[s] * base_->captured[k];
+  }
+  // entry·a + (now - a·then): the captured entry scaled by the model's change a where the
+  // model explains it (exact for any pure rescaling of the lights, and it keeps the captured
+  // texture), plus the part of the change that scaling cannot give (light arriving where
+  // there was little). a is capped at the largest brightening of any light: a region that a
+  // moved light newly reaches gets the predicted radiance added, not the capture's glow
+  // (blur of the old pool, noise) multiplied.
+  Rgb out;
+  for (int c = 0; c < 3; ++c) {
+    const float a = then[c] > 0.0f ? std::min(now[c] / then[c], max_gain_[c]) : 1.0f;
+    const float v = captured_entry[c] * a + (now[c] - a * then[c]);
+    out[c] = std::isfinite(v) ? std::max(v, 0.0f) : 0.0f;
+  }
+  return out;
+}
+
+Rgb Snapshot::lookup(const Vec3& origin, const Vec3& dir, bool include_lights) const {
+  const Ilf& ilf = *base_->ilf;
+  if (ilf.table.empty()) return Rgb(0.0f);
+  if (include_lights && is_finite(origin) && is_finite(dir)) {
+    float t = INFINITY;
+    const int l = first_light(lights_, origin, dir, INFINITY, &t);
+    if (l >= 0) return light_radiance(lights_[l], origin + t * dir, -dir);
+  }
+  // Every entry is background here: the captured lamps were painted out of the table and
+  // linked to the walls behind them.
+  return detail::interpolate(
+      ilf.layout, ilf.hits, origin, dir, [](std::size_t) { return true; },
+      [&](std::size_t e) { return entry(e); });
+}
+
+Ilf Snapshot::materialize() const {
+  const Ilf& src = *base_->ilf;
+  const EntryLinks& links = base_->links;
+  Ilf out;
+  out.layout = src.layout;
+  out.lights = lights_;
+  out.scene_hash = src.scene_hash;
+  out.provenance = src.provenance;
+  out.table.resize(src.table.size());
+  out.hits = src.hits;
+  tbb::parallel_for(std::size_t{0}, src.layout.cell_count(), [&](std::size_t cell) {
+    const auto [face, i, j] = src.layout.cell(cell);
+    const Vec3 x = src.layout.cell_center(face, i, j);
+    for (int b = 0; b < src.layout.dir_res; ++b) {
+      for (int a = 0; a < src.layout.dir_res; ++a) {
+        const std::size_t e = src.layout.index(face, i, j, a, b);
+        out.table[e] = entry(e);
+        if (!(links.weight[e][0] > 0.0f)) continue;
+        HitRecord& h = out.hits[e];
+        float t = INFINITY;
+        const int l =
+            first_light(lights_, x, src.layout.bin_direction(face, a, b), links.distance[e], &t);
+        if (l >= 0) {
+          h = {t, -1, static_cast<std::int16_t>(l), HitKind::Light, 0};
+        } else {
+          h = {links.distance[e], links.surface[e], -1, HitKind::Wall, 0};
+        }
+      }
+    }
+  });
+  return out;
+}
+
+}  // namespace tilf::ilf

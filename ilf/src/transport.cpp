@@ -1,0 +1,312 @@
+#include <tilf/ilf/transport.hpp>
+#include <tilf/render/onb.hpp>
+#include <tilf/render/rng.hpp>
+#include <tilf/render/sampling.hpp>
+
+#include <tbb/blocked_range.h>
+#include <tbb/combinable.h>
+#include <tbb/parallel_for.h>
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace tilf::ilf {
+namespace {
+
+Vec3 bitangent(const Light& l) {
+  return glm::cross(l.direction, l.tangent);
+}
+
+// Lambert's formula for a polygon of unit radiance seen from x with normal n, after clipping
+// the polygon to x's upper half space: E = ½ Σ Θ_i (n · unit(v_i × v_{i+1})).
+float polygon_irradiance(std::span<const Vec3> corners, const Vec3& x, const Vec3& n) {
+  std::array<Vec3, 8> clipped{};
+  int count = 0;
+  const auto height = [&](const Vec3& p) { return glm::dot(p - x, n); };
+  for (std::size_t i = 0; i < corners.size(); ++i) {
+    const Vec3& a = corners[i];
+    const Vec3& b = corners[(i + 1) % corners.size()];
+    const float ha = height(a), hb = height(b);
+    if (ha > 0.0f) clipped[count++] = a;
+    if ((ha > 0.0f) != (hb > 0.0f)) clipped[count++] = a + (b - a) * (ha / (ha - hb));
+  }
+  if (count < 3) return 0.0f;
+  float sum = 0.0f;
+  for (int i = 0; i < count; ++i) {
+    const Vec3 v0 = clipped[i] - x, v1 = clipped[(i + 1) % count] - x;
+    const float l0 = glm::length(v0), l1 = glm::length(v1);
+    if (!(l0 > 0.0f && l1 > 0.0f)) return 0.0f;  // x on the polygon's edge
+    const Vec3 a = v0 / l0, b = v1 / l1;
+    const Vec3 c = glm::cross(a, b);
+    const float s = glm::length(c);
+    if (s <= 1e-12f) continue;
+    const float theta = std::atan2(s, glm::dot(a, b));
+    sum += theta * glm::dot(n, c / s);
+  }
+  return 0.5f * std::abs(sum);
+}
+
+Vec3 emitter_point(const Light& l, const Vec2& u) {
+  switch (l.type) {
+    case LightType::Point:
+      return l.position + l.radius * sample_uniform_sphere(u);
+    case LightType::Spot: {
+      const Onb frame = Onb::from_normal(l.direction);
+      const Vec2 d = sample_uniform_disk(u) * l.radius;
+      return l.position + frame.to_world(Vec3(d.x, d.y, 0.0f));
+    }
+    case LightType::Rect:
+      return l.position + (u.x - 0.5f) * l.width * l.tangent +
+             (u.y - 0.5f) * l.height * bitangent(l);
+  }
+  return l.position;
+}
+
+// Stratified samples on a sqrt(n) × sqrt(n) grid (n rounded to the grid), jittered.
+Vec2 stratum(int i, int side, Rng& rng) {
+  return (Vec2(static_cast<float>(i % side), static_cast<float>(i / side)) + rng.uniform2()) /
+         static_cast<float>(side);
+}
+
+}  // namespace
+
+float irradiance_factor(const Light& l, const Vec3& x, const Vec3& n) {
+  const Vec3 to = l.position - x;
+  const float d2 = glm::dot(to, to);
+  if (!std::isfinite(d2)) return 0.0f;
+  switch (l.type) {
+    case LightType::Point:
+    case LightType::Spot: {
+      const float d = std::sqrt(d2);
+      if (!(d > 0.0f)) return 0.0f;
+      const Vec3 wi = to / d;
+      const float cos_x = glm::dot(n, wi);
+      if (cos_x <= 0.0f) return 0.0f;
+      float intensity = 1.0f;
+      if (l.type == LightType::Spot) {
+        const float cos_l = -glm::dot(wi, l.direction);
+        if (cos_l <= 0.0f) return 0.0f;
+        intensity = spot_profile(l, cos_l) * cos_l;
+      }
+      return intensity * cos_x / (d2 + l.radius * l.radius);
+    }
+    case LightType::Rect: {
+      const float side = glm::dot(x - l.position, l.direction);
+      if (side <= 0.0f && !l.two_sided) return 0.0f;
+      const Vec3 hu = 0.5f * l.width * l.tangent, hv = 0.5f * l.height * bitangent(l);
+      const std::array<Vec3, 4> corners = {l.position - hu - hv, l.position + hu - hv,
+                                           l.position + hu + hv, l.position - hu + hv};
+      return polygon_irradiance(corners, x, n);
+    }
+  }
+  return 0.0f;
+}
+
+std::vector<Rgb> direct_irradiance(const Light& light, std::span<const UPoint> upoints,
+                                   const RenderScene& room, int samples, std::uint64_t seed,
+                                   DirectStats* stats) {
+  std::vector<Rgb> e(upoints.size(), Rgb(0.0f));
+  const int side = std::max(1, static_cast<int>(std::lround(std::sqrt(std::max(samples, 1)))));
+  const int n = samples <= 1 ? 1 : side * side;
+  const Rgb emission = is_finite(light.emission) ? glm::max(light.emission, Rgb(0.0f)) : Rgb(0.0f);
+  tbb::combinable<DirectStats> local;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, upoints.size(), 64), [&](const auto& r) {
+    DirectStats& st = local.local();
+    for (std::size_t k = r.begin(); k != r.end(); ++k) {
+      const UPoint& u = upoints[k];
+      const float f = irradiance_factor(light, u.position, u.normal);
+      if (!(f > 0.0f) || !std::isfinite(f)) {
+        ++st.skipped;
+        continue;
+      }
+      ++st.lit;
+      const Vec3 from = u.position + room.epsilon() * u.normal;
+      int open = 0;
+      if (n == 1) {
+        open = room.occluded(from, light.position) ? 0 : 1;
+      } else {
+        Rng rng(seed, Rng::mix(k));
+        for (int i = 0; i < n; ++i)
+          open += room.occluded(from, emitter_point(light, stratum(i, side, rng))) ? 0 : 1;
+      }
+      st.rays += static_cast<std::uint64_t>(n);
+      e[k] = emission * (f * static_cast<float>(open) / static_cast<float>(n));
+    }
+  });
+  if (stats != nullptr) {
+    *stats = {};
+    local.combine_each([&](const DirectStats& s) {
+      stats->rays += s.rays;
+      stats->lit += s.lit;
+      stats->skipped += s.skipped;
+    });
+  }
+  return e;
+}
+
+FormFactors::FormFactors(std::span<const UPoint> upoints, const RenderScene& room, int samples,
+                         std::uint64_t seed)
+    : n_(upoints.size()), g_(n_ * n_, 0.0f) {
+  const int count = std::max(1, samples);
+  tbb::combinable<std::uint64_t> rays;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n_, 16), [&](const auto& r) {
+    std::uint64_t& cast = rays.local();
+    for (std::size_t j = r.begin(); j != r.end(); ++j) {
+      const UPoint& a = upoints[j];
+      const float radius_a = std::sqrt(a.area / kPi);
+      const Onb frame_a = Onb::from_normal(a.normal);
+      for (std::size_t k = j + 1; k < n_; ++k) {
+        const UPoint& b = upoints[k];
+        const Vec3 d = b.position - a.position;
+        const float r2 = glm::dot(d, d);
+        if (!(r2 > 0.0f)) continue;
+        const Vec3 w = d / std::sqrt(r2);
+        const float cos_a = glm::dot(a.normal, w), cos_b = -glm::dot(b.normal, w);
+        if (cos_a <= 0.0f || cos_b <= 0.0f) continue;
+        int open = 0;
+        if (count == 1) {
+          open = room.occluded(a.position + room.epsilon() * a.normal,
+                               b.position + room.epsilon() * b.normal)
+                     ? 0
+                     : 1;
+        } else {
+          Rng rng(seed, Rng::mix(j * n_ + k));
+          const Onb frame_b = Onb::from_normal(b.normal);
+          const float radius_b = std::sqrt(b.area / kPi);
+          for (int s = 0; s < count; ++s) {
+            const Vec2 da = sample_uniform_disk(rng.uniform2()) * radius_a;
+            const Vec2 db = sample_uniform_disk(rng.uniform2()) * radius_b;
+            const Vec3 pa = a.position + frame_a.to_world(Vec3(da.x, da.y, room.epsilon()));
+            const Vec3 pb = b.position + frame_b.to_world(Vec3(db.x, db.y, room.epsilon()));
+            open += room.occluded(pa, pb) ? 0 : 1;
+          }
+        }
+        cast += static_cast<std::uint64_t>(count);
+        if (open == 0) continue;
+        const float v = static_cast<float>(open) / static_cast<float>(count) * cos_a * cos_b;
+        g_[j * n_ + k] = v * b.area / (r2 + b.area * kInvPi);
+        g_[k * n_ + j] = v * a.area / (r2 + a.area * kInvPi);
+      }
+    }
+  });
+  rays.combine_each([&](std::uint64_t c) { rays_ += c; });
+}
+
+Clusters::Clusters(std::span<const UPoint> upoints, const FormFactors& g, int per_cluster,
+                   std::uint64_t seed) {
+  const std::size_t n = upoints.size();
+  if (n == 0) return;
+  // Seeds: every per_cluster-th UPoint of the stratified sweep (neighbours along the sweep are
+  // neighbours on the surface); each UPoint joins the nearest seed on its surface facing its way.
+  const std::size_t step = static_cast<std::size_t>(std::max(1, per_cluster));
+  std::vector<std::uint32_t> seeds;
+  for (std::size_t k = (Rng::mix(seed) % step); k < n; k += step)
+    seeds.push_back(static_cast<std::uint32_t>(k));
+  if (seeds.empty()) seeds.push_back(0);
+  const float spacing = std::sqrt(upoints.front().area);
+  const auto near =
+      upoint_neighbours(upoints, 3.0f * spacing * std::sqrt(static_cast<float>(step)));
+  std::vector<int> seed_of(n, -1);
+  for (std::size_t c = 0; c < seeds.size(); ++c)
+    seed_of[seeds[c]] = static_cast<int>(c);
+  members_.assign(seeds.size(), {});
+  for (std::size_t j = 0; j < n; ++j) {
+    int best = -1;
+    float best_d2 = INFINITY;
+    const auto consider = [&](std::uint32_t k) {
+      if (seed_of[k] < 0 || upoints[k].surface != upoints[j].surface ||
+          glm::dot(upoints[k].normal, upoints[j].normal) < 0.5f)
+        return;
+      const Vec3 d = upoints[k].position - upoints[j].position;
+      if (glm::dot(d, d) < best_d2) best_d2 = glm::dot(d, d), best = seed_of[k];
+    };
+    for (const std::uint32_t k : near[j])
+      consider(k);
+    if (best < 0)
+      for (const std::uint32_t k : seeds)
+        consider(k);
+    if (best < 0) {  // no seed on this surface: the UPoint is its own cluster
+      best = static_cast<int>(members_.size());
+      members_.emplace_back();
+    }
+    members_[best].push_back(static_cast<std::uint32_t>(j));
+  }
+  std::erase_if(members_, [](const auto& m) { return m.empty(); });
+  const std::size_t m = members_.size();
+  gc_.assign(n * m, 0.0f);
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t j) {
+    const float* row = g.row(j);
+    for (std::size_t c = 0; c < m; ++c) {
+      float sum = 0.0f;
+      for (const std::uint32_t k : members_[c])
+        sum += row[k];
+      gc_[j * m + c] = sum;
+    }
+  });
+}
+
+int solve_radiance(const FormFactors& g, const Clusters* clusters, std::span<const Rgb> albedo,
+                   std::span<const Rgb> e, const SolveOptions& options, std::vector<Rgb>& l) {
+  const std::size_t n = g.size();
+  std::vector<Rgb> rho_pi(n);
+  for (std::size_t k = 0; k < n; ++k)
+    rho_pi[k] = albedo[k] * kInvPi;
+  l.assign(n, Rgb(0.0f));
+  for (std::size_t k = 0; k < n; ++k)
+    l[k] = rho_pi[k] * e[k];
+  double total = 0.0;
+  for (const Rgb& v : l)
+    total += luminance(v);
+  std::vector<Rgb> bounce = l, next(n);
+  int done = 0;
+  for (; done < options.max_bounces; ++done) {
+    if (done == 0 || clusters == nullptr || clusters->size() == 0) {
+      // Exact: next_j = ρ_j/π Σ_k G_jk bounce_k over the patches that carry light.
+      std::vector<std::uint32_t> lit;
+      for (std::size_t k = 0; k < n; ++k)
+        if (bounce[k] != Rgb(0.0f)) lit.push_back(static_cast<std::uint32_t>(k));
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 32), [&](const auto& r) {
+        for (std::size_t j = r.begin(); j != r.end(); ++j) {
+          const float* row = g.row(j);
+          Rgb sum(0.0f);
+          for (const std::uint32_t k : lit)
+            sum += row[k] * bounce[k];
+          next[j] = rho_pi[j] * sum;
+        }
+      });
+    } else {
+      // Gather from the clusters' mean radiance.
+      const auto& members = clusters->members();
+      const std::size_t m = members.size();
+      std::vector<Rgb> mean(m, Rgb(0.0f));
+      for (std::size_t c = 0; c < m; ++c) {
+        for (const std::uint32_t k : members[c])
+          mean[c] += bounce[k];
+        mean[c] /= static_cast<float>(members[c].size());
+      }
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 64), [&](const auto& r) {
+        for (std::size_t j = r.begin(); j != r.end(); ++j) {
+          const float* row = clusters->row(j);
+          Rgb sum(0.0f);
+          for (std::size_t c = 0; c < m; ++c)
+            sum += row[c] * mean[c];
+          next[j] = rho_pi[j] * sum;
+        }
+      });
+    }
+    double added = 0.0;
+    for (std::size_t k = 0; k < n; ++k) {
+      l[k] += next[k];
+      added += luminance(next[k]);
+    }
+    total += added;
+    bounce.swap(next);
+    if (!(added > options.tolerance * total)) {
+      ++done;
+      break;
+    }
+  }
+  return done;
+}
+
+}  // namespace tilf::ilf

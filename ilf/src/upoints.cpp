@@ -1,0 +1,222 @@
+#include <tilf/ilf/upoints.hpp>
+#include <tilf/render/rng.hpp>
+#include <tilf/render/sampling.hpp>
+
+#include <tbb/parallel_for.h>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <unordered_map>
+
+namespace tilf::ilf {
+namespace {
+
+float radical_inverse2(std::uint32_t i) {
+  i = (i << 16u) | (i >> 16u);
+  i = ((i & 0x55555555u) << 1u) | ((i & 0xAAAAAAAAu) >> 1u);
+  i = ((i & 0x33333333u) << 2u) | ((i & 0xCCCCCCCCu) >> 2u);
+  i = ((i & 0x0F0F0F0Fu) << 4u) | ((i & 0xF0F0F0F0u) >> 4u);
+  i = ((i & 0x00FF00FFu) << 8u) | ((i & 0xFF00FF00u) >> 8u);
+  return static_cast<float>(i) * 0x1p-32f;
+}
+
+struct Piece {
+  int surface;
+  int triangle;  // -1: the surface's sphere
+  double area;
+};
+
+// Uniform grid over the UPoints for neighbour queries.
+class UPointGrid {
+ public:
+  UPointGrid(std::span<const UPoint> points, float cell) : points_(points), cell_(cell) {
+    for (std::uint32_t i = 0; i < points.size(); ++i)
+      cells_[key(coord(points[i].position))].push_back(i);
+  }
+
+  // Calls f(index) for the points in the 3×3×3 cells around p.
+  template <class F>
+  void around(const Vec3& p, F&& f) const {
+    const glm::ivec3 c = coord(p);
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const auto it = cells_.find(key(c + glm::ivec3(dx, dy, dz)));
+          if (it == cells_.end()) continue;
+          for (const std::uint32_t i : it->second)
+            f(i);
+        }
+  }
+
+ private:
+  glm::ivec3 coord(const Vec3& p) const { return glm::ivec3(glm::floor(p / cell_)); }
+  static std::uint64_t key(const glm::ivec3& c) {
+    const auto u = [](int v) { return static_cast<std::uint64_t>(v + (1 << 20)) & 0x1FFFFFu; };
+    return (u(c.x) << 42u) | (u(c.y) << 21u) | u(c.z);
+  }
+  std::span<const UPoint> points_;
+  float cell_;
+  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells_;
+};
+
+}  // namespace
+
+std::vector<UPoint> sample_upoints(const Scene& room, int count, std::uint64_t seed) {
+  if (count <= 0) throw std::invalid_argument("UPoints: count must be > 0");
+  std::vector<Piece> pieces;
+  double total = 0.0;
+  for (int s = 0; s < static_cast<int>(room.surfaces.size()); ++s) {
+    const Surface& surf = room.surfaces[s];
+    if (surf.is_sphere) {
+      const double a = 4.0 * std::numbers::pi * surf.sphere.radius * surf.sphere.radius;
+      if (std::isfinite(a) && a > 0.0) pieces.push_back({s, -1, a}), total += a;
+      continue;
+    }
+    const TriangleMesh& m = surf.mesh;
+    for (int t = 0; t < static_cast<int>(m.indices.size()); ++t) {
+      const glm::uvec3 idx = m.indices[t];
+      const Vec3 e1 = m.positions[idx.y] - m.positions[idx.x];
+      const Vec3 e2 = m.positions[idx.z] - m.positions[idx.x];
+      const double a = 0.5 * glm::length(glm::cross(e1, e2));
+      if (std::isfinite(a) && a > 1e-12) pieces.push_back({s, t, a}), total += a;
+    }
+  }
+  if (pieces.empty()) throw std::invalid_argument("UPoints: the room has no surface area");
+
+  Rng rng(seed, 0x75706f696e74ull);
+  const float jitter = rng.uniform();
+  const float rotate = rng.uniform();
+  std::vector<UPoint> out;
+  out.reserve(static_cast<std::size_t>(count));
+  const float patch = static_cast<float>(total / count);
+  std::size_t piece = 0;
+  double below = 0.0;  // area of the pieces before `piece`
+  for (int i = 0; i < count; ++i) {
+    const double target = (i + jitter) / count * total;
+    while (piece + 1 < pieces.size() && below + pieces[piece].area <= target)
+      below += pieces[piece++].area;
+    const Piece& p = pieces[piece];
+    const float s = std::clamp(static_cast<float>((target - below) / p.area), 0.0f, 1.0f);
+    const float v = std::fmod(radical_inverse2(static_cast<std::uint32_t>(i)) + rotate, 1.0f);
+    const Surface& surf = room.surfaces[p.surface];
+    UPoint u;
+    u.surface = p.surface;
+    u.area = patch;
+    if (p.triangle < 0) {
+      const Vec3 d = sample_uniform_sphere(Vec2(s, v));
+      u.position = surf.sphere.center + surf.sphere.radius * d;
+      u.normal = d;
+    } else {
+      const TriangleMesh& m = surf.mesh;
+      const glm::uvec3 idx = m.indices[p.triangle];
+      const Vec3 a = m.positions[idx.x], b = m.positions[idx.y], c = m.positions[idx.z];
+      const float r = std::sqrt(s);
+      u.position = (1.0f - r) * a + r * (1.0f - v) * b + r * v * c;
+      u.normal = glm::normalize(glm::cross(b - a, c - a));
+    }
+    out.push_back(u);
+  }
+  return out;
+}
+
+EntryLinks link_entries(const Layout& layout, const RenderScene& room,
+                        std::span<const UPoint> upoints) {
+  EntryLinks links;
+  links.upoint.assign(layout.entry_count, {});
+  links.weight.assign(layout.entry_count, {});
+  links.distance.assign(layout.entry_count, INFINITY);
+  links.surface.assign(layout.entry_count, -1);
+  if (upoints.empty()) return links;
+  const float spacing = std::sqrt(upoints.front().area);
+  const float h = 1.5f * spacing;  // kernel radius: reaches the next ring of patches
+  const UPointGrid grid(upoints, h);
+  std::vector<std::size_t> linked(layout.cell_count(), 0);
+
+  tbb::parallel_for(std::size_t{0}, layout.cell_count(), [&](std::size_t cell) {
+    const auto [face, i, j] = layout.cell(cell);
+    const Vec3 x = layout.cell_center(face, i, j);
+    for (int b = 0; b < layout.dir_res; ++b) {
+      for (int a = 0; a < layout.dir_res; ++a) {
+        const std::size_t e = layout.index(face, i, j, a, b);
+        const auto hit = room.intersect(Ray{x, layout.bin_direction(face, a, b), 0.0f, INFINITY});
+        if (!hit || hit->surface < 0) continue;
+        links.distance[e] = hit->t;
+        links.surface[e] = hit->surface;
+        // The nearest kLinks UPoints on this surface facing this way, by kernel weight.
+        std::array<std::pair<float, std::uint32_t>, kLinks> best{};
+        best.fill({-1.0f, 0u});
+        float nearest_d2 = INFINITY;
+        std::uint32_t nearest = 0;
+        grid.around(hit->p, [&](std::uint32_t k) {
+          const UPoint& u = upoints[k];
+          if (u.surface != hit->surface || glm::dot(u.normal, hit->ng) < 0.5f) return;
+          const float d2 = glm::dot(u.position - hit->p, u.position - hit->p);
+          if (d2 < nearest_d2) nearest_d2 = d2, nearest = k;
+          const float q = 1.0f - d2 / (h * h);
+          if (q <= 0.0f) return;
+          const float w = q * q;
+          if (w > best.back().first) {
+            best.back() = {w, k};
+            std::sort(best.begin(), best.end(), [](auto& l, auto& r) { return l.first > r.first; });
+          }
+        });
+        float sum = 0.0f;
+        for (const auto& [w, k] : best)
+          sum += std::max(w, 0.0f);
+        if (sum <= 0.0f) {
+          if (!std::isfinite(nearest_d2)) continue;  // no UPoint of this surface nearby
+          best[0] = {1.0f, nearest};
+          sum = 1.0f;
+        }
+        for (int s = 0; s < kLinks; ++s) {
+          links.upoint[e][s] = best[s].second;
+          links.weight[e][s] = std::max(best[s].first, 0.0f) / sum;
+        }
+        ++linked[cell];
+      }
+    }
+  });
+  for (const std::size_t n : linked)
+    links.linked += n;
+  return links;
+}
+
+std::vector<std::vector<std::uint32_t>> upoint_neighbours(std::span<const UPoint> upoints,
+                                                          float radius) {
+  std::vector<std::vector<std::uint32_t>> out(upoints.size());
+  if (upoints.empty() || !(radius > 0.0f)) return out;
+  const UPointGrid grid(upoints, radius);
+  tbb::parallel_for(std::size_t{0}, upoints.size(), [&](std::size_t j) {
+    const UPoint& a = upoints[j];
+    grid.around(a.position, [&](std::uint32_t k) {
+      const UPoint& b = upoints[k];
+      if (b.surface == a.surface && glm::dot(a.normal, b.normal) >= 0.5f &&
+          glm::dot(b.position - a.position, b.position - a.position) <= radius * radius)
+        out[j].push_back(k);
+    });
+  });
+  return out;
+}
+
+UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::size_t count) {
+  UPointObservation obs;
+  obs.radiance.assign(count, Rgb(0.0f));
+  obs.weight.assign(count, 0.0f);
+  for (std::size_t e = 0; e < links.weight.size(); ++e) {
+    if (ilf.hits[e].kind != HitKind::Wall) continue;  // light entries hold painted-in values
+    const Rgb v = ilf.table[e];
+    if (!is_finite(v)) continue;
+    for (int s = 0; s < kLinks; ++s) {
+      const float w = links.weight[e][s];
+      if (w <= 0.0f) continue;
+      obs.radiance[links.upoint[e][s]] += w * v;
+      obs.weight[links.upoint[e][s]] += w;
+    }
+  }
+  for (std::size_t k = 0; k < count; ++k) {
+    if (obs.weight[k] > 0.0f) obs.radiance[k] /= obs.weight[k];
+  }
+  return obs;
+}
+
+}  // namespace tilf::ilf

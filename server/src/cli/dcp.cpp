@@ -1,0 +1,108 @@
+// `tilf dcp`: Dynamic Change Propagation of a captured ILF to another light state, written out
+// as the ILF a new capture under that state would give (DESIGN.md §5).
+#include <spdlog/spdlog.h>
+#include <tilf/ilf/dcp.hpp>
+#include <tilf/ilf/ilf_file.hpp>
+#include <tilf/render/scene_loader.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "commands.hpp"
+
+namespace tilf::cli {
+namespace {
+
+struct DcpArgs {
+  std::string ilf, state, out, scene;
+  ilf::DcpOptions options;
+};
+
+nlohmann::json read_json(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path.string() + ": cannot open");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw std::runtime_error(path.string() + ": not valid JSON: " + e.what());
+  }
+}
+
+void run_dcp(const DcpArgs& a) {
+  auto captured = std::make_shared<const ilf::Ilf>(ilf::load_ilf(a.ilf));
+  std::string scene_path = a.scene;
+  if (scene_path.empty()) {
+    const auto it = captured->provenance.find("scene_path");
+    if (it == captured->provenance.end() || !it->is_string())
+      throw std::invalid_argument(a.ilf + " does not record its scene: give --scene");
+    scene_path = it->get<std::string>();
+  }
+  const Scene room = load_scene(scene_path);
+  if (!captured->scene_hash.empty() && captured->scene_hash != room.source_hash)
+    spdlog::warn("{} was built from a scene with hash {}, {} has hash {}", a.ilf,
+                 captured->scene_hash, scene_path, room.source_hash);
+  // The probes' own light state, recorded at capture; without it the scene's declared state.
+  LightState at_capture = current_light_state(room);
+  if (const auto it = captured->provenance.find("probe_light_state");
+      it != captured->provenance.end() && it->is_object()) {
+    at_capture = parse_light_state(*it, room);
+  }
+  ilf::Dcp dcp(captured, room, at_capture, a.options);
+  const ilf::DcpPrecomputeReport& pre = dcp.precompute_report();
+  spdlog::info(
+      "precomputed {} UPoints ({} observed, {} with borrowed albedo), {} linked entries, {} rays, "
+      "{} bounces, capture blur {} spacings in {:.2f} s",
+      pre.upoints, pre.observed, pre.borrowed, pre.linked_entries, pre.rays, pre.bounces,
+      pre.blur_spacings, pre.seconds);
+  const LightState state = parse_light_state(read_json(a.state), dcp.lights_scene());
+  const ilf::DcpResult r = dcp.apply(state);
+  for (const std::string& w : r.warnings)
+    spdlog::warn("{}", w);
+  ilf::Ilf out = dcp.snapshot().materialize();
+  out.provenance["dcp"] = {{"from", std::filesystem::absolute(a.ilf).string()},
+                           {"state", read_json(a.state)},
+                           {"upoints", pre.upoints},
+                           {"seconds", r.seconds}};
+  ilf::save_ilf(a.out, out);
+  const nlohmann::json report = {{"moved", r.lights_moved},
+                                 {"rescaled", r.lights_rescaled},
+                                 {"unchanged", r.lights_unchanged},
+                                 {"rays", r.rays},
+                                 {"upoints_updated", r.upoints_updated},
+                                 {"upoints_skipped", r.upoints_skipped},
+                                 {"bounces", r.bounces},
+                                 {"dcp_ms", r.seconds * 1e3},
+                                 {"precompute_s", pre.seconds},
+                                 {"out", a.out}};
+  std::cout << report.dump() << "\n";
+}
+
+}  // namespace
+
+void add_dcp_command(CLI::App& app) {
+  auto args = std::make_shared<DcpArgs>();
+  auto* cmd = app.add_subcommand(
+      "dcp", "Propagate a light change into a captured ILF and write the predicted ILF");
+  cmd->add_option("file", args->ilf, "Captured .tilf")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--state", args->state, "Light-state JSON to propagate to")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--out", args->out, "Predicted .tilf")->required();
+  cmd->add_option("--scene", args->scene, "Room scene JSON (default: the one the ILF records)");
+  cmd->add_option("--upoints", args->options.upoints, "UPoints over the room")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 16384));
+  cmd->add_option("--bounces", args->options.solve.max_bounces, "Maximum indirect bounces")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 64));
+  cmd->add_option("--light-samples", args->options.light_samples,
+                  "Shadow rays per UPoint and moved light")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  cmd->add_option("--seed", args->options.seed, "Seed of the UPoint pattern")
+      ->capture_default_str();
+  cmd->callback([args] { run_dcp(*args); });
+}
+
+}  // namespace tilf::cli

@@ -1,0 +1,335 @@
+// DCP: closed forms, form factors, UPoints, and the change/skip/stability behaviour on a small
+// captured simple-room.
+#include <gtest/gtest.h>
+#include <tilf/ilf/build.hpp>
+#include <tilf/ilf/dcp.hpp>
+#include <tilf/render/scene_loader.hpp>
+
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "../render/test_scenes.hpp"
+#include "probe_fixture.hpp"
+
+namespace tilf {
+namespace {
+
+bool all_finite_nonnegative(std::span<const Rgb> v) {
+  for (const Rgb& c : v)
+    if (!is_finite(c) || c.r < 0.0f || c.g < 0.0f || c.b < 0.0f) return false;
+  return true;
+}
+
+float max_relative_difference(std::span<const Rgb> a, std::span<const Rgb> b) {
+  float scale = 0.0f, diff = 0.0f;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    scale = std::max(scale, max_component(glm::abs(b[k])));
+    diff = std::max(diff, max_component(glm::abs(a[k] - b[k])));
+  }
+  return scale > 0.0f ? diff / scale : diff;
+}
+
+TEST(DcpClosedForm, PointLightIsInverseSquareCosine) {
+  const Light l = test::point_light("p", Vec3(0, 2, 0), 10.0f, 0.01f);
+  const Vec3 x(1.5f, 0, 0);
+  const Vec3 to = l.position - x;
+  const float d2 = glm::dot(to, to);
+  const float expected = (to.y / std::sqrt(d2)) / (d2 + 1e-4f);
+  EXPECT_NEAR(ilf::irradiance_factor(l, x, Vec3(0, 1, 0)), expected, 1e-6f);
+  EXPECT_EQ(ilf::irradiance_factor(l, x, Vec3(0, -1, 0)), 0.0f);  // facing away
+}
+
+TEST(DcpClosedForm, SpotIsZeroOutsideItsCone) {
+  Light l = test::point_light("s", Vec3(0, 3, 0), 10.0f, 0.01f);
+  l.type = LightType::Spot;
+  l.direction = Vec3(0, -1, 0);
+  l.cone_angle = glm::radians(30.0f);
+  l.falloff = 0.0f;
+  EXPECT_NEAR(ilf::irradiance_factor(l, Vec3(0, 0, 0), Vec3(0, 1, 0)), 1.0f / (9.0f + 1e-4f),
+              1e-6f);
+  EXPECT_EQ(ilf::irradiance_factor(l, Vec3(2, 0, 0), Vec3(0, 1, 0)), 0.0f);  // 33.7° off axis
+}
+
+// Lambert's polygon formula against a Monte Carlo integral over the rectangle, including a
+// receiver that sees the rectangle partly below its horizon.
+TEST(DcpClosedForm, RectMatchesIntegralIncludingHorizonClipping) {
+  const Light l = test::rect_light("r", Vec3(0, 2, 0), Vec3(0, -1, 0), 1.0f, 1.0f);
+  struct Case {
+    Vec3 x, n;
+  };
+  for (const Case& c : {Case{Vec3(0.3f, 0, 0.2f), Vec3(0, 1, 0)},
+                        Case{Vec3(0.2f, 2.0f - 0.3f, 0.0f), glm::normalize(Vec3(1, 0.2f, 0))}}) {
+    Rng rng(7, 1);
+    double sum = 0.0;
+    const int n = 400000;
+    for (int i = 0; i < n; ++i) {
+      const Vec2 u = rng.uniform2();
+      const Vec3 p =
+          l.position + (u.x - 0.5f) * l.tangent + (u.y - 0.5f) * glm::cross(l.direction, l.tangent);
+      const Vec3 d = p - c.x;
+      const float r2 = glm::dot(d, d);
+      const Vec3 w = d / std::sqrt(r2);
+      const float cx = glm::dot(c.n, w), cl = -glm::dot(l.direction, w);
+      if (cx > 0.0f && cl > 0.0f) sum += cx * cl / r2;
+    }
+    const float mc = static_cast<float>(sum / n);  // area 1 m²
+    EXPECT_NEAR(ilf::irradiance_factor(l, c.x, c.n), mc, 0.01f * mc + 1e-4f);
+  }
+  // Behind a one-sided panel: nothing.
+  EXPECT_EQ(ilf::irradiance_factor(l, Vec3(0, 3, 0), Vec3(0, -1, 0)), 0.0f);
+}
+
+TEST(DcpUPoints, EqualPatchesOnTheSurfacesAndDegenerateTrianglesSkipped) {
+  Scene room = load_scene(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/simple-room/scene.json");
+  Surface bad;
+  bad.name = "degenerate";
+  bad.mesh.positions = {Vec3(0, 1, 0), Vec3(0, 1, 0), Vec3(1, 1, 0), Vec3(NAN, 1, 0)};
+  bad.mesh.indices = {glm::uvec3(0, 1, 2), glm::uvec3(0, 2, 3)};
+  room.surfaces.push_back(bad);
+  const auto up = ilf::sample_upoints(room, 1000, 3);
+  ASSERT_EQ(up.size(), 1000u);
+  const float area = up.front().area;
+  EXPECT_NEAR(area * 1000.0f, 728.0f, 0.5f);  // 14×14×2 + 14×6×4 m²
+  for (const ilf::UPoint& u : up) {
+    EXPECT_TRUE(is_finite(u.position));
+    EXPECT_NE(u.surface, static_cast<int>(room.surfaces.size()) - 1);
+    EXPECT_EQ(u.area, area);
+    EXPECT_NEAR(glm::length(u.normal), 1.0f, 1e-5f);
+  }
+  // Per surface the count follows the area: the floor holds 196/728 of the room.
+  const auto on_floor = std::count_if(up.begin(), up.end(), [](auto& u) { return u.surface == 0; });
+  EXPECT_NEAR(static_cast<double>(on_floor), 1000.0 * 196.0 / 728.0, 2.0);
+}
+
+TEST(DcpFormFactors, ClosedRoomGathersAlmostTheWholeHemisphere) {
+  Scene room = load_scene(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/simple-room/scene.json");
+  room.lights.clear();
+  const EmbreeDevice device;
+  const RenderScene rs(device, room);
+  const auto up = ilf::sample_upoints(rs.scene(), 1024, 1);
+  const ilf::FormFactors g(up, rs, 1, 1);
+  double mean = 0.0, worst = 0.0;
+  for (std::size_t j = 0; j < up.size(); ++j) {
+    double sum = 0.0;
+    for (std::size_t k = 0; k < up.size(); ++k) {
+      sum += g.row(j)[k];
+      EXPECT_FLOAT_EQ(g.row(j)[k], g.row(k)[j]);  // equal patches: symmetric
+    }
+    mean += sum / kPi;
+    worst = std::max(worst, sum / kPi);
+  }
+  mean /= static_cast<double>(up.size());
+  EXPECT_GT(mean, 0.9);   // a closed room: every patch sees the others
+  EXPECT_LT(worst, 1.1);  // and never more than its hemisphere (regularised near corners)
+  EXPECT_EQ(g.row(0)[0], 0.0f);
+}
+
+// A captured simple-room at low resolution, built with the scene's own light as its model.
+struct CapturedRoom {
+  Scene room;
+  std::shared_ptr<const ilf::Ilf> ilf;
+  CapturedRoom() {
+    const test::RoomProbes probes("simple-room", {32, 16, 8, 1});
+    room = probes.scene;
+    ilf::BuildOptions opts;
+    opts.face_res = 8;
+    opts.dir_res = 8;
+    ilf = std::make_shared<const ilf::Ilf>(
+        ilf::build_ilf(probes.grid({2, 1, 2}), room, room.lights, opts));
+  }
+};
+
+const CapturedRoom& captured_room() {
+  static const CapturedRoom room;
+  return room;
+}
+
+ilf::DcpOptions small_options() {
+  ilf::DcpOptions o;
+  o.upoints = 512;
+  return o;
+}
+
+LightState state_of(const nlohmann::json& j, const ilf::Dcp& dcp) {
+  return parse_light_state(j, dcp.lights_scene());
+}
+
+std::vector<Rgb> materialized(const ilf::Dcp& dcp) {
+  return dcp.snapshot().materialize().table;
+}
+
+TEST(Dcp, CapturedStateReproducesTheTable) {
+  const CapturedRoom& c = captured_room();
+  const ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());
+  const auto& report = dcp.precompute_report();
+  EXPECT_EQ(report.upoints, 512u);
+  EXPECT_GT(report.observed, 256u);
+  EXPECT_GT(report.rays, 0u);
+  EXPECT_LT(max_relative_difference(materialized(dcp), c.ilf->table), 1e-5f);
+  for (const Rgb& a : dcp.albedo()) {
+    EXPECT_GE(a.r, 0.0f);
+    EXPECT_LE(max_component(a), 0.95f);
+  }
+}
+
+TEST(Dcp, SkipsWhatTheStateDoesNotNeed) {
+  const CapturedRoom& c = captured_room();
+  ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());
+  const auto before = materialized(dcp);
+
+  const ilf::DcpResult same = dcp.apply(state_of({{"lights", {{{"id", "spot"}}}}}, dcp));
+  EXPECT_EQ(same.lights_unchanged, 1u);
+  EXPECT_EQ(same.rays, 0u);
+
+  const ilf::DcpResult dim =
+      dcp.apply(state_of({{"lights", {{{"id", "spot"}, {"intensity", 0.5}}}}}, dcp));
+  EXPECT_EQ(dim.lights_rescaled, 1u);
+  EXPECT_EQ(dim.rays, 0u);
+  EXPECT_EQ(dim.upoints_updated, 0u);
+  // One light: a dim scales every wall entry by the same factor.
+  const auto after = materialized(dcp);
+  std::vector<Rgb> half(before.size());
+  for (std::size_t e = 0; e < before.size(); ++e)
+    half[e] = 0.5f * before[e];
+  EXPECT_LT(max_relative_difference(after, half), 1e-5f);
+
+  const ilf::DcpResult move =
+      dcp.apply(state_of({{"lights", {{{"id", "spot"}, {"position", {2.0, 5.5, 0.0}}}}}}, dcp));
+  EXPECT_EQ(move.lights_moved, 1u);
+  EXPECT_GT(move.rays, 0u);
+  EXPECT_GT(move.upoints_skipped, move.upoints_updated);  // a spot reaches a small pool
+  EXPECT_EQ(move.rays, move.upoints_updated);             // one shadow ray per lit UPoint
+}
+
+TEST(Dcp, ChangeAndInverseReturnToTheOriginalAndRepeatedSolvesDoNotDrift) {
+  const CapturedRoom& c = captured_room();
+  ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());
+  const std::vector<Rgb> original(dcp.snapshot().upoint_radiance().begin(),
+                                  dcp.snapshot().upoint_radiance().end());
+  dcp.apply(state_of({{"lights",
+                       {{{"id", "spot"},
+                         {"position", {-3.0, 4.0, 2.0}},
+                         {"direction", {0.3, -1.0, 0.1}},
+                         {"color", {1.0, 0.2, 0.0}}}}}},
+                     dcp));
+  const std::vector<Rgb> moved(dcp.snapshot().upoint_radiance().begin(),
+                               dcp.snapshot().upoint_radiance().end());
+  EXPECT_GT(max_relative_difference(moved, original), 0.1f);
+  for (int i = 0; i < 5; ++i) {  // the same state again: identical
+    dcp.apply(state_of({{"lights", {{{"id", "spot"}, {"position", {-3.0, 4.0, 2.0}}}}}}, dcp));
+    EXPECT_LT(max_relative_difference(dcp.snapshot().upoint_radiance(), moved), 1e-6f);
+  }
+  dcp.apply(state_of({{"lights",
+                       {{{"id", "spot"},
+                         {"position", {0.0, 5.5, 0.0}},
+                         {"direction", {0.0, -1.0, 0.0}},
+                         {"color", {1.0, 1.0, 1.0}}}}}},
+                     dcp));
+  EXPECT_LT(max_relative_difference(dcp.snapshot().upoint_radiance(), original), 1e-5f);
+}
+
+TEST(Dcp, RejectsLightsOutsideTheRoomAndKeepsItsState) {
+  const CapturedRoom& c = captured_room();
+  ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());
+  const auto before = materialized(dcp);
+  try {
+    dcp.apply(state_of({{"lights", {{{"id", "spot"}, {"position", {0.0, 9.0, 0.0}}}}}}, dcp));
+    FAIL() << "a light above the ceiling was accepted";
+  } catch (const ilf::DcpError& e) {
+    EXPECT_EQ(e.field(), "lights[0].position");
+    EXPECT_NE(std::string(e.what()).find("outside the room"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(materialized(dcp), before);
+  EXPECT_EQ(dcp.lights().front().position, c.room.lights.front().position);
+  EXPECT_THROW(dcp.apply(state_of({{"lights", {{{"id", "nope"}}}}}, dcp)), SceneError);
+}
+
+TEST(Dcp, LightInsideASolidIsRejected) {
+  const CapturedRoom& c = captured_room();
+  Scene room = c.room;
+  Surface box;
+  box.name = "crate";
+  box.mesh = make_box(Vec3(2.5f, 0.0f, 2.5f), Vec3(3.5f, 1.0f, 3.5f));
+  room.surfaces.push_back(box);
+  ilf::Dcp dcp(c.ilf, room, current_light_state(room), small_options());
+  try {
+    dcp.apply(state_of({{"lights", {{{"id", "spot"}, {"position", {3.0, 0.5, 3.0}}}}}}, dcp));
+    FAIL() << "a light inside the crate was accepted";
+  } catch (const ilf::DcpError& e) {
+    EXPECT_NE(std::string(e.what()).find("inside a solid"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Dcp, LightTouchingAWallZeroAndHugeIntensitiesStayFinite) {
+  const CapturedRoom& c = captured_room();
+  ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());
+  const ilf::DcpResult touch = dcp.apply(state_of(
+      {{"lights", {{{"id", "spot"}, {"position", {0.0, 0.02, 0.0}}, {"direction", {0, 1, 0}}}}}},
+      dcp));
+  ASSERT_EQ(touch.warnings.size(), 1u);
+  EXPECT_NE(touch.warnings[0].find("floor"), std::string::npos) << touch.warnings[0];
+  EXPECT_TRUE(all_finite_nonnegative(dcp.snapshot().upoint_radiance()));
+  for (const double intensity : {0.0, 1e6}) {
+    dcp.apply(state_of(
+        {{"lights", {{{"id", "spot"}, {"intensity", intensity}, {"color", {0.0, 1.0, 0.0}}}}}},
+        dcp));
+    const auto table = materialized(dcp);
+    EXPECT_TRUE(all_finite_nonnegative(table));
+    EXPECT_TRUE(all_finite_nonnegative(dcp.snapshot().upoint_radiance()));
+  }
+}
+
+TEST(Dcp, ThousandsOfRandomChangesNeverGiveNanInfOrNegative) {
+  const CapturedRoom& c = captured_room();
+  ilf::DcpOptions o = small_options();
+  o.upoints = 128;
+  ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), o);
+  Rng rng(11, 2);
+  const ilf::Snapshot first = dcp.snapshot();
+  for (int i = 0; i < 2000; ++i) {
+    const float u = rng.uniform();
+    nlohmann::json l = {{"id", "spot"}};
+    if (u < 0.4f) {
+      l["position"] = {-6.9 + 13.8 * rng.uniform(), 0.01 + 5.98 * rng.uniform(),
+                       -6.9 + 13.8 * rng.uniform()};
+      l["direction"] = {rng.uniform() - 0.5, rng.uniform() - 0.5 - 0.01, rng.uniform() - 0.5};
+    } else if (u < 0.8f) {
+      l["intensity"] = std::pow(10.0, -3.0 + 9.0 * rng.uniform());
+      l["color"] = {rng.uniform() < 0.2f ? 0.0f : rng.uniform(), rng.uniform(), rng.uniform()};
+    } else {
+      l["on"] = rng.uniform() < 0.5f;
+    }
+    dcp.apply(state_of({{"lights", {l}}}, dcp));
+    ASSERT_TRUE(all_finite_nonnegative(dcp.snapshot().upoint_radiance())) << "change " << i;
+  }
+  const ilf::Snapshot last = dcp.snapshot();
+  for (std::size_t e = 0; e < c.ilf->table.size(); e += 7) {
+    const Rgb v = last.entry(e);
+    ASSERT_TRUE(is_finite(v) && v.r >= 0.0f && v.g >= 0.0f && v.b >= 0.0f) << "entry " << e;
+  }
+  // Snapshots are immutable: the first one still reads the captured table.
+  EXPECT_LT(max_relative_difference(first.materialize().table, c.ilf->table), 1e-5f);
+}
+
+TEST(Dcp, AddedLightAppearsAndRemovingItRestores) {
+  const CapturedRoom& c = captured_room();
+  ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());
+  const std::vector<Rgb> original(dcp.snapshot().upoint_radiance().begin(),
+                                  dcp.snapshot().upoint_radiance().end());
+  const ilf::DcpResult add = dcp.add_light(test::point_light("bulb", Vec3(3, 3, -3), 20.0f, 0.05f));
+  EXPECT_EQ(add.lights_added, 1u);
+  EXPECT_EQ(dcp.lights().size(), 2u);
+  double before = 0.0, after = 0.0;
+  for (std::size_t k = 0; k < original.size(); ++k) {
+    before += luminance(original[k]);
+    after += luminance(dcp.snapshot().upoint_radiance()[k]);
+  }
+  EXPECT_GT(after, 1.5 * before);  // a bare 20 W/sr bulb outshines the 30° spot's bounce
+  EXPECT_THROW(dcp.add_light(test::point_light("bulb", Vec3(0, 3, 0), 1.0f, 0.05f)), ilf::DcpError);
+  dcp.remove_light("bulb");
+  EXPECT_LT(max_relative_difference(dcp.snapshot().upoint_radiance(), original), 1e-6f);
+  EXPECT_THROW(dcp.remove_light("bulb"), ilf::DcpError);
+}
+
+}  // namespace
+}  // namespace tilf
