@@ -68,34 +68,34 @@ struct Dcp::State {
     return out;
   }
 
-  // Σ state × response, seen through the capture's blur (see fit_blur).
+  // Σ state × response at every blur level (level-major: level · N + k).
   std::shared_ptr<const std::vector<Rgb>> sum_responses() const {
-    std::vector<Rgb> sharp(upoints.size(), Rgb(0.0f));
+    const std::size_t n = upoints.size();
+    std::vector<Rgb> sharp(n, Rgb(0.0f));
     for (std::size_t l = 0; l < responses.size(); ++l) {
       const Rgb s = state_scale(lights.lights[l]);
       if (s == Rgb(0.0f)) continue;
-      for (std::size_t k = 0; k < sharp.size(); ++k)
+      for (std::size_t k = 0; k < n; ++k)
         sharp[k] += s * responses[l][k];
     }
-    return std::make_shared<const std::vector<Rgb>>(apply_blur(blur, sharp));
+    auto out = std::make_shared<std::vector<Rgb>>(n * (blurs.size() + 1), Rgb(0.0f));
+    std::copy(sharp.begin(), sharp.end(), out->begin());
+    for (std::size_t b = 0; b < blurs.size(); ++b) {
+      Rgb* level = out->data() + (b + 1) * n;
+      for (std::size_t j = 0; j < n; ++j)
+        for (const auto& [k, w] : blurs[b][j])
+          level[j] += w * sharp[k];
+    }
+    return out;
   }
 
   using Blur = std::vector<std::vector<std::pair<std::uint32_t, float>>>;
-  Blur blur;  // empty: none
-
-  static std::vector<Rgb> apply_blur(const Blur& b, const std::vector<Rgb>& v) {
-    if (b.empty()) return v;
-    std::vector<Rgb> out(v.size(), Rgb(0.0f));
-    for (std::size_t j = 0; j < v.size(); ++j)
-      for (const auto& [k, w] : b[j])
-        out[j] += w * v[k];
-    return out;
-  }
+  std::vector<Blur> blurs;  // levels 1.. (level 0 is the sharp radiance)
 
   // Gaussian blur over each patch's same-surface neighbours, weights normalised.
   Blur make_blur(float sigma) const {
     Blur b(upoints.size());
-    const auto near = upoint_neighbours(upoints, 3.0f * sigma);
+    const auto near = upoint_neighbours(upoints, 2.5f * sigma);
     for (std::size_t j = 0; j < upoints.size(); ++j) {
       float sum = 0.0f;
       for (const std::uint32_t k : near[j]) {
@@ -110,29 +110,48 @@ struct Dcp::State {
     return b;
   }
 
-  // The capture is a blurred view of the room (a probe pixel spans decimetres on a far wall),
-  // and a new capture will be blurred the same way: the model's sharp radiance is compared
-  // with the capture through the blur that fits the captured state best, so that a moved
-  // spot's pool is predicted as the capture would see it.
-  void fit_blur(const std::vector<Rgb>& sharp, const std::vector<char>& seen) {
+  // The capture is a blurred view of the room: an entry's value comes from probe pixels whose
+  // footprint on the wall grows with the distance and the obliquity of the view (decimetres
+  // on a far wall). A new capture is blurred the same way, so each entry compares the model
+  // through a blur of its own: footprint = c · (distance + region size / 4) / √cos, in blur
+  // levels of one UPoint spacing each, with c fitted so that the captured state's model
+  // matches the captured table best.
+  void fit_entry_blur(const Ilf& ilf) {
     const float spacing = std::sqrt(upoints.front().area);
+    for (int level = 1; level < kBlurLevels; ++level)
+      blurs.push_back(make_blur(static_cast<float>(level) * spacing));
+    SnapshotBase& b = *base;
+    b.upoint_count = upoints.size();
+    b.levels = kBlurLevels;
+    const std::shared_ptr<const std::vector<Rgb>> then = sum_responses();
+    const std::size_t entries = b.links.weight.size();
+    std::vector<float> footprint(entries, 0.0f);
+    const float reach = 0.25f * glm::length(ilf.layout.region.extent());
+    for (std::size_t e = 0; e < entries; ++e) {
+      if (!(b.links.weight[e][0] > 0.0f)) continue;
+      footprint[e] =
+          (b.links.distance[e] + reach) / std::sqrt(std::max(b.links.cosine[e], 0.2f)) / spacing;
+    }
     double best = INFINITY;
-    for (const float f : {0.0f, 0.5f, 1.0f, 1.5f, 2.0f, 3.0f}) {
-      Blur b = f > 0.0f ? make_blur(f * spacing) : Blur{};
-      const std::vector<Rgb> v = apply_blur(b, sharp);
+    float best_c = 0.0f;
+    std::vector<float> level(entries, 0.0f);
+    for (const float c : {0.0f, 0.02f, 0.04f, 0.06f, 0.09f, 0.13f, 0.18f}) {
+      for (std::size_t e = 0; e < entries; ++e)
+        level[e] = std::min(c * footprint[e], static_cast<float>(kBlurLevels - 1));
       double err = 0.0;
-      for (std::size_t k = 0; k < v.size(); ++k) {
-        if (!seen[k]) continue;
-        const float d = luminance(v[k] - observed[k]);
+      for (std::size_t e = 0; e < entries; e += 3) {
+        if (ilf.hits[e].kind != HitKind::Wall) continue;
+        const float d = luminance(b.interpolate(*then, e, level[e]) - ilf.table[e]);
         err += static_cast<double>(d) * d;
       }
-      if (err < best) {
-        best = err;
-        blur = std::move(b);
-        report.blur_spacings = f;
-      }
+      if (err < best) best = err, best_c = c;
     }
+    for (std::size_t e = 0; e < entries; ++e)
+      level[e] = std::min(best_c * footprint[e], static_cast<float>(kBlurLevels - 1));
+    b.level = std::move(level);
+    report.blur_factor = best_c;
   }
+  static constexpr int kBlurLevels = 5;
 
   // Lights must be finite, inside the room and not inside a solid; one touching a surface is
   // accepted (the closed forms are regularised) with a warning.
@@ -329,13 +348,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
         s.report.bounces, solve_radiance(s.g, &s.clusters, s.albedo, direct[l], options.solve, r));
     s.responses.push_back(std::move(r));
   }
-  {
-    std::vector<Rgb> sharp(n, Rgb(0.0f));
-    for (std::size_t l = 0; l < s.responses.size(); ++l)
-      for (std::size_t k = 0; k < n; ++k)
-        sharp[k] += state_scale(s.lights.lights[l]) * s.responses[l][k];
-    s.fit_blur(sharp, seen);
-  }
+  s.fit_entry_blur(*ilf);
   s.radiance = s.sum_responses();
   s.base->captured = *s.radiance;
   for (const Light& l : s.lights.lights)

@@ -38,13 +38,9 @@ Rgb Snapshot::entry(std::size_t e) const {
   const Rgb captured_entry = ilf.table[e];
   const auto& w = links.weight[e];
   if (!(w[0] > 0.0f)) return captured_entry;  // the line leaves the room: nothing changes
-  Rgb now(0.0f), then(0.0f);
-  for (int s = 0; s < kLinks; ++s) {
-    if (!(w[s] > 0.0f)) continue;
-    const std::uint32_t k = links.upoint[e][s];
-    now += w[s] * (*radiance_)[k];
-    then += w[s] * base_->captured[k];
-  }
+  const float lv = base_->level.empty() ? 0.0f : base_->level[e];
+  const Rgb now = base_->interpolate(*radiance_, e, lv);
+  const Rgb then = base_->interpolate(base_->captured, e, lv);
   // entry·a + (now - a·then): the captured entry scaled by the model's change a where the
   // model explains it (exact for any pure rescaling of the lights, and it keeps the captured
   // texture), plus the part of the change that scaling cannot give (light arriving where

@@ -126,6 +126,7 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
   links.weight.assign(layout.entry_count, {});
   links.distance.assign(layout.entry_count, INFINITY);
   links.surface.assign(layout.entry_count, -1);
+  links.cosine.assign(layout.entry_count, 0.0f);
   if (upoints.empty()) return links;
   const float spacing = std::sqrt(upoints.front().area);
   const float h = 1.5f * spacing;  // kernel radius: reaches the next ring of patches
@@ -142,6 +143,7 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
         if (!hit || hit->surface < 0) continue;
         links.distance[e] = hit->t;
         links.surface[e] = hit->surface;
+        links.cosine[e] = std::abs(glm::dot(layout.bin_direction(face, a, b), hit->ng));
         // The nearest kLinks UPoints on this surface facing this way, by kernel weight.
         std::array<std::pair<float, std::uint32_t>, kLinks> best{};
         best.fill({-1.0f, 0u});

@@ -12,3 +12,10 @@ tilf_bench(bench_slf SOURCES slf_bench.cpp DEPS tilf::ilf tilf::capture)
 target_compile_definitions(bench_slf PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 tilf_bench(bench_ilf SOURCES ilf_bench.cpp DEPS tilf::ilf tilf::capture TBB::tbb)
 target_compile_definitions(bench_ilf PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+tilf_bench(bench_dcp SOURCES dcp_bench.cpp DEPS tilf::ilf tilf::capture)
+target_compile_definitions(bench_dcp PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Accuracy against new captures: its own main (CSV + PNG plot), not a Google Benchmark.
+add_executable(bench_dcp_accuracy dcp_accuracy_bench.cpp)
+target_link_libraries(bench_dcp_accuracy PRIVATE tilf::ilf tilf::capture CLI11::CLI11 opencv_core
+                                                 opencv_imgproc opencv_imgcodecs tilf_options)
+target_compile_definitions(bench_dcp_accuracy PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -7,6 +7,7 @@
 #include <tilf/ilf/metrics.hpp>
 #include <tilf/ilf/slf.hpp>
 #include <tilf/ilf/slice.hpp>
+#include <tilf/ilf/static_ilf.hpp>
 #include <tilf/ilf/tilf_file.hpp>
 #include <tilf/render/image_io.hpp>
 #include <tilf/render/scene_loader.hpp>
@@ -42,13 +43,10 @@ void run_build(const BuildArgs& a) {
     spdlog::warn("the probes were captured from a scene with hash {}, {} has hash {}",
                  set.manifest.scene_hash, a.scene, room.source_hash);
   }
-  ilf::SlfReport slf_report;
-  std::vector<ilf::FittedLight> fits = ilf::extract_lights(set.probes, {}, &slf_report);
-  ilf::match_lights(fits, room.lights);
-  std::vector<Light> models;
+  ilf::StaticIlf built = ilf::build_static_ilf(set.probes, room, a.options);
+  const std::vector<ilf::FittedLight>& fits = built.fits;
   nlohmann::json slf = nlohmann::json::array();
   for (const ilf::FittedLight& f : fits) {
-    models.push_back(f.model);
     nlohmann::json j = {{"id", f.model.id},
                         {"matched", f.matched_id},
                         {"position", vec_json(f.model.position)},
@@ -71,8 +69,8 @@ void run_build(const BuildArgs& a) {
                    l.id);
     }
   }
-  ilf::BuildReport report;
-  ilf::Ilf ilf = ilf::build_ilf(set.probes, room, std::move(models), a.options, &report);
+  const ilf::BuildReport& report = built.build;
+  ilf::Ilf& ilf = built.ilf;
   ilf.provenance["probe_manifest"] = std::filesystem::absolute(a.probes).string();
   ilf.provenance["scene_path"] = std::filesystem::absolute(a.scene).string();
   ilf.provenance["probe_light_state"] = set.manifest.light_state;

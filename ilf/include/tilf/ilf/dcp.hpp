@@ -48,7 +48,7 @@ struct DcpPrecomputeReport {
   std::size_t clusters = 0;
   std::uint64_t rays = 0;
   int bounces = 0;
-  float blur_spacings = 0.0f;  // the capture's fitted blur, in UPoint spacings
+  float blur_factor = 0.0f;  // the capture's fitted blur (see Dcp::State::fit_entry_blur)
 };
 
 // What one change cost and what it skipped.

@@ -15,7 +15,27 @@ namespace tilf::ilf {
 struct SnapshotBase {
   std::shared_ptr<const Ilf> ilf;
   EntryLinks links;
-  std::vector<Rgb> captured;  // model radiance per UPoint under the captured state
+  // Model radiance per UPoint under the captured state, at `levels` blur levels (level-major:
+  // level · upoint_count + k; level 0 sharp, level i blurred over i UPoint spacings).
+  std::vector<Rgb> captured;
+  std::size_t upoint_count = 0;
+  int levels = 1;
+  std::vector<float> level;  // per entry: the capture's blur there, a continuous level
+
+  // A UPoint field (level-major like captured) read for entry e at blur level lv.
+  Rgb interpolate(const std::vector<Rgb>& field, std::size_t e, float lv) const {
+    const int l0 = std::min(static_cast<int>(lv), levels - 1);
+    const int l1 = std::min(l0 + 1, levels - 1);
+    const float f = lv - static_cast<float>(l0);
+    Rgb out(0.0f);
+    for (int s = 0; s < kLinks; ++s) {
+      const float w = links.weight[e][s];
+      if (!(w > 0.0f)) continue;
+      const std::size_t k = links.upoint[e][s];
+      out += w * ((1.0f - f) * field[l0 * upoint_count + k] + f * field[l1 * upoint_count + k]);
+    }
+    return out;
+  }
 };
 
 class Snapshot final : public IncidentLight {
@@ -35,7 +55,10 @@ class Snapshot final : public IncidentLight {
 
   const std::vector<Light>& lights() const { return lights_; }
   const Layout& layout() const { return base_->ilf->layout; }
-  std::span<const Rgb> upoint_radiance() const { return *radiance_; }
+  // Sharp (level 0) model radiance per UPoint.
+  std::span<const Rgb> upoint_radiance() const {
+    return std::span<const Rgb>(radiance_->data(), base_->upoint_count);
+  }
 
   // The whole table at this state, as an ILF a new capture would give: entries whose lines
   // meet a light model now are flagged as lights, the others as walls.

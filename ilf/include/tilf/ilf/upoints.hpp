@@ -34,6 +34,7 @@ struct EntryLinks {
   std::vector<std::array<float, kLinks>> weight;
   std::vector<float> distance;        // from the cell centre to the wall point, m
   std::vector<std::int32_t> surface;  // the wall's Scene::surfaces index, -1 if none
+  std::vector<float> cosine;          // |cos| between the line and the wall's normal
   std::size_t linked = 0;             // entries with at least one link
 };
 

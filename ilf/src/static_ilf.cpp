@@ -1,0 +1,17 @@
+#include <tilf/ilf/static_ilf.hpp>
+
+namespace tilf::ilf {
+
+StaticIlf build_static_ilf(std::span<const LightProbe> probes, const Scene& room,
+                           const BuildOptions& options, const SlfOptions& slf) {
+  StaticIlf out;
+  out.fits = extract_lights(probes, slf, &out.slf);
+  match_lights(out.fits, room.lights);
+  std::vector<Light> models;
+  for (const FittedLight& f : out.fits)
+    models.push_back(f.model);
+  out.ilf = build_ilf(probes, room, std::move(models), options, &out.build);
+  return out;
+}
+
+}  // namespace tilf::ilf

@@ -1,0 +1,92 @@
+// DCP against new captures (DESIGN.md §6) on simple-room at low resolution: an intensity
+// change must land within 1.2× the noise floor; a move is guarded at the error measured when
+// this test was written, with a margin (the full figures: bench_dcp_accuracy).
+#include <gtest/gtest.h>
+#include <tilf/ilf/dcp.hpp>
+#include <tilf/ilf/build.hpp>
+
+#include <memory>
+
+#include "probe_fixture.hpp"
+
+namespace tilf {
+namespace {
+
+constexpr std::array<int, 3> kGrid = {3, 1, 3};
+
+std::shared_ptr<const ilf::Ilf> capture(const Scene& room, const LightState& state,
+                                        std::uint64_t seed) {
+  Scene lit = room;
+  apply_light_state(lit, state);
+  const EmbreeDevice device;
+  const RenderScene render(device, lit);
+  const BlackIncidentLight black;
+  const PathTracer tracer(render, black);
+  std::vector<LightProbe> probes;
+  const auto pos = capture::probe_grid(room.capture_region, kGrid);
+  for (std::size_t i = 0; i < pos.size(); ++i) {
+    LightProbe p;
+    p.id = static_cast<int>(i);
+    p.position = pos[i];
+    p.image = capture::render_probe(tracer, pos[i], {64, 32, 128, seed}, i);
+    probes.push_back(std::move(p));
+  }
+  ilf::BuildOptions o;
+  o.face_res = 16;
+  o.dir_res = 16;
+  // The scene's own lights as the models: nine probes cannot triangulate the 10 cm spot (SLF
+  // is judged in slf_test.cpp); this judges DCP alone.
+  return std::make_shared<const ilf::Ilf>(ilf::build_ilf(probes, room, room.lights, o));
+}
+
+LightState spot(std::optional<Vec3> position, std::optional<float> intensity) {
+  LightChange c;
+  c.id = "spot";
+  c.position = position;
+  c.intensity = intensity;
+  return LightState{{c}};
+}
+
+struct Outcome {
+  ilf::ErrorMetrics dcp, floor;
+};
+
+Outcome judge(const Scene& room, ilf::Dcp& dcp, const LightState& change) {
+  dcp.apply(change);
+  const auto truth = capture(room, change, 2), second = capture(room, change, 3);
+  const Outcome o{ilf::compare(dcp.snapshot().materialize(), *truth, true),
+                  ilf::compare(*second, *truth, true)};
+  std::printf(
+      "dcp nrmse %.4f mape %.2f%% rmse/max %.5f | floor nrmse %.4f mape %.2f%% rmse/max %.5f\n",
+      o.dcp.nrmse_luma, o.dcp.mape, o.dcp.rmse_max, o.floor.nrmse_luma, o.floor.mape,
+      o.floor.rmse_max);
+  return o;
+}
+
+TEST(DcpAccuracy, IntensityWithinTheNoiseFloorAndMoveWithinItsMeasuredBound) {
+  const Scene room =
+      load_scene(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/simple-room/scene.json");
+  const auto s0 = capture(room, current_light_state(room), 1);
+  ilf::DcpOptions options;
+  options.upoints = 2048;
+  ilf::Dcp dcp(s0, room, current_light_state(room), options);
+  ASSERT_FALSE(dcp.lights().empty());
+
+  const Outcome dim = judge(room, dcp, spot({}, 0.4f));
+  EXPECT_LE(dim.dcp.nrmse_luma, 1.2f * dim.floor.nrmse_luma);
+  EXPECT_LE(dim.dcp.rmse_max, 1.2f * dim.floor.rmse_max);
+
+  const Vec3 start = dcp.lights().front().position;
+  dcp.apply(spot(start, 1.0f));
+  const Outcome move = judge(room, dcp, spot(start + Vec3(2, 0, 0), {}));
+  // Measured when written: NRMSE 1.30, RMSE/max 0.0384 against a floor of 0.18 / 0.0052 — the
+  // moved pool's edge, blurred differently by each view of the capture, is not yet matched.
+  EXPECT_LE(move.dcp.rmse_max, 0.045f);
+  EXPECT_LE(move.dcp.nrmse_luma, 1.5f);
+  // Still far better than not propagating at all.
+  const auto truth = capture(room, spot(start + Vec3(2, 0, 0), {}), 2);
+  EXPECT_LT(move.dcp.rmse_max, 0.5f * ilf::compare(*s0, *truth, true).rmse_max);
+}
+
+}  // namespace
+}  // namespace tilf
