@@ -22,6 +22,20 @@ Image render_probe(const PathTracer& tracer, const Vec3& position, const ProbeSe
   return render_image(tracer, Camera::probe(position), rs, s.spp);
 }
 
+std::vector<LightProbe> render_probes(const PathTracer& tracer, std::span<const Vec3> positions,
+                                      const ProbeSettings& settings) {
+  std::vector<LightProbe> out;
+  out.reserve(positions.size());
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    LightProbe p;
+    p.id = static_cast<int>(i);
+    p.position = positions[i];
+    p.image = render_probe(tracer, positions[i], settings, i);
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
 std::vector<Vec3> probe_grid(const Bounds3& region, const std::array<int, 3>& counts) {
   for (int c : counts) {
     if (c <= 0) throw std::invalid_argument("probe grid counts must be > 0");

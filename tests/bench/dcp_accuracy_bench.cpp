@@ -47,15 +47,8 @@ std::shared_ptr<const ilf::Ilf> capture_ilf(const Scene& room, const LightState&
   const PathTracer tracer(render, black);
   capture::ProbeSettings ps = s.probe;
   ps.seed = seed;
-  std::vector<LightProbe> probes;
-  const auto pos = capture::probe_grid(room.capture_region, s.grid);
-  for (std::size_t i = 0; i < pos.size(); ++i) {
-    LightProbe p;
-    p.id = static_cast<int>(i);
-    p.position = pos[i];
-    p.image = capture::render_probe(tracer, pos[i], ps, i);
-    probes.push_back(std::move(p));
-  }
+  const std::vector<LightProbe> probes =
+      capture::render_probes(tracer, capture::probe_grid(room.capture_region, s.grid), ps);
   return std::make_shared<const ilf::Ilf>(ilf::build_static_ilf(probes, room, s.build).ilf);
 }
 

@@ -24,15 +24,8 @@ struct Captured {
     const RenderScene render(device, room);
     const BlackIncidentLight black;
     const PathTracer tracer(render, black);
-    std::vector<LightProbe> probes;
-    const auto pos = capture::probe_grid(room.capture_region, {3, 1, 3});
-    for (std::size_t i = 0; i < pos.size(); ++i) {
-      LightProbe p;
-      p.id = static_cast<int>(i);
-      p.position = pos[i];
-      p.image = capture::render_probe(tracer, pos[i], {64, 32, 16, 1}, i);
-      probes.push_back(std::move(p));
-    }
+    const std::vector<LightProbe> probes = capture::render_probes(
+        tracer, capture::probe_grid(room.capture_region, {3, 1, 3}), {64, 32, 16, 1});
     ilf = std::make_shared<const ilf::Ilf>(ilf::build_ilf(probes, room, room.lights, {}));
   }
 };

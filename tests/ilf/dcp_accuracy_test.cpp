@@ -2,8 +2,8 @@
 // change must land within 1.2× the noise floor; a move is guarded at the error measured when
 // this test was written, with a margin (the full figures: bench_dcp_accuracy).
 #include <gtest/gtest.h>
-#include <tilf/ilf/dcp.hpp>
 #include <tilf/ilf/build.hpp>
+#include <tilf/ilf/dcp.hpp>
 
 #include <memory>
 
@@ -22,15 +22,8 @@ std::shared_ptr<const ilf::Ilf> capture(const Scene& room, const LightState& sta
   const RenderScene render(device, lit);
   const BlackIncidentLight black;
   const PathTracer tracer(render, black);
-  std::vector<LightProbe> probes;
-  const auto pos = capture::probe_grid(room.capture_region, kGrid);
-  for (std::size_t i = 0; i < pos.size(); ++i) {
-    LightProbe p;
-    p.id = static_cast<int>(i);
-    p.position = pos[i];
-    p.image = capture::render_probe(tracer, pos[i], {64, 32, 128, seed}, i);
-    probes.push_back(std::move(p));
-  }
+  const std::vector<LightProbe> probes = capture::render_probes(
+      tracer, capture::probe_grid(room.capture_region, kGrid), {64, 32, 128, seed});
   ilf::BuildOptions o;
   o.face_res = 16;
   o.dir_res = 16;

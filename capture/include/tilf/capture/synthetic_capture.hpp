@@ -3,11 +3,13 @@
 // a fisheye or mirror ball. Ground truth for every accuracy measurement in tilf.
 #include <tilf/capture/probe_manifest.hpp>
 #include <tilf/render/image.hpp>
+#include <tilf/render/light_probe.hpp>
 #include <tilf/render/path_tracer.hpp>
 
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <vector>
 
 namespace tilf::capture {
@@ -23,6 +25,10 @@ struct ProbeSettings {
 // noise of probes in one capture while keeping each reproducible.
 Image render_probe(const PathTracer& tracer, const Vec3& position, const ProbeSettings& settings,
                    std::uint64_t probe_index = 0);
+
+// Probes (ids 0, 1, ...) rendered at each position, in memory.
+std::vector<LightProbe> render_probes(const PathTracer& tracer, std::span<const Vec3> positions,
+                                      const ProbeSettings& settings);
 
 // nx · ny · nz positions at the centres of a regular grid of cells filling the region, x fastest.
 std::vector<Vec3> probe_grid(const Bounds3& region, const std::array<int, 3>& counts);
