@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   tilf::cli::add_capture_command(app);
   tilf::cli::add_ilf_command(app);
   tilf::cli::add_dcp_command(app);
+  tilf::cli::add_footage_command(app);
+  tilf::cli::add_track_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -12,6 +12,8 @@ tilf_bench(bench_slf SOURCES slf_bench.cpp DEPS tilf::ilf tilf::capture)
 target_compile_definitions(bench_slf PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 tilf_bench(bench_ilf SOURCES ilf_bench.cpp DEPS tilf::ilf tilf::capture TBB::tbb)
 target_compile_definitions(bench_ilf PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+tilf_bench(bench_tracking SOURCES tracking_bench.cpp DEPS tilf::tracking nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_tracking PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 tilf_bench(bench_dcp SOURCES dcp_bench.cpp DEPS tilf::ilf tilf::capture)
 target_compile_definitions(bench_dcp PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Accuracy against new captures: its own main (CSV + PNG plot), not a Google Benchmark.

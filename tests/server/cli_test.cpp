@@ -97,4 +97,49 @@ TEST(Cli, CaptureBuildInfoSliceAndCompareEndToEnd) {
   EXPECT_NE(same.text.find("\"mape_percent\": 0.0"), std::string::npos) << same.text;
 }
 
+const std::string kStudioDir = std::string(TILF_SOURCE_DIR) + "/deploy/scenes/studio";
+
+TEST(Cli, TrackPrintsChangesAndStatsAsJsonLines) {
+  const std::string clip = std::string(TILF_SOURCE_DIR) + "/tests/data/studio_short.mkv";
+  const Output out =
+      run("track --source \"replay://" + clip + "?pace=asap\" --config " + kStudioDir +
+          "/tracking.json --scene " + kStudioDir + "/scene.json --stats-every 0");
+  ASSERT_EQ(out.status, 0) << out.text;
+  EXPECT_NE(out.text.find("\"type\":\"change\""), std::string::npos) << out.text;
+  EXPECT_NE(out.text.find("\"light\":\"panel2\""), std::string::npos) << out.text;
+  EXPECT_NE(out.text.find("\"final\":true"), std::string::npos) << out.text;
+  EXPECT_NE(out.text.find("\"frames\":45"), std::string::npos) << out.text;
+}
+
+TEST(Cli, TrackAndFootageNameTheBadConfigField) {
+  const std::string dir = temp_dir("bad-tracking");
+  std::ifstream in(kStudioDir + "/tracking.json");
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  const auto at = text.find("\"fy\": 623.538291");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, std::string("\"fy\": 623.538291").size(), "\"fy\": -1");
+  std::ofstream(dir + "/bad.json") << text;
+  const std::string clip = std::string(TILF_SOURCE_DIR) + "/tests/data/studio_short.mkv";
+  const Output track =
+      run("track --source \"replay://" + clip + "?pace=asap\" --config " + dir + "/bad.json");
+  EXPECT_NE(track.status, 0);
+  EXPECT_NE(track.text.find("camera.fy"), std::string::npos) << track.text;
+  const Output footage =
+      run("footage synth --scene " + kStudioDir + "/scene.json --trajectory " + kStudioDir +
+          "/trajectory.json --config " + dir + "/bad.json --out " + dir + "/clip.mkv");
+  EXPECT_NE(footage.status, 0);
+  EXPECT_NE(footage.text.find("camera.fy"), std::string::npos) << footage.text;
+}
+
+TEST(Cli, FootageSynthWritesClipAndSidecars) {
+  const std::string dir = temp_dir("footage");
+  const Output out = run("footage synth --scene " + kStudioDir + "/scene.json --trajectory " +
+                         std::string(TILF_SOURCE_DIR) + "/tests/data/studio_short.trajectory.json" +
+                         " --config " + kStudioDir + "/tracking.json --res 160x90 --spp 1" +
+                         " --max-depth 1 --static-background --out " + dir + "/clip.mkv");
+  ASSERT_EQ(out.status, 0) << out.text;
+  for (const char* f : {"/clip.mkv", "/clip.json", "/clip.truth.json"})
+    EXPECT_TRUE(std::filesystem::exists(dir + f)) << f;
+}
+
 }  // namespace

@@ -10,5 +10,7 @@ void add_render_command(CLI::App& app);   // tilf render ref
 void add_capture_command(CLI::App& app);  // tilf capture synth
 void add_ilf_command(CLI::App& app);      // tilf ilf build|info|slice|compare
 void add_dcp_command(CLI::App& app);      // tilf dcp
+void add_footage_command(CLI::App& app);  // tilf footage synth
+void add_track_command(CLI::App& app);    // tilf track
 
 }  // namespace tilf::cli

@@ -1,0 +1,115 @@
+#pragma once
+// The tracking config (format: docs/tracking.md): the tracker camera (intrinsics, distortion,
+// pose in the scene frame, exposure), the detector, the markers (id → light, the marker →
+// light transform, the brightness patch) and the change thresholds. Validation is strict;
+// every error is a TrackingConfigError whose field() is the JSON path.
+#include <tilf/tracking/camera_model.hpp>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace tilf::tracking {
+
+class TrackingConfigError : public std::runtime_error {
+ public:
+  TrackingConfigError(const std::string& field, const std::string& message)
+      : std::runtime_error(field.empty() ? message : field + ": " + message),
+        field_(field),
+        message_(message) {}
+  TrackingConfigError(const std::string& file, const std::string& field, const std::string& message)
+      : std::runtime_error(file + ": " + TrackingConfigError(field, message).what()),
+        field_(field),
+        message_(message) {}
+  const std::string& field() const { return field_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  std::string field_;
+  std::string message_;
+};
+
+// Exposure model: a frame pixel v (0..255) reads radiance L through
+//   v = 255 · (exposure · L)^(1/gamma), clipped,
+// so L = (v/255)^gamma / exposure. Brightness is compared in these units, which makes an
+// exposure change between frames cancel out (DESIGN.md §7, tracking config).
+struct TrackerCamera {
+  CameraIntrinsics intrinsics;
+  CameraPose pose;
+  double exposure = 1.0;  // of the frames, relative units (e.g. ms); > 0
+  double gamma = 1.0;     // sensor response exponent; 1 = linear
+};
+
+struct DetectorConfig {
+  std::string family = "tag36h11";
+  float quad_decimate = 1.0f;
+  float quad_sigma = 0.0f;
+  bool refine_edges = true;
+  int max_hamming = 1;
+  float min_decision_margin = 20.0f;  // detections below this are dropped (gating)
+  int threads = 1;
+};
+
+// A disc on the light fixture, coplanar with the marker, that glows with the lamp (a
+// diffuser window). Its radiance is proportional to the lamp's emission and, being a
+// radiance, independent of distance and viewing angle: the tracker's intensity measure.
+struct BrightnessPatch {
+  Vec3 offset{0.0f};  // centre in the marker frame (m)
+  float radius = 0.04f;
+};
+
+struct MarkerConfig {
+  int id = 0;
+  std::string light;
+  float size = 0.0f;  // edge of the black square (m); the config's marker_size unless given
+  // Marker → light: the light's position and direction in the marker frame (AprilTag's:
+  // x right, y down, z into the tag).
+  Vec3 light_offset{0.0f};
+  Vec3 light_direction{0.0f, 0.0f, 1.0f};
+  BrightnessPatch patch;
+  float reference_intensity = 1.0f;  // the light's intensity when the reference is taken
+  // Patch radiance at reference_intensity (units of the exposure model). Unset: taken from
+  // the first frame that sees the marker with the light on.
+  std::optional<double> reference_brightness;
+};
+
+struct ChangeThresholds {
+  float position = 0.02f;         // m
+  float direction_deg = 3.0f;     // degrees
+  float intensity = 0.05f;        // relative to the emitted intensity
+  int confirm_frames = 2;         // consecutive frames beyond a threshold before emitting
+  int settle_frames = 5;          // still frames after which a refined state is emitted once
+  float settle_fraction = 0.25f;  // refine when the still mean is this far (× threshold) off
+  int lost_frames = 3;            // missed frames before a marker is reported lost
+  float off_fraction = 0.1f;      // brightness below this × reference: the light is off
+  float noise_factor = 3.0f;      // thresholds rise to this × a marker's measured noise
+};
+
+struct PoseConfig {
+  // Two pose solutions whose reprojection errors differ by less than this factor (plus
+  // ambiguity_px) are ambiguous; temporal consistency decides between them.
+  float ambiguity_ratio = 1.5f;
+  float ambiguity_px = 0.1f;
+  // Accumulated evidence (px²) for the other solution that flips a marker's pose track.
+  float switch_evidence = 0.5f;
+};
+
+struct TrackingConfig {
+  TrackerCamera camera;
+  DetectorConfig detector;
+  float marker_size = 0.2f;
+  std::vector<MarkerConfig> markers;
+  ChangeThresholds thresholds;
+  PoseConfig pose;
+
+  const MarkerConfig* find_marker(int id) const;
+};
+
+TrackingConfig parse_tracking_config(const nlohmann::json& json);
+TrackingConfig load_tracking_config(const std::filesystem::path& path);
+
+}  // namespace tilf::tracking

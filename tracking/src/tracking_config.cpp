@@ -1,0 +1,224 @@
+// Tracking config JSON → TrackingConfig (format: docs/tracking.md). Strict like the scene
+// loader: unknown keys and out-of-range values are errors at their JSON path, because a typo
+// in a calibration silently moves every light the tracker reports.
+#include <tilf/tracking/tag_detector.hpp>
+#include <tilf/tracking/tracking_config.hpp>
+
+#include <glm/matrix.hpp>
+
+#include <algorithm>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "config_json.hpp"
+
+namespace tilf::tracking {
+namespace {
+
+using detail::fail;
+using detail::json;
+using detail::kNonNegative;
+using detail::kPositive;
+using detail::Range;
+using detail::Reader;
+
+constexpr Range kFraction{0.0, true, 1.0, true};
+
+TrackerCamera read_camera(const Reader& c) {
+  c.allow({"width", "height", "fx", "fy", "cx", "cy", "distortion", "position", "look_at", "up",
+           "rotation", "exposure", "gamma"});
+  TrackerCamera cam;
+  auto& k = cam.intrinsics;
+  k.width = c.integer("width", kPositive);
+  k.height = c.integer("height", kPositive);
+  k.fx = c.number("fx", kPositive);
+  k.fy = c.number("fy", kPositive);
+  k.cx = c.number("cx", {-0.5, false, k.width - 0.5, false});
+  k.cy = c.number("cy", {-0.5, false, k.height - 0.5, false});
+  if (c.has("distortion")) {
+    const json& d = c.at("distortion");
+    const std::string f = c.field("distortion");
+    if (!d.is_array() || d.size() > 5)
+      fail(f, "must be an array of up to 5 numbers (k1, k2, p1, p2, k3)");
+    for (std::size_t i = 0; i < d.size(); ++i)
+      k.distortion[i] = detail::read_number(d[i], f + "[" + std::to_string(i) + "]");
+  }
+  const Vec3 position = c.vec3("position");
+  if (c.has("rotation") == c.has("look_at")) {
+    fail(c.field("rotation"), "give exactly one of rotation and look_at");
+  }
+  if (c.has("look_at")) {
+    const Vec3 target = c.vec3("look_at");
+    const Vec3 up = c.vec3_or("up", Vec3(0.0f, 1.0f, 0.0f));
+    if (glm::length(target - position) < 1e-6f) fail(c.field("look_at"), "equals position");
+    try {
+      cam.pose = CameraPose::look_at(position, target, up);
+    } catch (const std::invalid_argument&) {
+      fail(c.field("up"), "is parallel to the viewing direction");
+    }
+  } else {
+    if (c.has("up")) fail(c.field("up"), "only goes with look_at");
+    // Rows of world_from_camera, so the columns are the camera's right, down, forward.
+    const json& r = c.at("rotation");
+    const std::string f = c.field("rotation");
+    if (!r.is_array() || r.size() != 3) fail(f, "must be 3 rows of 3 numbers");
+    glm::dmat3 m{1.0};
+    for (int i = 0; i < 3; ++i) {
+      const Vec3 row = detail::read_vec3(r[i], f + "[" + std::to_string(i) + "]");
+      for (int j = 0; j < 3; ++j)
+        m[j][i] = row[j];
+    }
+    const glm::dmat3 should_be_identity = glm::transpose(m) * m;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        if (std::abs(should_be_identity[i][j] - (i == j ? 1.0 : 0.0)) > 1e-3)
+          fail(f, "is not a rotation (rows must be orthonormal)");
+      }
+    }
+    if (glm::determinant(m) < 0.0) fail(f, "is a reflection (determinant -1)");
+    cam.pose.position = glm::dvec3(position);
+    cam.pose.world_from_camera = m;
+  }
+  cam.exposure = c.number_or("exposure", 1.0, kPositive);
+  cam.gamma = c.number_or("gamma", 1.0, kPositive);
+  return cam;
+}
+
+DetectorConfig read_detector(const Reader& d) {
+  d.allow({"family", "quad_decimate", "quad_sigma", "refine_edges", "max_hamming",
+           "min_decision_margin", "threads"});
+  DetectorConfig out;
+  out.family = d.string_or("family", out.family);
+  const auto families = tag_families();
+  if (std::find(families.begin(), families.end(), out.family) == families.end()) {
+    std::string list;
+    for (const auto& f : families)
+      list += (list.empty() ? "" : ", ") + f;
+    fail(d.field("family"), "unknown tag family '" + out.family + "' (supported: " + list + ")");
+  }
+  out.quad_decimate = static_cast<float>(d.number_or("quad_decimate", 1.0, {1.0, false, 8.0}));
+  out.quad_sigma = static_cast<float>(d.number_or("quad_sigma", 0.0, kNonNegative));
+  out.refine_edges = d.boolean_or("refine_edges", true);
+  out.max_hamming = d.integer_or("max_hamming", out.max_hamming, {0.0, false, 2.0});
+  out.min_decision_margin =
+      static_cast<float>(d.number_or("min_decision_margin", out.min_decision_margin, kNonNegative));
+  out.threads = d.integer_or("threads", 1, {1.0, false, 64.0});
+  return out;
+}
+
+MarkerConfig read_marker(const Reader& m, float default_size) {
+  m.allow({"id", "light", "size", "light_offset", "light_direction", "brightness",
+           "reference_intensity", "reference_brightness"});
+  MarkerConfig out;
+  out.id = m.integer("id", kNonNegative);
+  out.light = m.string("light");
+  if (out.light.empty()) fail(m.field("light"), "must name a light");
+  out.size = static_cast<float>(m.number_or("size", default_size, kPositive));
+  out.light_offset = m.vec3_or("light_offset", Vec3(0.0f));
+  if (m.has("light_direction")) out.light_direction = m.direction("light_direction");
+  if (m.has("brightness")) {
+    const Reader b = m.object("brightness");
+    b.allow({"offset", "radius"});
+    out.patch.offset = b.vec3("offset");
+    out.patch.radius = static_cast<float>(b.number("radius", kPositive));
+  }
+  out.reference_intensity = static_cast<float>(m.number_or("reference_intensity", 1.0, kPositive));
+  if (m.has("reference_brightness"))
+    out.reference_brightness = m.number("reference_brightness", kPositive);
+  return out;
+}
+
+ChangeThresholds read_thresholds(const Reader& t) {
+  t.allow({"position", "direction_deg", "intensity", "confirm_frames", "settle_frames",
+           "settle_fraction", "lost_frames", "off_fraction", "noise_factor"});
+  ChangeThresholds out;
+  out.position = static_cast<float>(t.number_or("position", out.position, kPositive));
+  out.direction_deg =
+      static_cast<float>(t.number_or("direction_deg", out.direction_deg, {0.0, true, 180.0}));
+  out.intensity = static_cast<float>(t.number_or("intensity", out.intensity, kPositive));
+  out.confirm_frames = t.integer_or("confirm_frames", out.confirm_frames, {1.0, false, 100.0});
+  out.settle_frames = t.integer_or("settle_frames", out.settle_frames, {1.0, false, 1000.0});
+  out.settle_fraction =
+      static_cast<float>(t.number_or("settle_fraction", out.settle_fraction, kFraction));
+  out.lost_frames = t.integer_or("lost_frames", out.lost_frames, {1.0, false, 1000.0});
+  out.off_fraction = static_cast<float>(t.number_or("off_fraction", out.off_fraction, kFraction));
+  out.noise_factor =
+      static_cast<float>(t.number_or("noise_factor", out.noise_factor, kNonNegative));
+  return out;
+}
+
+PoseConfig read_pose(const Reader& p) {
+  p.allow({"ambiguity_ratio", "ambiguity_px", "switch_evidence"});
+  PoseConfig out;
+  out.ambiguity_ratio =
+      static_cast<float>(p.number_or("ambiguity_ratio", out.ambiguity_ratio, {1.0, false}));
+  out.ambiguity_px =
+      static_cast<float>(p.number_or("ambiguity_px", out.ambiguity_px, kNonNegative));
+  out.switch_evidence =
+      static_cast<float>(p.number_or("switch_evidence", out.switch_evidence, kPositive));
+  return out;
+}
+
+}  // namespace
+
+const MarkerConfig* TrackingConfig::find_marker(int id) const {
+  for (const auto& m : markers) {
+    if (m.id == id) return &m;
+  }
+  return nullptr;
+}
+
+TrackingConfig parse_tracking_config(const json& j) {
+  const Reader root(j, "");
+  root.allow({"camera", "detector", "marker_size", "markers", "thresholds", "pose", "description"});
+  TrackingConfig cfg;
+  cfg.camera = read_camera(root.object("camera"));
+  if (root.has("detector")) cfg.detector = read_detector(root.object("detector"));
+  cfg.marker_size = static_cast<float>(root.number_or("marker_size", cfg.marker_size, kPositive));
+  const json& markers = root.at("markers");
+  if (!markers.is_array() || markers.empty()) fail("markers", "must be a non-empty array");
+  std::set<int> ids;
+  std::set<std::string> lights;
+  for (std::size_t i = 0; i < markers.size(); ++i) {
+    const std::string f = "markers[" + std::to_string(i) + "]";
+    MarkerConfig m = read_marker(Reader(markers[i], f), cfg.marker_size);
+    if (!ids.insert(m.id).second)
+      fail(f + ".id", "marker id " + std::to_string(m.id) + " is listed twice");
+    if (!lights.insert(m.light).second)
+      fail(f + ".light", "light '" + m.light + "' already has a marker");
+    cfg.markers.push_back(std::move(m));
+  }
+  if (root.has("thresholds")) cfg.thresholds = read_thresholds(root.object("thresholds"));
+  if (root.has("pose")) cfg.pose = read_pose(root.object("pose"));
+  // Ids outside the family can never be detected: a config error, not a silent miss.
+  const TagDetector family(TagDetectorOptions{.family = cfg.detector.family});
+  for (std::size_t i = 0; i < cfg.markers.size(); ++i) {
+    if (cfg.markers[i].id >= family.family_size()) {
+      fail("markers[" + std::to_string(i) + "].id",
+           "id " + std::to_string(cfg.markers[i].id) + " is outside " + cfg.detector.family + " (" +
+               std::to_string(family.family_size()) + " codes)");
+    }
+  }
+  return cfg;
+}
+
+TrackingConfig load_tracking_config(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read tracking config " + path.string());
+  std::stringstream text;
+  text << in.rdbuf();
+  try {
+    json j;
+    try {
+      j = json::parse(text.str());
+    } catch (const json::parse_error& e) {
+      throw TrackingConfigError("", std::string("not valid JSON: ") + e.what());
+    }
+    return parse_tracking_config(j);
+  } catch (const TrackingConfigError& e) {
+    throw TrackingConfigError(path.string(), e.field(), e.message());
+  }
+}
+
+}  // namespace tilf::tracking
