@@ -12,6 +12,7 @@ endif()
 option(TILF_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TILF_BUILD_TESTS "Build the unit tests" ON)
 option(TILF_BUILD_BENCHMARKS "Build the benchmarks under tests/bench" ON)
+option(TILF_BUILD_ACCURACY_TESTS "Build the slow accuracy tests (CTest label accuracy)" ON)
 
 include(cmake/TilfDependencies.cmake)
 include(cmake/TilfTargets.cmake)

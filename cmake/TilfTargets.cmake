@@ -4,6 +4,10 @@ add_library(tilf_options INTERFACE)
 target_compile_options(tilf_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                                               -Wnon-virtual-dtor -Wno-missing-field-initializers)
 target_compile_definitions(tilf_options INTERFACE GLM_ENABLE_EXPERIMENTAL)
+# The heaviest headers almost every file includes, compiled once per target: the test command
+# builds everything twice on two cores.
+target_precompile_headers(tilf_options INTERFACE <nlohmann/json.hpp> <glm/glm.hpp> <vector>
+                          <string> <memory> <algorithm> <functional>)
 if(TILF_SANITIZE)
   target_compile_options(tilf_options INTERFACE -fsanitize=address,undefined
                                                 -fno-omit-frame-pointer -fno-sanitize-recover=all)
