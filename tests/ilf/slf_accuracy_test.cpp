@@ -8,8 +8,12 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "angles.hpp"
+
 namespace tilf::ilf {
 namespace {
+
+using test::angle_deg;
 
 // ---------------------------------------------------------------------------------------------
 // Acceptance on path-traced probes.

@@ -12,13 +12,12 @@
 #include <cstdio>
 #include <random>
 
+#include "angles.hpp"
+
 namespace tilf::ilf {
 namespace {
 
-float angle_deg(const Vec3& a, const Vec3& b) {
-  return glm::degrees(
-      std::acos(std::clamp(glm::dot(glm::normalize(a), glm::normalize(b)), -1.0f, 1.0f)));
-}
+using test::angle_deg;
 
 Vec3 dir_from(float theta_deg, float phi_deg) {
   return latlong_direction(Vec2(phi_deg / 360.0f, theta_deg / 180.0f));
