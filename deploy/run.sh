@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's run command: installs what is missing, builds, and runs the main job on the
 # bundled simple-room: check the scene, capture its probes, build the static ILF, cut a slice
-# of it, and render the room. Results land in out/simple-room/.
+# of it, propagate a move of the spot into it (DCP) and slice that, and render the room.
+# Results land in out/simple-room/.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/deploy/setup.sh"
@@ -18,4 +19,7 @@ mkdir -p "$out"
 "$tilf" ilf info "$out/room.tilf" | head -n 12
 "$tilf" ilf slice "$out/room.tilf" --at 0,1.25,0 --res 256x128 --exposure 2 --out "$out/slice.png"
 "$tilf" render ref --scene "$scene" --camera main --width 640 --height 360 --spp 16 --exposure 2 --out "$out/main.png"
-echo "main job done: $out/{room.tilf,slice.png,main.png}"
+echo '{"lights": [{"id": "spot", "position": [3, 5.5, 0], "color": [1, 0.6, 0.3]}]}' >"$out/moved.json"
+"$tilf" dcp "$out/room.tilf" --state "$out/moved.json" --out "$out/room-moved.tilf"
+"$tilf" ilf slice "$out/room-moved.tilf" --at 0,1.25,0 --res 256x128 --exposure 2 --out "$out/slice-moved.png"
+echo "main job done: $out/{room.tilf,slice.png,room-moved.tilf,slice-moved.png,main.png}"
