@@ -91,17 +91,18 @@ void plot(const std::vector<Point>& points, const std::string& path) {
   cv::rectangle(img, {m, m}, {w - m, h - m}, cv::Scalar(0, 0, 0));
   cv::putText(img, "DCP time per move (ms, log) vs NRMSE", {m, m - 20}, cv::FONT_HERSHEY_SIMPLEX,
               0.6, cv::Scalar(0, 0, 0));
-  const cv::Scalar colours[] = {{200, 60, 40}, {40, 160, 40}, {40, 60, 200}, {150, 40, 150}};
+  const cv::Scalar colours[] = {{200, 60, 40},  {40, 160, 40}, {40, 60, 200},
+                                {150, 40, 150}, {0, 140, 220}, {120, 120, 0}};
   std::vector<std::string> series;
   for (const Point& p : points) {
     auto it = std::find(series.begin(), series.end(), p.series);
     if (it == series.end()) series.push_back(p.series), it = series.end() - 1;
-    const cv::Scalar c = colours[(it - series.begin()) % 4];
+    const cv::Scalar c = colours[(it - series.begin()) % 6];
     cv::circle(img, px(p), 5, c, cv::FILLED);
   }
   for (std::size_t i = 0; i < series.size(); ++i)
     cv::putText(img, series[i], {w - m - 220, m + 20 + 20 * static_cast<int>(i)},
-                cv::FONT_HERSHEY_SIMPLEX, 0.5, colours[i % 4]);
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, colours[i % 6]);
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.2g ms .. %.2g ms, NRMSE 0 .. %.3g", std::pow(10, lo_t),
                 std::pow(10, hi_t), 1.1 * hi_e);
