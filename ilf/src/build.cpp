@@ -1,6 +1,8 @@
 #include <tilf/ilf/build.hpp>
 #include <tilf/render/render_scene.hpp>
 
+#include "probe_views.hpp"
+
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <algorithm>
@@ -12,58 +14,37 @@
 namespace tilf::ilf {
 namespace {
 
-struct Candidate {
-  float cos_angle;
-  int probe;
-};
+using detail::ViewCandidate;
 
 struct Counters {
   std::size_t wall = 0, light = 0, empty = 0, unseen = 0;
   std::uint64_t rays = 0;
 };
 
-// Angular weight: views within a fraction of a bin count almost equally, farther ones fall off
-// with the square of the angle.
-float view_weight(float cos_angle, float delta) {
-  const float angle = std::acos(std::clamp(cos_angle, -1.0f, 1.0f));
-  return 1.0f / (angle * angle + delta * delta);
-}
-
 class EntryGather {
  public:
   EntryGather(std::span<const LightProbe> probes, const RenderScene& scene, int k, float delta)
-      : probes_(probes), scene_(scene), k_(k), delta_(delta) {}
+      : probes_(probes), scene_(scene), k_(k), delta_(delta) {
+    for (const LightProbe& p : probes)
+      positions_.push_back(p.position);
+  }
 
   // Radiance of the line ending at y, seen along dir, from the probes that see y.
-  bool at_point(const Vec3& y, const Vec3& dir, Rgb& out, std::vector<Candidate>& cand,
+  bool at_point(const Vec3& y, const Vec3& dir, Rgb& out, std::vector<ViewCandidate>& cand,
                 Counters& c) const {
-    cand.clear();
-    for (int i = 0; i < static_cast<int>(probes_.size()); ++i) {
-      const Vec3 to_y = glm::normalize(y - probes_[i].position);
-      cand.push_back({glm::dot(to_y, dir), i});
+    std::array<detail::ProbeView, detail::kMaxViews> views;
+    const int n = detail::select_views(positions_, scene_, y, dir, k_, delta_, cand, views, c.rays);
+    if (n == 0) return false;
+    out = Rgb(0.0f);
+    for (int t = 0; t < n; ++t) {
+      const LightProbe& p = probes_[views[t].probe];
+      out += views[t].weight * p.radiance(glm::normalize(y - p.position));
     }
-    std::sort(cand.begin(), cand.end(),
-              [](const Candidate& a, const Candidate& b) { return a.cos_angle > b.cos_angle; });
-    Rgb sum(0.0f);
-    float wsum = 0.0f;
-    int taken = 0;
-    const int max_tries = std::min<int>(static_cast<int>(cand.size()), 3 * k_ + 4);
-    for (int t = 0; t < max_tries && taken < k_; ++t) {
-      const LightProbe& p = probes_[cand[t].probe];
-      ++c.rays;
-      if (scene_.occluded(p.position, y)) continue;
-      const float w = view_weight(cand[t].cos_angle, delta_);
-      sum += w * p.radiance(glm::normalize(y - p.position));
-      wsum += w;
-      ++taken;
-    }
-    if (taken == 0) return false;
-    out = sum / wsum;
     return true;
   }
 
   // Nearest parallel probe rays to the line through x along dir.
-  Rgb parallel(const Vec3& x, const Vec3& dir, std::vector<Candidate>& cand) const {
+  Rgb parallel(const Vec3& x, const Vec3& dir, std::vector<ViewCandidate>& cand) const {
     cand.clear();
     for (int i = 0; i < static_cast<int>(probes_.size()); ++i) {
       const Vec3 d = probes_[i].position - x;
@@ -73,7 +54,7 @@ class EntryGather {
     const int k = std::min<int>(k_, static_cast<int>(cand.size()));
     std::partial_sort(
         cand.begin(), cand.begin() + k, cand.end(),
-        [](const Candidate& a, const Candidate& b) { return a.cos_angle > b.cos_angle; });
+        [](const ViewCandidate& a, const ViewCandidate& b) { return a.cos_angle > b.cos_angle; });
     Rgb sum(0.0f);
     float wsum = 0.0f;
     for (int t = 0; t < k; ++t) {
@@ -86,6 +67,7 @@ class EntryGather {
 
  private:
   std::span<const LightProbe> probes_;
+  std::vector<Vec3> positions_;
   const RenderScene& scene_;
   int k_;
   float delta_;
@@ -179,14 +161,12 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
   geometry.lights = ilf.lights;
   const EmbreeDevice device;
   const RenderScene scene(device, std::move(geometry));
-  // Blend views within about a third of a direction bin as equals.
-  const float bin_angle = 0.5f * kPi / static_cast<float>(options.dir_res);
   std::vector<LightProbe> indirect;
   indirect.reserve(probes.size());
   for (const LightProbe& p : probes)
     indirect.push_back(without_lights(p, ilf.lights, 1.5f));
-  const EntryGather gather(indirect, scene, std::max(1, options.probes_per_entry),
-                           bin_angle / 3.0f);
+  const int views_per_entry = std::clamp(options.probes_per_entry, 1, detail::kMaxViews);
+  const EntryGather gather(indirect, scene, views_per_entry, detail::view_delta(options.dir_res));
 
   struct Cell {
     int face, i, j;
@@ -199,11 +179,11 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
     }
   }
   tbb::enumerable_thread_specific<Counters> counters;
-  tbb::enumerable_thread_specific<std::vector<Candidate>> scratch;
+  tbb::enumerable_thread_specific<std::vector<ViewCandidate>> scratch;
   tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t ci) {
     const Cell& cell = cells[ci];
     Counters& c = counters.local();
-    std::vector<Candidate>& cand = scratch.local();
+    std::vector<ViewCandidate>& cand = scratch.local();
     const Vec3 x = ilf.layout.cell_center(cell.face, cell.i, cell.j);
     for (int b = 0; b < ilf.layout.dir_res; ++b) {
       for (int a = 0; a < ilf.layout.dir_res; ++a) {
@@ -243,7 +223,7 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
   ilf.provenance = {{"probes", probes.size()},
                     {"face_res", options.face_res},
                     {"dir_res", options.dir_res},
-                    {"probes_per_entry", options.probes_per_entry},
+                    {"probes_per_entry", views_per_entry},
                     {"scene", room.name},
                     {"build_seconds", secs},
                     {"entries",
@@ -251,6 +231,19 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
                       {"light", total.light},
                       {"empty", total.empty},
                       {"unseen", total.unseen}}}};
+  // The probes' geometry, so that DCP can replay the capture's views (capture_views.hpp).
+  nlohmann::json views = nlohmann::json::array();
+  for (const LightProbe& p : probes) {
+    nlohmann::json m = nlohmann::json::array();
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r)
+        m.push_back(p.orientation[c][r]);
+    views.push_back({{"position", {p.position.x, p.position.y, p.position.z}},
+                     {"orientation", std::move(m)},
+                     {"width", p.image.width},
+                     {"height", p.image.height}});
+  }
+  ilf.provenance["probe_views"] = std::move(views);
   if (report != nullptr)
     *report = {secs, total.wall, total.light, total.empty, total.unseen, total.rays};
   return ilf;

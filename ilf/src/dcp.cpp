@@ -2,6 +2,7 @@
 #include <tilf/render/rng.hpp>
 #include <tilf/render/scene_loader.hpp>
 
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <algorithm>
 #include <array>
@@ -51,107 +52,57 @@ struct Dcp::State {
   Clusters clusters;
   std::vector<Rgb> albedo;
   std::vector<Rgb> observed;
-  Scene lights;                             // current models, with their state
-  std::vector<std::vector<Rgb>> responses;  // per light, at unit state
+  Scene lights;  // current models, with their state
+  std::shared_ptr<const CaptureViews> views;
+  std::vector<SnapshotFields> responses;  // per light, at unit state
   std::shared_ptr<SnapshotBase> base;
-  std::shared_ptr<const std::vector<Rgb>> radiance;
+  std::shared_ptr<const SnapshotFields> radiance;
   DcpPrecomputeReport report;
   std::map<std::string, Rgb> captured_scale;  // state at capture, per light id
 
-  std::vector<Rgb> response(const Light& light, std::uint64_t index, DirectStats* stats,
-                            int* bounces) const {
-    const std::vector<Rgb> e = direct_irradiance(light, upoints, *room, options.light_samples,
-                                                 Rng::mix(options.seed ^ index), stats);
-    std::vector<Rgb> out;
-    const int b = solve_radiance(g, &clusters, albedo, e, options.solve, out);
-    if (bounces != nullptr) *bounces = std::max(*bounces, b);
+  // The model radiance light alone produces at unit state: its direct irradiance at the
+  // UPoints, solved for every bounce, and its first bounce as the capture's pixels see it.
+  SnapshotFields response(const Light& light, std::uint64_t index, DcpResult* result) const {
+    DirectStats st, sv;
+    const std::uint64_t seed = Rng::mix(options.seed ^ index);
+    const std::vector<Rgb> e =
+        direct_irradiance(light, upoints, *room, options.light_samples, seed, &st);
+    SnapshotFields out;
+    const int b = solve_radiance(g, &clusters, albedo, e, options.solve, out.total);
+    out.indirect.resize(out.total.size());
+    for (std::size_t k = 0; k < e.size(); ++k)
+      out.indirect[k] = glm::max(out.total[k] - albedo[k] * e[k] * (1.0f / kPi), Rgb(0.0f));
+    out.pixels = views->first_bounce(light, *room, options.light_samples, seed, &sv);
+    if (result != nullptr) {
+      result->bounces = std::max(result->bounces, b);
+      result->rays += st.rays + sv.rays;
+      result->upoints_updated += st.lit;
+      result->upoints_skipped += st.skipped;
+      result->view_pixels_updated += sv.lit;
+      result->view_pixels_skipped += sv.skipped;
+    }
     return out;
   }
 
-  // Σ state × response at every blur level (level-major: level · N + k).
-  std::shared_ptr<const std::vector<Rgb>> sum_responses() const {
-    const std::size_t n = upoints.size();
-    std::vector<Rgb> sharp(n, Rgb(0.0f));
+  // Σ state × response.
+  std::shared_ptr<const SnapshotFields> sum_responses() const {
+    auto out = std::make_shared<SnapshotFields>();
+    out->total.assign(upoints.size(), Rgb(0.0f));
+    out->indirect.assign(upoints.size(), Rgb(0.0f));
+    out->pixels.assign(views->pixel_count(), Rgb(0.0f));
     for (std::size_t l = 0; l < responses.size(); ++l) {
-      const Rgb s = state_scale(lights.lights[l]);
-      if (s == Rgb(0.0f)) continue;
-      for (std::size_t k = 0; k < n; ++k)
-        sharp[k] += s * responses[l][k];
-    }
-    auto out = std::make_shared<std::vector<Rgb>>(n * (blurs.size() + 1), Rgb(0.0f));
-    std::copy(sharp.begin(), sharp.end(), out->begin());
-    for (std::size_t b = 0; b < blurs.size(); ++b) {
-      Rgb* level = out->data() + (b + 1) * n;
-      for (std::size_t j = 0; j < n; ++j)
-        for (const auto& [k, w] : blurs[b][j])
-          level[j] += w * sharp[k];
+      const Rgb sc = state_scale(lights.lights[l]);
+      if (sc == Rgb(0.0f)) continue;
+      const SnapshotFields& r = responses[l];
+      for (std::size_t k = 0; k < r.total.size(); ++k) {
+        out->total[k] += sc * r.total[k];
+        out->indirect[k] += sc * r.indirect[k];
+      }
+      for (std::size_t p = 0; p < r.pixels.size(); ++p)
+        out->pixels[p] += sc * r.pixels[p];
     }
     return out;
   }
-
-  using Blur = std::vector<std::vector<std::pair<std::uint32_t, float>>>;
-  std::vector<Blur> blurs;  // levels 1.. (level 0 is the sharp radiance)
-
-  // Gaussian blur over each patch's same-surface neighbours, weights normalised.
-  Blur make_blur(float sigma) const {
-    Blur b(upoints.size());
-    const auto near = upoint_neighbours(upoints, 2.5f * sigma);
-    for (std::size_t j = 0; j < upoints.size(); ++j) {
-      float sum = 0.0f;
-      for (const std::uint32_t k : near[j]) {
-        const Vec3 d = upoints[k].position - upoints[j].position;
-        const float w = std::exp(-0.5f * glm::dot(d, d) / (sigma * sigma));
-        b[j].emplace_back(k, w);
-        sum += w;
-      }
-      for (auto& [k, w] : b[j])
-        w /= sum;
-    }
-    return b;
-  }
-
-  // The capture is a blurred view of the room: an entry's value comes from probe pixels whose
-  // footprint on the wall grows with the distance and the obliquity of the view (decimetres
-  // on a far wall). A new capture is blurred the same way, so each entry compares the model
-  // through a blur of its own: footprint = c · (distance + region size / 4) / √cos, in blur
-  // levels of one UPoint spacing each, with c fitted so that the captured state's model
-  // matches the captured table best.
-  void fit_entry_blur(const Ilf& ilf) {
-    const float spacing = std::sqrt(upoints.front().area);
-    for (int level = 1; level < kBlurLevels; ++level)
-      blurs.push_back(make_blur(static_cast<float>(level) * spacing));
-    SnapshotBase& b = *base;
-    b.upoint_count = upoints.size();
-    b.levels = kBlurLevels;
-    const std::shared_ptr<const std::vector<Rgb>> then = sum_responses();
-    const std::size_t entries = b.links.weight.size();
-    std::vector<float> footprint(entries, 0.0f);
-    const float reach = 0.25f * glm::length(ilf.layout.region.extent());
-    for (std::size_t e = 0; e < entries; ++e) {
-      if (!(b.links.weight[e][0] > 0.0f)) continue;
-      footprint[e] =
-          (b.links.distance[e] + reach) / std::sqrt(std::max(b.links.cosine[e], 0.2f)) / spacing;
-    }
-    double best = INFINITY;
-    float best_c = 0.0f;
-    std::vector<float> level(entries, 0.0f);
-    for (const float c : {0.0f, 0.02f, 0.04f, 0.06f, 0.09f, 0.13f, 0.18f}) {
-      for (std::size_t e = 0; e < entries; ++e)
-        level[e] = std::min(c * footprint[e], static_cast<float>(kBlurLevels - 1));
-      double err = 0.0;
-      for (std::size_t e = 0; e < entries; e += 3) {
-        if (ilf.hits[e].kind != HitKind::Wall) continue;
-        const float d = luminance(b.interpolate(*then, e, level[e]) - ilf.table[e]);
-        err += static_cast<double>(d) * d;
-      }
-      if (err < best) best = err, best_c = c;
-    }
-    for (std::size_t e = 0; e < entries; ++e)
-      level[e] = std::min(best_c * footprint[e], static_cast<float>(kBlurLevels - 1));
-    b.level = std::move(level);
-    report.blur_factor = best_c;
-  }
-  static constexpr int kBlurLevels = 5;
 
   // Lights must be finite, inside the room and not inside a solid; one touching a surface is
   // accepted (the closed forms are regularised) with a warning.
@@ -251,6 +202,10 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   s.base = std::make_shared<SnapshotBase>();
   s.base->ilf = ilf;
   s.base->links = link_entries(ilf->layout, *s.room, s.upoints);
+  auto views =
+      options.view_subsamples > 0
+          ? std::make_shared<CaptureViews>(*ilf, *s.room, s.base->links, options.view_subsamples)
+          : std::make_shared<CaptureViews>();
   const UPointObservation obs = observe_upoints(*ilf, s.base->links, n);
   s.observed = obs.radiance;
   s.g = FormFactors(s.upoints, *s.room, options.form_factor_samples, options.seed);
@@ -274,11 +229,14 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   }
 
   // Albedo from the capture, twice: the second pass fills the unobserved patches' radiance in
-  // the indirect irradiance with the first pass's model prediction. Each patch's ratio
-  // π·L0/E0 is smoothed over its neighbourhood, weighted by E0: where the model's irradiance
-  // is small (just outside a spot's cone) the capture's blur of the lit pool makes the ratio
-  // meaningless, while brightly lit patches measure it well. Texture finer than the
-  // neighbourhood stays in the table and is kept by the propagation (see Snapshot::entry).
+  // the indirect irradiance with the first pass's model prediction. The capture is compared
+  // with the model as the capture saw it: each wall entry's value T is fitted as ρ·X, with X
+  // the first bounce at unit albedo through the capture's views plus the indirect irradiance
+  // (from the observed radiance of the other patches) over π, least squares per UPoint over
+  // its linked entries. Reading X sharp instead would bias ρ low wherever the capture's blur
+  // spreads a lit pool (by a quarter on simple-room's floor). The ratios are then smoothed
+  // over a neighbourhood, weighted by ΣX²: brightly lit patches measure ρ well. Texture finer
+  // than the neighbourhood stays in the table and is kept by the propagation (Snapshot::entry).
   std::vector<char> seen(n, 0);
   for (std::size_t k = 0; k < n; ++k)
     seen[k] = obs.weight[k] >= 1.0f ? 1 : 0;
@@ -287,22 +245,72 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     if (!seen[k]) fill[k] = Rgb(0.0f);
   const float radius = options.albedo_radius * std::sqrt(s.upoints.front().area);
   const auto neighbours = upoint_neighbours(s.upoints, radius);
+  std::vector<Rgb> unit_pixels(views->pixel_count(), Rgb(0.0f));  // E/π per probe pixel
+  for (std::size_t l = 0; l < s.lights.lights.size(); ++l) {
+    DirectStats st;
+    const std::vector<Rgb> f = views->first_bounce(
+        s.lights.lights[l], *s.room, options.light_samples, Rng::mix(options.seed ^ l), &st);
+    s.report.rays += st.rays;
+    const Rgb sc = state_scale(s.lights.lights[l]);
+    for (std::size_t p = 0; p < f.size(); ++p)
+      unit_pixels[p] += sc * f[p];
+  }
+  const Ilf& table = *ilf;
+  const EntryLinks& links = s.base->links;
   s.albedo.assign(n, Rgb(0.0f));
   std::vector<Rgb> model;
   for (int pass = 0; pass < 2; ++pass) {
-    std::vector<Rgb> ratio(n, Rgb(0.0f));
-    std::vector<float> weight(n, 0.0f);
+    std::vector<Rgb> e_indirect(n, Rgb(0.0f));
     tbb::parallel_for(std::size_t{0}, n, [&](std::size_t j) {
-      if (!seen[j]) return;
       const float* row = s.g.row(j);
-      Rgb e = e_direct[j];
+      Rgb e(0.0f);
       for (std::size_t k = 0; k < n; ++k)
         e += row[k] * fill[k];
-      if (!(luminance(e) > 1e-12f) || !is_finite(e)) return;
-      for (int c = 0; c < 3; ++c)
-        ratio[j][c] = e[c] > 0.0f ? kPi * s.observed[j][c] / e[c] : 0.0f;
-      weight[j] = luminance(e) * luminance(e);  // relative noise of the ratio falls with E
+      e_indirect[j] = e;
     });
+    struct Fit {
+      std::vector<Rgb> tx, xx;
+    };
+    tbb::enumerable_thread_specific<Fit> fits([n] {
+      return Fit{std::vector<Rgb>(n, Rgb(0.0f)), std::vector<Rgb>(n, Rgb(0.0f))};
+    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, table.table.size(), 4096),
+                      [&](const auto& r) {
+                        Fit& fit = fits.local();
+                        for (std::size_t e = r.begin(); e != r.end(); ++e) {
+                          if (table.hits[e].kind != HitKind::Wall || !(links.weight[e][0] > 0.0f))
+                            continue;
+                          const Rgb t = table.table[e];
+                          if (!is_finite(t)) continue;
+                          Rgb x = s.base->interpolate(e_indirect, e);
+                          if (views->viewed(e)) {
+                            x = x * (1.0f / kPi) + views->blend(unit_pixels, e);
+                          } else {
+                            x = (x + s.base->interpolate(e_direct, e)) * (1.0f / kPi);
+                          }
+                          for (int q = 0; q < kLinks; ++q) {
+                            const float w = links.weight[e][q];
+                            if (!(w > 0.0f)) continue;
+                            fit.tx[links.upoint[e][q]] += w * t * x;
+                            fit.xx[links.upoint[e][q]] += w * x * x;
+                          }
+                        }
+                      });
+    std::vector<Rgb> tx(n, Rgb(0.0f)), xx(n, Rgb(0.0f));
+    for (const Fit& f : fits) {
+      for (std::size_t k = 0; k < n; ++k) {
+        tx[k] += f.tx[k];
+        xx[k] += f.xx[k];
+      }
+    }
+    std::vector<Rgb> ratio(n, Rgb(0.0f));
+    std::vector<float> weight(n, 0.0f);
+    for (std::size_t j = 0; j < n; ++j) {
+      if (!seen[j] || !(luminance(xx[j]) > 1e-24f) || !is_finite(xx[j])) continue;
+      for (int c = 0; c < 3; ++c)
+        ratio[j][c] = xx[j][c] > 0.0f ? tx[j][c] / xx[j][c] : 0.0f;
+      weight[j] = luminance(xx[j]);
+    }
     std::vector<char> reliable(n, 0);
     for (std::size_t j = 0; j < n; ++j) {
       Rgb sum(0.0f);
@@ -342,17 +350,26 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   s.report.observed = static_cast<std::size_t>(std::count(seen.begin(), seen.end(), 1));
 
   // One response per light at unit state.
+  views->set_albedo(s.upoints, s.albedo);
+  s.views = views;
+  s.base->views = views;
   for (std::size_t l = 0; l < s.lights.lights.size(); ++l) {
-    std::vector<Rgb> r;
-    s.report.bounces = std::max(
-        s.report.bounces, solve_radiance(s.g, &s.clusters, s.albedo, direct[l], options.solve, r));
-    s.responses.push_back(std::move(r));
+    DcpResult r;
+    s.responses.push_back(s.response(s.lights.lights[l], l, &r));
+    s.report.bounces = std::max(s.report.bounces, r.bounces);
+    s.report.rays += r.rays;
   }
-  s.fit_entry_blur(*ilf);
   s.radiance = s.sum_responses();
   s.base->captured = *s.radiance;
+  s.base->captured_model.resize(ilf->table.size());
+  tbb::parallel_for(std::size_t{0}, ilf->table.size(), [&](std::size_t e) {
+    s.base->captured_model[e] = s.base->model(s.base->captured, e);
+  });
   for (const Light& l : s.lights.lights)
     s.captured_scale.emplace(l.id, state_scale(l));
+  s.report.view_pixels = views->pixel_count();
+  s.report.view_points = views->wall_points();
+  s.report.viewed_entries = views->viewed_entries();
   s.report.upoints = n;
   s.report.linked_entries = s.base->links.linked;
   s.report.seconds = seconds_since(t0);
@@ -387,14 +404,9 @@ DcpResult Dcp::apply(const LightState& state) {
     }
   }
   // Everything is valid: compute, then commit.
-  std::vector<std::vector<Rgb>> responses;
-  for (const std::size_t l : moved) {
-    DirectStats st;
-    responses.push_back(s.response(next.lights[l], l, &st, &result.bounces));
-    result.rays += st.rays;
-    result.upoints_updated += st.lit;
-    result.upoints_skipped += st.skipped;
-  }
+  std::vector<SnapshotFields> responses;
+  for (const std::size_t l : moved)
+    responses.push_back(s.response(next.lights[l], l, &result));
   for (std::size_t i = 0; i < moved.size(); ++i)
     s.responses[moved[i]] = std::move(responses[i]);
   result.lights_moved = moved.size();
@@ -414,11 +426,7 @@ DcpResult Dcp::add_light(const Light& model) {
   if (!(model.radius > 0.0f) || !std::isfinite(model.radius))
     throw DcpError("radius", "light '" + model.id + "': radius must be > 0");
   s.check_light(model, "light", result);
-  DirectStats st;
-  std::vector<Rgb> r = s.response(model, s.responses.size(), &st, &result.bounces);
-  result.rays = st.rays;
-  result.upoints_updated = st.lit;
-  result.upoints_skipped = st.skipped;
+  SnapshotFields r = s.response(model, s.responses.size(), &result);
   s.lights.lights.push_back(model);
   s.responses.push_back(std::move(r));
   result.lights_added = 1;

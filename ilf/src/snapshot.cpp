@@ -25,12 +25,16 @@ int first_light(const std::vector<Light>& lights, const Vec3& x, const Vec3& dir
 }  // namespace
 
 Snapshot::Snapshot(std::shared_ptr<const SnapshotBase> base,
-                   std::shared_ptr<const std::vector<Rgb>> radiance, std::vector<Light> lights,
+                   std::shared_ptr<const SnapshotFields> now, std::vector<Light> lights,
                    Rgb max_gain)
     : base_(std::move(base)),
-      radiance_(std::move(radiance)),
+      now_(std::move(now)),
       lights_(std::move(lights)),
       max_gain_(glm::max(max_gain, Rgb(1.0f))) {}
+
+Rgb Snapshot::model(std::size_t e) const {
+  return base_->model(*now_, e);
+}
 
 Rgb Snapshot::entry(std::size_t e) const {
   const Ilf& ilf = *base_->ilf;
@@ -38,9 +42,9 @@ Rgb Snapshot::entry(std::size_t e) const {
   const Rgb captured_entry = ilf.table[e];
   const auto& w = links.weight[e];
   if (!(w[0] > 0.0f)) return captured_entry;  // the line leaves the room: nothing changes
-  const float lv = base_->level.empty() ? 0.0f : base_->level[e];
-  const Rgb now = base_->interpolate(*radiance_, e, lv);
-  const Rgb then = base_->interpolate(base_->captured, e, lv);
+  // The model then and now, as the capture saw it.
+  const Rgb now = base_->model(*now_, e);
+  const Rgb then = base_->captured_model[e];
   // entry·a + (now - a·then): the captured entry scaled by the model's change a where the
   // model explains it (exact for any pure rescaling of the lights, and it keeps the captured
   // texture), plus the part of the change that scaling cannot give (light arriving where

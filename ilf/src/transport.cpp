@@ -102,12 +102,45 @@ float irradiance_factor(const Light& l, const Vec3& x, const Vec3& n) {
   return 0.0f;
 }
 
+bool may_reach(const Light& l, const Vec3& center, float radius) {
+  const Vec3 to = center - l.position;
+  const float d = glm::length(to);
+  if (!std::isfinite(d)) return false;
+  const float size = l.type == LightType::Rect ? 0.5f * std::hypot(l.width, l.height) : l.radius;
+  if (d <= radius + size) return true;
+  switch (l.type) {
+    case LightType::Point:
+      return true;
+    case LightType::Spot: {
+      const float spread = std::asin(std::min(1.0f, (radius + size) / d));
+      const float angle = std::acos(std::clamp(glm::dot(to / d, l.direction), -1.0f, 1.0f));
+      return angle - spread < 0.5f * l.cone_angle;
+    }
+    case LightType::Rect:
+      return l.two_sided || glm::dot(to, l.direction) > -radius;
+  }
+  return true;
+}
+
+float visible_fraction(const Light& light, const Vec3& from, const RenderScene& room, int samples,
+                       Rng& rng, std::uint64_t& rays) {
+  if (samples <= 1) {
+    ++rays;
+    return room.occluded(from, light.position) ? 0.0f : 1.0f;
+  }
+  const int side = std::max(1, static_cast<int>(std::lround(std::sqrt(samples))));
+  const int n = side * side;
+  int open = 0;
+  for (int i = 0; i < n; ++i)
+    open += room.occluded(from, emitter_point(light, stratum(i, side, rng))) ? 0 : 1;
+  rays += static_cast<std::uint64_t>(n);
+  return static_cast<float>(open) / static_cast<float>(n);
+}
+
 std::vector<Rgb> direct_irradiance(const Light& light, std::span<const UPoint> upoints,
                                    const RenderScene& room, int samples, std::uint64_t seed,
                                    DirectStats* stats) {
   std::vector<Rgb> e(upoints.size(), Rgb(0.0f));
-  const int side = std::max(1, static_cast<int>(std::lround(std::sqrt(std::max(samples, 1)))));
-  const int n = samples <= 1 ? 1 : side * side;
   const Rgb emission = is_finite(light.emission) ? glm::max(light.emission, Rgb(0.0f)) : Rgb(0.0f);
   tbb::combinable<DirectStats> local;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, upoints.size(), 64), [&](const auto& r) {
@@ -120,17 +153,10 @@ std::vector<Rgb> direct_irradiance(const Light& light, std::span<const UPoint> u
         continue;
       }
       ++st.lit;
-      const Vec3 from = u.position + room.epsilon() * u.normal;
-      int open = 0;
-      if (n == 1) {
-        open = room.occluded(from, light.position) ? 0 : 1;
-      } else {
-        Rng rng(seed, Rng::mix(k));
-        for (int i = 0; i < n; ++i)
-          open += room.occluded(from, emitter_point(light, stratum(i, side, rng))) ? 0 : 1;
-      }
-      st.rays += static_cast<std::uint64_t>(n);
-      e[k] = emission * (f * static_cast<float>(open) / static_cast<float>(n));
+      Rng rng(seed, Rng::mix(k));
+      const float v = visible_fraction(light, u.position + room.epsilon() * u.normal, room, samples,
+                                       rng, st.rays);
+      e[k] = emission * (f * v);
     }
   });
   if (stats != nullptr) {

@@ -119,6 +119,51 @@ std::vector<UPoint> sample_upoints(const Scene& room, int count, std::uint64_t s
   return out;
 }
 
+namespace {
+
+// The nearest kLinks UPoints of surface `surface` facing like ng around p, by a smooth kernel
+// of radius h; the single nearest one if none is within h. False if the surface has none near.
+bool link_point(const UPointGrid& grid, std::span<const UPoint> upoints, float h, const Vec3& p,
+                const Vec3& ng, int surface, PointLink& out) {
+  std::array<std::pair<float, std::uint32_t>, kLinks> best{};
+  best.fill({-1.0f, 0u});
+  float nearest_d2 = INFINITY;
+  std::uint32_t nearest = 0;
+  grid.around(p, [&](std::uint32_t k) {
+    const UPoint& u = upoints[k];
+    if (u.surface != surface || glm::dot(u.normal, ng) < 0.5f) return;
+    const float d2 = glm::dot(u.position - p, u.position - p);
+    if (d2 < nearest_d2) nearest_d2 = d2, nearest = k;
+    const float q = 1.0f - d2 / (h * h);
+    if (q <= 0.0f) return;
+    const float w = q * q;
+    if (w > best.back().first) {
+      best.back() = {w, k};
+      std::sort(best.begin(), best.end(), [](auto& l, auto& r) { return l.first > r.first; });
+    }
+  });
+  float sum = 0.0f;
+  for (const auto& [w, k] : best)
+    sum += std::max(w, 0.0f);
+  if (sum <= 0.0f) {
+    if (!std::isfinite(nearest_d2)) return false;
+    best[0] = {1.0f, nearest};
+    sum = 1.0f;
+  }
+  for (int s = 0; s < kLinks; ++s) {
+    out.upoint[s] = best[s].second;
+    out.weight[s] = std::max(best[s].first, 0.0f) / sum;
+  }
+  return true;
+}
+
+// Kernel radius: reaches the next ring of patches.
+float link_radius(std::span<const UPoint> upoints) {
+  return 1.5f * std::sqrt(upoints.front().area);
+}
+
+}  // namespace
+
 EntryLinks link_entries(const Layout& layout, const RenderScene& room,
                         std::span<const UPoint> upoints) {
   EntryLinks links;
@@ -128,8 +173,7 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
   links.surface.assign(layout.entry_count, -1);
   links.cosine.assign(layout.entry_count, 0.0f);
   if (upoints.empty()) return links;
-  const float spacing = std::sqrt(upoints.front().area);
-  const float h = 1.5f * spacing;  // kernel radius: reaches the next ring of patches
+  const float h = link_radius(upoints);
   const UPointGrid grid(upoints, h);
   std::vector<std::size_t> linked(layout.cell_count(), 0);
 
@@ -144,36 +188,10 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
         links.distance[e] = hit->t;
         links.surface[e] = hit->surface;
         links.cosine[e] = std::abs(glm::dot(layout.bin_direction(face, a, b), hit->ng));
-        // The nearest kLinks UPoints on this surface facing this way, by kernel weight.
-        std::array<std::pair<float, std::uint32_t>, kLinks> best{};
-        best.fill({-1.0f, 0u});
-        float nearest_d2 = INFINITY;
-        std::uint32_t nearest = 0;
-        grid.around(hit->p, [&](std::uint32_t k) {
-          const UPoint& u = upoints[k];
-          if (u.surface != hit->surface || glm::dot(u.normal, hit->ng) < 0.5f) return;
-          const float d2 = glm::dot(u.position - hit->p, u.position - hit->p);
-          if (d2 < nearest_d2) nearest_d2 = d2, nearest = k;
-          const float q = 1.0f - d2 / (h * h);
-          if (q <= 0.0f) return;
-          const float w = q * q;
-          if (w > best.back().first) {
-            best.back() = {w, k};
-            std::sort(best.begin(), best.end(), [](auto& l, auto& r) { return l.first > r.first; });
-          }
-        });
-        float sum = 0.0f;
-        for (const auto& [w, k] : best)
-          sum += std::max(w, 0.0f);
-        if (sum <= 0.0f) {
-          if (!std::isfinite(nearest_d2)) continue;  // no UPoint of this surface nearby
-          best[0] = {1.0f, nearest};
-          sum = 1.0f;
-        }
-        for (int s = 0; s < kLinks; ++s) {
-          links.upoint[e][s] = best[s].second;
-          links.weight[e][s] = std::max(best[s].first, 0.0f) / sum;
-        }
+        PointLink pl;
+        if (!link_point(grid, upoints, h, hit->p, hit->ng, hit->surface, pl)) continue;
+        links.upoint[e] = pl.upoint;
+        links.weight[e] = pl.weight;
         ++linked[cell];
       }
     }
@@ -181,6 +199,19 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
   for (const std::size_t n : linked)
     links.linked += n;
   return links;
+}
+
+std::vector<PointLink> link_points(std::span<const UPoint> points,
+                                   std::span<const UPoint> upoints) {
+  std::vector<PointLink> out(points.size());
+  if (upoints.empty()) return out;
+  const float h = link_radius(upoints);
+  const UPointGrid grid(upoints, h);
+  tbb::parallel_for(std::size_t{0}, points.size(), [&](std::size_t i) {
+    const UPoint& p = points[i];
+    if (p.surface >= 0) link_point(grid, upoints, h, p.position, p.normal, p.surface, out[i]);
+  });
+  return out;
 }
 
 std::vector<std::vector<std::uint32_t>> upoint_neighbours(std::span<const UPoint> upoints,

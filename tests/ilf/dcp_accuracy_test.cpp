@@ -1,6 +1,6 @@
 // DCP against new captures (DESIGN.md §6) on simple-room at low resolution: an intensity
-// change must land within 1.2× the noise floor; a move is guarded at the error measured when
-// this test was written, with a margin (the full figures: bench_dcp_accuracy).
+// change must land within 1.2× the noise floor; a move within the thesis-style target (0.015)
+// and a measured bound (the full figures: bench_dcp_accuracy).
 #include <gtest/gtest.h>
 #include <tilf/ilf/build.hpp>
 #include <tilf/ilf/dcp.hpp>
@@ -28,7 +28,7 @@ std::shared_ptr<const ilf::Ilf> capture(const Scene& room, const LightState& sta
   o.face_res = 16;
   o.dir_res = 16;
   // The scene's own lights as the models: nine probes cannot triangulate the 10 cm spot (SLF
-  // is judged in slf_test.cpp); this judges DCP alone.
+  // is judged in slf_accuracy_test.cpp); this judges DCP alone.
   return std::make_shared<const ilf::Ilf>(ilf::build_ilf(probes, room, room.lights, o));
 }
 
@@ -72,10 +72,11 @@ TEST(DcpAccuracy, IntensityWithinTheNoiseFloorAndMoveWithinItsMeasuredBound) {
   const Vec3 start = dcp.lights().front().position;
   dcp.apply(spot(start, 1.0f));
   const Outcome move = judge(room, dcp, spot(start + Vec3(2, 0, 0), {}));
-  // Measured when written: NRMSE 1.30, RMSE/max 0.0384 against a floor of 0.18 / 0.0052 — the
-  // moved pool's edge, blurred differently by each view of the capture, is not yet matched.
-  EXPECT_LE(move.dcp.rmse_max, 0.045f);
-  EXPECT_LE(move.dcp.nrmse_luma, 1.5f);
+  // Measured when written: NRMSE 0.185, RMSE/max 0.0055 against a floor of 0.176 / 0.0052.
+  // (Before the model was read through the capture's views: 1.30 / 0.038.)
+  EXPECT_LE(move.dcp.rmse_max, 0.015f);  // the target
+  EXPECT_LE(move.dcp.rmse_max, 1.4f * move.floor.rmse_max);
+  EXPECT_LE(move.dcp.nrmse_luma, 1.4f * move.floor.nrmse_luma);
   // Still far better than not propagating at all.
   const auto truth = capture(room, spot(start + Vec3(2, 0, 0), {}), 2);
   EXPECT_LT(move.dcp.rmse_max, 0.5f * ilf::compare(*s0, *truth, true).rmse_max);

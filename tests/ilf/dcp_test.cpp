@@ -2,6 +2,7 @@
 // captured simple-room.
 #include <gtest/gtest.h>
 #include <tilf/ilf/build.hpp>
+#include <tilf/ilf/capture_views.hpp>
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/render/scene_loader.hpp>
 
@@ -166,10 +167,116 @@ TEST(Dcp, CapturedStateReproducesTheTable) {
   EXPECT_GT(report.observed, 256u);
   EXPECT_GT(report.rays, 0u);
   EXPECT_LT(max_relative_difference(materialized(dcp), c.ilf->table), 1e-5f);
+  EXPECT_GT(report.viewed_entries, report.linked_entries / 2);  // read through the views
   for (const Rgb& a : dcp.albedo()) {
     EXPECT_GE(a.r, 0.0f);
     EXPECT_LE(max_component(a), 0.95f);
   }
+}
+
+// The capture's views replayed for the scene's lights, with the scene's true albedo, give
+// what direct-light-only probes record, pixel by pixel: the same footprints, the same blur.
+TEST(CaptureViews, ReplayedFirstBounceMatchesADirectLightOnlyCapture) {
+  const test::RoomProbes full("simple-room", {32, 16, 256, 3});
+  PathTracerOptions first_bounce;
+  first_bounce.max_depth = 1;
+  const PathTracer direct(full.render, full.black, first_bounce);
+  const Scene& room = full.scene;
+  std::vector<LightProbe> probes;
+  const auto positions = capture::probe_grid(room.capture_region, {2, 1, 2});
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    LightProbe p;
+    p.id = static_cast<int>(i);
+    p.position = positions[i];
+    p.image = capture::render_probe(direct, positions[i], full.settings, i);
+    probes.push_back(std::move(p));
+  }
+  ilf::BuildOptions opts;
+  opts.face_res = 8;
+  opts.dir_res = 8;
+  const ilf::Ilf ilf = ilf::build_ilf(probes, room, room.lights, opts);
+  Scene surfaces = room;
+  surfaces.lights.clear();
+  const RenderScene rs(full.device, surfaces);
+  const std::vector<ilf::UPoint> upoints = ilf::sample_upoints(surfaces, 2048, 1);
+  const ilf::EntryLinks links = ilf::link_entries(ilf.layout, rs, upoints);
+  ilf::CaptureViews views(ilf, rs, links, 4);
+  ASSERT_EQ(views.pixel_count(), probes.size() * 32 * 16);
+  EXPECT_GT(views.viewed_entries(), 0u);
+  std::vector<Rgb> albedo;
+  for (const ilf::UPoint& u : upoints)
+    albedo.push_back(room.materials[room.surfaces[u.surface].material]->diffuse_albedo(Vec2(0)));
+  views.set_albedo(upoints, albedo);
+  std::vector<Rgb> replay(views.pixel_count(), Rgb(0.0f));
+  for (const Light& l : room.lights) {
+    const std::vector<Rgb> f = views.first_bounce(l, rs, 1, 1);
+    for (std::size_t p = 0; p < f.size(); ++p)
+      replay[p] += l.scaled_emission() / l.emission * f[p];
+  }
+  double sum_ref = 0.0, sum_replay = 0.0, sq = 0.0, max_ref = 0.0;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < probes.size(); ++k) {
+    for (int y = 0; y < 16; ++y) {
+      for (int x = 0; x < 32; ++x) {
+        // Pixels that see (part of) a lamp are not wall.
+        const Vec3 d = probes[k].pixel_direction(x, y);
+        bool lamp = false;
+        for (const Light& l : room.lights) {
+          const Vec3 to = glm::normalize(l.position - probes[k].position);
+          lamp |= std::acos(std::clamp(glm::dot(d, to), -1.0f, 1.0f)) < 1.5f * 2.0f * kPi / 32.0f;
+        }
+        if (lamp) continue;
+        const float ref = luminance(probes[k].image.at(x, y));
+        const float got = luminance(replay[k * 512 + y * 32 + x]);
+        sum_ref += ref;
+        sum_replay += got;
+        max_ref = std::max<double>(max_ref, ref);
+        sq += (got - ref) * (got - ref);
+        ++n;
+      }
+    }
+  }
+  ASSERT_GT(sum_ref, 0.0);
+  EXPECT_NEAR(sum_replay / sum_ref, 1.0, 0.03);
+  // Per pixel within the render's noise: the pool's edge pixels differ by up to 10 %, the
+  // RMSE is 0.6 % of the brightest wall pixel (one wall point per pixel instead: 4.8 %).
+  EXPECT_LT(std::sqrt(sq / n) / max_ref, 0.01);
+}
+
+TEST(CaptureViews, MalformedProvenanceIsRejectedNamingTheField) {
+  const CapturedRoom& c = captured_room();
+  Scene surfaces = c.room;
+  surfaces.lights.clear();
+  const EmbreeDevice device;
+  const RenderScene rs(device, surfaces);
+  const ilf::EntryLinks links =
+      ilf::link_entries(c.ilf->layout, rs, ilf::sample_upoints(surfaces, 256, 1));
+  ilf::Ilf bad = *c.ilf;
+  ASSERT_TRUE(bad.provenance.contains("probe_views"));
+  bad.provenance["probe_views"][1]["position"] = {0.0, "up", 0.0};
+  try {
+    ilf::CaptureViews(bad, rs, links, 2);
+    ADD_FAILURE() << "accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("probe_views[1].position"), std::string::npos) << e.what();
+  }
+  bad = *c.ilf;
+  bad.provenance["probe_views"][0]["width"] = 33;
+  EXPECT_THROW(ilf::CaptureViews(bad, rs, links, 2), std::invalid_argument);
+  bad.provenance["probe_views"][0]["position"] = {0.0, NAN, 0.0};
+  EXPECT_THROW(ilf::CaptureViews(bad, rs, links, 2), std::invalid_argument);
+}
+
+// An ILF built before the views were recorded still propagates, from the UPoints alone.
+TEST(Dcp, WithoutRecordedViewsReadsTheUPoints) {
+  const CapturedRoom& c = captured_room();
+  auto old = std::make_shared<ilf::Ilf>(*c.ilf);
+  old->provenance.erase("probe_views");
+  ilf::Dcp dcp(old, c.room, current_light_state(c.room), small_options());
+  EXPECT_EQ(dcp.precompute_report().viewed_entries, 0u);
+  EXPECT_LT(max_relative_difference(materialized(dcp), c.ilf->table), 1e-5f);
+  dcp.apply(state_of({{"lights", {{{"id", "spot"}, {"position", {2.0, 5.5, 0.0}}}}}}, dcp));
+  EXPECT_TRUE(all_finite_nonnegative(materialized(dcp)));
 }
 
 TEST(Dcp, SkipsWhatTheStateDoesNotNeed) {
@@ -198,7 +305,9 @@ TEST(Dcp, SkipsWhatTheStateDoesNotNeed) {
   EXPECT_EQ(move.lights_moved, 1u);
   EXPECT_GT(move.rays, 0u);
   EXPECT_GT(move.upoints_skipped, move.upoints_updated);  // a spot reaches a small pool
-  EXPECT_EQ(move.rays, move.upoints_updated);             // one shadow ray per lit UPoint
+  EXPECT_GT(move.view_pixels_skipped, move.view_pixels_updated);
+  // One shadow ray per lit UPoint and per lit pixel of the capture's views.
+  EXPECT_EQ(move.rays, move.upoints_updated + move.view_pixels_updated);
 }
 
 TEST(Dcp, ChangeAndInverseReturnToTheOriginalAndRepeatedSolvesDoNotDrift) {

@@ -104,7 +104,11 @@ void run_info(const std::string& path) {
   std::cout << "\nlights    " << ilf.lights.size() << "\n";
   for (const Light& l : ilf.lights)
     std::cout << "  " << ilf::light_to_json(l).dump() << "\n";
-  std::cout << "provenance " << ilf.provenance.dump() << "\n";
+  // The probes' geometry is long (DCP reads it); its size is enough here.
+  nlohmann::json provenance = ilf.provenance;
+  if (const auto it = provenance.find("probe_views"); it != provenance.end() && it->is_array())
+    *it = std::to_string(it->size()) + " probes recorded";
+  std::cout << "provenance " << provenance.dump() << "\n";
 }
 
 struct SliceArgs {
@@ -178,7 +182,7 @@ void add_ilf_command(CLI::App& app) {
   b->add_option("--probes-per-entry", build->options.probes_per_entry,
                 "Probe views blended per entry")
       ->capture_default_str()
-      ->check(CLI::Range(1, 64));
+      ->check(CLI::Range(1, 8));
   b->callback([build] { run_build(*build); });
 
   auto info_path = std::make_shared<std::string>();

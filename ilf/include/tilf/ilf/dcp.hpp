@@ -5,8 +5,9 @@
 //
 // Once: UPoints over the room, their captured radiance from the ILF entries that see them,
 // albedo ρ = π·L0 / E0 with E0 = direct irradiance of the captured state + irradiance from the
-// *observed* radiance of the other patches, form factors, and one response vector per light
-// (the multi-bounce radiance it alone produces at unit state). Per change: a light whose
+// *observed* radiance of the other patches, form factors, the capture's views replayed
+// (capture_views.hpp), and one response per light (the multi-bounce radiance it alone
+// produces at unit state, its first bounce also per probe pixel). Per change: a light whose
 // geometry moved gets its direct term and response recomputed; intensity, colour and on/off
 // only reweight the responses (no rays); untouched lights cost nothing.
 #include <tilf/ilf/snapshot.hpp>
@@ -27,6 +28,9 @@ struct DcpOptions {
   int cluster_size = 16;        // UPoints per cluster for the second and later bounces
   SolveOptions solve;
   float albedo_radius = 12.0f;  // albedo smoothing radius, in UPoint spacings
+  // Wall points per probe pixel side for the capture's views (capture_views.hpp); 0: no views,
+  // entries read the UPoints' model unblurred.
+  int view_subsamples = 4;
   std::uint64_t seed = 1;
 };
 
@@ -48,7 +52,8 @@ struct DcpPrecomputeReport {
   std::size_t clusters = 0;
   std::uint64_t rays = 0;
   int bounces = 0;
-  float blur_factor = 0.0f;  // the capture's fitted blur (see Dcp::State::fit_entry_blur)
+  std::size_t view_pixels = 0, view_points = 0;  // probe pixels replayed, their wall points
+  std::size_t viewed_entries = 0;                // entries read through the capture's views
 };
 
 // What one change cost and what it skipped.
@@ -59,8 +64,10 @@ struct DcpResult {
   std::size_t lights_moved = 0;      // position / direction: direct term and response redone
   std::size_t lights_added = 0, lights_removed = 0;
   std::uint64_t rays = 0;
-  std::size_t upoints_updated = 0;  // UPoints whose direct light was recomputed
-  std::size_t upoints_skipped = 0;  // UPoints a moved light cannot reach: no shadow rays
+  std::size_t upoints_updated = 0;      // UPoints whose direct light was recomputed
+  std::size_t upoints_skipped = 0;      // UPoints a moved light cannot reach: no shadow rays
+  std::size_t view_pixels_updated = 0;  // probe pixels the moved light reaches (capture views)
+  std::size_t view_pixels_skipped = 0;
   int bounces = 0;
   std::vector<std::string> warnings;  // e.g. a lamp touching a wall
 };

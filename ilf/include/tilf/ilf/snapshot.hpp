@@ -3,6 +3,7 @@
 // patch's radiance since the capture, and the light models at one light state. Nothing is
 // rewritten per change: an entry's value is computed when it is read, from the table and the
 // per-UPoint radiance vectors of the capture and of the state. Cheap to copy (shared data).
+#include <tilf/ilf/capture_views.hpp>
 #include <tilf/ilf/ilf.hpp>
 #include <tilf/ilf/upoints.hpp>
 
@@ -11,28 +12,38 @@
 
 namespace tilf::ilf {
 
-// What every snapshot of one DCP shares: the capture and its links to the UPoints.
+// The model's radiance at one light state, in the two forms the entries read it through.
+struct SnapshotFields {
+  std::vector<Rgb> total;     // per UPoint, every bounce
+  std::vector<Rgb> indirect;  // per UPoint, the second and later bounces
+  std::vector<Rgb> pixels;    // first bounce per probe pixel (CaptureViews), probe-major
+};
+
+// What every snapshot of one DCP shares: the capture, its links to the UPoints, the capture's
+// views, and the model under the captured state.
 struct SnapshotBase {
   std::shared_ptr<const Ilf> ilf;
   EntryLinks links;
-  // Model radiance per UPoint under the captured state, at `levels` blur levels (level-major:
-  // level · upoint_count + k; level 0 sharp, level i blurred over i UPoint spacings).
-  std::vector<Rgb> captured;
-  std::size_t upoint_count = 0;
-  int levels = 1;
-  std::vector<float> level;  // per entry: the capture's blur there, a continuous level
+  std::shared_ptr<const CaptureViews> views;
+  SnapshotFields captured;
+  std::vector<Rgb> captured_model;  // per entry: model(e) under the captured state
 
-  // A UPoint field (level-major like captured) read for entry e at blur level lv.
-  Rgb interpolate(const std::vector<Rgb>& field, std::size_t e, float lv) const {
-    const int l0 = std::min(static_cast<int>(lv), levels - 1);
-    const int l1 = std::min(l0 + 1, levels - 1);
-    const float f = lv - static_cast<float>(l0);
+  // The model for entry e, as the capture would have seen it: the first bounce through the
+  // capture's views of the entry's wall point, the later bounces from the UPoints (every
+  // bounce from the UPoints where no view is recorded).
+  Rgb model(const SnapshotFields& f, std::size_t e) const {
+    if (!(links.weight[e][0] > 0.0f)) return Rgb(0.0f);
+    if (views != nullptr && views->viewed(e))
+      return views->blend(f.pixels, e) + interpolate(f.indirect, e);
+    return interpolate(f.total, e);
+  }
+
+  // A UPoint field read for entry e.
+  Rgb interpolate(const std::vector<Rgb>& field, std::size_t e) const {
     Rgb out(0.0f);
     for (int s = 0; s < kLinks; ++s) {
       const float w = links.weight[e][s];
-      if (!(w > 0.0f)) continue;
-      const std::size_t k = links.upoint[e][s];
-      out += w * ((1.0f - f) * field[l0 * upoint_count + k] + f * field[l1 * upoint_count + k]);
+      if (w > 0.0f) out += w * field[links.upoint[e][s]];
     }
     return out;
   }
@@ -42,23 +53,23 @@ class Snapshot final : public IncidentLight {
  public:
   // max_gain: per channel, the largest factor by which any light's state brightened since the
   // capture (see entry()).
-  Snapshot(std::shared_ptr<const SnapshotBase> base,
-           std::shared_ptr<const std::vector<Rgb>> radiance, std::vector<Light> lights,
-           Rgb max_gain);
+  Snapshot(std::shared_ptr<const SnapshotBase> base, std::shared_ptr<const SnapshotFields> now,
+           std::vector<Light> lights, Rgb max_gain);
 
   // The predicted radiance of table entry e: what a new capture would store there, the wall
   // behind a lamp for entries that saw one (direct light comes from lights()).
   Rgb entry(std::size_t e) const;
+  // The model alone for entry e, as the capture would have seen it (no captured texture):
+  // what entry() compares with the capture's model to scale the table.
+  Rgb model(std::size_t e) const;
   // As Ilf::lookup; include_lights adds the radiance of the light models the ray hits first.
   Rgb lookup(const Vec3& origin, const Vec3& dir, bool include_lights = false) const;
   Rgb radiance(const Ray& ray) const override { return lookup(ray.origin, ray.dir, false); }
 
   const std::vector<Light>& lights() const { return lights_; }
   const Layout& layout() const { return base_->ilf->layout; }
-  // Sharp (level 0) model radiance per UPoint.
-  std::span<const Rgb> upoint_radiance() const {
-    return std::span<const Rgb>(radiance_->data(), base_->upoint_count);
-  }
+  // Model radiance per UPoint, every bounce.
+  std::span<const Rgb> upoint_radiance() const { return now_->total; }
 
   // The whole table at this state, as an ILF a new capture would give: entries whose lines
   // meet a light model now are flagged as lights, the others as walls.
@@ -66,7 +77,7 @@ class Snapshot final : public IncidentLight {
 
  private:
   std::shared_ptr<const SnapshotBase> base_;
-  std::shared_ptr<const std::vector<Rgb>> radiance_;
+  std::shared_ptr<const SnapshotFields> now_;
   std::vector<Light> lights_;
   Rgb max_gain_{1.0f};
 };

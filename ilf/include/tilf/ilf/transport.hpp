@@ -3,6 +3,7 @@
 // in closed form with Embree visibility, regularised form factors between patches, and the
 // iterative multi-bounce solve L = ρ/π ⊙ (E + G L) for diffuse radiance L.
 #include <tilf/ilf/upoints.hpp>
+#include <tilf/render/rng.hpp>
 
 #include <cstdint>
 #include <span>
@@ -15,6 +16,15 @@ namespace tilf::ilf {
 // rect by Lambert's polygon formula on the part above x's horizon. d² is taken as d² + R² (R
 // the emitter's radius), which is exact for a sphere and keeps a lamp touching a wall finite.
 float irradiance_factor(const Light& light, const Vec3& x, const Vec3& n);
+
+// False only if light cannot reach any point of the ball (center, radius): behind a
+// one-sided rect, or outside a spot's cone (widened by the ball's angular size). Conservative.
+bool may_reach(const Light& light, const Vec3& center, float radius);
+
+// The fraction of `samples` shadow rays from `from` to the emitter that arrive (1: one ray to
+// its centre; more: stratified over the emitter). rays is incremented per ray.
+float visible_fraction(const Light& light, const Vec3& from, const RenderScene& room, int samples,
+                       Rng& rng, std::uint64_t& rays);
 
 struct DirectStats {
   std::uint64_t rays = 0;   // shadow rays cast

@@ -44,6 +44,14 @@ struct EntryLinks {
 EntryLinks link_entries(const Layout& layout, const RenderScene& room,
                         std::span<const UPoint> upoints);
 
+// The same links for arbitrary wall points (position, the normal facing the viewer, surface);
+// points with surface -1 or no UPoint of their surface nearby get weight 0 everywhere.
+struct PointLink {
+  std::array<std::uint32_t, kLinks> upoint{};
+  std::array<float, kLinks> weight{};
+};
+std::vector<PointLink> link_points(std::span<const UPoint> points, std::span<const UPoint> upoints);
+
 // For each UPoint, the UPoints within radius on the same surface facing the same way (itself
 // included).
 std::vector<std::vector<std::uint32_t>> upoint_neighbours(std::span<const UPoint> upoints,

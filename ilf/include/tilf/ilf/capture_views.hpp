@@ -1,0 +1,86 @@
+#pragma once
+// The capture's own views of the room, replayed for DCP's light models (DESIGN.md §5.4).
+//
+// A capture blurs what it sees: each probe pixel averages the wall over its footprint
+// (decimetres a few metres away, more at grazing angles), and ilf::build blends several probes
+// per entry by bilinear lookups, so a spot's pool has a soft edge in the table and a new
+// capture softens the moved pool the same way. DCP therefore reads its model through the same
+// views: the first bounce of each light is "captured" at every probe pixel from wall points
+// spread over the pixel, and each entry blends those pixels exactly as ilf::build blended the
+// probes. Later bounces are smooth and are read from the UPoints directly.
+#include <tilf/ilf/ilf.hpp>
+#include <tilf/ilf/transport.hpp>
+#include <tilf/ilf/upoints.hpp>
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace tilf::ilf {
+
+class CaptureViews {
+ public:
+  CaptureViews() = default;  // no views: empty(), every entry reads the UPoints
+
+  // The probes recorded in ilf.provenance["probe_views"] by build_ilf, traced through room (its
+  // surfaces; lights ignored) at subsamples × subsamples wall points per pixel, and the views
+  // of every wall entry whose line meets the room at links.distance. Throws
+  // std::invalid_argument naming the provenance field when it is malformed.
+  CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links, int subsamples);
+
+  bool empty() const { return pixel_count_ == 0; }
+  std::size_t pixel_count() const { return pixel_count_; }  // over all probes
+  std::size_t wall_points() const { return points_.size(); }
+  std::size_t viewed_entries() const { return viewed_; }
+
+  // The wall points' albedo, from the UPoints' (1 until this is called).
+  void set_albedo(std::span<const UPoint> upoints, std::span<const Rgb> albedo);
+
+  // The first bounce of light (at its base emission) per probe pixel: the radiance ρ/π·E the
+  // probe would record from the light's direct irradiance alone. The closed form is averaged
+  // over the pixel's wall points; visibility is one shadow test per pixel (light_samples rays),
+  // and tiles of pixels the light cannot reach cost nothing. stats count pixels: lit (shadow
+  // rays cast) and skipped.
+  std::vector<Rgb> first_bounce(const Light& light, const RenderScene& room, int light_samples,
+                                std::uint64_t seed, DirectStats* stats = nullptr) const;
+
+  bool viewed(std::size_t e) const { return !views_.empty() && views_[e * stride_].weight > 0; }
+  // Entry e's blend of per-pixel values (probe-major), as ilf::build blended the probes.
+  Rgb blend(std::span<const Rgb> pixels, std::size_t e) const;
+
+ private:
+  struct Probe {
+    Vec3 position{0.0f};
+    Mat3 orientation{1.0f};
+    int width = 0, height = 0;
+    std::size_t offset = 0;  // of its first pixel in the probe-major pixel arrays
+  };
+  // One probe's bilinear lookup in direction (y − probe): 10 bytes, as LightProbe::radiance.
+  struct View {
+    std::uint16_t probe = 0, x0 = 0, y0 = 0;
+    std::uint8_t tx = 0, ty = 0;  // bilinear fractions, /255
+    std::uint16_t weight = 0;     // of the view in the entry, /65535; 0: unused
+  };
+
+  // A block of pixels of one probe, bounded by a ball around their wall points.
+  struct Tile {
+    std::uint32_t probe = 0;
+    std::uint16_t x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+    Vec3 center{0.0f};
+    float radius = -1.0f;  // < 0: no wall points
+  };
+  static constexpr int kTile = 8;
+
+  std::vector<Probe> probes_;
+  std::vector<Tile> tiles_;
+  std::size_t pixel_count_ = 0;
+  std::vector<UPoint> points_;              // wall points, pixel by pixel
+  std::vector<std::uint32_t> pixel_start_;  // pixel p's points: [start[p], start[p + 1])
+  std::vector<Rgb> albedo_;                 // per wall point
+  float per_pixel_ = 1.0f;                  // wall points a pixel was sampled with
+  std::vector<View> views_;                 // stride_ per entry
+  int stride_ = 0;
+  std::size_t viewed_ = 0;
+};
+
+}  // namespace tilf::ilf

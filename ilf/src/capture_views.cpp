@@ -1,0 +1,253 @@
+#include <tilf/ilf/capture_views.hpp>
+#include <tilf/render/latlong.hpp>
+
+#include <tbb/combinable.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <stdexcept>
+
+#include "probe_views.hpp"
+
+namespace tilf::ilf {
+namespace {
+
+float number(const nlohmann::json& j, const std::string& field) {
+  if (!j.is_number() || !std::isfinite(j.get<double>()))
+    throw std::invalid_argument("ILF provenance: " + field + " must be a finite number");
+  return j.get<float>();
+}
+
+// j[key], which must be an array of size numbers.
+std::vector<float> numbers(const nlohmann::json& j, const char* key, std::size_t size,
+                           const std::string& field) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_array() || it->size() != size)
+    throw std::invalid_argument("ILF provenance: " + field + " must be an array of " +
+                                std::to_string(size) + " numbers");
+  std::vector<float> out;
+  for (const nlohmann::json& v : *it)
+    out.push_back(number(v, field));
+  return out;
+}
+
+}  // namespace
+
+CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links,
+                           int subsamples) {
+  const auto it = ilf.provenance.find("probe_views");
+  if (it == ilf.provenance.end()) return;  // an ILF from before views were recorded
+  const std::string field = "probe_views";
+  if (!it->is_array() || it->size() > 65535)
+    throw std::invalid_argument("ILF provenance: " + field + " must be an array of probes");
+  for (std::size_t i = 0; i < it->size(); ++i) {
+    const nlohmann::json& p = (*it)[i];
+    const std::string f = field + "[" + std::to_string(i) + "]";
+    if (!p.is_object()) throw std::invalid_argument("ILF provenance: " + f + " must be an object");
+    Probe probe;
+    const std::vector<float> pos = numbers(p, "position", 3, f + ".position");
+    probe.position = Vec3(pos[0], pos[1], pos[2]);
+    const std::vector<float> m = numbers(p, "orientation", 9, f + ".orientation");
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r)
+        probe.orientation[c][r] = m[3 * c + r];
+    probe.width = p.value("width", 0);
+    probe.height = p.value("height", 0);
+    if (probe.height < 1 || probe.width != 2 * probe.height || probe.width > 65535)
+      throw std::invalid_argument("ILF provenance: " + f +
+                                  ".width/height must be a lat-long size (width = 2 · height)");
+    probe.offset = pixel_count_;
+    pixel_count_ += static_cast<std::size_t>(probe.width) * probe.height;
+    probes_.push_back(probe);
+  }
+  if (probes_.empty()) return;
+  const int k = std::clamp(ilf.provenance.value("probes_per_entry", 4), 1, detail::kMaxViews);
+  const float delta = detail::view_delta(ilf.layout.dir_res);
+
+  // Wall points: a subsamples² grid over each pixel, as the capture's jittered samples cover it.
+  const int n = std::max(1, subsamples);
+  per_pixel_ = static_cast<float>(n * n);
+  std::vector<std::vector<UPoint>> per_pixel(pixel_count_);
+  tbb::parallel_for(std::size_t{0}, probes_.size(), [&](std::size_t pi) {
+    const Probe& probe = probes_[pi];
+    for (int y = 0; y < probe.height; ++y) {
+      for (int x = 0; x < probe.width; ++x) {
+        std::vector<UPoint>& out =
+            per_pixel[probe.offset + static_cast<std::size_t>(y) * probe.width + x];
+        for (int j = 0; j < n; ++j) {
+          for (int i = 0; i < n; ++i) {
+            const Vec2 uv((x + (i + 0.5f) / n) / probe.width, (y + (j + 0.5f) / n) / probe.height);
+            const Vec3 dir = probe.orientation * latlong_direction(uv);
+            const auto hit = room.intersect(Ray{probe.position, dir, 0.0f, INFINITY});
+            if (!hit || hit->surface < 0) continue;
+            UPoint u;
+            u.position = hit->p;
+            u.normal = glm::dot(hit->ng, dir) > 0.0f ? -hit->ng : hit->ng;  // towards the probe
+            u.surface = hit->surface;
+            out.push_back(u);
+          }
+        }
+      }
+    }
+  });
+  pixel_start_.reserve(pixel_count_ + 1);
+  for (const auto& pts : per_pixel) {
+    pixel_start_.push_back(static_cast<std::uint32_t>(points_.size()));
+    points_.insert(points_.end(), pts.begin(), pts.end());
+  }
+  pixel_start_.push_back(static_cast<std::uint32_t>(points_.size()));
+  albedo_.assign(points_.size(), Rgb(1.0f));
+  for (std::uint32_t pi = 0; pi < probes_.size(); ++pi) {
+    const Probe& probe = probes_[pi];
+    for (int ty = 0; ty < probe.height; ty += kTile) {
+      for (int tx = 0; tx < probe.width; tx += kTile) {
+        Tile t;
+        t.probe = pi;
+        t.x0 = static_cast<std::uint16_t>(tx);
+        t.y0 = static_cast<std::uint16_t>(ty);
+        t.x1 = static_cast<std::uint16_t>(std::min(tx + kTile, probe.width));
+        t.y1 = static_cast<std::uint16_t>(std::min(ty + kTile, probe.height));
+        Bounds3 box;
+        for (int y = t.y0; y < t.y1; ++y) {
+          const std::size_t row = probe.offset + static_cast<std::size_t>(y) * probe.width;
+          for (std::uint32_t i = pixel_start_[row + t.x0]; i < pixel_start_[row + t.x1]; ++i)
+            box.extend(points_[i].position);
+        }
+        if (!box.empty()) {
+          t.center = 0.5f * (box.lo + box.hi);
+          t.radius = 0.5f * glm::length(box.hi - box.lo);
+        }
+        tiles_.push_back(t);
+      }
+    }
+  }
+
+  // Each wall entry's views, chosen as ilf::build chose them, as bilinear taps.
+  std::vector<Vec3> positions;
+  for (const Probe& p : probes_)
+    positions.push_back(p.position);
+  const Layout& layout = ilf.layout;
+  stride_ = k;
+  views_.assign(layout.entry_count * static_cast<std::size_t>(k), View{});
+  tbb::enumerable_thread_specific<std::vector<detail::ViewCandidate>> scratch;
+  tbb::combinable<std::size_t> viewed;
+  tbb::parallel_for(std::size_t{0}, layout.cell_count(), [&](std::size_t cell) {
+    const auto [face, ci, cj] = layout.cell(cell);
+    const Vec3 x = layout.cell_center(face, ci, cj);
+    std::array<detail::ProbeView, detail::kMaxViews> chosen;
+    std::uint64_t rays = 0;
+    for (int b = 0; b < layout.dir_res; ++b) {
+      for (int a = 0; a < layout.dir_res; ++a) {
+        const std::size_t e = layout.index(face, ci, cj, a, b);
+        if (ilf.hits[e].kind != HitKind::Wall || !std::isfinite(links.distance[e])) continue;
+        const Vec3 dir = layout.bin_direction(face, a, b);
+        const Vec3 y = x + links.distance[e] * dir;
+        const int m =
+            detail::select_views(positions, room, y, dir, k, delta, scratch.local(), chosen, rays);
+        for (int t = 0; t < m; ++t) {
+          const Probe& probe = probes_[chosen[t].probe];
+          const Vec2 uv =
+              latlong_uv(glm::transpose(probe.orientation) * glm::normalize(y - probe.position));
+          const float fx = uv.x * probe.width - 0.5f;
+          const float fy =
+              std::clamp(uv.y * probe.height - 0.5f, 0.0f, static_cast<float>(probe.height - 1));
+          const int x0 = static_cast<int>(std::floor(fx));
+          const int y0 = static_cast<int>(fy);
+          View& v = views_[e * k + t];
+          v.probe = static_cast<std::uint16_t>(chosen[t].probe);
+          v.x0 = static_cast<std::uint16_t>((x0 % probe.width + probe.width) % probe.width);
+          v.y0 = static_cast<std::uint16_t>(y0);
+          v.tx = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(fx - x0, 0.0f, 1.0f)));
+          v.ty = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(fy - y0, 0.0f, 1.0f)));
+          v.weight = static_cast<std::uint16_t>(
+              std::max(1L, std::lround(65535.0f * std::clamp(chosen[t].weight, 0.0f, 1.0f))));
+        }
+        if (m > 0) ++viewed.local();
+      }
+    }
+  });
+  viewed_ = viewed.combine(std::plus<>());
+}
+
+void CaptureViews::set_albedo(std::span<const UPoint> upoints, std::span<const Rgb> albedo) {
+  const std::vector<PointLink> links = link_points(points_, upoints);
+  albedo_.assign(points_.size(), Rgb(0.0f));
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    for (int s = 0; s < kLinks; ++s) {
+      if (links[i].weight[s] > 0.0f) albedo_[i] += links[i].weight[s] * albedo[links[i].upoint[s]];
+    }
+  }
+}
+
+std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScene& room,
+                                            int light_samples, std::uint64_t seed,
+                                            DirectStats* stats) const {
+  std::vector<Rgb> out(pixel_count_, Rgb(0.0f));
+  if (empty()) return out;
+  const Rgb emission = is_finite(light.emission) ? glm::max(light.emission, Rgb(0.0f)) : Rgb(0.0f);
+  const float scale = 1.0f / (kPi * per_pixel_);
+  tbb::combinable<DirectStats> local;
+  tbb::parallel_for(std::size_t{0}, tiles_.size(), [&](std::size_t ti) {
+    const Tile& t = tiles_[ti];
+    const Probe& probe = probes_[t.probe];
+    DirectStats& st = local.local();
+    const std::size_t pixels = static_cast<std::size_t>(t.x1 - t.x0) * (t.y1 - t.y0);
+    if (t.radius < 0.0f || !may_reach(light, t.center, t.radius)) {
+      st.skipped += pixels;
+      return;
+    }
+    for (int y = t.y0; y < t.y1; ++y) {
+      for (int x = t.x0; x < t.x1; ++x) {
+        const std::size_t p = probe.offset + static_cast<std::size_t>(y) * probe.width + x;
+        Rgb sum(0.0f);
+        float best = 0.0f;
+        std::uint32_t from = 0;
+        for (std::uint32_t i = pixel_start_[p]; i < pixel_start_[p + 1]; ++i) {
+          const float f = irradiance_factor(light, points_[i].position, points_[i].normal);
+          if (!(f > 0.0f) || !std::isfinite(f)) continue;
+          sum += f * albedo_[i];
+          if (f > best) best = f, from = i;
+        }
+        if (!(best > 0.0f)) {
+          ++st.skipped;
+          continue;
+        }
+        ++st.lit;
+        Rng rng(seed, Rng::mix(p));
+        const UPoint& u = points_[from];
+        const float v = visible_fraction(light, u.position + room.epsilon() * u.normal, room,
+                                         light_samples, rng, st.rays);
+        out[p] = (scale * v) * emission * sum;
+      }
+    }
+  });
+  if (stats != nullptr) {
+    *stats = {};
+    local.combine_each([&](const DirectStats& s) {
+      stats->rays += s.rays;
+      stats->lit += s.lit;
+      stats->skipped += s.skipped;
+    });
+  }
+  return out;
+}
+
+Rgb CaptureViews::blend(std::span<const Rgb> pixels, std::size_t e) const {
+  Rgb out(0.0f);
+  float wsum = 0.0f;
+  for (int t = 0; t < stride_; ++t) {
+    const View& v = views_[e * stride_ + t];
+    if (v.weight == 0) break;
+    const Probe& probe = probes_[v.probe];
+    const int xb = v.x0 + 1 == probe.width ? 0 : v.x0 + 1;
+    const int y1 = std::min(v.y0 + 1, probe.height - 1);
+    const Rgb* r0 = pixels.data() + probe.offset + static_cast<std::size_t>(v.y0) * probe.width;
+    const Rgb* r1 = pixels.data() + probe.offset + static_cast<std::size_t>(y1) * probe.width;
+    const float tx = v.tx / 255.0f, ty = v.ty / 255.0f, w = static_cast<float>(v.weight);
+    out += w * ((1.0f - ty) * ((1.0f - tx) * r0[v.x0] + tx * r0[xb]) +
+                ty * ((1.0f - tx) * r1[v.x0] + tx * r1[xb]));
+    wsum += w;
+  }
+  return wsum > 0.0f ? out / wsum : out;
+}
+
+}  // namespace tilf::ilf

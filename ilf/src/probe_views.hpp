@@ -1,0 +1,61 @@
+#pragma once
+// Which probes an ILF entry is made of (ilf::build) and with what weights: shared with DCP,
+// which replays the capture's views for its light models (capture_views.hpp).
+#include <tilf/render/render_scene.hpp>
+
+#include <algorithm>
+#include <array>
+#include <span>
+#include <vector>
+
+namespace tilf::ilf::detail {
+
+inline constexpr int kMaxViews = 8;
+
+struct ProbeView {
+  int probe = -1;
+  float weight = 0.0f;  // the views of one entry sum to 1
+};
+
+struct ViewCandidate {
+  float cos_angle;
+  int probe;
+};
+
+// Views within a fraction of a direction bin count almost equally; farther ones fall off with
+// the square of the angle. delta: a third of a bin.
+inline float view_delta(int dir_res) {
+  return 0.5f * kPi / static_cast<float>(dir_res) / 3.0f;
+}
+
+// Up to k (≤ kMaxViews) probes that see the wall point y unoccluded, nearest in angle to the
+// entry's direction dir, with normalised weights. Returns how many; rays counts the
+// occlusion tests.
+inline int select_views(std::span<const Vec3> probes, const RenderScene& scene, const Vec3& y,
+                        const Vec3& dir, int k, float delta, std::vector<ViewCandidate>& cand,
+                        std::array<ProbeView, kMaxViews>& out, std::uint64_t& rays) {
+  k = std::clamp(k, 1, kMaxViews);
+  cand.clear();
+  for (int i = 0; i < static_cast<int>(probes.size()); ++i)
+    cand.push_back({glm::dot(glm::normalize(y - probes[i]), dir), i});
+  std::sort(cand.begin(), cand.end(), [](const ViewCandidate& a, const ViewCandidate& b) {
+    return a.cos_angle > b.cos_angle;
+  });
+  float wsum = 0.0f;
+  int taken = 0;
+  const int max_tries = std::min<int>(static_cast<int>(cand.size()), 3 * k + 4);
+  for (int t = 0; t < max_tries && taken < k; ++t) {
+    const Vec3& p = probes[cand[t].probe];
+    ++rays;
+    if (scene.occluded(p, y)) continue;
+    const float angle = std::acos(std::clamp(cand[t].cos_angle, -1.0f, 1.0f));
+    const float w = 1.0f / (angle * angle + delta * delta);
+    out[taken++] = {cand[t].probe, w};
+    wsum += w;
+  }
+  for (int t = 0; t < taken; ++t)
+    out[t].weight /= wsum;
+  return taken;
+}
+
+}  // namespace tilf::ilf::detail
