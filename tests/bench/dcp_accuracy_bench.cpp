@@ -9,7 +9,8 @@
 // along +X from x = 0 to 5 and for five intensities (20–100 %), predict with DCP and compare
 // with a new capture under the changed state (seed 2) on the entries that see walls in both;
 // the noise floor compares that capture with a third (seed 3). Then, for the move to x = 3,
-// UPoint count, bounces and light samples vary one at a time. uneven-room is also run with
+// UPoint count, bounces, light samples and the wall points per pixel of the capture's views
+// vary one at a time. uneven-room is also run with
 // low-resolution geometry (its pillars and ridge left out of what DCP sees).
 #include <tilf/capture/synthetic_capture.hpp>
 #include <tilf/ilf/dcp.hpp>
@@ -91,18 +92,19 @@ void plot(const std::vector<Point>& points, const std::string& path) {
   cv::rectangle(img, {m, m}, {w - m, h - m}, cv::Scalar(0, 0, 0));
   cv::putText(img, "DCP time per move (ms, log) vs NRMSE", {m, m - 20}, cv::FONT_HERSHEY_SIMPLEX,
               0.6, cv::Scalar(0, 0, 0));
-  const cv::Scalar colours[] = {{200, 60, 40},  {40, 160, 40}, {40, 60, 200},
-                                {150, 40, 150}, {0, 140, 220}, {120, 120, 0}};
+  const cv::Scalar colours[] = {{200, 60, 40}, {40, 160, 40}, {40, 60, 200}, {150, 40, 150},
+                                {0, 140, 220}, {120, 120, 0}, {90, 90, 90},  {0, 0, 0}};
+  constexpr std::size_t kColours = std::size(colours);
   std::vector<std::string> series;
   for (const Point& p : points) {
     auto it = std::find(series.begin(), series.end(), p.series);
     if (it == series.end()) series.push_back(p.series), it = series.end() - 1;
-    const cv::Scalar c = colours[(it - series.begin()) % 6];
+    const cv::Scalar c = colours[static_cast<std::size_t>(it - series.begin()) % kColours];
     cv::circle(img, px(p), 5, c, cv::FILLED);
   }
   for (std::size_t i = 0; i < series.size(); ++i)
     cv::putText(img, series[i], {w - m - 220, m + 20 + 20 * static_cast<int>(i)},
-                cv::FONT_HERSHEY_SIMPLEX, 0.5, colours[i % 6]);
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, colours[i % kColours]);
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.2g ms .. %.2g ms, NRMSE 0 .. %.3g", std::pow(10, lo_t),
                 std::pow(10, hi_t), 1.1 * hi_e);
@@ -216,6 +218,11 @@ int main(int argc, char** argv) {
       ilf::DcpOptions o;
       o.light_samples = l;
       run("light_samples", std::to_string(l), o);
+    }
+    for (const int v : {0, 1, 2, 3, 4, 6}) {  // 0: the model read unblurred, no views
+      ilf::DcpOptions o;
+      o.view_subsamples = v;
+      run("view_subsamples", std::to_string(v), o);
     }
   }
   plot(points, plot_path);
