@@ -1,0 +1,153 @@
+// The timeline's store: order, persistence, concurrency, durability under kill -9, refusal of
+// foreign files.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <tilf/server/timeline.hpp>
+
+#include <csignal>
+#include <fstream>
+#include <set>
+#include <thread>
+
+namespace tilf::server {
+namespace {
+
+class TimelineTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("tilf-timeline-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path db() const { return dir_ / "timeline.sqlite"; }
+  std::filesystem::path dir_;
+};
+
+nlohmann::json dim(double intensity) {
+  return {{"lights", {{{"id", "spot"}, {"intensity", intensity}}}}};
+}
+
+TEST_F(TimelineTest, AppendsInOrderAndPersistsAcrossReopen) {
+  {
+    Timeline t(db());
+    EXPECT_EQ(t.size(), 0u);
+    EXPECT_EQ(t.last_id(), 0);
+    for (int i = 0; i < 5; ++i) {
+      const TimelineEvent e = t.append(1000 + i, "http", dim(0.1 * i));
+      EXPECT_EQ(e.id, i + 1);
+      EXPECT_GT(e.received_ns, 0);
+    }
+  }
+  const Timeline t(db());
+  ASSERT_EQ(t.size(), 5u);
+  EXPECT_EQ(t.last_id(), 5);
+  const auto events = t.after(0, 100);
+  ASSERT_EQ(events.size(), 5u);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(events[i].id, i + 1);
+    EXPECT_EQ(events[i].t_ns, 1000 + i);
+    EXPECT_EQ(events[i].source, "http");
+    EXPECT_EQ(events[i].state, dim(0.1 * i));
+  }
+}
+
+TEST_F(TimelineTest, RangeIsByTimeAndAfterIsByIdWithLimits) {
+  Timeline t(db());
+  t.append(300, "a", dim(0.3));
+  t.append(100, "b", dim(0.1));  // an earlier time accepted later
+  t.append(200, "c", dim(0.2));
+  t.append(200, "d", dim(0.25));
+  const auto by_time = t.range(100, 250, 10);
+  ASSERT_EQ(by_time.size(), 3u);
+  EXPECT_EQ(by_time[0].source, "b");
+  EXPECT_EQ(by_time[1].source, "c");  // equal times: acceptance order
+  EXPECT_EQ(by_time[2].source, "d");
+  EXPECT_EQ(t.range(100, 250, 2).size(), 2u);
+  EXPECT_TRUE(t.range(400, 500, 10).empty());
+  const auto resumed = t.after(2, 10);
+  ASSERT_EQ(resumed.size(), 2u);
+  EXPECT_EQ(resumed[0].id, 3);
+  EXPECT_EQ(t.after(1, 1).size(), 1u);
+}
+
+TEST_F(TimelineTest, ConcurrentAppendsAreTotallyOrderedAndComplete) {
+  Timeline t(db());
+  constexpr int kThreads = 4, kEach = 50;
+  std::vector<std::thread> threads;
+  for (int w = 0; w < kThreads; ++w) {
+    threads.emplace_back([&t, w] {
+      for (int i = 0; i < kEach; ++i)
+        t.append(i, "writer/" + std::to_string(w), {{"seq", i}});
+    });
+  }
+  for (auto& th : threads)
+    th.join();
+  const auto events = t.after(0, 1000);
+  ASSERT_EQ(events.size(), static_cast<std::size_t>(kThreads * kEach));
+  std::map<std::string, int> next;
+  for (std::size_t i = 0; i < events.size(); ++i) {
+    EXPECT_EQ(events[i].id, static_cast<std::int64_t>(i + 1));  // no gaps, no duplicates
+    // Each writer's events keep their own order.
+    EXPECT_EQ(events[i].state.at("seq").get<int>(), next[events[i].source]++);
+  }
+}
+
+// An event acknowledged (append returned) before the process is killed is on disk.
+TEST_F(TimelineTest, AcknowledgedEventsSurviveKillNine) {
+  int pipe_fd[2];
+  ASSERT_EQ(::pipe(pipe_fd), 0);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::close(pipe_fd[0]);
+    Timeline t(db());
+    for (std::int64_t i = 0;; ++i) {
+      const TimelineEvent e = t.append(i, "child", dim(static_cast<double>(i)));
+      if (::write(pipe_fd[1], &e.id, sizeof e.id) != sizeof e.id) ::_exit(1);
+    }
+  }
+  ::close(pipe_fd[1]);
+  std::vector<std::int64_t> acknowledged;
+  std::int64_t id = 0;
+  while (acknowledged.size() < 60 && ::read(pipe_fd[0], &id, sizeof id) == sizeof id)
+    acknowledged.push_back(id);
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  ::close(pipe_fd[0]);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  ASSERT_EQ(acknowledged.size(), 60u);
+
+  const Timeline t(db());
+  const auto events = t.after(0, 100000);
+  ASSERT_GE(events.size(), acknowledged.size());
+  for (std::size_t i = 0; i < acknowledged.size(); ++i) {
+    EXPECT_EQ(events[i].id, acknowledged[i]);
+    EXPECT_EQ(events[i].t_ns, static_cast<std::int64_t>(i));
+    EXPECT_EQ(events[i].state, dim(static_cast<double>(i)));
+  }
+}
+
+TEST_F(TimelineTest, RefusesFilesThatAreNotATimelineAndLeavesThemAlone) {
+  const auto junk = dir_ / "notes.txt";
+  {
+    std::ofstream f(junk);
+    f << "not a database, just some text that is long enough to have a header............\n";
+  }
+  const auto size = std::filesystem::file_size(junk);
+  try {
+    const Timeline t(junk);
+    ADD_FAILURE() << "opened a text file";
+  } catch (const TimelineError& e) {
+    EXPECT_NE(std::string(e.what()).find("notes.txt"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(std::filesystem::file_size(junk), size);
+  EXPECT_THROW(Timeline(dir_ / "missing-dir" / "t.sqlite"), TimelineError);
+}
+
+}  // namespace
+}  // namespace tilf::server
