@@ -4,6 +4,7 @@
 #include <tbb/combinable.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <array>
 #include <stdexcept>
 
 #include "probe_views.hpp"
@@ -63,38 +64,33 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   const int k = std::clamp(ilf.provenance.value("probes_per_entry", 4), 1, detail::kMaxViews);
   const float delta = detail::view_delta(ilf.layout.dir_res);
 
-  // Wall points: a subsamples² grid over each pixel, as the capture's jittered samples cover it.
-  const int n = std::max(1, subsamples);
-  per_pixel_ = static_cast<float>(n * n);
-  std::vector<std::vector<UPoint>> per_pixel(pixel_count_);
+  // Wall points: a subsamples² grid over each pixel, as the capture's jittered samples cover it
+  // (pixel p's are [p·n², (p+1)·n²), row-major; a sample that meets nothing has surface -1).
+  n_ = std::max(1, subsamples);
+  const std::size_t per_pixel = static_cast<std::size_t>(n_) * n_;
+  points_.assign(pixel_count_ * per_pixel, UPoint{Vec3(0.0f), Vec3(0.0f), 0.0f, -1});
   tbb::parallel_for(std::size_t{0}, probes_.size(), [&](std::size_t pi) {
     const Probe& probe = probes_[pi];
     for (int y = 0; y < probe.height; ++y) {
       for (int x = 0; x < probe.width; ++x) {
-        std::vector<UPoint>& out =
-            per_pixel[probe.offset + static_cast<std::size_t>(y) * probe.width + x];
-        for (int j = 0; j < n; ++j) {
-          for (int i = 0; i < n; ++i) {
-            const Vec2 uv((x + (i + 0.5f) / n) / probe.width, (y + (j + 0.5f) / n) / probe.height);
+        UPoint* out =
+            &points_[(probe.offset + static_cast<std::size_t>(y) * probe.width + x) * per_pixel];
+        for (int j = 0; j < n_; ++j) {
+          for (int i = 0; i < n_; ++i) {
+            const Vec2 uv((x + (i + 0.5f) / n_) / probe.width,
+                          (y + (j + 0.5f) / n_) / probe.height);
             const Vec3 dir = probe.orientation * latlong_direction(uv);
             const auto hit = room.intersect(Ray{probe.position, dir, 0.0f, INFINITY});
             if (!hit || hit->surface < 0) continue;
-            UPoint u;
+            UPoint& u = out[j * n_ + i];
             u.position = hit->p;
             u.normal = glm::dot(hit->ng, dir) > 0.0f ? -hit->ng : hit->ng;  // towards the probe
             u.surface = hit->surface;
-            out.push_back(u);
           }
         }
       }
     }
   });
-  pixel_start_.reserve(pixel_count_ + 1);
-  for (const auto& pts : per_pixel) {
-    pixel_start_.push_back(static_cast<std::uint32_t>(points_.size()));
-    points_.insert(points_.end(), pts.begin(), pts.end());
-  }
-  pixel_start_.push_back(static_cast<std::uint32_t>(points_.size()));
   albedo_.assign(points_.size(), Rgb(1.0f));
   for (std::uint32_t pi = 0; pi < probes_.size(); ++pi) {
     const Probe& probe = probes_[pi];
@@ -109,8 +105,8 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
         Bounds3 box;
         for (int y = t.y0; y < t.y1; ++y) {
           const std::size_t row = probe.offset + static_cast<std::size_t>(y) * probe.width;
-          for (std::uint32_t i = pixel_start_[row + t.x0]; i < pixel_start_[row + t.x1]; ++i)
-            box.extend(points_[i].position);
+          for (std::size_t i = (row + t.x0) * per_pixel; i < (row + t.x1) * per_pixel; ++i)
+            if (points_[i].surface >= 0) box.extend(points_[i].position);
         }
         if (!box.empty()) {
           t.center = 0.5f * (box.lo + box.hi);
@@ -184,7 +180,8 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
   std::vector<Rgb> out(pixel_count_, Rgb(0.0f));
   if (empty()) return out;
   const Rgb emission = is_finite(light.emission) ? glm::max(light.emission, Rgb(0.0f)) : Rgb(0.0f);
-  const float scale = 1.0f / (kPi * per_pixel_);
+  const float scale = 1.0f / kPi;
+  const std::size_t per_pixel = static_cast<std::size_t>(n_) * n_;
   tbb::combinable<DirectStats> local;
   tbb::parallel_for(std::size_t{0}, tiles_.size(), [&](std::size_t ti) {
     const Tile& t = tiles_[ti];
@@ -198,14 +195,41 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
     for (int y = t.y0; y < t.y1; ++y) {
       for (int x = t.x0; x < t.x1; ++x) {
         const std::size_t p = probe.offset + static_cast<std::size_t>(y) * probe.width + x;
+        // The four corner samples first; where they agree (inside or outside a pool, away
+        // from its edge) their mean is the pixel's, else every sample counts.
+        const std::size_t first = p * per_pixel;
         Rgb sum(0.0f);
         float best = 0.0f;
-        std::uint32_t from = 0;
-        for (std::uint32_t i = pixel_start_[p]; i < pixel_start_[p + 1]; ++i) {
-          const float f = irradiance_factor(light, points_[i].position, points_[i].normal);
-          if (!(f > 0.0f) || !std::isfinite(f)) continue;
+        std::size_t from = 0;
+        const auto add = [&](std::size_t i) {
+          const UPoint& u = points_[i];
+          if (u.surface < 0) return 0.0f;
+          const float f = irradiance_factor(light, u.position, u.normal);
+          if (!(f > 0.0f) || !std::isfinite(f)) return 0.0f;
           sum += f * albedo_[i];
           if (f > best) best = f, from = i;
+          return f;
+        };
+        float weight = 1.0f / static_cast<float>(per_pixel);
+        if (n_ >= 4) {
+          const std::size_t last = static_cast<std::size_t>(n_ - 1);
+          const std::array<std::size_t, 4> corners = {first, first + last, first + last * n_,
+                                                      first + last * n_ + last};
+          float lo = INFINITY, hi = 0.0f;
+          for (const std::size_t i : corners) {
+            const float f = add(i);
+            lo = std::min(lo, f), hi = std::max(hi, f);
+          }
+          if (hi - lo <= kSmooth * hi) {
+            weight = 0.25f;
+          } else {
+            sum = Rgb(0.0f);
+            for (std::size_t i = first; i < first + per_pixel; ++i)
+              add(i);
+          }
+        } else {
+          for (std::size_t i = first; i < first + per_pixel; ++i)
+            add(i);
         }
         if (!(best > 0.0f)) {
           ++st.skipped;
@@ -216,7 +240,7 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
         const UPoint& u = points_[from];
         const float v = visible_fraction(light, u.position + room.epsilon() * u.normal, room,
                                          light_samples, rng, st.rays);
-        out[p] = (scale * v) * emission * sum;
+        out[p] = (scale * weight * v) * emission * sum;
       }
     }
   });

@@ -2,7 +2,6 @@
 #include <tilf/render/rng.hpp>
 #include <tilf/render/scene_loader.hpp>
 
-#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <algorithm>
 #include <array>
@@ -268,39 +267,40 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
         e += row[k] * fill[k];
       e_indirect[j] = e;
     });
-    struct Fit {
-      std::vector<Rgb> tx, xx;
-    };
-    tbb::enumerable_thread_specific<Fit> fits([n] {
-      return Fit{std::vector<Rgb>(n, Rgb(0.0f)), std::vector<Rgb>(n, Rgb(0.0f))};
+    // Sums per UPoint over fixed chunks of entries, added in chunk order: the same albedo bit
+    // for bit whatever the scheduling.
+    constexpr std::size_t kChunk = 1 << 16;
+    const std::size_t chunks = (table.table.size() + kChunk - 1) / kChunk;
+    std::vector<std::vector<Rgb>> chunk_tx(chunks), chunk_xx(chunks);
+    tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) {
+      std::vector<Rgb>& tx = chunk_tx[c];
+      std::vector<Rgb>& xx = chunk_xx[c];
+      tx.assign(n, Rgb(0.0f));
+      xx.assign(n, Rgb(0.0f));
+      const std::size_t end = std::min(table.table.size(), (c + 1) * kChunk);
+      for (std::size_t e = c * kChunk; e < end; ++e) {
+        if (table.hits[e].kind != HitKind::Wall || !(links.weight[e][0] > 0.0f)) continue;
+        const Rgb t = table.table[e];
+        if (!is_finite(t)) continue;
+        Rgb x = s.base->interpolate(e_indirect, e);
+        if (views->viewed(e)) {
+          x = x * (1.0f / kPi) + views->blend(unit_pixels, e);
+        } else {
+          x = (x + s.base->interpolate(e_direct, e)) * (1.0f / kPi);
+        }
+        for (int q = 0; q < kLinks; ++q) {
+          const float w = links.weight[e][q];
+          if (!(w > 0.0f)) continue;
+          tx[links.upoint[e][q]] += w * t * x;
+          xx[links.upoint[e][q]] += w * x * x;
+        }
+      }
     });
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, table.table.size(), 4096),
-                      [&](const auto& r) {
-                        Fit& fit = fits.local();
-                        for (std::size_t e = r.begin(); e != r.end(); ++e) {
-                          if (table.hits[e].kind != HitKind::Wall || !(links.weight[e][0] > 0.0f))
-                            continue;
-                          const Rgb t = table.table[e];
-                          if (!is_finite(t)) continue;
-                          Rgb x = s.base->interpolate(e_indirect, e);
-                          if (views->viewed(e)) {
-                            x = x * (1.0f / kPi) + views->blend(unit_pixels, e);
-                          } else {
-                            x = (x + s.base->interpolate(e_direct, e)) * (1.0f / kPi);
-                          }
-                          for (int q = 0; q < kLinks; ++q) {
-                            const float w = links.weight[e][q];
-                            if (!(w > 0.0f)) continue;
-                            fit.tx[links.upoint[e][q]] += w * t * x;
-                            fit.xx[links.upoint[e][q]] += w * x * x;
-                          }
-                        }
-                      });
     std::vector<Rgb> tx(n, Rgb(0.0f)), xx(n, Rgb(0.0f));
-    for (const Fit& f : fits) {
+    for (std::size_t c = 0; c < chunks; ++c) {
       for (std::size_t k = 0; k < n; ++k) {
-        tx[k] += f.tx[k];
-        xx[k] += f.xx[k];
+        tx[k] += chunk_tx[c][k];
+        xx[k] += chunk_xx[c][k];
       }
     }
     std::vector<Rgb> ratio(n, Rgb(0.0f));
@@ -414,6 +414,17 @@ DcpResult Dcp::apply(const LightState& state) {
   if (!moved.empty() || result.lights_rescaled > 0) s.radiance = s.sum_responses();
   result.seconds = seconds_since(t0);
   return result;
+}
+
+void Dcp::validate(const Scene& lights, const LightState& state) const {
+  DcpResult unused;
+  for (std::size_t i = 0; i < state.lights.size(); ++i) {
+    const Light* l = lights.find_light(state.lights[i].id);
+    if (l == nullptr)
+      throw DcpError("lights[" + std::to_string(i) + "].id",
+                     "no light '" + state.lights[i].id + "'");
+    s_->check_light(*l, "lights[" + std::to_string(i) + "]", unused);
+  }
 }
 
 DcpResult Dcp::add_light(const Light& model) {

@@ -7,6 +7,7 @@
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/render/scene_loader.hpp>
 
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -15,32 +16,36 @@ namespace {
 
 using namespace tilf;
 
-// Speed does not depend on probe noise: a cheap capture, the default table resolution.
+// Speed does not depend on probe noise: a cheap capture, the default table resolution. A move
+// also replays the capture's views, so its cost grows with the probes' pixels: 3×1×3 probes,
+// and the main job's 6×2×6.
 struct Captured {
   Scene room = load_scene(TILF_SOURCE_DIR "/deploy/scenes/simple-room/scene.json");
   std::shared_ptr<const ilf::Ilf> ilf;
-  Captured() {
+  explicit Captured(const std::array<int, 3>& grid) {
     const EmbreeDevice device;
     const RenderScene render(device, room);
     const BlackIncidentLight black;
     const PathTracer tracer(render, black);
     const std::vector<LightProbe> probes = capture::render_probes(
-        tracer, capture::probe_grid(room.capture_region, {3, 1, 3}), {64, 32, 16, 1});
+        tracer, capture::probe_grid(room.capture_region, grid), {64, 32, 16, 1});
     ilf = std::make_shared<const ilf::Ilf>(ilf::build_ilf(probes, room, room.lights, {}));
   }
 };
 
-const Captured& captured() {
-  static const Captured c;
-  return c;
+const Captured& captured(bool dense = false) {
+  static const Captured sparse({3, 1, 3});
+  if (!dense) return sparse;
+  static const Captured full({6, 2, 6});
+  return full;
 }
 
-std::unique_ptr<ilf::Dcp> make_dcp(int upoints, benchmark::State& state) {
+std::unique_ptr<ilf::Dcp> make_dcp(int upoints, benchmark::State& state, bool dense = false) {
   ilf::DcpOptions o;
   o.upoints = upoints;
   const auto t0 = std::chrono::steady_clock::now();
-  auto dcp = std::make_unique<ilf::Dcp>(captured().ilf, captured().room,
-                                        current_light_state(captured().room), o);
+  const Captured& c = captured(dense);
+  auto dcp = std::make_unique<ilf::Dcp>(c.ilf, c.room, current_light_state(c.room), o);
   state.counters["precompute_s"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return dcp;
@@ -57,7 +62,7 @@ LightState spot_state(std::optional<Vec3> position, std::optional<float> intensi
 }
 
 void BM_DcpMove(benchmark::State& state) {
-  auto dcp = make_dcp(static_cast<int>(state.range(0)), state);
+  auto dcp = make_dcp(static_cast<int>(state.range(0)), state, state.range(1) == 72);
   std::uint64_t rays = 0;
   int i = 0;
   for (auto _ : state) {
@@ -69,9 +74,11 @@ void BM_DcpMove(benchmark::State& state) {
   state.counters["rays_per_move"] = static_cast<double>(rays) / static_cast<double>(i);
 }
 BENCHMARK(BM_DcpMove)
-    ->Arg(1024)
-    ->Arg(4096)
-    ->Arg(8192)
+    ->ArgNames({"upoints", "probes"})
+    ->Args({1024, 9})
+    ->Args({4096, 9})
+    ->Args({8192, 9})
+    ->Args({4096, 72})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

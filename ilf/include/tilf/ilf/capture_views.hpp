@@ -29,8 +29,8 @@ class CaptureViews {
   CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links, int subsamples);
 
   bool empty() const { return pixel_count_ == 0; }
-  std::size_t pixel_count() const { return pixel_count_; }  // over all probes
-  std::size_t wall_points() const { return points_.size(); }
+  std::size_t pixel_count() const { return pixel_count_; }    // over all probes
+  std::size_t wall_points() const { return points_.size(); }  // incl. samples meeting nothing
   std::size_t viewed_entries() const { return viewed_; }
 
   // The wall points' albedo, from the UPoints' (1 until this is called).
@@ -74,11 +74,12 @@ class CaptureViews {
   std::vector<Probe> probes_;
   std::vector<Tile> tiles_;
   std::size_t pixel_count_ = 0;
-  std::vector<UPoint> points_;              // wall points, pixel by pixel
-  std::vector<std::uint32_t> pixel_start_;  // pixel p's points: [start[p], start[p + 1])
-  std::vector<Rgb> albedo_;                 // per wall point
-  float per_pixel_ = 1.0f;                  // wall points a pixel was sampled with
-  std::vector<View> views_;                 // stride_ per entry
+  std::vector<UPoint> points_;  // n_² wall points per pixel, pixel by pixel
+  std::vector<Rgb> albedo_;     // per wall point
+  int n_ = 1;                   // wall points per pixel side
+  // Corner samples within this fraction of each other: the pixel is smooth, four suffice.
+  static constexpr float kSmooth = 0.1f;
+  std::vector<View> views_;  // stride_ per entry
   int stride_ = 0;
   std::size_t viewed_ = 0;
 };

@@ -86,6 +86,10 @@ class Dcp {
   // Applies a light state (ids must be the models'; see lights_scene() for parsing JSON).
   // Validated as a whole first: on a DcpError or SceneError nothing changes.
   DcpResult apply(const LightState& state);
+  // Checks, without changing anything, that the lights of `lights` that `state` mentions could
+  // be applied (inside the room, not inside a solid, finite): throws DcpError naming
+  // "lights[i].<field>" by the index in state. Safe to call while another thread applies.
+  void validate(const Scene& lights, const LightState& state) const;
   // A light that the capture did not contain, with its absolute emission and state.
   DcpResult add_light(const Light& model);
   DcpResult remove_light(const std::string& id);
