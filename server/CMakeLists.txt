@@ -3,6 +3,7 @@ configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.
 tilf_module(server
   SOURCES
     src/http_service.cpp
+    src/temporal_ilf.cpp
     src/timeline.cpp
   PUBLIC_DEPS tilf::ilf tilf::tracking
   PRIVATE_DEPS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog SQLite::SQLite3

@@ -1,0 +1,177 @@
+// The temporal ILF: validation before anything is stored, the DCP worker's coalescing, snapshots
+// at any time t, and identical snapshots after a restart replays the timeline.
+#include <gtest/gtest.h>
+#include <unistd.h>
+#include <tilf/server/temporal_ilf.hpp>
+
+#include "../ilf/probe_fixture.hpp"
+
+namespace tilf::server {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct Capture {
+  Scene room;
+  std::shared_ptr<const ilf::Ilf> ilf;
+  Capture() {
+    const test::RoomProbes probes("simple-room", {32, 16, 8, 1});
+    room = probes.scene;
+    ilf::BuildOptions o;
+    o.face_res = 8;
+    o.dir_res = 8;
+    ilf = std::make_shared<const ilf::Ilf>(
+        ilf::build_ilf(probes.grid({2, 1, 2}), room, room.lights, o));
+  }
+};
+
+const Capture& capture() {
+  static const Capture c;
+  return c;
+}
+
+TemporalIlfOptions small() {
+  TemporalIlfOptions o;
+  o.dcp.upoints = 512;
+  return o;
+}
+
+class TemporalIlfTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    db_ = std::filesystem::temp_directory_path() /
+          ("tilf-temporal-" + std::to_string(::getpid()) + "-" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".sqlite");
+    remove();
+  }
+  void TearDown() override { remove(); }
+  void remove() {
+    for (const char* suffix : {"", "-wal", "-shm"})
+      std::filesystem::remove(db_.string() + suffix);
+  }
+  std::unique_ptr<TemporalIlf> open(Timeline& t) {
+    return std::make_unique<TemporalIlf>(capture().room, capture().ilf,
+                                         current_light_state(capture().room), t, small());
+  }
+  // What a fresh DCP predicts for a light-state JSON: the reference for every snapshot.
+  std::vector<Rgb> reference(const std::vector<nlohmann::json>& changes) {
+    ilf::DcpOptions o = small().dcp;
+    ilf::Dcp dcp(capture().ilf, capture().room, current_light_state(capture().room), o);
+    for (const nlohmann::json& c : changes)
+      dcp.apply(parse_light_state(c, dcp.lights_scene()));
+    return dcp.snapshot().materialize().table;
+  }
+  std::filesystem::path db_;
+};
+
+nlohmann::json spot(std::initializer_list<std::pair<const std::string, nlohmann::json>> fields) {
+  nlohmann::json l = {{"id", "spot"}};
+  for (const auto& [k, v] : fields)
+    l[k] = v;
+  return {{"lights", {l}}};
+}
+
+void expect_code(TemporalIlf& t, const nlohmann::json& body, const std::string& code,
+                 const std::string& field) {
+  try {
+    t.post(body, "test");
+    ADD_FAILURE() << "accepted " << body.dump();
+  } catch (const ChangeError& e) {
+    EXPECT_EQ(e.code(), code) << e.what();
+    EXPECT_EQ(e.field(), field) << e.what();
+  }
+}
+
+TEST_F(TemporalIlfTest, RejectsBadChangesBeforeStoringAnything) {
+  Timeline timeline(db_);
+  auto t = open(timeline);
+  const Accepted ok = t->post(spot({{"intensity", 0.5}}), "test");
+  EXPECT_EQ(ok.event_id, 1);
+  EXPECT_EQ(ok.version, 1);
+  const nlohmann::json before = t->lights();
+
+  expect_code(*t, {{"lights", {{{"id", "nope"}}}}}, "unknown_light", "lights[0].id");
+  expect_code(*t, spot({{"position", {0.0, 50.0, 0.0}}}), "invalid", "lights[0].position");
+  expect_code(*t, spot({{"intensity", "bright"}}), "invalid", "lights[0].intensity");
+  expect_code(*t, spot({{"intensity", -1.0}}), "invalid", "lights[0].intensity");
+  expect_code(*t, {{"lights", "spot"}}, "invalid", "lights");
+  expect_code(*t, nlohmann::json::array(), "invalid", "");
+  nlohmann::json late = spot({{"intensity", 0.2}});
+  late["t"] = 1.0;  // long before the first event
+  expect_code(*t, late, "conflict", "t");
+  late["t"] = "soon";
+  expect_code(*t, late, "invalid", "t");
+  late["t"] = 1e300;
+  expect_code(*t, late, "invalid", "t");
+
+  EXPECT_EQ(timeline.size(), 1u);  // only the good one
+  EXPECT_EQ(t->lights(), before);
+}
+
+TEST_F(TemporalIlfTest, WorkerCoalescesABurstAndPredictsWhatADcpWould) {
+  Timeline timeline(db_);
+  auto t = open(timeline);
+  std::vector<nlohmann::json> changes;
+  for (int i = 0; i < 30; ++i) {
+    changes.push_back(
+        spot({{"position", {-2.0 + 0.1 * i, 5.5, 0.5}}, {"intensity", 0.5 + 0.01 * i}}));
+    t->post(changes.back(), "burst");
+  }
+  ASSERT_TRUE(t->wait_applied(30, 20s));
+  const TemporalStats st = t->stats();
+  EXPECT_EQ(st.events, 30);
+  EXPECT_EQ(st.applied_version, 30);
+  // Every event is applied exactly once, in its own run or folded into a later one (how many
+  // fold depends on the speeds of disk and DCP; the replay test folds deterministically).
+  EXPECT_EQ(st.dcp_runs + st.coalesced, 30u);
+  EXPECT_GT(st.rays, 0u);
+  EXPECT_EQ(t->latest().snapshot.materialize().table, reference({changes.back()}));
+}
+
+TEST_F(TemporalIlfTest, SnapshotAtTimeIsTheLatestEventAtOrBeforeIt) {
+  Timeline timeline(db_);
+  auto t = open(timeline);
+  nlohmann::json move = spot({{"position", {2.0, 5.5, 0.0}}});
+  nlohmann::json dim = spot({{"intensity", 0.3}});
+  move["t"] = 100.0;
+  dim["t"] = 200.0;
+  t->post(move, "a");
+  t->post(dim, "b");
+  ASSERT_TRUE(t->wait_applied(2, 20s));
+  const std::int64_t s = 1'000'000'000;
+  EXPECT_EQ(t->at(50 * s).version, 0);
+  EXPECT_EQ(t->at(50 * s).snapshot.materialize().table, reference({}));
+  const SnapshotAt mid = t->at(150 * s);  // coalesced away by the worker, or not: recomputed
+  EXPECT_EQ(mid.version, 1);
+  EXPECT_EQ(mid.t_ns, 100 * s);
+  move.erase("t"), dim.erase("t");
+  EXPECT_EQ(mid.snapshot.materialize().table, reference({move}));
+  EXPECT_EQ(t->at(250 * s).version, 2);
+  EXPECT_EQ(t->at(250 * s).snapshot.materialize().table, reference({move, dim}));
+  // The worker's own state is untouched by the recomputation.
+  EXPECT_EQ(t->latest().snapshot.materialize().table, reference({move, dim}));
+}
+
+TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
+  std::vector<Rgb> before;
+  {
+    Timeline timeline(db_);
+    auto t = open(timeline);
+    t->post(spot({{"position", {-1.0, 5.0, 1.0}}, {"color", {1.0, 0.5, 0.2}}}), "a");
+    t->post(spot({{"on", false}}), "b");
+    t->post(spot({{"on", true}, {"intensity", 0.7}}), "c");
+    ASSERT_TRUE(t->wait_applied(3, 20s));
+    before = t->latest().snapshot.materialize().table;
+  }
+  Timeline timeline(db_);
+  auto t = open(timeline);
+  ASSERT_TRUE(t->wait_applied(3, 20s));
+  EXPECT_EQ(t->stats().events, 3);
+  EXPECT_EQ(t->stats().dcp_runs, 1u);  // the stored events are folded into one run
+  EXPECT_EQ(t->stats().coalesced, 2u);
+  EXPECT_EQ(t->latest().snapshot.materialize().table, before);
+  EXPECT_FLOAT_EQ(t->lights()["lights"][0]["intensity"].get<float>(), 0.7f);
+}
+
+}  // namespace
+}  // namespace tilf::server
