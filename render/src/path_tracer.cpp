@@ -54,7 +54,8 @@ float PathTracer::light_pmf(int i) const {
   return light_cdf_[i] - (i > 0 ? light_cdf_[i - 1] : 0.0f);
 }
 
-Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts) const {
+Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts,
+                         PathWatch* watch) const {
   RayCounts local;
   const Scene& sc = scene_.scene();
   const float eps = scene_.epsilon();
@@ -72,6 +73,8 @@ Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts) con
       radiance += beta * incident_.radiance(ray);
       break;
     }
+    if (watch != nullptr && hit->surface >= 0 && hit->surface < watch->watched)
+      watch->touched = true;
     const Vec3 wo = -ray.dir;
     if (hit->light >= 0) {
       const Light& l = sc.lights[hit->light];
@@ -107,7 +110,9 @@ Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts) con
         const Rgb f = mat.eval(wo_local, wi_local, hit->uv);
         if (!is_black(f)) {
           ++local.occlusion;
-          if (!scene_.occluded(offset_origin(hit->p, ng, ls.wi, eps), ls.point)) {
+          const bool blocked = scene_.occluded(offset_origin(hit->p, ng, ls.wi, eps), ls.point);
+          if (blocked && watch != nullptr) watch->touched = true;
+          if (!blocked) {
             const float light_pdf_total = pmf * ls.pdf;
             const float w =
                 options_.strategy == LightStrategy::Mis

@@ -7,7 +7,7 @@
 
 namespace tilf {
 
-ProgressiveRender::ProgressiveRender(const PathTracer& tracer, const Camera& camera,
+ProgressiveRender::ProgressiveRender(const RadianceEstimator& tracer, const Camera& camera,
                                      const RenderSettings& settings)
     : tracer_(tracer), camera_(camera), settings_(settings) {
   if (settings.width <= 0 || settings.height <= 0)
@@ -56,8 +56,8 @@ Image ProgressiveRender::image() const {
   return img;
 }
 
-Image render_image(const PathTracer& tracer, const Camera& camera, const RenderSettings& settings,
-                   int spp, RayCounts* counts) {
+Image render_image(const RadianceEstimator& tracer, const Camera& camera,
+                   const RenderSettings& settings, int spp, RayCounts* counts) {
   ProgressiveRender render(tracer, camera, settings);
   render.add_samples(spp);
   if (counts != nullptr) *counts += render.ray_counts();

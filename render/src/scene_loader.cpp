@@ -14,6 +14,7 @@
 #include "json_fields.hpp"
 
 #include <tilf/render/image_io.hpp>
+#include <tilf/render/objects.hpp>
 #include <tilf/render/scene_loader.hpp>
 
 namespace tilf {
@@ -294,16 +295,18 @@ Surface read_surface(Context& ctx, const JsonObject& s, const Scene& scene) {
   return surface;
 }
 
-void read_surfaces(Context& ctx, const JsonObject& root, Scene& scene) {
-  const json& list = root.at("surfaces");
-  if (!list.is_array()) fail("surfaces", "must be an array");
+// key: "surfaces" in a scene, "objects" in an objects file (the same entries).
+void read_surfaces(Context& ctx, const JsonObject& root, Scene& scene,
+                   const std::string& key = "surfaces") {
+  const json& list = root.at(key);
+  if (!list.is_array()) fail(key, "must be an array");
   for (std::size_t i = 0; i < list.size(); ++i) {
-    const JsonObject s(list[i], field_index("surfaces", i));
+    const JsonObject s(list[i], field_index(key, i));
     Surface surface = read_surface(ctx, s, scene);
     for (std::size_t j = 0; j < scene.surfaces.size(); ++j) {
       if (scene.surfaces[j].name == surface.name) {
-        fail(s.field("name"), "duplicate surface name '" + surface.name + "' (also surfaces[" +
-                                  std::to_string(j) + "])");
+        fail(s.field("name"),
+             "duplicate surface name '" + surface.name + "' (also " + field_index(key, j) + ")");
       }
     }
     scene.surfaces.push_back(std::move(surface));
@@ -518,6 +521,49 @@ Scene parse(const json& j, Context& ctx) {
   return scene;
 }
 
+ObjectSet parse_objects_root(const json& j, Context& ctx) {
+  const JsonObject root(j, "");
+  root.allow({"name", "description", "materials", "objects", "catcher", "cameras"},
+             "an objects file");
+  ObjectSet set;
+  set.scene.name = root.has("name") ? root.string("name") : std::string("objects");
+  if (set.scene.name.empty()) fail("name", "must not be empty");
+  if (root.has("description")) detail::read_string(root.at("description"), "description");
+  read_materials(ctx, root, set.scene);
+  read_surfaces(ctx, root, set.scene, "objects");
+  if (set.scene.surfaces.empty()) fail("objects", "must hold at least one object");
+  if (root.has("catcher")) {
+    const json& list = root.at("catcher");
+    if (!list.is_array()) fail("catcher", "must be an array of room surface names");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      std::string name = detail::read_string(list[i], field_index("catcher", i));
+      if (name.empty()) fail(field_index("catcher", i), "must not be empty");
+      set.catcher.push_back(std::move(name));
+    }
+  }
+  read_cameras(root, set.scene);
+  set.scene.source_hash = ctx.hash.hex();
+  return set;
+}
+
+// Re-throws a SceneError from parsing `path` with the file name in front.
+template <class Parse>
+auto with_file(const std::filesystem::path& path, Parse&& parse) {
+  try {
+    std::string text;
+    try {
+      text = detail::read_file_bytes(path);
+    } catch (const std::runtime_error&) {
+      fail("", "cannot read the file");
+    }
+    Context ctx{path.parent_path(), {}};
+    ctx.hash.add(text);
+    return parse(detail::parse_json_text(text), ctx);
+  } catch (const SceneError& e) {
+    throw SceneError(path.string(), e.field(), e.message());
+  }
+}
+
 }  // namespace
 
 Scene parse_scene(const nlohmann::json& json, const std::filesystem::path& base_dir) {
@@ -528,20 +574,25 @@ Scene parse_scene(const nlohmann::json& json, const std::filesystem::path& base_
 }
 
 Scene load_scene(const std::filesystem::path& path) {
-  const std::string file = path.string();
-  try {
-    std::string text;
-    try {
-      text = detail::read_file_bytes(path);
-    } catch (const std::runtime_error&) {
-      fail("", "cannot read the scene file");
-    }
-    Context ctx{path.parent_path(), {}};
-    ctx.hash.add(text);
-    return parse(detail::parse_json_text(text), ctx);
-  } catch (const SceneError& e) {
-    throw SceneError(file, e.field(), e.message());
-  }
+  return with_file(path, [](const json& j, Context& ctx) { return parse(j, ctx); });
+}
+
+ObjectSet parse_objects(const nlohmann::json& json, const std::filesystem::path& base_dir) {
+  Context ctx{base_dir, {}};
+  ctx.hash.add(json.dump());  // as parse_scene
+  return parse_objects_root(json, ctx);
+}
+
+ObjectSet load_objects(const std::filesystem::path& path) {
+  return with_file(path, [](const json& j, Context& ctx) { return parse_objects_root(j, ctx); });
+}
+
+Camera parse_camera(const nlohmann::json& json, const std::string& field) {
+  return read_camera(JsonObject(json, field));
+}
+
+Camera load_camera(const std::filesystem::path& path) {
+  return with_file(path, [](const json& j, Context&) { return parse_camera(j); });
 }
 
 }  // namespace tilf

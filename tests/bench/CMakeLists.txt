@@ -21,3 +21,5 @@ add_executable(bench_dcp_accuracy dcp_accuracy_bench.cpp)
 target_link_libraries(bench_dcp_accuracy PRIVATE tilf::ilf tilf::capture CLI11::CLI11 opencv_core
                                                  opencv_imgproc opencv_imgcodecs tilf_options)
 target_compile_definitions(bench_dcp_accuracy PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+tilf_bench(bench_render_ilf SOURCES render_ilf_bench.cpp DEPS tilf::ilf tilf::capture TBB::tbb)
+target_compile_definitions(bench_render_ilf PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

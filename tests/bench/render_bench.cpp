@@ -2,13 +2,13 @@
 // rays on the same scene in the same run (DESIGN.md §8). Run:
 // build/release/tests/bench/bench_render
 #include <benchmark/benchmark.h>
-#include <tbb/parallel_for.h>
 #include <tilf/capture/synthetic_capture.hpp>
 #include <tilf/render/renderer.hpp>
 #include <tilf/render/scene_loader.hpp>
 
 #include <chrono>
-#include <random>
+
+#include "random_rays.hpp"
 
 namespace {
 
@@ -29,26 +29,6 @@ Room& room() {
   return r;
 }
 
-// Incoherent closest-hit rays from random points in the room, through Embree's stream API.
-double embree_random_rays_per_second(const RayScene& rays, const Bounds3& box) {
-  const std::size_t n = 1 << 21;
-  std::vector<Ray> batch(n);
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  for (auto& r : batch) {
-    r.origin = box.lo + Vec3(u(rng), u(rng), u(rng)) * box.extent();
-    const float z = 1.0f - 2.0f * u(rng), phi = 2.0f * kPi * u(rng), s = std::sqrt(1.0f - z * z);
-    r.dir = Vec3(s * std::cos(phi), z, s * std::sin(phi));
-  }
-  std::vector<Hit> hits(n);
-  const auto t0 = std::chrono::steady_clock::now();
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
-    rays.intersect(std::span(batch).subspan(r.begin(), r.size()),
-                   std::span(hits).subspan(r.begin(), r.size()));
-  });
-  return n / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 void BM_PathTracerVsEmbree(benchmark::State& state) {
   Room& r = room();
   const Camera cam = r.scene.scene().cameras.at("main");
@@ -65,7 +45,7 @@ void BM_PathTracerVsEmbree(benchmark::State& state) {
   Bounds3 inner = r.scene.scene().bounds();
   inner.lo += Vec3(0.01f);
   inner.hi -= Vec3(0.01f);
-  const double embree = embree_random_rays_per_second(r.scene.rays(), inner);
+  const double embree = bench::embree_random_rays_per_second(r.scene.rays(), inner);
   const double traced = double(counts.closest + counts.occlusion) / seconds;
   state.counters["pt_Mrays/s"] = traced * 1e-6;
   state.counters["embree_Mrays/s"] = embree * 1e-6;

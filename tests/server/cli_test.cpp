@@ -142,4 +142,47 @@ TEST(Cli, FootageSynthWritesClipAndSidecars) {
     EXPECT_TRUE(std::filesystem::exists(dir + f)) << f;
 }
 
+TEST(Cli, RenderIlfLightsTheObjectsAtTheCapturedAndAChangedState) {
+  const std::string dir = temp_dir("render-ilf");
+  ASSERT_EQ(run("capture synth --scene " + kScene + " --grid 2x2x2 --res 32x16 --spp 4 --out " +
+                dir + "/probes")
+                .status,
+            0);
+  const Output build = run("ilf build --probes " + dir + "/probes/probes.json --scene " + kScene +
+                           " --face-res 8 --dir-res 8 --out " + dir + "/a.tilf");
+  ASSERT_EQ(build.status, 0) << build.text;
+  const std::string objects = kStudioDir + "/objects.json";
+  const std::string size = " --ilf " + dir + "/a.tilf --width 32 --height 18 --spp 2 --passes 2";
+  const std::string common = size + " --objects " + objects;
+  const Output lit = run("render ilf" + common + " --camera closeup --out " + dir + "/lit.exr");
+  ASSERT_EQ(lit.status, 0) << lit.text;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/lit.exr"));
+  // The light models are what SLF fitted to these few probes: the panels (the spot is too small).
+  std::ofstream(dir + "/moved.json")
+      << R"({"lights": [{"id": "panel1", "position": [-1.5, 2.9, 0.5], "color": [1, 0.6, 0.3]}]})";
+  std::ofstream(dir + "/camera.json")
+      << R"({"type": "perspective", "position": [0, 1.5, 2], "look_at": [0, 0.9, 0]})";
+  const Output moved = run("render ilf" + common + " --state " + dir + "/moved.json --camera " +
+                           dir + "/camera.json --catcher simulated --out " + dir + "/moved.png");
+  ASSERT_EQ(moved.status, 0) << moved.text;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/moved.png"));
+  const Output ref =
+      run("render ref --scene " + kScene + " --objects " + objects +
+          " --camera closeup --width 32 --height 18 --spp 2 --out " + dir + "/ref.png");
+  EXPECT_EQ(ref.status, 0) << ref.text;
+
+  // Bad input names the field (or the option) and fails.
+  std::ofstream(dir + "/bad.json")
+      << R"({"materials": {"m": {"type": "mirror"}}, "objects": [{"name": "ball", "material": "m",)"
+      << R"( "sphere": {"center": [0, 3, 0], "radius": 0.1}}]})";
+  const Output outside =
+      run("render ilf" + size + " --objects " + dir + "/bad.json --out " + dir + "/x.png");
+  EXPECT_NE(outside.status, 0);
+  EXPECT_NE(outside.text.find("objects[0]"), std::string::npos) << outside.text;
+  EXPECT_NE(outside.text.find("'ball'"), std::string::npos) << outside.text;
+  const Output no_camera = run("render ilf" + common + " --camera nowhere --out " + dir + "/x.png");
+  EXPECT_NE(no_camera.status, 0);
+  EXPECT_NE(no_camera.text.find("--camera"), std::string::npos) << no_camera.text;
+}
+
 }  // namespace

@@ -6,7 +6,7 @@ namespace tilf::cli {
 
 void add_version_command(CLI::App& app);
 void add_scene_command(CLI::App& app);    // tilf scene check
-void add_render_command(CLI::App& app);   // tilf render ref
+void add_render_command(CLI::App& app);   // tilf render ref|ilf
 void add_capture_command(CLI::App& app);  // tilf capture synth
 void add_ilf_command(CLI::App& app);      // tilf ilf build|info|slice|compare
 void add_dcp_command(CLI::App& app);      // tilf dcp

@@ -1,9 +1,18 @@
-// `tilf render ref`: a reference path trace of a scene from one of its cameras.
+// `tilf render ref`: a reference path trace of a scene (optionally with synthetic objects in it)
+// from one of its cameras. `tilf render ilf`: synthetic objects lit by a captured ILF, at the
+// captured light state or, through DCP, at another one (docs/rendering.md).
 #include <spdlog/spdlog.h>
+#include <tilf/ilf/dcp.hpp>
+#include <tilf/ilf/ilf_file.hpp>
+#include <tilf/ilf/object_render.hpp>
 #include <tilf/render/image_io.hpp>
+#include <tilf/render/light_state.hpp>
 #include <tilf/render/renderer.hpp>
+#include <tilf/render/scene_loader.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <optional>
 
 #include "commands.hpp"
 #include "scene_setup.hpp"
@@ -11,9 +20,7 @@
 namespace tilf::cli {
 namespace {
 
-struct RefOptions {
-  std::string scene;
-  std::string state;
+struct ImageOptions {
   std::string camera = "main";
   int width = 640, height = 360, spp = 16, max_depth = 16;
   std::uint64_t seed = 1;
@@ -21,38 +28,137 @@ struct RefOptions {
   std::string out;
 };
 
+struct RefOptions {
+  std::string scene, state, objects;
+  ImageOptions image;
+};
+
+struct IlfRenderOptions {
+  std::string ilf, objects, state, scene;
+  std::string catcher = "differential";
+  int passes = 1;
+  int upoints = 4096;
+  ImageOptions image;
+};
+
+// --camera: a camera JSON file, else a name looked up in each scene in turn.
+Camera resolve_camera(const std::string& spec, std::initializer_list<const Scene*> scenes) {
+  if (spec.size() > 5 && spec.ends_with(".json")) return load_camera(spec);
+  std::string names;
+  for (const Scene* s : scenes) {
+    if (const auto it = s->cameras.find(spec); it != s->cameras.end()) return it->second;
+    for (const auto& [name, c] : s->cameras)
+      names += " " + name;
+  }
+  throw std::invalid_argument("--camera: no camera '" + spec + "' (has:" + names +
+                              "; or give a camera .json file)");
+}
+
+RenderSettings settings_of(const ImageOptions& o) {
+  RenderSettings s;
+  s.width = o.width;
+  s.height = o.height;
+  s.seed = o.seed;
+  return s;
+}
+
+void log_render(const ImageOptions& o, int spp, double secs, const RayCounts& counts) {
+  spdlog::info(
+      "rendered {}x{} at {} spp in {:.3f} s: {:.2f} M rays/s ({} closest, {} occlusion, {} "
+      "dropped) -> {}",
+      o.width, o.height, spp, secs, (counts.closest + counts.occlusion) / secs * 1e-6,
+      counts.closest, counts.occlusion, counts.dropped, o.out);
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 void run_ref(const RefOptions& o) {
   const EmbreeDevice device;
   Scene scene = load_scene_and_state(
       o.scene, o.state.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.state));
-  const auto cam = scene.cameras.find(o.camera);
-  if (cam == scene.cameras.end()) {
-    std::string names;
-    for (const auto& [name, c] : scene.cameras)
-      names += " " + name;
-    throw std::invalid_argument("--camera: scene has no camera '" + o.camera + "' (has:" + names +
-                                ")");
-  }
-  const Camera camera = cam->second;
+  if (!o.objects.empty()) scene = with_objects(std::move(scene), load_objects(o.objects));
+  const Camera camera = resolve_camera(o.image.camera, {&scene});
   const RenderScene rs(device, std::move(scene));
   const BlackIncidentLight black;
   PathTracerOptions pt;
-  pt.max_depth = o.max_depth;
+  pt.max_depth = o.image.max_depth;
   const PathTracer tracer(rs, black, pt);
-  RenderSettings settings;
-  settings.width = o.width;
-  settings.height = o.height;
-  settings.seed = o.seed;
   RayCounts counts;
   const auto t0 = std::chrono::steady_clock::now();
-  const Image image = render_image(tracer, camera, settings, o.spp, &counts);
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  write_image(o.out, image, o.exposure);
-  spdlog::info(
-      "rendered {}x{} at {} spp in {:.3f} s: {:.2f} M rays/s ({} closest, {} occlusion, {} "
-      "dropped) -> {}",
-      o.width, o.height, o.spp, secs, (counts.closest + counts.occlusion) / secs * 1e-6,
-      counts.closest, counts.occlusion, counts.dropped, o.out);
+  const Image image = render_image(tracer, camera, settings_of(o.image), o.image.spp, &counts);
+  const double secs = seconds_since(t0);
+  write_image(o.image.out, image, o.image.exposure);
+  log_render(o.image, o.image.spp, secs, counts);
+}
+
+void run_ilf(const IlfRenderOptions& o) {
+  const auto t_load = std::chrono::steady_clock::now();
+  auto capture = std::make_shared<const ilf::Ilf>(ilf::load_ilf(o.ilf));
+  std::filesystem::path scene_path = o.scene;
+  if (scene_path.empty()) {
+    const auto recorded = ilf::recorded_scene_path(*capture);
+    if (!recorded) throw std::invalid_argument(o.ilf + " does not record its scene: give --scene");
+    scene_path = *recorded;
+  }
+  const Scene room = load_scene(scene_path);
+  if (!capture->scene_hash.empty() && capture->scene_hash != room.source_hash)
+    spdlog::warn("{} was built from a scene with hash {}, {} has hash {}", o.ilf,
+                 capture->scene_hash, scene_path.string(), room.source_hash);
+  const ObjectSet objects = load_objects(o.objects);
+  const Camera camera = resolve_camera(o.image.camera, {&objects.scene, &room});
+
+  const EmbreeDevice device;
+  ObjectRenderOptions options;
+  options.paths.max_depth = o.image.max_depth;
+  options.differential = o.catcher == "differential";
+  std::optional<ilf::IlfObjectRenderer> lit;
+  if (o.state.empty()) {
+    lit.emplace(device, room, objects, capture, options);
+  } else {
+    ilf::DcpOptions dcp_options;
+    dcp_options.upoints = o.upoints;
+    ilf::Dcp dcp(capture, room, ilf::captured_light_state(*capture, room), dcp_options);
+    const ilf::DcpResult r = dcp.apply(load_light_state(o.state, dcp.lights_scene()));
+    for (const std::string& w : r.warnings)
+      spdlog::warn("{}", w);
+    spdlog::info("DCP: precomputed in {:.2f} s, change applied in {:.1f} ms",
+                 dcp.precompute_report().seconds, r.seconds * 1e3);
+    lit.emplace(device, room, objects, dcp.snapshot(), options);
+  }
+  spdlog::info("loaded and set up in {:.2f} s", seconds_since(t_load));
+
+  // Progressive: each pass adds samples and rewrites the image, so a viewer sees it refine.
+  ProgressiveRender render(lit->renderer(), camera, settings_of(o.image));
+  const auto t0 = std::chrono::steady_clock::now();
+  const int passes = std::min(o.passes, o.image.spp);
+  for (int p = 0; p < passes; ++p) {
+    const int target = static_cast<int>(static_cast<long long>(o.image.spp) * (p + 1) / passes);
+    render.add_samples(target - render.samples());
+    write_image(o.image.out, render.image(), o.image.exposure);
+    if (passes > 1) spdlog::info("pass {}/{}: {} spp", p + 1, passes, render.samples());
+  }
+  log_render(o.image, render.samples(), seconds_since(t0), render.ray_counts());
+}
+
+void add_image_options(CLI::App* cmd, ImageOptions& o, const std::string& camera_help) {
+  cmd->add_option("--camera", o.camera, camera_help)->capture_default_str();
+  cmd->add_option("--width", o.width, "Image width")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 16384));
+  cmd->add_option("--height", o.height, "Image height")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 16384));
+  cmd->add_option("--spp", o.spp, "Samples per pixel")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20));
+  cmd->add_option("--seed", o.seed, "Random seed")->capture_default_str();
+  cmd->add_option("--max-depth", o.max_depth, "Maximum bounces")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000));
+  cmd->add_option("--exposure", o.exposure, "PNG exposure in stops")->capture_default_str();
+  cmd->add_option("--out", o.out, "Output image (.exr linear, .png sRGB)")->required();
 }
 
 }  // namespace
@@ -60,29 +166,45 @@ void run_ref(const RefOptions& o) {
 void add_render_command(CLI::App& app) {
   auto* render = app.add_subcommand("render", "Render images");
   render->require_subcommand(1);
-  auto opts = std::make_shared<RefOptions>();
+
+  auto ref_opts = std::make_shared<RefOptions>();
   auto* ref =
       render->add_subcommand("ref", "Reference path trace of a scene (black outside the scene)");
-  ref->add_option("--scene", opts->scene, "Scene JSON")->required()->check(CLI::ExistingFile);
-  ref->add_option("--state", opts->state, "Light-state JSON applied to the scene")
+  ref->add_option("--scene", ref_opts->scene, "Scene JSON")->required()->check(CLI::ExistingFile);
+  ref->add_option("--state", ref_opts->state, "Light-state JSON applied to the scene")
       ->check(CLI::ExistingFile);
-  ref->add_option("--camera", opts->camera, "Camera name in the scene")->capture_default_str();
-  ref->add_option("--width", opts->width, "Image width")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 16384));
-  ref->add_option("--height", opts->height, "Image height")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 16384));
-  ref->add_option("--spp", opts->spp, "Samples per pixel")
+  ref->add_option("--objects", ref_opts->objects, "Objects JSON added to the scene")
+      ->check(CLI::ExistingFile);
+  add_image_options(ref, ref_opts->image,
+                    "Camera name in the scene or the objects, or a camera .json file");
+  ref->callback([ref_opts] { run_ref(*ref_opts); });
+
+  auto ilf_opts = std::make_shared<IlfRenderOptions>();
+  auto* lit = render->add_subcommand(
+      "ilf", "Synthetic objects lit by a captured ILF, at its light state or another (DCP)");
+  lit->add_option("--ilf", ilf_opts->ilf, "Captured .tilf")->required()->check(CLI::ExistingFile);
+  lit->add_option("--objects", ilf_opts->objects, "Objects JSON")
+      ->required()
+      ->check(CLI::ExistingFile);
+  lit->add_option("--state", ilf_opts->state, "Light-state JSON to render at (through DCP)")
+      ->check(CLI::ExistingFile);
+  lit->add_option("--scene", ilf_opts->scene, "Room scene JSON (default: the one the ILF records)")
+      ->check(CLI::ExistingFile);
+  lit->add_option("--passes", ilf_opts->passes,
+                  "Progressive passes; the image is rewritten after each")
       ->capture_default_str()
       ->check(CLI::Range(1, 1 << 20));
-  ref->add_option("--seed", opts->seed, "Random seed")->capture_default_str();
-  ref->add_option("--max-depth", opts->max_depth, "Maximum bounces")
+  lit->add_option("--catcher", ilf_opts->catcher,
+                  "Catcher pixels: the ILF's view plus the objects' difference (differential), "
+                  "or rendered like the objects with the room's material (simulated)")
       ->capture_default_str()
-      ->check(CLI::Range(0, 1000));
-  ref->add_option("--exposure", opts->exposure, "PNG exposure in stops")->capture_default_str();
-  ref->add_option("--out", opts->out, "Output image (.exr linear, .png sRGB)")->required();
-  ref->callback([opts] { run_ref(*opts); });
+      ->check(CLI::IsMember({"differential", "simulated"}));
+  lit->add_option("--upoints", ilf_opts->upoints, "DCP UPoints over the room (with --state)")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 16384));
+  add_image_options(lit, ilf_opts->image,
+                    "Camera name in the objects or the room, or a camera .json file");
+  lit->callback([ilf_opts] { run_ilf(*ilf_opts); });
 }
 
 }  // namespace tilf::cli

@@ -2,10 +2,12 @@
 // Unidirectional path tracer: next-event estimation and BSDF sampling combined by multiple
 // importance sampling (power heuristic), Russian roulette after a few bounces.
 #include <tilf/render/incident_light.hpp>
+#include <tilf/render/radiance_estimator.hpp>
 #include <tilf/render/render_scene.hpp>
 #include <tilf/render/rng.hpp>
 
 #include <cstdint>
+#include <vector>
 
 namespace tilf {
 
@@ -22,26 +24,27 @@ struct PathTracerOptions {
   bool camera_sees_lights = true;  // emitters hit by the primary ray contribute
 };
 
-struct RayCounts {
-  std::uint64_t closest = 0;
-  std::uint64_t occlusion = 0;
-  std::uint64_t dropped = 0;  // path samples that went non-finite and were discarded
-  RayCounts& operator+=(const RayCounts& o) {
-    closest += o.closest;
-    occlusion += o.occlusion;
-    dropped += o.dropped;
-    return *this;
-  }
+// What a path met, for differential rendering (ObjectRenderer): surfaces [0, watched) are
+// watched; touched says whether the path hit one of them or had any shadow ray blocked. A path
+// that touched nothing gives the same value, from the same random numbers, in any scene that
+// differs only by the watched surfaces.
+struct PathWatch {
+  int watched = 0;
+  bool touched = false;
 };
 
-class PathTracer {
+class PathTracer final : public RadianceEstimator {
  public:
   PathTracer(const RenderScene& scene, const IncidentLight& incident,
              PathTracerOptions options = {});
 
   // Radiance arriving at ray.origin along -ray.dir. Never NaN or Inf (such samples are dropped
   // and counted). counts, if given, is incremented.
-  Rgb radiance(const Ray& ray, Rng& rng, RayCounts* counts = nullptr) const;
+  Rgb radiance(const Ray& ray, Rng& rng, RayCounts* counts = nullptr) const override {
+    return radiance(ray, rng, counts, nullptr);
+  }
+  // The same, reporting what the path met (watch may be null).
+  Rgb radiance(const Ray& ray, Rng& rng, RayCounts* counts, PathWatch* watch) const;
 
   const RenderScene& scene() const { return scene_; }
   const PathTracerOptions& options() const { return options_; }

@@ -1,10 +1,11 @@
 #pragma once
-// Images from a camera: TBB-parallel tiles, a seeded RNG stream per (pixel, sample) so that
-// the same seed gives the same image bit for bit whatever the scheduling, and progressive
-// accumulation (add samples to an existing film).
+// Images from a camera through any RadianceEstimator: TBB-parallel tiles, a seeded RNG stream per
+// (pixel, sample) so that the same seed gives the same image bit for bit whatever the scheduling,
+// and progressive accumulation (add samples to an existing film).
 #include <tilf/render/camera.hpp>
 #include <tilf/render/image.hpp>
 #include <tilf/render/path_tracer.hpp>
+#include <tilf/render/radiance_estimator.hpp>
 
 #include <atomic>
 #include <cstdint>
@@ -21,7 +22,8 @@ struct RenderSettings {
 
 class ProgressiveRender {
  public:
-  ProgressiveRender(const PathTracer& tracer, const Camera& camera, const RenderSettings& settings);
+  ProgressiveRender(const RadianceEstimator& tracer, const Camera& camera,
+                    const RenderSettings& settings);
 
   // Adds spp samples per pixel (samples numbered after those already taken).
   void add_samples(int spp);
@@ -30,7 +32,7 @@ class ProgressiveRender {
   const RayCounts& ray_counts() const { return counts_; }
 
  private:
-  const PathTracer& tracer_;
+  const RadianceEstimator& tracer_;
   Camera camera_;
   RenderSettings settings_;
   std::vector<glm::dvec3> sum_;
@@ -39,7 +41,7 @@ class ProgressiveRender {
 };
 
 // One-shot form: spp samples per pixel.
-Image render_image(const PathTracer& tracer, const Camera& camera, const RenderSettings& settings,
-                   int spp, RayCounts* counts = nullptr);
+Image render_image(const RadianceEstimator& tracer, const Camera& camera,
+                   const RenderSettings& settings, int spp, RayCounts* counts = nullptr);
 
 }  // namespace tilf

@@ -36,4 +36,11 @@ class SceneError : public std::runtime_error {
 Scene parse_scene(const nlohmann::json& json, const std::filesystem::path& base_dir);
 Scene load_scene(const std::filesystem::path& path);
 
+// Objects files (parse_objects, load_objects): objects.hpp.
+
+// One camera as in a scene's "cameras" (a perspective or equirect camera object); field is the
+// JSON path reported in errors (empty: the document).
+Camera parse_camera(const nlohmann::json& json, const std::string& field = "");
+Camera load_camera(const std::filesystem::path& path);
+
 }  // namespace tilf
