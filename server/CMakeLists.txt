@@ -2,9 +2,14 @@ configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.
 
 tilf_module(server
   SOURCES
+    src/api_routes.cpp
+    src/api_service.cpp
     src/http_service.cpp
+    src/openapi.cpp
+    src/sessions.cpp
     src/temporal_ilf.cpp
     src/timeline.cpp
+    src/tracking_run.cpp
   PUBLIC_DEPS tilf::ilf tilf::tracking
   PRIVATE_DEPS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog SQLite::SQLite3
                Threads::Threads)

@@ -43,12 +43,21 @@ void add_routes(httplib::Server& server) {
 
 }  // namespace
 
-HttpService::HttpService(const HttpOptions& options) : state_(std::make_unique<State>()) {
+HttpService::HttpService(const HttpOptions& options, const Routes& routes)
+    : state_(std::make_unique<State>()) {
   state_->options = options;
   const int threads = options.threads;
   // httplib takes ownership of the queue it gets from this factory.
   state_->server.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
-  add_routes(state_->server);
+  state_->server.set_keep_alive_timeout(options.keep_alive_seconds);
+  state_->server.set_keep_alive_max_count(static_cast<std::size_t>(options.keep_alive_requests));
+  state_->server.set_payload_max_length(options.max_body_bytes);
+  state_->server.set_tcp_nodelay(true);  // small JSON answers must not wait for Nagle
+  if (routes) {
+    routes(state_->server);
+  } else {
+    add_routes(state_->server);
+  }
   if (options.port == 0) {
     state_->port = state_->server.bind_to_any_port(options.host);
   } else {

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   tilf::cli::add_dcp_command(app);
   tilf::cli::add_footage_command(app);
   tilf::cli::add_track_command(app);
+  tilf::cli::add_serve_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

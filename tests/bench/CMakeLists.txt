@@ -23,3 +23,7 @@ target_link_libraries(bench_dcp_accuracy PRIVATE tilf::ilf tilf::capture CLI11::
 target_compile_definitions(bench_dcp_accuracy PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 tilf_bench(bench_render_ilf SOURCES render_ilf_bench.cpp DEPS tilf::ilf tilf::capture TBB::tbb)
 target_compile_definitions(bench_render_ilf PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The service over loopback HTTP: its own main (open-loop load, percentiles), not a Google Benchmark.
+add_executable(bench_http http_bench.cpp)
+target_link_libraries(bench_http PRIVATE tilf::server tilf::capture PkgConfig::HTTPLIB tilf_options)
+target_compile_definitions(bench_http PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -12,5 +12,6 @@ void add_ilf_command(CLI::App& app);      // tilf ilf build|info|slice|compare
 void add_dcp_command(CLI::App& app);      // tilf dcp
 void add_footage_command(CLI::App& app);  // tilf footage synth
 void add_track_command(CLI::App& app);    // tilf track
+void add_serve_command(CLI::App& app);    // tilf serve
 
 }  // namespace tilf::cli

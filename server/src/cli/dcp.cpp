@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/ilf/ilf_file.hpp>
+#include <tilf/ilf/object_render.hpp>
 #include <tilf/render/scene_loader.hpp>
 
 #include <filesystem>
@@ -31,24 +32,18 @@ nlohmann::json read_json(const std::filesystem::path& path) {
 
 void run_dcp(const DcpArgs& a) {
   auto captured = std::make_shared<const ilf::Ilf>(ilf::load_ilf(a.ilf));
-  std::string scene_path = a.scene;
+  std::filesystem::path scene_path = a.scene;
   if (scene_path.empty()) {
-    const auto it = captured->provenance.find("scene_path");
-    if (it == captured->provenance.end() || !it->is_string())
-      throw std::invalid_argument(a.ilf + " does not record its scene: give --scene");
-    scene_path = it->get<std::string>();
+    const auto recorded = ilf::recorded_scene_path(*captured);
+    if (!recorded) throw std::invalid_argument(a.ilf + " does not record its scene: give --scene");
+    scene_path = *recorded;
   }
   const Scene room = load_scene(scene_path);
   if (!captured->scene_hash.empty() && captured->scene_hash != room.source_hash)
     spdlog::warn("{} was built from a scene with hash {}, {} has hash {}", a.ilf,
-                 captured->scene_hash, scene_path, room.source_hash);
+                 captured->scene_hash, scene_path.string(), room.source_hash);
   // The probes' own light state, recorded at capture; without it the scene's declared state.
-  LightState at_capture = current_light_state(room);
-  if (const auto it = captured->provenance.find("probe_light_state");
-      it != captured->provenance.end() && it->is_object()) {
-    at_capture = parse_light_state(*it, room);
-  }
-  ilf::Dcp dcp(captured, room, at_capture, a.options);
+  ilf::Dcp dcp(captured, room, ilf::captured_light_state(*captured, room), a.options);
   const ilf::DcpPrecomputeReport& pre = dcp.precompute_report();
   spdlog::info(
       "precomputed {} UPoints ({} observed, {} with borrowed albedo), {} linked entries, {} rays, "

@@ -4,6 +4,7 @@
 #include <tilf/capture/frame_source.hpp>
 #include <tilf/render/light_state.hpp>
 #include <tilf/render/scene_loader.hpp>
+#include <tilf/server/tracking_run.hpp>
 #include <tilf/tracking/light_tracker.hpp>
 
 #include <chrono>
@@ -26,19 +27,6 @@ void print_line(const nlohmann::json& j) {
   std::fflush(stdout);  // consumers read the stream live
 }
 
-nlohmann::json stats_json(const tracking::LightTracker& tracker, double wall_seconds) {
-  const auto& s = tracker.stats();
-  return {{"type", "stats"},
-          {"frames", s.frames},
-          {"detections", s.detections},
-          {"rejected", s.rejected},
-          {"ambiguous", s.ambiguous},
-          {"events", s.events},
-          {"lost", tracker.lost_lights()},
-          {"fps", wall_seconds > 0.0 ? s.frames / wall_seconds : 0.0},
-          {"processing_fps", s.seconds > 0.0 ? s.frames / s.seconds : 0.0}};
-}
-
 void run_track(const TrackOptions& o) {
   tracking::LightTracker tracker(tracking::load_tracking_config(o.config));
   if (!o.scene.empty()) tracker.set_prior(current_light_state(load_scene(o.scene)));
@@ -47,25 +35,19 @@ void run_track(const TrackOptions& o) {
   const auto wall = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
-  const std::optional<double> exposure =
-      o.exposure > 0.0 ? std::optional<double>(o.exposure) : std::nullopt;
-  while (o.max_frames <= 0 || tracker.stats().frames < o.max_frames) {
-    const auto frame = source->next();
-    if (!frame) break;
-    for (const auto& ev : tracker.process(*frame, exposure).events) {
-      nlohmann::json line = {{"type", tracking::event_kind_name(ev.kind)},
-                             {"t_ns", ev.t_ns},
-                             {"t", static_cast<double>(ev.t_ns) * 1e-9},
-                             {"frame", ev.frame},
-                             {"light", ev.light},
-                             {"state", to_json(LightState{{ev.state}}).at("lights").at(0)}};
-      if (ev.settled) line["settled"] = true;
-      print_line(line);
-    }
-    if (o.stats_every > 0 && tracker.stats().frames % o.stats_every == 0)
-      print_line(stats_json(tracker, wall()));
-  }
-  nlohmann::json last = stats_json(tracker, wall());
+  server::TrackingRunOptions run;
+  run.max_frames = o.max_frames;
+  if (o.exposure > 0.0) run.exposure = o.exposure;
+  server::TrackingCallbacks callbacks;
+  callbacks.on_event = [](const tracking::TrackerEvent& ev) {
+    print_line(server::tracker_event_json(ev));
+  };
+  callbacks.on_frame = [&](const tracking::LightTracker& t) {
+    if (o.stats_every > 0 && t.stats().frames % o.stats_every == 0)
+      print_line(server::tracker_stats_json(t, wall()));
+  };
+  server::run_tracking(*source, tracker, run, callbacks);
+  nlohmann::json last = server::tracker_stats_json(tracker, wall());
   last["final"] = true;
   print_line(last);
 }

@@ -1,0 +1,111 @@
+#pragma once
+// Live tracking sessions (DESIGN.md §1, §7): each runs a frame source through a LightTracker
+// on its own thread and hands every detected light change to a sink (the service posts it
+// into the timeline). Sessions are not persisted: the changes they emitted are.
+//
+// Times: a change's time is the wall clock at the session's first frame plus the frame's
+// capture time since that first frame, so a replayed clip keeps its own pacing on the
+// timeline whatever its timestamps' epoch (and whether it is replayed in real time or asap).
+#include <tilf/render/light_state.hpp>
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace tilf::server {
+
+// A refused start: code() is "invalid" (field() names "source" or "config.<path>") or
+// "limit" (too many sessions running).
+class SessionError : public std::runtime_error {
+ public:
+  SessionError(std::string code, std::string field, const std::string& message)
+      : std::runtime_error(message), code_(std::move(code)), field_(std::move(field)) {}
+  const std::string& code() const { return code_; }
+  const std::string& field() const { return field_; }
+
+ private:
+  std::string code_, field_;
+};
+
+struct SessionRequest {
+  std::string source;              // frame-source URI (docs/frame-sources.md)
+  nlohmann::json config;           // tracking config document (docs/tracking.md)
+  std::int64_t max_frames = 0;     // 0: until the source ends
+  std::optional<double> exposure;  // of the frames; unset: the config's
+};
+
+enum class SessionState { Running, Finished, Stopped, Failed };
+const char* session_state_name(SessionState state);
+
+struct SessionInfo {
+  std::string id;
+  std::string source;
+  SessionState state = SessionState::Running;
+  std::string error;                 // why it failed (Failed only)
+  std::int64_t frames = 0;           // processed
+  std::int64_t changes = 0;          // handed to the sink and taken
+  std::int64_t rejected = 0;         // changes the sink refused (last_rejection says why)
+  std::int64_t lost = 0, found = 0;  // marker lost/found events
+  std::string last_rejection;
+  double fps = 0.0;                      // frames per wall-clock second since the start
+  std::int64_t started_ns = 0;           // wall clock, ns since the Unix epoch
+  std::int64_t ended_ns = 0;             // 0 while running
+  std::vector<std::string> lost_lights;  // markers currently lost
+
+  nlohmann::json to_json() const;
+};
+
+// light_state: {"lights": [one light's full state]}; t_ns: see the header comment. Throwing
+// rejects the change (counted; the session goes on). Called from the sessions' threads.
+using ChangeSink = std::function<void(const nlohmann::json& light_state, std::int64_t t_ns,
+                                      const std::string& session_id)>;
+// The lights as the service believes them now: the tracker's prior for first sightings.
+using PriorSource = std::function<std::optional<LightState>()>;
+
+struct SessionsOptions {
+  std::size_t max_running = 4;     // concurrent sessions; start() beyond it is refused
+  std::size_t keep_finished = 32;  // ended sessions still listed (oldest forgotten first)
+};
+
+class Sessions {
+ public:
+  explicit Sessions(ChangeSink sink, const SessionsOptions& options = {}, PriorSource prior = {});
+  ~Sessions();  // stops and joins every session
+  Sessions(const Sessions&) = delete;
+  Sessions& operator=(const Sessions&) = delete;
+
+  // Parses the config and opens the source here, so that a bad URI or config is refused
+  // (SessionError) before any thread starts; returns the new session's id.
+  std::string start(const SessionRequest& request);
+
+  std::vector<SessionInfo> list() const;  // in start order
+  std::optional<SessionInfo> get(const std::string& id) const;
+  // Stops the session and joins its thread; nullopt for an unknown id. Idempotent.
+  std::optional<SessionInfo> stop(const std::string& id);
+  void stop_all();
+  // Blocks until the session has ended (or the timeout passes); false if still running.
+  bool wait(const std::string& id, std::chrono::milliseconds timeout) const;
+
+  std::size_t running() const;
+  const SessionsOptions& options() const { return options_; }
+
+ private:
+  struct Session;
+  std::shared_ptr<Session> find(const std::string& id) const;
+  void forget_old();  // mutex_ held
+
+  ChangeSink sink_;
+  SessionsOptions options_;
+  PriorSource prior_;
+  mutable std::mutex mutex_;
+  std::vector<std::shared_ptr<Session>> sessions_;  // in start order
+};
+
+}  // namespace tilf::server

@@ -1,0 +1,606 @@
+// The /v1 route handlers (docs/api.md). Each validates its input into HttpError (one error
+// shape, the offending field named) before it touches the timeline, so a refused request
+// changes nothing.
+#include <tilf/ilf/ilf_file.hpp>
+#include <tilf/ilf/layout.hpp>
+#include <tilf/ilf/slice.hpp>
+#include <tilf/render/image_io.hpp>
+
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <sstream>
+
+#include "api_internal.hpp"
+#include "version.hpp"  // generated
+
+namespace tilf::server {
+namespace {
+
+using Context = ApiService::Context;
+using httplib::Request;
+using httplib::Response;
+
+constexpr double kMaxSeconds = 1e11;  // the bound TemporalIlf applies to t (year 5138)
+
+double seconds(std::int64_t ns) {
+  return static_cast<double>(ns) * 1e-9;
+}
+
+// ---- input -------------------------------------------------------------------------------
+
+nlohmann::json parse_body(const Request& req) {
+  if (req.body.empty())
+    throw HttpError(400, "malformed_json", "", "the request body is empty; expected JSON");
+  try {
+    return nlohmann::json::parse(req.body);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw HttpError(400, "malformed_json", "",
+                    "the request body is not valid JSON (at byte " + std::to_string(e.byte) + ")");
+  } catch (const nlohmann::json::exception& e) {  // e.g. 1e999: a number beyond double
+    throw HttpError(400, "invalid", "", std::string("the request body holds ") + e.what());
+  }
+}
+
+std::optional<std::string> param(const Request& req, const std::string& name) {
+  if (!req.has_param(name)) return std::nullopt;
+  return req.get_param_value(name);
+}
+
+double parse_number(const std::string& text, const std::string& field) {
+  double v = 0.0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+  // from_chars takes "nan" and "inf": a finite number is what every parameter means.
+  if (text.empty() || ec != std::errc() || ptr != end || !std::isfinite(v))
+    throw HttpError(400, "invalid", field, field + ": '" + text + "' is not a finite number");
+  return v;
+}
+
+std::optional<double> number_param(const Request& req, const std::string& name) {
+  const auto text = param(req, name);
+  if (!text) return std::nullopt;
+  return parse_number(*text, name);
+}
+
+std::int64_t integer_param(const Request& req, const std::string& name, std::int64_t fallback,
+                           std::int64_t lo, std::int64_t hi) {
+  const auto text = param(req, name);
+  if (!text) return fallback;
+  std::int64_t v = 0;
+  const char* end = text->data() + text->size();
+  const auto [ptr, ec] = std::from_chars(text->data(), end, v);
+  if (text->empty() || ec != std::errc() || ptr != end || v < lo || v > hi) {
+    throw HttpError(400, "invalid", name,
+                    name + ": '" + *text + "' is not an integer in [" + std::to_string(lo) + ", " +
+                        std::to_string(hi) + "]");
+  }
+  return v;
+}
+
+// A time parameter in seconds since the Unix epoch, as ns.
+std::optional<std::int64_t> time_param(const Request& req, const std::string& name) {
+  const auto s = number_param(req, name);
+  if (!s) return std::nullopt;
+  if (std::abs(*s) > kMaxSeconds)
+    throw HttpError(400, "invalid", name, name + ": out of range (|t| <= 1e11 s)");
+  return static_cast<std::int64_t>(std::llround(*s * 1e9));
+}
+
+// "a,b,c" → count finite numbers.
+std::vector<double> number_list(const std::string& text, std::size_t count,
+                                const std::string& field) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string part;
+  while (std::getline(ss, part, ','))
+    out.push_back(parse_number(part, field));
+  if (out.size() != count || (!text.empty() && text.back() == ',')) {
+    throw HttpError(400, "invalid", field,
+                    field + ": expected " + std::to_string(count) + " numbers separated by ','");
+  }
+  return out;
+}
+
+// ---- output ------------------------------------------------------------------------------
+
+nlohmann::json event_json(const TimelineEvent& e) {
+  return {{"id", e.id},
+          {"version", e.id},  // the snapshot version that includes it
+                              // (TemporalIlf)
+          {"t", seconds(e.t_ns)},
+          {"t_ns", e.t_ns},
+          {"received", seconds(e.received_ns)},
+          {"source", e.source},
+          {"state", e.state}};
+}
+
+nlohmann::json vec_json(const Vec3& v) {
+  return {v.x, v.y, v.z};
+}
+
+// ---- health, metrics, scene, lights ----------------------------------------------------
+
+void get_health(const Request&, Response& res, Context& ctx) {
+  const TemporalStats s = ctx.temporal.stats();
+  send_json(
+      res, {{"status", ctx.stopping ? "stopping" : "ok"},
+            {"version", kTilfVersion},
+            {"uptime_s",
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - ctx.started).count()},
+            {"events", s.events},
+            {"applied_version", s.applied_version}});
+}
+
+void get_metrics(const Request&, Response& res, Context& ctx) {
+  const TemporalStats s = ctx.temporal.stats();
+  std::ostringstream out;
+  out << ctx.metrics.prometheus();
+  const auto gauge = [&](const char* name, const char* type, const char* help, auto value) {
+    out << "# HELP " << name << " " << help << "\n# TYPE " << name << " " << type << "\n"
+        << name << " " << value << "\n";
+  };
+  gauge("tilf_timeline_events", "gauge", "Events on the timeline.", s.events);
+  gauge("tilf_snapshot_version", "gauge", "The DCP worker's latest snapshot version.",
+        s.applied_version);
+  gauge("tilf_dcp_runs_total", "counter", "DCP runs of the worker.", s.dcp_runs);
+  gauge("tilf_dcp_coalesced_changes_total", "counter",
+        "Changes folded into another change's DCP run.", s.coalesced);
+  gauge("tilf_dcp_rays_total", "counter", "Rays cast by DCP runs.", s.rays);
+  gauge("tilf_snapshots_recomputed_total", "counter", "Snapshots computed on demand.",
+        s.recomputed);
+  gauge("tilf_dcp_last_run_seconds", "gauge", "Duration of the last DCP run.", s.last_dcp_seconds);
+  std::size_t running = 0, ended = 0;
+  for (const SessionInfo& i : ctx.sessions->list())
+    (i.state == SessionState::Running ? running : ended) += 1;
+  out << "# HELP tilf_sessions Tracking sessions by state.\n# TYPE tilf_sessions gauge\n"
+      << "tilf_sessions{state=\"running\"} " << running << "\n"
+      << "tilf_sessions{state=\"ended\"} " << ended << "\n";
+  gauge("tilf_session_changes_total", "counter", "Changes sessions put on the timeline.",
+        ctx.session_changes.load());
+  gauge("tilf_sse_clients", "gauge", "Open timeline streams.", ctx.streams.load());
+  res.status = 200;
+  res.set_content(out.str(), "text/plain; version=0.0.4");
+}
+
+void get_scene(const Request&, Response& res, Context& ctx) {
+  const Scene& room = ctx.temporal.room();
+  const ilf::Ilf& ilf = ctx.temporal.ilf();
+  nlohmann::json cameras = nlohmann::json::array();
+  for (const auto& [name, camera] : room.cameras)
+    cameras.push_back(name);
+  nlohmann::json lights = nlohmann::json::array();
+  for (const Light& l : ilf.lights)
+    lights.push_back(ilf::light_to_json(l));
+  const ilf::DcpPrecomputeReport& pre = ctx.temporal.precompute_report();
+  nlohmann::json body = {
+      {"name", room.name},
+      {"scene_hash", room.source_hash},
+      {"capture_region",
+       {{"min", vec_json(room.capture_region.lo)}, {"max", vec_json(room.capture_region.hi)}}},
+      {"cameras", cameras},
+      {"surfaces", room.surfaces.size()},
+      {"ilf",
+       {{"face_res", ilf.layout.face_res},
+        {"dir_res", ilf.layout.dir_res},
+        {"entries", ilf.layout.entry_count},
+        {"scene_hash", ilf.scene_hash},
+        {"region",
+         {{"min", vec_json(ilf.layout.region.lo)}, {"max", vec_json(ilf.layout.region.hi)}}},
+        {"light_models", lights}}},
+      {"dcp",
+       {{"upoints", pre.upoints}, {"observed", pre.observed}, {"precompute_s", pre.seconds}}},
+      {"captured", ctx.temporal.captured_lights()}};
+  if (!ctx.options.scene_document.is_null()) body["document"] = ctx.options.scene_document;
+  send_json(res, body);
+}
+
+void get_lights(const Request&, Response& res, Context& ctx) {
+  // The id first: the lights read after it are at least that new. (From memory: the
+  // timeline's own count would wait behind an append's fsync.)
+  const std::int64_t last = ctx.temporal.stats().events;
+  nlohmann::json body = ctx.temporal.lights();
+  body["event_id"] = last;
+  send_json(res, body);
+}
+
+const nlohmann::json* find_light(const nlohmann::json& state, const std::string& id) {
+  for (const nlohmann::json& l : state.at("lights")) {
+    if (l.value("id", "") == id) return &l;
+  }
+  return nullptr;
+}
+
+void get_light(const Request& req, Response& res, Context& ctx) {
+  const std::string id = req.matches[1];
+  const std::int64_t last = ctx.temporal.stats().events;
+  const nlohmann::json now = ctx.temporal.lights();
+  const nlohmann::json captured = ctx.temporal.captured_lights();
+  const nlohmann::json* light = find_light(now, id);
+  if (light == nullptr) throw HttpError(404, "unknown_light", "id", "no light '" + id + "'");
+  const nlohmann::json* at_capture = find_light(captured, id);
+  send_json(res, {{"light", *light},
+                  {"captured", at_capture ? *at_capture : nlohmann::json(nullptr)},
+                  {"event_id", last}});
+}
+
+// ---- changes and the timeline ------------------------------------------------------------
+
+void post_changes(const Request& req, Response& res, Context& ctx) {
+  const nlohmann::json body = parse_body(req);
+  if (!body.is_object()) {
+    throw HttpError(400, "invalid", "",
+                    "a change is a light-state object {\"lights\": [...], \"t\": seconds}");
+  }
+  // An event that changes nothing would still take a timeline slot and a snapshot version.
+  if (const auto it = body.find("lights"); it != body.end() && it->is_array() && it->empty())
+    throw HttpError(400, "invalid", "lights", "lights: a change needs at least one light");
+  Accepted a;
+  try {
+    a = ctx.temporal.post(body, "http");
+  } catch (const ChangeError& e) {
+    throw HttpError(e.code() == "conflict" ? 409 : 400, e.code(), e.field(), e.what());
+  }
+  res.set_header("Location", "/v1/timeline?after=" + std::to_string(a.event_id - 1) + "&limit=1");
+  send_json(res, {{"event_id", a.event_id}, {"version", a.version}, {"t", seconds(a.t_ns)}}, 202);
+}
+
+void get_timeline(const Request& req, Response& res, Context& ctx) {
+  const auto limit = static_cast<std::size_t>(integer_param(
+      req, "limit", 1000, 1, static_cast<std::int64_t>(ctx.options.max_timeline_page)));
+  const auto from = time_param(req, "from");
+  const auto to = time_param(req, "to");
+  const bool by_id = req.has_param("after");
+  if (by_id && (from || to))
+    throw HttpError(400, "invalid", "after", "after: give either after or from/to, not both");
+  if (from && to && *from > *to) throw HttpError(400, "invalid", "from", "from: later than to");
+  // Read before the events so that every event listed with id <= it says applied correctly.
+  const TemporalStats stats = ctx.temporal.stats();
+  std::vector<TimelineEvent> events;
+  if (by_id) {
+    const std::int64_t after =
+        integer_param(req, "after", 0, 0, std::numeric_limits<std::int64_t>::max());
+    events = ctx.temporal.timeline().after(after, limit + 1);
+  } else {
+    events = ctx.temporal.timeline().range(from.value_or(std::numeric_limits<std::int64_t>::min()),
+                                           to.value_or(std::numeric_limits<std::int64_t>::max()),
+                                           limit + 1);
+  }
+  const bool truncated = events.size() > limit;
+  if (truncated) events.resize(limit);
+  nlohmann::json list = nlohmann::json::array();
+  for (const TimelineEvent& e : events) {
+    nlohmann::json j = event_json(e);
+    j["applied"] = e.id <= stats.applied_version;
+    list.push_back(std::move(j));
+  }
+  send_json(res, {{"events", std::move(list)},
+                  {"truncated", truncated},
+                  {"last_id", ctx.temporal.timeline().last_id()},
+                  {"applied_version", stats.applied_version}});
+}
+
+std::string sse_block(const TimelineEvent& e) {
+  return "id: " + std::to_string(e.id) + "\nevent: change\ndata: " + event_json(e).dump() + "\n\n";
+}
+
+}  // namespace
+
+std::vector<RecentEvents::Block> RecentEvents::after(const Timeline& timeline,
+                                                     std::int64_t after_id, std::size_t limit,
+                                                     std::int64_t last_hint) {
+  const auto render = [](const std::vector<TimelineEvent>& events) {
+    std::vector<Block> out;
+    out.reserve(events.size());
+    for (const TimelineEvent& e : events)
+      out.push_back({e.id, sse_block(e)});
+    return out;
+  };
+  std::unique_lock lock(mutex_);
+  if (blocks_.empty() || last_hint > blocks_.back().id) {
+    const std::int64_t from = blocks_.empty() ? after_id : blocks_.back().id;
+    for (Block& b : render(timeline.after(from, std::max<std::size_t>(limit, 1024))))
+      blocks_.push_back(std::move(b));
+    while (blocks_.size() > capacity_)
+      blocks_.pop_front();
+  }
+  if (blocks_.empty() || after_id + 1 < blocks_.front().id) {
+    lock.unlock();  // a resume from further back than the cache: straight from SQLite
+    return render(timeline.after(after_id, limit));
+  }
+  std::vector<Block> out;
+  const auto first =
+      static_cast<std::size_t>(std::max<std::int64_t>(0, after_id + 1 - blocks_.front().id));
+  for (std::size_t i = first; i < blocks_.size() && out.size() < limit; ++i)
+    out.push_back(blocks_[i]);
+  return out;
+}
+
+namespace {
+
+// One SSE client. Events are sent from the timeline itself (so a resumed stream misses
+// nothing even across restarts), then a snapshot notice when the worker's version moved.
+struct Stream {
+  std::int64_t sent_id = 0;
+  std::int64_t notified_version = -1;
+  bool opened = false;
+  std::chrono::steady_clock::time_point last_write = std::chrono::steady_clock::now();
+};
+
+bool stream_step(Context& ctx, Stream& st, httplib::DataSink& sink) {
+  using namespace std::chrono_literals;
+  if (ctx.stopping) {
+    sink.done();
+    return true;
+  }
+  std::string out;
+  if (!st.opened) {
+    out += "retry: 1000\n: tilf timeline stream\n\n";  // sends the headers at once
+    st.opened = true;
+  }
+  const TemporalStats stats = ctx.temporal.stats();  // in memory: no SQLite, no fsync wait
+  if (stats.events > st.sent_id) {
+    for (const RecentEvents::Block& b :
+         ctx.recent.after(ctx.temporal.timeline(), st.sent_id, 256, stats.events)) {
+      out += b.text;
+      st.sent_id = b.id;
+    }
+  }
+  if (stats.applied_version > st.notified_version) {
+    const SnapshotAt latest = ctx.temporal.latest();
+    // No id line: a notice does not move the client's Last-Event-ID.
+    out += "event: snapshot\ndata: " +
+           nlohmann::json{{"version", latest.version}, {"t", seconds(latest.t_ns)}}.dump() + "\n\n";
+    st.notified_version = latest.version;
+  }
+  const auto now = std::chrono::steady_clock::now();
+  if (out.empty() && now - st.last_write >= ctx.options.heartbeat) out = ": keep-alive\n\n";
+  if (out.empty()) {
+    // Short waits, so that stop() and gone clients are noticed quickly.
+    if (st.notified_version < st.sent_id) {
+      ctx.temporal.wait_applied(st.notified_version + 1, 200ms);
+    } else {
+      ctx.temporal.wait_event(st.sent_id, 200ms);
+    }
+    return sink.is_writable();
+  }
+  if (!sink.write(out.data(), out.size())) return false;  // the client has gone
+  st.last_write = now;
+  return true;
+}
+
+void get_stream(const Request& req, Response& res, Context& ctx) {
+  std::int64_t start = ctx.temporal.timeline().last_id();  // default: only what comes next
+  if (req.has_header("Last-Event-ID")) {
+    const std::string text = req.get_header_value("Last-Event-ID");
+    std::int64_t id = 0;
+    const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
+    if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || id < 0)
+      throw HttpError(400, "invalid", "Last-Event-ID", "Last-Event-ID: not an event id");
+    start = id;
+  } else if (req.has_param("after")) {
+    start = integer_param(req, "after", 0, 0, std::numeric_limits<std::int64_t>::max());
+  }
+  if (ctx.stopping) throw HttpError(503, "unavailable", "", "the service is stopping");
+  // Each stream holds a pool thread for its life: past the limit, refuse rather than starve
+  // the other routes.
+  if (++ctx.streams > ctx.options.max_streams) {
+    --ctx.streams;
+    throw HttpError(503, "unavailable", "",
+                    "too many open streams (" + std::to_string(ctx.options.max_streams) + ")");
+  }
+  auto st = std::make_shared<Stream>();
+  st->sent_id = start;
+  res.status = 200;
+  res.set_header("Cache-Control", "no-cache");
+  res.set_chunked_content_provider(
+      "text/event-stream",
+      [&ctx, st](std::size_t, httplib::DataSink& sink) { return stream_step(ctx, *st, sink); },
+      [&ctx](bool) { --ctx.streams; });
+}
+
+// ---- ILF slices --------------------------------------------------------------------------
+
+// The snapshot's table as an Ilf, which the slice functions read; version 0 is the capture.
+std::shared_ptr<const ilf::Ilf> materialized(Context& ctx, const SnapshotAt& at,
+                                             std::unique_lock<std::mutex>& lock) {
+  lock = std::unique_lock(ctx.slice_mutex);
+  if (at.version == 0) {
+    return std::shared_ptr<const ilf::Ilf>(std::shared_ptr<const ilf::Ilf>{}, &ctx.temporal.ilf());
+  }
+  if (ctx.slice_version != at.version || !ctx.slice_ilf) {
+    ctx.slice_ilf.reset();  // free the old table before building the new one
+    ctx.slice_ilf = std::make_shared<const ilf::Ilf>(at.snapshot.materialize());
+    ctx.slice_version = at.version;
+  }
+  return ctx.slice_ilf;
+}
+
+// OpenEXR writes files; a private temporary one, removed on every path.
+std::string encode_exr(const Image& img) {
+  static std::mutex mutex;
+  static std::mt19937_64 rng{std::random_device{}()};
+  std::uint64_t tag = 0;
+  {
+    const std::lock_guard lock(mutex);
+    tag = rng();
+  }
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / ("tilf-slice-" + std::to_string(tag) + ".exr");
+  struct Remove {
+    std::filesystem::path p;
+    ~Remove() {
+      std::error_code ec;
+      std::filesystem::remove(p, ec);
+    }
+  } const remove{path};
+  write_exr(path, img);
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+void get_slice(const Request& req, Response& res, Context& ctx) {
+  const std::string format = param(req, "format").value_or("png");
+  if (format != "png" && format != "exr")
+    throw HttpError(400, "invalid", "format", "format: 'png' or 'exr'");
+  const float exposure = static_cast<float>(number_param(req, "exposure").value_or(0.0));
+  const auto at_text = param(req, "at");
+  auto face_text = param(req, "face");
+  if (at_text && face_text)
+    throw HttpError(400, "invalid", "face", "face: give either at or face, not both");
+  if (!at_text && !face_text)
+    throw HttpError(400, "invalid", "at", "at: give at=x,y,z or face=NAME&dir=theta,phi");
+  const ilf::Layout& layout = ctx.temporal.ilf().layout;
+
+  // Validate everything before the (possibly expensive) snapshot.
+  Vec3 at(0.0f);
+  int width = 128, height = 64;
+  int face = 0;
+  float theta = 0.0f, phi = 0.0f;
+  if (at_text) {
+    const std::vector<double> p = number_list(*at_text, 3, "at");
+    at = Vec3(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
+    if (!layout.region.contains(at))
+      throw HttpError(400, "invalid", "at", "at: the point lies outside the capture region");
+    if (const auto r = param(req, "res")) {
+      const auto x = r->find('x');
+      const std::int64_t max = static_cast<std::int64_t>(ctx.options.max_slice_pixels);
+      std::int64_t w = 0, h = 0;
+      const auto parse = [&](std::string_view s, std::int64_t& v) {
+        const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+        return !s.empty() && ec == std::errc() && ptr == s.data() + s.size() && v > 0 && v <= max;
+      };
+      if (x == std::string::npos || !parse(std::string_view(*r).substr(0, x), w) ||
+          !parse(std::string_view(*r).substr(x + 1), h)) {
+        throw HttpError(400, "invalid", "res", "res: expected WxH, two positive integers");
+      }
+      if (w * h > max) {
+        throw HttpError(400, "too_large", "res",
+                        "res: at most " + std::to_string(max) + " pixels per slice");
+      }
+      width = static_cast<int>(w), height = static_cast<int>(h);
+    }
+  } else {
+    // A '+' in a query string decodes to a space: "+y" arrives as " y".
+    if (!face_text->empty() && face_text->front() == ' ') face_text->front() = '+';
+    const auto f = ilf::face_from_name(*face_text);
+    if (!f) throw HttpError(400, "invalid", "face", "face: one of -x +x -y +y -z +z");
+    face = *f;
+    const std::vector<double> d = number_list(param(req, "dir").value_or("0,0"), 2, "dir");
+    if (d[0] < 0.0 || d[0] > 90.0)
+      throw HttpError(400, "invalid", "dir", "dir: theta must be in [0, 90] degrees");
+    theta = glm::radians(static_cast<float>(d[0]));
+    phi = glm::radians(static_cast<float>(d[1]));
+  }
+  const auto t = time_param(req, "t");
+  const SnapshotAt snap = t ? ctx.temporal.at(*t) : ctx.temporal.latest();
+  Image img;
+  {
+    std::unique_lock<std::mutex> lock;
+    const std::shared_ptr<const ilf::Ilf> table = materialized(ctx, snap, lock);
+    img = at_text ? ilf::slice_at(*table, at, width, height, true)
+                  : ilf::face_slice(*table, face, theta, phi);
+  }
+  res.set_header("X-Tilf-Version", std::to_string(snap.version));
+  res.set_header("X-Tilf-Time", std::to_string(seconds(snap.t_ns)));
+  res.status = 200;
+  if (format == "png") {
+    const std::vector<unsigned char> png = encode_png(img, exposure);
+    res.set_content(reinterpret_cast<const char*>(png.data()), png.size(), "image/png");
+  } else {
+    res.set_content(encode_exr(img), "image/x-exr");
+  }
+}
+
+// ---- sessions ----------------------------------------------------------------------------
+
+void post_session(const Request& req, Response& res, Context& ctx) {
+  const nlohmann::json body = parse_body(req);
+  if (!body.is_object())
+    throw HttpError(400, "invalid", "", "expected {\"source\": URI, \"config\": {...}}");
+  for (const auto& [key, value] : body.items()) {
+    if (key != "source" && key != "config" && key != "max_frames" && key != "exposure")
+      throw HttpError(400, "invalid", key, key + ": unknown field");
+  }
+  SessionRequest r;
+  const auto source = body.find("source");
+  if (source == body.end() || !source->is_string())
+    throw HttpError(400, "invalid", "source", "source: expected a frame-source URI string");
+  r.source = source->get<std::string>();
+  const auto config = body.find("config");
+  if (config == body.end() || !config->is_object())
+    throw HttpError(400, "invalid", "config", "config: expected a tracking config object");
+  r.config = *config;
+  if (const auto it = body.find("max_frames"); it != body.end()) {
+    if (!it->is_number_integer() || it->get<std::int64_t>() < 0)
+      throw HttpError(400, "invalid", "max_frames", "max_frames: expected an integer >= 0");
+    r.max_frames = it->get<std::int64_t>();
+  }
+  if (const auto it = body.find("exposure"); it != body.end()) {
+    if (!it->is_number() || !(it->get<double>() > 0.0) || !std::isfinite(it->get<double>()))
+      throw HttpError(400, "invalid", "exposure", "exposure: expected a positive number");
+    r.exposure = it->get<double>();
+  }
+  std::string id;
+  try {
+    id = ctx.sessions->start(r);
+  } catch (const SessionError& e) {
+    throw HttpError(e.code() == "limit" ? 429 : 400, e.code(), e.field(), e.what());
+  }
+  res.set_header("Location", "/v1/sessions/" + id);
+  send_json(res, ctx.sessions->get(id)->to_json(), 201);
+}
+
+void get_sessions(const Request&, Response& res, Context& ctx) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const SessionInfo& i : ctx.sessions->list())
+    list.push_back(i.to_json());
+  send_json(res,
+            {{"sessions", std::move(list)}, {"max_running", ctx.sessions->options().max_running}});
+}
+
+void get_session(const Request& req, Response& res, Context& ctx) {
+  const std::string id = req.matches[1];
+  const auto info = ctx.sessions->get(id);
+  if (!info) throw HttpError(404, "not_found", "id", "no session '" + id + "'");
+  send_json(res, info->to_json());
+}
+
+void delete_session(const Request& req, Response& res, Context& ctx) {
+  const std::string id = req.matches[1];
+  const auto info = ctx.sessions->stop(id);
+  if (!info) throw HttpError(404, "not_found", "id", "no session '" + id + "'");
+  send_json(res, info->to_json());
+}
+
+void get_openapi(const Request&, Response& res, Context&) {
+  send_json(res, openapi_document());
+}
+
+}  // namespace
+
+std::vector<Route> api_routes() {
+  return {
+      {"GET", "/v1/health", false, get_health},
+      {"GET", "/v1/metrics", false, get_metrics},
+      {"GET", "/v1/openapi.json", false, get_openapi},
+      {"GET", "/v1/scene", false, get_scene},
+      {"GET", "/v1/lights", false, get_lights},
+      {"GET", "/v1/lights/{id}", false, get_light},
+      {"POST", "/v1/changes", true, post_changes},
+      {"GET", "/v1/timeline", false, get_timeline},
+      {"GET", "/v1/timeline/stream", false, get_stream},
+      // GET /v1/frames goes here once the ILF renderer lands (a bounded render pool, limits on
+      // size and spp); add it to openapi.cpp and docs/api.md with it.
+      {"GET", "/v1/ilf/slice", false, get_slice},
+      {"POST", "/v1/sessions", true, post_session},
+      {"GET", "/v1/sessions", false, get_sessions},
+      {"GET", "/v1/sessions/{id}", false, get_session},
+      {"DELETE", "/v1/sessions/{id}", true, delete_session},
+  };
+}
+
+}  // namespace tilf::server

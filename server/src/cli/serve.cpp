@@ -1,0 +1,157 @@
+// `tilf serve`: the service (DESIGN.md §1, §7; docs/api.md): a captured ILF, its durable
+// timeline replayed, the DCP worker, and the HTTP API until SIGINT or SIGTERM.
+#include <pthread.h>
+#include <spdlog/spdlog.h>
+#include <tilf/ilf/ilf_file.hpp>
+#include <tilf/ilf/object_render.hpp>
+#include <tilf/render/scene_loader.hpp>
+#include <tilf/server/api_service.hpp>
+#include <tilf/server/temporal_ilf.hpp>
+#include <tilf/server/timeline.hpp>
+
+#include <charconv>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "commands.hpp"
+
+namespace tilf::cli {
+namespace {
+
+struct ServeArgs {
+  std::string scene, ilf, objects, db = "timeline.sqlite", bind = "127.0.0.1:8080", token_file;
+  server::ApiOptions api;
+  server::TemporalIlfOptions temporal;
+};
+
+// "host:port", "[v6]:port"; port 0 picks a free one.
+std::pair<std::string, int> parse_bind(const std::string& text) {
+  const auto colon = text.rfind(':');
+  if (colon == std::string::npos || colon == 0)
+    throw std::invalid_argument("--bind: expected host:port, got '" + text + "'");
+  std::string host = text.substr(0, colon);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
+  const std::string port_text = text.substr(colon + 1);
+  int port = -1;
+  const auto [ptr, ec] =
+      std::from_chars(port_text.data(), port_text.data() + port_text.size(), port);
+  if (ec != std::errc() || ptr != port_text.data() + port_text.size() || port < 0 || port > 65535)
+    throw std::invalid_argument("--bind: '" + port_text + "' is not a port (0-65535)");
+  return {host, port};
+}
+
+std::string read_token(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("--token-file: cannot open " + path.string());
+  std::string token((std::istreambuf_iterator<char>(in)), {});
+  const auto last = token.find_last_not_of(" \t\r\n");
+  token.erase(last == std::string::npos ? 0 : last + 1);  // editors add a newline
+  token.erase(0, token.find_first_not_of(" \t\r\n"));
+  if (token.empty()) throw std::runtime_error("--token-file: " + path.string() + " is empty");
+  if (token.find_first_of(" \t\r\n") != std::string::npos)
+    throw std::runtime_error("--token-file: the token must be one word");
+  return token;
+}
+
+nlohmann::json read_json(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path.string() + ": cannot open");
+  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);  // load_scene validated it
+  return j.is_discarded() ? nlohmann::json(nullptr) : j;
+}
+
+void run_serve(ServeArgs a) {
+  // Every thread started from here on inherits the mask, so SIGINT/SIGTERM reach only the
+  // sigwait below and the shutdown runs in order instead of killing the process mid-write.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);  // a client gone mid-answer is an error return, not an exit
+
+  auto captured = std::make_shared<const ilf::Ilf>(ilf::load_ilf(a.ilf));
+  std::filesystem::path scene_path = a.scene;
+  if (scene_path.empty()) {
+    const auto recorded = ilf::recorded_scene_path(*captured);
+    if (!recorded) throw std::invalid_argument(a.ilf + " does not record its scene: give --scene");
+    scene_path = *recorded;
+  }
+  const Scene room = load_scene(scene_path);
+  if (!captured->scene_hash.empty() && captured->scene_hash != room.source_hash)
+    spdlog::warn("{} was built from a scene with hash {}, {} has hash {}", a.ilf,
+                 captured->scene_hash, scene_path.string(), room.source_hash);
+  if (!a.objects.empty())
+    spdlog::info("objects {} are kept for /v1/frames (not served yet)", a.objects);
+  a.api.scene_document = read_json(scene_path);
+  if (!a.token_file.empty()) a.api.token = read_token(a.token_file);
+  std::tie(a.api.http.host, a.api.http.port) = parse_bind(a.bind);
+
+  server::Timeline timeline(a.db);
+  server::TemporalIlf temporal(room, captured, ilf::captured_light_state(*captured, room), timeline,
+                               a.temporal);
+  const auto& pre = temporal.precompute_report();
+  spdlog::info("DCP: {} UPoints precomputed in {:.2f} s; timeline {}: {} events replayed",
+               pre.upoints, pre.seconds, a.db, timeline.size());
+  server::ApiService api(temporal, a.api);
+  // One line on stdout that scripts and tests read for the address.
+  std::printf("tilf serving %s/v1 (timeline %s, %zu events%s)\n", api.url().c_str(), a.db.c_str(),
+              timeline.size(), a.api.token ? ", token required" : "");
+  std::fflush(stdout);
+
+  int sig = 0;
+  sigwait(&signals, &sig);
+  spdlog::info("{}: stopping", sig == SIGINT ? "SIGINT" : "SIGTERM");
+  api.stop();
+  spdlog::info("stopped; {} events on the timeline", timeline.size());
+}
+
+}  // namespace
+
+void add_serve_command(CLI::App& app) {
+  auto a = std::make_shared<ServeArgs>();
+  a->api.http.threads = 8;
+  auto* cmd = app.add_subcommand(
+      "serve", "Serve the temporal ILF over HTTP (docs/api.md) until SIGINT/SIGTERM");
+  cmd->add_option("--ilf", a->ilf, "Captured .tilf")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--scene", a->scene, "Room scene JSON (default: the one the ILF records)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--objects", a->objects, "Objects JSON for /v1/frames")->check(CLI::ExistingFile);
+  cmd->add_option("--db", a->db, "Timeline SQLite database (created if missing)")
+      ->capture_default_str();
+  cmd->add_option("--bind", a->bind, "host:port to listen on (port 0: any free one)")
+      ->capture_default_str();
+  cmd->add_option("--token-file", a->token_file,
+                  "File holding the bearer token that POST and DELETE calls must present")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--threads", a->api.http.threads, "HTTP request threads (streams add their own)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  cmd->add_option("--max-body", a->api.http.max_body_bytes, "Largest request body (bytes)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{256}, std::size_t{64} << 20));
+  cmd->add_option("--max-sessions", a->api.sessions.max_running,
+                  "Tracking sessions running at once")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{0}, std::size_t{64}));
+  cmd->add_option("--max-streams", a->api.max_streams, "Open timeline streams (SSE) at once")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{4096}));
+  cmd->add_option("--max-slice-pixels", a->api.max_slice_pixels,
+                  "Largest lat-long slice (width x height)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 26));
+  cmd->add_option("--upoints", a->temporal.dcp.upoints, "DCP UPoints over the room")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 16384));
+  cmd->add_option("--snapshot-cache", a->temporal.snapshot_cache,
+                  "Snapshot versions cached besides the latest")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{0}, std::size_t{4096}));
+  cmd->callback([a] { run_serve(*a); });
+}
+
+}  // namespace tilf::cli

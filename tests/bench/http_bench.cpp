@@ -1,0 +1,270 @@
+// The service's HTTP budget (DESIGN.md §8: POST light change p99 <= 5 ms at 500 req/s, nothing
+// lost): POST /v1/changes on loopback at increasing open-loop rates (latency measured from each
+// request's scheduled send time, so a stall counts against every request it delays), the
+// closed-loop maximum, and SSE fan-out of changes to many stream clients. Real SQLite timeline
+// (WAL, full sync per event) in a temp dir, the small studio ILF of the server tests.
+//
+//   bench_http [--rates 100,250,500,1000,2000] [--seconds 3] [--clients 8] [--streams 100]
+//              [--db :memory:]   (no fsync: what the service costs without the disk)
+#include <httplib.h>
+#include <tilf/server/api_service.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "../server/studio_capture.hpp"
+
+namespace {
+
+using namespace tilf;
+using namespace tilf::server;
+using Clock = std::chrono::steady_clock;
+
+double wall_seconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1) + 0.5));
+  return v[i];
+}
+
+httplib::Client client(int port) {
+  httplib::Client c("127.0.0.1", port);
+  c.set_tcp_nodelay(true);
+  c.set_keep_alive(true);
+  c.set_read_timeout(10, 0);
+  return c;
+}
+
+std::string change_body(std::uint64_t n) {
+  static const char* lights[] = {"spot", "panel1", "panel2"};
+  return R"({"lights": [{"id": ")" + std::string(lights[n % 3]) + R"(", "intensity": )" +
+         std::to_string(0.05 + static_cast<double>(n % 1000) * 1e-3) + "}]}";
+}
+
+struct PhaseResult {
+  std::size_t sent = 0, ok = 0;
+  std::vector<double> latency_ms;
+  std::vector<std::int64_t> ids;
+  double seconds = 0.0;
+};
+
+// Open loop at `rate` (0: closed loop, each client back to back) for `seconds`.
+PhaseResult post_phase(int port, double rate, double seconds, int clients,
+                       std::atomic<std::uint64_t>& counter) {
+  PhaseResult out;
+  std::mutex mutex;
+  std::vector<std::thread> threads;
+  const Clock::time_point start = Clock::now() + std::chrono::milliseconds(50);
+  const Clock::time_point end =
+      start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  for (int k = 0; k < clients; ++k) {
+    threads.emplace_back([&, k] {
+      auto c = client(port);
+      std::vector<double> lat;
+      std::vector<std::int64_t> ids;
+      std::size_t sent = 0;
+      for (std::uint64_t i = 0;; ++i) {
+        Clock::time_point scheduled = Clock::now();
+        if (rate > 0.0) {
+          scheduled =
+              start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                          (static_cast<double>(i) * clients + k) / rate));
+          if (scheduled >= end) break;
+          std::this_thread::sleep_until(scheduled);
+        } else if (scheduled >= end) {
+          break;
+        } else if (scheduled < start) {
+          std::this_thread::sleep_until(start);
+          scheduled = Clock::now();
+        }
+        ++sent;
+        const auto r = c.Post("/v1/changes", change_body(counter++), "application/json");
+        const double ms =
+            std::chrono::duration<double, std::milli>(Clock::now() - scheduled).count();
+        if (r && r->status == 202) {
+          lat.push_back(ms);
+          ids.push_back(nlohmann::json::parse(r->body).at("event_id").get<std::int64_t>());
+        }
+      }
+      const std::lock_guard lock(mutex);
+      out.sent += sent;
+      out.ok += lat.size();
+      out.latency_ms.insert(out.latency_ms.end(), lat.begin(), lat.end());
+      out.ids.insert(out.ids.end(), ids.begin(), ids.end());
+    });
+  }
+  for (auto& t : threads)
+    t.join();
+  out.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  return out;
+}
+
+// Every acknowledged id is on the timeline with the state that was sent (durable: SQLite).
+std::size_t lost_events(const Timeline& timeline, const std::vector<std::int64_t>& ids) {
+  std::size_t lost = 0;
+  for (const std::int64_t id : ids) {
+    const auto e = timeline.after(id - 1, 1);
+    if (e.empty() || e.front().id != id) ++lost;
+  }
+  return lost;
+}
+
+struct Args {
+  std::vector<double> rates = {100, 250, 500, 1000, 2000};
+  double seconds = 3.0;
+  int clients = 8;
+  int streams = 100;
+  int upoints = 1024;
+  std::string db;  // default: a file in the temp dir
+};
+
+Args parse_args(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string key = argv[i], value = argv[i + 1];
+    if (key == "--rates") {
+      a.rates.clear();
+      std::stringstream ss(value);
+      std::string part;
+      while (std::getline(ss, part, ','))
+        a.rates.push_back(std::stod(part));
+    } else if (key == "--seconds") {
+      a.seconds = std::stod(value);
+    } else if (key == "--clients") {
+      a.clients = std::stoi(value);
+    } else if (key == "--streams") {
+      a.streams = std::stoi(value);
+    } else if (key == "--db") {
+      a.db = value;
+    } else if (key == "--upoints") {
+      a.upoints = std::stoi(value);
+    } else {
+      throw std::invalid_argument("unknown option " + key);
+    }
+  }
+  return a;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Args args = parse_args(argc, argv);
+  const test::StudioCapture& capture = test::studio();
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "tilf-bench-http";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path db =
+      args.db.empty() ? dir / "timeline.sqlite" : std::filesystem::path(args.db);
+  Timeline timeline(db);
+  TemporalIlfOptions topts;
+  topts.dcp.upoints = args.upoints;
+  TemporalIlf temporal(capture.room, capture.ilf, current_light_state(capture.room), timeline,
+                       topts);
+  ApiOptions options;
+  options.http.threads = 8;  // as `tilf serve`
+  options.max_streams = static_cast<std::size_t>(std::max(args.streams, 1)) + 8;
+  options.heartbeat = std::chrono::milliseconds(1000);
+  ApiService api(temporal, options);
+  const int port = api.port();
+  std::atomic<std::uint64_t> counter{0};
+  std::printf("POST /v1/changes on 127.0.0.1, %d clients, %.1f s per rate, SQLite %s\n",
+              args.clients, args.seconds, db.c_str());
+  std::printf("%10s %8s %8s %6s %10s %8s %8s %8s %8s\n", "rate", "sent", "ok", "lost", "achieved",
+              "p50_ms", "p90_ms", "p99_ms", "max_ms");
+  post_phase(port, 200, 0.5, args.clients, counter);  // warm-up: connections, caches
+  bool budget_met = true;
+  for (const double rate : args.rates) {
+    const PhaseResult r = post_phase(port, rate, args.seconds, args.clients, counter);
+    const std::size_t lost = (r.sent - r.ok) + lost_events(timeline, r.ids);
+    const double p99 = percentile(r.latency_ms, 0.99);
+    std::printf(
+        "%10.0f %8zu %8zu %6zu %10.1f %8.3f %8.3f %8.3f %8.3f\n", rate, r.sent, r.ok, lost,
+        static_cast<double>(r.ok) / r.seconds, percentile(r.latency_ms, 0.5),
+        percentile(r.latency_ms, 0.9), p99,
+        r.latency_ms.empty() ? 0.0 : *std::max_element(r.latency_ms.begin(), r.latency_ms.end()));
+    if (rate == 500 && (p99 > 5.0 || lost > 0)) budget_met = false;
+  }
+  {
+    const PhaseResult r = post_phase(port, 0, args.seconds, 4, counter);
+    std::printf("%10s %8zu %8zu %6zu %10.1f %8.3f %8.3f %8.3f %8s  (4 clients back to back)\n",
+                "max", r.sent, r.ok, (r.sent - r.ok) + lost_events(timeline, r.ids),
+                static_cast<double>(r.ok) / r.seconds, percentile(r.latency_ms, 0.5),
+                percentile(r.latency_ms, 0.9), percentile(r.latency_ms, 0.99), "");
+  }
+  std::printf("budget (DESIGN.md §8) p99 <= 5 ms at 500 req/s, nothing lost: %s\n",
+              budget_met ? "met" : "NOT met");
+
+  // SSE fan-out: streams open, then changes at 100/s; delivery latency = arrival at each
+  // client - the server's acceptance time of the event (same machine clock).
+  if (args.streams > 0) {
+    constexpr int kEvents = 200;
+    const std::int64_t first = timeline.last_id() + 1, last = first + kEvents - 1;
+    std::mutex mutex;
+    std::vector<double> delivery_ms;
+    std::atomic<int> complete{0}, connected{0};
+    std::vector<std::thread> readers;
+    for (int k = 0; k < args.streams; ++k) {
+      readers.emplace_back([&, k] {
+        httplib::Client c("127.0.0.1", port);
+        c.set_read_timeout(30, 0);
+        std::string buffer;
+        std::vector<double> lat;
+        std::int64_t expected = first;
+        bool in_order = true, counted = false;
+        c.Get(("/v1/timeline/stream?after=" + std::to_string(first - 1)).c_str(),
+              [&](const char* data, std::size_t n) {
+                if (!counted) ++connected, counted = true;
+                buffer.append(data, n);
+                for (auto end = buffer.find("\n\n"); end != std::string::npos;
+                     end = buffer.find("\n\n")) {
+                  const std::string block = buffer.substr(0, end);
+                  buffer.erase(0, end + 2);
+                  if (block.find("event: change") == std::string::npos) continue;
+                  const auto d = block.find("data: ");
+                  const nlohmann::json ev = nlohmann::json::parse(block.substr(d + 6));
+                  in_order = in_order && ev.at("id").get<std::int64_t>() == expected;
+                  ++expected;
+                  lat.push_back((wall_seconds() - ev.at("received").get<double>()) * 1e3);
+                }
+                return expected <= last;
+              });
+        (void)k;
+        const std::lock_guard lock(mutex);
+        if (in_order && expected == last + 1) ++complete;
+        delivery_ms.insert(delivery_ms.end(), lat.begin(), lat.end());
+      });
+    }
+    const auto wait_end = Clock::now() + std::chrono::seconds(30);
+    while (connected < args.streams && Clock::now() < wait_end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    const PhaseResult posts = post_phase(port, 100, kEvents / 100.0, 2, counter);
+    for (auto& t : readers)
+      t.join();
+    std::printf(
+        "SSE fan-out: %d streams (%d connected), %zu changes at 100/s: %d/%d clients got every "
+        "change in order; delivery p50 %.3f ms, p99 %.3f ms, max %.3f ms; POST p99 meanwhile "
+        "%.3f ms\n",
+        args.streams, connected.load(), posts.ok, complete.load(), args.streams,
+        percentile(delivery_ms, 0.5), percentile(delivery_ms, 0.99),
+        delivery_ms.empty() ? 0.0 : *std::max_element(delivery_ms.begin(), delivery_ms.end()),
+        percentile(posts.latency_ms, 0.99));
+  }
+  const TemporalStats s = temporal.stats();
+  std::printf("timeline %lld events; DCP runs %llu, coalesced %llu\n",
+              static_cast<long long>(s.events), static_cast<unsigned long long>(s.dcp_runs),
+              static_cast<unsigned long long>(s.coalesced));
+  api.stop();
+  return budget_met ? 0 : 1;
+}

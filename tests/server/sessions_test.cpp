@@ -1,0 +1,209 @@
+// Live tracking sessions: the Sessions manager on its own, and a replay session of the
+// committed clip through the API into the timeline.
+#include <tilf/server/sessions.hpp>
+#include <tilf/server/tracking_run.hpp>
+
+#include <chrono>
+#include <fstream>
+
+#include "api_fixture.hpp"
+
+namespace tilf::server::test {
+namespace {
+
+using namespace std::chrono_literals;
+
+const std::filesystem::path kClip = kRoot / "tests/data/studio_short.mkv";
+
+nlohmann::json tracking_config() {
+  std::ifstream in(kRoot / "deploy/scenes/studio/tracking.json");
+  return nlohmann::json::parse(in);
+}
+
+std::string replay_uri() {
+  return "replay://" + kClip.string() + "?pace=asap";
+}
+
+struct Received {
+  std::mutex mutex;
+  std::vector<std::pair<nlohmann::json, std::int64_t>> changes;
+};
+
+TEST(Sessions, BadSourcesAndConfigsNameTheField) {
+  Sessions sessions([](const nlohmann::json&, std::int64_t, const std::string&) {});
+  const auto refused = [&](const SessionRequest& r, const std::string& code,
+                           const std::string& field_prefix) {
+    try {
+      sessions.start(r);
+      ADD_FAILURE() << "accepted " << r.source;
+    } catch (const SessionError& e) {
+      EXPECT_EQ(e.code(), code) << e.what();
+      EXPECT_EQ(e.field().rfind(field_prefix, 0), 0u) << e.field() << ": " << e.what();
+    }
+  };
+  refused({"", tracking_config()}, "invalid", "source");
+  refused({"nope://x", tracking_config()}, "invalid", "source");
+  refused({"replay:///no/such/clip.mkv?pace=asap", tracking_config()}, "invalid", "source");
+  refused({"v4l2:///dev/video99", tracking_config()}, "invalid", "source");
+  refused({replay_uri(), nlohmann::json::array()}, "invalid", "config");
+  nlohmann::json bad = tracking_config();
+  bad["markers"][1]["light"] = 7;
+  refused({replay_uri(), bad}, "invalid", "config.markers[1]");
+  bad = tracking_config();
+  bad["camera"]["fx"] = -1;
+  refused({replay_uri(), bad}, "invalid", "config.camera");
+  EXPECT_TRUE(sessions.list().empty());
+}
+
+TEST(Sessions, ReplayEmitsTheTrackersChangesWithTheClipsPacing) {
+  Received got;
+  Sessions sessions([&](const nlohmann::json& state, std::int64_t t, const std::string& id) {
+    EXPECT_FALSE(id.empty());
+    const std::lock_guard lock(got.mutex);
+    got.changes.emplace_back(state, t);
+  });
+  const std::string id = sessions.start({replay_uri(), tracking_config()});
+  ASSERT_TRUE(sessions.wait(id, 120s));
+  const SessionInfo info = *sessions.get(id);
+  EXPECT_EQ(info.state, SessionState::Finished) << info.error;
+  EXPECT_EQ(info.frames, 45);
+  EXPECT_GT(info.fps, 0.0);
+  EXPECT_GT(info.ended_ns, info.started_ns);
+
+  // The same clip through the tracker directly (what `tilf track` prints).
+  tracking::LightTracker tracker(tracking::parse_tracking_config(tracking_config()));
+  const auto source = capture::open_frame_source(replay_uri());
+  std::vector<tracking::TrackerEvent> expected;
+  TrackingCallbacks callbacks;
+  callbacks.on_event = [&](const tracking::TrackerEvent& ev) {
+    if (ev.kind == tracking::TrackerEvent::Kind::Change) expected.push_back(ev);
+  };
+  run_tracking(*source, tracker, {}, callbacks);
+  ASSERT_FALSE(expected.empty());
+  ASSERT_EQ(got.changes.size(), expected.size());
+  EXPECT_EQ(info.changes, static_cast<std::int64_t>(expected.size()));
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(got.changes[i].first, tracker_light_state(expected[i])) << i;
+    // Wall-clock anchored, the clip's own intervals kept.
+    EXPECT_EQ(got.changes[i].second - got.changes[0].second, expected[i].t_ns - expected[0].t_ns);
+  }
+}
+
+TEST(Sessions, LimitStopAndRejectedChanges) {
+  SessionsOptions options;
+  options.max_running = 1;
+  std::atomic<int> calls{0};
+  Sessions sessions(
+      [&](const nlohmann::json&, std::int64_t, const std::string&) {
+        ++calls;
+        throw std::runtime_error("refused by the sink");
+      },
+      options);
+  // Realtime pacing: 1.5 s of clip, so it is still running when the second start comes.
+  const std::string id =
+      sessions.start({"replay://" + kClip.string() + "?pace=realtime", tracking_config()});
+  try {
+    sessions.start({replay_uri(), tracking_config()});
+    ADD_FAILURE() << "the limit was not applied";
+  } catch (const SessionError& e) {
+    EXPECT_EQ(e.code(), "limit");
+  }
+  std::this_thread::sleep_for(700ms);
+  const auto stopped = sessions.stop(id);
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(stopped->state, SessionState::Stopped);
+  EXPECT_LT(stopped->frames, 45);
+  EXPECT_EQ(stopped->rejected, calls.load());
+  if (calls > 0) {
+    EXPECT_EQ(stopped->last_rejection, "refused by the sink");
+  }
+  EXPECT_EQ(stopped->changes, 0);
+  EXPECT_TRUE(sessions.stop(id));  // idempotent
+  EXPECT_FALSE(sessions.stop("unknown"));
+  EXPECT_EQ(sessions.running(), 0u);
+  // A slot is free again.
+  const std::string next = sessions.start({replay_uri(), tracking_config()});
+  EXPECT_NE(next, id);
+}
+
+TEST(SessionsApi, ReplaySessionPutsTheClipsChangesOnTheTimeline) {
+  Service s("session");
+  auto c = s.client();
+  const nlohmann::json request = {{"source", replay_uri()}, {"config", tracking_config()}};
+  const auto started = post_json(c, "/v1/sessions", request.dump());
+  ASSERT_TRUE(started);
+  ASSERT_EQ(started->status, 201) << started->body;
+  const std::string id = body_of(started).at("id");
+  EXPECT_EQ(started->get_header_value("Location"), "/v1/sessions/" + id);
+
+  nlohmann::json info;
+  const auto deadline = std::chrono::steady_clock::now() + 120s;
+  do {
+    std::this_thread::sleep_for(50ms);
+    info = body_of(c.Get(("/v1/sessions/" + id).c_str()));
+  } while (info.at("state") == "running" && std::chrono::steady_clock::now() < deadline);
+  ASSERT_EQ(info.at("state"), "finished") << info.dump();
+  EXPECT_EQ(info.at("frames"), 45);
+  EXPECT_EQ(info.at("rejected"), 0) << info.dump();
+  const std::int64_t changes = info.at("changes");
+  ASSERT_GT(changes, 0);
+
+  const nlohmann::json list = body_of(c.Get("/v1/sessions"));
+  ASSERT_EQ(list.at("sessions").size(), 1u);
+  EXPECT_EQ(list.at("sessions")[0].at("id"), id);
+
+  const nlohmann::json timeline = body_of(c.Get("/v1/timeline"));
+  ASSERT_EQ(timeline.at("events").size(), static_cast<std::size_t>(changes));
+  for (const auto& e : timeline.at("events"))
+    EXPECT_EQ(e.at("source"), "session/" + id);
+  // The light moved: the slice at the end differs from the capture's.
+  const double first_t = timeline.at("events").front().at("t");
+  const double last_t = timeline.at("events").back().at("t");
+  ASSERT_TRUE(s.temporal->wait_applied(changes, 60s));
+  const auto start = c.Get(
+      ("/v1/ilf/slice?format=exr&at=0,1,0&res=32x16&t=" + seconds_text(first_t - 1.0)).c_str());
+  const auto end = c.Get(
+      ("/v1/ilf/slice?format=exr&at=0,1,0&res=32x16&t=" + seconds_text(last_t + 1.0)).c_str());
+  ASSERT_EQ(start->status, 200);
+  ASSERT_EQ(end->status, 200);
+  EXPECT_EQ(start->get_header_value("X-Tilf-Version"), "0");
+  EXPECT_EQ(end->get_header_value("X-Tilf-Version"), std::to_string(changes));
+  EXPECT_NE(start->body, end->body);
+
+  const auto deleted = c.Delete(("/v1/sessions/" + id).c_str());
+  ASSERT_EQ(deleted->status, 200);
+  EXPECT_EQ(body_of(deleted).at("state"), "finished");
+  const std::string metrics = c.Get("/v1/metrics")->body;
+  EXPECT_NE(metrics.find("tilf_session_changes_total " + std::to_string(changes)),
+            std::string::npos)
+      << metrics;
+}
+
+TEST(SessionsApi, BadSessionRequestsAndTheLimit) {
+  ApiOptions options;
+  options.sessions.max_running = 1;
+  Service s("session-limit", options);
+  auto c = s.client();
+  nlohmann::json bad_config = tracking_config();
+  bad_config["markers"][0]["id"] = "zero";
+  expect_error(post_json(c, "/v1/sessions",
+                         nlohmann::json{{"source", replay_uri()}, {"config", bad_config}}.dump()),
+               400, "invalid");
+  expect_error(
+      post_json(
+          c, "/v1/sessions",
+          nlohmann::json{{"source", "libcamera://nothing"}, {"config", tracking_config()}}.dump()),
+      400, "invalid", "source");
+  const nlohmann::json slow = {{"source", "replay://" + kClip.string() + "?pace=realtime"},
+                               {"config", tracking_config()}};
+  const auto first = post_json(c, "/v1/sessions", slow.dump());
+  ASSERT_EQ(first->status, 201) << first->body;
+  expect_error(post_json(c, "/v1/sessions", slow.dump()), 429, "limit");
+  const std::string id = body_of(first).at("id");
+  const auto stopped = c.Delete(("/v1/sessions/" + id).c_str());
+  ASSERT_EQ(stopped->status, 200);
+  EXPECT_EQ(body_of(stopped).at("state"), "stopped");
+}
+
+}  // namespace
+}  // namespace tilf::server::test
