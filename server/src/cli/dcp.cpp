@@ -11,6 +11,7 @@
 #include <iostream>
 
 #include "commands.hpp"
+#include "scene_setup.hpp"
 
 namespace tilf::cli {
 namespace {
@@ -31,17 +32,9 @@ nlohmann::json read_json(const std::filesystem::path& path) {
 }
 
 void run_dcp(const DcpArgs& a) {
-  auto captured = std::make_shared<const ilf::Ilf>(ilf::load_ilf(a.ilf));
-  std::filesystem::path scene_path = a.scene;
-  if (scene_path.empty()) {
-    const auto recorded = ilf::recorded_scene_path(*captured);
-    if (!recorded) throw std::invalid_argument(a.ilf + " does not record its scene: give --scene");
-    scene_path = *recorded;
-  }
-  const Scene room = load_scene(scene_path);
-  if (!captured->scene_hash.empty() && captured->scene_hash != room.source_hash)
-    spdlog::warn("{} was built from a scene with hash {}, {} has hash {}", a.ilf,
-                 captured->scene_hash, scene_path.string(), room.source_hash);
+  const CapturedRoom loaded = load_captured_room(a.ilf, a.scene);
+  const std::shared_ptr<const ilf::Ilf>& captured = loaded.ilf;
+  const Scene& room = loaded.room;
   // The probes' own light state, recorded at capture; without it the scene's declared state.
   ilf::Dcp dcp(captured, room, ilf::captured_light_state(*captured, room), a.options);
   const ilf::DcpPrecomputeReport& pre = dcp.precompute_report();

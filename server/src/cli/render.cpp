@@ -95,17 +95,9 @@ void run_ref(const RefOptions& o) {
 
 void run_ilf(const IlfRenderOptions& o) {
   const auto t_load = std::chrono::steady_clock::now();
-  auto capture = std::make_shared<const ilf::Ilf>(ilf::load_ilf(o.ilf));
-  std::filesystem::path scene_path = o.scene;
-  if (scene_path.empty()) {
-    const auto recorded = ilf::recorded_scene_path(*capture);
-    if (!recorded) throw std::invalid_argument(o.ilf + " does not record its scene: give --scene");
-    scene_path = *recorded;
-  }
-  const Scene room = load_scene(scene_path);
-  if (!capture->scene_hash.empty() && capture->scene_hash != room.source_hash)
-    spdlog::warn("{} was built from a scene with hash {}, {} has hash {}", o.ilf,
-                 capture->scene_hash, scene_path.string(), room.source_hash);
+  const CapturedRoom loaded = load_captured_room(o.ilf, o.scene);
+  const std::shared_ptr<const ilf::Ilf>& capture = loaded.ilf;
+  const Scene& room = loaded.room;
   const ObjectSet objects = load_objects(o.objects);
   const Camera camera = resolve_camera(o.image.camera, {&objects.scene, &room});
 

@@ -1,5 +1,8 @@
 #include "scene_setup.hpp"
 
+#include <spdlog/spdlog.h>
+#include <tilf/ilf/ilf_file.hpp>
+#include <tilf/ilf/object_render.hpp>
 #include <tilf/render/light_state.hpp>
 #include <tilf/render/scene_loader.hpp>
 
@@ -55,6 +58,23 @@ Vec3 parse_point(const std::string& text, const std::string& option) {
   if (k != 3 || !ss.eof() || !is_finite(p))
     throw std::invalid_argument(option + ": '" + text + "' is not a finite x,y,z");
   return p;
+}
+
+CapturedRoom load_captured_room(const std::string& ilf_path, const std::string& scene_override) {
+  CapturedRoom out;
+  out.ilf = std::make_shared<const ilf::Ilf>(ilf::load_ilf(ilf_path));
+  out.scene_path = scene_override;
+  if (out.scene_path.empty()) {
+    const auto recorded = ilf::recorded_scene_path(*out.ilf);
+    if (!recorded)
+      throw std::invalid_argument(ilf_path + " does not record its scene: give --scene");
+    out.scene_path = *recorded;
+  }
+  out.room = load_scene(out.scene_path);
+  if (!out.ilf->scene_hash.empty() && out.ilf->scene_hash != out.room.source_hash)
+    spdlog::warn("{} was built from a scene with hash {}, {} has hash {}", ilf_path,
+                 out.ilf->scene_hash, out.scene_path.string(), out.room.source_hash);
+  return out;
 }
 
 }  // namespace tilf::cli

@@ -16,6 +16,7 @@
 #include <fstream>
 
 #include "commands.hpp"
+#include "scene_setup.hpp"
 
 namespace tilf::cli {
 namespace {
@@ -73,20 +74,12 @@ void run_serve(ServeArgs a) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   std::signal(SIGPIPE, SIG_IGN);  // a client gone mid-answer is an error return, not an exit
 
-  auto captured = std::make_shared<const ilf::Ilf>(ilf::load_ilf(a.ilf));
-  std::filesystem::path scene_path = a.scene;
-  if (scene_path.empty()) {
-    const auto recorded = ilf::recorded_scene_path(*captured);
-    if (!recorded) throw std::invalid_argument(a.ilf + " does not record its scene: give --scene");
-    scene_path = *recorded;
-  }
-  const Scene room = load_scene(scene_path);
-  if (!captured->scene_hash.empty() && captured->scene_hash != room.source_hash)
-    spdlog::warn("{} was built from a scene with hash {}, {} has hash {}", a.ilf,
-                 captured->scene_hash, scene_path.string(), room.source_hash);
+  const CapturedRoom loaded = load_captured_room(a.ilf, a.scene);
+  const std::shared_ptr<const ilf::Ilf>& captured = loaded.ilf;
+  const Scene& room = loaded.room;
   if (!a.objects.empty())
     spdlog::info("objects {} are kept for /v1/frames (not served yet)", a.objects);
-  a.api.scene_document = read_json(scene_path);
+  a.api.scene_document = read_json(loaded.scene_path);
   if (!a.token_file.empty()) a.api.token = read_token(a.token_file);
   std::tie(a.api.http.host, a.api.http.port) = parse_bind(a.bind);
 
