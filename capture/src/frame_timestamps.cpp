@@ -9,8 +9,8 @@
 namespace tilf::capture {
 namespace {
 
-constexpr const char* kFormat = "tilf-frame-timestamps";
-constexpr int kVersion = 1;
+constexpr const char* kTimestampsFormat = "tilf-frame-timestamps";
+constexpr int kTimestampsVersion = 1;
 
 [[noreturn]] void fail(const std::filesystem::path& path, const std::string& what) {
   throw std::runtime_error(path.string() + ": " + what);
@@ -40,9 +40,9 @@ FrameTimestamps read_frame_timestamps(const std::filesystem::path& path) {
     fail(path, std::string("not valid JSON: ") + e.what());
   }
   if (!j.is_object()) fail(path, "expected a JSON object");
-  if (j.value("format", "") != kFormat)
-    fail(path, std::string("format: expected \"") + kFormat + "\"");
-  if (j.value("version", 0) != kVersion) fail(path, "version: unsupported (expected 1)");
+  if (j.value("format", "") != kTimestampsFormat)
+    fail(path, std::string("format: expected \"") + kTimestampsFormat + "\"");
+  if (j.value("version", 0) != kTimestampsVersion) fail(path, "version: unsupported (expected 1)");
   const auto it = j.find("t_ns");
   if (it == j.end()) fail(path, "t_ns: missing");
   if (!it->is_array()) fail(path, "t_ns: expected an array of integers");
@@ -62,7 +62,8 @@ FrameTimestamps read_frame_timestamps(const std::filesystem::path& path) {
 void write_frame_timestamps(const std::filesystem::path& path, const FrameTimestamps& ts) {
   if (const std::string why = validate_frame_timestamps(ts); !why.empty())
     fail(path, "refusing to write invalid timestamps: " + why);
-  const nlohmann::json j = {{"format", kFormat}, {"version", kVersion}, {"t_ns", ts.t_ns}};
+  const nlohmann::json j = {
+      {"format", kTimestampsFormat}, {"version", kTimestampsVersion}, {"t_ns", ts.t_ns}};
   std::ofstream out(path);
   out << j.dump() << "\n";
   if (!out) fail(path, "cannot write the timestamp sidecar");

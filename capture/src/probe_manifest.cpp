@@ -6,8 +6,8 @@
 namespace tilf::capture {
 namespace {
 
-constexpr const char* kFormat = "tilf-probes";
-constexpr int kVersion = 1;
+constexpr const char* kManifestFormat = "tilf-probes";
+constexpr int kManifestVersion = 1;
 
 nlohmann::json vec(const Vec3& v) {
   return {v.x, v.y, v.z};
@@ -46,8 +46,8 @@ void write_probe_manifest(const std::filesystem::path& path, const ProbeManifest
          {"seed", p.seed}});
   }
   const nlohmann::json j = {
-      {"format", kFormat},
-      {"version", kVersion},
+      {"format", kManifestFormat},
+      {"version", kManifestVersion},
       {"scene", m.scene},
       {"scene_hash", m.scene_hash},
       {"capture_region", {{"min", vec(m.capture_region.lo)}, {"max", vec(m.capture_region.hi)}}},
@@ -70,9 +70,9 @@ ProbeManifest read_probe_manifest(const std::filesystem::path& path) {
   } catch (const nlohmann::json::parse_error& e) {
     throw std::runtime_error(path.string() + ": not valid JSON: " + e.what());
   }
-  if (j.value("format", "") != kFormat)
-    fail(path, "format", std::string("expected \"") + kFormat + "\"");
-  if (j.value("version", 0) != kVersion) fail(path, "version", "unsupported (expected 1)");
+  if (j.value("format", "") != kManifestFormat)
+    fail(path, "format", std::string("expected \"") + kManifestFormat + "\"");
+  if (j.value("version", 0) != kManifestVersion) fail(path, "version", "unsupported (expected 1)");
   ProbeManifest m;
   m.scene = j.value("scene", "");
   m.scene_hash = j.value("scene_hash", "");

@@ -22,20 +22,21 @@ namespace {
 
 using nlohmann::json;
 
-[[noreturn]] void fail(const std::string& field, const std::string& message) {
+[[noreturn]] void footage_error(const std::string& field, const std::string& message) {
   throw SceneError(field, message);
 }
 
 double read_number(const json& obj, const std::string& key, const std::string& field, double lo,
                    bool lo_open) {
   const auto it = obj.find(key);
-  if (it == obj.end()) fail(field, "is required");
-  if (!it->is_number() || !std::isfinite(it->get<double>())) fail(field, "must be a finite number");
+  if (it == obj.end()) footage_error(field, "is required");
+  if (!it->is_number() || !std::isfinite(it->get<double>()))
+    footage_error(field, "must be a finite number");
   const double v = it->get<double>();
   if (lo_open ? !(v > lo) : !(v >= lo)) {
     std::ostringstream s;
     s << "must be " << (lo_open ? "> " : ">= ") << lo << " (got " << v << ")";
-    fail(field, s.str());
+    footage_error(field, s.str());
   }
   return v;
 }
@@ -73,11 +74,11 @@ int Trajectory::frame_count() const {
 }
 
 Trajectory parse_trajectory(const json& j, const Scene& scene) {
-  if (!j.is_object()) fail("", "a trajectory must be a JSON object");
+  if (!j.is_object()) footage_error("", "a trajectory must be a JSON object");
   for (const auto& [key, v] : j.items()) {
     if (key != "fps" && key != "duration" && key != "start" && key != "events" &&
         key != "description")
-      fail(key, "unknown field (allowed: fps, duration, start, events, description)");
+      footage_error(key, "unknown field (allowed: fps, duration, start, events, description)");
   }
   Trajectory tr;
   tr.fps = j.contains("fps") ? read_number(j, "fps", "fps", 0.0, true) : 30.0;
@@ -91,26 +92,26 @@ Trajectory parse_trajectory(const json& j, const Scene& scene) {
   }
   if (j.contains("events")) {
     const json& events = j.at("events");
-    if (!events.is_array()) fail("events", "must be an array");
+    if (!events.is_array()) footage_error("events", "must be an array");
     for (std::size_t i = 0; i < events.size(); ++i) {
       const std::string f = "events[" + std::to_string(i) + "]";
       const json& e = events[i];
-      if (!e.is_object()) fail(f, "must be an object");
+      if (!e.is_object()) footage_error(f, "must be an object");
       TrajectoryEvent ev;
       ev.t = read_number(e, "t", f + ".t", 0.0, false);
       ev.duration =
           e.contains("duration") ? read_number(e, "duration", f + ".duration", 0.0, false) : 0.0;
       if (ev.t + ev.duration > tr.duration)
-        fail(f + ".t", "the event ends after the clip's duration");
+        footage_error(f + ".t", "the event ends after the clip's duration");
       if (!e.contains("light") || !e.at("light").is_string())
-        fail(f + ".light", "must name a light");
+        footage_error(f + ".light", "must name a light");
       json change = json::object();
       for (const auto& [key, v] : e.items()) {
         if (key == "t" || key == "duration") continue;
         change[key == "light" ? "id" : key] = v;
       }
       if (change.size() < 2)
-        fail(f, "changes nothing (give position, direction, intensity, color or on)");
+        footage_error(f, "changes nothing (give position, direction, intensity, color or on)");
       try {
         ev.target = parse_light_state(json{{"lights", json::array({change})}}, scene).lights.at(0);
       } catch (const SceneError& err) {
@@ -132,8 +133,9 @@ Trajectory parse_trajectory(const json& j, const Scene& scene) {
       const auto& ea = tr.events[a];
       const auto& eb = tr.events[b];
       if (ea.target.id == eb.target.id && eb.t < ea.t + ea.duration) {
-        fail("events", "events of light '" + ea.target.id + "' at t=" + std::to_string(ea.t) +
-                           " and t=" + std::to_string(eb.t) + " overlap");
+        footage_error("events", "events of light '" + ea.target.id +
+                                    "' at t=" + std::to_string(ea.t) +
+                                    " and t=" + std::to_string(eb.t) + " overlap");
       }
     }
   }

@@ -10,12 +10,12 @@
 #include <stdexcept>
 #include <utility>
 
+#include "errno_text.hpp"
+
 namespace tilf::capture {
 namespace {
 
-std::string errno_text(int err) {
-  return std::string(std::strerror(err)) + " (errno " + std::to_string(err) + ")";
-}
+using detail::errno_text;
 
 std::string field(const unsigned char* s, std::size_t n) {
   return {reinterpret_cast<const char*>(s), strnlen(reinterpret_cast<const char*>(s), n)};

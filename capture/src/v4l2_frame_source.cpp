@@ -23,12 +23,12 @@
 #include <utility>
 #include <vector>
 
+#include "errno_text.hpp"
+
 namespace tilf::capture {
 namespace {
 
-std::string errno_text(int err) {
-  return std::string(std::strerror(err)) + " (errno " + std::to_string(err) + ")";
-}
+using detail::errno_text;
 
 std::string fourcc_text(std::uint32_t f) {
   std::string s;

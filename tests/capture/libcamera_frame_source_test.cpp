@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
+
 #include <tilf/capture/frame_source.hpp>
 #include <tilf/capture/libcamera_cameras.hpp>
+#include "open_error.hpp"
 
 #include <cstdlib>
 #include <string>
@@ -8,14 +10,7 @@
 namespace tilf::capture {
 namespace {
 
-std::string open_error(const std::string& uri) {
-  try {
-    open_frame_source(uri);
-  } catch (const FrameSourceError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::open_error;
 
 class LibcameraFrameSource : public testing::Test {
  protected:

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
+
 #include <tilf/capture/frame_source.hpp>
 #include <tilf/capture/frame_timestamps.hpp>
+#include "open_error.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -74,14 +76,7 @@ bool same_pixels(const Frame& f, const cv::Mat& m) {
          std::equal(f.pixels.begin(), f.pixels.end(), m.data);
 }
 
-std::string open_error(const std::string& uri) {
-  try {
-    open_frame_source(uri);
-  } catch (const FrameSourceError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::open_error;
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

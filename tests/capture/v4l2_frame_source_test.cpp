@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
+
 #include <tilf/capture/frame_source.hpp>
+#include "open_error.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -8,14 +10,7 @@
 namespace tilf::capture {
 namespace {
 
-std::string open_error(const std::string& uri) {
-  try {
-    open_frame_source(uri);
-  } catch (const FrameSourceError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::open_error;
 
 TEST(V4l2FrameSource, MissingDeviceNamesThePath) {
   const std::string msg = open_error("v4l2:///dev/video97?width=640&height=480");

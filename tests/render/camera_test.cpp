@@ -1,16 +1,14 @@
 #include <gtest/gtest.h>
 
+#include "test_support.hpp"
+
 #include <tilf/render/camera.hpp>
 #include <tilf/render/latlong.hpp>
 
 namespace tilf {
 namespace {
 
-void expect_vec(const Vec3& a, const Vec3& b, float tol = 1e-5f) {
-  EXPECT_NEAR(a.x, b.x, tol);
-  EXPECT_NEAR(a.y, b.y, tol);
-  EXPECT_NEAR(a.z, b.z, tol);
-}
+using test::expect_vec;
 
 TEST(LatLong, AnchorsOfTheDesignConvention) {
   expect_vec(latlong_direction({0.0f, 0.5f}), Vec3(0, 0, -1));  // u = 0: -Z

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
+
 #include <tilf/render/image_io.hpp>
+#include "test_support.hpp"
 
 #include <cstring>
 #include <filesystem>
@@ -9,9 +11,7 @@
 namespace tilf {
 namespace {
 
-std::filesystem::path temp_path(const std::string& name) {
-  return std::filesystem::path(testing::TempDir()) / name;
-}
+using test::temp_path;
 
 TEST(ImageIo, ExrFloatRoundTripIsBitExact) {
   Image image(37, 19);

@@ -6,7 +6,9 @@
 #include <string>
 
 #include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
+#include "test_support.hpp"
 
 #include <tilf/render/light_state.hpp>
 #include <tilf/render/scene_loader.hpp>
@@ -14,17 +16,13 @@
 namespace tilf {
 namespace {
 
+using test::expect_vec;
+
 using nlohmann::json;
 
 // The studio has three lights of two types: panel1, panel2 (rect) and spot.
 Scene studio() {
   return load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes/studio/scene.json");
-}
-
-void expect_vec(const Vec3& v, const Vec3& expected, float tol = 1e-6f) {
-  EXPECT_NEAR(v.x, expected.x, tol);
-  EXPECT_NEAR(v.y, expected.y, tol);
-  EXPECT_NEAR(v.z, expected.z, tol);
 }
 
 // Field-by-field equality of two lights.
@@ -59,10 +57,10 @@ TEST(LightState, ParsesEveryFieldAndNormalisesDirections) {
   const LightChange& spot = state.lights[0];
   EXPECT_EQ(spot.id, "spot");
   ASSERT_TRUE(spot.position && spot.direction && spot.intensity && spot.color && spot.on);
-  expect_vec(*spot.position, Vec3(1, 2.5f, 0.5f));
-  expect_vec(*spot.direction, Vec3(0, 0, -1));
+  expect_vec(*spot.position, Vec3(1, 2.5f, 0.5f), 1e-6f);
+  expect_vec(*spot.direction, Vec3(0, 0, -1), 1e-6f);
   EXPECT_FLOAT_EQ(*spot.intensity, 0.5f);
-  expect_vec(*spot.color, Rgb(1, 0.9f, 0.8f));
+  expect_vec(*spot.color, Rgb(1, 0.9f, 0.8f), 1e-6f);
   EXPECT_FALSE(*spot.on);
   const LightChange& panel = state.lights[1];
   EXPECT_EQ(panel.id, "panel2");
@@ -191,13 +189,13 @@ TEST(LightState, ApplyMovesAndTurnsLights) {
     ]})"),
                                              scene));
   const Light& spot = *scene.find_light("spot");
-  expect_vec(spot.position, Vec3(1, 2, 1));
-  expect_vec(spot.direction, Vec3(1, 0, 0));
+  expect_vec(spot.position, Vec3(1, 2, 1), 1e-6f);
+  expect_vec(spot.direction, Vec3(1, 0, 0), 1e-6f);
   // The panel faced down with its width along +X; turned to face +X, the width edge follows
   // the shortest rotation (90° about +Z: it now points up) and stays perpendicular.
   const Light& panel = *scene.find_light("panel1");
-  expect_vec(panel.direction, Vec3(1, 0, 0));
-  expect_vec(panel.tangent, Vec3(0, 1, 0));
+  expect_vec(panel.direction, Vec3(1, 0, 0), 1e-6f);
+  expect_vec(panel.tangent, Vec3(0, 1, 0), 1e-6f);
   // Turning it all the way round (antiparallel) keeps a valid frame too.
   LightState flip;
   flip.lights.push_back(
@@ -252,7 +250,7 @@ TEST(LightState, ToJsonParseRoundTripIsExact) {
     EXPECT_EQ(a.color, b.color);
     EXPECT_EQ(a.on, b.on);
     ASSERT_EQ(a.direction.has_value(), b.direction.has_value());
-    if (a.direction) expect_vec(*b.direction, *a.direction);  // renormalised on parse
+    if (a.direction) expect_vec(*b.direction, *a.direction, 1e-6f);  // renormalised on parse
   }
 }
 
@@ -280,8 +278,8 @@ TEST(LightState, CurrentStateCapturesAndRestoresEveryLight) {
   apply_light_state(scene, parse_light_state(to_json(saved), scene));
   for (const Light& l : original.lights) {
     const Light& r = *scene.find_light(l.id);
-    expect_vec(r.position, l.position);
-    expect_vec(r.direction, l.direction);
+    expect_vec(r.position, l.position, 1e-6f);
+    expect_vec(r.direction, l.direction, 1e-6f);
     expect_vec(r.tangent, l.tangent, 1e-5f);
     EXPECT_EQ(r.intensity, l.intensity);
     EXPECT_EQ(r.color, l.color);

@@ -5,25 +5,18 @@
 #include <string>
 
 #include <gtest/gtest.h>
+
 #include <glm/gtc/matrix_transform.hpp>
+#include "test_support.hpp"
 
 #include <tilf/render/mesh.hpp>
 
 namespace tilf {
 namespace {
 
-std::filesystem::path temp_path(const std::string& name) {
-  return std::filesystem::path(testing::TempDir()) / name;
-}
-
-void write_file(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream(path, std::ios::binary) << text;
-}
-
-Vec3 face_normal(const TriangleMesh& m, const glm::uvec3& t) {
-  return glm::normalize(
-      glm::cross(m.positions[t.y] - m.positions[t.x], m.positions[t.z] - m.positions[t.x]));
-}
+using test::face_normal;
+using test::temp_path;
+using test::write_file;
 
 Vec3 centroid(const TriangleMesh& m, const glm::uvec3& t) {
   return (m.positions[t.x] + m.positions[t.y] + m.positions[t.z]) / 3.0f;

@@ -6,12 +6,15 @@
 
 #include <gtest/gtest.h>
 #include "test_scenes.hpp"
+#include "test_support.hpp"
 
 #include <tilf/render/object_renderer.hpp>
 #include <tilf/render/renderer.hpp>
 
 namespace tilf {
 namespace {
+
+using test::same_bits;
 
 struct Constant final : IncidentLight {
   explicit Constant(Rgb v) : value(v) {}
@@ -60,11 +63,6 @@ const Camera kInside =
     Camera::look_at(Vec3(0, 1.4f, 0.95f), Vec3(0, 0.7f, 0), Vec3(0, 1, 0), glm::radians(70.0f));
 const Camera kOutside =
     Camera::look_at(Vec3(0, 2.5f, 4.0f), Vec3(0, 0.6f, 0), Vec3(0, 1, 0), glm::radians(40.0f));
-
-bool same_bits(const Image& a, const Image& b) {
-  return a.width == b.width && a.height == b.height &&
-         std::memcmp(a.pixels.data(), b.pixels.data(), a.size() * sizeof(Rgb)) == 0;
-}
 
 RenderSettings small(int w, int h, std::uint64_t seed = 1) {
   RenderSettings s;

@@ -9,18 +9,20 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
+#include "test_support.hpp"
 
 #include <tilf/render/objects.hpp>
 
 namespace tilf {
 namespace {
 
-using nlohmann::json;
+using test::kInf;
+using test::kNaN;
+using test::kScenes;
 
-const std::filesystem::path kScenes = std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes";
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using nlohmann::json;
 
 json base_objects() {
   return json::parse(R"({

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 #include "test_scenes.hpp"
+#include "test_support.hpp"
 
 #include <tilf/render/latlong.hpp>
 #include <tilf/render/renderer.hpp>
@@ -9,15 +10,12 @@
 namespace tilf {
 namespace {
 
+using test::same_bits;
+
 Scene lit_floor() {
   Scene sc = test::floor_scene(0.5f);
   sc.lights.push_back(test::point_light("bulb", Vec3(0, 2, 0), 10.0f, 0.05f));
   return sc;
-}
-
-bool same_bits(const Image& a, const Image& b) {
-  return a.width == b.width && a.height == b.height &&
-         std::memcmp(a.pixels.data(), b.pixels.data(), a.size() * sizeof(Rgb)) == 0;
 }
 
 TEST(Renderer, SameSeedSameImageBitForBit) {

@@ -11,7 +11,9 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
+#include "test_support.hpp"
 
 #include <tilf/render/image_io.hpp>
 #include <tilf/render/scene_loader.hpp>
@@ -19,24 +21,16 @@
 namespace tilf {
 namespace {
 
+using test::expect_vec;
+using test::face_normal;
+using test::kInf;
+using test::kNaN;
+using test::kScenes;
+using test::read_file;
+using test::temp_path;
+using test::write_file;
+
 using nlohmann::json;
-
-const std::filesystem::path kScenes = std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes";
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
-std::filesystem::path temp_path(const std::string& name) {
-  return std::filesystem::path(testing::TempDir()) / name;
-}
-
-void write_file(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream(path, std::ios::binary) << text;
-}
-
-std::string read_file(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 // Reference FNV-1a 64, independent of the loader's.
 std::string fnv1a64_hex(const std::string& bytes) {
@@ -46,12 +40,6 @@ std::string fnv1a64_hex(const std::string& bytes) {
   char buf[17];
   std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h));
   return buf;
-}
-
-void expect_vec(const Vec3& v, const Vec3& expected, float tol = 1e-5f) {
-  EXPECT_NEAR(v.x, expected.x, tol);
-  EXPECT_NEAR(v.y, expected.y, tol);
-  EXPECT_NEAR(v.z, expected.z, tol);
 }
 
 const Surface& surface(const Scene& scene, const std::string& name) {
@@ -70,11 +58,6 @@ Bounds3 mesh_bounds(const TriangleMesh& m) {
   for (const auto& p : m.positions)
     b.extend(p);
   return b;
-}
-
-Vec3 face_normal(const TriangleMesh& m, const glm::uvec3& t) {
-  return glm::normalize(
-      glm::cross(m.positions[t.y] - m.positions[t.x], m.positions[t.z] - m.positions[t.x]));
 }
 
 // Every triangle of the surface faces towards (sign > 0) or away from (sign < 0) point c.

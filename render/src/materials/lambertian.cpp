@@ -12,9 +12,6 @@ namespace {
 using microfacet::above;
 using microfacet::reflects;
 
-// Below 1 so that a closed room of white walls still converges.
-constexpr float kMaxAlbedo = 0.999f;
-
 // The ideal diffuse lobe shared by the constant and the textured albedo.
 Rgb lambert_eval(const Rgb& albedo, const Vec3& wo, const Vec3& wi) {
   if (!reflects(wo, wi)) return Rgb(0.0f);
@@ -36,7 +33,7 @@ std::optional<BsdfSample> lambert_sample(const Rgb& albedo, const Vec3& wo, cons
 class Lambertian final : public Material {
  public:
   explicit Lambertian(const Rgb& albedo)
-      : albedo_(microfacet::clamp_reflectance(albedo, kMaxAlbedo)) {}
+      : albedo_(microfacet::clamp_reflectance(albedo, microfacet::kMaxDiffuseAlbedo)) {}
 
   Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2&) const override {
     return lambert_eval(albedo_, wo, wi);
@@ -75,7 +72,7 @@ class TexturedLambertian final : public Material {
 
  private:
   Rgb albedo(const Vec2& uv) const {
-    return microfacet::clamp_reflectance(tint_ * lookup(uv), kMaxAlbedo);
+    return microfacet::clamp_reflectance(tint_ * lookup(uv), microfacet::kMaxDiffuseAlbedo);
   }
 
   Rgb lookup(const Vec2& uv) const {

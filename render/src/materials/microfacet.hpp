@@ -25,6 +25,9 @@ inline bool reflects(const Vec3& wo, const Vec3& wi) {
   return above(wo) && above(wi);
 }
 
+// Diffuse albedo stays below 1 so that a closed room of white walls still converges.
+inline constexpr float kMaxDiffuseAlbedo = 0.999f;
+
 // Per channel into [0, hi]; NaN becomes 0 so a bad parameter cannot poison a render.
 inline Rgb clamp_reflectance(const Rgb& c, float hi) {
   const auto one = [hi](float x) { return x > 0.0f ? std::min(x, hi) : 0.0f; };

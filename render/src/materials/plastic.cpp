@@ -10,7 +10,6 @@ namespace {
 
 namespace mf = microfacet;
 
-constexpr float kMaxAlbedo = 0.999f;
 // Each lobe keeps at least this share of the samples, which bounds the sampling weight
 // (eval over the mixture pdf) whichever lobe dominates.
 constexpr float kMinLobeProbability = 0.05f;
@@ -25,7 +24,7 @@ constexpr float kMaxIor = 100.0f;
 class Plastic final : public Material {
  public:
   Plastic(const Rgb& diffuse, float roughness, float ior)
-      : diffuse_(mf::clamp_reflectance(diffuse, kMaxAlbedo)),
+      : diffuse_(mf::clamp_reflectance(diffuse, mf::kMaxDiffuseAlbedo)),
         alpha_(mf::clamp_alpha(roughness)),
         eta_(ior > 1.0f ? std::min(ior, kMaxIor) : 1.0f) {}
 
