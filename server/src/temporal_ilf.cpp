@@ -54,8 +54,13 @@ struct TemporalIlf::State {
   // Accepted side: serialised by post_mutex; events also read by at() under events_mutex.
   std::mutex post_mutex;
   mutable std::shared_mutex events_mutex;
-  std::vector<Event> events;
-  Scene accepted;  // lights after every accepted event
+  std::vector<Event> events;         // durable events, in id order
+  Scene accepted;                    // lights after every accepted event (post_mutex)
+  std::int64_t accepted_t = 0;       // time of the last accepted event (post_mutex)
+  std::uint64_t accepted_count = 0;  // events accepted by post() (post_mutex)
+  std::uint64_t published = 0;       // of those, in events (events_mutex)
+  bool publish_failed = false;       // a commit failed (events_mutex)
+  std::condition_variable_any published_cv;
 
   // Worker side.
   std::mutex dcp_mutex;  // the Dcp: the worker's runs and on-demand recomputation
@@ -173,6 +178,7 @@ TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
     }
   }
   s.stats.events = static_cast<std::int64_t>(s.events.size());
+  if (!s.events.empty()) s.accepted_t = s.events.back().t_ns;
   s.worker = std::thread([&s] { s.run_worker(); });
 }
 
@@ -201,7 +207,7 @@ Accepted TemporalIlf::post(const nlohmann::json& body, const std::string& source
     state.erase(it);
   }
 
-  const std::lock_guard lock(s.post_mutex);
+  std::unique_lock lock(s.post_mutex);
   LightState change;
   try {
     change = parse_light_state(state, s.accepted);
@@ -217,26 +223,43 @@ Accepted TemporalIlf::post(const nlohmann::json& body, const std::string& source
   } catch (const ilf::DcpError& e) {
     throw ChangeError("invalid", e.field(), e.what());
   }
-  std::int64_t last_t = 0;
-  {
-    const std::shared_lock read(s.events_mutex);
-    if (!s.events.empty()) last_t = s.events.back().t_ns;
-  }
-  if (t_ns && *t_ns < last_t) {
+  if (t_ns && *t_ns < s.accepted_t) {
     throw ChangeError("conflict", "t",
                       "t is before the timeline's last event (" +
-                          std::to_string(static_cast<double>(last_t) * 1e-9) + " s)");
+                          std::to_string(static_cast<double>(s.accepted_t) * 1e-9) + " s)");
   }
-  const std::int64_t t = t_ns.value_or(std::max(now_ns(), last_t));
-  const TimelineEvent stored = timeline_.append(t, source, state);  // durable from here on
+  const std::int64_t t = t_ns.value_or(std::max(now_ns(), s.accepted_t));
+  // The event's place in the order is fixed here; the disk sync happens outside the lock, so
+  // concurrent posts share one commit.
+  const std::uint64_t ticket = timeline_.stage(t, source, state);
+  const std::uint64_t sequence = ++s.accepted_count;
   s.accepted = std::move(next);
-  {
-    const std::unique_lock write(s.events_mutex);
-    s.events.push_back({stored.id, t, std::move(change)});
+  s.accepted_t = t;
+  lock.unlock();
+
+  TimelineEvent stored;
+  try {
+    stored = timeline_.commit(ticket);  // durable from here on
+  } catch (const TimelineError&) {
+    {
+      const std::unique_lock write(s.events_mutex);
+      s.publish_failed = true;
+    }
+    s.published_cv.notify_all();
+    throw;
   }
+  {
+    // Readers see events in acceptance order: wait for the ones accepted before this.
+    std::unique_lock write(s.events_mutex);
+    s.published_cv.wait(write, [&] { return s.publish_failed || s.published + 1 == sequence; });
+    if (s.publish_failed) throw TimelineError("timeline: an earlier event failed to commit");
+    s.events.push_back({stored.id, t, std::move(change)});
+    s.published = sequence;
+  }
+  s.published_cv.notify_all();
   {
     const std::lock_guard applied(s.applied_mutex);
-    s.stats.events = stored.id;
+    s.stats.events = std::max(s.stats.events, stored.id);
   }
   s.event_cv.notify_all();
   return {stored.id, stored.id, t};

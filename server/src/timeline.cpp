@@ -33,6 +33,10 @@ class Statement {
     if (rc == SQLITE_DONE) return false;
     throw TimelineError(std::string("timeline: ") + sqlite3_errmsg(db_));
   }
+  void reset() {
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
+  }
   std::int64_t integer(int col) const { return sqlite3_column_int64(stmt_, col); }
   std::string text(int col) const {
     const auto* p = sqlite3_column_text(stmt_, col);
@@ -141,6 +145,11 @@ Timeline::~Timeline() = default;
 
 TimelineEvent Timeline::append(std::int64_t t_ns, const std::string& source,
                                const nlohmann::json& state) {
+  return commit(stage(t_ns, source, state));
+}
+
+std::uint64_t Timeline::stage(std::int64_t t_ns, const std::string& source,
+                              const nlohmann::json& state) {
   TimelineEvent e;
   e.t_ns = t_ns;
   e.received_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -148,13 +157,75 @@ TimelineEvent Timeline::append(std::int64_t t_ns, const std::string& source,
                       .count();
   e.source = source;
   e.state = state;
+  const std::lock_guard lock(stage_mutex_);
+  if (!failure_.empty()) throw TimelineError(failure_);
+  const std::uint64_t ticket = next_ticket_++;
+  staged_.emplace_back(ticket, std::move(e));
+  return ticket;
+}
+
+TimelineEvent Timeline::commit(std::uint64_t ticket) {
+  std::unique_lock lock(stage_mutex_);
+  for (;;) {
+    if (const auto it = committed_.find(ticket); it != committed_.end()) {
+      TimelineEvent e = std::move(it->second);
+      committed_.erase(it);
+      return e;
+    }
+    if (!failure_.empty()) throw TimelineError(failure_);
+    if (committing_) {
+      committed_cv_.wait(lock);
+      continue;
+    }
+    // No commit running: this caller writes everything staged so far, its own event included.
+    committing_ = true;
+    std::vector<std::pair<std::uint64_t, TimelineEvent>> batch;
+    batch.swap(staged_);
+    lock.unlock();
+    std::string error;
+    try {
+      write(batch);
+    } catch (const TimelineError& e) {
+      error = e.what();
+    }
+    lock.lock();
+    committing_ = false;
+    if (error.empty()) {
+      ++stats_.commits;
+      stats_.events += static_cast<std::int64_t>(batch.size());
+      for (auto& [t, e] : batch)
+        committed_.emplace(t, std::move(e));
+    } else {
+      failure_ = "timeline " + path_.string() + ": a commit failed (" + error +
+                 "); no further events are accepted until it is opened again";
+    }
+    committed_cv_.notify_all();
+  }
+}
+
+// One transaction: every event or none, one sync at COMMIT.
+void Timeline::write(std::vector<std::pair<std::uint64_t, TimelineEvent>>& batch) {
   const std::lock_guard lock(mutex_);
-  Statement s(db_.get(),
-              "INSERT INTO events (t_ns, received_ns, source, state) VALUES (?, ?, ?, ?)");
-  s.bind(1, e.t_ns).bind(2, e.received_ns).bind(3, e.source).bind(4, state.dump());
-  s.step();  // autocommit: durable when it returns
-  e.id = sqlite3_last_insert_rowid(db_.get());
-  return e;
+  exec(db_.get(), "BEGIN IMMEDIATE");
+  try {
+    Statement s(db_.get(),
+                "INSERT INTO events (t_ns, received_ns, source, state) VALUES (?, ?, ?, ?)");
+    for (auto& [ticket, e] : batch) {
+      s.bind(1, e.t_ns).bind(2, e.received_ns).bind(3, e.source).bind(4, e.state.dump());
+      s.step();
+      s.reset();
+      e.id = sqlite3_last_insert_rowid(db_.get());
+    }
+    exec(db_.get(), "COMMIT");
+  } catch (const TimelineError&) {
+    sqlite3_exec(db_.get(), "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
+  }
+}
+
+Timeline::CommitStats Timeline::commit_stats() const {
+  const std::lock_guard lock(stage_mutex_);
+  return stats_;
 }
 
 std::vector<TimelineEvent> Timeline::range(std::int64_t from_ns, std::int64_t to_ns,

@@ -6,7 +6,9 @@
 #include <tilf/server/timeline.hpp>
 
 #include <csignal>
+#include <cstdio>
 #include <fstream>
+#include <map>
 #include <set>
 #include <thread>
 
@@ -94,6 +96,52 @@ TEST_F(TimelineTest, ConcurrentAppendsAreTotallyOrderedAndComplete) {
     // Each writer's events keep their own order.
     EXPECT_EQ(events[i].state.at("seq").get<int>(), next[events[i].source]++);
   }
+}
+
+// Group commit: one caller writes everything staged before it in one transaction, in ticket
+// order; the others collect their events without a commit of their own.
+TEST_F(TimelineTest, StagedEventsShareOneCommitInTicketOrder) {
+  Timeline t(db());
+  t.append(1, "http", dim(0.1));
+  const std::uint64_t a = t.stage(2, "http", dim(0.2));
+  const std::uint64_t b = t.stage(3, "session/1", dim(0.3));
+  const std::uint64_t c = t.stage(4, "http", dim(0.4));
+  EXPECT_EQ(t.size(), 1u);  // staged is not yet stored
+  const TimelineEvent last = t.commit(c);
+  EXPECT_EQ(t.size(), 4u);
+  EXPECT_EQ(t.commit_stats().commits, 2);
+  EXPECT_EQ(t.commit_stats().events, 4);
+  const TimelineEvent first = t.commit(a), second = t.commit(b);
+  EXPECT_EQ(t.commit_stats().commits, 2);  // already durable: no commit of their own
+  EXPECT_EQ(first.id, 2);
+  EXPECT_EQ(second.id, 3);
+  EXPECT_EQ(last.id, 4);
+  EXPECT_EQ(second.source, "session/1");
+  const auto stored = t.after(0, 10);
+  ASSERT_EQ(stored.size(), 4u);
+  EXPECT_DOUBLE_EQ(stored[2].state["lights"][0]["intensity"].get<double>(), 0.3);
+  EXPECT_EQ(stored[3].t_ns, 4);
+}
+
+// Concurrent appends to a file share syncs: fewer commits than events, none lost.
+TEST_F(TimelineTest, ConcurrentAppendsAreGroupCommitted) {
+  Timeline t(db());
+  constexpr int kThreads = 8, kEach = 40;
+  std::vector<std::thread> threads;
+  for (int w = 0; w < kThreads; ++w) {
+    threads.emplace_back([&t, w] {
+      for (int i = 0; i < kEach; ++i)
+        t.append(i, "writer/" + std::to_string(w), {{"seq", i}});
+    });
+  }
+  for (auto& th : threads)
+    th.join();
+  const auto stats = t.commit_stats();
+  EXPECT_EQ(stats.events, kThreads * kEach);
+  EXPECT_EQ(t.size(), static_cast<std::size_t>(kThreads * kEach));
+  EXPECT_LT(stats.commits, stats.events);
+  std::printf("group commit: %lld events in %lld commits\n", static_cast<long long>(stats.events),
+              static_cast<long long>(stats.commits));
 }
 
 // An event acknowledged (append returned) before the process is killed is on disk.
