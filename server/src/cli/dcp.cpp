@@ -21,16 +21,6 @@ struct DcpArgs {
   ilf::DcpOptions options;
 };
 
-nlohmann::json read_json(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path.string() + ": cannot open");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw std::runtime_error(path.string() + ": not valid JSON: " + e.what());
-  }
-}
-
 void run_dcp(const DcpArgs& a) {
   const CapturedRoom loaded = load_captured_room(a.ilf, a.scene);
   const std::shared_ptr<const ilf::Ilf>& captured = loaded.ilf;
@@ -44,13 +34,13 @@ void run_dcp(const DcpArgs& a) {
       "{:.2f} s",
       pre.upoints, pre.observed, pre.borrowed, pre.linked_entries, pre.rays, pre.bounces,
       pre.view_pixels, pre.view_points, pre.viewed_entries, pre.seconds);
-  const LightState state = parse_light_state(read_json(a.state), dcp.lights_scene());
+  const LightState state = parse_light_state(read_json_file(a.state), dcp.lights_scene());
   const ilf::DcpResult r = dcp.apply(state);
   for (const std::string& w : r.warnings)
     spdlog::warn("{}", w);
   ilf::Ilf out = dcp.snapshot().materialize();
   out.provenance["dcp"] = {{"from", std::filesystem::absolute(a.ilf).string()},
-                           {"state", read_json(a.state)},
+                           {"state", read_json_file(a.state)},
                            {"upoints", pre.upoints},
                            {"seconds", r.seconds}};
   ilf::save_ilf(a.out, out);

@@ -7,6 +7,7 @@
 #include <tilf/render/scene_loader.hpp>
 
 #include <charconv>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -17,6 +18,16 @@ Scene load_scene_and_state(const std::filesystem::path& scene_path,
   Scene scene = load_scene(scene_path);
   if (state) apply_light_state(scene, load_light_state(*state, scene));
   return scene;
+}
+
+nlohmann::json read_json_file(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path.string() + ": cannot open");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw std::runtime_error(path.string() + ": not valid JSON: " + e.what());
+  }
 }
 
 std::vector<int> parse_dims(const std::string& text, std::size_t count, const std::string& option) {

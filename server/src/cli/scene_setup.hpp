@@ -7,6 +7,7 @@
 #include <array>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -25,6 +26,9 @@ struct CapturedRoom {
   std::filesystem::path scene_path;
 };
 CapturedRoom load_captured_room(const std::string& ilf_path, const std::string& scene_override);
+
+// A JSON file (an error naming the path when it cannot be read or parsed).
+nlohmann::json read_json_file(const std::filesystem::path& path);
 
 // "64x32" -> {64, 32}; count parts separated by 'x', each a positive integer.
 std::vector<int> parse_dims(const std::string& text, std::size_t count, const std::string& option);
