@@ -4,6 +4,7 @@ tilf_module(server
   SOURCES
     src/api_routes.cpp
     src/api_service.cpp
+    src/frame_renderer.cpp
     src/http_service.cpp
     src/openapi.cpp
     src/sessions.cpp

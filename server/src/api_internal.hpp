@@ -94,11 +94,8 @@ struct ApiService::Context {
   RecentEvents recent;
   const std::chrono::steady_clock::time_point started;
 
-  // Slices read a materialised snapshot; one at a time and only the newest kept, so that a
-  // table-sized copy is the most they cost in memory.
-  std::mutex slice_mutex;
-  std::int64_t slice_version = -1;
-  std::shared_ptr<const ilf::Ilf> slice_ilf;
+  // Frames, and the materialised snapshot tables that frames and slices read.
+  std::unique_ptr<FrameRenderer> frames;
 };
 
 using RouteHandler =

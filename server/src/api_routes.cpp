@@ -90,6 +90,30 @@ std::optional<std::int64_t> time_param(const Request& req, const std::string& na
   return static_cast<std::int64_t>(std::llround(*s * 1e9));
 }
 
+// The snapshot a read at ?t= sees: the latest event at or before t; without t the DCP
+// worker's newest.
+SnapshotAt snapshot_param(const Request& req, Context& ctx) {
+  const auto t = time_param(req, "t");
+  return t ? ctx.temporal.at(*t) : ctx.temporal.latest();
+}
+
+enum class ImageFormat { Png, Exr };
+
+ImageFormat format_param(const Request& req) {
+  const std::string format = param(req, "format").value_or("png");
+  if (format == "png") return ImageFormat::Png;
+  if (format == "exr") return ImageFormat::Exr;
+  throw HttpError(400, "invalid", "format", "format: 'png' or 'exr'");
+}
+
+// PNG exposure in stops.
+float exposure_param(const Request& req) {
+  const double e = number_param(req, "exposure").value_or(0.0);
+  if (std::abs(e) > 64.0)
+    throw HttpError(400, "invalid", "exposure", "exposure: out of range (|exposure| <= 64 stops)");
+  return static_cast<float>(e);
+}
+
 // "a,b,c" → count finite numbers.
 std::vector<double> number_list(const std::string& text, std::size_t count,
                                 const std::string& field) {
@@ -162,6 +186,7 @@ void get_metrics(const Request&, Response& res, Context& ctx) {
   gauge("tilf_session_changes_total", "counter", "Changes sessions put on the timeline.",
         ctx.session_changes.load());
   gauge("tilf_sse_clients", "gauge", "Open timeline streams.", ctx.streams.load());
+  out << ctx.frames->stats().prometheus();
   res.status = 200;
   res.set_content(out.str(), "text/plain; version=0.0.4");
 }
@@ -194,6 +219,17 @@ void get_scene(const Request&, Response& res, Context& ctx) {
       {"dcp",
        {{"upoints", pre.upoints}, {"observed", pre.observed}, {"precompute_s", pre.seconds}}},
       {"captured", ctx.temporal.captured_lights()}};
+  const FrameRenderer& frames = *ctx.frames;
+  nlohmann::json frame_cameras = nlohmann::json::array(), objects = nlohmann::json::array();
+  for (const auto& [name, camera] : frames.cameras())
+    frame_cameras.push_back(name);
+  for (const Surface& o : frames.objects().scene.surfaces)
+    objects.push_back(o.name);
+  body["frames"] = {{"cameras", frame_cameras},
+                    {"default_camera", frames.default_camera()},
+                    {"objects", objects},
+                    {"max_pixels", frames.options().max_pixels},
+                    {"max_spp", frames.options().max_spp}};
   if (!ctx.options.scene_document.is_null()) body["document"] = ctx.options.scene_document;
   send_json(res, body);
 }
@@ -404,21 +440,6 @@ void get_stream(const Request& req, Response& res, Context& ctx) {
 
 // ---- ILF slices --------------------------------------------------------------------------
 
-// The snapshot's table as an Ilf, which the slice functions read; version 0 is the capture.
-std::shared_ptr<const ilf::Ilf> materialized(Context& ctx, const SnapshotAt& at,
-                                             std::unique_lock<std::mutex>& lock) {
-  lock = std::unique_lock(ctx.slice_mutex);
-  if (at.version == 0) {
-    return std::shared_ptr<const ilf::Ilf>(std::shared_ptr<const ilf::Ilf>{}, &ctx.temporal.ilf());
-  }
-  if (ctx.slice_version != at.version || !ctx.slice_ilf) {
-    ctx.slice_ilf.reset();  // free the old table before building the new one
-    ctx.slice_ilf = std::make_shared<const ilf::Ilf>(at.snapshot.materialize());
-    ctx.slice_version = at.version;
-  }
-  return ctx.slice_ilf;
-}
-
 // OpenEXR writes files; a private temporary one, removed on every path.
 std::string encode_exr(const Image& img) {
   static std::mutex mutex;
@@ -429,7 +450,7 @@ std::string encode_exr(const Image& img) {
     tag = rng();
   }
   const std::filesystem::path path =
-      std::filesystem::temp_directory_path() / ("tilf-slice-" + std::to_string(tag) + ".exr");
+      std::filesystem::temp_directory_path() / ("tilf-image-" + std::to_string(tag) + ".exr");
   struct Remove {
     std::filesystem::path p;
     ~Remove() {
@@ -442,11 +463,23 @@ std::string encode_exr(const Image& img) {
   return {std::istreambuf_iterator<char>(in), {}};
 }
 
+// An image of the snapshot: X-Tilf-Version and X-Tilf-Time name it.
+void send_image(Response& res, const SnapshotAt& snap, const Image& img, ImageFormat format,
+                float exposure) {
+  res.set_header("X-Tilf-Version", std::to_string(snap.version));
+  res.set_header("X-Tilf-Time", std::to_string(seconds(snap.t_ns)));
+  res.status = 200;
+  if (format == ImageFormat::Png) {
+    const std::vector<unsigned char> png = encode_png(img, exposure);
+    res.set_content(reinterpret_cast<const char*>(png.data()), png.size(), "image/png");
+  } else {
+    res.set_content(encode_exr(img), "image/x-exr");
+  }
+}
+
 void get_slice(const Request& req, Response& res, Context& ctx) {
-  const std::string format = param(req, "format").value_or("png");
-  if (format != "png" && format != "exr")
-    throw HttpError(400, "invalid", "format", "format: 'png' or 'exr'");
-  const float exposure = static_cast<float>(number_param(req, "exposure").value_or(0.0));
+  const ImageFormat format = format_param(req);
+  const float exposure = exposure_param(req);
   const auto at_text = param(req, "at");
   auto face_text = param(req, "face");
   if (at_text && face_text)
@@ -495,24 +528,51 @@ void get_slice(const Request& req, Response& res, Context& ctx) {
     theta = glm::radians(static_cast<float>(d[0]));
     phi = glm::radians(static_cast<float>(d[1]));
   }
-  const auto t = time_param(req, "t");
-  const SnapshotAt snap = t ? ctx.temporal.at(*t) : ctx.temporal.latest();
+  const SnapshotAt snap = snapshot_param(req, ctx);
+  const std::shared_ptr<const ilf::Ilf> table = ctx.frames->table(snap);
+  const Image img = at_text ? ilf::slice_at(*table, at, width, height, true)
+                            : ilf::face_slice(*table, face, theta, phi);
+  send_image(res, snap, img, format, exposure);
+}
+
+// ---- frames ------------------------------------------------------------------------------
+
+void get_frame(const Request& req, Response& res, Context& ctx) {
+  FrameRenderer& frames = *ctx.frames;
+  const FrameOptions& limits = frames.options();
+  const ImageFormat format = format_param(req);
+  const float exposure = exposure_param(req);
+  FrameRequest f;
+  f.camera = param(req, "camera").value_or(frames.default_camera());
+  if (!frames.cameras().contains(f.camera)) {
+    std::string names;
+    for (const auto& [name, camera] : frames.cameras())
+      names += (names.empty() ? "" : ", ") + name;
+    throw HttpError(400, "invalid", "camera",
+                    "camera: no camera '" + f.camera + "' (cameras: " + names + ")");
+  }
+  const auto max_side = static_cast<std::int64_t>(limits.max_pixels);
+  f.width = static_cast<int>(
+      integer_param(req, "width", limits.width, 1, std::min<std::int64_t>(max_side, 1 << 16)));
+  f.height = static_cast<int>(
+      integer_param(req, "height", limits.height, 1, std::min<std::int64_t>(max_side, 1 << 16)));
+  if (static_cast<std::size_t>(f.width) * static_cast<std::size_t>(f.height) > limits.max_pixels) {
+    throw HttpError(
+        400, "too_large", "width",
+        "width x height: at most " + std::to_string(limits.max_pixels) + " pixels per frame");
+  }
+  f.spp = static_cast<int>(
+      integer_param(req, "spp", std::min(limits.spp, limits.max_spp), 1, limits.max_spp));
+  const SnapshotAt snap = snapshot_param(req, ctx);
   Image img;
-  {
-    std::unique_lock<std::mutex> lock;
-    const std::shared_ptr<const ilf::Ilf> table = materialized(ctx, snap, lock);
-    img = at_text ? ilf::slice_at(*table, at, width, height, true)
-                  : ilf::face_slice(*table, face, theta, phi);
+  try {
+    img = frames.render(snap, f);
+  } catch (const FrameUnavailable& e) {
+    res.set_header("Retry-After", "1");
+    throw HttpError(503, "unavailable", "", e.what());
   }
-  res.set_header("X-Tilf-Version", std::to_string(snap.version));
-  res.set_header("X-Tilf-Time", std::to_string(seconds(snap.t_ns)));
-  res.status = 200;
-  if (format == "png") {
-    const std::vector<unsigned char> png = encode_png(img, exposure);
-    res.set_content(reinterpret_cast<const char*>(png.data()), png.size(), "image/png");
-  } else {
-    res.set_content(encode_exr(img), "image/x-exr");
-  }
+  res.set_header("X-Tilf-Camera", f.camera);
+  send_image(res, snap, img, format, exposure);
 }
 
 // ---- sessions ----------------------------------------------------------------------------
@@ -593,8 +653,7 @@ std::vector<Route> api_routes() {
       {"POST", "/v1/changes", true, post_changes},
       {"GET", "/v1/timeline", false, get_timeline},
       {"GET", "/v1/timeline/stream", false, get_stream},
-      // GET /v1/frames goes here once the ILF renderer lands (a bounded render pool, limits on
-      // size and spp); add it to openapi.cpp and docs/api.md with it.
+      {"GET", "/v1/frames", false, get_frame},
       {"GET", "/v1/ilf/slice", false, get_slice},
       {"POST", "/v1/sessions", true, post_session},
       {"GET", "/v1/sessions", false, get_sessions},

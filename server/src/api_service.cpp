@@ -223,6 +223,7 @@ ApiService::ApiService(TemporalIlf& temporal, const ApiOptions& options)
     }
   };
   ctx.sessions = std::make_unique<Sessions>(std::move(sink), options.sessions, std::move(prior));
+  ctx.frames = std::make_unique<FrameRenderer>(temporal, options.frames);
 
   auto table = std::make_shared<const std::vector<Route>>(api_routes());
   HttpOptions http = options.http;
@@ -238,6 +239,7 @@ ApiService::~ApiService() {
 void ApiService::stop() {
   ctx_->stopping = true;  // streams end at their next wake-up (well under a second)
   ctx_->sessions->stop_all();
+  ctx_->frames->stop();  // waiting frames get 503; those rendering finish
   http_->stop();
 }
 
@@ -254,6 +256,10 @@ std::string ApiService::url() const {
 
 Sessions& ApiService::sessions() {
   return *ctx_->sessions;
+}
+
+FrameRenderer& ApiService::frames() {
+  return *ctx_->frames;
 }
 
 std::vector<RouteInfo> ApiService::routes() const {

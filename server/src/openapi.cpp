@@ -89,7 +89,7 @@ constexpr const char* kDocument = R"json({
               "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"type": "object"}}}}}}
     },
     "/v1/metrics": {
-      "get": {"summary": "Prometheus text: requests by route and status, latency histograms, DCP runs, coalesced changes, rays, timeline length, sessions, streams.",
+      "get": {"summary": "Prometheus text: requests by route and status, latency histograms, DCP runs, coalesced changes, rays, timeline length, sessions, streams, frames rendered and their render time, snapshot materialisations and cache hits.",
               "responses": {"200": {"description": "OK", "content": {"text/plain": {"schema": {"type": "string"}}}}}}
     },
     "/v1/openapi.json": {
@@ -97,7 +97,7 @@ constexpr const char* kDocument = R"json({
               "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"type": "object"}}}}}}
     },
     "/v1/scene": {
-      "get": {"summary": "The room: name, hash, capture region, cameras, the ILF's layout and light models, the captured light state (and the scene file).",
+      "get": {"summary": "The room: name, hash, capture region, cameras, the ILF's layout and light models, the captured light state, what frames render (cameras, default camera, objects, limits) and the scene file.",
               "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"type": "object"}}}}}}
     },
     "/v1/lights": {
@@ -140,6 +140,21 @@ constexpr const char* kDocument = R"json({
                 {"name": "Last-Event-ID", "in": "header", "schema": {"type": "integer"}},
                 {"name": "after", "in": "query", "schema": {"type": "integer"}}],
               "responses": {"200": {"description": "An event stream", "content": {"text/event-stream": {"schema": {"type": "string"}}}},
+                            "503": {"$ref": "#/components/responses/Error"}}}
+    },
+    "/v1/frames": {
+      "get": {"summary": "A frame at time t: the synthetic objects (tilf serve --objects; without it the room alone) rendered from a named camera, lit by the latest snapshot at or before t. Deterministic: one version, camera, size and spp give the same pixels.",
+              "parameters": [
+                {"$ref": "#/components/parameters/t"},
+                {"name": "camera", "in": "query", "schema": {"type": "string"}, "description": "A camera of the objects file or the room (GET /v1/scene: frames.cameras); default 'main', else the first"},
+                {"name": "width", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 640}},
+                {"name": "height", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 360}, "description": "width x height at most --max-frame-pixels (default 1920x1080)"},
+                {"name": "spp", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 1}, "description": "Samples per pixel, at most --max-spp (default 64)"},
+                {"name": "format", "in": "query", "schema": {"type": "string", "enum": ["png", "exr"], "default": "png"}, "description": "png: 8-bit sRGB, tone-mapped; exr: linear float RGB"},
+                {"name": "exposure", "in": "query", "schema": {"type": "number", "default": 0}, "description": "PNG exposure in stops"}],
+              "responses": {"200": {"description": "The frame; X-Tilf-Version and X-Tilf-Time name the snapshot, X-Tilf-Camera the camera.",
+                                    "content": {"image/png": {}, "image/x-exr": {}}},
+                            "400": {"$ref": "#/components/responses/Error"},
                             "503": {"$ref": "#/components/responses/Error"}}}
     },
     "/v1/ilf/slice": {

@@ -2,10 +2,13 @@
 // lost): POST /v1/changes on loopback at increasing open-loop rates (latency measured from each
 // request's scheduled send time, so a stall counts against every request it delays), the
 // closed-loop maximum, and SSE fan-out of changes to many stream clients. Real SQLite timeline
-// (WAL, full sync per event) in a temp dir, the small studio ILF of the server tests.
+// (WAL, full sync per event) in a temp dir, the small studio ILF of the server tests. Last,
+// the preview frame latency: GET /v1/frames (640x360, 1 spp, PNG, the studio objects, the
+// default camera) at a fresh version (its materialisation included) and at a cached one.
 //
 //   bench_http [--rates 100,250,500,1000,2000] [--seconds 3] [--clients 8] [--streams 100]
 //              [--db :memory:]   (no fsync: what the service costs without the disk)
+//              [--frames 5]      (fresh versions to time; 0: no frames)
 #include <httplib.h>
 #include <tilf/server/api_service.hpp>
 
@@ -127,6 +130,7 @@ struct Args {
   int clients = 8;
   int streams = 100;
   int upoints = 1024;
+  int frames = 5;
   std::string db;  // default: a file in the temp dir
 };
 
@@ -150,11 +154,55 @@ Args parse_args(int argc, char** argv) {
       a.db = value;
     } else if (key == "--upoints") {
       a.upoints = std::stoi(value);
+    } else if (key == "--frames") {
+      a.frames = std::stoi(value);
     } else {
       throw std::invalid_argument("unknown option " + key);
     }
   }
   return a;
+}
+
+// Preview frames: per round one change (a new version), then the frame at it (the first
+// request materialises the version's table) and again (cached).
+void frame_latency(ApiService& api, TemporalIlf& temporal, int rounds,
+                   std::atomic<std::uint64_t>& counter) {
+  auto c = client(api.port());
+  c.set_read_timeout(60, 0);
+  const char* path = "/v1/frames?width=640&height=360&spp=1&format=png";
+  const auto get = [&](std::int64_t version) {
+    const Clock::time_point t0 = Clock::now();
+    const auto r = c.Get(path);
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    if (!r || r->status != 200 || r->get_header_value("X-Tilf-Version") != std::to_string(version))
+      throw std::runtime_error("GET /v1/frames failed");
+    return ms;
+  };
+  std::vector<double> fresh, cached;
+  temporal.wait_applied(temporal.stats().events, std::chrono::seconds(30));
+  for (int i = 0; i < 2; ++i)
+    get(temporal.latest().version);  // warm-up: connection, the version after the POST phases
+  const FrameStats before = api.frames().stats();
+  for (int i = 0; i < rounds; ++i) {
+    const auto r = c.Post("/v1/changes", change_body(counter++), "application/json");
+    if (!r || r->status != 202) throw std::runtime_error("POST /v1/changes failed");
+    const std::int64_t version = nlohmann::json::parse(r->body).at("version").get<std::int64_t>();
+    temporal.wait_applied(version, std::chrono::seconds(30));
+    fresh.push_back(get(version));
+    for (int k = 0; k < 3; ++k)
+      cached.push_back(get(version));
+  }
+  const FrameStats after = api.frames().stats();
+  const auto built = after.materializations - before.materializations;
+  std::printf(
+      "preview frame 640x360 1 spp PNG (camera '%s', %zu objects): fresh version p50 %.1f ms "
+      "(max %.1f, %d versions; materialisation %.1f ms each), cached version p50 %.1f ms "
+      "(max %.1f); render alone %.1f ms per frame\n",
+      api.frames().default_camera().c_str(), api.frames().objects().scene.surfaces.size(),
+      percentile(fresh, 0.5), *std::max_element(fresh.begin(), fresh.end()), rounds,
+      built > 0 ? (after.materialize_seconds - before.materialize_seconds) / built * 1e3 : 0.0,
+      percentile(cached, 0.5), *std::max_element(cached.begin(), cached.end()),
+      (after.render_seconds - before.render_seconds) / (after.frames - before.frames) * 1e3);
 }
 
 }  // namespace
@@ -176,6 +224,7 @@ int main(int argc, char** argv) {
   options.http.threads = 8;  // as `tilf serve`
   options.max_streams = static_cast<std::size_t>(std::max(args.streams, 1)) + 8;
   options.heartbeat = std::chrono::milliseconds(1000);
+  options.frames.objects = test::kRoot / "deploy/scenes/studio/objects.json";
   ApiService api(temporal, options);
   const int port = api.port();
   std::atomic<std::uint64_t> counter{0};
@@ -261,6 +310,7 @@ int main(int argc, char** argv) {
         delivery_ms.empty() ? 0.0 : *std::max_element(delivery_ms.begin(), delivery_ms.end()),
         percentile(posts.latency_ms, 0.99));
   }
+  if (args.frames > 0) frame_latency(api, temporal, args.frames, counter);
   const TemporalStats s = temporal.stats();
   std::printf("timeline %lld events; DCP runs %llu, coalesced %llu\n",
               static_cast<long long>(s.events), static_cast<unsigned long long>(s.dcp_runs),

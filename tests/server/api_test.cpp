@@ -1,8 +1,11 @@
 // The /v1 API over real HTTP on 127.0.0.1 with a real SQLite timeline (docs/api.md).
+#include <tilf/ilf/object_render.hpp>
 #include <tilf/render/image_io.hpp>
 
 #include <algorithm>
+#include <barrier>
 #include <chrono>
+#include <cmath>
 #include <set>
 
 #include "api_fixture.hpp"
@@ -439,6 +442,344 @@ TEST(Api, MetricsCountRequestsAndTheWorker) {
         "tilf_snapshot_version 3", "tilf_dcp_runs_total ", "tilf_dcp_coalesced_changes_total ",
         "tilf_dcp_rays_total ", "tilf_sessions{state=\"running\"} 0", "tilf_sse_clients 0"}) {
     EXPECT_NE(m.find(needle), std::string::npos) << needle << "\n" << m;
+  }
+}
+
+// ---- frames ------------------------------------------------------------------------------
+
+const std::filesystem::path kObjects = kRoot / "deploy/scenes/studio/objects.json";
+
+ApiOptions with_objects(ApiOptions options = {}) {
+  options.frames.objects = kObjects;
+  return options;
+}
+
+// A PNG answer decoded (render's decode_png: OpenCV's imdecode, then the inverse sRGB curve).
+Image png_image(const httplib::Result& r) {
+  return decode_png(std::vector<unsigned char>(r->body.begin(), r->body.end()));
+}
+
+// An EXR answer decoded (OpenEXR reads files).
+Image exr_image(const httplib::Result& r, const std::filesystem::path& dir) {
+  static std::atomic<int> n{0};
+  const std::filesystem::path path = dir / ("frame-" + std::to_string(n++) + ".exr");
+  {
+    std::ofstream out(path, std::ios::binary);
+    out.write(r->body.data(), static_cast<std::streamsize>(r->body.size()));
+  }
+  return read_exr(path);
+}
+
+// One value of the Prometheus text ("name value" on its own line).
+double metric(const std::string& text, const std::string& name) {
+  const std::string needle = "\n" + name + " ";
+  const auto at = text.find(needle);
+  if (at == std::string::npos) {
+    ADD_FAILURE() << "no metric " << name;
+    return -1.0;
+  }
+  return std::stod(text.substr(at + needle.size()));
+}
+
+double metric(httplib::Client& c, const std::string& name) {
+  return metric(c.Get("/v1/metrics")->body, name);
+}
+
+// Which pixels of the studio's "closeup" camera see an object (pixel centres).
+std::vector<bool> object_pixels(int width, int height) {
+  const EmbreeDevice device;
+  const ObjectSet objects = load_objects(kObjects);
+  const ilf::IlfObjectRenderer lit(device, studio().room, objects, studio().ilf);
+  const Camera& camera = objects.scene.cameras.at("closeup");
+  std::vector<bool> mask;
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      const Vec2 film((x + 0.5f) / width, (y + 0.5f) / height);
+      const Ray ray = camera.generate(film, static_cast<float>(width) / height);
+      mask.push_back(lit.renderer().view(ray) == ViewKind::Object);
+    }
+  }
+  return mask;
+}
+
+TEST(Frames, AFrameAtTheCaptureIsAPngOrExrOfTheRequestedSize) {
+  Service s("frames", with_objects());
+  auto c = s.client();
+  const auto png = c.Get("/v1/frames?camera=closeup&width=64&height=48&spp=2");
+  ASSERT_TRUE(png);
+  ASSERT_EQ(png->status, 200) << png->body;
+  EXPECT_EQ(png->get_header_value("Content-Type"), "image/png");
+  EXPECT_EQ(png->get_header_value("X-Tilf-Version"), "0");
+  EXPECT_EQ(png->get_header_value("X-Tilf-Camera"), "closeup");
+  EXPECT_TRUE(png->has_header("X-Tilf-Time"));
+  const Image decoded = png_image(png);
+  ASSERT_EQ(decoded.width, 64);
+  ASSERT_EQ(decoded.height, 48);
+  float brightest = 0.0f;
+  for (const Rgb& p : decoded.pixels)
+    brightest = std::max({brightest, p.r, p.g, p.b});
+  EXPECT_GT(brightest, 0.1f);
+
+  const auto exr = c.Get("/v1/frames?camera=closeup&width=64&height=48&spp=2&format=exr");
+  ASSERT_EQ(exr->status, 200) << exr->body;
+  EXPECT_EQ(exr->get_header_value("Content-Type"), "image/x-exr");
+  const Image linear = exr_image(exr, s.dir);
+  ASSERT_EQ(linear.width, 64);
+  ASSERT_EQ(linear.height, 48);
+  double sum = 0.0;
+  for (const Rgb& p : linear.pixels) {
+    ASSERT_TRUE(std::isfinite(p.r) && std::isfinite(p.g) && std::isfinite(p.b));
+    sum += p.r + p.g + p.b;
+  }
+  EXPECT_GT(sum, 0.0);
+  // Deterministic: the same request gives the same bytes.
+  EXPECT_EQ(c.Get("/v1/frames?camera=closeup&width=64&height=48&spp=2")->body, png->body);
+
+  // The default camera is the room's "main"; the scene lists what frames can use.
+  const auto main = c.Get("/v1/frames?width=32&height=24&spp=1");
+  ASSERT_EQ(main->status, 200) << main->body;
+  EXPECT_EQ(main->get_header_value("X-Tilf-Camera"), "main");
+  const nlohmann::json frames = body_of(c.Get("/v1/scene")).at("frames");
+  EXPECT_EQ(frames.at("default_camera"), "main");
+  EXPECT_EQ(frames.at("objects").size(), 3u);
+  const auto& cams = frames.at("cameras");
+  EXPECT_NE(std::find(cams.begin(), cams.end(), "closeup"), cams.end());
+  EXPECT_NE(std::find(cams.begin(), cams.end(), "top"), cams.end());
+  EXPECT_EQ(metric(c, "tilf_frames_rendered_total"), 4.0);
+  EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 0.0);  // the capture: none
+}
+
+TEST(Frames, WithoutObjectsTheRoomAloneIsRendered) {
+  Service s("frames-room");
+  auto c = s.client();
+  const auto r = c.Get("/v1/frames?width=32&height=24&spp=1");
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(png_image(r).width, 32);
+  EXPECT_TRUE(body_of(c.Get("/v1/scene")).at("frames").at("objects").empty());
+  expect_error(c.Get("/v1/frames?camera=closeup"), 400, "invalid", "camera");
+}
+
+TEST(Frames, BadInputIsRefusedNamingTheParameter) {
+  Service s("frames-bad", with_objects());
+  auto c = s.client();
+  const std::string base = "/v1/frames?width=16&height=16&spp=1";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"width=0", "width"},
+      {"width=-4", "width"},
+      {"width=abc", "width"},
+      {"width=1e3", "width"},
+      {"width=16.5", "width"},
+      {"width=99999999999999999999", "width"},
+      {"height=", "height"},
+      {"height=nan", "height"},
+      {"spp=0", "spp"},
+      {"spp=65", "spp"},
+      {"spp=inf", "spp"},
+      {"format=gif", "format"},
+      {"camera=nowhere", "camera"},
+      {"camera=", "camera"},
+      {"t=nan", "t"},
+      {"t=-inf", "t"},
+      {"t=1e99", "t"},
+      {"t=now", "t"},
+      {"exposure=1e300", "exposure"},
+      {"exposure=nan", "exposure"},
+  };
+  for (const auto& [query, field] : cases) {
+    SCOPED_TRACE(query);
+    const auto r = c.Get(("/v1/frames?" + query).c_str());
+    expect_error(r, 400, "invalid", field);
+  }
+  // Each dimension is fine, their product is not.
+  expect_error(c.Get("/v1/frames?width=1920&height=1081"), 400, "too_large", "width");
+  expect_error(c.Get("/v1/frames?width=2000000&height=1"), 400, "invalid", "width");
+  EXPECT_EQ(metric(c, "tilf_frames_rendered_total"), 0.0);
+  EXPECT_EQ(c.Get(base.c_str())->status, 200);  // the service still works
+}
+
+TEST(Frames, FramesFollowTheTimeline) {
+  Service s("frames-timeline", with_objects());
+  auto c = s.client();
+  constexpr int kW = 64, kH = 48;
+  const std::string query = "/v1/frames?camera=closeup&width=64&height=48&spp=4&format=exr";
+  const auto start = c.Get(query.c_str());
+  ASSERT_EQ(start->status, 200) << start->body;
+  EXPECT_EQ(start->get_header_value("X-Tilf-Version"), "0");
+
+  // The spot moves from the front of the room to its left side, aimed at the table.
+  const nlohmann::json move = {
+      {"t", 2e9},
+      {"lights",
+       {{{"id", "spot"}, {"position", {-2.2, 2.4, 0.3}}, {"direction", {2.2, -1.6, -0.3}}}}}};
+  ASSERT_EQ(post_json(c, "/v1/changes", move.dump())->status, 202);
+  ASSERT_TRUE(s.temporal->wait_applied(1, 30s));
+  const auto moved = c.Get((query + "&t=2000000001").c_str());
+  const auto before = c.Get((query + "&t=1999999999").c_str());
+  const auto latest = c.Get(query.c_str());
+  ASSERT_EQ(moved->status, 200) << moved->body;
+  ASSERT_EQ(before->status, 200) << before->body;
+  ASSERT_EQ(latest->status, 200) << latest->body;
+  EXPECT_EQ(moved->get_header_value("X-Tilf-Version"), "1");
+  EXPECT_EQ(moved->get_header_value("X-Tilf-Time").substr(0, 10), "2000000000");
+  EXPECT_EQ(before->get_header_value("X-Tilf-Version"), "0");
+  EXPECT_EQ(latest->get_header_value("X-Tilf-Version"), "1");
+  EXPECT_EQ(before->body, start->body);  // the same version: the same frame, bit for bit
+  EXPECT_EQ(latest->body, moved->body);
+
+  // The objects are lit differently.
+  const Image a = exr_image(start, s.dir), b = exr_image(moved, s.dir);
+  const std::vector<bool> mask = object_pixels(kW, kH);
+  double diff = 0.0, level = 0.0;
+  int count = 0;
+  for (std::size_t i = 0; i < mask.size(); ++i) {
+    if (!mask[i]) continue;
+    const Rgb d = glm::abs(a.pixels[i] - b.pixels[i]);
+    diff += d.r + d.g + d.b;
+    level += a.pixels[i].r + a.pixels[i].g + a.pixels[i].b;
+    ++count;
+  }
+  ASSERT_GT(count, kW * kH / 20) << "the objects fill too little of the closeup";
+  EXPECT_GT(diff, 0.1 * level) << "mean object radiance change " << diff / count << " of "
+                               << level / count;
+}
+
+TEST(Frames, ConcurrentFramesOfANewVersionMaterialiseItOnce) {
+  ApiOptions options = with_objects();
+  options.frames.max_renders = 2;
+  options.frames.render_queue = 4;
+  Service s("frames-once", options);
+  auto c = s.client();
+  ASSERT_EQ(post_json(c, "/v1/changes", intensity_change("panel1", 0.2))->status, 202);
+  ASSERT_TRUE(s.temporal->wait_applied(1, 30s));
+  EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 0.0);
+
+  constexpr int kClients = 4;
+  std::barrier go(kClients);
+  std::vector<std::string> bodies(kClients);
+  std::vector<std::thread> clients;
+  for (int k = 0; k < kClients; ++k) {
+    clients.emplace_back([&, k] {
+      auto own = s.client();
+      go.arrive_and_wait();
+      const auto r = own.Get("/v1/frames?camera=closeup&width=64&height=48&spp=1");
+      ASSERT_TRUE(r);
+      ASSERT_EQ(r->status, 200) << r->body;
+      EXPECT_EQ(r->get_header_value("X-Tilf-Version"), "1");
+      bodies[k] = r->body;
+    });
+  }
+  for (auto& t : clients)
+    t.join();
+  for (int k = 1; k < kClients; ++k)
+    EXPECT_EQ(bodies[k], bodies[0]);
+  const std::string m = c.Get("/v1/metrics")->body;
+  EXPECT_EQ(metric(m, "tilf_snapshot_materializations_total"), 1.0);
+  EXPECT_EQ(metric(m, "tilf_snapshot_materialization_cache_hits_total"), kClients - 1.0);
+  EXPECT_EQ(metric(m, "tilf_frames_rendered_total"), kClients);
+  EXPECT_EQ(metric(m, "tilf_frame_render_seconds_count"), kClients);
+  EXPECT_NE(m.find("tilf_frame_render_seconds_bucket{le=\"+Inf\"} 4"), std::string::npos) << m;
+  EXPECT_EQ(metric(m, "tilf_frame_renders"), 0.0);
+
+  // Slices read the same tables.
+  ASSERT_EQ(c.Get("/v1/ilf/slice?at=0,1,0&res=16x8")->status, 200);
+  EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 1.0);
+  EXPECT_EQ(metric(c, "tilf_snapshot_materialization_cache_hits_total"), kClients);
+}
+
+TEST(Frames, OnlyTheNewestVersionsStayMaterialised) {
+  ApiOptions options = with_objects();
+  options.frames.cache = 2;
+  Service s("frames-lru", options);
+  auto c = s.client();
+  for (int i = 0; i < 3; ++i) {
+    nlohmann::json change = nlohmann::json::parse(intensity_change("panel2", 0.1 * (i + 1)));
+    change["t"] = 2e9 + i;
+    ASSERT_EQ(post_json(c, "/v1/changes", change.dump())->status, 202);
+  }
+  ASSERT_TRUE(s.temporal->wait_applied(3, 30s));
+  const auto frame = [&](int i) {
+    const auto r = c.Get(("/v1/frames?width=16&height=12&t=" + seconds_text(2e9 + i)).c_str());
+    EXPECT_EQ(r->status, 200) << r->body;
+    EXPECT_EQ(r->get_header_value("X-Tilf-Version"), std::to_string(i + 1));
+    return r->body;
+  };
+  const std::string first = frame(0), second = frame(1);
+  frame(0);  // version 1 is now the most recently used
+  frame(2);  // evicts version 2
+  EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 3.0);
+  EXPECT_EQ(metric(c, "tilf_snapshot_tables_cached"), 2.0);
+  EXPECT_EQ(frame(0), first);  // still cached
+  EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 3.0);
+  EXPECT_EQ(frame(1), second);  // rebuilt: the same table, the same frame
+  EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 4.0);
+}
+
+TEST(Frames, LimitsAndTheRenderPoolAreEnforced) {
+  ApiOptions options = with_objects();
+  options.frames.max_pixels = 64 * 48;
+  options.frames.max_spp = 4;
+  options.frames.max_renders = 1;
+  options.frames.render_queue = 1;
+  Service s("frames-limits", options);
+  auto c = s.client();
+  expect_error(c.Get("/v1/frames?width=65&height=48"), 400, "too_large", "width");
+  expect_error(c.Get("/v1/frames?width=16&height=16&spp=5"), 400, "invalid", "spp");
+  expect_error(c.Get("/v1/frames"), 400, "too_large", "width");  // 640x360 by default
+  EXPECT_EQ(c.Get("/v1/frames?width=64&height=48&spp=4")->status, 200);
+  EXPECT_EQ(body_of(c.Get("/v1/scene")).at("frames").at("max_pixels"), 64 * 48);
+
+  // The one slot taken: one request waits, the next is refused.
+  RenderPool::Slot held = s.api->frames().pool().acquire();
+  std::atomic<int> queued{0};  // the waiting request's status (-1: no answer)
+  std::string queued_body;
+  std::thread waiter([&] {
+    auto own = s.client();
+    const auto r = own.Get("/v1/frames?width=16&height=12&spp=1");
+    if (r) queued_body = r->body;
+    queued = r ? r->status : -1;
+  });
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (s.api->frames().pool().queued() < 1 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(5ms);
+  ASSERT_EQ(s.api->frames().pool().queued(), 1u);
+  const auto refused = c.Get("/v1/frames?width=16&height=12&spp=1");
+  expect_error(refused, 503, "unavailable");
+  EXPECT_EQ(refused->get_header_value("Retry-After"), "1");
+  EXPECT_EQ(metric(c, "tilf_frame_renders_queued"), 1.0);
+  held.release();
+  waiter.join();
+  EXPECT_EQ(queued, 200) << queued_body;
+  EXPECT_EQ(metric(c, "tilf_frame_renders_rejected_total"), 1.0);
+
+  // A stop refuses the waiting frames instead of leaving them queued.
+  held = s.api->frames().pool().acquire();
+  std::thread stopped([&] {
+    auto own = s.client();
+    const auto r = own.Get("/v1/frames?width=16&height=12&spp=1");
+    queued = r ? r->status : -1;
+  });
+  while (s.api->frames().pool().queued() < 1 && std::chrono::steady_clock::now() < deadline + 10s)
+    std::this_thread::sleep_for(5ms);
+  s.api->stop();
+  stopped.join();
+  EXPECT_TRUE(queued == 503 || queued == -1) << queued;  // -1: the connection closed first
+  held.release();
+}
+
+TEST(Frames, ObjectsOutsideTheCaptureRegionAreRefusedAtStart) {
+  const std::filesystem::path dir = temp_dir("frames-outside");
+  std::ofstream(dir / "objects.json")
+      << R"({"materials": {"m": {"type": "lambertian", "albedo": 0.5}},
+             "objects": [{"name": "ball", "material": "m",
+                          "sphere": {"center": [2, 1, 0], "radius": 0.1}}]})";
+  ApiOptions options;
+  options.frames.objects = dir / "objects.json";
+  try {
+    Service s("frames-outside-service", options);
+    ADD_FAILURE() << "objects outside the region were accepted";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), "objects[0]");
+    EXPECT_NE(std::string(e.what()).find("objects.json"), std::string::npos) << e.what();
   }
 }
 

@@ -76,9 +76,11 @@ TEST_F(TimelineTest, RangeIsByTimeAndAfterIsByIdWithLimits) {
   EXPECT_EQ(t.after(1, 1).size(), 1u);
 }
 
+// Concurrent appends are totally ordered, none is lost, and they share syncs (group commit:
+// fewer commits than events).
 TEST_F(TimelineTest, ConcurrentAppendsAreTotallyOrderedAndComplete) {
   Timeline t(db());
-  constexpr int kThreads = 4, kEach = 50;
+  constexpr int kThreads = 8, kEach = 40;
   std::vector<std::thread> threads;
   for (int w = 0; w < kThreads; ++w) {
     threads.emplace_back([&t, w] {
@@ -96,6 +98,11 @@ TEST_F(TimelineTest, ConcurrentAppendsAreTotallyOrderedAndComplete) {
     // Each writer's events keep their own order.
     EXPECT_EQ(events[i].state.at("seq").get<int>(), next[events[i].source]++);
   }
+  const auto stats = t.commit_stats();
+  EXPECT_EQ(stats.events, kThreads * kEach);
+  EXPECT_LT(stats.commits, stats.events);
+  std::printf("group commit: %lld events in %lld commits\n", static_cast<long long>(stats.events),
+              static_cast<long long>(stats.commits));
 }
 
 // Group commit: one caller writes everything staged before it in one transaction, in ticket
@@ -121,27 +128,6 @@ TEST_F(TimelineTest, StagedEventsShareOneCommitInTicketOrder) {
   ASSERT_EQ(stored.size(), 4u);
   EXPECT_DOUBLE_EQ(stored[2].state["lights"][0]["intensity"].get<double>(), 0.3);
   EXPECT_EQ(stored[3].t_ns, 4);
-}
-
-// Concurrent appends to a file share syncs: fewer commits than events, none lost.
-TEST_F(TimelineTest, ConcurrentAppendsAreGroupCommitted) {
-  Timeline t(db());
-  constexpr int kThreads = 8, kEach = 40;
-  std::vector<std::thread> threads;
-  for (int w = 0; w < kThreads; ++w) {
-    threads.emplace_back([&t, w] {
-      for (int i = 0; i < kEach; ++i)
-        t.append(i, "writer/" + std::to_string(w), {{"seq", i}});
-    });
-  }
-  for (auto& th : threads)
-    th.join();
-  const auto stats = t.commit_stats();
-  EXPECT_EQ(stats.events, kThreads * kEach);
-  EXPECT_EQ(t.size(), static_cast<std::size_t>(kThreads * kEach));
-  EXPECT_LT(stats.commits, stats.events);
-  std::printf("group commit: %lld events in %lld commits\n", static_cast<long long>(stats.events),
-              static_cast<long long>(stats.commits));
 }
 
 // An event acknowledged (append returned) before the process is killed is on disk.

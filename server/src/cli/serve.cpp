@@ -57,13 +57,6 @@ std::string read_token(const std::filesystem::path& path) {
   return token;
 }
 
-nlohmann::json read_json(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path.string() + ": cannot open");
-  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);  // load_scene validated it
-  return j.is_discarded() ? nlohmann::json(nullptr) : j;
-}
-
 void run_serve(ServeArgs a) {
   // Every thread started from here on inherits the mask, so SIGINT/SIGTERM reach only the
   // sigwait below and the shutdown runs in order instead of killing the process mid-write.
@@ -77,9 +70,8 @@ void run_serve(ServeArgs a) {
   const CapturedRoom loaded = load_captured_room(a.ilf, a.scene);
   const std::shared_ptr<const ilf::Ilf>& captured = loaded.ilf;
   const Scene& room = loaded.room;
-  if (!a.objects.empty())
-    spdlog::info("objects {} are kept for /v1/frames (not served yet)", a.objects);
-  a.api.scene_document = read_json(loaded.scene_path);
+  if (!a.objects.empty()) a.api.frames.objects = a.objects;
+  a.api.scene_document = read_json_file(loaded.scene_path);
   if (!a.token_file.empty()) a.api.token = read_token(a.token_file);
   std::tie(a.api.http.host, a.api.http.port) = parse_bind(a.bind);
 
@@ -90,6 +82,13 @@ void run_serve(ServeArgs a) {
   spdlog::info("DCP: {} UPoints precomputed in {:.2f} s; timeline {}: {} events replayed",
                pre.upoints, pre.seconds, a.db, timeline.size());
   server::ApiService api(temporal, a.api);
+  spdlog::info(
+      "frames: {} ({} cameras, default '{}'), at most {} pixels and {} spp, {} renders "
+      "at once and {} waiting, {} versions cached",
+      a.objects.empty() ? std::string("the room without objects") : a.objects,
+      api.frames().cameras().size(), api.frames().default_camera(), a.api.frames.max_pixels,
+      a.api.frames.max_spp, a.api.frames.max_renders, a.api.frames.render_queue,
+      a.api.frames.cache);
   // One line on stdout that scripts and tests read for the address.
   std::printf("tilf serving %s/v1 (timeline %s, %zu events%s)\n", api.url().c_str(), a.db.c_str(),
               timeline.size(), a.api.token ? ", token required" : "");
@@ -112,7 +111,9 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--ilf", a->ilf, "Captured .tilf")->required()->check(CLI::ExistingFile);
   cmd->add_option("--scene", a->scene, "Room scene JSON (default: the one the ILF records)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--objects", a->objects, "Objects JSON for /v1/frames")->check(CLI::ExistingFile);
+  cmd->add_option("--objects", a->objects,
+                  "Objects JSON that /v1/frames renders (default: the room without objects)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--db", a->db, "Timeline SQLite database (created if missing)")
       ->capture_default_str();
   cmd->add_option("--bind", a->bind, "host:port to listen on (port 0: any free one)")
@@ -137,6 +138,23 @@ void add_serve_command(CLI::App& app) {
                   "Largest lat-long slice (width x height)")
       ->capture_default_str()
       ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 26));
+  cmd->add_option("--max-frame-pixels", a->api.frames.max_pixels, "Largest frame (width x height)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 26));
+  cmd->add_option("--max-spp", a->api.frames.max_spp, "Most samples per pixel of a frame")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4096));
+  cmd->add_option("--max-renders", a->api.frames.max_renders, "Frames rendering at once")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{64}));
+  cmd->add_option("--render-queue", a->api.frames.render_queue,
+                  "Frames waiting for a render slot; more get 503")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{0}, std::size_t{256}));
+  cmd->add_option("--frame-cache", a->api.frames.cache,
+                  "Materialised snapshot versions kept for frames and slices")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{64}));
   cmd->add_option("--upoints", a->temporal.dcp.upoints, "DCP UPoints over the room")
       ->capture_default_str()
       ->check(CLI::Range(16, 16384));

@@ -1,10 +1,11 @@
 #pragma once
 // The service's HTTP API under /v1 (DESIGN.md §7, docs/api.md) over a TemporalIlf: health and
 // Prometheus metrics, scene and lights, light changes, the timeline (range and SSE stream),
-// ILF slices and live tracking sessions, described by /v1/openapi.json.
+// frames and ILF slices at time t, and live tracking sessions, described by /v1/openapi.json.
 //
 // Every error is {"error": {"code", "message", "field"}} with a 4xx/5xx status. Mutating calls
 // (POST, DELETE) need "Authorization: Bearer <token>" when a token is configured.
+#include <tilf/server/frame_renderer.hpp>
 #include <tilf/server/http_service.hpp>
 #include <tilf/server/sessions.hpp>
 #include <tilf/server/temporal_ilf.hpp>
@@ -27,6 +28,7 @@ struct ApiOptions {
   std::size_t max_timeline_page = 10000;       // events per GET /v1/timeline
   std::chrono::milliseconds heartbeat{15000};  // SSE comment line on an idle stream
   SessionsOptions sessions;                    // concurrent tracking sessions
+  FrameOptions frames;  // GET /v1/frames: objects, size and spp limits, render pool, cache
   nlohmann::json scene_document;  // the room's scene file, echoed by GET /v1/scene (optional)
 };
 
@@ -38,7 +40,8 @@ struct RouteInfo {
 
 class ApiService {
  public:
-  // temporal must outlive the service. Binds and serves before returning.
+  // temporal must outlive the service. Loads options.frames.objects (SceneError), then binds
+  // and serves before returning.
   ApiService(TemporalIlf& temporal, const ApiOptions& options);
   ~ApiService();  // stop()
   ApiService(const ApiService&) = delete;
@@ -52,6 +55,7 @@ class ApiService {
   void stop();
 
   Sessions& sessions();
+  FrameRenderer& frames();
   // Every route the server answers, in registration order: what /v1/openapi.json documents.
   std::vector<RouteInfo> routes() const;
 
