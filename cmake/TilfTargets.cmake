@@ -11,7 +11,9 @@ target_precompile_headers(tilf_options INTERFACE <nlohmann/json.hpp> <glm/glm.hp
 if(TILF_SANITIZE)
   target_compile_options(tilf_options INTERFACE -fsanitize=address,undefined
                                                 -fno-omit-frame-pointer -fno-sanitize-recover=all)
-  target_link_options(tilf_options INTERFACE -fsanitize=address,undefined)
+  # GCC drops its default --as-needed with -fsanitize; without it every test process loads
+  # all of OpenCV's and libcamera's dependencies, which ASan makes slow to start.
+  target_link_options(tilf_options INTERFACE -fsanitize=address,undefined -Wl,--as-needed)
 endif()
 
 # tilf_module(NAME folder SOURCES ... PUBLIC_DEPS ... PRIVATE_DEPS ...)

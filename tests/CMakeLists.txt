@@ -1,5 +1,3 @@
-include(GoogleTest)
-
 # tilf_test(NAME module SOURCES ... [LABELS ...]) — one GoogleTest binary per module folder.
 # Label "unit" marks tests that the test command runs a second time under ASan+UBSan;
 # "accuracy" tests are slow and built only with TILF_BUILD_ACCURACY_TESTS.
@@ -14,7 +12,22 @@ function(tilf_test name)
   if(NOT ARG_LABELS)
     set(ARG_LABELS unit)
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
+  # One CTest test per suite, listed after each build (cmake/TilfGTestSuites.cmake).
+  # libcamera's LTTng tracer reads the ELF headers of every loaded library at start-up, about
+  # 0.1 s per process; tests trace nothing.
+  set(suites_file "${CMAKE_CURRENT_BINARY_DIR}/${name}_suites.cmake")
+  add_custom_command(TARGET ${name} POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -D "TEST_EXECUTABLE=$<TARGET_FILE:${name}>"
+            -D "CTEST_FILE=${suites_file}" -D "TEST_LABELS=${ARG_LABELS}"
+            -D "TEST_ENVIRONMENT=LTTNG_UST_WITHOUT_BADDR_STATEDUMP=1"
+            -D "TEST_WORKING_DIRECTORY=${CMAKE_CURRENT_BINARY_DIR}"
+            -P "${PROJECT_SOURCE_DIR}/cmake/TilfGTestSuites.cmake"
+    BYPRODUCTS "${suites_file}" VERBATIM)
+  set(include_file "${CMAKE_CURRENT_BINARY_DIR}/${name}_include.cmake")
+  file(WRITE "${include_file}"
+       "if(EXISTS \"${suites_file}\")\n  include(\"${suites_file}\")\nelse()\n"
+       "  add_test(${name}_NOT_BUILT ${name}_NOT_BUILT)\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${include_file}")
 endfunction()
 
 if(TILF_BUILD_TESTS)
