@@ -1,29 +1,112 @@
 #!/usr/bin/env bash
 # The README's run command: installs what is missing, builds, and runs the main job on the
-# bundled simple-room: check the scene, capture its probes, build the static ILF, cut a slice
-# of it, propagate a move of the spot into it (DCP) and slice that, render the room, and render
-# the bundled objects lit by the ILF before and after the move.
-# Results land in out/simple-room/.
+# bundled studio room (README.md, "The main job"):
+#   1. the studio's probe capture, its ILF and a recorded tracking clip (reused from
+#      out/studio/cache/ while the inputs that made them are unchanged);
+#   2. `tilf serve` on them, with a fresh timeline;
+#   3. a replay session of the clip through the service, waited for;
+#   4. frames at several times of the timeline and one ILF slice, fetched over HTTP into
+#      out/studio/.
+# The service keeps running afterwards; the last lines say how to reach and stop it.
+# TILF_PORT (default 8080) picks the port.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/deploy/setup.sh"
 "$root/deploy/build.sh" release
 tilf="$root/build/release/server/tilf"
-scene="$root/deploy/scenes/simple-room/scene.json"
-out="$root/out/simple-room"
-mkdir -p "$out"
+scenes="$root/deploy/scenes/studio"
+scene="$scenes/scene.json"
+out="$root/out/studio"
+cache="$out/cache"
+port=${TILF_PORT:-8080}
+url="http://127.0.0.1:$port"
+mkdir -p "$cache"
 
-"$tilf" version
+# A service left running by an earlier run holds the port and the timeline: stop it first.
+if [[ -f "$out/serve.pid" ]] && kill -0 "$(cat "$out/serve.pid")" 2>/dev/null; then
+  echo "== stopping the service of an earlier run (pid $(cat "$out/serve.pid"))"
+  kill "$(cat "$out/serve.pid")"
+  while kill -0 "$(cat "$out/serve.pid")" 2>/dev/null; do sleep 0.2; done
+fi
+rm -f "$out/serve.pid"
+
+"$tilf" version | head -n 1
 "$tilf" scene check "$scene"
-"$tilf" capture synth --scene "$scene" --grid 6x2x6 --res 64x32 --spp 64 --seed 1 --out "$out/probes"
-"$tilf" ilf build --probes "$out/probes/probes.json" --scene "$scene" --out "$out/room.tilf"
-"$tilf" ilf info "$out/room.tilf" | head -n 12
-"$tilf" ilf slice "$out/room.tilf" --at 0,1.25,0 --res 256x128 --exposure 2 --out "$out/slice.png"
-"$tilf" render ref --scene "$scene" --camera main --width 640 --height 360 --spp 16 --exposure 2 --out "$out/main.png"
-echo '{"lights": [{"id": "spot", "position": [3, 5.5, 0], "color": [1, 0.6, 0.3]}]}' >"$out/moved.json"
-"$tilf" dcp "$out/room.tilf" --state "$out/moved.json" --out "$out/room-moved.tilf"
-"$tilf" ilf slice "$out/room-moved.tilf" --at 0,1.25,0 --res 256x128 --exposure 2 --out "$out/slice-moved.png"
-objects="$root/deploy/scenes/simple-room/objects.json"
-"$tilf" render ilf --ilf "$out/room.tilf" --objects "$objects" --camera main --width 640 --height 360 --spp 16 --exposure 2 --out "$out/objects.png"
-"$tilf" render ilf --ilf "$out/room.tilf" --objects "$objects" --state "$out/moved.json" --camera main --width 640 --height 360 --spp 16 --exposure 2 --out "$out/objects-moved.png"
-echo "main job done: $out/{room.tilf,slice.png,room-moved.tilf,slice-moved.png,main.png,objects.png,objects-moved.png}"
+
+# 1. Inputs, made once: the key is the commands and the files they read (not the binary, so a
+# rebuild that does not touch them reuses the cache; delete out/studio/cache to redo them).
+capture=(capture synth --scene "$scene" --grid 6x2x4 --res 64x32 --spp 64 --seed 1)
+build=(ilf build --scene "$scene")
+footage=(footage synth --scene "$scene" --trajectory "$scenes/trajectory.json"
+         --config "$scenes/tracking.json" --codec h264 --spp 8 --max-depth 3 --static-background
+         --bloom 0.3 --blur 2 --noise 1)
+key=$( { echo "${capture[*]} | ${build[*]} | ${footage[*]}"
+         cat "$scene" "$scenes/trajectory.json" "$scenes/tracking.json"; } | sha256sum | cut -c1-16)
+if [[ "$(cat "$cache/key" 2>/dev/null)" == "$key" && -f "$cache/room.tilf" && -f "$cache/clip.mkv" ]]; then
+  echo "== 1. capture, ILF and clip: reused from $cache (key $key)"
+else
+  echo "== 1. capture, ILF and clip: made into $cache"
+  rm -rf "$cache" && mkdir -p "$cache"
+  start=$SECONDS
+  "$tilf" "${capture[@]}" --out "$cache/probes"
+  "$tilf" "${build[@]}" --probes "$cache/probes/probes.json" --out "$cache/room.tilf"
+  "$tilf" "${footage[@]}" --out "$cache/clip.mkv"
+  echo "$key" >"$cache/key"
+  echo "   made in $((SECONDS - start)) s"
+fi
+"$tilf" ilf info "$cache/room.tilf" | head -n 8
+
+# 2. The service, on a fresh timeline, in the background; its log is out/studio/serve.log.
+echo "== 2. tilf serve on $url"
+rm -f "$out"/timeline.sqlite*
+"$tilf" serve --ilf "$cache/room.tilf" --objects "$scenes/objects.json" \
+  --db "$out/timeline.sqlite" --bind "127.0.0.1:$port" >"$out/serve.log" 2>&1 &
+echo $! >"$out/serve.pid"
+for _ in $(seq 600); do
+  grep -q "^tilf serving" "$out/serve.log" && break
+  kill -0 "$(cat "$out/serve.pid")" 2>/dev/null || { cat "$out/serve.log"; exit 1; }
+  sleep 0.1
+done
+grep "^tilf serving" "$out/serve.log" || { cat "$out/serve.log"; exit 1; }
+
+api() { curl -sS --fail-with-body "$@"; }
+field() { python3 -c "import json,sys; print(json.load(sys.stdin)$1)"; }
+
+# 3. A replay session of the clip: the tracker's changes enter the timeline as they happen.
+echo "== 3. replay session of $cache/clip.mkv"
+body=$(python3 -c "import json,sys; print(json.dumps({'source': 'replay://' + sys.argv[1],
+  'config': json.load(open(sys.argv[2]))}))" "$cache/clip.mkv" "$scenes/tracking.json")
+session=$(api -X POST -H 'Content-Type: application/json' -d "$body" "$url/v1/sessions" | field "['id']")
+while [[ "$(api "$url/v1/sessions/$session" | field "['state']")" == running ]]; do sleep 0.5; done
+api "$url/v1/sessions/$session" | python3 -c "import json,sys; s=json.load(sys.stdin)
+print(f\"   session {s['id']}: {s['state']}, {s['frames']} frames, {s['changes']} changes\")
+if s['state'] != 'finished': sys.exit('session did not finish: ' + s.get('error', ''))"
+
+# 4. Frames across the timeline, and a slice at its end.
+echo "== 4. frames and a slice into $out"
+timeline=$(api "$url/v1/timeline?limit=10000")
+times=$(echo "$timeline" | python3 -c "import json,sys; ev=json.load(sys.stdin)['events']
+if not ev: sys.exit('the session put no change on the timeline')
+t0, t1 = ev[0]['t'], ev[-1]['t']
+print(t0 - 1, *(t0 + (t1 - t0) * k / 3 for k in (1, 2)), t1)")
+echo "$timeline" | python3 -c "import json,sys; ev=json.load(sys.stdin)['events']
+print(f'   timeline: {len(ev)} events over {ev[-1][\"t\"] - ev[0][\"t\"]:.2f} s')"
+k=0
+for t in $times; do
+  file="$out/frame-$k.png"
+  api -D "$out/frame-$k.headers" -o "$file" \
+    "$url/v1/frames?t=$t&camera=main&width=640&height=360&spp=16"
+  echo "   $file: t=$t, version $(grep -i '^x-tilf-version' "$out/frame-$k.headers" | tr -d '\r' | cut -d' ' -f2)"
+  k=$((k + 1))
+done
+api -o "$out/slice.png" "$url/v1/ilf/slice?at=0,1.0,0&res=256x128&exposure=1"
+echo "   $out/slice.png: the ILF at the timeline's end, at the centre of the capture region"
+api "$url/v1/metrics" | grep -E "^tilf_(dcp_runs_total|dcp_coalesced_changes_total|timeline_events|frames_rendered_total)" | sed 's/^/   /'
+
+cat <<EOF
+main job done: $out/{frame-0..3.png,slice.png,serve.log}, inputs in $cache
+the service is still running at $url/v1 (pid $(cat "$out/serve.pid")), e.g.
+  curl $url/v1/lights
+  curl -o frame.png '$url/v1/frames?camera=main&width=640&height=360&spp=4'
+stop it with: kill \$(cat $out/serve.pid)
+EOF
