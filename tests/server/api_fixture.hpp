@@ -4,6 +4,7 @@
 // and HTTP helpers (plain requests and an SSE reader) on 127.0.0.1.
 #include <gtest/gtest.h>
 #include <httplib.h>
+#include <tilf/render/image_io.hpp>
 #include <tilf/server/api_service.hpp>
 #include <tilf/server/temporal_ilf.hpp>
 #include <tilf/server/timeline.hpp>
@@ -66,6 +67,30 @@ struct Service {
     return c;
   }
 };
+
+// Frames: the studio's objects, and frame answers decoded.
+inline const std::filesystem::path kObjects = kRoot / "deploy/scenes/studio/objects.json";
+
+inline ApiOptions with_objects(ApiOptions options = {}) {
+  options.frames.objects = kObjects;
+  return options;
+}
+
+// A PNG answer decoded (render's decode_png: OpenCV's imdecode, then the inverse sRGB curve).
+inline Image png_image(const httplib::Result& r) {
+  return decode_png(std::vector<unsigned char>(r->body.begin(), r->body.end()));
+}
+
+// An EXR answer decoded (OpenEXR reads files).
+inline Image exr_image(const httplib::Result& r, const std::filesystem::path& dir) {
+  static std::atomic<int> n{0};
+  const std::filesystem::path path = dir / ("frame-" + std::to_string(n++) + ".exr");
+  {
+    std::ofstream out(path, std::ios::binary);
+    out.write(r->body.data(), static_cast<std::streamsize>(r->body.size()));
+  }
+  return read_exr(path);
+}
 
 // A time in seconds as a query value, to the nanosecond (std::to_string stops at µs).
 inline std::string seconds_text(double t) {

@@ -447,29 +447,6 @@ TEST(Api, MetricsCountRequestsAndTheWorker) {
 
 // ---- frames ------------------------------------------------------------------------------
 
-const std::filesystem::path kObjects = kRoot / "deploy/scenes/studio/objects.json";
-
-ApiOptions with_objects(ApiOptions options = {}) {
-  options.frames.objects = kObjects;
-  return options;
-}
-
-// A PNG answer decoded (render's decode_png: OpenCV's imdecode, then the inverse sRGB curve).
-Image png_image(const httplib::Result& r) {
-  return decode_png(std::vector<unsigned char>(r->body.begin(), r->body.end()));
-}
-
-// An EXR answer decoded (OpenEXR reads files).
-Image exr_image(const httplib::Result& r, const std::filesystem::path& dir) {
-  static std::atomic<int> n{0};
-  const std::filesystem::path path = dir / ("frame-" + std::to_string(n++) + ".exr");
-  {
-    std::ofstream out(path, std::ios::binary);
-    out.write(r->body.data(), static_cast<std::streamsize>(r->body.size()));
-  }
-  return read_exr(path);
-}
-
 // One value of the Prometheus text ("name value" on its own line).
 double metric(const std::string& text, const std::string& name) {
   const std::string needle = "\n" + name + " ";

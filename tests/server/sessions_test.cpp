@@ -3,7 +3,9 @@
 #include <tilf/server/sessions.hpp>
 #include <tilf/server/tracking_run.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 
 #include "api_fixture.hpp"
@@ -127,7 +129,7 @@ TEST(Sessions, LimitStopAndRejectedChanges) {
 }
 
 TEST(SessionsApi, ReplaySessionPutsTheClipsChangesOnTheTimeline) {
-  Service s("session");
+  Service s("session", with_objects());
   auto c = s.client();
   const nlohmann::json request = {{"source", replay_uri()}, {"config", tracking_config()}};
   const auto started = post_json(c, "/v1/sessions", request.dump());
@@ -169,6 +171,22 @@ TEST(SessionsApi, ReplaySessionPutsTheClipsChangesOnTheTimeline) {
   EXPECT_EQ(start->get_header_value("X-Tilf-Version"), "0");
   EXPECT_EQ(end->get_header_value("X-Tilf-Version"), std::to_string(changes));
   EXPECT_NE(start->body, end->body);
+  // And so do the frames of the objects, where the changed lights reach them.
+  const std::string frame = "/v1/frames?format=exr&camera=closeup&width=48&height=32&spp=4&t=";
+  const auto frame_start = c.Get((frame + seconds_text(first_t - 1.0)).c_str());
+  const auto frame_end = c.Get((frame + seconds_text(last_t + 1.0)).c_str());
+  ASSERT_EQ(frame_start->status, 200) << frame_start->body;
+  ASSERT_EQ(frame_end->status, 200) << frame_end->body;
+  EXPECT_EQ(frame_start->get_header_value("X-Tilf-Version"), "0");
+  EXPECT_EQ(frame_end->get_header_value("X-Tilf-Version"), std::to_string(changes));
+  const Image a = exr_image(frame_start, s.dir), b = exr_image(frame_end, s.dir);
+  ASSERT_EQ(a.pixels.size(), b.pixels.size());
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+    const float la = luminance(a.pixels[i]), lb = luminance(b.pixels[i]);
+    if (std::abs(la - lb) > 0.1f * std::max(la, lb)) ++changed;
+  }
+  EXPECT_GT(changed, a.pixels.size() / 10) << changed << " of " << a.pixels.size();
 
   const auto deleted = c.Delete(("/v1/sessions/" + id).c_str());
   ASSERT_EQ(deleted->status, 200);
