@@ -168,6 +168,10 @@ void get_metrics(const Request&, Response& res, Context& ctx) {
         << name << " " << value << "\n";
   };
   gauge("tilf_timeline_events", "gauge", "Events on the timeline.", s.events);
+  const Timeline::CommitStats commits = ctx.temporal.timeline().commit_stats();
+  gauge("tilf_timeline_commits_total", "counter",
+        "SQLite transactions (one sync each) that stored the events; concurrent changes share one.",
+        commits.commits);
   gauge("tilf_snapshot_version", "gauge", "The DCP worker's latest snapshot version.",
         s.applied_version);
   gauge("tilf_dcp_runs_total", "counter", "DCP runs of the worker.", s.dcp_runs);

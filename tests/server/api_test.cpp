@@ -439,6 +439,7 @@ TEST(Api, MetricsCountRequestsAndTheWorker) {
         "changes\",le=\"+Inf\"} 4",
         "tilf_http_request_duration_seconds_count{method=\"POST\",route=\"/v1/changes\"} 4",
         "# TYPE tilf_http_request_duration_seconds histogram", "tilf_timeline_events 3",
+        "tilf_timeline_commits_total 3",  // one after the other: no commit to share
         "tilf_snapshot_version 3", "tilf_dcp_runs_total ", "tilf_dcp_coalesced_changes_total ",
         "tilf_dcp_rays_total ", "tilf_sessions{state=\"running\"} 0", "tilf_sse_clients 0"}) {
     EXPECT_NE(m.find(needle), std::string::npos) << needle << "\n" << m;
