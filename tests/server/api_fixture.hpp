@@ -81,15 +81,14 @@ inline Image png_image(const httplib::Result& r) {
   return decode_png(std::vector<unsigned char>(r->body.begin(), r->body.end()));
 }
 
-// An EXR answer decoded (OpenEXR reads files).
+// EXR bytes decoded (OpenEXR reads files, so they go through path).
+inline Image exr_image(const std::string& bytes, const std::filesystem::path& path) {
+  std::ofstream(path, std::ios::binary) << bytes;
+  return read_exr(path);
+}
 inline Image exr_image(const httplib::Result& r, const std::filesystem::path& dir) {
   static std::atomic<int> n{0};
-  const std::filesystem::path path = dir / ("frame-" + std::to_string(n++) + ".exr");
-  {
-    std::ofstream out(path, std::ios::binary);
-    out.write(r->body.data(), static_cast<std::streamsize>(r->body.size()));
-  }
-  return read_exr(path);
+  return exr_image(r->body, dir / ("frame-" + std::to_string(n++) + ".exr"));
 }
 
 // A time in seconds as a query value, to the nanosecond (std::to_string stops at µs).

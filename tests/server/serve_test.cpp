@@ -110,11 +110,6 @@ httplib::Client client_on(int port) {
   return c;
 }
 
-Image exr_image(const std::string& bytes, const std::filesystem::path& path) {
-  std::ofstream(path, std::ios::binary) << bytes;
-  return read_exr(path);
-}
-
 TEST(Serve, PrintsItsAddressAndStopsCleanlyOnSigterm) {
   const auto dir = temp_dir("serve");
   const auto ilf = saved_ilf(dir);
