@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# deploy/build.sh [release|asan]: configure and build tilf into build/<kind>.
+# deploy/build.sh [release|asan] [TARGET...]: configure and build tilf (everything, or the
+# targets named) into build/<kind>.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 kind=${1:-release}
+targets=("${@:2}")
 case "$kind" in
   release) flags=(-DCMAKE_BUILD_TYPE=Release) ;;
   # Benchmarks and accuracy tests are not run under the sanitizers, so that build skips them.
@@ -18,4 +20,4 @@ esac
 flags+=(-DCMAKE_UNITY_BUILD=ON -DCMAKE_UNITY_BUILD_BATCH_SIZE=16)
 jobs=$(nproc)
 cmake -S "$root" -B "$root/build/$kind" -G Ninja "${flags[@]}" >/dev/null
-cmake --build "$root/build/$kind" -j "$jobs"
+cmake --build "$root/build/$kind" -j "$jobs" ${targets[@]:+--target "${targets[@]}"}

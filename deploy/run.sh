@@ -12,7 +12,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/deploy/setup.sh"
-"$root/deploy/build.sh" release
+"$root/deploy/build.sh" release tilf  # the tests and benchmarks are the test command's
 tilf="$root/build/release/server/tilf"
 scenes="$root/deploy/scenes/studio"
 scene="$scenes/scene.json"
