@@ -183,6 +183,7 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
   const float scale = 1.0f / kPi;
   const std::size_t per_pixel = static_cast<std::size_t>(n_) * n_;
   tbb::combinable<DirectStats> local;
+  const IrradianceFactor factor(light);
   tbb::parallel_for(std::size_t{0}, tiles_.size(), [&](std::size_t ti) {
     const Tile& t = tiles_[ti];
     const Probe& probe = probes_[t.probe];
@@ -204,7 +205,7 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
         const auto add = [&](std::size_t i) {
           const UPoint& u = points_[i];
           if (u.surface < 0) return 0.0f;
-          const float f = irradiance_factor(light, u.position, u.normal);
+          const float f = factor(u.position, u.normal);
           if (!(f > 0.0f) || !std::isfinite(f)) return 0.0f;
           sum += f * albedo_[i];
           if (f > best) best = f, from = i;

@@ -70,7 +70,20 @@ Vec2 stratum(int i, int side, Rng& rng) {
 
 }  // namespace
 
+IrradianceFactor::IrradianceFactor(const Light& light) : light_(light), spot_(light) {
+  if (light.type == LightType::Rect) {
+    const Vec3 hu = 0.5f * light.width * light.tangent, hv = 0.5f * light.height * bitangent(light);
+    corners_ = {light.position - hu - hv, light.position + hu - hv, light.position + hu + hv,
+                light.position - hu + hv};
+  }
+}
+
 float irradiance_factor(const Light& l, const Vec3& x, const Vec3& n) {
+  return IrradianceFactor(l)(x, n);
+}
+
+float IrradianceFactor::operator()(const Vec3& x, const Vec3& n) const {
+  const Light& l = light_;
   const Vec3 to = l.position - x;
   const float d2 = glm::dot(to, to);
   if (!std::isfinite(d2)) return 0.0f;
@@ -86,17 +99,14 @@ float irradiance_factor(const Light& l, const Vec3& x, const Vec3& n) {
       if (l.type == LightType::Spot) {
         const float cos_l = -glm::dot(wi, l.direction);
         if (cos_l <= 0.0f) return 0.0f;
-        intensity = spot_profile(l, cos_l) * cos_l;
+        intensity = spot_(cos_l) * cos_l;
       }
       return intensity * cos_x / (d2 + l.radius * l.radius);
     }
     case LightType::Rect: {
       const float side = glm::dot(x - l.position, l.direction);
       if (side <= 0.0f && !l.two_sided) return 0.0f;
-      const Vec3 hu = 0.5f * l.width * l.tangent, hv = 0.5f * l.height * bitangent(l);
-      const std::array<Vec3, 4> corners = {l.position - hu - hv, l.position + hu - hv,
-                                           l.position + hu + hv, l.position - hu + hv};
-      return polygon_irradiance(corners, x, n);
+      return polygon_irradiance(corners_, x, n);
     }
   }
   return 0.0f;
@@ -143,11 +153,12 @@ std::vector<Rgb> direct_irradiance(const Light& light, std::span<const UPoint> u
   std::vector<Rgb> e(upoints.size(), Rgb(0.0f));
   const Rgb emission = is_finite(light.emission) ? glm::max(light.emission, Rgb(0.0f)) : Rgb(0.0f);
   tbb::combinable<DirectStats> local;
+  const IrradianceFactor factor(light);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, upoints.size(), 64), [&](const auto& r) {
     DirectStats& st = local.local();
     for (std::size_t k = r.begin(); k != r.end(); ++k) {
       const UPoint& u = upoints[k];
-      const float f = irradiance_factor(light, u.position, u.normal);
+      const float f = factor(u.position, u.normal);
       if (!(f > 0.0f) || !std::isfinite(f)) {
         ++st.skipped;
         continue;

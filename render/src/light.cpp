@@ -79,14 +79,21 @@ float Light::emitter_area() const {
   return 0.0f;
 }
 
-float spot_profile(const Light& l, float cos_angle) {
+SpotProfile::SpotProfile(const Light& l) {
   const float half = 0.5f * l.cone_angle;
-  const float cos_outer = std::cos(half);
-  const float cos_inner = std::cos(half * (1.0f - std::clamp(l.falloff, 0.0f, 1.0f)));
+  cos_outer = std::cos(half);
+  cos_inner = std::cos(half * (1.0f - std::clamp(l.falloff, 0.0f, 1.0f)));
+}
+
+float SpotProfile::operator()(float cos_angle) const {
   if (cos_angle >= cos_inner) return 1.0f;
   if (cos_angle <= cos_outer) return 0.0f;
   const float x = (cos_angle - cos_outer) / (cos_inner - cos_outer);
   return x * x * (3.0f - 2.0f * x);  // smoothstep: no visible ring at the cone's edge
+}
+
+float spot_profile(const Light& l, float cos_angle) {
+  return SpotProfile(l)(cos_angle);
 }
 
 Rgb light_radiance(const Light& l, const Vec3& point, const Vec3& to_viewer) {

@@ -5,6 +5,7 @@
 #include <tilf/ilf/upoints.hpp>
 #include <tilf/render/rng.hpp>
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -16,6 +17,18 @@ namespace tilf::ilf {
 // rect by Lambert's polygon formula on the part above x's horizon. d² is taken as d² + R² (R
 // the emitter's radius), which is exact for a sphere and keeps a lamp touching a wall finite.
 float irradiance_factor(const Light& light, const Vec3& x, const Vec3& n);
+// irradiance_factor for many points of one light, with what depends on the light alone (the
+// spot's cone cosines, the rect's corners) computed once. light must outlive it.
+class IrradianceFactor {
+ public:
+  explicit IrradianceFactor(const Light& light);
+  float operator()(const Vec3& x, const Vec3& n) const;
+
+ private:
+  const Light& light_;
+  SpotProfile spot_;
+  std::array<Vec3, 4> corners_{};
+};
 
 // False only if light cannot reach any point of the ball (center, radius): behind a
 // one-sided rect, or outside a spot's cone (widened by the ball's angular size). Conservative.

@@ -59,6 +59,12 @@ float light_pdf(const Light& light, const Vec3& ref, const Vec3& hit_point);
 Rgb light_radiance(const Light& light, const Vec3& point, const Vec3& to_viewer);
 // Spot profile in [0,1] for the angle whose cosine with the axis is cos_angle.
 float spot_profile(const Light& light, float cos_angle);
+// The same with the cone's two cosines computed once, for loops over many points.
+struct SpotProfile {
+  explicit SpotProfile(const Light& light);
+  float operator()(float cos_angle) const;
+  float cos_outer = -1.0f, cos_inner = -1.0f;
+};
 // Total emitted power (W), used to choose lights for sampling.
 float light_power(const Light& light);
 // Distance along the ray to the light's emitter (sphere, disk or rectangle), INFINITY if missed.
