@@ -37,12 +37,13 @@ void fold_into(LightState& into, const LightState& next) {
   }
 }
 
-struct Event {
+}  // namespace
+
+// An accepted event as the snapshots need it (not file-local: TemporalIlf::State holds them).
+struct TemporalEvent {
   std::int64_t id = 0, t_ns = 0;
   LightState state;
 };
-
-}  // namespace
 
 struct TemporalIlf::State {
   TemporalIlfOptions options;
@@ -54,12 +55,12 @@ struct TemporalIlf::State {
   // Accepted side: serialised by post_mutex; events also read by at() under events_mutex.
   std::mutex post_mutex;
   mutable std::shared_mutex events_mutex;
-  std::vector<Event> events;         // durable events, in id order
-  Scene accepted;                    // lights after every accepted event (post_mutex)
-  std::int64_t accepted_t = 0;       // time of the last accepted event (post_mutex)
-  std::uint64_t accepted_count = 0;  // events accepted by post() (post_mutex)
-  std::uint64_t published = 0;       // of those, in events (events_mutex)
-  bool publish_failed = false;       // a commit failed (events_mutex)
+  std::vector<TemporalEvent> events;  // durable events, in id order
+  Scene accepted;                     // lights after every accepted event (post_mutex)
+  std::int64_t accepted_t = 0;        // time of the last accepted event (post_mutex)
+  std::uint64_t accepted_count = 0;   // events accepted by post() (post_mutex)
+  std::uint64_t published = 0;        // of those, in events (events_mutex)
+  bool publish_failed = false;        // a commit failed (events_mutex)
   std::condition_variable_any published_cv;
 
   // Worker side.
@@ -82,7 +83,7 @@ struct TemporalIlf::State {
   LightState state_at(std::int64_t version) const {
     Scene s = captured_lights;
     const std::shared_lock lock(events_mutex);
-    for (const Event& e : events) {
+    for (const TemporalEvent& e : events) {
       if (e.id > version) break;
       apply_light_state(s, e.state);
     }
@@ -110,7 +111,7 @@ struct TemporalIlf::State {
       std::int64_t target = applied, t_ns = 0, count = 0;
       {
         const std::shared_lock lock(events_mutex);
-        for (const Event& e : events) {
+        for (const TemporalEvent& e : events) {
           if (e.id <= applied) continue;
           fold_into(folded, e.state);
           target = e.id, t_ns = e.t_ns, ++count;
@@ -164,7 +165,7 @@ TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
     const std::vector<TimelineEvent> batch = timeline.after(after, 4096);
     if (batch.empty()) break;
     for (const TimelineEvent& e : batch) {
-      Event ev{e.id, e.t_ns, {}};
+      TemporalEvent ev{e.id, e.t_ns, {}};
       try {
         ev.state = parse_light_state(e.state, s.accepted);
       } catch (const SceneError& err) {
@@ -270,8 +271,9 @@ SnapshotAt TemporalIlf::at(std::int64_t t_ns) {
   std::int64_t version = 0, version_t = 0;
   {
     const std::shared_lock lock(s.events_mutex);
-    const auto it = std::upper_bound(s.events.begin(), s.events.end(), t_ns,
-                                     [](std::int64_t t, const Event& e) { return t < e.t_ns; });
+    const auto it =
+        std::upper_bound(s.events.begin(), s.events.end(), t_ns,
+                         [](std::int64_t t, const TemporalEvent& e) { return t < e.t_ns; });
     if (it != s.events.begin()) version = std::prev(it)->id, version_t = std::prev(it)->t_ns;
   }
   {

@@ -2,6 +2,7 @@
 // change must land within 1.2× the noise floor; a move within the thesis-style target (0.015)
 // and a measured bound (the full figures: bench_dcp_accuracy).
 #include <gtest/gtest.h>
+#include <filesystem>
 #include <tilf/ilf/build.hpp>
 #include <tilf/ilf/dcp.hpp>
 
@@ -58,7 +59,7 @@ Outcome judge(const Scene& room, ilf::Dcp& dcp, const LightState& change) {
 
 TEST(DcpAccuracy, IntensityWithinTheNoiseFloorAndMoveWithinItsMeasuredBound) {
   const Scene room =
-      load_scene(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/simple-room/scene.json");
+      load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes/simple-room/scene.json");
   const auto s0 = capture(room, current_light_state(room), 1);
   ilf::DcpOptions options;
   options.upoints = 2048;

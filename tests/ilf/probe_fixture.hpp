@@ -5,6 +5,7 @@
 #include <tilf/ilf/metrics.hpp>
 #include <tilf/render/scene_loader.hpp>
 
+#include <filesystem>
 #include <vector>
 
 namespace tilf::test {
@@ -18,7 +19,8 @@ struct RoomProbes {
   capture::ProbeSettings settings;
 
   RoomProbes(const std::string& name, capture::ProbeSettings s)
-      : scene(load_scene(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/" + name + "/scene.json")),
+      : scene(load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes" / name /
+                         "scene.json")),
         render(device, scene),
         tracer(render, black),
         settings(s) {}

@@ -11,13 +11,15 @@
 #include <stdexcept>
 
 namespace tilf::tracking {
-namespace {
 
+// A tag family's constructor and destructor (not file-local: TagDetector::State points at one).
 struct FamilyOps {
   const char* name;
   apriltag_family_t* (*create)();
   void (*destroy)(apriltag_family_t*);
 };
+
+namespace {
 
 constexpr FamilyOps kFamilies[] = {
     {"tag36h11", tag36h11_create, tag36h11_destroy},
