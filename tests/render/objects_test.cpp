@@ -18,6 +18,7 @@
 namespace tilf {
 namespace {
 
+using test::apply_edits;
 using test::kInf;
 using test::kNaN;
 using test::kScenes;
@@ -64,14 +65,7 @@ class RejectedObjects : public testing::TestWithParam<BadObjects> {};
 TEST_P(RejectedObjects, NamesTheField) {
   const BadObjects& c = GetParam();
   json j = base_objects();
-  for (const auto& [pointer, value] : c.edits) {
-    const json::json_pointer p(pointer);
-    if (value.is_discarded()) {
-      j[p.parent_pointer()].erase(p.back());
-    } else {
-      j[p] = value;
-    }
-  }
+  apply_edits(j, c.edits);
   try {
     parse_objects(j, testing::TempDir());
     FAIL() << "accepted: " << j.dump();

@@ -21,6 +21,7 @@
 namespace tilf {
 namespace {
 
+using test::apply_edits;
 using test::expect_vec;
 using test::face_normal;
 using test::kInf;
@@ -385,14 +386,7 @@ TEST_P(RejectedScene, NamesTheField) {
   write_file(temp_path("corrupt.png"), "not a png");
   write_file(temp_path("faceless.obj"), "v 0 0 0\n");
   json j = base_scene();
-  for (const auto& [pointer, value] : c.edits) {
-    const json::json_pointer p(pointer);
-    if (value.is_discarded()) {
-      j[p.parent_pointer()].erase(p.back());
-    } else {
-      j[p] = value;
-    }
-  }
+  apply_edits(j, c.edits);
   try {
     parse_scene(j, testing::TempDir());
     FAIL() << "accepted: " << j.dump();

@@ -9,7 +9,10 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace tilf::test {
 
@@ -27,6 +30,20 @@ inline void write_file(const std::filesystem::path& path, const std::string& tex
 inline std::string read_file(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), {}};
+}
+
+// Edits a JSON document at JSON pointers: each value is set there, or, when it is discarded,
+// the member is removed (how the rejection tests derive bad inputs from a valid one).
+inline void apply_edits(nlohmann::json& j,
+                        const std::vector<std::pair<std::string, nlohmann::json>>& edits) {
+  for (const auto& [pointer, value] : edits) {
+    const nlohmann::json::json_pointer p(pointer);
+    if (value.is_discarded()) {
+      j[p.parent_pointer()].erase(p.back());
+    } else {
+      j[p] = value;
+    }
+  }
 }
 
 inline void expect_vec(const Vec3& v, const Vec3& expected, float tol = 1e-5f) {
