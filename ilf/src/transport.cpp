@@ -71,6 +71,21 @@ Vec2 stratum(int i, int side, Rng& rng) {
 }  // namespace
 
 IrradianceFactor::IrradianceFactor(const Light& light) : light_(light), spot_(light) {
+  if (light.type == LightType::Spot) {
+    sin_outer_ = std::sqrt(std::max(0.0f, 1.0f - spot_.cos_outer * spot_.cos_outer));
+    sin_inner_ = std::sqrt(std::max(0.0f, 1.0f - spot_.cos_inner * spot_.cos_inner));
+    // A sunflower pattern: equal areas, no preferred direction.
+    const Onb frame = Onb::from_normal(light.direction);
+    constexpr float kGolden = 2.39996323f;
+    for (std::size_t k = 0; k < disk_.size(); ++k) {
+      const float r = light.radius *
+                      std::sqrt((static_cast<float>(k) + 0.5f) / static_cast<float>(disk_.size()));
+      const float phi = kGolden * static_cast<float>(k);
+      disk_[k] = light.position + frame.to_world(Vec3(r * std::cos(phi), r * std::sin(phi), 0.0f));
+    }
+    // The semicircle quadrature where the disk looks smaller than half the profile's edge.
+    sin_coarse_ = std::sin(0.5f * (std::acos(spot_.cos_outer) - std::acos(spot_.cos_inner)));
+  }
   if (light.type == LightType::Rect) {
     const Vec3 hu = 0.5f * light.width * light.tangent, hv = 0.5f * light.height * bitangent(light);
     corners_ = {light.position - hu - hv, light.position + hu - hv, light.position + hu + hv,
@@ -99,7 +114,7 @@ float IrradianceFactor::operator()(const Vec3& x, const Vec3& n) const {
       if (l.type == LightType::Spot) {
         const float cos_l = -glm::dot(wi, l.direction);
         if (cos_l <= 0.0f) return 0.0f;
-        intensity = spot_(cos_l) * cos_l;
+        intensity = spot_profile(x, n, cos_l, d) * cos_l;
       }
       return intensity * cos_x / (d2 + l.radius * l.radius);
     }
@@ -110,6 +125,47 @@ float IrradianceFactor::operator()(const Vec3& x, const Vec3& n) const {
     }
   }
   return 0.0f;
+}
+
+float IrradianceFactor::spot_profile(const Vec3& x, const Vec3& n, float cos_l, float d) const {
+  // The disk's points see x within its angular radius of the centre's direction: where the
+  // profile is flat over that range, the centre's value is every point's.
+  // Angles compared through their cosines: angle + spread <= inner, angle - spread >= outer.
+  const float sin_s = std::min(1.0f, light_.radius / d);
+  const float cos_s = std::sqrt(1.0f - sin_s * sin_s);
+  if (sin_s <= sin_inner_ && cos_l >= spot_.cos_inner * cos_s + sin_inner_ * sin_s) return 1.0f;
+  if (cos_l <= spot_.cos_outer * cos_s - sin_outer_ * sin_s) return 0.0f;
+  if (sin_s <= sin_coarse_) {
+    // A disk small against the edge: its points' cones differ by the radial offset across the
+    // line of sight, r·cos/d at most, spread by the projected disk's semicircle law
+    // (Gauss-Chebyshev nodes of the second kind); the offset is small enough for
+    // cos(θ + δ) ≈ cos θ (1 - δ²/2) - sin θ δ.
+    static constexpr std::array<float, 3> kNode = {0.0f, 0.5f, 0.8660254f};
+    static constexpr std::array<float, 3> kWeight = {1.0f / 3.0f, 0.25f, 1.0f / 12.0f};
+    const float sin_l = std::sqrt(std::max(0.0f, 1.0f - cos_l * cos_l));
+    const float spread = sin_s * cos_l;
+    float sum = kWeight[0] * spot_(cos_l);
+    for (std::size_t i = 1; i < kNode.size(); ++i) {
+      const float delta = spread * kNode[i];
+      const float c = cos_l * (1.0f - 0.5f * delta * delta);
+      sum += kWeight[i] * (spot_(c - sin_l * delta) + spot_(c + sin_l * delta));
+    }
+    return sum;
+  }
+  // A large disk: its points, weighted by their own geometric terms (the nearer points send
+  // x more light and see it nearer their axis).
+  float sum = 0.0f, weights = 0.0f;
+  for (const Vec3& q : disk_) {
+    const Vec3 out = x - q;
+    const float len2 = glm::dot(out, out);
+    if (!(len2 > 0.0f)) continue;
+    const float len = std::sqrt(len2);
+    const float c = glm::dot(out, light_.direction) / len;
+    const float w = std::max(c, 0.0f) * std::max(-glm::dot(n, out) / len, 0.0f) / len2;
+    sum += w * spot_(c);
+    weights += w;
+  }
+  return weights > 0.0f ? sum / weights : 0.0f;
 }
 
 bool may_reach(const Light& l, const Vec3& center, float radius) {
@@ -224,6 +280,38 @@ FormFactors::FormFactors(std::span<const UPoint> upoints, const RenderScene& roo
         g_[j * n_ + k] = v * b.area / (r2 + b.area * kInvPi);
         g_[k * n_ + j] = v * a.area / (r2 + a.area * kInvPi);
       }
+    }
+  });
+  // The pairs miss what a patch sees at short range (the regularisation near corners, the
+  // patches' finite size), 3 % on average and up to 60 % at a room's edges, which biases the
+  // albedo fitted from the capture. Each row is scaled to the fraction of its hemisphere that
+  // rays find covered by surfaces: 1 in a closed room, less where the room is open.
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n_, 16), [&](const auto& r) {
+    std::uint64_t& cast = rays.local();
+    for (std::size_t j = r.begin(); j != r.end(); ++j) {
+      float* row = g_.data() + j * n_;
+      double sum = 0.0;
+      for (std::size_t k = 0; k < n_; ++k)
+        sum += row[k];
+      if (!(sum > 0.0)) continue;
+      const UPoint& a = upoints[j];
+      const Onb frame = Onb::from_normal(a.normal);
+      Rng rng(seed ^ 0x636f766572ULL, j);
+      int covered = 0;
+      for (int s = 0; s < kCoverageRays; ++s) {
+        const Vec2 jitter = rng.uniform2();
+        const Vec2 u((static_cast<float>(s % 16) + jitter.x) / 16.0f,
+                     (static_cast<float>(s / 16) + jitter.y) / (kCoverageRays / 16.0f));
+        const Vec3 dir = frame.to_world(sample_cosine_hemisphere(u));
+        const auto hit =
+            room.intersect(Ray{a.position + room.epsilon() * a.normal, dir, 0.0f, INFINITY});
+        if (hit && hit->surface >= 0) ++covered;
+      }
+      cast += kCoverageRays;
+      const double coverage = static_cast<double>(covered) / kCoverageRays;
+      const auto scale = static_cast<float>(std::clamp(coverage * kPi / sum, 0.25, 4.0));
+      for (std::size_t k = 0; k < n_; ++k)
+        row[k] *= scale;
     }
   });
   rays.combine_each([&](std::uint64_t c) { rays_ += c; });

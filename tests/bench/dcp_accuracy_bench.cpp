@@ -4,6 +4,11 @@
 //
 // Run: build/release/tests/bench/bench_dcp_accuracy [--rooms simple-room,uneven-room]
 //      [--grid 6x2x6] [--res 64x32] [--spp 128] [--plot out/dcp-accuracy.png]
+//      [--scene-lights] [--cases x=2,40%] [--diagnose] (--help for the rest)
+//
+// At 128 spp the noise floor hides DCP's own error; to see it, make the noise small on a
+// coarse capture: --grid 3x1x3 --res 32x16 --face-res 16 --dir-res 16 --spp 2048
+// --scene-lights (the scene's lights as the models, so that SLF's error stays out).
 //
 // For each room: capture under the initial state (seed 1); for the spot moved in 1 m steps
 // along +X from x = 0 to 5 and for five intensities (20–100 %), predict with DCP and compare
@@ -13,6 +18,7 @@
 // vary one at a time. uneven-room is also run with
 // low-resolution geometry (its pillars and ridge left out of what DCP sees).
 #include <tilf/capture/synthetic_capture.hpp>
+#include <tilf/ilf/build.hpp>
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/ilf/metrics.hpp>
 #include <tilf/ilf/static_ilf.hpp>
@@ -36,6 +42,7 @@ struct Settings {
   std::array<int, 3> grid{6, 2, 6};
   capture::ProbeSettings probe{64, 32, 128, 1};
   ilf::BuildOptions build{};
+  bool scene_lights = false;  // the scene's lights as the models: DCP judged without SLF
 };
 
 std::shared_ptr<const ilf::Ilf> capture_ilf(const Scene& room, const LightState& state,
@@ -50,6 +57,8 @@ std::shared_ptr<const ilf::Ilf> capture_ilf(const Scene& room, const LightState&
   ps.seed = seed;
   const std::vector<LightProbe> probes =
       capture::render_probes(tracer, capture::probe_grid(room.capture_region, s.grid), ps);
+  if (s.scene_lights)
+    return std::make_shared<const ilf::Ilf>(ilf::build_ilf(probes, room, lit.lights, s.build));
   return std::make_shared<const ilf::Ilf>(ilf::build_static_ilf(probes, room, s.build).ilf);
 }
 
@@ -65,6 +74,89 @@ struct Point {
   std::string series;
   double ms, nrmse;
 };
+
+// Entries that see walls in both tables.
+bool both_walls(const ilf::Ilf& a, const ilf::Ilf& b, std::size_t e) {
+  return a.hits[e].kind == ilf::HitKind::Wall && b.hits[e].kind == ilf::HitKind::Wall;
+}
+
+// The albedo DCP read from the capture against the scene's, per surface (stderr): mean and
+// RMS of the relative luminance error over the surface's UPoints.
+void print_albedo(const std::string& label, const Scene& room, const ilf::Dcp& dcp) {
+  const auto upoints = dcp.upoints();
+  const auto albedo = dcp.albedo();
+  for (std::size_t f = 0; f < room.surfaces.size(); ++f) {
+    const Surface& surface = room.surfaces[f];
+    const float truth = luminance(room.materials[surface.material]->diffuse_albedo(Vec2(0.5f)));
+    double sum = 0.0, sum_sq = 0.0;
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < upoints.size(); ++i) {
+      if (upoints[i].surface != static_cast<int>(f) || !(truth > 0.0f)) continue;
+      const double rel = luminance(albedo[i]) / truth - 1.0;
+      sum += rel, sum_sq += rel * rel, ++n;
+    }
+    if (n == 0) continue;
+    std::fprintf(stderr, "%s albedo %-10s %5zu upoints: mean error %+6.1f %%, rms %5.1f %%\n",
+                 label.c_str(), surface.name.c_str(), n, 100.0 * sum / static_cast<double>(n),
+                 100.0 * std::sqrt(sum_sq / static_cast<double>(n)));
+  }
+}
+
+// Where a prediction's error lies (stderr), per surface the entries see: their share of the
+// squared luminance error and the bias of their mean.
+void print_by_surface(const std::string& label, const Scene& room, const ilf::Ilf& pred,
+                      const ilf::Ilf& truth) {
+  const std::size_t m = room.surfaces.size();
+  std::vector<double> sq(m, 0.0), p(m, 0.0), g(m, 0.0), n(m, 0.0);
+  double total = 0.0;
+  for (std::size_t e = 0; e < pred.table.size(); ++e) {
+    const int f = truth.hits[e].surface;
+    if (!both_walls(pred, truth, e) || f < 0 || f >= static_cast<int>(m)) continue;
+    const double pl = luminance(pred.table[e]), gl = luminance(truth.table[e]);
+    if (!std::isfinite(pl) || !std::isfinite(gl)) continue;
+    const auto k = static_cast<std::size_t>(f);
+    sq[k] += (pl - gl) * (pl - gl), p[k] += pl, g[k] += gl, n[k] += 1.0;
+    total += (pl - gl) * (pl - gl);
+  }
+  for (std::size_t k = 0; k < m; ++k) {
+    if (n[k] == 0.0) continue;
+    std::fprintf(stderr, "%s %-10s %7.0f entries: %5.1f %% of the squared error, bias %+5.1f %%\n",
+                 label.c_str(), room.surfaces[k].name.c_str(), n[k],
+                 100.0 * sq[k] / std::max(total, 1e-30),
+                 100.0 * (p[k] / std::max(g[k], 1e-30) - 1.0));
+  }
+}
+
+// The same by what the model says the change did to each entry (stderr): darker (the model
+// falls below 0.7×), brighter (above 1.4×) or similar. Beside the bias of the prediction, the
+// bias the purely additive propagation (capture + model change) would have had.
+void print_by_change(const std::string& label, const ilf::Snapshot& before,
+                     const ilf::Snapshot& after, const ilf::Ilf& pred, const ilf::Ilf& truth,
+                     const ilf::Ilf& captured) {
+  std::array<double, 3> sq{}, bias{}, additive{}, sum_truth{}, n{};
+  double total = 0.0;
+  for (std::size_t e = 0; e < pred.table.size(); ++e) {
+    if (!both_walls(pred, truth, e)) continue;
+    const double m0 = luminance(before.model(e)), m1 = luminance(after.model(e));
+    const std::size_t k = m1 < 0.7 * m0 ? 0 : (m1 > 1.4 * m0 ? 2 : 1);
+    const double pl = luminance(pred.table[e]), gl = luminance(truth.table[e]);
+    const double cl = luminance(captured.table[e]);
+    if (!std::isfinite(pl) || !std::isfinite(gl) || !std::isfinite(cl)) continue;
+    sq[k] += (pl - gl) * (pl - gl), bias[k] += pl - gl, n[k] += 1.0, sum_truth[k] += gl;
+    additive[k] += cl + (m1 - m0) - gl;
+    total += (pl - gl) * (pl - gl);
+  }
+  const std::array<const char*, 3> names = {"darker", "similar", "brighter"};
+  for (std::size_t k = 0; k < 3; ++k) {
+    if (n[k] == 0.0) continue;
+    const double g = std::max(sum_truth[k], 1e-30);
+    std::fprintf(stderr,
+                 "%s %-8s %7.0f entries: %5.1f %% of the squared error, bias %+5.1f %% "
+                 "(additive: %+5.1f %%)\n",
+                 label.c_str(), names[k], n[k], 100.0 * sq[k] / std::max(total, 1e-30),
+                 100.0 * bias[k] / g, 100.0 * additive[k] / g);
+  }
+}
 
 void print_row(const std::string& room, const std::string& kind, const std::string& value,
                const ilf::ErrorMetrics& m, const ilf::ErrorMetrics& floor, double ms) {
@@ -130,6 +222,17 @@ int main(int argc, char** argv) {
   app.add_option("--dir-res", s.build.dir_res);
   app.add_option("--plot", plot_path);
   app.add_flag("!--no-sweep", sweep, "Skip the parameter sweep");
+  app.add_flag("--scene-lights", s.scene_lights,
+               "Use the scene's lights as the models instead of those SLF finds");
+  ilf::DcpOptions dcp_options;
+  app.add_option("--upoints", dcp_options.upoints, "DCP's UPoints for the cases");
+  app.add_option("--view-subsamples", dcp_options.view_subsamples,
+                 "DCP's wall points per probe pixel side for the cases");
+  std::string only;
+  app.add_option("--cases", only, "Only the cases whose value is listed, e.g. x=2,40%");
+  bool diagnose = false;
+  app.add_flag("--diagnose", diagnose,
+               "Print (stderr) the fitted albedo's error and where each prediction's error lies");
   CLI11_PARSE(app, argc, argv);
   std::sscanf(grid.c_str(), "%dx%dx%d", &s.grid[0], &s.grid[1], &s.grid[2]);
   std::sscanf(res.c_str(), "%dx%d", &s.probe.width, &s.probe.height);
@@ -170,19 +273,33 @@ int main(int argc, char** argv) {
     for (int k = 1; k <= 5; ++k)
       cases.push_back({"intensity", std::to_string(20 * k) + "%", spot({}, base * 0.2f * k)});
 
+    if (!only.empty()) {
+      const std::string wanted = "," + only + ",";
+      std::erase_if(cases, [&](const Case& c) {
+        return wanted.find("," + c.value + ",") == std::string::npos;
+      });
+      sweep = sweep && cases.size() > 3 && cases[3].value == "x=3";  // the sweep's case
+    }
     std::vector<std::shared_ptr<const ilf::Ilf>> truth, second;
     for (const Case& c : cases) {
       truth.push_back(capture_ilf(room, c.state, s, 2));
       second.push_back(capture_ilf(room, c.state, s, 3));
     }
     for (const auto& [suffix, geometry] : geometries) {
-      ilf::Dcp dcp(s0, geometry, initial, {});
+      ilf::Dcp dcp(s0, geometry, initial, dcp_options);
+      if (diagnose) print_albedo(name + suffix, geometry, dcp);
       // Back to the captured model between cases (its fitted position, not the scene's).
       const LightState reset = spot(dcp.lights().front().position, base);
       for (std::size_t i = 0; i < cases.size(); ++i) {
         dcp.apply(reset);
+        const ilf::Snapshot before = dcp.snapshot();
         const ilf::DcpResult r = dcp.apply(cases[i].state);
         const ilf::Ilf pred = dcp.snapshot().materialize();
+        if (diagnose) {
+          const std::string label = name + suffix + " " + cases[i].value;
+          print_by_surface(label, geometry, pred, *truth[i]);
+          print_by_change(label, before, dcp.snapshot(), pred, *truth[i], *s0);
+        }
         print_row(name + suffix, cases[i].kind, cases[i].value, ilf::compare(pred, *truth[i], true),
                   ilf::compare(*second[i], *truth[i], true), r.seconds * 1e3);
       }
@@ -219,7 +336,7 @@ int main(int argc, char** argv) {
       o.light_samples = l;
       run("light_samples", std::to_string(l), o);
     }
-    for (const int v : {0, 1, 2, 3, 4, 6}) {  // 0: the model read unblurred, no views
+    for (const int v : {0, 1, 2, 3, 4, 6, 8}) {  // 0: the model read unblurred, no views
       ilf::DcpOptions o;
       o.view_subsamples = v;
       run("view_subsamples", std::to_string(v), o);

@@ -28,9 +28,9 @@ std::shared_ptr<const ilf::Ilf> capture(const Scene& room, const LightState& sta
   ilf::BuildOptions o;
   o.face_res = 16;
   o.dir_res = 16;
-  // The scene's own lights as the models: nine probes cannot triangulate the 10 cm spot (SLF
-  // is judged in slf_accuracy_test.cpp); this judges DCP alone.
-  return std::make_shared<const ilf::Ilf>(ilf::build_ilf(probes, room, room.lights, o));
+  // The scene's own lights, where this state puts them, as the models: nine probes cannot
+  // triangulate the 10 cm spot (SLF is judged in slf_accuracy_test.cpp); this judges DCP alone.
+  return std::make_shared<const ilf::Ilf>(ilf::build_ilf(probes, room, lit.lights, o));
 }
 
 LightState spot(std::optional<Vec3> position, std::optional<float> intensity) {
@@ -73,11 +73,13 @@ TEST(DcpAccuracy, IntensityWithinTheNoiseFloorAndMoveWithinItsMeasuredBound) {
   const Vec3 start = dcp.lights().front().position;
   dcp.apply(spot(start, 1.0f));
   const Outcome move = judge(room, dcp, spot(start + Vec3(2, 0, 0), {}));
-  // Measured when written: NRMSE 0.185, RMSE/max 0.0055 against a floor of 0.176 / 0.0052.
-  // (Before the model was read through the capture's views: 1.30 / 0.038.)
+  // Measured when written: NRMSE 0.175, RMSE/max 0.0052, at the floor of 0.175 / 0.0052.
+  // (Before the spot's edge was averaged over its disk: 0.185 / 0.0055; before the model was
+  // read through the capture's views: 1.30 / 0.038.) At 2048 spp on a coarser capture the floor
+  // falls to 0.04 and DCP's own error shows: 0.10-0.13 (bench_dcp_accuracy --scene-lights).
   EXPECT_LE(move.dcp.rmse_max, 0.015f);  // the target
-  EXPECT_LE(move.dcp.rmse_max, 1.4f * move.floor.rmse_max);
-  EXPECT_LE(move.dcp.nrmse_luma, 1.4f * move.floor.nrmse_luma);
+  EXPECT_LE(move.dcp.rmse_max, 1.15f * move.floor.rmse_max);
+  EXPECT_LE(move.dcp.nrmse_luma, 1.15f * move.floor.nrmse_luma);
   // Still far better than not propagating at all.
   const auto truth = capture(room, spot(start + Vec3(2, 0, 0), {}), 2);
   EXPECT_LT(move.dcp.rmse_max, 0.5f * ilf::compare(*s0, *truth, true).rmse_max);

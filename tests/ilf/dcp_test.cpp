@@ -4,6 +4,8 @@
 #include <tilf/ilf/build.hpp>
 #include <tilf/ilf/capture_views.hpp>
 #include <tilf/ilf/dcp.hpp>
+#include <tilf/render/onb.hpp>
+#include <tilf/render/sampling.hpp>
 #include <tilf/render/scene_loader.hpp>
 
 #include <memory>
@@ -49,6 +51,51 @@ TEST(DcpClosedForm, SpotIsZeroOutsideItsCone) {
   EXPECT_NEAR(ilf::irradiance_factor(l, Vec3(0, 0, 0), Vec3(0, 1, 0)), 1.0f / (9.0f + 1e-4f),
               1e-6f);
   EXPECT_EQ(ilf::irradiance_factor(l, Vec3(2, 0, 0), Vec3(0, 1, 0)), 0.0f);  // 33.7° off axis
+}
+
+// Near the cone's edge each point of the disk sends its own cone (as the renderer's disk
+// does): the pool's edge is the disk-averaged profile, wider than the centre's cone.
+TEST(DcpClosedForm, SpotEdgeIsTheProfileAveragedOverTheDisk) {
+  Light l = test::point_light("s", Vec3(0, 3, 0), 10.0f, 0.3f);
+  l.type = LightType::Spot;
+  l.direction = Vec3(0, -1, 0);
+  l.cone_angle = glm::radians(30.0f);
+  l.falloff = 0.2f;  // the profile falls from 12° to 15°: 0.64 to 0.80 m from the axis
+  const Vec3 up(0, 1, 0);
+  const Onb frame = Onb::from_normal(l.direction);
+  const auto disk_integral = [&](const Vec3& x) {
+    Rng rng(3, 1);
+    double sum = 0.0;
+    const int n = 200000;
+    for (int i = 0; i < n; ++i) {
+      const Vec2 d = sample_uniform_disk(rng.uniform2()) * l.radius;
+      const Vec3 q = l.position + frame.to_world(Vec3(d.x, d.y, 0.0f));
+      const Vec3 w = q - x;
+      const float r2 = glm::dot(w, w);
+      const Vec3 wi = w / std::sqrt(r2);
+      const float cos_l = -glm::dot(wi, l.direction), cos_x = glm::dot(up, wi);
+      if (cos_l > 0.0f && cos_x > 0.0f) sum += spot_profile(l, cos_l) * cos_l * cos_x / r2;
+    }
+    return static_cast<float>(sum / n);
+  };
+  // A disk that looks large (5.7°) and one that looks small (1°) against the 3° edge.
+  for (const float radius : {0.3f, 0.05f}) {
+    l.radius = radius;
+    const float peak = ilf::irradiance_factor(l, Vec3(0), up);
+    EXPECT_NEAR(peak, disk_integral(Vec3(0)), 0.01f * peak);
+    for (float r = 0.5f; r < 1.25f; r += 0.05f) {
+      const Vec3 x(r, 0, 0);
+      EXPECT_NEAR(ilf::irradiance_factor(l, x, up), disk_integral(x), 0.02f * peak)
+          << "radius " << radius << ", " << r << " m from the axis";
+    }
+  }
+  // Beyond the centre's cone the disk's edge still lights the floor.
+  l.radius = 0.3f;
+  const float peak = ilf::irradiance_factor(l, Vec3(0), up);
+  const Vec3 outside(0.9f, 0, 0);
+  EXPECT_EQ(spot_profile(l, -glm::dot(glm::normalize(l.position - outside), l.direction)), 0.0f);
+  EXPECT_GT(ilf::irradiance_factor(l, outside, up), 0.05f * peak);
+  EXPECT_EQ(ilf::irradiance_factor(l, Vec3(1.5f, 0, 0), up), 0.0f);  // beyond every point's
 }
 
 // Lambert's polygon formula against a Monte Carlo integral over the rectangle, including a
@@ -102,27 +149,45 @@ TEST(DcpUPoints, EqualPatchesOnTheSurfacesAndDegenerateTrianglesSkipped) {
   EXPECT_NEAR(static_cast<double>(on_floor), 1000.0 * 196.0 / 728.0, 2.0);
 }
 
-TEST(DcpFormFactors, ClosedRoomGathersAlmostTheWholeHemisphere) {
+TEST(DcpFormFactors, ClosedRoomGathersTheWholeHemisphereAndAnOpenOneWhatItSees) {
   Scene room = load_scene(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/simple-room/scene.json");
   room.lights.clear();
-  const EmbreeDevice device;
-  const RenderScene rs(device, room);
-  const auto up = ilf::sample_upoints(rs.scene(), 1024, 1);
-  const ilf::FormFactors g(up, rs, 1, 1);
-  double mean = 0.0, worst = 0.0;
-  for (std::size_t j = 0; j < up.size(); ++j) {
-    double sum = 0.0;
-    for (std::size_t k = 0; k < up.size(); ++k) {
-      sum += g.row(j)[k];
-      EXPECT_FLOAT_EQ(g.row(j)[k], g.row(k)[j]);  // equal patches: symmetric
+  const auto row_sums = [](const Scene& scene, std::vector<ilf::UPoint>& up) {
+    const EmbreeDevice device;
+    const RenderScene rs(device, scene);
+    up = ilf::sample_upoints(rs.scene(), 1024, 1);
+    const ilf::FormFactors g(up, rs, 1, 1);
+    std::vector<double> sums;
+    for (std::size_t j = 0; j < up.size(); ++j) {
+      double sum = 0.0;
+      for (std::size_t k = 0; k < up.size(); ++k) {
+        EXPECT_GE(g.row(j)[k], 0.0f);
+        sum += g.row(j)[k];
+      }
+      EXPECT_EQ(g.row(j)[j], 0.0f);
+      sums.push_back(sum / kPi);
     }
-    mean += sum / kPi;
-    worst = std::max(worst, sum / kPi);
+    return sums;
+  };
+  std::vector<ilf::UPoint> up;
+  // Closed: every patch's hemisphere is covered, also at the room's edges and corners, where
+  // the pairs alone gather as little as 40 %.
+  for (const double s : row_sums(room, up))
+    EXPECT_NEAR(s, 1.0, 1e-3);
+  // Without the ceiling, the middle of the 14 × 14 m floor sees the 6 m high walls over
+  // 1 − F(opening) of its hemisphere: 0.372 at the centre, 0.378 averaged within 1.5 m (the
+  // point-to-parallel-rectangle form factor).
+  std::erase_if(room.surfaces, [](const Surface& f) { return f.name == "ceiling"; });
+  const std::vector<double> open = row_sums(room, up);
+  double sum = 0.0;
+  int n = 0;
+  for (std::size_t j = 0; j < up.size(); ++j) {
+    if (up[j].normal.y < 0.5f || std::hypot(up[j].position.x, up[j].position.z) > 1.5f) continue;
+    sum += open[j];
+    ++n;
   }
-  mean /= static_cast<double>(up.size());
-  EXPECT_GT(mean, 0.9);   // a closed room: every patch sees the others
-  EXPECT_LT(worst, 1.1);  // and never more than its hemisphere (regularised near corners)
-  EXPECT_EQ(g.row(0)[0], 0.0f);
+  ASSERT_GT(n, 5);
+  EXPECT_NEAR(sum / n, 0.378, 0.03);
 }
 
 // A captured simple-room at low resolution, built with the scene's own light as its model.

@@ -16,6 +16,8 @@ namespace tilf::ilf {
 // occlusion: point I·cos/d², spot I·profile·cos_l·cos/d² (the one-sided disk's projected area),
 // rect by Lambert's polygon formula on the part above x's horizon. d² is taken as d² + R² (R
 // the emitter's radius), which is exact for a sphere and keeps a lamp touching a wall finite.
+// Near a spot's cone edge the profile is averaged over the disk's points (each sends its own
+// cone, as the renderer's disk does), which softens the pool's edge by the disk's size.
 float irradiance_factor(const Light& light, const Vec3& x, const Vec3& n);
 // irradiance_factor for many points of one light, with what depends on the light alone (the
 // spot's cone cosines, the rect's corners) computed once. light must outlive it.
@@ -25,9 +27,14 @@ class IrradianceFactor {
   float operator()(const Vec3& x, const Vec3& n) const;
 
  private:
+  float spot_profile(const Vec3& x, const Vec3& n, float cos_l, float d) const;
+
   const Light& light_;
   SpotProfile spot_;
   std::array<Vec3, 4> corners_{};
+  std::array<Vec3, 32> disk_{};  // equal-area points of the spot's disk
+  float sin_coarse_ = 0.0f;      // below: the disk looks small against the profile's edge
+  float sin_inner_ = 0.0f, sin_outer_ = 0.0f;  // of the cone's profile edges
 };
 
 // False only if light cannot reach any point of the ball (center, radius): behind a
@@ -56,8 +63,11 @@ std::vector<Rgb> direct_irradiance(const Light& light, std::span<const UPoint> u
 // A_k/π term bounds near neighbours (a patch never receives more than from a disk of its own
 // area touching it). Visibility is the fraction of `samples` rays between jittered points of
 // the two patches that are unblocked; V is symmetric, so only half the pairs are traced.
+// Each row is then scaled so that Σ_k G[j][k]/π is the fraction of j's hemisphere that
+// kCoverageRays cosine-distributed rays find covered by surfaces (1 in a closed room).
 class FormFactors {
  public:
+  static constexpr int kCoverageRays = 128;
   FormFactors() = default;
   FormFactors(std::span<const UPoint> upoints, const RenderScene& room, int samples,
               std::uint64_t seed);
