@@ -4,6 +4,7 @@
 #include <tbb/combinable.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <algorithm>
 #include <array>
 #include <stdexcept>
 
@@ -34,7 +35,7 @@ std::vector<float> numbers(const nlohmann::json& j, const char* key, std::size_t
 }  // namespace
 
 CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links,
-                           int subsamples) {
+                           int subsamples, std::size_t max_points) {
   const auto it = ilf.provenance.find("probe_views");
   if (it == ilf.provenance.end()) return;  // an ILF from before views were recorded
   const std::string field = "probe_views";
@@ -67,6 +68,8 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   // Wall points: a subsamples² grid over each pixel, as the capture's jittered samples cover it
   // (pixel p's are [p·n², (p+1)·n²), row-major; a sample that meets nothing has surface -1).
   n_ = std::max(1, subsamples);
+  while (n_ > 1 && pixel_count_ * static_cast<std::size_t>(n_) * n_ > max_points)
+    --n_;
   const std::size_t per_pixel = static_cast<std::size_t>(n_) * n_;
   points_.assign(pixel_count_ * per_pixel, UPoint{Vec3(0.0f), Vec3(0.0f), 0.0f, -1});
   tbb::parallel_for(std::size_t{0}, probes_.size(), [&](std::size_t pi) {
@@ -172,6 +175,42 @@ void CaptureViews::set_albedo(std::span<const UPoint> upoints, std::span<const R
       if (links[i].weight[s] > 0.0f) albedo_[i] += links[i].weight[s] * albedo[links[i].upoint[s]];
     }
   }
+  const std::size_t per_pixel = static_cast<std::size_t>(n_) * n_;
+  const float share = 1.0f / static_cast<float>(per_pixel);
+  pixel_begin_.assign(1, 0);
+  pixel_upoint_.clear();
+  pixel_weight_.clear();
+  for (std::size_t p = 0; p < pixel_count_; ++p) {
+    const std::size_t first = pixel_upoint_.size();
+    for (std::size_t i = p * per_pixel; i < (p + 1) * per_pixel; ++i) {
+      for (int s = 0; s < kLinks; ++s) {
+        const float w = links[i].weight[s];
+        if (!(w > 0.0f)) continue;
+        const std::uint32_t u = links[i].upoint[s];
+        const auto it = std::find(pixel_upoint_.begin() + static_cast<std::ptrdiff_t>(first),
+                                  pixel_upoint_.end(), u);
+        if (it != pixel_upoint_.end()) {
+          pixel_weight_[static_cast<std::size_t>(it - pixel_upoint_.begin())] += share * w;
+        } else {
+          pixel_upoint_.push_back(u);
+          pixel_weight_.push_back(share * w);
+        }
+      }
+    }
+    pixel_begin_.push_back(static_cast<std::uint32_t>(pixel_upoint_.size()));
+  }
+}
+
+std::vector<Rgb> CaptureViews::gather(std::span<const Rgb> field) const {
+  std::vector<Rgb> out(pixel_count_, Rgb(0.0f));
+  if (pixel_begin_.size() != pixel_count_ + 1) return out;
+  tbb::parallel_for(std::size_t{0}, pixel_count_, [&](std::size_t p) {
+    Rgb sum(0.0f);
+    for (std::uint32_t i = pixel_begin_[p]; i < pixel_begin_[p + 1]; ++i)
+      sum += pixel_weight_[i] * field[pixel_upoint_[i]];
+    out[p] = sum;
+  });
+  return out;
 }
 
 std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScene& room,
@@ -221,7 +260,16 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
             const float f = add(i);
             lo = std::min(lo, f), hi = std::max(hi, f);
           }
-          if (hi - lo <= kSmooth * hi) {
+          // Four dark corners can frame a pool seen at a grazing angle: dark only if the light
+          // cannot reach the ball around them.
+          const auto dark = [&] {
+            Bounds3 box;
+            for (const std::size_t i : corners)
+              if (points_[i].surface >= 0) box.extend(points_[i].position);
+            return !box.empty() &&
+                   !may_reach(light, 0.5f * (box.lo + box.hi), 0.5f * glm::length(box.hi - box.lo));
+          };
+          if (hi - lo <= kSmooth * hi && (hi > 0.0f || dark())) {
             weight = 0.25f;
           } else {
             sum = Rgb(0.0f);

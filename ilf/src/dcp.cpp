@@ -35,6 +35,43 @@ bool same_geometry(const Light& a, const Light& b) {
          a.two_sided == b.two_sided && a.emission == b.emission;
 }
 
+// Per UPoint, Σ w·a(e) and Σ w·b(e) over the wall entries e linked to it with weight w, where
+// terms(e, a, b) returns false to skip e. Summed over fixed chunks of entries added in chunk
+// order: the same bits whatever the scheduling.
+template <class Terms>
+std::pair<std::vector<Rgb>, std::vector<Rgb>> sum_per_upoint(const Ilf& table,
+                                                             const EntryLinks& links, std::size_t n,
+                                                             const Terms& terms) {
+  constexpr std::size_t kChunk = 1 << 16;
+  const std::size_t chunks = (table.table.size() + kChunk - 1) / kChunk;
+  std::vector<std::vector<Rgb>> chunk_a(chunks), chunk_b(chunks);
+  tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) {
+    chunk_a[c].assign(n, Rgb(0.0f));
+    chunk_b[c].assign(n, Rgb(0.0f));
+    const std::size_t end = std::min(table.table.size(), (c + 1) * kChunk);
+    for (std::size_t e = c * kChunk; e < end; ++e) {
+      if (table.hits[e].kind != HitKind::Wall || !(links.weight[e][0] > 0.0f)) continue;
+      Rgb a, b;
+      if (!terms(e, a, b)) continue;
+      for (int q = 0; q < kLinks; ++q) {
+        const float w = links.weight[e][q];
+        if (!(w > 0.0f)) continue;
+        chunk_a[c][links.upoint[e][q]] += w * a;
+        chunk_b[c][links.upoint[e][q]] += w * b;
+      }
+    }
+  });
+  std::pair<std::vector<Rgb>, std::vector<Rgb>> out{std::vector<Rgb>(n, Rgb(0.0f)),
+                                                    std::vector<Rgb>(n, Rgb(0.0f))};
+  for (std::size_t c = 0; c < chunks; ++c) {
+    for (std::size_t k = 0; k < n; ++k) {
+      out.first[k] += chunk_a[c][k];
+      out.second[k] += chunk_b[c][k];
+    }
+  }
+  return out;
+}
+
 bool same_scale(const Light& a, const Light& b) {
   return a.intensity == b.intensity && a.color == b.color && a.on == b.on;
 }
@@ -201,10 +238,10 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   s.base = std::make_shared<SnapshotBase>();
   s.base->ilf = ilf;
   s.base->links = link_entries(ilf->layout, *s.room, s.upoints);
-  auto views =
-      options.view_subsamples > 0
-          ? std::make_shared<CaptureViews>(*ilf, *s.room, s.base->links, options.view_subsamples)
-          : std::make_shared<CaptureViews>();
+  auto views = options.view_subsamples > 0 ? std::make_shared<CaptureViews>(
+                                                 *ilf, *s.room, s.base->links,
+                                                 options.view_subsamples, options.max_view_points)
+                                           : std::make_shared<CaptureViews>();
   const UPointObservation obs = observe_upoints(*ilf, s.base->links, n);
   s.observed = obs.radiance;
   s.g = FormFactors(s.upoints, *s.room, options.form_factor_samples, options.seed);
@@ -267,42 +304,19 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
         e += row[k] * fill[k];
       e_indirect[j] = e;
     });
-    // Sums per UPoint over fixed chunks of entries, added in chunk order: the same albedo bit
-    // for bit whatever the scheduling.
-    constexpr std::size_t kChunk = 1 << 16;
-    const std::size_t chunks = (table.table.size() + kChunk - 1) / kChunk;
-    std::vector<std::vector<Rgb>> chunk_tx(chunks), chunk_xx(chunks);
-    tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) {
-      std::vector<Rgb>& tx = chunk_tx[c];
-      std::vector<Rgb>& xx = chunk_xx[c];
-      tx.assign(n, Rgb(0.0f));
-      xx.assign(n, Rgb(0.0f));
-      const std::size_t end = std::min(table.table.size(), (c + 1) * kChunk);
-      for (std::size_t e = c * kChunk; e < end; ++e) {
-        if (table.hits[e].kind != HitKind::Wall || !(links.weight[e][0] > 0.0f)) continue;
-        const Rgb t = table.table[e];
-        if (!is_finite(t)) continue;
-        Rgb x = s.base->interpolate(e_indirect, e);
-        if (views->viewed(e)) {
-          x = x * (1.0f / kPi) + views->blend(unit_pixels, e);
-        } else {
-          x = (x + s.base->interpolate(e_direct, e)) * (1.0f / kPi);
-        }
-        for (int q = 0; q < kLinks; ++q) {
-          const float w = links.weight[e][q];
-          if (!(w > 0.0f)) continue;
-          tx[links.upoint[e][q]] += w * t * x;
-          xx[links.upoint[e][q]] += w * x * x;
-        }
+    const auto [tx, xx] = sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
+      const Rgb t = table.table[e];
+      if (!is_finite(t)) return false;
+      Rgb x = s.base->interpolate(e_indirect, e);
+      if (views->viewed(e)) {
+        x = x * (1.0f / kPi) + views->blend(unit_pixels, e);
+      } else {
+        x = (x + s.base->interpolate(e_direct, e)) * (1.0f / kPi);
       }
+      a = t * x;
+      b = x * x;
+      return true;
     });
-    std::vector<Rgb> tx(n, Rgb(0.0f)), xx(n, Rgb(0.0f));
-    for (std::size_t c = 0; c < chunks; ++c) {
-      for (std::size_t k = 0; k < n; ++k) {
-        tx[k] += chunk_tx[c][k];
-        xx[k] += chunk_xx[c][k];
-      }
-    }
     std::vector<Rgb> ratio(n, Rgb(0.0f));
     std::vector<float> weight(n, 0.0f);
     for (std::size_t j = 0; j < n; ++j) {
@@ -349,6 +363,52 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   }
   s.report.observed = static_cast<std::size_t>(std::count(seen.begin(), seen.end(), 1));
 
+  // Rounds against the capture's blur of the later bounces. The capture blurs every bounce,
+  // across surfaces too (a pixel at a dark wall's edge also sees the bright ceiling), and that
+  // blur inflates the observed radiance gathered above (by 13 % on simple-room's ceiling and
+  // walls), while the fit reads the later bounces sharp. Each round reads the whole model,
+  // every bounce at the current albedo, through the capture's views and scales the albedo by
+  // what the capture saw over what the model predicts, per UPoint, smoothed as above.
+  for (int round = 0; round < options.albedo_rounds && !views->empty(); ++round) {
+    views->set_albedo(s.upoints, s.albedo);
+    solve_radiance(s.g, &s.clusters, s.albedo, e_direct, options.solve, model);
+    std::vector<Rgb> later(n);
+    for (std::size_t k = 0; k < n; ++k)
+      later[k] = glm::max(model[k] - s.albedo[k] * e_direct[k] * (1.0f / kPi), Rgb(0.0f));
+    std::vector<Rgb> pixels = views->gather(later);
+    for (std::size_t l = 0; l < s.lights.lights.size(); ++l) {
+      DirectStats st;
+      const std::vector<Rgb> f = views->first_bounce(
+          s.lights.lights[l], *s.room, options.light_samples, Rng::mix(options.seed ^ l), &st);
+      s.report.rays += st.rays;
+      const Rgb sc = state_scale(s.lights.lights[l]);
+      for (std::size_t p = 0; p < f.size(); ++p)
+        pixels[p] += sc * f[p];
+    }
+    const auto [seen_sum, model_sum] =
+        sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
+          a = table.table[e];
+          b = views->viewed(e) ? views->blend(pixels, e) : s.base->interpolate(model, e);
+          return is_finite(a) && is_finite(b);
+        });
+    std::vector<Rgb> scaled = s.albedo;
+    for (std::size_t j = 0; j < n; ++j) {
+      Rgb sum(0.0f), wsum(0.0f);
+      for (const std::uint32_t k : neighbours[j]) {
+        if (!seen[k]) continue;
+        const Vec3 d = s.upoints[k].position - s.upoints[j].position;
+        const float q = 1.0f - glm::dot(d, d) / (radius * radius);
+        sum += q * q * seen_sum[k];
+        wsum += q * q * model_sum[k];
+      }
+      for (int c = 0; c < 3; ++c) {
+        if (wsum[c] > 1e-20f && std::isfinite(sum[c] / wsum[c]))
+          scaled[j][c] = std::clamp(s.albedo[j][c] * sum[c] / wsum[c], 0.0f, 0.95f);
+      }
+    }
+    s.albedo = std::move(scaled);
+  }
+
   // One response per light at unit state.
   views->set_albedo(s.upoints, s.albedo);
   s.views = views;
@@ -369,6 +429,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     s.captured_scale.emplace(l.id, state_scale(l));
   s.report.view_pixels = views->pixel_count();
   s.report.view_points = views->wall_points();
+  s.report.view_subsamples = views->empty() ? 0 : views->subsamples();
   s.report.viewed_entries = views->viewed_entries();
   s.report.upoints = n;
   s.report.linked_entries = s.base->links.linked;

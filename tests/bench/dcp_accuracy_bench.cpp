@@ -226,6 +226,8 @@ int main(int argc, char** argv) {
                "Use the scene's lights as the models instead of those SLF finds");
   ilf::DcpOptions dcp_options;
   app.add_option("--upoints", dcp_options.upoints, "DCP's UPoints for the cases");
+  app.add_option("--albedo-rounds", dcp_options.albedo_rounds,
+                 "DCP's albedo refits with every bounce read through the views, for the cases");
   app.add_option("--view-subsamples", dcp_options.view_subsamples,
                  "DCP's wall points per probe pixel side for the cases");
   std::string only;

@@ -14,17 +14,23 @@ namespace tilf {
 namespace {
 
 constexpr std::array<int, 3> kGrid = {3, 1, 3};
+// Noisy probes, as the full-size capture's; and coarse ones with little noise, whose floor
+// is low enough for DCP's own error to show.
+constexpr capture::ProbeSettings kNoisy{64, 32, 128, 0};
+constexpr capture::ProbeSettings kQuiet{32, 16, 1024, 0};
 
 std::shared_ptr<const ilf::Ilf> capture(const Scene& room, const LightState& state,
-                                        std::uint64_t seed) {
+                                        std::uint64_t seed,
+                                        capture::ProbeSettings settings = kNoisy) {
   Scene lit = room;
   apply_light_state(lit, state);
   const EmbreeDevice device;
   const RenderScene render(device, lit);
   const BlackIncidentLight black;
   const PathTracer tracer(render, black);
-  const std::vector<LightProbe> probes = capture::render_probes(
-      tracer, capture::probe_grid(room.capture_region, kGrid), {64, 32, 128, seed});
+  settings.seed = seed;
+  const std::vector<LightProbe> probes =
+      capture::render_probes(tracer, capture::probe_grid(room.capture_region, kGrid), settings);
   ilf::BuildOptions o;
   o.face_res = 16;
   o.dir_res = 16;
@@ -45,9 +51,11 @@ struct Outcome {
   ilf::ErrorMetrics dcp, floor;
 };
 
-Outcome judge(const Scene& room, ilf::Dcp& dcp, const LightState& change) {
+Outcome judge(const Scene& room, ilf::Dcp& dcp, const LightState& change,
+              const capture::ProbeSettings& settings = kNoisy) {
   dcp.apply(change);
-  const auto truth = capture(room, change, 2), second = capture(room, change, 3);
+  const auto truth = capture(room, change, 2, settings);
+  const auto second = capture(room, change, 3, settings);
   const Outcome o{ilf::compare(dcp.snapshot().materialize(), *truth, true),
                   ilf::compare(*second, *truth, true)};
   std::printf(
@@ -83,6 +91,21 @@ TEST(DcpAccuracy, IntensityWithinTheNoiseFloorAndMoveWithinItsMeasuredBound) {
   // Still far better than not propagating at all.
   const auto truth = capture(room, spot(start + Vec3(2, 0, 0), {}), 2);
   EXPECT_LT(move.dcp.rmse_max, 0.5f * ilf::compare(*s0, *truth, true).rmse_max);
+}
+
+// With little noise (floor NRMSE 0.07 instead of 0.18) a move's own error shows. Measured
+// when written: NRMSE 0.079, RMSE/max 0.0025 against a floor of 0.069 / 0.0022; with 4 wall
+// points per pixel side and no albedo rounds 0.115 / 0.0036 (1.7x the floor).
+TEST(DcpAccuracy, MoveWithinItsBoundWhenTheNoiseIsLow) {
+  const Scene room =
+      load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes/simple-room/scene.json");
+  const auto s0 = capture(room, current_light_state(room), 1, kQuiet);
+  ilf::Dcp dcp(s0, room, current_light_state(room));
+  ASSERT_FALSE(dcp.lights().empty());
+  const Vec3 start = dcp.lights().front().position;
+  const Outcome move = judge(room, dcp, spot(start + Vec3(2, 0, 0), {}), kQuiet);
+  EXPECT_LE(move.dcp.nrmse_luma, 1.3f * move.floor.nrmse_luma);
+  EXPECT_LE(move.dcp.rmse_max, 1.3f * move.floor.rmse_max);
 }
 
 }  // namespace

@@ -265,47 +265,58 @@ TEST(CaptureViews, ReplayedFirstBounceMatchesADirectLightOnlyCapture) {
   const RenderScene rs(full.device, surfaces);
   const std::vector<ilf::UPoint> upoints = ilf::sample_upoints(surfaces, 2048, 1);
   const ilf::EntryLinks links = ilf::link_entries(ilf.layout, rs, upoints);
-  ilf::CaptureViews views(ilf, rs, links, 4);
-  ASSERT_EQ(views.pixel_count(), probes.size() * 32 * 16);
-  EXPECT_GT(views.viewed_entries(), 0u);
-  std::vector<Rgb> albedo;
-  for (const ilf::UPoint& u : upoints)
-    albedo.push_back(room.materials[room.surfaces[u.surface].material]->diffuse_albedo(Vec2(0)));
-  views.set_albedo(upoints, albedo);
-  std::vector<Rgb> replay(views.pixel_count(), Rgb(0.0f));
-  for (const Light& l : room.lights) {
-    const std::vector<Rgb> f = views.first_bounce(l, rs, 1, 1);
-    for (std::size_t p = 0; p < f.size(); ++p)
-      replay[p] += l.scaled_emission() / l.emission * f[p];
-  }
-  double sum_ref = 0.0, sum_replay = 0.0, sq = 0.0, max_ref = 0.0;
-  std::size_t n = 0;
-  for (std::size_t k = 0; k < probes.size(); ++k) {
-    for (int y = 0; y < 16; ++y) {
-      for (int x = 0; x < 32; ++x) {
-        // Pixels that see (part of) a lamp are not wall.
-        const Vec3 d = probes[k].pixel_direction(x, y);
-        bool lamp = false;
-        for (const Light& l : room.lights) {
-          const Vec3 to = glm::normalize(l.position - probes[k].position);
-          lamp |= std::acos(std::clamp(glm::dot(d, to), -1.0f, 1.0f)) < 1.5f * 2.0f * kPi / 32.0f;
+  // 4 and 8 wall points per pixel side (the pixels whose four corners frame a pool seen at a
+  // grazing angle: DcpAccuracy.MoveWithinItsBoundWhenTheNoiseIsLow).
+  for (const int subsamples : {4, 8}) {
+    SCOPED_TRACE(subsamples);
+    ilf::CaptureViews views(ilf, rs, links, subsamples);
+    ASSERT_EQ(views.pixel_count(), probes.size() * 32 * 16);
+    EXPECT_GT(views.viewed_entries(), 0u);
+    std::vector<Rgb> albedo;
+    for (const ilf::UPoint& u : upoints)
+      albedo.push_back(room.materials[room.surfaces[u.surface].material]->diffuse_albedo(Vec2(0)));
+    views.set_albedo(upoints, albedo);
+    // A closed room: every wall point of every pixel meets a surface, so a field of ones is
+    // recorded as one everywhere.
+    const std::vector<Rgb> ones = views.gather(std::vector<Rgb>(upoints.size(), Rgb(1.0f)));
+    ASSERT_EQ(ones.size(), views.pixel_count());
+    for (const Rgb& v : ones)
+      ASSERT_NEAR(v.g, 1.0f, 1e-3f);
+    std::vector<Rgb> replay(views.pixel_count(), Rgb(0.0f));
+    for (const Light& l : room.lights) {
+      const std::vector<Rgb> f = views.first_bounce(l, rs, 1, 1);
+      for (std::size_t p = 0; p < f.size(); ++p)
+        replay[p] += l.scaled_emission() / l.emission * f[p];
+    }
+    double sum_ref = 0.0, sum_replay = 0.0, sq = 0.0, max_ref = 0.0;
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < probes.size(); ++k) {
+      for (int y = 0; y < 16; ++y) {
+        for (int x = 0; x < 32; ++x) {
+          // Pixels that see (part of) a lamp are not wall.
+          const Vec3 d = probes[k].pixel_direction(x, y);
+          bool lamp = false;
+          for (const Light& l : room.lights) {
+            const Vec3 to = glm::normalize(l.position - probes[k].position);
+            lamp |= std::acos(std::clamp(glm::dot(d, to), -1.0f, 1.0f)) < 1.5f * 2.0f * kPi / 32.0f;
+          }
+          if (lamp) continue;
+          const float ref = luminance(probes[k].image.at(x, y));
+          const float got = luminance(replay[k * 512 + y * 32 + x]);
+          sum_ref += ref;
+          sum_replay += got;
+          max_ref = std::max<double>(max_ref, ref);
+          sq += (got - ref) * (got - ref);
+          ++n;
         }
-        if (lamp) continue;
-        const float ref = luminance(probes[k].image.at(x, y));
-        const float got = luminance(replay[k * 512 + y * 32 + x]);
-        sum_ref += ref;
-        sum_replay += got;
-        max_ref = std::max<double>(max_ref, ref);
-        sq += (got - ref) * (got - ref);
-        ++n;
       }
     }
+    ASSERT_GT(sum_ref, 0.0);
+    EXPECT_NEAR(sum_replay / sum_ref, 1.0, 0.03);
+    // Per pixel within the render's noise: the pool's edge pixels differ by up to 10 %, the
+    // RMSE is 0.6 % of the brightest wall pixel (one wall point per pixel instead: 4.8 %).
+    EXPECT_LT(std::sqrt(sq / n) / max_ref, 0.01);
   }
-  ASSERT_GT(sum_ref, 0.0);
-  EXPECT_NEAR(sum_replay / sum_ref, 1.0, 0.03);
-  // Per pixel within the render's noise: the pool's edge pixels differ by up to 10 %, the
-  // RMSE is 0.6 % of the brightest wall pixel (one wall point per pixel instead: 4.8 %).
-  EXPECT_LT(std::sqrt(sq / n) / max_ref, 0.01);
 }
 
 TEST(CaptureViews, MalformedProvenanceIsRejectedNamingTheField) {

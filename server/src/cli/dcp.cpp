@@ -30,10 +30,10 @@ void run_dcp(const DcpArgs& a) {
   const ilf::DcpPrecomputeReport& pre = dcp.precompute_report();
   spdlog::info(
       "precomputed {} UPoints ({} observed, {} with borrowed albedo), {} linked entries, {} rays, "
-      "{} bounces, {} probe pixels replayed ({} wall points, {} entries read through them) in "
-      "{:.2f} s",
+      "{} bounces, {} probe pixels replayed ({} wall points, {} per side; {} entries read "
+      "through them) in {:.2f} s",
       pre.upoints, pre.observed, pre.borrowed, pre.linked_entries, pre.rays, pre.bounces,
-      pre.view_pixels, pre.view_points, pre.viewed_entries, pre.seconds);
+      pre.view_pixels, pre.view_points, pre.view_subsamples, pre.viewed_entries, pre.seconds);
   const LightState state = parse_light_state(read_json_file(a.state), dcp.lights_scene());
   const ilf::DcpResult r = dcp.apply(state);
   for (const std::string& w : r.warnings)

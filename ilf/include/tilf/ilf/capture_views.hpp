@@ -23,18 +23,27 @@ class CaptureViews {
   CaptureViews() = default;  // no views: empty(), every entry reads the UPoints
 
   // The probes recorded in ilf.provenance["probe_views"] by build_ilf, traced through room (its
-  // surfaces; lights ignored) at subsamples × subsamples wall points per pixel, and the views
-  // of every wall entry whose line meets the room at links.distance. Throws
-  // std::invalid_argument naming the provenance field when it is malformed.
-  CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links, int subsamples);
+  // surfaces; lights ignored) at subsamples × subsamples wall points per pixel (fewer if that
+  // would make more than max_points in all, but at least one), and the views of every wall
+  // entry whose line meets the room at links.distance. Throws std::invalid_argument naming
+  // the provenance field when it is malformed.
+  CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links, int subsamples,
+               std::size_t max_points = SIZE_MAX);
+  int subsamples() const { return n_; }  // wall points per pixel side
 
   bool empty() const { return pixel_count_ == 0; }
   std::size_t pixel_count() const { return pixel_count_; }    // over all probes
   std::size_t wall_points() const { return points_.size(); }  // incl. samples meeting nothing
   std::size_t viewed_entries() const { return viewed_; }
 
-  // The wall points' albedo, from the UPoints' (1 until this is called).
+  // The wall points' albedo, from the UPoints' (1 until this is called); also links each
+  // pixel to the UPoints around its wall points, for gather().
   void set_albedo(std::span<const UPoint> upoints, std::span<const Rgb> albedo);
+
+  // A smooth field over the UPoints (e.g. the radiance of the later bounces) as each probe
+  // pixel records it: averaged over the pixel's wall points, probe-major. Zero before
+  // set_albedo.
+  std::vector<Rgb> gather(std::span<const Rgb> field) const;
 
   // The first bounce of light (at its base emission) per probe pixel: the radiance ρ/π·E the
   // probe would record from the light's direct irradiance alone. The closed form is averaged
@@ -76,7 +85,10 @@ class CaptureViews {
   std::size_t pixel_count_ = 0;
   std::vector<UPoint> points_;  // n_² wall points per pixel, pixel by pixel
   std::vector<Rgb> albedo_;     // per wall point
-  int n_ = 1;                   // wall points per pixel side
+  // Per pixel, the UPoints its wall points link to and their summed weights (CSR).
+  std::vector<std::uint32_t> pixel_begin_, pixel_upoint_;
+  std::vector<float> pixel_weight_;
+  int n_ = 1;  // wall points per pixel side
   // Corner samples within this fraction of each other: the pixel is smooth, four suffice.
   static constexpr float kSmooth = 0.1f;
   std::vector<View> views_;  // stride_ per entry

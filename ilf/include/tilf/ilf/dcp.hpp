@@ -28,9 +28,16 @@ struct DcpOptions {
   int cluster_size = 16;        // UPoints per cluster for the second and later bounces
   SolveOptions solve;
   float albedo_radius = 12.0f;  // albedo smoothing radius, in UPoint spacings
-  // Wall points per probe pixel side for the capture's views (capture_views.hpp); 0: no views,
-  // entries read the UPoints' model unblurred.
-  int view_subsamples = 4;
+  // Rounds that refit the albedo with every bounce read through the capture's views (0: the
+  // later bounces read sharp, gathered from the observed radiance).
+  int albedo_rounds = 2;
+  // Wall points per probe pixel side for the capture's views (capture_views.hpp), fewer where
+  // the capture has so many pixels that they would exceed max_view_points; 0: no views,
+  // entries read the UPoints' model unblurred. More points follow a pool's edge through wide
+  // pixels better (simple-room, 3x1x3 32x16 probes: a move's NRMSE 0.13 at 4, 0.05 at 8) and
+  // cost time and memory (6x2x6 64x32 probes at 8: 12 ms per move, 1.2 GB).
+  int view_subsamples = 8;
+  std::size_t max_view_points = std::size_t{5} << 19;  // 2.6 M: 4 per side at 6x2x6 64x32
   std::uint64_t seed = 1;
 };
 
@@ -53,6 +60,7 @@ struct DcpPrecomputeReport {
   std::uint64_t rays = 0;
   int bounces = 0;
   std::size_t view_pixels = 0, view_points = 0;  // probe pixels replayed, their wall points
+  int view_subsamples = 0;                       // wall points per pixel side used
   std::size_t viewed_entries = 0;                // entries read through the capture's views
 };
 
