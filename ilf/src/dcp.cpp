@@ -281,16 +281,21 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     if (!seen[k]) fill[k] = Rgb(0.0f);
   const float radius = options.albedo_radius * std::sqrt(s.upoints.front().area);
   const auto neighbours = upoint_neighbours(s.upoints, radius);
+  // Adds every light's first bounce under the captured state per probe pixel, at the views'
+  // current albedo.
+  const auto add_first_bounces = [&](std::vector<Rgb>& pixels) {
+    for (std::size_t l = 0; l < s.lights.lights.size(); ++l) {
+      DirectStats st;
+      const std::vector<Rgb> f = views->first_bounce(
+          s.lights.lights[l], *s.room, options.light_samples, Rng::mix(options.seed ^ l), &st);
+      s.report.rays += st.rays;
+      const Rgb sc = state_scale(s.lights.lights[l]);
+      for (std::size_t p = 0; p < f.size(); ++p)
+        pixels[p] += sc * f[p];
+    }
+  };
   std::vector<Rgb> unit_pixels(views->pixel_count(), Rgb(0.0f));  // E/π per probe pixel
-  for (std::size_t l = 0; l < s.lights.lights.size(); ++l) {
-    DirectStats st;
-    const std::vector<Rgb> f = views->first_bounce(
-        s.lights.lights[l], *s.room, options.light_samples, Rng::mix(options.seed ^ l), &st);
-    s.report.rays += st.rays;
-    const Rgb sc = state_scale(s.lights.lights[l]);
-    for (std::size_t p = 0; p < f.size(); ++p)
-      unit_pixels[p] += sc * f[p];
-  }
+  add_first_bounces(unit_pixels);
   const Ilf& table = *ilf;
   const EntryLinks& links = s.base->links;
   s.albedo.assign(n, Rgb(0.0f));
@@ -376,15 +381,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     for (std::size_t k = 0; k < n; ++k)
       later[k] = glm::max(model[k] - s.albedo[k] * e_direct[k] * (1.0f / kPi), Rgb(0.0f));
     std::vector<Rgb> pixels = views->gather(later);
-    for (std::size_t l = 0; l < s.lights.lights.size(); ++l) {
-      DirectStats st;
-      const std::vector<Rgb> f = views->first_bounce(
-          s.lights.lights[l], *s.room, options.light_samples, Rng::mix(options.seed ^ l), &st);
-      s.report.rays += st.rays;
-      const Rgb sc = state_scale(s.lights.lights[l]);
-      for (std::size_t p = 0; p < f.size(); ++p)
-        pixels[p] += sc * f[p];
-    }
+    add_first_bounces(pixels);
     const auto [seen_sum, model_sum] =
         sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
           a = table.table[e];
