@@ -298,17 +298,14 @@ FormFactors::FormFactors(std::span<const UPoint> upoints, const RenderScene& roo
       const Onb frame = Onb::from_normal(a.normal);
       Rng rng(seed ^ 0x636f766572ULL, j);
       int covered = 0;
-      for (int s = 0; s < kCoverageRays; ++s) {
-        const Vec2 jitter = rng.uniform2();
-        const Vec2 u((static_cast<float>(s % 16) + jitter.x) / 16.0f,
-                     (static_cast<float>(s / 16) + jitter.y) / (kCoverageRays / 16.0f));
-        const Vec3 dir = frame.to_world(sample_cosine_hemisphere(u));
+      for (int s = 0; s < kCoverageSide * kCoverageSide; ++s) {
+        const Vec3 dir = frame.to_world(sample_cosine_hemisphere(stratum(s, kCoverageSide, rng)));
         const auto hit =
             room.intersect(Ray{a.position + room.epsilon() * a.normal, dir, 0.0f, INFINITY});
         if (hit && hit->surface >= 0) ++covered;
       }
-      cast += kCoverageRays;
-      const double coverage = static_cast<double>(covered) / kCoverageRays;
+      cast += kCoverageSide * kCoverageSide;
+      const double coverage = static_cast<double>(covered) / (kCoverageSide * kCoverageSide);
       const auto scale = static_cast<float>(std::clamp(coverage * kPi / sum, 0.25, 4.0));
       for (std::size_t k = 0; k < n_; ++k)
         row[k] *= scale;

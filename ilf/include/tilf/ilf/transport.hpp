@@ -64,10 +64,11 @@ std::vector<Rgb> direct_irradiance(const Light& light, std::span<const UPoint> u
 // area touching it). Visibility is the fraction of `samples` rays between jittered points of
 // the two patches that are unblocked; V is symmetric, so only half the pairs are traced.
 // Each row is then scaled so that Σ_k G[j][k]/π is the fraction of j's hemisphere that
-// kCoverageRays cosine-distributed rays find covered by surfaces (1 in a closed room).
+// kCoverageSide² stratified cosine-distributed rays find covered by surfaces (1 in a closed
+// room).
 class FormFactors {
  public:
-  static constexpr int kCoverageRays = 128;
+  static constexpr int kCoverageSide = 12;
   FormFactors() = default;
   FormFactors(std::span<const UPoint> upoints, const RenderScene& room, int samples,
               std::uint64_t seed);
