@@ -137,6 +137,8 @@ TEST(Api, BadInputIsRefusedWithTheErrorShapeAndChangesNothing) {
   auto c = s.client();
   for (double v : {0.5, 0.75})
     ASSERT_EQ(post_json(c, "/v1/changes", intensity_change("spot", v))->status, 202);
+  // Both applied first: the timeline's "applied" flags would otherwise change under the test.
+  ASSERT_TRUE(s.temporal->wait_applied(2, 30s));
   const nlohmann::json before = body_of(c.Get("/v1/timeline"));
   const nlohmann::json lights_before = body_of(c.Get("/v1/lights"));
 
