@@ -17,27 +17,40 @@ namespace {
 using detail::ViewCandidate;
 
 struct Counters {
-  std::size_t wall = 0, light = 0, empty = 0, unseen = 0;
+  std::size_t wall = 0, light = 0, empty = 0, unseen = 0, filled = 0;
   std::uint64_t rays = 0;
+};
+
+// A probe with the direct lights filled in, and which of its pixels were.
+struct FilledProbe {
+  LightProbe probe;
+  std::vector<std::uint8_t> filled;  // per pixel
 };
 
 class EntryGather {
  public:
-  EntryGather(std::span<const LightProbe> probes, const RenderScene& scene, int k, float delta)
+  EntryGather(std::span<const FilledProbe> probes, const RenderScene& scene, int k, float delta)
       : probes_(probes), scene_(scene), k_(k), delta_(delta) {
-    for (const LightProbe& p : probes)
-      positions_.push_back(p.position);
+    for (const FilledProbe& p : probes)
+      positions_.push_back(p.probe.position);
   }
 
-  // Radiance of the line ending at y, seen along dir, from the probes that see y.
-  bool at_point(const Vec3& y, const Vec3& dir, Rgb& out, std::vector<ViewCandidate>& cand,
-                Counters& c) const {
+  // Radiance of the line ending at y, seen along dir, from the probes that see y, preferring
+  // those whose lookup blends no filled-in pixel; filled: no such probe sees y.
+  bool at_point(const Vec3& y, const Vec3& dir, Rgb& out, bool& filled,
+                std::vector<ViewCandidate>& cand, Counters& c) const {
     std::array<detail::ProbeView, detail::kMaxViews> views;
-    const int n = detail::select_views(positions_, scene_, y, dir, k_, delta_, cand, views, c.rays);
+    const auto clean = [&](int i) {
+      const LightProbe& p = probes_[i].probe;
+      return !detail::touches(probes_[i].filled, p.orientation, p.image.width, p.image.height,
+                              glm::normalize(y - p.position));
+    };
+    const int n = detail::select_views(positions_, scene_, y, dir, k_, delta_, cand, views, c.rays,
+                                       clean, &filled);
     if (n == 0) return false;
     out = Rgb(0.0f);
     for (int t = 0; t < n; ++t) {
-      const LightProbe& p = probes_[views[t].probe];
+      const LightProbe& p = probes_[views[t].probe].probe;
       out += views[t].weight * p.radiance(glm::normalize(y - p.position));
     }
     return true;
@@ -47,7 +60,7 @@ class EntryGather {
   Rgb parallel(const Vec3& x, const Vec3& dir, std::vector<ViewCandidate>& cand) const {
     cand.clear();
     for (int i = 0; i < static_cast<int>(probes_.size()); ++i) {
-      const Vec3 d = probes_[i].position - x;
+      const Vec3 d = positions_[i] - x;
       const Vec3 perp = d - glm::dot(d, dir) * dir;
       cand.push_back({-glm::dot(perp, perp), i});  // larger is nearer
     }
@@ -59,52 +72,38 @@ class EntryGather {
     float wsum = 0.0f;
     for (int t = 0; t < k; ++t) {
       const float w = 1.0f / (-cand[t].cos_angle + 1e-4f);
-      sum += w * probes_[cand[t].probe].radiance(dir);
+      sum += w * probes_[cand[t].probe].probe.radiance(dir);
       wsum += w;
     }
     return sum / wsum;
   }
 
  private:
-  std::span<const LightProbe> probes_;
+  std::span<const FilledProbe> probes_;
   std::vector<Vec3> positions_;
   const RenderScene& scene_;
   int k_;
   float delta_;
 };
 
-// A probe with the direct lights painted out: pixels within a light's angular footprint (plus
-// a margin for the pixels it partly covers) take the mean of their filled neighbours, ring by
-// ring from the outside in. Without this, entries whose lines pass near a lamp would blend
-// the lamp's radiance into the wall behind it; direct light comes from the models instead.
-LightProbe without_lights(const LightProbe& probe, std::span<const Light> lights,
-                          float margin_pixels) {
-  LightProbe out = probe;
-  Image& img = out.image;
+// A probe with the direct lights filled in: the pixels a light covers (detail::light_footprints)
+// take the mean of their unfilled neighbours, ring by ring from the outside in. Without this,
+// entries whose lines pass near a lamp would blend the lamp's radiance into the wall behind
+// it; direct light comes from the models instead.
+FilledProbe without_lights(const LightProbe& probe, std::span<const Light> lights,
+                           float margin_pixels) {
+  FilledProbe out{probe,
+                  detail::light_footprints(probe.position, probe.orientation, probe.image.width,
+                                           probe.image.height, lights, margin_pixels)};
+  Image& img = out.probe.image;
   const int w = img.width, h = img.height;
-  const float pixel = 2.0f * kPi / static_cast<float>(w);
-  std::vector<std::uint8_t> hole(static_cast<std::size_t>(w) * h, 0);
-  std::size_t holes = 0;
-  for (const Light& l : lights) {
-    const Vec3 to = l.position - probe.position;
-    const float dist = glm::length(to);
-    const float size = l.type == LightType::Rect ? 0.5f * std::hypot(l.width, l.height) : l.radius;
-    if (!(dist > size)) continue;
-    const float cos_limit = std::cos(std::asin(size / dist) + margin_pixels * pixel);
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) {
-        if (glm::dot(probe.pixel_direction(x, y), to / dist) > cos_limit && !hole[y * w + x]) {
-          hole[y * w + x] = 1;
-          ++holes;
-        }
-      }
-    }
-  }
+  std::size_t holes = static_cast<std::size_t>(std::count(out.filled.begin(), out.filled.end(), 1));
+  std::vector<std::uint8_t> open = out.filled;  // still to fill
   while (holes > 0) {
     std::vector<std::pair<std::size_t, Rgb>> filled;
     for (int y = 0; y < h; ++y) {
       for (int x = 0; x < w; ++x) {
-        if (!hole[y * w + x]) continue;
+        if (!open[y * w + x]) continue;
         Rgb sum(0.0f);
         int n = 0;
         for (int dy = -1; dy <= 1; ++dy) {
@@ -112,7 +111,7 @@ LightProbe without_lights(const LightProbe& probe, std::span<const Light> lights
           if (yy < 0 || yy >= h) continue;
           for (int dx = -1; dx <= 1; ++dx) {
             const int xx = (x + dx + w) % w;  // azimuth wraps
-            if (!hole[yy * w + xx]) {
+            if (!open[yy * w + xx]) {
               sum += img.at(xx, yy);
               ++n;
             }
@@ -125,7 +124,7 @@ LightProbe without_lights(const LightProbe& probe, std::span<const Light> lights
     if (filled.empty()) break;  // the lights cover the whole probe: nothing to fill from
     for (const auto& [i, v] : filled) {
       img.pixels[i] = v;
-      hole[i] = 0;
+      open[i] = 0;
     }
     holes -= filled.size();
   }
@@ -161,10 +160,10 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
   geometry.lights = ilf.lights;
   const EmbreeDevice device;
   const RenderScene scene(device, std::move(geometry));
-  std::vector<LightProbe> indirect;
+  std::vector<FilledProbe> indirect;
   indirect.reserve(probes.size());
   for (const LightProbe& p : probes)
-    indirect.push_back(without_lights(p, ilf.lights, 1.5f));
+    indirect.push_back(without_lights(p, ilf.lights, options.light_margin_pixels));
   const int views_per_entry = std::clamp(options.probes_per_entry, 1, detail::kMaxViews);
   const EntryGather gather(indirect, scene, views_per_entry, detail::view_delta(options.dir_res));
 
@@ -199,7 +198,10 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
           h.surface = hit->surface;
           h.light = static_cast<std::int16_t>(hit->light);
           (h.kind == HitKind::Light ? c.light : c.wall) += 1;
-          if (!gather.at_point(hit->p, dir, value, cand, c)) {
+          bool filled = false;
+          if (gather.at_point(hit->p, dir, value, filled, cand, c)) {
+            if (filled) h.flags |= kHitFilled, ++c.filled;
+          } else {
             ++c.unseen;
             value = gather.parallel(x, dir, cand);
           }
@@ -217,6 +219,7 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
     total.light += c.light;
     total.empty += c.empty;
     total.unseen += c.unseen;
+    total.filled += c.filled;
     total.rays += c.rays;
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -224,13 +227,15 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
                     {"face_res", options.face_res},
                     {"dir_res", options.dir_res},
                     {"probes_per_entry", views_per_entry},
+                    {"light_margin_pixels", options.light_margin_pixels},
                     {"scene", room.name},
                     {"build_seconds", secs},
                     {"entries",
                      {{"wall", total.wall},
                       {"light", total.light},
                       {"empty", total.empty},
-                      {"unseen", total.unseen}}}};
+                      {"unseen", total.unseen},
+                      {"filled", total.filled}}}};
   // The probes' geometry, so that DCP can replay the capture's views (capture_views.hpp).
   nlohmann::json views = nlohmann::json::array();
   for (const LightProbe& p : probes) {
@@ -245,7 +250,7 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
   }
   ilf.provenance["probe_views"] = std::move(views);
   if (report != nullptr)
-    *report = {secs, total.wall, total.light, total.empty, total.unseen, total.rays};
+    *report = {secs, total.wall, total.light, total.empty, total.unseen, total.filled, total.rays};
   return ilf;
 }
 

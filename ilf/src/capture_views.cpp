@@ -63,6 +63,17 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   }
   if (probes_.empty()) return;
   const int k = std::clamp(ilf.provenance.value("probes_per_entry", 4), 1, detail::kMaxViews);
+  // The pixels build_ilf filled in over the lamps, which its views avoid where they can (an
+  // ILF from before this was recorded blended every view).
+  std::vector<std::vector<std::uint8_t>> filled(probes_.size());
+  if (const auto m = ilf.provenance.find("light_margin_pixels"); m != ilf.provenance.end()) {
+    const float margin = number(*m, "light_margin_pixels");
+    tbb::parallel_for(std::size_t{0}, probes_.size(), [&](std::size_t i) {
+      const Probe& p = probes_[i];
+      filled[i] = detail::light_footprints(p.position, p.orientation, p.width, p.height, ilf.lights,
+                                           margin);
+    });
+  }
   const float delta = detail::view_delta(ilf.layout.dir_res);
 
   // Wall points: a subsamples² grid over each pixel, as the capture's jittered samples cover it
@@ -140,8 +151,13 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
         if (ilf.hits[e].kind != HitKind::Wall || !std::isfinite(links.distance[e])) continue;
         const Vec3 dir = layout.bin_direction(face, a, b);
         const Vec3 y = x + links.distance[e] * dir;
-        const int m =
-            detail::select_views(positions, room, y, dir, k, delta, scratch.local(), chosen, rays);
+        const auto clean = [&](int i) {
+          const Probe& p = probes_[i];
+          return filled[i].empty() || !detail::touches(filled[i], p.orientation, p.width, p.height,
+                                                       glm::normalize(y - p.position));
+        };
+        const int m = detail::select_views(positions, room, y, dir, k, delta, scratch.local(),
+                                           chosen, rays, clean);
         for (int t = 0; t < m; ++t) {
           const Probe& probe = probes_[chosen[t].probe];
           const Vec2 uv =

@@ -35,8 +35,8 @@ bool same_geometry(const Light& a, const Light& b) {
          a.two_sided == b.two_sided && a.emission == b.emission;
 }
 
-// Per UPoint, Σ w·a(e) and Σ w·b(e) over the wall entries e linked to it with weight w, where
-// terms(e, a, b) returns false to skip e. Summed over fixed chunks of entries added in chunk
+// Per UPoint, Σ w·a(e) and Σ w·b(e) over the measured wall entries e linked to it with weight w,
+// where terms(e, a, b) returns false to skip e. Summed over fixed chunks of entries added in chunk
 // order: the same bits whatever the scheduling.
 template <class Terms>
 std::pair<std::vector<Rgb>, std::vector<Rgb>> sum_per_upoint(const Ilf& table,
@@ -50,7 +50,7 @@ std::pair<std::vector<Rgb>, std::vector<Rgb>> sum_per_upoint(const Ilf& table,
     chunk_b[c].assign(n, Rgb(0.0f));
     const std::size_t end = std::min(table.table.size(), (c + 1) * kChunk);
     for (std::size_t e = c * kChunk; e < end; ++e) {
-      if (table.hits[e].kind != HitKind::Wall || !(links.weight[e][0] > 0.0f)) continue;
+      if (!table.hits[e].measured_wall() || !(links.weight[e][0] > 0.0f)) continue;
       Rgb a, b;
       if (!terms(e, a, b)) continue;
       for (int q = 0; q < kLinks; ++q) {

@@ -142,7 +142,7 @@ Ilf load_ilf(const std::filesystem::path& path) {
   ilf.hits.resize(ilf.layout.entry_count);
   std::memcpy(ilf.hits.data(), hits.data(), hits.size());
   for (const HitRecord& r : ilf.hits) {
-    if (r.kind > HitKind::Light ||
+    if (r.kind > HitKind::Light || (r.flags & ~kHitKnownFlags) != 0 ||
         (r.kind == HitKind::Light &&
          (r.light < 0 || r.light >= static_cast<int>(ilf.lights.size())))) {
       throw fail("section 'hitmap' holds an invalid record");

@@ -1,6 +1,8 @@
 #pragma once
 // Which probes an ILF entry is made of (ilf::build) and with what weights: shared with DCP,
 // which replays the capture's views for its light models (capture_views.hpp).
+#include <tilf/render/light.hpp>
+#include <tilf/render/light_probe.hpp>
 #include <tilf/render/render_scene.hpp>
 
 #include <algorithm>
@@ -28,12 +30,32 @@ inline float view_delta(int dir_res) {
   return 0.5f * kPi / static_cast<float>(dir_res) / 3.0f;
 }
 
+// A probe's pixels that a light model covers, which ilf::build fills in from their
+// neighbours: per pixel (row-major), 1 where some light's disk, its angular radius widened by
+// margin_pixels, reaches the pixel's footprint (the capture's box filter puts a lamp's
+// radiance in those pixels alone).
+std::vector<std::uint8_t> light_footprints(const Vec3& position, const Mat3& orientation, int width,
+                                           int height, std::span<const Light> lights,
+                                           float margin_pixels);
+
+// Whether a probe's lookup in direction d (unit) blends a marked pixel of mask.
+inline bool touches(std::span<const std::uint8_t> mask, const Mat3& orientation, int width,
+                    int height, const Vec3& d) {
+  const LatLongTaps taps = latlong_taps(orientation, width, height, d);
+  for (int i = 0; i < 4; ++i)
+    if (taps.weight[i] > 0.0f && mask[taps.pixel[i]]) return true;
+  return false;
+}
+
 // Up to k (≤ kMaxViews) probes that see the wall point y unoccluded, nearest in angle to the
-// entry's direction dir, with normalised weights. Returns how many; rays counts the
-// occlusion tests.
-inline int select_views(std::span<const Vec3> probes, const RenderScene& scene, const Vec3& y,
-                        const Vec3& dir, int k, float delta, std::vector<ViewCandidate>& cand,
-                        std::array<ProbeView, kMaxViews>& out, std::uint64_t& rays) {
+// entry's direction dir, with normalised weights, among those usable(probe) accepts; if it
+// accepts none that sees y, among all (and *fallback is set). Returns how many; rays counts
+// the occlusion tests.
+template <class Usable>
+int select_views(std::span<const Vec3> probes, const RenderScene& scene, const Vec3& y,
+                 const Vec3& dir, int k, float delta, std::vector<ViewCandidate>& cand,
+                 std::array<ProbeView, kMaxViews>& out, std::uint64_t& rays, const Usable& usable,
+                 bool* fallback = nullptr) {
   k = std::clamp(k, 1, kMaxViews);
   cand.clear();
   for (int i = 0; i < static_cast<int>(probes.size()); ++i)
@@ -41,21 +63,33 @@ inline int select_views(std::span<const Vec3> probes, const RenderScene& scene, 
   std::sort(cand.begin(), cand.end(), [](const ViewCandidate& a, const ViewCandidate& b) {
     return a.cos_angle > b.cos_angle;
   });
-  float wsum = 0.0f;
-  int taken = 0;
   const int max_tries = std::min<int>(static_cast<int>(cand.size()), 3 * k + 4);
-  for (int t = 0; t < max_tries && taken < k; ++t) {
-    const Vec3& p = probes[cand[t].probe];
-    ++rays;
-    if (scene.occluded(p, y)) continue;
-    const float angle = std::acos(std::clamp(cand[t].cos_angle, -1.0f, 1.0f));
-    const float w = 1.0f / (angle * angle + delta * delta);
-    out[taken++] = {cand[t].probe, w};
-    wsum += w;
-  }
-  for (int t = 0; t < taken; ++t)
-    out[t].weight /= wsum;
-  return taken;
+  bool rejected = false;
+  const auto take = [&](bool all) {
+    float wsum = 0.0f;
+    int taken = 0, tries = 0;
+    for (std::size_t t = 0; t < cand.size() && tries < max_tries && taken < k; ++t) {
+      if (!all && !usable(cand[t].probe)) {
+        rejected = true;
+        continue;
+      }
+      const Vec3& p = probes[cand[t].probe];
+      ++rays, ++tries;
+      if (scene.occluded(p, y)) continue;
+      const float angle = std::acos(std::clamp(cand[t].cos_angle, -1.0f, 1.0f));
+      const float w = 1.0f / (angle * angle + delta * delta);
+      out[taken++] = {cand[t].probe, w};
+      wsum += w;
+    }
+    for (int t = 0; t < taken; ++t)
+      out[t].weight /= wsum;
+    return taken;
+  };
+  const int taken = take(false);
+  if (fallback != nullptr) *fallback = false;
+  if (taken > 0 || !rejected) return taken;
+  if (fallback != nullptr) *fallback = true;
+  return take(true);
 }
 
 }  // namespace tilf::ilf::detail

@@ -44,6 +44,10 @@ Rgb Snapshot::entry(std::size_t e) const {
   if (!(w[0] > 0.0f)) return captured_entry;  // the line leaves the room: nothing changes
   // The model then and now, as the capture saw it.
   const Rgb now = base_->model(*now_, e);
+  // A value the capture filled in over a lamp holds no texture to keep: the model alone (it
+  // measured 5 % nearer a new capture than the fill corrected by the model's change).
+  if ((ilf.hits[e].flags & kHitFilled) != 0)
+    return is_finite(now) ? glm::max(now, Rgb(0.0f)) : Rgb(0.0f);
   const Rgb then = base_->captured_model[e];
   // entry·a + (now - a·then): the captured entry scaled by the model's change a where the
   // model explains it (exact for any pure rescaling of the lights, and it keeps the captured

@@ -236,7 +236,7 @@ UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::
   obs.radiance.assign(count, Rgb(0.0f));
   obs.weight.assign(count, 0.0f);
   for (std::size_t e = 0; e < links.weight.size(); ++e) {
-    if (ilf.hits[e].kind != HitKind::Wall) continue;  // light entries hold painted-in values
+    if (!ilf.hits[e].measured_wall()) continue;  // filled in over a lamp: not observed
     const Rgb v = ilf.table[e];
     if (!is_finite(v)) continue;
     for (int s = 0; s < kLinks; ++s) {

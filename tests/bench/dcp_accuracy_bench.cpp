@@ -75,9 +75,9 @@ struct Point {
   double ms, nrmse;
 };
 
-// Entries that see walls in both tables.
+// The entries ilf::compare(…, walls_only) judges: measured walls in both tables.
 bool both_walls(const ilf::Ilf& a, const ilf::Ilf& b, std::size_t e) {
-  return a.hits[e].kind == ilf::HitKind::Wall && b.hits[e].kind == ilf::HitKind::Wall;
+  return a.hits[e].measured_wall() && b.hits[e].measured_wall();
 }
 
 // The albedo DCP read from the capture against the scene's, per surface (stderr): mean and

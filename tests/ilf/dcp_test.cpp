@@ -224,6 +224,14 @@ std::vector<Rgb> materialized(const ilf::Dcp& dcp) {
   return dcp.snapshot().materialize().table;
 }
 
+// The entries the capture measured, those it filled in over a lamp (kHitFilled) zeroed: DCP
+// predicts those from its model, not from the fill.
+std::vector<Rgb> measured(std::vector<Rgb> table, const ilf::Ilf& capture) {
+  for (std::size_t e = 0; e < table.size(); ++e)
+    if ((capture.hits[e].flags & ilf::kHitFilled) != 0) table[e] = Rgb(0.0f);
+  return table;
+}
+
 TEST(Dcp, CapturedStateReproducesTheTable) {
   const CapturedRoom& c = captured_room();
   const ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());
@@ -231,7 +239,18 @@ TEST(Dcp, CapturedStateReproducesTheTable) {
   EXPECT_EQ(report.upoints, 512u);
   EXPECT_GT(report.observed, 256u);
   EXPECT_GT(report.rays, 0u);
-  EXPECT_LT(max_relative_difference(materialized(dcp), c.ilf->table), 1e-5f);
+  EXPECT_LT(
+      max_relative_difference(measured(materialized(dcp), *c.ilf), measured(c.ilf->table, *c.ilf)),
+      1e-5f);
+  // The filled-in entries (the ceiling around the spot, seen past it) follow the model.
+  const ilf::Snapshot snapshot = dcp.snapshot();
+  std::size_t filled = 0;
+  for (std::size_t e = 0; e < c.ilf->table.size(); ++e) {
+    if ((c.ilf->hits[e].flags & ilf::kHitFilled) == 0) continue;
+    ++filled;
+    EXPECT_EQ(snapshot.entry(e), glm::max(snapshot.model(e), Rgb(0.0f))) << e;
+  }
+  EXPECT_GT(filled, 0u);
   EXPECT_GT(report.viewed_entries, report.linked_entries / 2);  // read through the views
   for (const Rgb& a : dcp.albedo()) {
     EXPECT_GE(a.r, 0.0f);
@@ -350,7 +369,9 @@ TEST(Dcp, WithoutRecordedViewsReadsTheUPoints) {
   old->provenance.erase("probe_views");
   ilf::Dcp dcp(old, c.room, current_light_state(c.room), small_options());
   EXPECT_EQ(dcp.precompute_report().viewed_entries, 0u);
-  EXPECT_LT(max_relative_difference(materialized(dcp), c.ilf->table), 1e-5f);
+  EXPECT_LT(
+      max_relative_difference(measured(materialized(dcp), *c.ilf), measured(c.ilf->table, *c.ilf)),
+      1e-5f);
   dcp.apply(state_of({{"lights", {{{"id", "spot"}, {"position", {2.0, 5.5, 0.0}}}}}}, dcp));
   EXPECT_TRUE(all_finite_nonnegative(materialized(dcp)));
 }
@@ -493,7 +514,9 @@ TEST(Dcp, ThousandsOfRandomChangesNeverGiveNanInfOrNegative) {
     ASSERT_TRUE(is_finite(v) && v.r >= 0.0f && v.g >= 0.0f && v.b >= 0.0f) << "entry " << e;
   }
   // Snapshots are immutable: the first one still reads the captured table.
-  EXPECT_LT(max_relative_difference(first.materialize().table, c.ilf->table), 1e-5f);
+  EXPECT_LT(max_relative_difference(measured(first.materialize().table, *c.ilf),
+                                    measured(c.ilf->table, *c.ilf)),
+            1e-5f);
 }
 
 TEST(Dcp, AddedLightAppearsAndRemovingItRestores) {

@@ -20,9 +20,9 @@ Ilf random_ilf() {
   for (std::size_t e = 0; e < ilf.layout.entry_count; ++e) {
     ilf.table.push_back(Rgb(rng.uniform(), rng.uniform() * 1e4f, rng.uniform() * 1e-5f));
     const bool light = e % 7 == 0;
-    ilf.hits.push_back(HitRecord{rng.uniform() * 10, light ? -1 : int(e % 5),
-                                 std::int16_t(light ? 0 : -1),
-                                 light ? HitKind::Light : HitKind::Wall, 0});
+    ilf.hits.push_back(HitRecord{
+        rng.uniform() * 10, light ? -1 : int(e % 5), std::int16_t(light ? 0 : -1),
+        light ? HitKind::Light : HitKind::Wall, std::uint8_t(e % 3 == 0 ? kHitFilled : 0)});
   }
   Light l;
   l.id = "spot";
@@ -87,6 +87,14 @@ TEST(IlfFile, TruncatedCorruptedAndForeignFilesFailClearly) {
   EXPECT_NE(load_error(write("f.tilf", flipped)).find("checksum"), std::string::npos);
   EXPECT_NE(load_error(temp("missing.tilf")).find("missing.tilf"), std::string::npos);
   EXPECT_FALSE(load_error(write("x.tilf", "hello")).empty());
+}
+
+// A hit record's flags hold only the bits this version knows.
+TEST(IlfFile, UnknownHitFlagsAreRejected) {
+  Ilf ilf = random_ilf();
+  ilf.hits[1].flags = 0x80;
+  save_ilf(temp("flags.tilf"), ilf);
+  EXPECT_NE(load_error(temp("flags.tilf")).find("hitmap"), std::string::npos);
 }
 
 TEST(IlfFile, OtherContainerContentIsRejected) {

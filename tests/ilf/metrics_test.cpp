@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 #include <tilf/ilf/metrics.hpp>
 
+#include <cmath>
+
 #include <vector>
 
 namespace tilf::ilf {
@@ -47,6 +49,28 @@ TEST(Metrics, NonFiniteSamplesAreSkippedAndEmptyIsZero) {
   const ErrorMetrics z = compare(zeros, zeros);
   EXPECT_FALSE(std::isnan(z.nrmse_luma));
   EXPECT_FALSE(std::isnan(z.mape));
+}
+
+// walls_only judges measured walls: entries that see a light, or that the capture filled in
+// over a lamp, in either table, are left out.
+TEST(Metrics, WallsOnlyLeavesOutLightsAndFilledInEntries) {
+  Bounds3 region;
+  region.lo = Vec3(0.0f);
+  region.hi = Vec3(1.0f);
+  Ilf truth;
+  truth.layout = Layout::make(region, 1, 2);
+  ASSERT_GE(truth.layout.entry_count, 4u);
+  truth.table.assign(truth.layout.entry_count, Rgb(1.0f));
+  truth.hits.assign(truth.layout.entry_count, HitRecord{1.0f, 0, -1, HitKind::Wall, 0});
+  Ilf pred = truth;
+  pred.table[0] = Rgb(5.0f), truth.hits[0].flags = kHitFilled;  // filled in the truth
+  pred.table[1] = Rgb(7.0f), pred.hits[1].flags = kHitFilled;   // filled in the prediction
+  pred.table[2] = Rgb(9.0f), truth.hits[2].kind = HitKind::Light;
+  pred.table[3] = Rgb(2.0f);  // a measured wall in both: judged
+  const ErrorMetrics walls = compare(pred, truth, true);
+  EXPECT_EQ(walls.count, truth.layout.entry_count - 3);
+  EXPECT_NEAR(walls.rmse_max, std::sqrt(1.0f / static_cast<float>(walls.count)), 1e-6f);
+  EXPECT_EQ(compare(pred, truth, false).count, truth.layout.entry_count);
 }
 
 TEST(Metrics, SizeMismatchIsAnError) {

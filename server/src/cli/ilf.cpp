@@ -77,11 +77,10 @@ void run_build(const BuildArgs& a) {
   ilf.provenance["slf"] = slf;
   ilf::save_ilf(a.out, ilf);
   spdlog::info(
-      "built {} entries ({} wall, {} light, {} empty, {} unseen) from {} probes in {:.2f} s; {} "
-      "rays; "
-      "{:.1f} MiB file; peak RSS {:.0f} MiB -> {}",
+      "built {} entries ({} wall, {} light, {} empty, {} unseen, {} filled in near lights) from "
+      "{} probes in {:.2f} s; {} rays; {:.1f} MiB file; peak RSS {:.0f} MiB -> {}",
       ilf.layout.entry_count, report.wall_entries, report.light_entries, report.empty_entries,
-      report.unseen_entries, set.probes.size(), report.seconds, report.rays,
+      report.unseen_entries, report.filled_entries, set.probes.size(), report.seconds, report.rays,
       std::filesystem::file_size(a.out) / 1048576.0, peak_rss_mib(), a.out);
 }
 
@@ -210,7 +209,9 @@ void add_ilf_command(CLI::App& app) {
       "compare", "NRMSE, MAPE and max-normalised RMSE of A against ground truth B");
   c->add_option("a", (*cmp)[0], "Prediction .tilf")->required();
   c->add_option("b", (*cmp)[1], "Ground truth .tilf")->required();
-  c->add_flag("--indirect-only", *indirect, "Only entries whose lines see walls in both");
+  c->add_flag(
+      "--indirect-only", *indirect,
+      "Only entries whose lines see walls in both, measured in both (not filled in over a lamp)");
   c->callback([cmp, indirect] { run_compare((*cmp)[0], (*cmp)[1], *indirect); });
 }
 

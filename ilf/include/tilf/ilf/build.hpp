@@ -21,12 +21,16 @@ struct BuildOptions {
   int face_res = 32;         // cells along the capture region's longest edge
   int dir_res = 32;          // direction bins per side of each cell's hemisphere square
   int probes_per_entry = 4;  // nearest views blended per entry
+  // Probe pixels whose footprint a light model covers are filled in from their neighbours;
+  // the model's angular radius is widened by this many pixels, for its fitted position's error.
+  float light_margin_pixels = 0.25f;
 };
 
 struct BuildReport {
   double seconds = 0.0;
   std::size_t wall_entries = 0, light_entries = 0, empty_entries = 0;
   std::size_t unseen_entries = 0;  // wall entries no probe sees (parallel fallback used)
+  std::size_t filled_entries = 0;  // entries that blend filled-in pixels (kHitFilled)
   std::uint64_t rays = 0;
 };
 

@@ -15,13 +15,21 @@ namespace tilf::ilf {
 
 enum class HitKind : std::uint8_t { None = 0, Wall = 1, Light = 2 };
 
+// HitRecord::flags. Filled: the entry blends probe pixels that a lamp covered, which ilf::build
+// filled in from their neighbours, so its value is an estimate, not a measurement.
+inline constexpr std::uint8_t kHitFilled = 1;
+inline constexpr std::uint8_t kHitKnownFlags = kHitFilled;
+
 // What an entry's line meets when traced outward from its cell centre (12 bytes, stored as is).
 struct HitRecord {
   float distance = 0.0f;      // from the cell centre, m
   std::int32_t surface = -1;  // Scene::surfaces index for walls
   std::int16_t light = -1;    // Ilf::lights index for lights
   HitKind kind = HitKind::None;
-  std::uint8_t reserved = 0;
+  std::uint8_t flags = 0;  // kHit*
+
+  // A wall whose value the probes measured.
+  bool measured_wall() const { return kind == HitKind::Wall && (flags & kHitFilled) == 0; }
 };
 static_assert(sizeof(HitRecord) == 12);
 

@@ -22,7 +22,8 @@ struct ErrorMetrics {
 ErrorMetrics compare(std::span<const Rgb> prediction, std::span<const Rgb> ground_truth);
 
 // Two ILFs entry by entry (same layout, else std::invalid_argument); walls_only keeps the
-// entries whose lines meet a wall in both (DESIGN.md §6: DCP is judged on indirect light).
+// entries whose lines meet a wall in both and whose values are measured in both (not filled
+// in over a lamp, kHitFilled): DESIGN.md §6, DCP is judged on indirect light.
 ErrorMetrics compare(const Ilf& prediction, const Ilf& ground_truth, bool walls_only);
 
 }  // namespace tilf::ilf

@@ -5,8 +5,33 @@
 #include <tilf/render/latlong.hpp>
 
 #include <algorithm>
+#include <array>
 
 namespace tilf {
+
+// The four pixels (row-major indices) that a bilinear lookup between pixel centres of a
+// width × height lat-long image blends for scene-frame direction d (unit), with their weights;
+// wrapping in azimuth and clamping at the poles. orientation: image frame → scene frame.
+struct LatLongTaps {
+  std::array<std::size_t, 4> pixel{};
+  std::array<float, 4> weight{};
+};
+inline LatLongTaps latlong_taps(const Mat3& orientation, int width, int height, const Vec3& d) {
+  const Vec2 uv = latlong_uv(glm::transpose(orientation) * d);
+  const float fx = uv.x * width - 0.5f;
+  const float fy = std::clamp(uv.y * height - 0.5f, 0.0f, static_cast<float>(height - 1));
+  const int x0 = static_cast<int>(std::floor(fx));
+  const int y0 = static_cast<int>(fy);
+  const float tx = fx - static_cast<float>(x0);
+  const float ty = fy - static_cast<float>(y0);
+  const auto w = static_cast<std::size_t>(width);
+  const auto xa = static_cast<std::size_t>((x0 % width + width) % width);
+  const std::size_t xb = (xa + 1) % w;
+  const std::size_t r0 = static_cast<std::size_t>(y0) * w;
+  const std::size_t r1 = static_cast<std::size_t>(std::min(y0 + 1, height - 1)) * w;
+  return {{r0 + xa, r0 + xb, r1 + xa, r1 + xb},
+          {(1.0f - ty) * (1.0f - tx), (1.0f - ty) * tx, ty * (1.0f - tx), ty * tx}};
+}
 
 struct LightProbe {
   int id = 0;
@@ -20,22 +45,17 @@ struct LightProbe {
            latlong_direction(Vec2((x + 0.5f) / image.width, (y + 0.5f) / image.height));
   }
 
-  // Radiance arriving from scene-frame direction d (unit): bilinear between pixel centres,
-  // wrapping in azimuth and clamping at the poles.
+  LatLongTaps taps(const Vec3& d) const {
+    return latlong_taps(orientation, image.width, image.height, d);
+  }
+
+  // Radiance arriving from scene-frame direction d (unit): bilinear between pixel centres.
   Rgb radiance(const Vec3& d) const {
-    const Vec2 uv = latlong_uv(glm::transpose(orientation) * d);
-    const float fx = uv.x * image.width - 0.5f;
-    const float fy =
-        std::clamp(uv.y * image.height - 0.5f, 0.0f, static_cast<float>(image.height - 1));
-    const int x0 = static_cast<int>(std::floor(fx));
-    const int y0 = static_cast<int>(fy);
-    const float tx = fx - static_cast<float>(x0);
-    const float ty = fy - static_cast<float>(y0);
-    const int xa = (x0 % image.width + image.width) % image.width;
-    const int xb = (xa + 1) % image.width;
-    const int y1 = std::min(y0 + 1, image.height - 1);
-    return (1.0f - ty) * ((1.0f - tx) * image.at(xa, y0) + tx * image.at(xb, y0)) +
-           ty * ((1.0f - tx) * image.at(xa, y1) + tx * image.at(xb, y1));
+    const LatLongTaps t = taps(d);
+    Rgb out(0.0f);
+    for (int i = 0; i < 4; ++i)
+      out += t.weight[i] * image.pixels[t.pixel[i]];
+    return out;
   }
 };
 
