@@ -7,21 +7,37 @@
 namespace tilf::ilf::detail {
 namespace {
 
-// Whether the footprint of pixel (x, y) reaches within `angle` of the unit direction `axis`:
-// its 5 × 5 grid of points (edges included), each standing for the patch around it, half a
-// grid diagonal wide.
-bool footprint_near(const Mat3& orientation, int width, int height, int x, int y, const Vec3& axis,
-                    float angle) {
-  constexpr int kGrid = 5;
-  const float step = kPi / static_cast<float>(height) / (kGrid - 1);
-  const float cos_limit = std::cos(std::min(angle + 0.71f * step, kPi));
+constexpr int kGrid = 5;  // points per side of a pixel's footprint, edges included
+
+// The footprint of pixel (x, y) as a kGrid × kGrid grid of directions; visit(d) true stops.
+template <class Visit>
+bool any_footprint_direction(const Mat3& orientation, int width, int height, int x, int y,
+                             const Visit& visit) {
   for (int j = 0; j < kGrid; ++j) {
     for (int i = 0; i < kGrid; ++i) {
       const Vec2 uv((x + i / (kGrid - 1.0f)) / width, (y + j / (kGrid - 1.0f)) / height);
-      if (glm::dot(orientation * latlong_direction(uv), axis) >= cos_limit) return true;
+      if (visit(orientation * latlong_direction(uv))) return true;
     }
   }
   return false;
+}
+
+// Whether the line from origin along unit d passes through the light's emitter widened by
+// `pad` radians: within the angle of its disk (point, spot), or through its rectangle grown
+// by what pad subtends where the line meets its plane (rect).
+bool passes_near(const Light& l, const Vec3& origin, const Vec3& d, float disk_angle, float pad) {
+  const Vec3 to = l.position - origin;
+  if (l.type != LightType::Rect)
+    return glm::dot(d, glm::normalize(to)) >= std::cos(std::min(disk_angle + pad, kPi));
+  const float cos_n = glm::dot(d, l.direction);
+  if (std::abs(cos_n) < 1e-4f) return false;
+  const float t = glm::dot(to, l.direction) / cos_n;
+  if (!(t > 0.0f)) return false;
+  const Vec3 q = origin + t * d - l.position;
+  const float grow = t * std::tan(std::min(pad, 1.5f)) / std::max(std::abs(cos_n), 0.1f);
+  const Vec3 bitangent = glm::cross(l.direction, l.tangent);
+  return std::abs(glm::dot(q, l.tangent)) <= 0.5f * l.width + grow &&
+         std::abs(glm::dot(q, bitangent)) <= 0.5f * l.height + grow;
 }
 
 }  // namespace
@@ -31,22 +47,27 @@ std::vector<std::uint8_t> light_footprints(const Vec3& position, const Mat3& ori
                                            float margin_pixels) {
   std::vector<std::uint8_t> mask(static_cast<std::size_t>(width) * height, 0);
   const float pixel = kPi / static_cast<float>(height);
+  // Each grid point stands for the patch around it, half a grid diagonal wide.
+  const float pad = std::max(margin_pixels, 0.0f) * pixel + 0.71f * pixel / (kGrid - 1);
   for (const Light& l : lights) {
     const Vec3 to = l.position - position;
     const float dist = glm::length(to);
     const float size = l.type == LightType::Rect ? 0.5f * std::hypot(l.width, l.height) : l.radius;
     if (!(dist > size)) continue;
     const Vec3 axis = to / dist;
-    const float angle = std::asin(size / dist) + std::max(margin_pixels, 0.0f) * pixel;
-    // A pixel's footprint lies within 0.71 pixel of its centre.
-    const float cos_near = std::cos(std::min(angle + 0.75f * pixel, kPi));
+    const float disk_angle = std::asin(size / dist);
+    // A pixel's footprint lies within 0.71 pixel of its centre; the disk bounds a rect.
+    const float cos_near = std::cos(std::min(disk_angle + pad + 0.75f * pixel, kPi));
     for (int y = 0; y < height; ++y) {
       for (int x = 0; x < width; ++x) {
         std::uint8_t& m = mask[static_cast<std::size_t>(y) * width + x];
         const Vec3 centre =
             orientation * latlong_direction(Vec2((x + 0.5f) / width, (y + 0.5f) / height));
         if (m || glm::dot(centre, axis) < cos_near) continue;
-        if (footprint_near(orientation, width, height, x, y, axis, angle)) m = 1;
+        if (any_footprint_direction(orientation, width, height, x, y, [&](const Vec3& d) {
+              return passes_near(l, position, d, disk_angle, pad);
+            }))
+          m = 1;
       }
     }
   }

@@ -31,9 +31,9 @@ inline float view_delta(int dir_res) {
 }
 
 // A probe's pixels that a light model covers, which ilf::build fills in from their
-// neighbours: per pixel (row-major), 1 where some light's disk, its angular radius widened by
-// margin_pixels, reaches the pixel's footprint (the capture's box filter puts a lamp's
-// radiance in those pixels alone).
+// neighbours: per pixel (row-major), 1 where some light's emitter (a point or spot's disk, a
+// rect's rectangle), widened by margin_pixels, reaches the pixel's footprint (the capture's
+// box filter puts a lamp's radiance in those pixels alone).
 std::vector<std::uint8_t> light_footprints(const Vec3& position, const Mat3& orientation, int width,
                                            int height, std::span<const Light> lights,
                                            float margin_pixels);
