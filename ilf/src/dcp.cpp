@@ -72,6 +72,16 @@ std::pair<std::vector<Rgb>, std::vector<Rgb>> sum_per_upoint(const Ilf& table,
   return out;
 }
 
+// The second and later bounces: the radiance total less the first bounce ρ·E/π of the
+// direct irradiance E.
+std::vector<Rgb> later_bounces(std::span<const Rgb> total, std::span<const Rgb> albedo,
+                               std::span<const Rgb> direct) {
+  std::vector<Rgb> out(total.size());
+  for (std::size_t k = 0; k < total.size(); ++k)
+    out[k] = glm::max(total[k] - albedo[k] * direct[k] * (1.0f / kPi), Rgb(0.0f));
+  return out;
+}
+
 bool same_scale(const Light& a, const Light& b) {
   return a.intensity == b.intensity && a.color == b.color && a.on == b.on;
 }
@@ -97,7 +107,8 @@ struct Dcp::State {
   std::map<std::string, Rgb> captured_scale;  // state at capture, per light id
 
   // The model radiance light alone produces at unit state: its direct irradiance at the
-  // UPoints, solved for every bounce, and its first bounce as the capture's pixels see it.
+  // UPoints, solved for every bounce, and every bounce as the capture's pixels see it (the
+  // first from the pixels' own wall points, the later ones gathered from the UPoints).
   SnapshotFields response(const Light& light, std::uint64_t index, DcpResult* result) const {
     DirectStats st, sv;
     const std::uint64_t seed = Rng::mix(options.seed ^ index);
@@ -105,10 +116,11 @@ struct Dcp::State {
         direct_irradiance(light, upoints, *room, options.light_samples, seed, &st);
     SnapshotFields out;
     const int b = solve_radiance(g, &clusters, albedo, e, options.solve, out.total);
-    out.indirect.resize(out.total.size());
-    for (std::size_t k = 0; k < e.size(); ++k)
-      out.indirect[k] = glm::max(out.total[k] - albedo[k] * e[k] * (1.0f / kPi), Rgb(0.0f));
-    out.pixels = views->first_bounce(light, *room, options.light_samples, seed, &sv);
+    out.pixels = views->gather(later_bounces(out.total, albedo, e));
+    const std::vector<Rgb> first =
+        views->first_bounce(light, *room, options.light_samples, seed, &sv);
+    for (std::size_t p = 0; p < first.size(); ++p)
+      out.pixels[p] += first[p];
     if (result != nullptr) {
       result->bounces = std::max(result->bounces, b);
       result->rays += st.rays + sv.rays;
@@ -124,16 +136,13 @@ struct Dcp::State {
   std::shared_ptr<const SnapshotFields> sum_responses() const {
     auto out = std::make_shared<SnapshotFields>();
     out->total.assign(upoints.size(), Rgb(0.0f));
-    out->indirect.assign(upoints.size(), Rgb(0.0f));
     out->pixels.assign(views->pixel_count(), Rgb(0.0f));
     for (std::size_t l = 0; l < responses.size(); ++l) {
       const Rgb sc = state_scale(lights.lights[l]);
       if (sc == Rgb(0.0f)) continue;
       const SnapshotFields& r = responses[l];
-      for (std::size_t k = 0; k < r.total.size(); ++k) {
+      for (std::size_t k = 0; k < r.total.size(); ++k)
         out->total[k] += sc * r.total[k];
-        out->indirect[k] += sc * r.indirect[k];
-      }
       for (std::size_t p = 0; p < r.pixels.size(); ++p)
         out->pixels[p] += sc * r.pixels[p];
     }
@@ -377,10 +386,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   for (int round = 0; round < options.albedo_rounds && !views->empty(); ++round) {
     views->set_albedo(s.upoints, s.albedo);
     solve_radiance(s.g, &s.clusters, s.albedo, e_direct, options.solve, model);
-    std::vector<Rgb> later(n);
-    for (std::size_t k = 0; k < n; ++k)
-      later[k] = glm::max(model[k] - s.albedo[k] * e_direct[k] * (1.0f / kPi), Rgb(0.0f));
-    std::vector<Rgb> pixels = views->gather(later);
+    std::vector<Rgb> pixels = views->gather(later_bounces(model, s.albedo, e_direct));
     add_first_bounces(pixels);
     const auto [seen_sum, model_sum] =
         sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {

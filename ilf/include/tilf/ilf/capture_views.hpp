@@ -7,7 +7,8 @@
 // capture softens the moved pool the same way. DCP therefore reads its model through the same
 // views: the first bounce of each light is "captured" at every probe pixel from wall points
 // spread over the pixel, and each entry blends those pixels exactly as ilf::build blended the
-// probes. Later bounces are smooth and are read from the UPoints directly.
+// probes. Later bounces are smooth: each pixel gathers them from the UPoints around its wall
+// points, which still mixes surfaces where a pixel straddles an edge, as the capture did.
 #include <tilf/ilf/ilf.hpp>
 #include <tilf/ilf/transport.hpp>
 #include <tilf/ilf/upoints.hpp>

@@ -14,9 +14,8 @@ namespace tilf::ilf {
 
 // The model's radiance at one light state, in the two forms the entries read it through.
 struct SnapshotFields {
-  std::vector<Rgb> total;     // per UPoint, every bounce
-  std::vector<Rgb> indirect;  // per UPoint, the second and later bounces
-  std::vector<Rgb> pixels;    // first bounce per probe pixel (CaptureViews), probe-major
+  std::vector<Rgb> total;   // per UPoint, every bounce
+  std::vector<Rgb> pixels;  // every bounce per probe pixel as the capture saw it (CaptureViews)
 };
 
 // What every snapshot of one DCP shares: the capture, its links to the UPoints, the capture's
@@ -28,13 +27,11 @@ struct SnapshotBase {
   SnapshotFields captured;
   std::vector<Rgb> captured_model;  // per entry: model(e) under the captured state
 
-  // The model for entry e, as the capture would have seen it: the first bounce through the
-  // capture's views of the entry's wall point, the later bounces from the UPoints (every
-  // bounce from the UPoints where no view is recorded).
+  // The model for entry e, as the capture would have seen it: through the capture's views of
+  // the entry's wall point (from the UPoints where no view is recorded).
   Rgb model(const SnapshotFields& f, std::size_t e) const {
     if (!(links.weight[e][0] > 0.0f)) return Rgb(0.0f);
-    if (views != nullptr && views->viewed(e))
-      return views->blend(f.pixels, e) + interpolate(f.indirect, e);
+    if (views != nullptr && views->viewed(e)) return views->blend(f.pixels, e);
     return interpolate(f.total, e);
   }
 
