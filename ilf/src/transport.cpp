@@ -379,43 +379,24 @@ int solve_radiance(const FormFactors& g, const Clusters* clusters, std::span<con
   double total = 0.0;
   for (const Rgb& v : l)
     total += luminance(v);
+  const bool clustered = clusters != nullptr && clusters->size() > 0;
   std::vector<Rgb> bounce = l, next(n);
   int done = 0;
-  for (; done < options.max_bounces; ++done) {
-    if (done == 0 || clusters == nullptr || clusters->size() == 0) {
-      // Exact: next_j = ρ_j/π Σ_k G_jk bounce_k over the patches that carry light.
-      std::vector<std::uint32_t> lit;
-      for (std::size_t k = 0; k < n; ++k)
-        if (bounce[k] != Rgb(0.0f)) lit.push_back(static_cast<std::uint32_t>(k));
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 32), [&](const auto& r) {
-        for (std::size_t j = r.begin(); j != r.end(); ++j) {
-          const float* row = g.row(j);
-          Rgb sum(0.0f);
-          for (const std::uint32_t k : lit)
-            sum += row[k] * bounce[k];
-          next[j] = rho_pi[j] * sum;
-        }
-      });
-    } else {
-      // Gather from the clusters' mean radiance.
-      const auto& members = clusters->members();
-      const std::size_t m = members.size();
-      std::vector<Rgb> mean(m, Rgb(0.0f));
-      for (std::size_t c = 0; c < m; ++c) {
-        for (const std::uint32_t k : members[c])
-          mean[c] += bounce[k];
-        mean[c] /= static_cast<float>(members[c].size());
+  // Exact bounces: next_j = ρ_j/π Σ_k G_jk bounce_k over the patches that carry light; only
+  // the first when clustered.
+  for (; done < options.max_bounces && (done == 0 || !clustered); ++done) {
+    std::vector<std::uint32_t> lit;
+    for (std::size_t k = 0; k < n; ++k)
+      if (bounce[k] != Rgb(0.0f)) lit.push_back(static_cast<std::uint32_t>(k));
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 32), [&](const auto& r) {
+      for (std::size_t j = r.begin(); j != r.end(); ++j) {
+        const float* row = g.row(j);
+        Rgb sum(0.0f);
+        for (const std::uint32_t k : lit)
+          sum += row[k] * bounce[k];
+        next[j] = rho_pi[j] * sum;
       }
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 64), [&](const auto& r) {
-        for (std::size_t j = r.begin(); j != r.end(); ++j) {
-          const float* row = clusters->row(j);
-          Rgb sum(0.0f);
-          for (std::size_t c = 0; c < m; ++c)
-            sum += row[c] * mean[c];
-          next[j] = rho_pi[j] * sum;
-        }
-      });
-    }
+    });
     double added = 0.0;
     for (std::size_t k = 0; k < n; ++k) {
       l[k] += next[k];
@@ -423,11 +404,62 @@ int solve_radiance(const FormFactors& g, const Clusters* clusters, std::span<con
     }
     total += added;
     bounce.swap(next);
+    if (!(added > options.tolerance * total)) return done + 1;
+  }
+  if (!clustered || done >= options.max_bounces) return done;
+
+  // Later bounces gather from the clusters' mean radiance: next_j = ρ_j/π Σ_c R_jc mean_c.
+  // Their cluster means follow mean' = M mean with M_ac = (1/|a|) Σ_{j∈a} ρ_j/π R_jc, so the
+  // bounces run between clusters and reach the patches once, summed: l += ρ/π ⊙ R Σ mean.
+  const auto& members = clusters->members();
+  const std::size_t m = members.size();
+  std::vector<Rgb> mean(m, Rgb(0.0f));
+  std::vector<float> size(m);
+  for (std::size_t c = 0; c < m; ++c) {
+    for (const std::uint32_t k : members[c])
+      mean[c] += bounce[k];
+    size[c] = static_cast<float>(members[c].size());
+    mean[c] /= size[c];
+  }
+  std::vector<Rgb> transfer(m * m, Rgb(0.0f));  // M, row a
+  tbb::parallel_for(std::size_t{0}, m, [&](std::size_t a) {
+    Rgb* out = transfer.data() + a * m;
+    for (const std::uint32_t j : members[a]) {
+      const float* row = clusters->row(j);
+      const Rgb w = rho_pi[j] / size[a];
+      for (std::size_t c = 0; c < m; ++c)
+        out[c] += w * row[c];
+    }
+  });
+  std::vector<Rgb> sum(m, Rgb(0.0f)), next_mean(m);
+  for (; done < options.max_bounces; ++done) {
+    double added = 0.0;
+    for (std::size_t a = 0; a < m; ++a) {
+      const Rgb* row = transfer.data() + a * m;
+      Rgb v(0.0f);
+      for (std::size_t c = 0; c < m; ++c)
+        v += row[c] * mean[c];
+      next_mean[a] = v;
+      added += size[a] * luminance(v);
+    }
+    for (std::size_t c = 0; c < m; ++c)
+      sum[c] += mean[c];
+    mean.swap(next_mean);
+    total += added;
     if (!(added > options.tolerance * total)) {
       ++done;
       break;
     }
   }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 64), [&](const auto& r) {
+    for (std::size_t j = r.begin(); j != r.end(); ++j) {
+      const float* row = clusters->row(j);
+      Rgb v(0.0f);
+      for (std::size_t c = 0; c < m; ++c)
+        v += row[c] * sum[c];
+      l[j] += rho_pi[j] * v;
+    }
+  });
   return done;
 }
 

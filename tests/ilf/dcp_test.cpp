@@ -149,6 +149,54 @@ TEST(DcpUPoints, EqualPatchesOnTheSurfacesAndDegenerateTrianglesSkipped) {
   EXPECT_NEAR(static_cast<double>(on_floor), 1000.0 * 196.0 / 728.0, 2.0);
 }
 
+// The bounces in a closed room: with uniform albedo ρ and irradiance E every patch sends
+// ρE/π / (1 − ρ), exactly and through the clusters; a pool of light spreads the same energy
+// both ways, and the clustered patches stay near the exact ones.
+TEST(DcpSolve, ClusteredBouncesMatchTheClosedRoomAndTheExactSolve) {
+  Scene room = load_scene(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/simple-room/scene.json");
+  room.lights.clear();
+  const EmbreeDevice device;
+  const RenderScene rs(device, room);
+  const auto up = ilf::sample_upoints(rs.scene(), 512, 1);
+  const ilf::FormFactors g(up, rs, 1, 1);
+  const ilf::Clusters clusters(up, g, 16, 1);
+  ASSERT_GT(clusters.size(), 8u);
+  ilf::SolveOptions converge;
+  converge.max_bounces = 60;
+  converge.tolerance = 1e-8f;
+  const std::vector<Rgb> albedo(up.size(), Rgb(0.5f, 0.25f, 0.75f));
+  std::vector<Rgb> exact, clustered;
+  const std::vector<Rgb> uniform(up.size(), Rgb(1.0f));
+  ilf::solve_radiance(g, nullptr, albedo, uniform, converge, exact);
+  ilf::solve_radiance(g, &clusters, albedo, uniform, converge, clustered);
+  const Rgb expected = albedo[0] / kPi / (Rgb(1.0f) - albedo[0]);
+  for (std::size_t j = 0; j < up.size(); ++j) {
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_NEAR(exact[j][c], expected[c], 2e-3f * expected[c]) << j;
+      EXPECT_NEAR(clustered[j][c], expected[c], 2e-3f * expected[c]) << j;
+    }
+  }
+  // A pool on the floor.
+  std::vector<Rgb> pool(up.size(), Rgb(0.0f));
+  for (std::size_t j = 0; j < up.size(); ++j)
+    if (up[j].normal.y > 0.5f && std::hypot(up[j].position.x, up[j].position.z) < 3.0f)
+      pool[j] = Rgb(10.0f);
+  const int bounces = ilf::solve_radiance(g, nullptr, albedo, pool, converge, exact);
+  EXPECT_EQ(ilf::solve_radiance(g, &clusters, albedo, pool, converge, clustered), bounces);
+  double sum_exact = 0.0, sum_clustered = 0.0, sum_sq = 0.0;
+  for (std::size_t j = 0; j < up.size(); ++j) {
+    ASSERT_TRUE(is_finite(clustered[j]));
+    sum_exact += luminance(exact[j]), sum_clustered += luminance(clustered[j]);
+    const double d = luminance(clustered[j]) - luminance(exact[j]);
+    sum_sq += d * d;
+  }
+  // Measured: 0.33 % less flux, 1.6 % RMS per patch (the same as bounce by bounce at the
+  // patches, which this solve did before it bounced between the clusters).
+  EXPECT_NEAR(sum_clustered / sum_exact, 1.0, 5e-3);
+  const double n = static_cast<double>(up.size());
+  EXPECT_LT(std::sqrt(sum_sq / n) / (sum_exact / n), 0.02);
+}
+
 TEST(DcpFormFactors, ClosedRoomGathersTheWholeHemisphereAndAnOpenOneWhatItSees) {
   Scene room = load_scene(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/simple-room/scene.json");
   room.lights.clear();

@@ -108,7 +108,8 @@ struct SolveOptions {
 // Radiance L (W sr⁻¹ m⁻²) of diffuse patches with albedo ρ under irradiance E from the lights:
 // L = ρ/π ⊙ (E + G L), by Jacobi iteration from L = ρ/π ⊙ E. The first bounce is exact and
 // reads only the columns of the patches that the lights reach; later bounces use the
-// clusters when given (nullptr: exact). Returns the bounces done.
+// clusters when given (nullptr: exact), bouncing between them and reaching the patches once.
+// Returns the bounces done.
 int solve_radiance(const FormFactors& g, const Clusters* clusters, std::span<const Rgb> albedo,
                    std::span<const Rgb> e, const SolveOptions& options, std::vector<Rgb>& l);
 
