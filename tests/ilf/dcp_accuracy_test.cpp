@@ -81,21 +81,22 @@ TEST(DcpAccuracy, IntensityWithinTheNoiseFloorAndMoveWithinItsMeasuredBound) {
   const Vec3 start = dcp.lights().front().position;
   dcp.apply(spot(start, 1.0f));
   const Outcome move = judge(room, dcp, spot(start + Vec3(2, 0, 0), {}));
-  // Measured when written: NRMSE 0.175, RMSE/max 0.0052, at the floor of 0.175 / 0.0052.
-  // (Before the spot's edge was averaged over its disk: 0.185 / 0.0055; before the model was
-  // read through the capture's views: 1.30 / 0.038.) At 2048 spp on a coarser capture the floor
-  // falls to 0.04 and DCP's own error shows: 0.10-0.13 (bench_dcp_accuracy --scene-lights).
+  // Measured: NRMSE 0.155, RMSE/max 0.0046, below the floor of 0.177 / 0.0052 (the capture's
+  // fills around the lamp left out of the judging, every bounce read through the views).
+  // Before: 0.175 / 0.0052 at the floor; before the spot's edge was averaged over its disk
+  // 0.185 / 0.0055; before the model was read through the capture's views 1.30 / 0.038.
   EXPECT_LE(move.dcp.rmse_max, 0.015f);  // the target
-  EXPECT_LE(move.dcp.rmse_max, 1.15f * move.floor.rmse_max);
-  EXPECT_LE(move.dcp.nrmse_luma, 1.15f * move.floor.nrmse_luma);
+  EXPECT_LE(move.dcp.rmse_max, move.floor.rmse_max);
+  EXPECT_LE(move.dcp.nrmse_luma, move.floor.nrmse_luma);
   // Still far better than not propagating at all.
   const auto truth = capture(room, spot(start + Vec3(2, 0, 0), {}), 2);
   EXPECT_LT(move.dcp.rmse_max, 0.5f * ilf::compare(*s0, *truth, true).rmse_max);
 }
 
-// With little noise (floor NRMSE 0.07 instead of 0.18) a move's own error shows. Measured
-// when written: NRMSE 0.079, RMSE/max 0.0025 against a floor of 0.069 / 0.0022; with 4 wall
-// points per pixel side and no albedo rounds 0.115 / 0.0036 (1.7x the floor).
+// With little noise (floor NRMSE 0.07 instead of 0.18) a move's own error shows. Measured:
+// NRMSE 0.0697, RMSE/max 0.0022 against a floor of 0.0689 / 0.0022. Before the fills around
+// the lamp were left out and the later bounces read through the views: 0.079 / 0.0025; with
+// 4 wall points per pixel side and no albedo rounds 0.115 / 0.0036 (1.7x the floor).
 TEST(DcpAccuracy, MoveWithinItsBoundWhenTheNoiseIsLow) {
   const Scene room =
       load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes/simple-room/scene.json");
@@ -104,8 +105,8 @@ TEST(DcpAccuracy, MoveWithinItsBoundWhenTheNoiseIsLow) {
   ASSERT_FALSE(dcp.lights().empty());
   const Vec3 start = dcp.lights().front().position;
   const Outcome move = judge(room, dcp, spot(start + Vec3(2, 0, 0), {}), kQuiet);
-  EXPECT_LE(move.dcp.nrmse_luma, 1.3f * move.floor.nrmse_luma);
-  EXPECT_LE(move.dcp.rmse_max, 1.3f * move.floor.rmse_max);
+  EXPECT_LE(move.dcp.nrmse_luma, 1.1f * move.floor.nrmse_luma);
+  EXPECT_LE(move.dcp.rmse_max, 1.1f * move.floor.rmse_max);
 }
 
 }  // namespace
