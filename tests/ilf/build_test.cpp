@@ -62,12 +62,18 @@ Filled check_around_the_lamps(const Ilf& ilf, std::span<const LightProbe> probes
   return out;
 }
 
-TEST(IlfBuild, LampPixelsAreFilledInAndOnlyWallsSeenPastALampEverywhereAreFlagged) {
-  const test::RoomProbes room("simple-room", {32, 16, 16, 1});
-  const std::vector<LightProbe> probes = room.grid({3, 1, 3});
+// A coarse table: these tests are about which entries are measured, not about resolution.
+BuildOptions coarse() {
   BuildOptions options;
   options.face_res = 16;
   options.dir_res = 16;
+  return options;
+}
+
+TEST(IlfBuild, LampPixelsAreFilledInAndOnlyWallsSeenPastALampEverywhereAreFlagged) {
+  const test::RoomProbes room("simple-room", {32, 16, 16, 1});
+  const std::vector<LightProbe> probes = room.grid({3, 1, 3});
+  const BuildOptions options = coarse();
   const Ilf ilf = build_ilf(probes, room.scene, room.scene.lights, options);
   // The spot hangs 0.5 m below the ceiling: the ceiling around it is seen past it.
   const Filled f = check_around_the_lamps(ilf, probes, room.scene.lights, 2.5f);
@@ -82,10 +88,7 @@ TEST(IlfBuild, LampPixelsAreFilledInAndOnlyWallsSeenPastALampEverywhereAreFlagge
 TEST(IlfBuild, FittedLampsLeaveNoLampLightInTheTable) {
   const test::RoomProbes room("studio", {64, 32, 32, 1});
   const std::vector<LightProbe> probes = room.grid({3, 1, 3});
-  BuildOptions options;
-  options.face_res = 16;
-  options.dir_res = 16;
-  const StaticIlf s = build_static_ilf(probes, room.scene, options, SlfOptions{});
+  const StaticIlf s = build_static_ilf(probes, room.scene, coarse(), SlfOptions{});
   ASSERT_EQ(s.ilf.lights.size(), room.scene.lights.size());
   const Filled f = check_around_the_lamps(s.ilf, probes, s.ilf.lights, 2.5f);
   // Measured 2.2 %: the ceiling right around the flush panels, which every probe sees past
