@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <tilf/ilf/build.hpp>
 #include <tilf/ilf/dcp.hpp>
+#include <tilf/ilf/static_ilf.hpp>
 
 #include <memory>
 
@@ -19,9 +20,12 @@ constexpr std::array<int, 3> kGrid = {3, 1, 3};
 constexpr capture::ProbeSettings kNoisy{64, 32, 128, 0};
 constexpr capture::ProbeSettings kQuiet{32, 16, 1024, 0};
 
+// fitted: the lamps as SLF fits them to the probes (a real capture's models), on grid.
 std::shared_ptr<const ilf::Ilf> capture(const Scene& room, const LightState& state,
                                         std::uint64_t seed,
-                                        capture::ProbeSettings settings = kNoisy) {
+                                        capture::ProbeSettings settings = kNoisy,
+                                        bool fitted = false,
+                                        const std::array<int, 3>& grid = kGrid) {
   Scene lit = room;
   apply_light_state(lit, state);
   const EmbreeDevice device;
@@ -30,10 +34,13 @@ std::shared_ptr<const ilf::Ilf> capture(const Scene& room, const LightState& sta
   const PathTracer tracer(render, black);
   settings.seed = seed;
   const std::vector<LightProbe> probes =
-      capture::render_probes(tracer, capture::probe_grid(room.capture_region, kGrid), settings);
+      capture::render_probes(tracer, capture::probe_grid(room.capture_region, grid), settings);
   ilf::BuildOptions o;
   o.face_res = 16;
   o.dir_res = 16;
+  if (fitted)
+    return std::make_shared<const ilf::Ilf>(
+        ilf::build_static_ilf(probes, room, o, ilf::SlfOptions{}).ilf);
   // The scene's own lights, where this state puts them, as the models: nine probes cannot
   // triangulate the 10 cm spot (SLF is judged in slf_accuracy_test.cpp); this judges DCP alone.
   return std::make_shared<const ilf::Ilf>(ilf::build_ilf(probes, room, lit.lights, o));
@@ -52,10 +59,11 @@ struct Outcome {
 };
 
 Outcome judge(const Scene& room, ilf::Dcp& dcp, const LightState& change,
-              const capture::ProbeSettings& settings = kNoisy) {
+              const capture::ProbeSettings& settings = kNoisy, bool fitted = false,
+              const std::array<int, 3>& grid = kGrid) {
   dcp.apply(change);
-  const auto truth = capture(room, change, 2, settings);
-  const auto second = capture(room, change, 3, settings);
+  const auto truth = capture(room, change, 2, settings, fitted, grid);
+  const auto second = capture(room, change, 3, settings, fitted, grid);
   const Outcome o{ilf::compare(dcp.snapshot().materialize(), *truth, true),
                   ilf::compare(*second, *truth, true)};
   std::printf(
@@ -105,6 +113,23 @@ TEST(DcpAccuracy, MoveWithinItsBoundWhenTheNoiseIsLow) {
   ASSERT_FALSE(dcp.lights().empty());
   const Vec3 start = dcp.lights().front().position;
   const Outcome move = judge(room, dcp, spot(start + Vec3(2, 0, 0), {}), kQuiet);
+  EXPECT_LE(move.dcp.nrmse_luma, 1.1f * move.floor.nrmse_luma);
+  EXPECT_LE(move.dcp.rmse_max, 1.1f * move.floor.rmse_max);
+}
+
+// The lamps as SLF fits them (72 probes, as the main job's capture) and the spot moved 5 m,
+// 2 m from the green wall: the fitted spot's own error must not pass into the albedo (it did
+// through the albedo rounds: NRMSE 0.50 against a floor of 0.18). Measured: NRMSE 0.188,
+// RMSE/max 0.0040 against a floor of 0.183 / 0.0039.
+TEST(DcpAccuracy, MoveNearAWallWithFittedLamps) {
+  const Scene room =
+      load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes/simple-room/scene.json");
+  constexpr std::array<int, 3> kFull = {6, 2, 6};
+  const auto s0 = capture(room, current_light_state(room), 1, kNoisy, true, kFull);
+  ilf::Dcp dcp(s0, room, current_light_state(room));
+  ASSERT_EQ(dcp.lights().size(), 1u);
+  const Vec3 start = dcp.lights().front().position;
+  const Outcome move = judge(room, dcp, spot(start + Vec3(5, 0, 0), {}), kNoisy, true, kFull);
   EXPECT_LE(move.dcp.nrmse_luma, 1.1f * move.floor.nrmse_luma);
   EXPECT_LE(move.dcp.rmse_max, 1.1f * move.floor.rmse_max);
 }

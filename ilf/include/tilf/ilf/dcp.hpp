@@ -29,8 +29,11 @@ struct DcpOptions {
   SolveOptions solve;
   float albedo_radius = 12.0f;  // albedo smoothing radius, in UPoint spacings
   // Rounds that refit the albedo with every bounce read through the capture's views (0: the
-  // later bounces read sharp, gathered from the observed radiance).
-  int albedo_rounds = 2;
+  // later bounces read sharp, gathered from the observed radiance). They pass the light
+  // models' own error into the albedo: with exact models (simple-room, 4096 spp, the spot
+  // moved 5 m) they take a move's NRMSE from 0.064 to 0.053 against a floor of 0.048, with
+  // SLF's fitted spot (6x2x6 64x32, 128 spp) from 0.19 to 0.54 against 0.19. Off by default.
+  int albedo_rounds = 0;
   // Wall points per probe pixel side for the capture's views (capture_views.hpp), fewer where
   // the capture has so many pixels that they would exceed max_view_points; 0: no views,
   // entries read the UPoints' model unblurred. More points follow a pool's edge through wide
