@@ -60,8 +60,7 @@ ErrorMetrics compare(const Ilf& prediction, const Ilf& ground_truth, bool walls_
   p.reserve(prediction.table.size());
   g.reserve(prediction.table.size());
   for (std::size_t e = 0; e < prediction.table.size(); ++e) {
-    if (walls_only && !(prediction.hits[e].measured_wall() && ground_truth.hits[e].measured_wall()))
-      continue;
+    if (walls_only && !judged_wall(prediction, ground_truth, e)) continue;
     p.push_back(prediction.table[e]);
     g.push_back(ground_truth.table[e]);
   }

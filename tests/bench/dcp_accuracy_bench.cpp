@@ -75,11 +75,6 @@ struct Point {
   double ms, nrmse;
 };
 
-// The entries ilf::compare(…, walls_only) judges: measured walls in both tables.
-bool both_walls(const ilf::Ilf& a, const ilf::Ilf& b, std::size_t e) {
-  return a.hits[e].measured_wall() && b.hits[e].measured_wall();
-}
-
 // The albedo DCP read from the capture against the scene's, per surface (stderr): mean and
 // RMS of the relative luminance error over the surface's UPoints.
 void print_albedo(const std::string& label, const Scene& room, const ilf::Dcp& dcp) {
@@ -111,7 +106,7 @@ void print_by_surface(const std::string& label, const Scene& room, const ilf::Il
   double total = 0.0;
   for (std::size_t e = 0; e < pred.table.size(); ++e) {
     const int f = truth.hits[e].surface;
-    if (!both_walls(pred, truth, e) || f < 0 || f >= static_cast<int>(m)) continue;
+    if (!ilf::judged_wall(pred, truth, e) || f < 0 || f >= static_cast<int>(m)) continue;
     const double pl = luminance(pred.table[e]), gl = luminance(truth.table[e]);
     if (!std::isfinite(pl) || !std::isfinite(gl)) continue;
     const auto k = static_cast<std::size_t>(f);
@@ -136,7 +131,7 @@ void print_by_change(const std::string& label, const ilf::Snapshot& before,
   std::array<double, 3> sq{}, bias{}, additive{}, sum_truth{}, n{};
   double total = 0.0;
   for (std::size_t e = 0; e < pred.table.size(); ++e) {
-    if (!both_walls(pred, truth, e)) continue;
+    if (!ilf::judged_wall(pred, truth, e)) continue;
     const double m0 = luminance(before.model(e)), m1 = luminance(after.model(e));
     const std::size_t k = m1 < 0.7 * m0 ? 0 : (m1 > 1.4 * m0 ? 2 : 1);
     const double pl = luminance(pred.table[e]), gl = luminance(truth.table[e]);

@@ -25,5 +25,9 @@ ErrorMetrics compare(std::span<const Rgb> prediction, std::span<const Rgb> groun
 // entries whose lines meet a wall in both and whose values are measured in both (not filled
 // in over a lamp, kHitFilled): DESIGN.md §6, DCP is judged on indirect light.
 ErrorMetrics compare(const Ilf& prediction, const Ilf& ground_truth, bool walls_only);
+// Whether compare(…, walls_only = true) judges entry e: a measured wall in both.
+inline bool judged_wall(const Ilf& prediction, const Ilf& ground_truth, std::size_t e) {
+  return prediction.hits[e].measured_wall() && ground_truth.hits[e].measured_wall();
+}
 
 }  // namespace tilf::ilf
