@@ -82,6 +82,93 @@ std::vector<Rgb> later_bounces(std::span<const Rgb> total, std::span<const Rgb> 
   return out;
 }
 
+// Per-UPoint values averaged over each UPoint's neighbourhood with weights w·(1 − d²/r²)²;
+// `reliable` is 0 where no neighbour weighs anything (value left 0).
+struct Smoothed {
+  std::vector<Rgb> value;
+  std::vector<char> reliable;
+};
+Smoothed smooth(std::span<const UPoint> upoints,
+                const std::vector<std::vector<std::uint32_t>>& neighbours, float radius,
+                std::span<const Rgb> value, std::span<const float> weight) {
+  Smoothed out{std::vector<Rgb>(upoints.size(), Rgb(0.0f)), std::vector<char>(upoints.size(), 0)};
+  for (std::size_t j = 0; j < upoints.size(); ++j) {
+    Rgb sum(0.0f);
+    float wsum = 0.0f;
+    for (const std::uint32_t k : neighbours[j]) {
+      const Vec3 d = upoints[k].position - upoints[j].position;
+      const float q = 1.0f - glm::dot(d, d) / (radius * radius);
+      const float w = weight[k] * q * q;
+      sum += w * value[k];
+      wsum += w;
+    }
+    if (wsum > 0.0f) {
+      out.value[j] = sum / wsum;
+      out.reliable[j] = 1;
+    }
+  }
+  return out;
+}
+
+// Per light, the factor on its fitted emission that makes its first bounce match the capture
+// where it lights the walls, at the albedo the walls show around them where only later
+// bounces light them: T ≈ ρ·(X_later + Σ_l s_l·X_l) per UPoint (sums over its entries),
+// least squares over the channels of the UPoints that have that albedo and whose light is
+// mostly first bounce, pulled gently towards 1. The capture alone cannot tell a dim lamp on a
+// bright floor from a bright lamp on a dim one; the walls the lamp does not reach can, and a
+// moved lamp lights floor of their albedo, not its old pool's. One factor per light: the
+// lamp's colour is the model's, measured where the probes saw it. A light that lights no wall
+// with such an albedo (a panel lighting every wall) keeps its emission.
+std::vector<float> emission_scales(std::span<const Rgb> seen, std::span<const Rgb> later,
+                                   std::span<const std::vector<Rgb>> first,
+                                   const Smoothed& albedo) {
+  const std::size_t lights = first.size();
+  std::vector<double> a(lights * lights, 0.0), b(lights, 0.0);
+  std::vector<Rgb> x(lights);
+  for (std::size_t j = 0; j < seen.size(); ++j) {
+    if (!albedo.reliable[j]) continue;
+    Rgb direct(0.0f);
+    for (std::size_t l = 0; l < lights; ++l)
+      direct += first[l][j];
+    if (!(luminance(direct) > luminance(later[j]))) continue;
+    const Rgb rho = albedo.value[j];
+    const Rgb residual = seen[j] - rho * later[j];
+    for (std::size_t l = 0; l < lights; ++l)
+      x[l] = rho * first[l][j];
+    for (std::size_t l = 0; l < lights; ++l) {
+      b[l] += glm::dot(Vec3(x[l]), Vec3(residual));
+      for (std::size_t m = 0; m < lights; ++m)
+        a[l * lights + m] += glm::dot(Vec3(x[l]), Vec3(x[m]));
+    }
+  }
+  constexpr double kPull = 0.02;  // towards 1, relative to the light's own weight
+  for (std::size_t l = 0; l < lights; ++l) {
+    const double own = a[l * lights + l];
+    if (!(own > 1e-30)) {  // the light lights nothing the capture measured: kept as it is
+      for (std::size_t m = 0; m < lights; ++m)
+        a[l * lights + m] = a[m * lights + l] = 0.0;
+      a[l * lights + l] = 1.0, b[l] = 1.0;
+      continue;
+    }
+    a[l * lights + l] += kPull * own, b[l] += kPull * own;
+  }
+  // Gauss-Seidel: the system is symmetric positive definite, small and nearly diagonal
+  // (lights share few walls).
+  std::vector<double> s(lights, 1.0);
+  for (int sweep = 0; sweep < 100; ++sweep) {
+    for (std::size_t l = 0; l < lights; ++l) {
+      double v = b[l];
+      for (std::size_t m = 0; m < lights; ++m)
+        if (m != l) v -= a[l * lights + m] * s[m];
+      s[l] = v / a[l * lights + l];
+    }
+  }
+  std::vector<float> scale(lights);
+  for (std::size_t l = 0; l < lights; ++l)
+    scale[l] = std::isfinite(s[l]) ? static_cast<float>(std::clamp(s[l], 0.25, 4.0)) : 1.0f;
+  return scale;
+}
+
 bool same_scale(const Light& a, const Light& b) {
   return a.intensity == b.intensity && a.color == b.color && a.on == b.on;
 }
@@ -290,34 +377,124 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     if (!seen[k]) fill[k] = Rgb(0.0f);
   const float radius = options.albedo_radius * std::sqrt(s.upoints.front().area);
   const auto neighbours = upoint_neighbours(s.upoints, radius);
-  // Adds every light's first bounce under the captured state per probe pixel, at the views'
-  // current albedo.
-  const auto add_first_bounces = [&](std::vector<Rgb>& pixels) {
+  // Every light's first bounce under the captured state per probe pixel, at the views' current
+  // albedo.
+  const auto first_bounces = [&] {
+    std::vector<std::vector<Rgb>> out;
     for (std::size_t l = 0; l < s.lights.lights.size(); ++l) {
       DirectStats st;
-      const std::vector<Rgb> f = views->first_bounce(
-          s.lights.lights[l], *s.room, options.light_samples, Rng::mix(options.seed ^ l), &st);
+      out.push_back(views->first_bounce(s.lights.lights[l], *s.room, options.light_samples,
+                                        Rng::mix(options.seed ^ l), &st));
       s.report.rays += st.rays;
       const Rgb sc = state_scale(s.lights.lights[l]);
-      for (std::size_t p = 0; p < f.size(); ++p)
-        pixels[p] += sc * f[p];
+      for (Rgb& v : out.back())
+        v *= sc;
     }
+    return out;
   };
-  std::vector<Rgb> unit_pixels(views->pixel_count(), Rgb(0.0f));  // E/π per probe pixel
-  add_first_bounces(unit_pixels);
+  const auto add = [](std::vector<Rgb>& sum, const std::vector<Rgb>& term) {
+    for (std::size_t k = 0; k < sum.size(); ++k)
+      sum[k] += term[k];
+  };
+  std::vector<std::vector<Rgb>> first = first_bounces();  // E/π per light and probe pixel
+  std::vector<Rgb> unit_pixels(views->pixel_count(), Rgb(0.0f));
+  for (const std::vector<Rgb>& f : first)
+    add(unit_pixels, f);
   const Ilf& table = *ilf;
   const EntryLinks& links = s.base->links;
-  s.albedo.assign(n, Rgb(0.0f));
-  std::vector<Rgb> model;
-  for (int pass = 0; pass < 2; ++pass) {
-    std::vector<Rgb> e_indirect(n, Rgb(0.0f));
+  // Irradiance from the radiance `from` of the other patches.
+  const auto irradiance = [&](const std::vector<Rgb>& from) {
+    std::vector<Rgb> e_out(n, Rgb(0.0f));
     tbb::parallel_for(std::size_t{0}, n, [&](std::size_t j) {
       const float* row = s.g.row(j);
       Rgb e(0.0f);
       for (std::size_t k = 0; k < n; ++k)
-        e += row[k] * fill[k];
-      e_indirect[j] = e;
+        e += row[k] * from[k];
+      e_out[j] = e;
     });
+    return e_out;
+  };
+  // Per UPoint the least-squares ratio of Σ T·X over Σ X² and its weight, smoothed.
+  constexpr float kMaxAlbedo = 0.95f;
+  const auto smoothed_ratio = [&](const std::vector<Rgb>& tx, const std::vector<Rgb>& xx,
+                                  std::vector<Rgb>* ratio, std::vector<float>* weight) {
+    ratio->assign(n, Rgb(0.0f));
+    weight->assign(n, 0.0f);
+    for (std::size_t j = 0; j < n; ++j) {
+      if (!seen[j] || !(luminance(xx[j]) > 1e-24f) || !is_finite(xx[j])) continue;
+      for (int c = 0; c < 3; ++c)
+        (*ratio)[j][c] = xx[j][c] > 0.0f ? tx[j][c] / xx[j][c] : 0.0f;
+      (*weight)[j] = luminance(xx[j]);
+    }
+    Smoothed out = smooth(s.upoints, neighbours, radius, *ratio, *weight);
+    for (Rgb& v : out.value)
+      v = glm::clamp(v, Rgb(0.0f), Rgb(kMaxAlbedo));
+    return out;
+  };
+
+  // The fitted emission, calibrated against the albedo of the walls no light's first bounce
+  // reaches (under a thousandth of its brightest pixel: a bound a wrong emission scale does
+  // not move), with the other patches' radiance as `fill` has it after the first pass.
+  s.report.emission_scale.assign(s.lights.lights.size(), 1.0f);
+  const auto calibrate_emission = [&] {
+    std::vector<float> dark(first.size(), 0.0f);
+    for (std::size_t l = 0; l < first.size(); ++l) {
+      for (const Rgb& v : first[l])
+        dark[l] = std::max(dark[l], luminance(v));
+      dark[l] *= 1e-3f;
+    }
+    const std::vector<Rgb> e_later = irradiance(fill);
+    const auto later_of = [&](std::size_t e) {
+      return s.base->interpolate(e_later, e) * (1.0f / kPi);
+    };
+    const auto [tx, xx] = sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
+      const Rgb t = table.table[e];
+      if (!is_finite(t) || !views->viewed(e)) return false;
+      for (std::size_t l = 0; l < first.size(); ++l)
+        if (luminance(views->blend(first[l], e)) > dark[l]) return false;
+      const Rgb later = later_of(e);
+      a = t * later;
+      b = later * later;
+      return true;
+    });
+    std::vector<Rgb> ratio;
+    std::vector<float> weight;
+    const Smoothed rho = smoothed_ratio(tx, xx, &ratio, &weight);
+    // Per UPoint over its viewed entries: Σ T and Σ X_later, then Σ X_l per light.
+    const auto viewed_sum = [&](const auto& term_a, const auto& term_b) {
+      return sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
+        if (!is_finite(table.table[e]) || !views->viewed(e)) return false;
+        a = term_a(e);
+        b = term_b(e);
+        return true;
+      });
+    };
+    const auto [seen_sum, later_sum] =
+        viewed_sum([&](std::size_t e) { return table.table[e]; }, later_of);
+    std::vector<std::vector<Rgb>> first_sum;
+    for (const std::vector<Rgb>& f : first)
+      first_sum.push_back(viewed_sum([&](std::size_t e) { return views->blend(f, e); },
+                                     [](std::size_t) { return Rgb(0.0f); })
+                              .first);
+    s.report.emission_scale = emission_scales(seen_sum, later_sum, first_sum, rho);
+    std::fill(unit_pixels.begin(), unit_pixels.end(), Rgb(0.0f));
+    std::fill(e_direct.begin(), e_direct.end(), Rgb(0.0f));
+    for (std::size_t l = 0; l < first.size(); ++l) {
+      const float k = s.report.emission_scale[l];
+      s.lights.lights[l].emission *= k;
+      for (Rgb& v : first[l])
+        v *= k;
+      add(unit_pixels, first[l]);
+      const Rgb sc = k * state_scale(s.lights.lights[l]);
+      for (std::size_t j = 0; j < n; ++j)
+        e_direct[j] += sc * direct[l][j];
+    }
+  };
+
+  s.albedo.assign(n, Rgb(0.0f));
+  std::vector<Rgb> model;
+  for (int pass = 0; pass < 2; ++pass) {
+    const std::vector<Rgb> e_indirect = irradiance(fill);
     const auto [tx, xx] = sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
       const Rgb t = table.table[e];
       if (!is_finite(t)) return false;
@@ -331,30 +508,10 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
       b = x * x;
       return true;
     });
-    std::vector<Rgb> ratio(n, Rgb(0.0f));
-    std::vector<float> weight(n, 0.0f);
-    for (std::size_t j = 0; j < n; ++j) {
-      if (!seen[j] || !(luminance(xx[j]) > 1e-24f) || !is_finite(xx[j])) continue;
-      for (int c = 0; c < 3; ++c)
-        ratio[j][c] = xx[j][c] > 0.0f ? tx[j][c] / xx[j][c] : 0.0f;
-      weight[j] = luminance(xx[j]);
-    }
-    std::vector<char> reliable(n, 0);
-    for (std::size_t j = 0; j < n; ++j) {
-      Rgb sum(0.0f);
-      float wsum = 0.0f;
-      for (const std::uint32_t k : neighbours[j]) {
-        const Vec3 d = s.upoints[k].position - s.upoints[j].position;
-        const float q = 1.0f - glm::dot(d, d) / (radius * radius);
-        const float w = weight[k] * q * q;
-        sum += w * ratio[k];
-        wsum += w;
-      }
-      if (wsum > 0.0f) {
-        s.albedo[j] = glm::clamp(sum / wsum, Rgb(0.0f), Rgb(0.95f));
-        reliable[j] = 1;
-      }
-    }
+    std::vector<Rgb> ratio;
+    std::vector<float> weight;
+    const Smoothed fitted = smoothed_ratio(tx, xx, &ratio, &weight);
+    s.albedo = fitted.value;
     // Patches with no lit, observed neighbour borrow their surface's weighted mean.
     std::map<int, std::pair<Rgb, float>> per_surface;
     for (std::size_t j = 0; j < n; ++j) {
@@ -364,15 +521,16 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     }
     s.report.borrowed = 0;
     for (std::size_t j = 0; j < n; ++j) {
-      if (reliable[j]) continue;
+      if (fitted.reliable[j]) continue;
       ++s.report.borrowed;
       const auto& [sum, w] = per_surface[s.upoints[j].surface];
-      s.albedo[j] = w > 0.0f ? glm::clamp(sum / w, Rgb(0.0f), Rgb(0.95f)) : Rgb(0.5f);
+      s.albedo[j] = w > 0.0f ? glm::clamp(sum / w, Rgb(0.0f), Rgb(kMaxAlbedo)) : Rgb(0.5f);
     }
     if (pass == 0) {
       s.report.bounces = solve_radiance(s.g, &s.clusters, s.albedo, e_direct, options.solve, model);
       for (std::size_t k = 0; k < n; ++k)
         if (!seen[k]) fill[k] = model[k];
+      if (options.calibrate_emission && !views->empty() && !first.empty()) calibrate_emission();
     }
   }
   s.report.observed = static_cast<std::size_t>(std::count(seen.begin(), seen.end(), 1));
@@ -387,7 +545,8 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     views->set_albedo(s.upoints, s.albedo);
     solve_radiance(s.g, &s.clusters, s.albedo, e_direct, options.solve, model);
     std::vector<Rgb> pixels = views->gather(later_bounces(model, s.albedo, e_direct));
-    add_first_bounces(pixels);
+    for (const std::vector<Rgb>& f : first_bounces())
+      add(pixels, f);
     const auto [seen_sum, model_sum] =
         sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
           a = table.table[e];
@@ -406,7 +565,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
       }
       for (int c = 0; c < 3; ++c) {
         if (wsum[c] > 1e-20f && std::isfinite(sum[c] / wsum[c]))
-          scaled[j][c] = std::clamp(s.albedo[j][c] * sum[c] / wsum[c], 0.0f, 0.95f);
+          scaled[j][c] = std::clamp(s.albedo[j][c] * sum[c] / wsum[c], 0.0f, kMaxAlbedo);
       }
     }
     s.albedo = std::move(scaled);

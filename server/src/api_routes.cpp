@@ -205,6 +205,9 @@ void get_scene(const Request&, Response& res, Context& ctx) {
   for (const Light& l : ilf.lights)
     lights.push_back(ilf::light_to_json(l));
   const ilf::DcpPrecomputeReport& pre = ctx.temporal.precompute_report();
+  nlohmann::json emission_scale = nlohmann::json::object();  // DCP's calibration of the models
+  for (std::size_t l = 0; l < ilf.lights.size() && l < pre.emission_scale.size(); ++l)
+    emission_scale[ilf.lights[l].id] = pre.emission_scale[l];
   nlohmann::json body = {
       {"name", room.name},
       {"scene_hash", room.source_hash},
@@ -221,7 +224,10 @@ void get_scene(const Request&, Response& res, Context& ctx) {
          {{"min", vec_json(ilf.layout.region.lo)}, {"max", vec_json(ilf.layout.region.hi)}}},
         {"light_models", lights}}},
       {"dcp",
-       {{"upoints", pre.upoints}, {"observed", pre.observed}, {"precompute_s", pre.seconds}}},
+       {{"upoints", pre.upoints},
+        {"observed", pre.observed},
+        {"emission_scale", emission_scale},
+        {"precompute_s", pre.seconds}}},
       {"captured", ctx.temporal.captured_lights()}};
   const FrameRenderer& frames = *ctx.frames;
   nlohmann::json frame_cameras = nlohmann::json::array(), objects = nlohmann::json::array();

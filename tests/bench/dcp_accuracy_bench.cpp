@@ -32,6 +32,7 @@
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <span>
 #include <sstream>
 
 namespace {
@@ -97,8 +98,28 @@ void print_albedo(const std::string& label, const Scene& room, const ilf::Dcp& d
   }
 }
 
-// Where a prediction's error lies (stderr), per surface the entries see: their share of the
-// squared luminance error and the bias of their mean.
+// The captured light models beside the scene's lights they stand for (stderr).
+void print_lights(const std::string& label, const Scene& room, std::span<const Light> models) {
+  for (const Light& m : models) {
+    const Light* truth = room.find_light(m.id);
+    for (const Light* l : {&m, truth}) {
+      if (l == nullptr) continue;
+      const Rgb flux = l->scaled_emission();
+      std::fprintf(
+          stderr,
+          "%s %s %-6s %-8s at (%.3f, %.3f, %.3f) axis (%.3f, %.3f, %.3f) emission %.4g "
+          "cone %.2f deg falloff %.3f radius %.3f\n",
+          label.c_str(), l == &m ? "model" : "scene", l->id.c_str(),
+          l->type == LightType::Spot ? "spot" : (l->type == LightType::Rect ? "rect" : "point"),
+          l->position.x, l->position.y, l->position.z, l->direction.x, l->direction.y,
+          l->direction.z, luminance(flux), glm::degrees(l->cone_angle), l->falloff, l->radius);
+    }
+  }
+}
+
+// Where a prediction's error lies (stderr), per surface the entries see in the captured room
+// (also those left out of DCP's geometry): their share of the squared luminance error and the
+// bias of their mean.
 void print_by_surface(const std::string& label, const Scene& room, const ilf::Ilf& pred,
                       const ilf::Ilf& truth) {
   const std::size_t m = room.surfaces.size();
@@ -223,6 +244,8 @@ int main(int argc, char** argv) {
   app.add_option("--upoints", dcp_options.upoints, "DCP's UPoints for the cases");
   app.add_option("--albedo-rounds", dcp_options.albedo_rounds,
                  "DCP's albedo refits with every bounce read through the views, for the cases");
+  app.add_flag("!--no-calibrate", dcp_options.calibrate_emission,
+               "Keep the light models' emission as captured (DcpOptions::calibrate_emission)");
   app.add_option("--view-subsamples", dcp_options.view_subsamples,
                  "DCP's wall points per probe pixel side for the cases");
   std::string only;
@@ -284,7 +307,10 @@ int main(int argc, char** argv) {
     }
     for (const auto& [suffix, geometry] : geometries) {
       ilf::Dcp dcp(s0, geometry, initial, dcp_options);
-      if (diagnose) print_albedo(name + suffix, geometry, dcp);
+      if (diagnose) {
+        print_lights(name + suffix, room, dcp.lights());
+        print_albedo(name + suffix, geometry, dcp);
+      }
       // Back to the captured model between cases (its fitted position, not the scene's).
       const LightState reset = spot(dcp.lights().front().position, base);
       for (std::size_t i = 0; i < cases.size(); ++i) {
@@ -294,7 +320,7 @@ int main(int argc, char** argv) {
         const ilf::Ilf pred = dcp.snapshot().materialize();
         if (diagnose) {
           const std::string label = name + suffix + " " + cases[i].value;
-          print_by_surface(label, geometry, pred, *truth[i]);
+          print_by_surface(label, room, pred, *truth[i]);  // the truth's surfaces
           print_by_change(label, before, dcp.snapshot(), pred, *truth[i], *s0);
         }
         print_row(name + suffix, cases[i].kind, cases[i].value, ilf::compare(pred, *truth[i], true),

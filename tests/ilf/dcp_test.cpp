@@ -4,10 +4,12 @@
 #include <tilf/ilf/build.hpp>
 #include <tilf/ilf/capture_views.hpp>
 #include <tilf/ilf/dcp.hpp>
+#include <tilf/ilf/metrics.hpp>
 #include <tilf/render/onb.hpp>
 #include <tilf/render/sampling.hpp>
 #include <tilf/render/scene_loader.hpp>
 
+#include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -422,6 +424,42 @@ TEST(Dcp, WithoutRecordedViewsReadsTheUPoints) {
       1e-5f);
   dcp.apply(state_of({{"lights", {{{"id", "spot"}, {"position", {2.0, 5.5, 0.0}}}}}}, dcp));
   EXPECT_TRUE(all_finite_nonnegative(materialized(dcp)));
+}
+
+// A lamp model fitted 30 % too dim: the capture's walls set its emission back, and with it
+// the albedo and a move's prediction, to what the true model gives.
+TEST(Dcp, EmissionIsCalibratedAgainstTheWallsTheLampDoesNotLight) {
+  const CapturedRoom& c = captured_room();
+  auto dim = std::make_shared<ilf::Ilf>(*c.ilf);
+  dim->lights.front().emission *= 0.7f;
+  const LightState captured = current_light_state(c.room);
+  ilf::Dcp exact(c.ilf, c.room, captured, small_options());
+  ilf::Dcp calibrated(dim, c.room, captured, small_options());
+  const float k_exact = exact.precompute_report().emission_scale.at(0);
+  const float k_dim = calibrated.precompute_report().emission_scale.at(0);
+  std::printf("emission scale: exact model %.3f, 0.7x model %.3f\n", k_exact, k_dim);
+  EXPECT_NEAR(k_exact, 1.0f, 0.1f);
+  const Rgb exact_emission = exact.lights().front().emission;
+  const Rgb calibrated_emission = calibrated.lights().front().emission;
+  for (int ch = 0; ch < 3; ++ch)
+    EXPECT_NEAR(calibrated_emission[ch] / exact_emission[ch], 1.0f, 0.02f) << ch;
+  ilf::DcpOptions off = small_options();
+  off.calibrate_emission = false;
+  ilf::Dcp uncalibrated(dim, c.room, captured, off);
+  EXPECT_EQ(uncalibrated.lights().front().emission, dim->lights.front().emission);
+  EXPECT_EQ(uncalibrated.precompute_report().emission_scale.at(0), 1.0f);
+
+  const nlohmann::json moved = {{"lights", {{{"id", "spot"}, {"position", {4.0, 5.5, 0.0}}}}}};
+  for (ilf::Dcp* dcp : {&exact, &calibrated, &uncalibrated})
+    dcp->apply(state_of(moved, *dcp));
+  const ilf::Ilf reference = exact.snapshot().materialize();
+  const double apart =
+      ilf::compare(calibrated.snapshot().materialize(), reference, true).nrmse_luma;
+  std::printf(
+      "moved 4 m, NRMSE against the exact model's prediction: calibrated %.4f, "
+      "uncalibrated %.4f\n",
+      apart, ilf::compare(uncalibrated.snapshot().materialize(), reference, true).nrmse_luma);
+  EXPECT_LT(apart, 0.02);
 }
 
 TEST(Dcp, SkipsWhatTheStateDoesNotNeed) {

@@ -66,6 +66,12 @@ TEST(Api, HealthSceneAndLights) {
   EXPECT_EQ(scene.at("ilf").at("light_models").size(), studio().room.lights.size());
   EXPECT_EQ(scene.at("capture_region").at("min").size(), 3u);
   EXPECT_EQ(scene.at("dcp").at("upoints"), 512);
+  const nlohmann::json& scales = scene.at("dcp").at("emission_scale");
+  EXPECT_EQ(scales.size(), studio().room.lights.size());
+  for (const Light& l : studio().room.lights) {
+    EXPECT_GE(scales.at(l.id).get<double>(), 0.25) << l.id;
+    EXPECT_LE(scales.at(l.id).get<double>(), 4.0) << l.id;
+  }
 
   const nlohmann::json lights = body_of(c.Get("/v1/lights"));
   ASSERT_EQ(lights.at("lights").size(), studio().room.lights.size());

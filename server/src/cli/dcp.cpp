@@ -34,6 +34,9 @@ void run_dcp(const DcpArgs& a) {
       "through them) in {:.2f} s",
       pre.upoints, pre.observed, pre.borrowed, pre.linked_entries, pre.rays, pre.bounces,
       pre.view_pixels, pre.view_points, pre.view_subsamples, pre.viewed_entries, pre.seconds);
+  for (std::size_t l = 0; l < pre.emission_scale.size(); ++l)
+    spdlog::info("light '{}': emission calibrated x{:.3f} against the walls it lights",
+                 dcp.lights()[l].id, pre.emission_scale[l]);
   const LightState state = parse_light_state(read_json_file(a.state), dcp.lights_scene());
   const ilf::DcpResult r = dcp.apply(state);
   for (const std::string& w : r.warnings)

@@ -5,8 +5,10 @@
 //
 // Once: UPoints over the room, their captured radiance from the ILF entries that see them,
 // albedo ρ = π·L0 / E0 with E0 = direct irradiance of the captured state + irradiance from the
-// *observed* radiance of the other patches, form factors, the capture's views replayed
-// (capture_views.hpp), and one response per light (the multi-bounce radiance it alone
+// *observed* radiance of the other patches, each model's emission calibrated against the
+// walls its first bounce lights (a fitted lamp's flux error would otherwise hide in the
+// albedo of its pool and mispredict wherever it moves), form factors, the capture's views
+// replayed (capture_views.hpp), and one response per light (the multi-bounce radiance it alone
 // produces at unit state, its first bounce also per probe pixel). Per change: a light whose
 // geometry moved gets its direct term and response recomputed; intensity, colour and on/off
 // only reweight the responses (no rays); untouched lights cost nothing.
@@ -34,6 +36,13 @@ struct DcpOptions {
   // moved 5 m) they take a move's NRMSE from 0.064 to 0.053 against a floor of 0.048, with
   // SLF's fitted spot (6x2x6 64x32, 128 spp) from 0.19 to 0.54 against 0.19. Off by default.
   int albedo_rounds = 0;
+  // Scale each light model's emission so that its first bounce matches the capture where it
+  // lights the walls, at the albedo of the walls it does not light (the scale is in
+  // DcpPrecomputeReport::emission_scale and in lights()). simple-room, 6x2x6 64x32 at 128
+  // spp: SLF fits the spot at 81.7 for 100, calibrated 101.5; the floor's albedo +19 % before
+  // (the pool's), −1.9 % after; the spot moved 5 m, NRMSE 0.191 → 0.185 against a floor of
+  // 0.188. A light whose every lit wall is lit by it mostly (studio's panels) keeps its own.
+  bool calibrate_emission = true;
   // Wall points per probe pixel side for the capture's views (capture_views.hpp), fewer where
   // the capture has so many pixels that they would exceed max_view_points; 0: no views,
   // entries read the UPoints' model unblurred. More points follow a pool's edge through wide
@@ -65,6 +74,7 @@ struct DcpPrecomputeReport {
   std::size_t view_pixels = 0, view_points = 0;  // probe pixels replayed, their wall points
   int view_subsamples = 0;                       // wall points per pixel side used
   std::size_t viewed_entries = 0;                // entries read through the capture's views
+  std::vector<float> emission_scale;             // per light: the calibration of its emission
 };
 
 // What one change cost and what it skipped.
