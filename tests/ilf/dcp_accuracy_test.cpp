@@ -102,7 +102,7 @@ TEST(DcpAccuracy, IntensityWithinTheNoiseFloorAndMoveWithinItsMeasuredBound) {
 }
 
 // With little noise (floor NRMSE 0.07 instead of 0.18) a move's own error shows. Measured:
-// NRMSE 0.0697, RMSE/max 0.0022 against a floor of 0.0689 / 0.0022. Before the fills around
+// NRMSE 0.0696, RMSE/max 0.0022 against a floor of 0.0689 / 0.0022. Before the fills around
 // the lamp were left out and the later bounces read through the views: 0.079 / 0.0025; with
 // 4 wall points per pixel side and no albedo rounds 0.115 / 0.0036 (1.7x the floor).
 TEST(DcpAccuracy, MoveWithinItsBoundWhenTheNoiseIsLow) {
@@ -118,9 +118,10 @@ TEST(DcpAccuracy, MoveWithinItsBoundWhenTheNoiseIsLow) {
 }
 
 // The lamps as SLF fits them (72 probes, as the main job's capture) and the spot moved 5 m,
-// 2 m from the green wall: the fitted spot's own error must not pass into the albedo (it did
-// through the albedo rounds: NRMSE 0.50 against a floor of 0.18). Measured: NRMSE 0.188,
-// RMSE/max 0.0040 against a floor of 0.183 / 0.0039.
+// 2 m from the green wall: the fitted spot's flux error (81.7 W/sr for 100) must not pass into
+// the albedo (it did through the albedo rounds before DCP calibrated the emission against the
+// walls: NRMSE 0.50 against a floor of 0.18). Measured: NRMSE 0.182, RMSE/max 0.0039 against
+// a floor of 0.183 / 0.0039; the emission calibrated to within 2 % of the scene's.
 TEST(DcpAccuracy, MoveNearAWallWithFittedLamps) {
   const Scene room =
       load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes/simple-room/scene.json");
@@ -128,6 +129,8 @@ TEST(DcpAccuracy, MoveNearAWallWithFittedLamps) {
   const auto s0 = capture(room, current_light_state(room), 1, kNoisy, true, kFull);
   ilf::Dcp dcp(s0, room, current_light_state(room));
   ASSERT_EQ(dcp.lights().size(), 1u);
+  const float scene_flux = luminance(room.find_light("spot")->scaled_emission());
+  EXPECT_NEAR(luminance(dcp.lights().front().scaled_emission()), scene_flux, 0.05f * scene_flux);
   const Vec3 start = dcp.lights().front().position;
   const Outcome move = judge(room, dcp, spot(start + Vec3(5, 0, 0), {}), kNoisy, true, kFull);
   EXPECT_LE(move.dcp.nrmse_luma, 1.1f * move.floor.nrmse_luma);

@@ -31,11 +31,13 @@ struct DcpOptions {
   SolveOptions solve;
   float albedo_radius = 12.0f;  // albedo smoothing radius, in UPoint spacings
   // Rounds that refit the albedo with every bounce read through the capture's views (0: the
-  // later bounces read sharp, gathered from the observed radiance). They pass the light
-  // models' own error into the albedo: with exact models (simple-room, 4096 spp, the spot
-  // moved 5 m) they take a move's NRMSE from 0.064 to 0.053 against a floor of 0.048, with
-  // SLF's fitted spot (6x2x6 64x32, 128 spp) from 0.19 to 0.54 against 0.19. Off by default.
-  int albedo_rounds = 0;
+  // later bounces read sharp, gathered from the observed radiance, which the capture's blur
+  // inflates: the ceiling's albedo then fits 12 % low). simple-room, 3x1x3 32x16 at 16384 spp,
+  // the spot moved 1..5 m: MAPE 3.3 / 4.2 / 4.8 / 5.1 / 6.4 % without, 2.9 / 3.8 / 3.4 / 4.0 /
+  // 4.1 % with two (floor 2.5..3.5 %). Before the emission was calibrated they passed a fitted
+  // lamp's flux error into the albedo (SLF's spot moved 5 m: NRMSE 0.54 against a floor of
+  // 0.19); now 0.185 against 0.188.
+  int albedo_rounds = 2;
   // Scale each light model's emission so that its first bounce matches the capture where it
   // lights the walls, at the albedo of the walls it does not light (the scale is in
   // DcpPrecomputeReport::emission_scale and in lights()). simple-room, 6x2x6 64x32 at 128
