@@ -322,6 +322,12 @@ int main(int argc, char** argv) {
           const std::string label = name + suffix + " " + cases[i].value;
           print_by_surface(label, room, pred, *truth[i]);  // the truth's surfaces
           print_by_change(label, before, dcp.snapshot(), pred, *truth[i], *s0);
+          const ilf::ErrorMetrics still = ilf::compare(*s0, *truth[i], true);
+          const ilf::ErrorMetrics unchanged = ilf::compare(dcp.snapshot().materialize(), *s0, true);
+          std::fprintf(stderr,
+                       "%s the capture itself: NRMSE %.4f against the new capture; the "
+                       "prediction against the capture: NRMSE %.4f\n",
+                       label.c_str(), still.nrmse_luma, unchanged.nrmse_luma);
         }
         print_row(name + suffix, cases[i].kind, cases[i].value, ilf::compare(pred, *truth[i], true),
                   ilf::compare(*second[i], *truth[i], true), r.seconds * 1e3);

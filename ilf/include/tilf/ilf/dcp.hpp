@@ -43,7 +43,8 @@ struct DcpOptions {
   // DcpPrecomputeReport::emission_scale and in lights()). simple-room, 6x2x6 64x32 at 128
   // spp: SLF fits the spot at 81.7 for 100, calibrated 101.5; the floor's albedo +19 % before
   // (the pool's), −1.9 % after; the spot moved 5 m, NRMSE 0.191 → 0.185 against a floor of
-  // 0.188. A light whose every lit wall is lit by it mostly (studio's panels) keeps its own.
+  // 0.188. A light keeps its emission where no wall it lights lies near walls that no light
+  // reaches (the studio's panels light every wall but the ceiling).
   bool calibrate_emission = true;
   // Wall points per probe pixel side for the capture's views (capture_views.hpp), fewer where
   // the capture has so many pixels that they would exceed max_view_points; 0: no views,
