@@ -431,35 +431,44 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
       v = glm::clamp(v, Rgb(0.0f), Rgb(kMaxAlbedo));
     return out;
   };
+  // The albedo fitted as T ≈ ρ·X over the entries for which `x_of(e, x)` gives an X.
+  const auto fit_albedo = [&](const auto& x_of, std::vector<Rgb>* ratio,
+                              std::vector<float>* weight) {
+    const auto [tx, xx] = sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
+      const Rgb t = table.table[e];
+      Rgb x(0.0f);
+      if (!is_finite(t) || !x_of(e, x)) return false;
+      a = t * x;
+      b = x * x;
+      return true;
+    });
+    return smoothed_ratio(tx, xx, ratio, weight);
+  };
 
   // The fitted emission, calibrated against the albedo of the walls no light's first bounce
   // reaches (under a thousandth of its brightest pixel: a bound a wrong emission scale does
-  // not move), with the other patches' radiance as `fill` has it after the first pass.
+  // not move), with the other patches' irradiance `e_later` from `fill` after the first pass.
   s.report.emission_scale.assign(s.lights.lights.size(), 1.0f);
-  const auto calibrate_emission = [&] {
+  const auto calibrate_emission = [&](const std::vector<Rgb>& e_later) {
     std::vector<float> dark(first.size(), 0.0f);
     for (std::size_t l = 0; l < first.size(); ++l) {
       for (const Rgb& v : first[l])
         dark[l] = std::max(dark[l], luminance(v));
       dark[l] *= 1e-3f;
     }
-    const std::vector<Rgb> e_later = irradiance(fill);
     const auto later_of = [&](std::size_t e) {
       return s.base->interpolate(e_later, e) * (1.0f / kPi);
     };
-    const auto [tx, xx] = sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
-      const Rgb t = table.table[e];
-      if (!is_finite(t) || !views->viewed(e)) return false;
-      for (std::size_t l = 0; l < first.size(); ++l)
-        if (luminance(views->blend(first[l], e)) > dark[l]) return false;
-      const Rgb later = later_of(e);
-      a = t * later;
-      b = later * later;
-      return true;
-    });
     std::vector<Rgb> ratio;
     std::vector<float> weight;
-    const Smoothed rho = smoothed_ratio(tx, xx, &ratio, &weight);
+    const auto unlit_x = [&](std::size_t e, Rgb& x) {
+      if (!views->viewed(e)) return false;
+      for (std::size_t l = 0; l < first.size(); ++l)
+        if (luminance(views->blend(first[l], e)) > dark[l]) return false;
+      x = later_of(e);
+      return true;
+    };
+    const Smoothed rho = fit_albedo(unlit_x, &ratio, &weight);
     // Per UPoint over its viewed entries: Σ T and Σ X_later, then Σ X_l per light.
     const auto viewed_sum = [&](const auto& term_a, const auto& term_b) {
       return sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
@@ -493,24 +502,20 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
 
   s.albedo.assign(n, Rgb(0.0f));
   std::vector<Rgb> model;
+  std::vector<Rgb> e_indirect = irradiance(fill);
   for (int pass = 0; pass < 2; ++pass) {
-    const std::vector<Rgb> e_indirect = irradiance(fill);
-    const auto [tx, xx] = sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
-      const Rgb t = table.table[e];
-      if (!is_finite(t)) return false;
-      Rgb x = s.base->interpolate(e_indirect, e);
+    const auto captured_x = [&](std::size_t e, Rgb& x) {
+      x = s.base->interpolate(e_indirect, e);
       if (views->viewed(e)) {
         x = x * (1.0f / kPi) + views->blend(unit_pixels, e);
       } else {
         x = (x + s.base->interpolate(e_direct, e)) * (1.0f / kPi);
       }
-      a = t * x;
-      b = x * x;
       return true;
-    });
+    };
     std::vector<Rgb> ratio;
     std::vector<float> weight;
-    const Smoothed fitted = smoothed_ratio(tx, xx, &ratio, &weight);
+    const Smoothed fitted = fit_albedo(captured_x, &ratio, &weight);
     s.albedo = fitted.value;
     // Patches with no lit, observed neighbour borrow their surface's weighted mean.
     std::map<int, std::pair<Rgb, float>> per_surface;
@@ -530,7 +535,9 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
       s.report.bounces = solve_radiance(s.g, &s.clusters, s.albedo, e_direct, options.solve, model);
       for (std::size_t k = 0; k < n; ++k)
         if (!seen[k]) fill[k] = model[k];
-      if (options.calibrate_emission && !views->empty() && !first.empty()) calibrate_emission();
+      e_indirect = irradiance(fill);
+      if (options.calibrate_emission && !views->empty() && !first.empty())
+        calibrate_emission(e_indirect);
     }
   }
   s.report.observed = static_cast<std::size_t>(std::count(seen.begin(), seen.end(), 1));
