@@ -1,5 +1,5 @@
 #include <tilf/ilf/capture_views.hpp>
-#include <tilf/render/latlong.hpp>
+#include <tilf/render/light_probe.hpp>
 
 #include <tbb/combinable.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -160,19 +160,14 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
                                            chosen, rays, clean);
         for (int t = 0; t < m; ++t) {
           const Probe& probe = probes_[chosen[t].probe];
-          const Vec2 uv =
-              latlong_uv(glm::transpose(probe.orientation) * glm::normalize(y - probe.position));
-          const float fx = uv.x * probe.width - 0.5f;
-          const float fy =
-              std::clamp(uv.y * probe.height - 0.5f, 0.0f, static_cast<float>(probe.height - 1));
-          const int x0 = static_cast<int>(std::floor(fx));
-          const int y0 = static_cast<int>(fy);
+          const LatLongCorner c = latlong_corner(probe.orientation, probe.width, probe.height,
+                                                 glm::normalize(y - probe.position));
           View& v = views_[e * k + t];
           v.probe = static_cast<std::uint16_t>(chosen[t].probe);
-          v.x0 = static_cast<std::uint16_t>((x0 % probe.width + probe.width) % probe.width);
-          v.y0 = static_cast<std::uint16_t>(y0);
-          v.tx = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(fx - x0, 0.0f, 1.0f)));
-          v.ty = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(fy - y0, 0.0f, 1.0f)));
+          v.x0 = static_cast<std::uint16_t>(c.x0);
+          v.y0 = static_cast<std::uint16_t>(c.y0);
+          v.tx = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(c.tx, 0.0f, 1.0f)));
+          v.ty = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(c.ty, 0.0f, 1.0f)));
           v.weight = static_cast<std::uint16_t>(
               std::max(1L, std::lround(65535.0f * std::clamp(chosen[t].weight, 0.0f, 1.0f))));
         }

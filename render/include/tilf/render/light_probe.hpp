@@ -9,23 +9,32 @@
 
 namespace tilf {
 
-// The four pixels (row-major indices) that a bilinear lookup between pixel centres of a
-// width × height lat-long image blends for scene-frame direction d (unit), with their weights;
+// A bilinear lookup between pixel centres of a width × height lat-long image in scene-frame
+// direction d (unit): the corner pixel (x0, y0) and the fractions towards (x0 + 1, y0 + 1),
 // wrapping in azimuth and clamping at the poles. orientation: image frame → scene frame.
-struct LatLongTaps {
-  std::array<std::size_t, 4> pixel{};
-  std::array<float, 4> weight{};
+struct LatLongCorner {
+  int x0 = 0, y0 = 0;  // x0 in [0, width), y0 in [0, height)
+  float tx = 0.0f, ty = 0.0f;
 };
-inline LatLongTaps latlong_taps(const Mat3& orientation, int width, int height, const Vec3& d) {
+inline LatLongCorner latlong_corner(const Mat3& orientation, int width, int height, const Vec3& d) {
   const Vec2 uv = latlong_uv(glm::transpose(orientation) * d);
   const float fx = uv.x * width - 0.5f;
   const float fy = std::clamp(uv.y * height - 0.5f, 0.0f, static_cast<float>(height - 1));
   const int x0 = static_cast<int>(std::floor(fx));
   const int y0 = static_cast<int>(fy);
-  const float tx = fx - static_cast<float>(x0);
-  const float ty = fy - static_cast<float>(y0);
+  return {(x0 % width + width) % width, y0, fx - static_cast<float>(x0),
+          fy - static_cast<float>(y0)};
+}
+
+// The four pixels (row-major indices) that lookup blends, with their weights.
+struct LatLongTaps {
+  std::array<std::size_t, 4> pixel{};
+  std::array<float, 4> weight{};
+};
+inline LatLongTaps latlong_taps(const Mat3& orientation, int width, int height, const Vec3& d) {
+  const auto [x0, y0, tx, ty] = latlong_corner(orientation, width, height, d);
   const auto w = static_cast<std::size_t>(width);
-  const auto xa = static_cast<std::size_t>((x0 % width + width) % width);
+  const auto xa = static_cast<std::size_t>(x0);
   const std::size_t xb = (xa + 1) % w;
   const std::size_t r0 = static_cast<std::size_t>(y0) * w;
   const std::size_t r1 = static_cast<std::size_t>(std::min(y0 + 1, height - 1)) * w;
