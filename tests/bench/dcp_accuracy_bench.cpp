@@ -328,6 +328,20 @@ int main(int argc, char** argv) {
                        "%s the capture itself: NRMSE %.4f against the new capture; the "
                        "prediction against the capture: NRMSE %.4f\n",
                        label.c_str(), still.nrmse_luma, unchanged.nrmse_luma);
+          // The light models alone, read through the views, without the captured texture:
+          // how well the model explains the capture (then) and the new capture (now).
+          const auto model_only = [&](const ilf::Snapshot& at) {
+            ilf::Ilf out = pred;
+            for (std::size_t e = 0; e < out.table.size(); ++e)
+              if (out.hits[e].kind == ilf::HitKind::Wall) out.table[e] = at.model(e);
+            return out;
+          };
+          const ilf::ErrorMetrics then = ilf::compare(model_only(before), *s0, true);
+          const ilf::ErrorMetrics now = ilf::compare(model_only(dcp.snapshot()), *truth[i], true);
+          std::fprintf(stderr,
+                       "%s the model alone: NRMSE %.4f (MAPE %.2f %%) against the capture "
+                       "before the change, %.4f (MAPE %.2f %%) against the new capture\n",
+                       label.c_str(), then.nrmse_luma, then.mape, now.nrmse_luma, now.mape);
         }
         print_row(name + suffix, cases[i].kind, cases[i].value, ilf::compare(pred, *truth[i], true),
                   ilf::compare(*second[i], *truth[i], true), r.seconds * 1e3);
