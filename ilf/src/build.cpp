@@ -58,24 +58,12 @@ class EntryGather {
 
   // Nearest parallel probe rays to the line through x along dir.
   Rgb parallel(const Vec3& x, const Vec3& dir, std::vector<ViewCandidate>& cand) const {
-    cand.clear();
-    for (int i = 0; i < static_cast<int>(probes_.size()); ++i) {
-      const Vec3 d = positions_[i] - x;
-      const Vec3 perp = d - glm::dot(d, dir) * dir;
-      cand.push_back({-glm::dot(perp, perp), i});  // larger is nearer
-    }
-    const int k = std::min<int>(k_, static_cast<int>(cand.size()));
-    std::partial_sort(
-        cand.begin(), cand.begin() + k, cand.end(),
-        [](const ViewCandidate& a, const ViewCandidate& b) { return a.cos_angle > b.cos_angle; });
+    std::array<detail::ProbeView, detail::kMaxViews> views;
+    const int n = detail::select_parallel_views(positions_, x, dir, k_, cand, views);
     Rgb sum(0.0f);
-    float wsum = 0.0f;
-    for (int t = 0; t < k; ++t) {
-      const float w = 1.0f / (-cand[t].cos_angle + 1e-4f);
-      sum += w * probes_[cand[t].probe].probe.radiance(dir);
-      wsum += w;
-    }
-    return sum / wsum;
+    for (int t = 0; t < n; ++t)
+      sum += views[t].weight * probes_[views[t].probe].probe.radiance(dir);
+    return sum;
   }
 
  private:

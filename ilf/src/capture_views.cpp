@@ -138,6 +138,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   const Layout& layout = ilf.layout;
   stride_ = k;
   views_.assign(layout.entry_count * static_cast<std::size_t>(k), View{});
+  parallel_.assign(layout.entry_count, 0);
   tbb::enumerable_thread_specific<std::vector<detail::ViewCandidate>> scratch;
   tbb::combinable<std::size_t> viewed;
   tbb::parallel_for(std::size_t{0}, layout.cell_count(), [&](std::size_t cell) {
@@ -156,12 +157,18 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
           return filled[i].empty() || !detail::touches(filled[i], p.orientation, p.width, p.height,
                                                        glm::normalize(y - p.position));
         };
-        const int m = detail::select_views(positions, room, y, dir, k, delta, scratch.local(),
-                                           chosen, rays, clean);
+        int m = detail::select_views(positions, room, y, dir, k, delta, scratch.local(), chosen,
+                                     rays, clean);
+        // No probe sees y: the capture recorded the nearest probes' view along the line.
+        const bool parallel = m == 0;
+        if (parallel) {
+          m = detail::select_parallel_views(positions, x, dir, k, scratch.local(), chosen);
+          parallel_[e] = 1;
+        }
         for (int t = 0; t < m; ++t) {
           const Probe& probe = probes_[chosen[t].probe];
-          const LatLongCorner c = latlong_corner(probe.orientation, probe.width, probe.height,
-                                                 glm::normalize(y - probe.position));
+          const Vec3 d = parallel ? dir : glm::normalize(y - probe.position);
+          const LatLongCorner c = latlong_corner(probe.orientation, probe.width, probe.height, d);
           View& v = views_[e * k + t];
           v.probe = static_cast<std::uint16_t>(chosen[t].probe);
           v.x0 = static_cast<std::uint16_t>(c.x0);

@@ -338,7 +338,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
                                                  *ilf, *s.room, s.base->links,
                                                  options.view_subsamples, options.max_view_points)
                                            : std::make_shared<CaptureViews>();
-  const UPointObservation obs = observe_upoints(*ilf, s.base->links, n);
+  const UPointObservation obs = observe_upoints(*ilf, s.base->links, n, views->parallel_entries());
   s.observed = obs.radiance;
   s.g = FormFactors(s.upoints, *s.room, options.form_factor_samples, options.seed);
   s.clusters = Clusters(s.upoints, s.g, options.cluster_size, options.seed);
@@ -462,7 +462,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     std::vector<Rgb> ratio;
     std::vector<float> weight;
     const auto unlit_x = [&](std::size_t e, Rgb& x) {
-      if (!views->viewed(e)) return false;
+      if (!views->viewed(e) || views->parallel(e)) return false;
       for (std::size_t l = 0; l < first.size(); ++l)
         if (luminance(views->blend(first[l], e)) > dark[l]) return false;
       x = later_of(e);
@@ -472,7 +472,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     // Per UPoint over its viewed entries: Σ T and Σ X_later, then Σ X_l per light.
     const auto viewed_sum = [&](const auto& term_a, const auto& term_b) {
       return sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
-        if (!is_finite(table.table[e]) || !views->viewed(e)) return false;
+        if (!is_finite(table.table[e]) || !views->viewed(e) || views->parallel(e)) return false;
         a = term_a(e);
         b = term_b(e);
         return true;
@@ -505,6 +505,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   std::vector<Rgb> e_indirect = irradiance(fill);
   for (int pass = 0; pass < 2; ++pass) {
     const auto captured_x = [&](std::size_t e, Rgb& x) {
+      if (views->parallel(e)) return false;
       x = s.base->interpolate(e_indirect, e);
       if (views->viewed(e)) {
         x = x * (1.0f / kPi) + views->blend(unit_pixels, e);
@@ -558,7 +559,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
         sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
           a = table.table[e];
           b = views->viewed(e) ? views->blend(pixels, e) : s.base->interpolate(model, e);
-          return is_finite(a) && is_finite(b);
+          return is_finite(a) && is_finite(b) && !views->parallel(e);
         });
     std::vector<Rgb> scaled = s.albedo;
     for (std::size_t j = 0; j < n; ++j) {
@@ -600,6 +601,8 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   s.report.view_points = views->wall_points();
   s.report.view_subsamples = views->empty() ? 0 : views->subsamples();
   s.report.viewed_entries = views->viewed_entries();
+  s.report.parallel_entries = static_cast<std::size_t>(
+      std::count(views->parallel_entries().begin(), views->parallel_entries().end(), 1));
   s.report.upoints = n;
   s.report.linked_entries = s.base->links.linked;
   s.report.seconds = seconds_since(t0);

@@ -92,4 +92,30 @@ int select_views(std::span<const Vec3> probes, const RenderScene& scene, const V
   return take(true);
 }
 
+// The k (≤ kMaxViews) probes nearest to the line through x along dir, with normalised weights
+// falling off with the square of their distance from it: what ilf::build records, their view
+// along dir, for an entry whose wall point no probe sees. Returns how many.
+inline int select_parallel_views(std::span<const Vec3> probes, const Vec3& x, const Vec3& dir,
+                                 int k, std::vector<ViewCandidate>& cand,
+                                 std::array<ProbeView, kMaxViews>& out) {
+  cand.clear();
+  for (int i = 0; i < static_cast<int>(probes.size()); ++i) {
+    const Vec3 d = probes[i] - x;
+    const Vec3 perp = d - glm::dot(d, dir) * dir;
+    cand.push_back({-glm::dot(perp, perp), i});  // larger is nearer
+  }
+  k = std::min(std::clamp(k, 1, kMaxViews), static_cast<int>(cand.size()));
+  std::partial_sort(
+      cand.begin(), cand.begin() + k, cand.end(),
+      [](const ViewCandidate& a, const ViewCandidate& b) { return a.cos_angle > b.cos_angle; });
+  float wsum = 0.0f;
+  for (int t = 0; t < k; ++t) {
+    out[t] = {cand[t].probe, 1.0f / (-cand[t].cos_angle + 1e-4f)};
+    wsum += out[t].weight;
+  }
+  for (int t = 0; t < k; ++t)
+    out[t].weight /= wsum;
+  return k;
+}
+
 }  // namespace tilf::ilf::detail

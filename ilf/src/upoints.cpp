@@ -231,12 +231,14 @@ std::vector<std::vector<std::uint32_t>> upoint_neighbours(std::span<const UPoint
   return out;
 }
 
-UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::size_t count) {
+UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::size_t count,
+                                  std::span<const std::uint8_t> unseen) {
   UPointObservation obs;
   obs.radiance.assign(count, Rgb(0.0f));
   obs.weight.assign(count, 0.0f);
   for (std::size_t e = 0; e < links.weight.size(); ++e) {
     if (!ilf.hits[e].measured_wall()) continue;  // filled in over a lamp: not observed
+    if (!unseen.empty() && unseen[e] != 0) continue;
     const Rgb v = ilf.table[e];
     if (!is_finite(v)) continue;
     for (int s = 0; s < kLinks; ++s) {

@@ -388,6 +388,78 @@ TEST(CaptureViews, ReplayedFirstBounceMatchesADirectLightOnlyCapture) {
   }
 }
 
+// Behind uneven-room's pillars lie wall points that no probe sees; ilf::build records the
+// nearest probes' view along such an entry's line instead, and the views replay that view.
+TEST(CaptureViews, WallPointsNoProbeSeesReplayTheViewAlongTheLine) {
+  const test::RoomProbes room("uneven-room", {32, 16, 256, 3});
+  PathTracerOptions first_bounce;
+  first_bounce.max_depth = 1;
+  const PathTracer direct(room.render, room.black, first_bounce);
+  std::vector<LightProbe> probes;
+  const auto positions = capture::probe_grid(room.scene.capture_region, {2, 1, 2});
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    LightProbe p;
+    p.id = static_cast<int>(i);
+    p.position = positions[i];
+    p.image = capture::render_probe(direct, positions[i], room.settings, i);
+    probes.push_back(std::move(p));
+  }
+  ilf::BuildOptions opts;
+  opts.face_res = 16;
+  opts.dir_res = 8;
+  const ilf::Ilf ilf = ilf::build_ilf(probes, room.scene, room.scene.lights, opts);
+  Scene surfaces = room.scene;
+  surfaces.lights.clear();
+  const RenderScene rs(room.device, surfaces);
+  const std::vector<ilf::UPoint> upoints = ilf::sample_upoints(surfaces, 2048, 1);
+  const ilf::EntryLinks links = ilf::link_entries(ilf.layout, rs, upoints);
+  ilf::CaptureViews views(ilf, rs, links, 4);
+  std::vector<Rgb> albedo;
+  for (const ilf::UPoint& u : upoints)
+    albedo.push_back(
+        room.scene.materials[room.scene.surfaces[u.surface].material]->diffuse_albedo(Vec2(0)));
+  views.set_albedo(upoints, albedo);
+  std::vector<Rgb> replay(views.pixel_count(), Rgb(0.0f));
+  for (const Light& l : room.scene.lights) {
+    const std::vector<Rgb> f = views.first_bounce(l, rs, 1, 1);
+    for (std::size_t p = 0; p < f.size(); ++p)
+      replay[p] += l.scaled_emission() / l.emission * f[p];
+  }
+  // The capture's value, the replay and the first bounce at the entry's own (hidden) wall
+  // point, over the parallel entries.
+  std::vector<Rgb> captured, replayed, own;
+  const std::vector<Rgb> own_pixels = [&] {
+    std::vector<Rgb> e(upoints.size(), Rgb(0.0f));
+    for (const Light& l : room.scene.lights) {
+      const std::vector<Rgb> d = ilf::direct_irradiance(l, upoints, rs, 1, 1);
+      for (std::size_t k = 0; k < e.size(); ++k)
+        e[k] += l.scaled_emission() / l.emission * albedo[k] * d[k] * (1.0f / kPi);
+    }
+    return e;
+  }();
+  std::size_t parallel = 0;
+  for (std::size_t e = 0; e < ilf.table.size(); ++e) {
+    if (!views.parallel(e)) continue;
+    ++parallel;
+    ASSERT_TRUE(views.viewed(e));
+    if (!ilf.hits[e].measured_wall()) continue;
+    captured.push_back(ilf.table[e]);
+    replayed.push_back(views.blend(replay, e));
+    Rgb at(0.0f);
+    for (int q = 0; q < ilf::kLinks; ++q)
+      if (links.weight[e][q] > 0.0f) at += links.weight[e][q] * own_pixels[links.upoint[e][q]];
+    own.push_back(at);
+  }
+  ASSERT_EQ(views.parallel_entries().size(), ilf.table.size());
+  ASSERT_GT(captured.size(), 30u);
+  const ilf::ErrorMetrics m = ilf::compare(replayed, captured);
+  const ilf::ErrorMetrics hidden = ilf::compare(own, captured);
+  std::printf("%zu parallel entries; NRMSE against the capture: replayed %.3f, own point %.3f\n",
+              parallel, m.nrmse_luma, hidden.nrmse_luma);
+  EXPECT_LT(m.nrmse_luma, 0.2);  // 0.13 measured, at 256 spp
+  EXPECT_GT(hidden.nrmse_luma, 3.0 * m.nrmse_luma);
+}
+
 TEST(CaptureViews, MalformedProvenanceIsRejectedNamingTheField) {
   const CapturedRoom& c = captured_room();
   Scene surfaces = c.room;

@@ -55,6 +55,11 @@ class CaptureViews {
                                 std::uint64_t seed, DirectStats* stats = nullptr) const;
 
   bool viewed(std::size_t e) const { return !views_.empty() && views_[e * stride_].weight > 0; }
+  // Entry e's wall point was seen by no probe, so the capture recorded (ilf::build's fallback)
+  // and its views replay the nearest probes' view along the entry's line, which measures
+  // other walls: not a measurement of the UPoints e links to.
+  bool parallel(std::size_t e) const { return !parallel_.empty() && parallel_[e] != 0; }
+  std::span<const std::uint8_t> parallel_entries() const { return parallel_; }  // 1: parallel
   // Entry e's blend of per-pixel values (probe-major), as ilf::build blended the probes.
   Rgb blend(std::span<const Rgb> pixels, std::size_t e) const;
 
@@ -92,7 +97,8 @@ class CaptureViews {
   int n_ = 1;  // wall points per pixel side
   // Corner samples within this fraction of each other: the pixel is smooth, four suffice.
   static constexpr float kSmooth = 0.1f;
-  std::vector<View> views_;  // stride_ per entry
+  std::vector<View> views_;             // stride_ per entry
+  std::vector<std::uint8_t> parallel_;  // per entry, 1: parallel()
   int stride_ = 0;
   std::size_t viewed_ = 0;
 };

@@ -62,6 +62,9 @@ struct UPointObservation {
   std::vector<Rgb> radiance;  // weighted mean of the linked entries' table values
   std::vector<float> weight;  // sum of link weights: how well the capture saw the patch
 };
-UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::size_t count);
+// Entries marked in `unseen` (1; per entry, or empty) recorded other walls than their own
+// (CaptureViews::parallel) and are left out.
+UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::size_t count,
+                                  std::span<const std::uint8_t> unseen = {});
 
 }  // namespace tilf::ilf
