@@ -308,55 +308,95 @@ TEST(Dcp, CapturedStateReproducesTheTable) {
   }
 }
 
+// A room captured by 2×1×2 direct-light-only probes (32×16 pixels, 256 spp), its ILF, and the
+// surfaces DCP sees, with UPoints and entry links: what the capture's views replay.
+struct DirectCapture {
+  test::RoomProbes room;
+  std::vector<LightProbe> probes;
+  ilf::Ilf ilf;
+  Scene surfaces;
+  RenderScene rs;
+  std::vector<ilf::UPoint> upoints;
+  ilf::EntryLinks links;
+
+  DirectCapture(const std::string& name, int face_res)
+      : room(name, {32, 16, 256, 3}),
+        probes(render_direct(room)),
+        ilf(ilf::build_ilf(probes, room.scene, room.scene.lights, options(face_res))),
+        surfaces(without_lights(room.scene)),
+        rs(room.device, surfaces),
+        upoints(ilf::sample_upoints(surfaces, 2048, 1)),
+        links(ilf::link_entries(ilf.layout, rs, upoints)) {}
+
+  // The scene's albedo at each UPoint.
+  std::vector<Rgb> albedo() const {
+    std::vector<Rgb> out;
+    for (const ilf::UPoint& u : upoints)
+      out.push_back(
+          room.scene.materials[room.scene.surfaces[u.surface].material]->diffuse_albedo(Vec2(0)));
+    return out;
+  }
+  // The scene's lights' first bounce per probe pixel, through views at the scene's albedo.
+  std::vector<Rgb> replay(ilf::CaptureViews& views) const {
+    views.set_albedo(upoints, albedo());
+    std::vector<Rgb> out(views.pixel_count(), Rgb(0.0f));
+    for (const Light& l : room.scene.lights) {
+      const std::vector<Rgb> f = views.first_bounce(l, rs, 1, 1);
+      for (std::size_t p = 0; p < f.size(); ++p)
+        out[p] += l.scaled_emission() / l.emission * f[p];
+    }
+    return out;
+  }
+
+ private:
+  static std::vector<LightProbe> render_direct(const test::RoomProbes& room) {
+    PathTracerOptions first_bounce;
+    first_bounce.max_depth = 1;
+    const PathTracer direct(room.render, room.black, first_bounce);
+    std::vector<LightProbe> out;
+    const auto positions = capture::probe_grid(room.scene.capture_region, {2, 1, 2});
+    for (std::size_t i = 0; i < positions.size(); ++i) {
+      LightProbe p;
+      p.id = static_cast<int>(i);
+      p.position = positions[i];
+      p.image = capture::render_probe(direct, positions[i], room.settings, i);
+      out.push_back(std::move(p));
+    }
+    return out;
+  }
+  static ilf::BuildOptions options(int face_res) {
+    ilf::BuildOptions opts;
+    opts.face_res = face_res;
+    opts.dir_res = 8;
+    return opts;
+  }
+  static Scene without_lights(Scene scene) {
+    scene.lights.clear();
+    return scene;
+  }
+};
+
 // The capture's views replayed for the scene's lights, with the scene's true albedo, give
 // what direct-light-only probes record, pixel by pixel: the same footprints, the same blur.
 TEST(CaptureViews, ReplayedFirstBounceMatchesADirectLightOnlyCapture) {
-  const test::RoomProbes full("simple-room", {32, 16, 256, 3});
-  PathTracerOptions first_bounce;
-  first_bounce.max_depth = 1;
-  const PathTracer direct(full.render, full.black, first_bounce);
-  const Scene& room = full.scene;
-  std::vector<LightProbe> probes;
-  const auto positions = capture::probe_grid(room.capture_region, {2, 1, 2});
-  for (std::size_t i = 0; i < positions.size(); ++i) {
-    LightProbe p;
-    p.id = static_cast<int>(i);
-    p.position = positions[i];
-    p.image = capture::render_probe(direct, positions[i], full.settings, i);
-    probes.push_back(std::move(p));
-  }
-  ilf::BuildOptions opts;
-  opts.face_res = 8;
-  opts.dir_res = 8;
-  const ilf::Ilf ilf = ilf::build_ilf(probes, room, room.lights, opts);
-  Scene surfaces = room;
-  surfaces.lights.clear();
-  const RenderScene rs(full.device, surfaces);
-  const std::vector<ilf::UPoint> upoints = ilf::sample_upoints(surfaces, 2048, 1);
-  const ilf::EntryLinks links = ilf::link_entries(ilf.layout, rs, upoints);
+  const DirectCapture c("simple-room", 8);
+  const Scene& room = c.room.scene;
+  const std::vector<LightProbe>& probes = c.probes;
+  const std::vector<ilf::UPoint>& upoints = c.upoints;
   // 4 and 8 wall points per pixel side (the pixels whose four corners frame a pool seen at a
   // grazing angle: DcpAccuracy.MoveWithinItsBoundWhenTheNoiseIsLow).
   for (const int subsamples : {4, 8}) {
     SCOPED_TRACE(subsamples);
-    ilf::CaptureViews views(ilf, rs, links, subsamples);
+    ilf::CaptureViews views(c.ilf, c.rs, c.links, subsamples);
     ASSERT_EQ(views.pixel_count(), probes.size() * 32 * 16);
     EXPECT_GT(views.viewed_entries(), 0u);
-    std::vector<Rgb> albedo;
-    for (const ilf::UPoint& u : upoints)
-      albedo.push_back(room.materials[room.surfaces[u.surface].material]->diffuse_albedo(Vec2(0)));
-    views.set_albedo(upoints, albedo);
+    const std::vector<Rgb> replay = c.replay(views);  // sets the albedo
     // A closed room: every wall point of every pixel meets a surface, so a field of ones is
     // recorded as one everywhere.
     const std::vector<Rgb> ones = views.gather(std::vector<Rgb>(upoints.size(), Rgb(1.0f)));
     ASSERT_EQ(ones.size(), views.pixel_count());
     for (const Rgb& v : ones)
       ASSERT_NEAR(v.g, 1.0f, 1e-3f);
-    std::vector<Rgb> replay(views.pixel_count(), Rgb(0.0f));
-    for (const Light& l : room.lights) {
-      const std::vector<Rgb> f = views.first_bounce(l, rs, 1, 1);
-      for (std::size_t p = 0; p < f.size(); ++p)
-        replay[p] += l.scaled_emission() / l.emission * f[p];
-    }
     double sum_ref = 0.0, sum_replay = 0.0, sq = 0.0, max_ref = 0.0;
     std::size_t n = 0;
     for (std::size_t k = 0; k < probes.size(); ++k) {
@@ -391,47 +431,20 @@ TEST(CaptureViews, ReplayedFirstBounceMatchesADirectLightOnlyCapture) {
 // Behind uneven-room's pillars lie wall points that no probe sees; ilf::build records the
 // nearest probes' view along such an entry's line instead, and the views replay that view.
 TEST(CaptureViews, WallPointsNoProbeSeesReplayTheViewAlongTheLine) {
-  const test::RoomProbes room("uneven-room", {32, 16, 256, 3});
-  PathTracerOptions first_bounce;
-  first_bounce.max_depth = 1;
-  const PathTracer direct(room.render, room.black, first_bounce);
-  std::vector<LightProbe> probes;
-  const auto positions = capture::probe_grid(room.scene.capture_region, {2, 1, 2});
-  for (std::size_t i = 0; i < positions.size(); ++i) {
-    LightProbe p;
-    p.id = static_cast<int>(i);
-    p.position = positions[i];
-    p.image = capture::render_probe(direct, positions[i], room.settings, i);
-    probes.push_back(std::move(p));
-  }
-  ilf::BuildOptions opts;
-  opts.face_res = 16;
-  opts.dir_res = 8;
-  const ilf::Ilf ilf = ilf::build_ilf(probes, room.scene, room.scene.lights, opts);
-  Scene surfaces = room.scene;
-  surfaces.lights.clear();
-  const RenderScene rs(room.device, surfaces);
-  const std::vector<ilf::UPoint> upoints = ilf::sample_upoints(surfaces, 2048, 1);
-  const ilf::EntryLinks links = ilf::link_entries(ilf.layout, rs, upoints);
-  ilf::CaptureViews views(ilf, rs, links, 4);
-  std::vector<Rgb> albedo;
-  for (const ilf::UPoint& u : upoints)
-    albedo.push_back(
-        room.scene.materials[room.scene.surfaces[u.surface].material]->diffuse_albedo(Vec2(0)));
-  views.set_albedo(upoints, albedo);
-  std::vector<Rgb> replay(views.pixel_count(), Rgb(0.0f));
-  for (const Light& l : room.scene.lights) {
-    const std::vector<Rgb> f = views.first_bounce(l, rs, 1, 1);
-    for (std::size_t p = 0; p < f.size(); ++p)
-      replay[p] += l.scaled_emission() / l.emission * f[p];
-  }
+  const DirectCapture c("uneven-room", 16);
+  const Scene& scene = c.room.scene;
+  const ilf::Ilf& ilf = c.ilf;
+  const ilf::EntryLinks& links = c.links;
+  ilf::CaptureViews views(ilf, c.rs, links, 4);
+  const std::vector<Rgb> replay = c.replay(views);
+  const std::vector<Rgb> albedo = c.albedo();
   // The capture's value, the replay and the first bounce at the entry's own (hidden) wall
   // point, over the parallel entries.
   std::vector<Rgb> captured, replayed, own;
   const std::vector<Rgb> own_pixels = [&] {
-    std::vector<Rgb> e(upoints.size(), Rgb(0.0f));
-    for (const Light& l : room.scene.lights) {
-      const std::vector<Rgb> d = ilf::direct_irradiance(l, upoints, rs, 1, 1);
+    std::vector<Rgb> e(c.upoints.size(), Rgb(0.0f));
+    for (const Light& l : scene.lights) {
+      const std::vector<Rgb> d = ilf::direct_irradiance(l, c.upoints, c.rs, 1, 1);
       for (std::size_t k = 0; k < e.size(); ++k)
         e[k] += l.scaled_emission() / l.emission * albedo[k] * d[k] * (1.0f / kPi);
     }
