@@ -55,9 +55,9 @@ class CaptureViews {
                                 std::uint64_t seed, DirectStats* stats = nullptr) const;
 
   bool viewed(std::size_t e) const { return !views_.empty() && views_[e * stride_].weight > 0; }
-  // Entry e's wall point was seen by no probe, so the capture recorded (ilf::build's fallback)
-  // and its views replay the nearest probes' view along the entry's line, which measures
-  // other walls: not a measurement of the UPoints e links to.
+  // No probe saw entry e's wall point: the capture recorded there (ilf::build's fallback), and
+  // e's views replay, the nearest probes' view along the entry's line. That shows other
+  // walls, so it is no measurement of the UPoints e links to.
   bool parallel(std::size_t e) const { return !parallel_.empty() && parallel_[e] != 0; }
   std::span<const std::uint8_t> parallel_entries() const { return parallel_; }  // 1: parallel
   // Entry e's blend of per-pixel values (probe-major), as ilf::build blended the probes.
