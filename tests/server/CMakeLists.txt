@@ -3,3 +3,14 @@ tilf_test(server_tests SOURCES http_service_test.cpp cli_test.cpp timeline_test.
   DEPS tilf::server tilf::capture PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(server_tests PRIVATE TILF_EXE="$<TARGET_FILE:tilf>")
 add_dependencies(server_tests tilf)
+
+# redocly lint (recommended rules) on the served OpenAPI document; deploy/setup.sh installs the
+# pinned redocly into build/tools. Release ctest runs it (label lint, not unit).
+set(TILF_REDOCLY "${PROJECT_SOURCE_DIR}/build/tools/node_modules/.bin/redocly"
+    CACHE FILEPATH "redocly for the openapi_lint test")
+add_test(NAME openapi_lint
+         COMMAND ${CMAKE_COMMAND} -D "TILF=$<TARGET_FILE:tilf>" -D "REDOCLY=${TILF_REDOCLY}"
+                 -D "CONFIG=${PROJECT_SOURCE_DIR}/deploy/tools/redocly.yaml"
+                 -D "OUT=${CMAKE_CURRENT_BINARY_DIR}/openapi.json"
+                 -P "${CMAKE_CURRENT_SOURCE_DIR}/openapi_lint.cmake")
+set_tests_properties(openapi_lint PROPERTIES LABELS lint TIMEOUT 120)

@@ -13,5 +13,6 @@ void add_dcp_command(CLI::App& app);      // tilf dcp
 void add_footage_command(CLI::App& app);  // tilf footage synth
 void add_track_command(CLI::App& app);    // tilf track
 void add_serve_command(CLI::App& app);    // tilf serve
+void add_api_command(CLI::App& app);      // tilf api openapi
 
 }  // namespace tilf::cli
