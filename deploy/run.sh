@@ -59,8 +59,10 @@ fi
 # 2. The service, on a fresh timeline, in the background; its log is out/studio/serve.log.
 echo "== 2. tilf serve on $url"
 rm -f "$out"/timeline.sqlite*
+# --media-root: sessions may replay files under the cache folder only (docs/frame-sources.md).
 "$tilf" serve --ilf "$cache/room.tilf" --objects "$scenes/objects.json" \
-  --db "$out/timeline.sqlite" --bind "127.0.0.1:$port" >"$out/serve.log" 2>&1 &
+  --db "$out/timeline.sqlite" --bind "127.0.0.1:$port" --media-root "$cache" \
+  >"$out/serve.log" 2>&1 &
 echo $! >"$out/serve.pid"
 for _ in $(seq 600); do
   grep -q "^tilf serving" "$out/serve.log" && break

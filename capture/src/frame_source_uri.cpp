@@ -32,6 +32,8 @@ std::string percent_decode(const std::string& uri, std::string_view s, const std
     const int lo = i + 2 < s.size() ? hex_digit(s[i + 2]) : -1;
     if (hi < 0 || lo < 0)
       fail(uri, what + ": bad percent escape at '" + std::string(s.substr(i, 3)) + "'");
+    // A C string ends at a NUL: "clip%00.mkv" would open "clip".
+    if (hi == 0 && lo == 0) fail(uri, what + ": %00 (a NUL byte) is not allowed");
     out += static_cast<char>(hi * 16 + lo);
     i += 2;
   }
@@ -125,6 +127,8 @@ void expect_scheme(const FrameSourceUri& uri, const char* scheme) {
 }  // namespace
 
 FrameSourceUri parse_frame_source_uri(const std::string& text) {
+  if (text.find('\0') != std::string::npos)
+    fail(std::string(text.c_str()), "a NUL byte is not allowed in a frame source URI");
   const std::size_t sep = text.find("://");
   if (sep == std::string::npos || sep == 0)
     fail(text, "not a frame source URI (expected v4l2://, libcamera:// or replay://)");

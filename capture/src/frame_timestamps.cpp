@@ -1,7 +1,12 @@
 #include <tilf/capture/frame_timestamps.hpp>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <stdexcept>
 #include <string>
@@ -14,6 +19,38 @@ constexpr int kTimestampsVersion = 1;
 
 [[noreturn]] void fail(const std::filesystem::path& path, const std::string& what) {
   throw std::runtime_error(path.string() + ": " + what);
+}
+
+// Far beyond any clip (16 bytes a frame: 16 million frames), short of exhausting memory.
+constexpr off_t kMaxSidecarBytes = off_t{256} << 20;
+
+// The whole file, which must be a regular one: opened without blocking and checked on the
+// descriptor, so a FIFO or a device in its place is refused instead of hanging the reader.
+std::string read_sidecar_text(const std::filesystem::path& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) fail(path, std::string("cannot open the timestamp sidecar: ") + std::strerror(errno));
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode))
+    fail(path, "the timestamp sidecar is not a regular file");
+  if (st.st_size > kMaxSidecarBytes)
+    fail(path,
+         "the timestamp sidecar is larger than " + std::to_string(kMaxSidecarBytes) + " bytes");
+  std::string text(static_cast<std::size_t>(st.st_size), '\0');
+  std::size_t got = 0;
+  while (got < text.size()) {
+    const ssize_t n = ::read(fd, text.data() + got, text.size() - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0)
+      fail(path, std::string("cannot read the timestamp sidecar: ") + std::strerror(errno));
+    if (n == 0) break;  // shrunk meanwhile: parse what is there
+    got += static_cast<std::size_t>(n);
+  }
+  text.resize(got);
+  return text;
 }
 
 }  // namespace
@@ -31,13 +68,14 @@ std::string validate_frame_timestamps(const FrameTimestamps& ts) {
 }
 
 FrameTimestamps read_frame_timestamps(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) fail(path, "cannot open the timestamp sidecar");
+  const std::string text = read_sidecar_text(path);
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(in);
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
-    fail(path, std::string("not valid JSON: ") + e.what());
+    // The position only: nlohmann's message quotes the text it read ("last read: '...'"),
+    // which must not reach a client that named a file it cannot read.
+    fail(path, "not valid JSON (at byte " + std::to_string(e.byte) + ")");
   }
   if (!j.is_object()) fail(path, "expected a JSON object");
   if (j.value("format", "") != kTimestampsFormat)

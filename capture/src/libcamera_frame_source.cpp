@@ -105,9 +105,10 @@ class LibcameraFrameSource final : public FrameSource {
       lc::Request* request = nullptr;
       {
         std::unique_lock lock(mutex_);
-        const bool ready =
-            completed_cv_.wait_for(lock, std::chrono::milliseconds(options_.timeout_ms),
-                                   [&] { return !completed_.empty() || disconnected_; });
+        const bool ready = completed_cv_.wait_for(
+            lock, std::chrono::milliseconds(options_.timeout_ms),
+            [&] { return !completed_.empty() || disconnected_ || cancelled_; });
+        if (cancelled_) return std::nullopt;
         if (disconnected_) fail("camera disconnected");
         if (!ready) {
           fail("no frame within " + std::to_string(options_.timeout_ms) +
@@ -125,6 +126,14 @@ class LibcameraFrameSource final : public FrameSource {
   }
 
   void close() override { shutdown(); }
+
+  void cancel() override {
+    {
+      const std::lock_guard lock(mutex_);
+      cancelled_ = true;
+    }
+    completed_cv_.notify_all();
+  }
 
   const FrameSourceInfo& info() const override { return info_; }
 
@@ -385,6 +394,7 @@ class LibcameraFrameSource final : public FrameSource {
   std::condition_variable completed_cv_;
   std::deque<lc::Request*> completed_;  // guarded by mutex_; point into requests_
   bool disconnected_ = false;           // guarded by mutex_
+  bool cancelled_ = false;              // guarded by mutex_
   std::int64_t last_timestamp_ = std::numeric_limits<std::int64_t>::min();
   std::int64_t sequence_ = 0;
 };

@@ -12,8 +12,9 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <optional>
-#include <thread>
 #include <vector>
 
 namespace tilf::capture {
@@ -75,7 +76,7 @@ class ReplayFrameSource final : public FrameSource {
   }
 
   std::optional<Frame> next() override {
-    if (closed_ || finished_) return std::nullopt;
+    if (closed_ || finished_ || cancelled()) return std::nullopt;
     if (!failure_.empty()) throw FrameSourceError(failure_);
     try {
       return next_frame();
@@ -91,9 +92,29 @@ class ReplayFrameSource final : public FrameSource {
     pending_.reset();
   }
 
+  void cancel() override {
+    {
+      const std::lock_guard lock(cancel_mutex_);
+      cancelled_ = true;
+    }
+    cancel_cv_.notify_all();
+  }
+
   const FrameSourceInfo& info() const override { return info_; }
 
  private:
+  bool cancelled() const {
+    const std::lock_guard lock(cancel_mutex_);
+    return cancelled_;
+  }
+
+  // Sleeps until the deadline; true if cancel() came first (a sidecar may space its frames
+  // by minutes, and stopping must not wait for that).
+  bool cancelled_before(std::chrono::steady_clock::time_point deadline) const {
+    std::unique_lock lock(cancel_mutex_);
+    return cancel_cv_.wait_until(lock, deadline, [&] { return cancelled_; });
+  }
+
   [[noreturn]] void fail(const std::string& what) const {
     throw FrameSourceError(options_.uri + ": " + what);
   }
@@ -135,9 +156,9 @@ class ReplayFrameSource final : public FrameSource {
         started_ = true;
         start_ = now;
         first_t_ns_ = frame.timestamp_ns;
-      } else {
-        std::this_thread::sleep_until(start_ +
-                                      std::chrono::nanoseconds(frame.timestamp_ns - first_t_ns_));
+      } else if (cancelled_before(start_ +
+                                  std::chrono::nanoseconds(frame.timestamp_ns - first_t_ns_))) {
+        return std::nullopt;
       }
     }
     return frame;
@@ -217,6 +238,9 @@ class ReplayFrameSource final : public FrameSource {
   bool finished_ = false;
   bool closed_ = false;
   std::string failure_;
+  mutable std::mutex cancel_mutex_;
+  mutable std::condition_variable cancel_cv_;
+  bool cancelled_ = false;  // guarded by cancel_mutex_
 };
 
 }  // namespace

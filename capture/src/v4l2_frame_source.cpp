@@ -9,9 +9,12 @@
 #include <libv4l2.h>
 #include <linux/videodev2.h>
 #include <poll.h>
+#include <sys/eventfd.h>
 #include <sys/mman.h>
 #include <time.h>
+#include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -116,6 +119,27 @@ class StreamingGuard {
   int fd_;
 };
 
+// An eventfd that cancel() signals and next() polls beside the device, so that stopping does
+// not wait out timeout_ms (up to ten minutes).
+class WakeFd {
+ public:
+  WakeFd() : fd_(::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK)) {
+    if (fd_ < 0) throw std::runtime_error("eventfd: " + errno_text(errno));
+  }
+  ~WakeFd() { ::close(fd_); }
+  WakeFd(const WakeFd&) = delete;
+  WakeFd& operator=(const WakeFd&) = delete;
+
+  int fd() const { return fd_; }
+  void signal() const {
+    const std::uint64_t one = 1;
+    [[maybe_unused]] const ssize_t n = ::write(fd_, &one, sizeof one);  // full counter: signalled
+  }
+
+ private:
+  int fd_;
+};
+
 class V4l2FrameSource final : public FrameSource {
  public:
   explicit V4l2FrameSource(const V4l2SourceOptions& options) : options_(options) {
@@ -140,14 +164,16 @@ class V4l2FrameSource final : public FrameSource {
   }
 
   std::optional<Frame> next() override {
-    if (!device_) return std::nullopt;
+    if (!device_ || cancelled_) return std::nullopt;
     for (;;) {
-      pollfd p{fd(), POLLIN, 0};
-      const int rc = ::poll(&p, 1, options_.timeout_ms);
+      pollfd fds[2] = {{fd(), POLLIN, 0}, {wake_.fd(), POLLIN, 0}};
+      const int rc = ::poll(fds, 2, options_.timeout_ms);
       if (rc < 0) {
         if (errno == EINTR) continue;
         fail("poll: " + errno_text(errno));
       }
+      if (cancelled_) return std::nullopt;
+      const pollfd& p = fds[0];
       if (rc == 0) {
         fail("no frame within " + std::to_string(options_.timeout_ms) +
              " ms (device stalled or unplugged)");
@@ -172,6 +198,11 @@ class V4l2FrameSource final : public FrameSource {
     streaming_.reset();
     buffers_.clear();
     device_.reset();
+  }
+
+  void cancel() override {
+    cancelled_ = true;
+    wake_.signal();
   }
 
   const FrameSourceInfo& info() const override { return info_; }
@@ -342,6 +373,8 @@ class V4l2FrameSource final : public FrameSource {
 
   V4l2SourceOptions options_;
   FrameSourceInfo info_;
+  WakeFd wake_;
+  std::atomic<bool> cancelled_{false};
   int width_ = 0;
   int height_ = 0;
   std::size_t stride_ = 0;

@@ -1,11 +1,17 @@
 // The tilf executable: CLI subcommands over the tilf libraries.
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <exception>
+#include <memory>
 
 #include "cli/commands.hpp"
 
 int main(int argc, char** argv) {
+  // stdout carries each command's data (JSON lines, reports, images); logs and errors go to
+  // stderr (spdlog's default logger writes to stdout).
+  spdlog::set_default_logger(std::make_shared<spdlog::logger>(
+      "", std::make_shared<spdlog::sinks::stderr_color_sink_mt>()));
   CLI::App app{"tilf: Temporal Incident Light Fields — capture, propagate, render, serve"};
   app.require_subcommand(1);
   tilf::cli::add_version_command(app);

@@ -1,4 +1,5 @@
 #include <tilf/capture/frame_source.hpp>
+#include <tilf/capture/source_policy.hpp>
 #include <tilf/server/sessions.hpp>
 #include <tilf/server/tracking_run.hpp>
 #include <tilf/tracking/light_tracker.hpp>
@@ -96,7 +97,10 @@ struct Sessions::Session {
 };
 
 Sessions::Sessions(ChangeSink sink, const SessionsOptions& options, PriorSource prior)
-    : sink_(std::move(sink)), options_(options), prior_(std::move(prior)) {}
+    : sink_(std::move(sink)),
+      options_(options),
+      policy_(options.media_root),
+      prior_(std::move(prior)) {}
 
 Sessions::~Sessions() {
   stop_all();
@@ -129,7 +133,7 @@ std::string Sessions::start(const SessionRequest& request) {
   }
   std::unique_ptr<capture::FrameSource> source;
   try {
-    source = capture::open_frame_source(request.source);
+    source = capture::open_frame_source(request.source, policy_);
   } catch (const std::exception& e) {  // FrameSourceError, or a device library's own
     throw SessionError("invalid", "source", std::string("source: ") + e.what());
   }

@@ -1,11 +1,16 @@
 #include <tilf/render/light_state.hpp>
 #include <tilf/server/tracking_run.hpp>
 
+#include <stop_token>
+
 namespace tilf::server {
 
 void run_tracking(capture::FrameSource& source, tracking::LightTracker& tracker,
                   const TrackingRunOptions& options, const TrackingCallbacks& callbacks,
                   std::stop_token stop) {
+  // Wakes a next() that waits (replay pacing, a camera's timeout): stopping is not held up by
+  // the source.
+  const std::stop_callback wake(stop, [&source] { source.cancel(); });
   while (!stop.stop_requested() &&
          (options.max_frames <= 0 || tracker.stats().frames < options.max_frames)) {
     const auto frame = source.next();

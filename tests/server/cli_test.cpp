@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 
 namespace {
@@ -14,8 +15,9 @@ struct Output {
   int status = -1;
 };
 
-Output run(const std::string& args) {
-  const std::string cmd = std::string(TILF_EXE) + " " + args + " 2>&1";
+// The command's stdout (args may redirect its stderr).
+Output run_stdout_only(const std::string& args) {
+  const std::string cmd = std::string(TILF_EXE) + " " + args;
   Output out;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (pipe == nullptr) return out;
@@ -24,6 +26,11 @@ Output run(const std::string& args) {
     out.text.append(buf.data(), n);
   out.status = pclose(pipe);
   return out;
+}
+
+// stdout and stderr together.
+Output run(const std::string& args) {
+  return run_stdout_only(args + " 2>&1");
 }
 
 TEST(Cli, VersionListsEveryLinkedLibrary) {
@@ -183,6 +190,47 @@ TEST(Cli, RenderIlfLightsTheObjectsAtTheCapturedAndAChangedState) {
   const Output no_camera = run("render ilf" + common + " --camera nowhere --out " + dir + "/x.png");
   EXPECT_NE(no_camera.status, 0);
   EXPECT_NE(no_camera.text.find("--camera"), std::string::npos) << no_camera.text;
+}
+
+// stdout and stderr apart: what a script reads and what a person reads.
+struct SplitOutput {
+  std::string out, err;
+  int status = -1;
+};
+
+SplitOutput run_split(const std::string& args, const std::string& dir) {
+  const std::string err_file = dir + "/stderr.txt";
+  const Output o = run_stdout_only(args + " 2>" + err_file);
+  std::ifstream in(err_file);
+  return {o.text, std::string((std::istreambuf_iterator<char>(in)), {}), o.status};
+}
+
+// stdout carries data only (JSON lines, reports); errors and logs go to stderr.
+TEST(Cli, ErrorsAndLogsGoToStderrDataToStdout) {
+  const std::string dir = temp_dir("stderr");
+  const SplitOutput bad =
+      run_split("track --source v4l2:///dev/video9 --config " + kStudioDir + "/tracking.json", dir);
+  EXPECT_NE(bad.status, 0);
+  EXPECT_EQ(bad.out, "");
+  EXPECT_NE(bad.err.find("/dev/video9"), std::string::npos) << bad.err;
+  // A command that logs while it works: the log on stderr, its JSON report alone on stdout.
+  const std::string clip = std::string(TILF_SOURCE_DIR) + "/tests/data/studio_short.mkv";
+  const SplitOutput track = run_split("track --source \"replay://" + clip +
+                                          "?pace=asap\" --stats-every 0 --max-frames 5 --config " +
+                                          kStudioDir + "/tracking.json",
+                                      dir);
+  ASSERT_EQ(track.status, 0) << track.err;
+  std::istringstream lines(track.out);
+  std::size_t n = 0;
+  for (std::string line; std::getline(lines, line); ++n)
+    EXPECT_EQ(line.front(), '{') << line;
+  EXPECT_GT(n, 0u);
+  const SplitOutput capture = run_split(
+      "capture synth --scene " + kScene + " --grid 2x1x2 --res 8x4 --spp 1 --out " + dir + "/p",
+      dir);
+  ASSERT_EQ(capture.status, 0) << capture.err;
+  EXPECT_EQ(capture.out, "");
+  EXPECT_NE(capture.err.find("[info]"), std::string::npos) << capture.err;
 }
 
 }  // namespace

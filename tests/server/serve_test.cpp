@@ -239,5 +239,41 @@ TEST(Serve, KillDuringABurstLosesNoAcknowledgedEvent) {
   RecordProperty("slice_bit_exact", slice_before == slice->body ? "yes" : "no");
 }
 
+// A replay session waiting a minute for its next frame must not hold SIGTERM up (issue 18.10).
+TEST(Serve, SigtermEndsTheServiceAtOnceWithASessionRunning) {
+  const auto dir = temp_dir("serve-session");
+  const auto ilf = saved_ilf(dir);
+  const auto media = dir / "media";
+  std::filesystem::create_directories(media);
+  std::filesystem::copy_file(kRoot / "tests/data/studio_short.mkv", media / "clip.mkv");
+  std::string slow = R"({"format": "tilf-frame-timestamps", "version": 1, "t_ns": [0)";
+  for (int i = 1; i < 45; ++i)
+    slow += ", " + std::to_string(std::int64_t{60'000'000'000} * i);
+  std::ofstream(media / "clip.json") << slow << "]}";
+  ServeProcess p(dir, ilf, dir / "t.sqlite", "session", {"--media-root", media.string()});
+  const int port = p.wait_for_port(120s);
+  ASSERT_GT(port, 0) << p.log();
+  auto c = client_on(port);
+  std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
+  const nlohmann::json request = {{"source", "replay://clip.mkv"},
+                                  {"config", nlohmann::json::parse(config)}};
+  const auto started = post_json(c, "/v1/sessions", request.dump());
+  ASSERT_EQ(started->status, 201) << started->body;
+  const std::string path = "/v1/sessions/" + body_of(started).at("id").get<std::string>();
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (body_of(c.Get(path.c_str())).at("frames") < 1 &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(20ms);
+  ASSERT_EQ(body_of(c.Get(path.c_str())).at("state"), "running");
+  const auto t0 = std::chrono::steady_clock::now();
+  p.signal(SIGTERM);
+  const int status = p.wait_exit(30s);
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_NE(status, -1) << "no exit after SIGTERM\n" << p.log();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << "\n" << p.log();
+  EXPECT_LT(took, 2.0) << p.log();
+  RecordProperty("sigterm_seconds", std::to_string(took));
+}
+
 }  // namespace
 }  // namespace tilf::server::test

@@ -1,5 +1,7 @@
 // Live tracking sessions: the Sessions manager on its own, and a replay session of the
 // committed clip through the API into the timeline.
+#include <sys/stat.h>
+#include <tilf/capture/frame_timestamps.hpp>
 #include <tilf/server/sessions.hpp>
 #include <tilf/server/tracking_run.hpp>
 
@@ -16,6 +18,12 @@ namespace {
 using namespace std::chrono_literals;
 
 const std::filesystem::path kClip = kRoot / "tests/data/studio_short.mkv";
+
+// Sessions replay only under a media root: the committed clip's folder.
+SessionsOptions with_media_root(SessionsOptions options = {}) {
+  options.media_root = kClip.parent_path();
+  return options;
+}
 
 nlohmann::json tracking_config() {
   std::ifstream in(kRoot / "deploy/scenes/studio/tracking.json");
@@ -59,11 +67,13 @@ TEST(Sessions, BadSourcesAndConfigsNameTheField) {
 
 TEST(Sessions, ReplayEmitsTheTrackersChangesWithTheClipsPacing) {
   Received got;
-  Sessions sessions([&](const nlohmann::json& state, std::int64_t t, const std::string& id) {
-    EXPECT_FALSE(id.empty());
-    const std::lock_guard lock(got.mutex);
-    got.changes.emplace_back(state, t);
-  });
+  Sessions sessions(
+      [&](const nlohmann::json& state, std::int64_t t, const std::string& id) {
+        EXPECT_FALSE(id.empty());
+        const std::lock_guard lock(got.mutex);
+        got.changes.emplace_back(state, t);
+      },
+      with_media_root());
   const std::string id = sessions.start({replay_uri(), tracking_config()});
   ASSERT_TRUE(sessions.wait(id, 120s));
   const SessionInfo info = *sessions.get(id);
@@ -92,7 +102,7 @@ TEST(Sessions, ReplayEmitsTheTrackersChangesWithTheClipsPacing) {
 }
 
 TEST(Sessions, LimitStopAndRejectedChanges) {
-  SessionsOptions options;
+  SessionsOptions options = with_media_root();
   options.max_running = 1;
   std::atomic<int> calls{0};
   Sessions sessions(
@@ -129,7 +139,9 @@ TEST(Sessions, LimitStopAndRejectedChanges) {
 }
 
 TEST(SessionsApi, ReplaySessionPutsTheClipsChangesOnTheTimeline) {
-  Service s("session", with_objects());
+  ApiOptions options = with_objects();
+  options.sessions = with_media_root();
+  Service s("session", options);
   auto c = s.client();
   const nlohmann::json request = {{"source", replay_uri()}, {"config", tracking_config()}};
   const auto started = post_json(c, "/v1/sessions", request.dump());
@@ -199,6 +211,7 @@ TEST(SessionsApi, ReplaySessionPutsTheClipsChangesOnTheTimeline) {
 
 TEST(SessionsApi, BadSessionRequestsAndTheLimit) {
   ApiOptions options;
+  options.sessions = with_media_root();
   options.sessions.max_running = 1;
   Service s("session-limit", options);
   auto c = s.client();
@@ -221,6 +234,128 @@ TEST(SessionsApi, BadSessionRequestsAndTheLimit) {
   const auto stopped = c.Delete(("/v1/sessions/" + id).c_str());
   ASSERT_EQ(stopped->status, 200);
   EXPECT_EQ(body_of(stopped).at("state"), "stopped");
+}
+
+// A media root with the committed clip in it, and beside it a directory the network must not
+// reach (a copy of the clip, which would replay fine, and a file with words in it).
+struct MediaRoot {
+  std::filesystem::path base = temp_dir(
+      "media-" + std::string(testing::UnitTest::GetInstance()->current_test_info()->name()));
+  std::filesystem::path root = base / "root", outside = base / "outside";
+
+  MediaRoot() {
+    std::filesystem::create_directories(root / "sub");
+    std::filesystem::create_directories(outside);
+    std::filesystem::copy_file(kClip, root / "clip.mkv");
+    std::filesystem::copy_file(kRoot / "tests/data/studio_short.json", root / "clip.json");
+    std::filesystem::copy_file(kClip, outside / "secret.mkv");
+    std::filesystem::copy_file(kRoot / "tests/data/studio_short.json", outside / "secret.json");
+    std::ofstream(outside / "words.json") << "private words";
+    std::filesystem::create_directory_symlink(outside, root / "link");
+  }
+};
+
+// POST /v1/sessions names a path or device: only media-root files and V4L2 devices open, and no
+// refusal tells what is outside the root or whether it exists.
+TEST(Sessions, NetworkSourcesAreConfinedAndRefusalsNameTheRule) {
+  const MediaRoot m;
+  ASSERT_EQ(::mkfifo((m.root / "fifo.json").c_str(), 0600), 0);
+  SessionsOptions options;
+  options.media_root = m.root;
+  Sessions sessions([](const nlohmann::json&, std::int64_t, const std::string&) {}, options);
+  const auto refused = [&](const std::string& source, const std::string& rule) {
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      sessions.start({source, tracking_config()});
+      ADD_FAILURE() << "accepted " << source;
+    } catch (const SessionError& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(e.code(), "invalid") << msg;
+      EXPECT_EQ(e.field(), "source") << msg;
+      // The URI as sent, then the rule: nothing read from a file, nothing about its existence.
+      const std::string prefix = "source: " + source + ": ";
+      ASSERT_EQ(msg.rfind(prefix, 0), 0u) << msg;
+      const std::string reason = msg.substr(prefix.size());
+      EXPECT_NE(reason.find(rule), std::string::npos) << source << " -> " << msg;
+      for (const char* leak : {"root:", "private", "No such file", "exist", "JSON", "last read"})
+        EXPECT_EQ(reason.find(leak), std::string::npos) << source << " -> " << msg;
+    }
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 5s) << source;  // nothing hangs
+  };
+  const std::string outside = "replay path is outside the media root";
+  refused("replay:///etc/shadow", outside);
+  refused("replay:///etc/passwd?pace=asap", outside);
+  refused("replay:///etc/no-such-file", outside);
+  refused("replay://../../x", outside);
+  refused("replay://../outside/secret.mkv", outside);
+  refused("replay://" + (m.outside / "secret.mkv").string(), outside);
+  refused("replay://link/secret.mkv", outside);  // a symlink out of the root
+  refused("replay://link/words.json", outside);
+  refused("replay://clip.mkv?timestamps=/etc/passwd", "timestamps path is outside the media root");
+  refused("replay://clip.mkv?timestamps=link/words.json",
+          "timestamps path is outside the media root");
+  refused("replay://sub", "not a regular file");
+  refused("replay://" + m.root.string(), "not a regular file");
+  refused("replay://clip.mkv?timestamps=fifo.json", "not a regular file");
+  refused("replay://clip.mkv%00.txt", "NUL");
+  refused("replay://clip.mkv?timestamps=clip.json%00x", "NUL");
+  refused("replay://clip%0d%0a.mkv", "control characters");
+  refused("v4l2:///dev/null", "v4l2 device must be a V4L2 character device");
+  refused("v4l2:///dev/vda", "v4l2 device must be a V4L2 character device");
+  refused("v4l2://" + (m.root / "clip.mkv").string(),
+          "v4l2 device must be a V4L2 character device");
+  refused("libcamera:///etc/passwd", "camera");
+  EXPECT_EQ(sessions.running(), 0u);
+  // Inside the root, relative to it: accepted.
+  const std::string id = sessions.start({"replay://sub/../clip.mkv?pace=asap", tracking_config()});
+  ASSERT_TRUE(sessions.wait(id, 120s));
+  EXPECT_EQ(sessions.get(id)->state, SessionState::Finished) << sessions.get(id)->error;
+
+  // Without a media root, replay is refused outright, with what to do about it.
+  Sessions closed([](const nlohmann::json&, std::int64_t, const std::string&) {});
+  try {
+    closed.start({"replay://" + (m.root / "clip.mkv").string(), tracking_config()});
+    ADD_FAILURE() << "replayed without a media root";
+  } catch (const SessionError& e) {
+    EXPECT_NE(std::string(e.what()).find("--media-root"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(Sessions([](const nlohmann::json&, std::int64_t, const std::string&) {},
+                        [&] {
+                          SessionsOptions o;
+                          o.media_root = m.base / "missing";
+                          return o;
+                        }()),
+               std::invalid_argument);
+}
+
+// The clip's frames a minute apart: DELETE must not wait for the next one.
+TEST(SessionsApi, DeleteStopsASlowReplayAtOnce) {
+  const MediaRoot m;
+  capture::FrameTimestamps slow;
+  for (int i = 0; i < 45; ++i)
+    slow.t_ns.push_back(std::int64_t{60'000'000'000} * i);
+  capture::write_frame_timestamps(m.root / "slow.json", slow);
+  ApiOptions options;
+  options.sessions.media_root = m.root;
+  Service s("session-stop", options);
+  auto c = s.client();
+  const nlohmann::json request = {{"source", "replay://clip.mkv?timestamps=slow.json"},
+                                  {"config", tracking_config()}};
+  const auto started = post_json(c, "/v1/sessions", request.dump());
+  ASSERT_EQ(started->status, 201) << started->body;
+  const std::string id = body_of(started).at("id");
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (s.api->sessions().get(id)->frames < 1 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(10ms);
+  ASSERT_EQ(s.api->sessions().get(id)->frames, 1);  // now waiting a minute for frame 2
+  std::this_thread::sleep_for(100ms);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto stopped = c.Delete(("/v1/sessions/" + id).c_str());
+  const auto took = std::chrono::steady_clock::now() - t0;
+  ASSERT_TRUE(stopped);
+  ASSERT_EQ(stopped->status, 200) << stopped->body;
+  EXPECT_EQ(body_of(stopped).at("state"), "stopped");
+  EXPECT_LT(took, 1s) << std::chrono::duration<double>(took).count() << " s";
 }
 
 }  // namespace

@@ -131,6 +131,11 @@ void add_serve_command(CLI::App& app) {
                   "Tracking sessions running at once")
       ->capture_default_str()
       ->check(CLI::Range(std::size_t{0}, std::size_t{64}));
+  cmd->add_option_function<std::string>(
+         "--media-root",
+         [a](const std::string& dir) { a->api.sessions.media_root = std::filesystem::path(dir); },
+         "Directory whose files sessions may replay (replay://); without it replay is refused")
+      ->check(CLI::ExistingDirectory);
   cmd->add_option("--max-streams", a->api.max_streams, "Open timeline streams (SSE) at once")
       ->capture_default_str()
       ->check(CLI::Range(std::size_t{1}, std::size_t{4096}));

@@ -5,6 +5,7 @@
 //   replay://clip.mkv?timestamps=clip.json&pace=realtime|asap&loop=0|1
 // Open with open_frame_source(); next() hands out frames until the stream ends; the destructor
 // (or close()) releases the device. Every failure is a FrameSourceError naming the source.
+// Sources from the network go through a SourcePolicy (source_policy.hpp).
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -46,10 +47,15 @@ class FrameSource {
   // failure (device gone, corrupt frame, ...); after close() it returns nullopt.
   virtual std::optional<Frame> next() = 0;
   virtual void close() = 0;
+  // Ends the stream from any thread: a next() waiting for a frame (replay pacing, a device's
+  // timeout) wakes within milliseconds and returns nullopt, as every later call does. The only
+  // member that may be called while another thread is in next(); close() still releases.
+  virtual void cancel() = 0;
   virtual const FrameSourceInfo& info() const = 0;
 };
 
-// Parses the URI and opens the source; throws FrameSourceError naming the bad part.
+// Parses the URI and opens the source; throws FrameSourceError naming the bad part. Opens any
+// local file or device the URI names: for the process's own operator (the CLI).
 std::unique_ptr<FrameSource> open_frame_source(const std::string& uri);
 
 }  // namespace tilf::capture

@@ -6,10 +6,12 @@
 // Times: a change's time is the wall clock at the session's first frame plus the frame's
 // capture time since that first frame, so a replayed clip keeps its own pacing on the
 // timeline whatever its timestamps' epoch (and whether it is replayed in real time or asap).
+#include <tilf/capture/source_policy.hpp>
 #include <tilf/render/light_state.hpp>
 
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -72,17 +74,21 @@ using PriorSource = std::function<std::optional<LightState>()>;
 struct SessionsOptions {
   std::size_t max_running = 4;     // concurrent sessions; start() beyond it is refused
   std::size_t keep_finished = 32;  // ended sessions still listed (oldest forgotten first)
+  // Sources come from the network, so they pass capture::SourcePolicy: replay:// files only
+  // under this directory (`tilf serve --media-root`); unset: replay:// is refused.
+  std::optional<std::filesystem::path> media_root;
 };
 
 class Sessions {
  public:
+  // Throws std::invalid_argument when options.media_root is not a directory.
   explicit Sessions(ChangeSink sink, const SessionsOptions& options = {}, PriorSource prior = {});
   ~Sessions();  // stops and joins every session
   Sessions(const Sessions&) = delete;
   Sessions& operator=(const Sessions&) = delete;
 
-  // Parses the config and opens the source here, so that a bad URI or config is refused
-  // (SessionError) before any thread starts; returns the new session's id.
+  // Parses the config and opens the source here (under the source policy), so that a bad URI
+  // or config is refused (SessionError) before any thread starts; returns the new session's id.
   std::string start(const SessionRequest& request);
 
   std::vector<SessionInfo> list() const;  // in start order
@@ -103,6 +109,7 @@ class Sessions {
 
   ChangeSink sink_;
   SessionsOptions options_;
+  capture::SourcePolicy policy_;
   PriorSource prior_;
   mutable std::mutex mutex_;
   std::vector<std::shared_ptr<Session>> sessions_;  // in start order

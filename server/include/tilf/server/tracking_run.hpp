@@ -25,7 +25,8 @@ struct TrackingCallbacks {
 };
 
 // Blocks until the end of the source, max_frames or stop; a FrameSourceError from the source
-// propagates (the frames before it were processed).
+// propagates (the frames before it were processed). A stop request cancels the source, so it
+// returns within a frame's processing time, not the source's wait for its next frame.
 void run_tracking(capture::FrameSource& source, tracking::LightTracker& tracker,
                   const TrackingRunOptions& options, const TrackingCallbacks& callbacks,
                   std::stop_token stop = {});
