@@ -112,5 +112,46 @@ TEST(ProbeManifest, BadManifestsNameTheField) {
       "probes[0].position[1]");
 }
 
+// Found by tests/fuzz (probe_manifest): a width of 1e10 was converted to int with undefined
+// behaviour (UBSan: "1e+10 is outside the range of representable values of type 'int'"), 2.5
+// was truncated to 2, and a field of the wrong type escaped as a json::type_error naming no
+// field. Each is now a runtime_error naming the field.
+TEST(ProbeManifest, NumbersAndTypesAreCheckedPerField) {
+  const auto path = std::filesystem::path(testing::TempDir()) / "bad-probe-numbers.json";
+  const std::string head =
+      R"({"format": "tilf-probes", "version": 1, "capture_region": {"min": [0,0,0], "max": [1,1,1]},
+          "probes": [{"image": "a.exr", "position": [0, 0, 0], )";
+  const auto expect_field = [&](const std::string& text, const std::string& field) {
+    std::ofstream(path) << text;
+    try {
+      read_probe_manifest(path);
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  expect_field(head + R"("width": 1e10}]})", "probes[0].width");
+  expect_field(head + R"("height": 2.5}]})", "probes[0].height");
+  expect_field(head + R"("spp": -1e300}]})", "probes[0].spp");
+  expect_field(head + R"("seed": -1}]})", "probes[0].seed");
+  expect_field(head + R"("id": "7"}]})", "probes[0].id");
+  expect_field(head + R"("image": 3}]})", "probes[0].image");
+  expect_field(R"({"format": 1})", "format");
+  expect_field(R"({"format": "tilf-probes", "version": 1e10})", "version");
+  expect_field(R"({"format": "tilf-probes", "version": 1, "capture_region": [0]})",
+               "capture_region");
+  expect_field(R"({"format": "tilf-probes", "version": 1, "capture_region": {"min": [0,0,0],
+                   "max": [1,1,1]}, "probes": [7]})",
+               "probes[0]");
+  expect_field("[1]", "(the document)");
+  // Integral values of either JSON number kind are still read.
+  std::ofstream(path) << head + R"("width": 64.0, "height": 32, "seed": 18446744073709551615}]})";
+  const ProbeManifest m = read_probe_manifest(path);
+  ASSERT_EQ(m.probes.size(), 1u);
+  EXPECT_EQ(m.probes[0].width, 64);
+  EXPECT_EQ(m.probes[0].height, 32);
+  EXPECT_EQ(m.probes[0].seed, 18446744073709551615ull);
+}
+
 }  // namespace
 }  // namespace tilf::capture
