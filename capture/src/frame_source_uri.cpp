@@ -6,11 +6,13 @@
 #include <initializer_list>
 #include <string_view>
 
+#include "uri_text.hpp"
+
 namespace tilf::capture {
 namespace {
 
 [[noreturn]] void fail(const std::string& uri, const std::string& what) {
-  throw FrameSourceError(uri + ": " + what);
+  throw FrameSourceError(detail::printable(uri + ": " + what));
 }
 
 int hex_digit(char c) {
@@ -128,7 +130,7 @@ void expect_scheme(const FrameSourceUri& uri, const char* scheme) {
 
 FrameSourceUri parse_frame_source_uri(const std::string& text) {
   if (text.find('\0') != std::string::npos)
-    fail(std::string(text.c_str()), "a NUL byte is not allowed in a frame source URI");
+    fail(text, "a NUL byte is not allowed in a frame source URI");
   const std::size_t sep = text.find("://");
   if (sep == std::string::npos || sep == 0)
     fail(text, "not a frame source URI (expected v4l2://, libcamera:// or replay://)");

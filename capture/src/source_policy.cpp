@@ -9,6 +9,7 @@
 #include <system_error>
 
 #include "frame_source_openers.hpp"
+#include "uri_text.hpp"
 #include "v4l2_major.hpp"
 
 namespace tilf::capture {
@@ -16,34 +17,17 @@ namespace {
 
 namespace fs = std::filesystem;
 
-bool is_control(char c) {
-  const auto u = static_cast<unsigned char>(c);
-  return u < 0x20 || u == 0x7f;
-}
-
-// The URI for a message, with control characters shown as %XX: it goes into logs and answers.
-std::string printable(const std::string& uri) {
-  static constexpr char kHex[] = "0123456789ABCDEF";
-  std::string out;
-  for (const char c : uri) {
-    if (!is_control(c)) {
-      out += c;
-      continue;
-    }
-    const auto u = static_cast<unsigned char>(c);
-    out += '%';
-    out += kHex[u >> 4];
-    out += kHex[u & 15];
-  }
-  return out;
-}
+using detail::is_control_char;
+using detail::printable;
 
 [[noreturn]] void refuse(const std::string& uri, const std::string& rule) {
-  throw FrameSourceError(printable(uri) + ": " + rule);
+  throw FrameSourceError(printable(uri + ": " + rule));
 }
 
 void refuse_control_characters(const FrameSourceUri& uri) {
-  const auto bad = [](const std::string& s) { return std::any_of(s.begin(), s.end(), is_control); };
+  const auto bad = [](const std::string& s) {
+    return std::any_of(s.begin(), s.end(), is_control_char);
+  };
   if (bad(uri.path)) refuse(uri.text, "control characters are not allowed in the path");
   for (const auto& [key, value] : uri.params) {
     if (bad(key) || bad(value))

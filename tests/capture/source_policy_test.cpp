@@ -125,6 +125,17 @@ TEST(SourcePolicy, OnlyRegularFilesNoNulNoControlCharacters) {
   EXPECT_TRUE(has(msg, "control characters")) << msg;
 }
 
+// Messages go into logs and answers: a raw control character in a URI is shown as %XX.
+TEST(SourcePolicy, MessagesShowControlCharactersEscaped) {
+  for (const std::string& uri :
+       std::vector<std::string>{"nope\n://x", "replay://a\nb.mkv", "replay://x.mkv?pace=\x1b[2J"}) {
+    const std::string msg = refusal(uri, SourcePolicy{});
+    EXPECT_FALSE(msg.empty()) << uri;
+    EXPECT_EQ(msg.find_first_of("\n\x1b"), std::string::npos) << msg;
+    EXPECT_TRUE(has(msg, "%0A") || has(msg, "%1B")) << msg;
+  }
+}
+
 TEST(SourcePolicy, SidecarErrorsDoNotQuoteTheFile) {
   const MediaRoot m;
   std::ofstream(m.root / "bad.json") << "secret-words-here";
