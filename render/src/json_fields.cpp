@@ -114,10 +114,12 @@ Rgb read_rgb(const json& v, const std::string& field, const Range& range) {
 
 Vec3 read_direction(const json& v, const std::string& field) {
   const Vec3 d = read_vec3(v, field);
-  const float len = glm::length(d);
-  const Vec3 n = len > 0.0f ? d / len : Vec3(0.0f);
-  if (!(len > 0.0f) || !is_finite(n)) fail(field, "direction has zero length");
-  return n;
+  // In double: in float, a length past 1.8e19 overflows (the vector would normalise to zero)
+  // and one of tiny components underflows to zero; a double holds any three floats' length.
+  const glm::dvec3 e(d);
+  const double len = glm::length(e);
+  if (!(len > 0.0)) fail(field, "direction has zero length");
+  return Vec3(e / len);
 }
 
 std::string read_string(const json& v, const std::string& field) {
@@ -210,21 +212,31 @@ bool JsonObject::boolean_or(std::string_view key, bool fallback) const {
   return has(key) ? read_bool(at(key), field(key)) : fallback;
 }
 
-json parse_json_text(const std::string& text) {
-  // The parser callback sees every key; a stack of open containers gives each its path.
+}  // namespace tilf::detail
+
+namespace tilf {
+
+nlohmann::json parse_json(std::string_view text, const JsonLimits& limits) {
+  using nlohmann::json;
+  // The parser callback sees every container and key; a stack of the open containers knows
+  // where the parser is. Paths are built only for an error: most text is fine.
   struct Open {
     bool is_array = false;
-    std::string field;
-    std::set<std::string> keys;
-    std::string key;        // object: the key whose value comes next
-    std::size_t index = 0;  // array: the index of the next element
+    std::set<std::string> keys;        // object: the keys seen so far
+    const std::string* key = nullptr;  // object: the key whose value comes next (in keys)
+    std::size_t index = 0;             // array: the index of the next element
   };
   std::vector<Open> open;
-  const auto child_field = [&]() -> std::string {
-    if (open.empty()) return "";
-    const Open& parent = open.back();
-    return parent.is_array ? field_index(parent.field, parent.index)
-                           : field_key(parent.field, parent.key);
+  const auto here = [&] {  // the path of the value the parser is at
+    std::string path;
+    for (const Open& o : open) {
+      if (o.is_array) {
+        path = detail::field_index(path, o.index);
+      } else if (o.key != nullptr) {
+        path = detail::field_key(path, *o.key);
+      }
+    }
+    return path;
   };
   const auto element_done = [&] {
     if (!open.empty() && open.back().is_array) ++open.back().index;
@@ -233,14 +245,18 @@ json parse_json_text(const std::string& text) {
     switch (event) {
       case json::parse_event_t::object_start:
       case json::parse_event_t::array_start:
-        open.push_back({event == json::parse_event_t::array_start, child_field(), {}, {}, 0});
+        // Refused as it opens, so nothing deeper is ever built.
+        if (std::cmp_greater_equal(open.size(), limits.max_depth)) {
+          throw JsonError(here(), "nesting deeper than " + std::to_string(limits.max_depth), false,
+                          0);
+        }
+        open.push_back({event == json::parse_event_t::array_start, {}, nullptr, 0});
         break;
       case json::parse_event_t::key: {
         Open& object = open.back();
-        object.key = parsed.get<std::string>();
-        if (!object.keys.insert(object.key).second) {
-          fail(field_key(object.field, object.key), "duplicate key");
-        }
+        const auto [it, added] = object.keys.insert(parsed.get<std::string>());
+        object.key = &*it;
+        if (!added) throw JsonError(here(), "duplicate key", false, 0);
         break;
       }
       case json::parse_event_t::object_end:
@@ -254,18 +270,27 @@ json parse_json_text(const std::string& text) {
     }
     return true;
   };
-  try {
-    return json::parse(text, track);
-  } catch (const json::exception& e) {
-    // Drop nlohmann's "[json.exception.parse_error.101] " tag; keep line/column and reason.
+  // nlohmann's message without its "[json.exception.parse_error.101] " tag: line, column, why.
+  const auto reason = [](const json::exception& e) {
     std::string why = e.what();
     if (const auto end_of_tag = why.find("] ");
         why.starts_with("[json.") && end_of_tag != std::string::npos) {
       why.erase(0, end_of_tag + 2);
     }
-    fail("", "invalid JSON: " + why);
+    return "invalid JSON: " + why;
+  };
+  try {
+    return json::parse(text.begin(), text.end(), track);
+  } catch (const json::parse_error& e) {
+    throw JsonError("", reason(e), true, e.byte);
+  } catch (const json::exception& e) {  // a number beyond double (1e999): JSON we cannot hold
+    throw JsonError("", reason(e), false, 0);
   }
 }
+
+}  // namespace tilf
+
+namespace tilf::detail {
 
 std::string read_file_bytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);

@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <tilf/render/json_parse.hpp>  // parse_json: the parser for all JSON text
 #include <tilf/render/math.hpp>
 #include <tilf/render/scene_loader.hpp>
 
@@ -90,10 +91,6 @@ class JsonObject {
   const json& value_;
   std::string field_;
 };
-
-// Parses JSON text; syntax errors and duplicate keys (which JSON parsers silently collapse)
-// are SceneErrors, the latter at the duplicated key's path.
-json parse_json_text(const std::string& text);
 
 // The whole file; runtime_error naming it when it cannot be read.
 std::string read_file_bytes(const std::filesystem::path& path);

@@ -1,7 +1,9 @@
 // Light-state JSON: parse and validate against a scene, apply, and write back.
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <string>
 
 #include "json_fields.hpp"
@@ -17,7 +19,6 @@ using detail::field_index;
 using detail::field_key;
 using detail::json;
 using detail::JsonObject;
-using detail::kNonNegative;
 
 // The double nearest to the shortest decimal that reads back as f, so that 0.1f is written
 // as 0.1 rather than 0.10000000149011612 and still parses back to exactly f.
@@ -51,16 +52,43 @@ Vec3 rotate_between(const Vec3& a, const Vec3& b, const Vec3& v) {
   return v * c + glm::cross(k, v) * s + k * glm::dot(k, v) * (1.0f - c);
 }
 
+// Upper bounds of a light state's numbers (docs/scene-format.md, "Light states"): far beyond
+// any real use, yet their product with a scene's emission stays finite in float.
+constexpr detail::Range kStateIntensity{0.0, false, kMaxLightIntensity, false};
+constexpr detail::Range kStateColor{0.0, false, kMaxLightColor, false};
+
 LightChange read_change(const JsonObject& l) {
   LightChange change;
   change.id = l.string("id");
   l.allow({"id", "position", "direction", "intensity", "color", "on"}, "a light state");
   if (l.has("position")) change.position = l.vec3("position");
   if (l.has("direction")) change.direction = l.direction("direction");
-  if (l.has("intensity")) change.intensity = l.number("intensity", kNonNegative);
-  if (l.has("color")) change.color = l.rgb("color", kNonNegative);
+  if (l.has("intensity")) change.intensity = l.number("intensity", kStateIntensity);
+  if (l.has("color")) change.color = l.rgb("color", kStateColor);
   if (l.has("on")) change.on = detail::read_bool(l.at("on"), l.field("on"));
   return change;
+}
+
+// The light as the change leaves it must emit a finite amount: the scene's emission times
+// the state's intensity and colour (what the renderer multiplies), and its power (what it
+// picks lights by). Each bound alone does not see a scene whose emission is already huge.
+void check_emission(const Light& declared, const LightChange& change, const JsonObject& l) {
+  if (!change.intensity && !change.color) return;
+  Light light = declared;
+  light.on = true;
+  if (change.intensity) light.intensity = *change.intensity;
+  if (change.color) light.color = *change.color;
+  const glm::dvec3 product =
+      glm::dvec3(light.emission) * static_cast<double>(light.intensity) * glm::dvec3(light.color);
+  const double largest = std::max({product.x, product.y, product.z});
+  if (largest <= static_cast<double>(std::numeric_limits<float>::max()) &&
+      std::isfinite(light_power(light))) {
+    return;
+  }
+  const std::string field = change.intensity ? "intensity" : "color";
+  fail(l.field(field), "intensity x color x the scene's emission " +
+                           detail::format_vec(declared.emission) + " is too large (" +
+                           detail::format_number(largest) + ")");
 }
 
 }  // namespace
@@ -84,7 +112,9 @@ LightState parse_light_state(const nlohmann::json& json, const Scene& scene) {
       }
     }
     try {
-      state.lights.push_back(read_change(l));
+      LightChange change = read_change(l);
+      check_emission(*scene.find_light(id), change, l);
+      state.lights.push_back(std::move(change));
     } catch (const SceneError& e) {
       // Name the light: "lights[3]" alone is hard to trace back in a long state.
       throw SceneError(e.field(), "light '" + id + "': " + e.message());
@@ -102,7 +132,7 @@ LightState load_light_state(const std::filesystem::path& path, const Scene& scen
     } catch (const std::runtime_error&) {
       fail("", "cannot read the light state file");
     }
-    return parse_light_state(detail::parse_json_text(text), scene);
+    return parse_light_state(parse_json(text), scene);
   } catch (const SceneError& e) {
     throw SceneError(file, e.field(), e.message());
   }

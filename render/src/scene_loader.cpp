@@ -558,7 +558,7 @@ auto with_file(const std::filesystem::path& path, Parse&& parse) {
     }
     Context ctx{path.parent_path(), {}};
     ctx.hash.add(text);
-    return parse(detail::parse_json_text(text), ctx);
+    return parse(parse_json(text), ctx);
   } catch (const SceneError& e) {
     throw SceneError(path.string(), e.field(), e.message());
   }

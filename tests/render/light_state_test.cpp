@@ -108,13 +108,26 @@ const BadState kBadStates[] = {
     {"direction of two numbers", R"({"lights": [{"id": "spot", "direction": [0, 1]}]})",
      "lights[0].direction", "light 'spot': "},
     {"negative intensity", R"({"lights": [{"id": "panel1", "intensity": -0.5}]})",
-     "lights[0].intensity", "light 'panel1': must be >= 0"},
+     "lights[0].intensity", "light 'panel1': must be in [0, 1e+06] (got -0.5)"},
     {"intensity as string", R"({"lights": [{"id": "panel1", "intensity": "high"}]})",
      "lights[0].intensity", "must be a number"},
     {"huge intensity", R"({"lights": [{"id": "panel1", "intensity": 1e300}]})",
      "lights[0].intensity", "range"},
+    // Finite in float, but infinite once multiplied by the emission: frames went dark.
+    {"float-max intensity", R"({"lights": [{"id": "panel1", "intensity": 3.4e38}]})",
+     "lights[0].intensity", "light 'panel1': must be in [0, 1e+06]"},
+    {"intensity just above its bound", R"({"lights": [{"id": "spot", "intensity": 1000001}]})",
+     "lights[0].intensity", "must be in [0, 1e+06]"},
+    {"float-max grey colour", R"({"lights": [{"id": "spot", "color": 3.4e38}]})", "lights[0].color",
+     "light 'spot': must be in [0, 1000]"},
+    {"float-max colour channel", R"({"lights": [{"id": "spot", "color": [1, 1, 3.4e38]}]})",
+     "lights[0].color[2]", "must be in [0, 1000]"},
+    {"colour just above its bound", R"({"lights": [{"id": "spot", "color": [1000.5, 1, 1]}]})",
+     "lights[0].color[0]", "must be in [0, 1000]"},
+    {"negative zero direction", R"({"lights": [{"id": "spot", "direction": [0, -0.0, 0]}]})",
+     "lights[0].direction", "zero length"},
     {"negative colour", R"({"lights": [{"id": "spot"}, {"id": "panel2", "color": [1, -1, 1]}]})",
-     "lights[1].color[1]", "light 'panel2': must be >= 0"},
+     "lights[1].color[1]", "light 'panel2': must be in [0, 1000] (got -1)"},
     {"position as object", R"({"lights": [{"id": "spot", "position": {"x": 1}}]})",
      "lights[0].position", "3 numbers"},
     {"on as number", R"({"lights": [{"id": "spot", "on": 1}]})", "lights[0].on",
@@ -153,6 +166,57 @@ TEST(LightState, NonFiniteNumbersBuiltInMemoryAreRejected) {
       EXPECT_NE(e.message().find("finite"), std::string::npos) << e.what();
     }
   }
+}
+
+TEST(LightState, BoundsAreInclusive) {
+  const Scene scene = studio();
+  const LightState state = parse_light_state(json::parse(R"({"lights": [
+      {"id": "spot", "intensity": 1e6, "color": [1000, 0, 1000]}]})"),
+                                             scene);
+  EXPECT_EQ(*state.lights[0].intensity, 1e6f);
+  EXPECT_EQ(*state.lights[0].color, Rgb(1000.0f, 0.0f, 1000.0f));
+}
+
+TEST(LightState, DirectionsOfAnyFiniteLengthNormalise) {
+  // In float, the length of the first overflows (it normalised to a zero vector, and the
+  // service answered 500) and that of the second underflows.
+  const Scene scene = studio();
+  const LightState state = parse_light_state(json::parse(R"({"lights": [
+      {"id": "spot", "direction": [3e38, -3e38, 0]},
+      {"id": "panel1", "direction": [0, -1e-30, 0]}]})"),
+                                             scene);
+  expect_vec(*state.lights[0].direction, Vec3(1.0f, -1.0f, 0.0f) / std::sqrt(2.0f), 1e-6f);
+  EXPECT_EQ(*state.lights[1].direction, Vec3(0.0f, -1.0f, 0.0f));
+  Scene applied = scene;
+  EXPECT_NO_THROW(apply_light_state(applied, state));
+}
+
+TEST(LightState, EmissionTimesIntensityAndColourMustStayFinite) {
+  // Each number within its bound, yet the product with a scene's (huge) emission overflows.
+  Scene scene = studio();
+  scene.find_light("spot")->emission = Rgb(1e36f);
+  const auto refused = [&](const std::string& text, const std::string& field) {
+    try {
+      parse_light_state(json::parse(text), scene);
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const SceneError& e) {
+      EXPECT_EQ(e.field(), field) << e.what();
+      EXPECT_NE(e.message().find("light 'spot': intensity x color x the scene's emission"),
+                std::string::npos)
+          << e.what();
+    }
+  };
+  refused(R"({"lights": [{"id": "spot", "intensity": 1e6}]})", "lights[0].intensity");
+  refused(R"({"lights": [{"id": "spot", "color": [1, 1000, 1]}]})", "lights[0].color");
+  // The light's current intensity counts when the change sends only a colour.
+  scene.find_light("spot")->intensity = 100.0f;
+  refused(R"({"lights": [{"id": "spot", "color": 10}]})", "lights[0].color");
+  // Small enough: accepted; and a change of other fields is not held to it.
+  EXPECT_NO_THROW(
+      parse_light_state(json::parse(R"({"lights": [{"id": "spot", "color": 1}]})"), scene));
+  scene.find_light("spot")->intensity = 1e6f;
+  EXPECT_NO_THROW(
+      parse_light_state(json::parse(R"({"lights": [{"id": "spot", "on": false}]})"), scene));
 }
 
 TEST(LightState, ApplyChangesOnlyWhatItMentions) {

@@ -28,9 +28,14 @@ struct LightState {
   std::vector<LightChange> lights;
 };
 
+// Upper bounds of a light state's numbers (docs/scene-format.md, "Light states").
+inline constexpr double kMaxLightIntensity = 1e6;  // the scale of the scene's emission
+inline constexpr double kMaxLightColor = 1e3;      // each channel
+
 // Parses and validates against the scene: unknown ids, non-finite numbers, negative intensity
-// or colour, zero-length directions and unknown fields are errors: SceneError with field()
-// the JSON path and a message naming the light, e.g. field "lights[0].direction", message
+// or colour, numbers above the bounds, an emission (intensity x colour x the scene's) beyond
+// float, zero-length directions and unknown fields are errors: SceneError with field() the
+// JSON path and a message naming the light, e.g. field "lights[0].direction", message
 // "light 'spot': direction has zero length".
 LightState parse_light_state(const nlohmann::json& json, const Scene& scene);
 LightState load_light_state(const std::filesystem::path& path, const Scene& scene);
