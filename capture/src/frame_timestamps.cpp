@@ -1,4 +1,5 @@
 #include <tilf/capture/frame_timestamps.hpp>
+#include <tilf/render/json_parse.hpp>
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -71,11 +72,14 @@ FrameTimestamps read_frame_timestamps(const std::filesystem::path& path) {
   const std::string text = read_sidecar_text(path);
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    // The position only: nlohmann's message quotes the text it read ("last read: '...'"),
-    // which must not reach a client that named a file it cannot read.
-    fail(path, "not valid JSON (at byte " + std::to_string(e.byte) + ")");
+    j = parse_json(text);
+  } catch (const JsonError& e) {
+    // The position or the rule only: nlohmann's message quotes the text it read ("last read:
+    // '...'") and the path names keys, which must not reach a client that named a file it
+    // cannot read.
+    fail(path, e.malformed()       ? "not valid JSON (at byte " + std::to_string(e.byte()) + ")"
+               : e.field().empty() ? std::string("not valid JSON (a number beyond double)")
+                                   : "not valid JSON (" + e.message() + ")");
   }
   if (!j.is_object()) fail(path, "expected a JSON object");
   if (j.value("format", "") != kTimestampsFormat)

@@ -1,7 +1,9 @@
 #include <tilf/capture/probe_manifest.hpp>
+#include <tilf/render/json_parse.hpp>
 
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <stdexcept>
 #include <utility>
@@ -113,8 +115,8 @@ ProbeManifest read_probe_manifest(const std::filesystem::path& path) {
   if (!in) throw std::runtime_error(path.string() + ": cannot open the manifest");
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+    j = parse_json(std::string(std::istreambuf_iterator<char>(in), {}));
+  } catch (const JsonError& e) {
     throw std::runtime_error(path.string() + ": not valid JSON: " + e.what());
   }
   object_at(path, j, "(the document)");

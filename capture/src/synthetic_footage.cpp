@@ -1,5 +1,6 @@
 #include <tilf/capture/frame_timestamps.hpp>
 #include <tilf/capture/synthetic_footage.hpp>
+#include <tilf/render/json_parse.hpp>
 #include <tilf/render/path_tracer.hpp>
 #include <tilf/render/render_scene.hpp>
 #include <tilf/render/renderer.hpp>
@@ -13,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <optional>
 #include <random>
 #include <sstream>
@@ -148,13 +150,7 @@ Trajectory load_trajectory(const std::filesystem::path& path, const Scene& scene
   std::stringstream text;
   text << in.rdbuf();
   try {
-    json j;
-    try {
-      j = json::parse(text.str());
-    } catch (const json::parse_error& e) {
-      throw SceneError("", std::string("not valid JSON: ") + e.what());
-    }
-    return parse_trajectory(j, scene);
+    return parse_trajectory(parse_json(text.str()), scene);
   } catch (const SceneError& e) {
     throw SceneError(path.string(), e.field(), e.message());
   }
@@ -543,7 +539,12 @@ int write_footage(FootageRenderer& renderer, const FootageFiles& files, double f
 FootageTruth read_footage_truth(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot read " + path.string());
-  const json j = json::parse(in);
+  json j;
+  try {
+    j = parse_json(std::string(std::istreambuf_iterator<char>(in), {}));
+  } catch (const JsonError& e) {
+    throw std::runtime_error(path.string() + ": not valid JSON: " + e.what());
+  }
   if (j.value("format", "") != "tilf-footage-truth")
     throw std::runtime_error(path.string() + ": not a tilf footage truth file");
   FootageTruth t;

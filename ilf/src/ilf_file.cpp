@@ -1,5 +1,6 @@
 #include <tilf/ilf/ilf_file.hpp>
 #include <tilf/ilf/tilf_file.hpp>
+#include <tilf/render/json_parse.hpp>
 
 #include <cstring>
 #include <stdexcept>
@@ -119,11 +120,13 @@ Ilf load_ilf(const std::filesystem::path& path) {
     region.hi = vec(h.at("region").at("max"));
     ilf.layout = Layout::make(region, h.at("face_res").get<int>(), h.at("dir_res").get<int>());
     ilf.scene_hash = h.value("scene_hash", "");
-    for (const auto& lj : nlohmann::json::parse(text_of(file.section("lights"))))
+    for (const auto& lj : parse_json(text_of(file.section("lights"))))
       ilf.lights.push_back(light_from_json(lj));
-    ilf.provenance = nlohmann::json::parse(text_of(file.section("provenance")));
+    ilf.provenance = parse_json(text_of(file.section("provenance")));
   } catch (const nlohmann::json::exception& e) {
     throw fail(std::string("malformed header or light section: ") + e.what());
+  } catch (const JsonError& e) {
+    throw fail(std::string("malformed light or provenance section: ") + e.what());
   } catch (const std::invalid_argument& e) {
     throw fail(e.what());
   }

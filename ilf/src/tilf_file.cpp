@@ -13,6 +13,7 @@
 #include <zlib.h>
 
 #include <tilf/ilf/tilf_file.hpp>
+#include <tilf/render/json_parse.hpp>
 
 namespace tilf::ilf {
 namespace {
@@ -452,8 +453,8 @@ void TilfFile::validate() {
   }
   const auto* json_begin = reinterpret_cast<const char*>(bytes.data() + kPreambleSize);
   try {
-    header_ = nlohmann::json::parse(json_begin, json_begin + header_length);
-  } catch (const nlohmann::json::exception& e) {
+    header_ = parse_json(std::string_view(json_begin, header_length));
+  } catch (const JsonError& e) {
     fail(std::string("header is not valid JSON: ") + e.what());
   }
   if (!header_.is_object()) fail("header is not a JSON object");

@@ -5,6 +5,7 @@
 #include <tilf/ilf/layout.hpp>
 #include <tilf/ilf/slice.hpp>
 #include <tilf/render/image_io.hpp>
+#include <tilf/render/json_parse.hpp>
 
 #include <charconv>
 #include <cmath>
@@ -36,12 +37,12 @@ nlohmann::json parse_body(const Request& req) {
   if (req.body.empty())
     throw HttpError(400, "malformed_json", "", "the request body is empty; expected JSON");
   try {
-    return nlohmann::json::parse(req.body);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw HttpError(400, "malformed_json", "",
-                    "the request body is not valid JSON (at byte " + std::to_string(e.byte) + ")");
-  } catch (const nlohmann::json::exception& e) {  // e.g. 1e999: a number beyond double
-    throw HttpError(400, "invalid", "", std::string("the request body holds ") + e.what());
+    return parse_json(req.body);  // bounded depth, no duplicate keys
+  } catch (const JsonError& e) {
+    // Not JSON at all is malformed_json; JSON we refuse (too deep, a duplicate key, 1e999) is
+    // invalid, at the offending field.
+    throw HttpError(400, e.malformed() ? "malformed_json" : "invalid", e.field(),
+                    "the request body: " + std::string(e.what()));
   }
 }
 
@@ -114,14 +115,20 @@ float exposure_param(const Request& req) {
   return static_cast<float>(e);
 }
 
-// "a,b,c" → count finite numbers.
+// "a,b,c" → count finite numbers, each within ±limit.
 std::vector<double> number_list(const std::string& text, std::size_t count,
-                                const std::string& field) {
+                                const std::string& field, double limit) {
   std::vector<double> out;
   std::stringstream ss(text);
   std::string part;
-  while (std::getline(ss, part, ','))
+  while (std::getline(ss, part, ',')) {
     out.push_back(parse_number(part, field));
+    if (std::abs(out.back()) > limit) {
+      std::ostringstream message;
+      message << field << ": '" << part << "' is out of range (|value| <= " << limit << ")";
+      throw HttpError(400, "invalid", field, message.str());
+    }
+  }
   if (out.size() != count || (!text.empty() && text.back() == ',')) {
     throw HttpError(400, "invalid", field,
                     field + ": expected " + std::to_string(count) + " numbers separated by ','");
@@ -504,7 +511,8 @@ void get_slice(const Request& req, Response& res, Context& ctx) {
   int face = 0;
   float theta = 0.0f, phi = 0.0f;
   if (at_text) {
-    const std::vector<double> p = number_list(*at_text, 3, "at");
+    // A point of the room, in metres: the bound keeps the float conversion finite.
+    const std::vector<double> p = number_list(*at_text, 3, "at", 1e6);
     at = Vec3(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
     if (!layout.region.contains(at))
       throw HttpError(400, "invalid", "at", "at: the point lies outside the capture region");
@@ -532,7 +540,8 @@ void get_slice(const Request& req, Response& res, Context& ctx) {
     const auto f = ilf::face_from_name(*face_text);
     if (!f) throw HttpError(400, "invalid", "face", "face: one of -x +x -y +y -z +z");
     face = *f;
-    const std::vector<double> d = number_list(param(req, "dir").value_or("0,0"), 2, "dir");
+    // Degrees: phi beyond a turn means nothing more, and 1e300 would be infinite as a float.
+    const std::vector<double> d = number_list(param(req, "dir").value_or("0,0"), 2, "dir", 360.0);
     if (d[0] < 0.0 || d[0] > 90.0)
       throw HttpError(400, "invalid", "dir", "dir: theta must be in [0, 90] degrees");
     theta = glm::radians(static_cast<float>(d[0]));
@@ -610,8 +619,11 @@ void post_session(const Request& req, Response& res, Context& ctx) {
     r.max_frames = it->get<std::int64_t>();
   }
   if (const auto it = body.find("exposure"); it != body.end()) {
-    if (!it->is_number() || !(it->get<double>() > 0.0) || !std::isfinite(it->get<double>()))
-      throw HttpError(400, "invalid", "exposure", "exposure: expected a positive number");
+    // The frames' relative exposure (docs/tracking.md): the tracker divides pixel values by
+    // it, so its range bounds the intensities a session can post, at both ends.
+    if (!it->is_number() || !(it->get<double>() >= 1e-6 && it->get<double>() <= 1e6)) {
+      throw HttpError(400, "invalid", "exposure", "exposure: expected a number in [1e-6, 1e6]");
+    }
     r.exposure = it->get<double>();
   }
   std::string id;

@@ -1,6 +1,7 @@
 // Tracking config JSON → TrackingConfig (format: docs/tracking.md). Strict like the scene
 // loader: unknown keys and out-of-range values are errors at their JSON path, because a typo
 // in a calibration silently moves every light the tracker reports.
+#include <tilf/render/json_parse.hpp>
 #include <tilf/tracking/tag_detector.hpp>
 #include <tilf/tracking/tracking_config.hpp>
 
@@ -211,9 +212,9 @@ TrackingConfig load_tracking_config(const std::filesystem::path& path) {
   try {
     json j;
     try {
-      j = json::parse(text.str());
-    } catch (const json::parse_error& e) {
-      throw TrackingConfigError("", std::string("not valid JSON: ") + e.what());
+      j = parse_json(text.str());
+    } catch (const JsonError& e) {
+      throw TrackingConfigError(e.field(), e.message());
     }
     return parse_tracking_config(j);
   } catch (const TrackingConfigError& e) {

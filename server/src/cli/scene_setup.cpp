@@ -3,11 +3,13 @@
 #include <spdlog/spdlog.h>
 #include <tilf/ilf/ilf_file.hpp>
 #include <tilf/ilf/object_render.hpp>
+#include <tilf/render/json_parse.hpp>
 #include <tilf/render/light_state.hpp>
 #include <tilf/render/scene_loader.hpp>
 
 #include <charconv>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <stdexcept>
 
@@ -24,8 +26,8 @@ nlohmann::json read_json_file(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path.string() + ": cannot open");
   try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+    return parse_json(std::string(std::istreambuf_iterator<char>(in), {}));
+  } catch (const JsonError& e) {
     throw std::runtime_error(path.string() + ": not valid JSON: " + e.what());
   }
 }
