@@ -46,7 +46,8 @@ std::string percent_decode(const std::string& uri, std::string_view s, const std
 class Params {
  public:
   Params(const FrameSourceUri& uri, std::initializer_list<const char*> known) : uri_(uri) {
-    for (const auto& [key, value] : uri.params) {
+    for (const auto& param : uri.params) {
+      const std::string& key = param.first;  // a named reference: clang 14 cannot capture bindings
       if (std::find_if(known.begin(), known.end(), [&](const char* k) { return key == k; }) ==
           known.end()) {
         std::string list;
