@@ -2,8 +2,10 @@
 #include <tilf/ilf/tilf_file.hpp>
 #include <tilf/render/json_parse.hpp>
 
+#include <cstdint>
 #include <cstring>
 #include <stdexcept>
+#include <utility>
 
 namespace tilf::ilf {
 namespace {
@@ -17,6 +19,15 @@ Vec3 vec(const nlohmann::json& j) {
 
 std::string text_of(std::span<const std::byte> bytes) {
   return {reinterpret_cast<const char*>(bytes.data()), bytes.size()};
+}
+
+// An integer header field that int holds: nlohmann's get<int>() of 1e10 is undefined
+// behaviour (found by tests/fuzz, tilf). Throws std::invalid_argument naming the field.
+int header_int(const nlohmann::json& header, const char* key) {
+  const auto it = header.find(key);
+  if (it != header.end() && it->is_number_integer() && std::in_range<int>(it->get<std::int64_t>()))
+    return static_cast<int>(it->get<std::int64_t>());
+  throw std::invalid_argument(std::string("header field '") + key + "' must be an integer");
 }
 
 }  // namespace
@@ -107,18 +118,20 @@ Ilf load_ilf(const std::filesystem::path& path) {
     return std::runtime_error(path.string() + ": " + what);
   };
   const nlohmann::json& h = file.header();
-  if (h.value("format", "") != kIlfFormat)
+  // Compared as JSON values: no conversion that could throw or overflow.
+  if (!h.contains("format") || h["format"] != kIlfFormat)
     throw fail("not an ILF database (header format is not \"tilf-ilf\")");
-  if (h.value("layout_version", 0) != kIlfLayoutVersion) {
-    throw fail("ILF layout version " + std::to_string(h.value("layout_version", 0)) +
-               ", this build reads version " + std::to_string(kIlfLayoutVersion));
+  const nlohmann::json version = h.value("layout_version", nlohmann::json(0));
+  if (version != kIlfLayoutVersion) {
+    throw fail("ILF layout version " + version.dump() + ", this build reads version " +
+               std::to_string(kIlfLayoutVersion));
   }
   Ilf ilf;
   try {
     Bounds3 region;
     region.lo = vec(h.at("region").at("min"));
     region.hi = vec(h.at("region").at("max"));
-    ilf.layout = Layout::make(region, h.at("face_res").get<int>(), h.at("dir_res").get<int>());
+    ilf.layout = Layout::make(region, header_int(h, "face_res"), header_int(h, "dir_res"));
     ilf.scene_hash = h.value("scene_hash", "");
     for (const auto& lj : parse_json(text_of(file.section("lights"))))
       ilf.lights.push_back(light_from_json(lj));
@@ -130,7 +143,7 @@ Ilf load_ilf(const std::filesystem::path& path) {
   } catch (const std::invalid_argument& e) {
     throw fail(e.what());
   }
-  if (h.value("entries", std::size_t{0}) != ilf.layout.entry_count)
+  if (h.value("entries", nlohmann::json(0)) != ilf.layout.entry_count)
     throw fail("header entry count disagrees with its layout");
   const auto table = file.typed<float>("radiance", ElementType::kF32);
   const auto hits = file.section("hitmap");

@@ -108,5 +108,32 @@ TEST(IlfFile, OtherContainerContentIsRejected) {
   EXPECT_NE(load_error(temp("v99.tilf")).find("layout version 99"), std::string::npos);
 }
 
+// Found by tests/fuzz (tilf): header numbers beyond int (face_res 1e10, dir_res -3e9,
+// layout_version 1e10) were converted with undefined behaviour (UBSan: "1e+10 is outside the
+// range of representable values of type 'int'"); a format of the wrong type escaped as
+// json::type_error. Each is now a runtime_error naming the field; the file is otherwise valid.
+TEST(IlfFile, HeaderNumbersBeyondIntAreRejected) {
+  save_ilf(temp("good.tilf"), random_ilf());
+  const TilfFile good = TilfFile::open(temp("good.tilf"));
+  const auto with = [&](const std::string& key, const nlohmann::json& value) {
+    nlohmann::json header = good.header();
+    header[key] = value;
+    TilfWriter w;
+    w.set_header(header);
+    for (const TilfSection& s : good.sections())
+      w.add_section(s.name, good.section(s.name), s.type);
+    const auto path = temp("bad-" + key + ".tilf");
+    w.write(path);
+    return load_error(path);
+  };
+  EXPECT_NE(with("face_res", 1e10).find("face_res"), std::string::npos);
+  EXPECT_NE(with("dir_res", -3e9).find("dir_res"), std::string::npos);
+  EXPECT_NE(with("face_res", 6.5).find("face_res"), std::string::npos);
+  EXPECT_NE(with("layout_version", 1e10).find("layout version 1"), std::string::npos);
+  EXPECT_NE(with("format", 7).find("not an ILF database"), std::string::npos);
+  EXPECT_NE(with("entries", 1e30).find("entry count"), std::string::npos);
+  EXPECT_EQ(with("face_res", 6), "");  // the same file rewritten: still loads
+}
+
 }  // namespace
 }  // namespace tilf::ilf
