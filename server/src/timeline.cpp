@@ -1,5 +1,7 @@
 #include <tilf/server/timeline.hpp>
 
+#include <tilf/render/json_parse.hpp>
+
 #include <sqlite3.h>
 
 #include <chrono>
@@ -70,7 +72,13 @@ std::vector<TimelineEvent> read_events(Statement& s) {
     e.t_ns = s.integer(1);
     e.received_ns = s.integer(2);
     e.source = s.text(3);
-    e.state = nlohmann::json::parse(s.text(4));
+    try {
+      e.state = parse_json(s.text(4));
+    } catch (const JsonError& error) {
+      // Only tilf writes the column, so this is a damaged or foreign database.
+      throw TimelineError("timeline: event " + std::to_string(e.id) +
+                          " holds an unreadable state: " + error.what());
+    }
     out.push_back(std::move(e));
   }
   return out;

@@ -2,6 +2,8 @@
 // without changing anything (issue 18, points 2, 7 and 12): JSON nested a million deep,
 // duplicate keys, numbers that overflow to infinity once multiplied, slice directions and a
 // session's exposure out of range.
+#include <sqlite3.h>
+
 #include <cmath>
 #include <string>
 
@@ -159,6 +161,26 @@ TEST(ApiInput, ASessionsExposureIsBounded) {
         400, "invalid", "exposure");
   }
   EXPECT_EQ(body_of(c.Get("/v1/sessions"))["sessions"], nlohmann::json::array());
+}
+
+TEST(StoredInput, AStoredStateNestedTooDeepIsATimelineError) {
+  const std::filesystem::path db = temp_dir("input-stored") / "timeline.sqlite";
+  Timeline(db).append(1, "test", nlohmann::json{{"lights", nlohmann::json::array()}});
+  // Written behind tilf's back: a damaged or foreign file.
+  sqlite3* raw = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &raw), SQLITE_OK);
+  const std::string sql = "UPDATE events SET state = '" + nested_arrays(100'000) + "'";
+  EXPECT_EQ(sqlite3_exec(raw, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(raw);
+  const Timeline timeline(db);
+  try {
+    timeline.after(0, 10);
+    FAIL() << "read a state nested 100000 deep";
+  } catch (const TimelineError& e) {
+    EXPECT_NE(std::string(e.what()).find("event 1 holds an unreadable state"), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("nesting deeper than 64"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
