@@ -173,6 +173,27 @@ bool same_scale(const Light& a, const Light& b) {
   return a.intensity == b.intensity && a.color == b.color && a.on == b.on;
 }
 
+// Which aspects of a light Dcp::State::check_light checks.
+struct LightChecks {
+  bool position = true;   // finite, inside the room, not inside a solid
+  bool direction = true;  // finite unit vector
+  bool emission = true;   // emission, intensity and colour finite and >= 0
+};
+
+// The aspects a change from `before` to `now` touches (a geometry change other than position
+// and direction, which light states cannot make, checks everything).
+LightChecks changed_aspects(const Light& now, const Light& before) {
+  LightChecks c;
+  c.position = now.position != before.position;
+  c.direction = now.direction != before.direction || now.tangent != before.tangent;
+  c.emission = !same_scale(now, before) || now.emission != before.emission;
+  Light rest = now;
+  rest.position = before.position, rest.direction = before.direction;
+  rest.tangent = before.tangent, rest.emission = before.emission;
+  if (!same_geometry(rest, before)) c = {};
+  return c;
+}
+
 }  // namespace
 
 struct Dcp::State {
@@ -237,19 +258,24 @@ struct Dcp::State {
   }
 
   // Lights must be finite, inside the room and not inside a solid; one touching a surface is
-  // accepted (the closed forms are regularised) with a warning.
-  void check_light(const Light& l, const std::string& field, DcpResult& result) const {
+  // accepted (the closed forms are regularised) with a warning. Only the aspects in `checks`
+  // are checked: a change is judged on what it changes, so that a stored value it leaves alone
+  // (a fitted position, say) cannot make the light unchangeable.
+  void check_light(const Light& l, const std::string& field, DcpResult& result,
+                   LightChecks checks = {}) const {
     const std::string name = "light '" + l.id + "'";
-    if (!is_finite(l.position))
-      throw DcpError(field + ".position", name + ": position is not finite");
-    if (!is_finite(l.direction) || !(glm::length(l.direction) > 0.5f))
+    if (checks.direction && (!is_finite(l.direction) || !(glm::length(l.direction) > 0.5f)))
       throw DcpError(field + ".direction", name + ": direction is not a finite unit vector");
-    if (!is_finite(l.emission) || !std::isfinite(l.intensity) || !is_finite(l.color) ||
-        l.intensity < 0.0f || glm::any(glm::lessThan(l.color, Rgb(0.0f))) ||
-        glm::any(glm::lessThan(l.emission, Rgb(0.0f)))) {
+    if (checks.emission &&
+        (!is_finite(l.emission) || !std::isfinite(l.intensity) || !is_finite(l.color) ||
+         l.intensity < 0.0f || glm::any(glm::lessThan(l.color, Rgb(0.0f))) ||
+         glm::any(glm::lessThan(l.emission, Rgb(0.0f))))) {
       throw DcpError(field + ".intensity",
                      name + ": emission, intensity and colour must be finite and >= 0");
     }
+    if (!checks.position) return;
+    if (!is_finite(l.position))
+      throw DcpError(field + ".position", name + ": position is not finite");
     if (!room_bounds.contains(l.position)) {
       throw DcpError(field + ".position",
                      name + ": position " + format_point(l.position) + " is outside the room " +
@@ -627,10 +653,10 @@ DcpResult Dcp::apply(const LightState& state) {
     const auto f = field_of.find(now.id);
     const std::string field = "lights[" + std::to_string(f != field_of.end() ? f->second : l) + "]";
     if (!same_geometry(now, before)) {
-      s.check_light(now, field, result);
+      s.check_light(now, field, result, changed_aspects(now, before));
       moved.push_back(l);
     } else if (!same_scale(now, before)) {
-      s.check_light(now, field, result);
+      s.check_light(now, field, result, changed_aspects(now, before));
       ++result.lights_rescaled;
     } else {
       ++result.lights_unchanged;
@@ -652,11 +678,14 @@ DcpResult Dcp::apply(const LightState& state) {
 void Dcp::validate(const Scene& lights, const LightState& state) const {
   DcpResult unused;
   for (std::size_t i = 0; i < state.lights.size(); ++i) {
-    const Light* l = lights.find_light(state.lights[i].id);
+    const LightChange& c = state.lights[i];
+    const Light* l = lights.find_light(c.id);
     if (l == nullptr)
-      throw DcpError("lights[" + std::to_string(i) + "].id",
-                     "no light '" + state.lights[i].id + "'");
-    s_->check_light(*l, "lights[" + std::to_string(i) + "]", unused);
+      throw DcpError("lights[" + std::to_string(i) + "].id", "no light '" + c.id + "'");
+    // Only the fields the change sets: "on" alone needs no check.
+    const LightChecks checks{c.position.has_value(), c.direction.has_value(),
+                             c.intensity.has_value() || c.color.has_value()};
+    s_->check_light(*l, "lights[" + std::to_string(i) + "]", unused, checks);
   }
 }
 

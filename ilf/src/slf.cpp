@@ -1295,4 +1295,48 @@ void match_lights(std::vector<FittedLight>& fits, std::span<const Light> scene_l
   }
 }
 
+std::size_t confine_lights(std::vector<FittedLight>& fits, const Bounds3& room, SlfReport* report,
+                           float drop_distance) {
+  if (room.empty()) return 0;
+  const auto point = [](const Vec3& p) {
+    return "(" + num(p.x) + ", " + num(p.y) + ", " + num(p.z) + ")";
+  };
+  const std::string box = point(room.lo) + " - " + point(room.hi);
+  std::size_t moved = 0;
+  std::vector<FittedLight> kept;
+  for (FittedLight& f : fits) {
+    Light& m = f.model;
+    if (!is_finite(m.position) || room.contains(m.position)) {
+      kept.push_back(std::move(f));
+      continue;
+    }
+    const Vec3 was = m.position;
+    const float outside = glm::length(was - glm::clamp(was, room.lo, room.hi));
+    if (f.matched_id.empty() && outside > drop_distance) {
+      if (report != nullptr) {
+        report->messages.push_back("light " + m.id + ": fitted at " + point(was) + ", " +
+                                   num(outside) + " m outside the room " + box +
+                                   " and matching no light of the scene: dropped");
+      }
+      continue;
+    }
+    const Vec3 extent = room.extent();
+    const float size = m.type == LightType::Rect ? 0.0f : std::max(m.radius, 0.0f);
+    const float margin = std::min(0.01f + size, 0.25f * std::min({extent.x, extent.y, extent.z}));
+    m.position = glm::clamp(was, room.lo + Vec3(margin), room.hi - Vec3(margin));
+    if (const auto e = fit_emission(m, observations(f))) m.emission = *e;
+    f.moved_into_room = glm::length(m.position - was);
+    const std::string message = "light " + m.id + ": fitted at " + point(was) +
+                                ", outside the room " + box + "; moved " + num(f.moved_into_room) +
+                                " m into it, to " + point(m.position) +
+                                ": a denser capture would place it better";
+    f.notes.push_back(message);
+    if (report != nullptr) report->messages.push_back(message);
+    ++moved;
+    kept.push_back(std::move(f));
+  }
+  fits = std::move(kept);
+  return moved;
+}
+
 }  // namespace tilf::ilf

@@ -710,5 +710,39 @@ TEST(Dcp, AddedLightAppearsAndRemovingItRestores) {
   EXPECT_THROW(dcp.remove_light("bulb"), ilf::DcpError);
 }
 
+// A model stored outside the room (a coarse capture fitted simple-room's spot at y = 8.4 m, the
+// ceiling at 6 m) must not make the light unchangeable: a change is judged on the fields it
+// sets. Moving it is checked as before, and moving it back inside is accepted.
+TEST(Dcp, AStoredPositionOutsideTheRoomDoesNotBlockChangesOfOtherFields) {
+  const CapturedRoom& c = captured_room();
+  auto outside = std::make_shared<ilf::Ilf>(*c.ilf);
+  outside->lights.front().position.y = 8.4f;
+  ilf::Dcp dcp(outside, c.room, current_light_state(c.room), small_options());
+  const auto change = [&](const nlohmann::json& fields) {
+    nlohmann::json light = fields;
+    light["id"] = "spot";
+    return state_of({{"lights", {light}}}, dcp);
+  };
+  for (const nlohmann::json& fields :
+       {nlohmann::json{{"intensity", 0.5}}, nlohmann::json{{"on", false}},
+        nlohmann::json{{"color", {1.0, 0.5, 0.5}}},
+        nlohmann::json{{"direction", {0.0, -1.0, 0.2}}}}) {
+    Scene next = dcp.lights_scene();
+    const LightState s = change(fields);
+    apply_light_state(next, s);
+    EXPECT_NO_THROW(dcp.validate(next, s)) << fields.dump();
+    EXPECT_NO_THROW(dcp.apply(s)) << fields.dump();
+  }
+  EXPECT_FLOAT_EQ(dcp.lights().front().intensity, 0.5f);
+  try {
+    dcp.apply(change({{"position", {0.0, 9.0, 0.0}}}));
+    FAIL() << "a position sent above the ceiling was accepted";
+  } catch (const ilf::DcpError& e) {
+    EXPECT_EQ(e.field(), "lights[0].position");
+  }
+  EXPECT_NO_THROW(dcp.apply(change({{"position", {0.0, 5.5, 0.0}}})));
+  EXPECT_FLOAT_EQ(dcp.lights().front().position.y, 5.5f);
+}
+
 }  // namespace
 }  // namespace tilf

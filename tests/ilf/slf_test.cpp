@@ -423,5 +423,51 @@ TEST(SlfMatching, GreedyOneToOneNearestWithDeclaredValuesForTheUnobserved) {
   EXPECT_EQ(one[0].model.direction, scene[0].direction);
 }
 
+// A coarse capture of simple-room (4×2×4 probes of 32×16) fits the spot at y = 8.4 m, above
+// the 6 m ceiling: moved just inside, with its emission re-derived there and the move reported.
+TEST(SlfConfinement, AFitOutsideTheRoomIsMovedInsideAndReported) {
+  Bounds3 room;
+  room.extend(Vec3(-7, 0, -7));
+  room.extend(Vec3(7, 6, 7));
+  std::vector<FittedLight> fits{fit_at({0.5f, 8.4f, -1}, LightType::Point),
+                                fit_at({1, 5.5f, 1}, LightType::Point),
+                                fit_at({3, -9, 2}, LightType::Point),     // a phantom
+                                fit_at({2, 1, 7.2f}, LightType::Point)};  // a lamp on a wall
+  fits[0].model.id = "spot";
+  fits[0].matched_id = "spot";
+  fits[2].model.id = "slf-2";
+  fits[3].model.id = "slf-3";
+  fits[0].model.radius = 0.1f;
+  LightBlob seen;
+  seen.flux = Rgb(2.0f);
+  fits[0].blobs = {seen};
+  fits[0].probe_positions = {Vec3(0.5f, 1.0f, -1)};
+  const Light inside = fits[1].model;
+  SlfReport report;
+  EXPECT_EQ(confine_lights(fits, room, &report), 2u);
+  ASSERT_EQ(fits.size(), 3u);  // the phantom 9 m below the floor is dropped
+  EXPECT_EQ(fits[2].model.id, "slf-3");
+  EXPECT_NEAR(fits[2].model.position.z, 7.0f - 0.31f, 1e-5f);  // unmatched, 0.2 m out: moved
+
+  const Vec3 p = fits[0].model.position;
+  EXPECT_TRUE(room.contains(p));
+  EXPECT_NEAR(p.y, 6.0f - 0.11f, 1e-5f);  // 1 cm plus its radius below the ceiling
+  EXPECT_FLOAT_EQ(p.x, 0.5f);
+  EXPECT_FLOAT_EQ(p.z, -1.0f);
+  EXPECT_NEAR(fits[0].moved_into_room, 8.4f - p.y, 1e-5f);
+  // A point light's emission is flux · d² from the probe, at the new distance.
+  EXPECT_NEAR(fits[0].model.emission.x, 2.0f * (p.y - 1.0f) * (p.y - 1.0f), 1e-3f);
+  ASSERT_EQ(report.messages.size(), 3u);
+  EXPECT_NE(report.messages[0].find("spot"), std::string::npos) << report.messages[0];
+  EXPECT_NE(report.messages[0].find("outside the room"), std::string::npos) << report.messages[0];
+  EXPECT_EQ(fits[0].notes.back(), report.messages[0]);
+  EXPECT_NE(report.messages[1].find("slf-2"), std::string::npos) << report.messages[1];
+  EXPECT_NE(report.messages[1].find("dropped"), std::string::npos) << report.messages[1];
+
+  EXPECT_EQ(fits[1].model.position, inside.position);  // inside already: untouched
+  EXPECT_EQ(fits[1].moved_into_room, 0.0f);
+  EXPECT_TRUE(fits[1].notes.empty());
+}
+
 }  // namespace
 }  // namespace tilf::ilf

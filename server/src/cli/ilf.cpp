@@ -55,12 +55,19 @@ void run_build(const BuildArgs& a) {
     if (const Light* truth = room.find_light(f.matched_id)) {
       j["position_error_m"] = glm::length(f.model.position - truth->position);
     }
+    if (f.moved_into_room > 0.0f) {  // confine_lights: fitted outside the room
+      j["moved_into_room_m"] = f.moved_into_room;
+      spdlog::warn("{}", f.notes.back());
+    }
     slf.push_back(j);
     spdlog::info("light {}: fitted at ({:.3f}, {:.3f}, {:.3f}) from {} probes{}", f.model.id,
                  f.model.position.x, f.model.position.y, f.model.position.z, f.observations,
                  j.contains("position_error_m") ? fmt::format(", {:.3f} m from the scene's light",
                                                               j["position_error_m"].get<float>())
                                                 : std::string(", unmatched"));
+  }
+  for (const std::string& m : built.slf.messages) {
+    if (m.ends_with(": dropped")) spdlog::warn("{}", m);  // confine_lights: outside the room
   }
   for (const Light& l : room.lights) {
     if (std::none_of(fits.begin(), fits.end(),

@@ -112,7 +112,8 @@ class Dcp {
   // Validated as a whole first: on a DcpError or SceneError nothing changes.
   DcpResult apply(const LightState& state);
   // Checks, without changing anything, that the lights of `lights` that `state` mentions could
-  // be applied (inside the room, not inside a solid, finite): throws DcpError naming
+  // be applied (inside the room, not inside a solid, finite), on the fields state sets only (a
+  // stored value it leaves alone is not judged again): throws DcpError naming
   // "lights[i].<field>" by the index in state. Safe to call while another thread applies.
   void validate(const Scene& lights, const LightState& state) const;
   // A light that the capture did not contain, with its absolute emission and state.

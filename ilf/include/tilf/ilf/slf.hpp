@@ -131,6 +131,7 @@ struct FittedLight {
   std::vector<LightBlob> blobs;       // parallel to probes
   std::vector<Vec3> probe_positions;  // parallel to probes
   std::vector<std::string> notes;     // how the fit was decided, for reports
+  float moved_into_room = 0.0f;       // m, by confine_lights (0: it was inside)
 };
 
 // What extract_lights left out, and why.
@@ -181,5 +182,19 @@ std::vector<FittedLight> extract_lights(std::span<const LightProbe> probes,
 // under the final model. Unmatched fits keep ids "slf-N".
 void match_lights(std::vector<FittedLight>& fits, std::span<const Light> scene_lights,
                   float max_distance = INFINITY);
+
+// Fits whose position lies outside the room (room: the box of its surfaces, Scene::bounds).
+// A coarse capture can triangulate a lamp past a wall or the ceiling (simple-room at 4×2×4
+// probes of 32×16: the spot at y = 8.4 m, the ceiling at 6 m), and DCP can neither light the
+// room from there nor accept a change to such a light's position. A fit matched to a scene
+// light, or unmatched but within drop_distance of the room (a flush panel fitted just past its
+// surface), is moved to the nearest point just inside (1 cm, plus a point or spot's radius,
+// capped at a quarter of the room's extent), its emission re-derived from the observations
+// there, and noted in its notes and moved_into_room. An unmatched fit farther out is not a
+// light of this room (that capture also fits ~70 such phantoms from path-tracing noise; moved
+// inside they would shine into the table): it is dropped. Both are reported in
+// report->messages. Returns how many were moved.
+std::size_t confine_lights(std::vector<FittedLight>& fits, const Bounds3& room,
+                           SlfReport* report = nullptr, float drop_distance = 0.5f);
 
 }  // namespace tilf::ilf
