@@ -25,7 +25,7 @@ using Context = ApiService::Context;
 using httplib::Request;
 using httplib::Response;
 
-constexpr double kMaxSeconds = 1e11;  // the bound TemporalIlf applies to t (year 5138)
+constexpr double kMaxSeconds = kMaxTimeSeconds;  // TemporalIlf's bound: t · 1e9 fits in int64
 
 double seconds(std::int64_t ns) {
   return static_cast<double>(ns) * 1e-9;
@@ -87,7 +87,7 @@ std::optional<std::int64_t> time_param(const Request& req, const std::string& na
   const auto s = number_param(req, name);
   if (!s) return std::nullopt;
   if (std::abs(*s) > kMaxSeconds)
-    throw HttpError(400, "invalid", name, name + ": out of range (|t| <= 1e11 s)");
+    throw HttpError(400, "invalid", name, name + ": out of range (|t| <= 9.2e9 s)");
   return static_cast<std::int64_t>(std::llround(*s * 1e9));
 }
 
@@ -157,13 +157,24 @@ nlohmann::json vec_json(const Vec3& v) {
 
 void get_health(const Request&, Response& res, Context& ctx) {
   const TemporalStats s = ctx.temporal.stats();
-  send_json(
-      res, {{"status", ctx.stopping ? "stopping" : "ok"},
-            {"version", kTilfVersion},
-            {"uptime_s",
-             std::chrono::duration<double>(std::chrono::steady_clock::now() - ctx.started).count()},
-            {"events", s.events},
-            {"applied_version", s.applied_version}});
+  // Failing: the last commit failed and the database cannot be written yet; changes get 503.
+  const bool failing = ctx.temporal.timeline().failing();
+  nlohmann::json body = {
+      {"status", ctx.stopping ? "stopping"
+                 : failing    ? "degraded"
+                              : "ok"},
+      {"version", kTilfVersion},
+      {"uptime_s",
+       std::chrono::duration<double>(std::chrono::steady_clock::now() - ctx.started).count()},
+      {"timeline", failing ? "failing" : "ok"},
+      {"events", s.events},
+      {"applied_version", s.applied_version}};
+  if (failing) {
+    res.set_header("Retry-After", "1");
+    send_json(res, body, 503);
+    return;
+  }
+  send_json(res, body);
 }
 
 void get_metrics(const Request&, Response& res, Context& ctx) {
@@ -288,7 +299,7 @@ void post_changes(const Request& req, Response& res, Context& ctx) {
     throw HttpError(400, "invalid", "",
                     "a change is a light-state object {\"lights\": [...], \"t\": seconds}");
   }
-  // An event that changes nothing would still take a timeline slot and a snapshot version.
+  // A change that names no light is malformed (a change to the lights' own values is not).
   if (const auto it = body.find("lights"); it != body.end() && it->is_array() && it->empty())
     throw HttpError(400, "invalid", "lights", "lights: a change needs at least one light");
   Accepted a;
@@ -296,9 +307,21 @@ void post_changes(const Request& req, Response& res, Context& ctx) {
     a = ctx.temporal.post(body, "http");
   } catch (const ChangeError& e) {
     throw HttpError(e.code() == "conflict" ? 409 : 400, e.code(), e.field(), e.what());
+  } catch (const TimelineError&) {
+    // Not stored, nothing changed; the timeline reopens and retries on the next change.
+    res.set_header("Retry-After", "1");
+    throw HttpError(503, "unavailable", "",
+                    "the timeline could not store the change (nothing changed); retry later");
+  }
+  nlohmann::json answer = {
+      {"event_id", a.event_id}, {"version", a.version}, {"t", seconds(a.t_ns)}};
+  if (a.unchanged) {  // the lights were so already: no event, the current version
+    answer["unchanged"] = true;
+    send_json(res, answer);
+    return;
   }
   res.set_header("Location", "/v1/timeline?after=" + std::to_string(a.event_id - 1) + "&limit=1");
-  send_json(res, {{"event_id", a.event_id}, {"version", a.version}, {"t", seconds(a.t_ns)}}, 202);
+  send_json(res, answer, 202);
 }
 
 void get_timeline(const Request& req, Response& res, Context& ctx) {

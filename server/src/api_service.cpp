@@ -201,10 +201,14 @@ ApiService::ApiService(TemporalIlf& temporal, const ApiOptions& options)
     : ctx_(std::make_unique<Context>(temporal, options)) {
   Context& ctx = *ctx_;
   // A session's change keeps its capture time unless another source already put the
-  // timeline past it (two sessions at once): then it lands at the timeline's end.
+  // timeline past it (two sessions at once): then it lands at the timeline's end. A replay
+  // faster than real time (pace=asap) runs ahead of the clock: its changes land at most now.
   ChangeSink sink = [&ctx](const nlohmann::json& state, std::int64_t t_ns, const std::string& id) {
     nlohmann::json body = state;
-    body["t"] = static_cast<double>(t_ns) * 1e-9;
+    const std::int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                 std::chrono::system_clock::now().time_since_epoch())
+                                 .count();
+    body["t"] = static_cast<double>(std::min(t_ns, now)) * 1e-9;
     try {
       ctx.temporal.post(body, "session/" + id);
     } catch (const ChangeError& e) {

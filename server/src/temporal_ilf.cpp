@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <deque>
 #include <map>
 #include <optional>
@@ -37,6 +38,30 @@ void fold_into(LightState& into, const LightState& next) {
   }
 }
 
+bool same_lights(const Scene& a, const Scene& b) {
+  return to_json(current_light_state(a)) == to_json(current_light_state(b));
+}
+
+// A change's "t" as ns: seconds since the Unix epoch, representable, and not so far ahead of
+// the clock that it would hold back every later change.
+std::int64_t change_time(const nlohmann::json& value, double max_future_skew) {
+  const double t = value.is_number() ? value.get<double>() : NAN;
+  if (!std::isfinite(t) || t < 0.0 || t > kMaxTimeSeconds) {
+    throw ChangeError("invalid", "t",
+                      "t must be a time in seconds since the Unix epoch, in [0, 9.2e9]");
+  }
+  const auto ns = static_cast<std::int64_t>(std::llround(t * 1e9));
+  const double ahead = static_cast<double>(ns - now_ns()) * 1e-9;
+  if (ahead > max_future_skew) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "t is %.3f s past the server clock; at most %g s ahead is accepted", ahead,
+                  max_future_skew);
+    throw ChangeError("invalid", "t", buf);
+  }
+  return ns;
+}
+
 }  // namespace
 
 // An accepted event as the snapshots need it (not file-local: TemporalIlf::State holds them).
@@ -52,16 +77,37 @@ struct TemporalIlf::State {
   std::unique_ptr<ilf::Dcp> dcp;
   Scene captured_lights;  // the DCP's lights at version 0
 
-  // Accepted side: serialised by post_mutex; events also read by at() under events_mutex.
+  // Accepted side. post_mutex serialises posts and guards what a new change is validated
+  // against: pending, the lights after every staged event (stored or on its way to disk), its
+  // time, and the timeline's failure count it is valid for.
   std::mutex post_mutex;
+  Scene pending;
+  std::int64_t pending_t = 0;
+  std::uint64_t basis = 0;
+  // The durable side (events_mutex): events and the lights after them move only once an event
+  // is on disk, in ticket order; inflight holds the staged events until then.
+  struct Inflight {
+    std::int64_t t_ns = 0;
+    LightState change;
+    std::optional<std::int64_t> id;  // set once committed
+  };
   mutable std::shared_mutex events_mutex;
-  std::vector<TemporalEvent> events;  // durable events, in id order
-  Scene accepted;                     // lights after every accepted event (post_mutex)
-  std::int64_t accepted_t = 0;        // time of the last accepted event (post_mutex)
-  std::uint64_t accepted_count = 0;   // events accepted by post() (post_mutex)
-  std::uint64_t published = 0;        // of those, in events (events_mutex)
-  bool publish_failed = false;        // a commit failed (events_mutex)
-  std::condition_variable_any published_cv;
+  std::vector<TemporalEvent> events;           // durable events, in id order
+  Scene accepted;                              // lights after every durable event
+  std::int64_t accepted_t = 0;                 // time of the last durable event
+  std::map<std::uint64_t, Inflight> inflight;  // by ticket
+  std::condition_variable_any published_cv;    // inflight shrank
+
+  // Publishes the committed events at the front of inflight (events_mutex held).
+  void drain() {
+    while (!inflight.empty() && inflight.begin()->second.id) {
+      Inflight& e = inflight.begin()->second;
+      apply_light_state(accepted, e.change);
+      accepted_t = e.t_ns;
+      events.push_back({*e.id, e.t_ns, std::move(e.change)});
+      inflight.erase(inflight.begin());
+    }
+  }
 
   // Worker side.
   std::mutex dcp_mutex;  // the Dcp: the worker's runs and on-demand recomputation
@@ -156,6 +202,7 @@ TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
   s.dcp = std::make_unique<ilf::Dcp>(ilf, room, captured, options.dcp);
   s.captured_lights = s.dcp->lights_scene();
   s.accepted = s.captured_lights;
+  s.basis = timeline.failures();
   s.latest = SnapshotAt{0, 0, s.dcp->snapshot()};
   s.cache.emplace(0, *s.latest);  // the capture is always at hand (never evicted)
 
@@ -180,6 +227,8 @@ TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
   }
   s.stats.events = static_cast<std::int64_t>(s.events.size());
   if (!s.events.empty()) s.accepted_t = s.events.back().t_ns;
+  s.pending = s.accepted;
+  s.pending_t = s.accepted_t;
   s.worker = std::thread([&s] { s.run_worker(); });
 }
 
@@ -200,70 +249,98 @@ Accepted TemporalIlf::post(const nlohmann::json& body, const std::string& source
   nlohmann::json state = body;
   std::optional<std::int64_t> t_ns;
   if (const auto it = state.find("t"); it != state.end()) {
-    const double t = it->is_number() ? it->get<double>() : NAN;
-    // 1e11 s is in the year 5138: a bound that keeps t·1e9 inside int64.
-    if (!std::isfinite(t) || t < 0.0 || t > 1e11)
-      throw ChangeError("invalid", "t", "t must be a time in seconds since the Unix epoch");
-    t_ns = static_cast<std::int64_t>(std::llround(t * 1e9));
+    t_ns = change_time(*it, s.options.max_future_skew);
     state.erase(it);
   }
 
-  std::unique_lock lock(s.post_mutex);
-  LightState change;
-  try {
-    change = parse_light_state(state, s.accepted);
-  } catch (const SceneError& e) {
-    const bool unknown =
-        e.field().ends_with(".id") && std::string(e.what()).find("unknown") != std::string::npos;
-    throw ChangeError(unknown ? "unknown_light" : "invalid", e.field(), e.what());
-  }
-  Scene next = s.accepted;
-  apply_light_state(next, change);
-  try {
-    s.dcp->validate(next, change);
-  } catch (const ilf::DcpError& e) {
-    throw ChangeError("invalid", e.field(), e.what());
-  }
-  if (t_ns && *t_ns < s.accepted_t) {
-    throw ChangeError("conflict", "t",
-                      "t is before the timeline's last event (" +
-                          std::to_string(static_cast<double>(s.accepted_t) * 1e-9) + " s)");
-  }
-  const std::int64_t t = t_ns.value_or(std::max(now_ns(), s.accepted_t));
-  // The event's place in the order is fixed here; the disk sync happens outside the lock, so
-  // concurrent posts share one commit.
-  const std::uint64_t ticket = timeline_.stage(t, source, state);
-  const std::uint64_t sequence = ++s.accepted_count;
-  s.accepted = std::move(next);
-  s.accepted_t = t;
-  lock.unlock();
-
-  TimelineEvent stored;
-  try {
-    stored = timeline_.commit(ticket);  // durable from here on
-  } catch (const TimelineError&) {
-    {
-      const std::unique_lock write(s.events_mutex);
-      s.publish_failed = true;
+  for (;;) {
+    std::unique_lock lock(s.post_mutex);
+    // After a failed commit pending may hold changes that were never stored: once every post
+    // staged before the failure has settled, validate against what is durable again.
+    if (const std::uint64_t failures = timeline_.failures(); failures != s.basis) {
+      std::unique_lock durable(s.events_mutex);
+      s.published_cv.wait(durable, [&] { return s.inflight.empty(); });
+      s.pending = s.accepted;
+      s.pending_t = s.accepted_t;
+      s.basis = failures;
     }
-    s.published_cv.notify_all();
-    throw;
+    LightState change;
+    try {
+      change = parse_light_state(state, s.pending);
+    } catch (const SceneError& e) {
+      const bool unknown =
+          e.field().ends_with(".id") && std::string(e.what()).find("unknown") != std::string::npos;
+      throw ChangeError(unknown ? "unknown_light" : "invalid", e.field(), e.what());
+    }
+    Scene next = s.pending;
+    apply_light_state(next, change);
+    try {
+      s.dcp->validate(next, change);
+    } catch (const ilf::DcpError& e) {
+      throw ChangeError("invalid", e.field(), e.what());
+    }
+    if (t_ns && *t_ns < s.pending_t) {
+      throw ChangeError("conflict", "t",
+                        "t is before the timeline's last event (" +
+                            std::to_string(static_cast<double>(s.pending_t) * 1e-9) + " s)");
+    }
+    if (same_lights(next, s.pending)) {
+      // Changes nothing: no event, no version. If a change still on its way to disk is what set
+      // these values, answer once it is stored (or start again if it fails).
+      std::unique_lock durable(s.events_mutex);
+      Scene after = s.accepted;
+      apply_light_state(after, change);
+      if (same_lights(after, s.accepted) || s.inflight.empty()) {
+        const std::int64_t last = s.events.empty() ? 0 : s.events.back().id;
+        return {last, last, s.accepted_t, true};
+      }
+      const std::uint64_t newest = s.inflight.rbegin()->first;
+      lock.unlock();
+      s.published_cv.wait(durable,
+                          [&] { return s.inflight.empty() || s.inflight.begin()->first > newest; });
+      continue;
+    }
+    const std::int64_t t = t_ns.value_or(std::max(now_ns(), s.pending_t));
+    // The event's place in the order is fixed here; the disk sync happens outside the lock, so
+    // concurrent posts share one commit. A stage refused (a commit failed meanwhile) changes
+    // nothing.
+    const std::uint64_t ticket = timeline_.stage(t, source, state, s.basis);
+    {
+      const std::unique_lock durable(s.events_mutex);
+      s.inflight.emplace(ticket, State::Inflight{t, change, std::nullopt});
+    }
+    s.pending = std::move(next);
+    s.pending_t = t;
+    lock.unlock();
+
+    TimelineEvent stored;
+    try {
+      stored = timeline_.commit(ticket);  // durable from here on
+    } catch (const TimelineError&) {
+      {
+        const std::unique_lock durable(s.events_mutex);
+        s.inflight.erase(ticket);  // every later event of this basis fails too
+        s.drain();
+      }
+      s.published_cv.notify_all();
+      throw;
+    }
+    {
+      // Readers see events in ticket order: publish this one and any committed before it, or
+      // wait until the posts before it have published theirs (and so this one).
+      std::unique_lock durable(s.events_mutex);
+      s.inflight.at(ticket).id = stored.id;
+      s.drain();
+      s.published_cv.notify_all();
+      s.published_cv.wait(durable, [&] { return !s.inflight.contains(ticket); });
+    }
+    {
+      const std::lock_guard applied(s.applied_mutex);
+      s.stats.events = std::max(s.stats.events, stored.id);
+    }
+    s.event_cv.notify_all();
+    return {stored.id, stored.id, t, false};
   }
-  {
-    // Readers see events in acceptance order: wait for the ones accepted before this.
-    std::unique_lock write(s.events_mutex);
-    s.published_cv.wait(write, [&] { return s.publish_failed || s.published + 1 == sequence; });
-    if (s.publish_failed) throw TimelineError("timeline: an earlier event failed to commit");
-    s.events.push_back({stored.id, t, std::move(change)});
-    s.published = sequence;
-  }
-  s.published_cv.notify_all();
-  {
-    const std::lock_guard applied(s.applied_mutex);
-    s.stats.events = std::max(s.stats.events, stored.id);
-  }
-  s.event_cv.notify_all();
-  return {stored.id, stored.id, t};
 }
 
 SnapshotAt TemporalIlf::at(std::int64_t t_ns) {
@@ -317,7 +394,7 @@ std::int64_t TemporalIlf::wait_event(std::int64_t after_id,
 }
 
 nlohmann::json TemporalIlf::lights() const {
-  const std::lock_guard lock(s_->post_mutex);
+  const std::shared_lock lock(s_->events_mutex);
   return to_json(current_light_state(s_->accepted));
 }
 

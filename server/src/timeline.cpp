@@ -130,7 +130,8 @@ void Timeline::Close::operator()(sqlite3* db) const {
   sqlite3_close_v2(db);
 }
 
-Timeline::Timeline(const std::filesystem::path& path) : path_(path) {
+Timeline::Timeline(const std::filesystem::path& path, const TimelineOptions& options)
+    : path_(path), options_(options) {
   sqlite3* raw = nullptr;
   const int rc =
       sqlite3_open_v2(path.c_str(), &raw,
@@ -138,7 +139,7 @@ Timeline::Timeline(const std::filesystem::path& path) : path_(path) {
   db_.reset(raw);  // closed on every path, even when opening failed
   try {
     if (rc != SQLITE_OK) throw TimelineError(sqlite3_errmsg(raw));
-    sqlite3_busy_timeout(raw, 5000);
+    sqlite3_busy_timeout(raw, static_cast<int>(options_.busy_timeout.count()));
     prepare_schema(raw);
   } catch (const TimelineError& e) {
     std::string message = "timeline ";
@@ -149,6 +150,21 @@ Timeline::Timeline(const std::filesystem::path& path) : path_(path) {
   }
 }
 
+// A fresh connection to the same file after a failed commit (the schema is there already; the
+// journal mode is stored in the file, the sync level is per connection). A connection that
+// cannot be opened leaves the old one in place and fails this commit.
+void Timeline::reopen() {
+  sqlite3* raw = nullptr;
+  const int rc =
+      sqlite3_open_v2(path_.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_FULLMUTEX, nullptr);
+  std::unique_ptr<sqlite3, Close> fresh(raw);
+  if (rc != SQLITE_OK) throw TimelineError(std::string("timeline: ") + sqlite3_errmsg(raw));
+  sqlite3_busy_timeout(raw, static_cast<int>(options_.busy_timeout.count()));
+  exec(raw, "PRAGMA synchronous=FULL");
+  db_ = std::move(fresh);
+  reopen_ = false;
+}
+
 Timeline::~Timeline() = default;
 
 TimelineEvent Timeline::append(std::int64_t t_ns, const std::string& source,
@@ -157,7 +173,7 @@ TimelineEvent Timeline::append(std::int64_t t_ns, const std::string& source,
 }
 
 std::uint64_t Timeline::stage(std::int64_t t_ns, const std::string& source,
-                              const nlohmann::json& state) {
+                              const nlohmann::json& state, std::optional<std::uint64_t> basis) {
   TimelineEvent e;
   e.t_ns = t_ns;
   e.received_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -166,7 +182,10 @@ std::uint64_t Timeline::stage(std::int64_t t_ns, const std::string& source,
   e.source = source;
   e.state = state;
   const std::lock_guard lock(stage_mutex_);
-  if (!failure_.empty()) throw TimelineError(failure_);
+  if (basis && *basis != failures_) {
+    throw TimelineError("timeline " + path_.string() +
+                        ": an earlier commit failed; the change must be validated again");
+  }
   const std::uint64_t ticket = next_ticket_++;
   staged_.emplace_back(ticket, std::move(e));
   return ticket;
@@ -180,7 +199,11 @@ TimelineEvent Timeline::commit(std::uint64_t ticket) {
       committed_.erase(it);
       return e;
     }
-    if (!failure_.empty()) throw TimelineError(failure_);
+    if (const auto it = failed_.find(ticket); it != failed_.end()) {
+      const std::string message = std::move(it->second);
+      failed_.erase(it);
+      throw TimelineError(message);
+    }
     if (committing_) {
       committed_cv_.wait(lock);
       continue;
@@ -201,21 +224,66 @@ TimelineEvent Timeline::commit(std::uint64_t ticket) {
     if (error.empty()) {
       ++stats_.commits;
       stats_.events += static_cast<std::int64_t>(batch.size());
+      failing_ = false;
       for (auto& [t, e] : batch)
         committed_.emplace(t, std::move(e));
     } else {
-      failure_ = "timeline " + path_.string() + ": a commit failed (" + error +
-                 "); no further events are accepted until it is opened again";
+      // Events staged while this one was written were validated against the failed ones (see
+      // stage's basis): they fail too, and the failure count tells later stagers to revalidate.
+      ++failures_;
+      failing_ = true;
+      last_error_ = error;
+      const std::string message = "timeline " + path_.string() + ": a commit failed (" + error +
+                                  "); the change was not stored";
+      for (const auto& [t, e] : batch)
+        failed_.emplace(t, message);
+      for (const auto& [t, e] : staged_)
+        failed_.emplace(t, message);
+      staged_.clear();
     }
     committed_cv_.notify_all();
   }
 }
 
+std::uint64_t Timeline::failures() const {
+  const std::lock_guard lock(stage_mutex_);
+  return failures_;
+}
+
+std::string Timeline::last_error() const {
+  const std::lock_guard lock(stage_mutex_);
+  return last_error_;
+}
+
+bool Timeline::failing() {
+  {
+    const std::lock_guard lock(stage_mutex_);
+    if (!failing_) return false;
+  }
+  // A write lock taken and given back at once; a commit holding the connection is not waited for.
+  const std::unique_lock db(mutex_, std::try_to_lock);
+  if (!db.owns_lock()) return true;
+  bool writable = false;
+  try {
+    if (reopen_) reopen();
+    sqlite3_busy_timeout(db_.get(), 0);
+    writable = sqlite3_exec(db_.get(), "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) == SQLITE_OK;
+    if (writable) sqlite3_exec(db_.get(), "ROLLBACK", nullptr, nullptr, nullptr);
+    sqlite3_busy_timeout(db_.get(), static_cast<int>(options_.busy_timeout.count()));
+  } catch (const TimelineError&) {
+    writable = false;
+  }
+  const std::lock_guard lock(stage_mutex_);
+  if (writable) failing_ = false;
+  return failing_;
+}
+
 // One transaction: every event or none, one sync at COMMIT.
 void Timeline::write(std::vector<std::pair<std::uint64_t, TimelineEvent>>& batch) {
   const std::lock_guard lock(mutex_);
-  exec(db_.get(), "BEGIN IMMEDIATE");
+  if (reopen_) reopen();
   try {
+    exec(db_.get(), "BEGIN IMMEDIATE");
     Statement s(db_.get(),
                 "INSERT INTO events (t_ns, received_ns, source, state) VALUES (?, ?, ?, ?)");
     for (auto& [ticket, e] : batch) {
@@ -227,6 +295,7 @@ void Timeline::write(std::vector<std::pair<std::uint64_t, TimelineEvent>>& batch
     exec(db_.get(), "COMMIT");
   } catch (const TimelineError&) {
     sqlite3_exec(db_.get(), "ROLLBACK", nullptr, nullptr, nullptr);
+    reopen_ = true;
     throw;
   }
 }

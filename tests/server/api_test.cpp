@@ -407,12 +407,12 @@ TEST(Api, SlicesAtTimesFollowTheTimeline) {
   EXPECT_EQ(decoded.height, 16);
 
   nlohmann::json change = {
-      {"t", 2e9},
+      {"t", 1.7e9},
       {"lights", {{{"id", "panel1"}, {"on", false}}, {{"id", "panel2"}, {"on", false}}}}};
   ASSERT_EQ(post_json(c, "/v1/changes", change.dump())->status, 202);
   ASSERT_TRUE(s.temporal->wait_applied(1, 30s));
-  const auto dark = c.Get("/v1/ilf/slice?at=0,1,0&res=32x16&format=exr&t=2000000001");
-  const auto past = c.Get("/v1/ilf/slice?at=0,1,0&res=32x16&format=exr&t=1999999999");
+  const auto dark = c.Get("/v1/ilf/slice?at=0,1,0&res=32x16&format=exr&t=1700000001");
+  const auto past = c.Get("/v1/ilf/slice?at=0,1,0&res=32x16&format=exr&t=1699999999");
   ASSERT_EQ(dark->status, 200);
   ASSERT_EQ(past->status, 200);
   EXPECT_EQ(dark->get_header_value("X-Tilf-Version"), "1");
@@ -594,19 +594,19 @@ TEST(Frames, FramesFollowTheTimeline) {
 
   // The spot moves from the front of the room to its left side, aimed at the table.
   const nlohmann::json move = {
-      {"t", 2e9},
+      {"t", 1.7e9},
       {"lights",
        {{{"id", "spot"}, {"position", {-2.2, 2.4, 0.3}}, {"direction", {2.2, -1.6, -0.3}}}}}};
   ASSERT_EQ(post_json(c, "/v1/changes", move.dump())->status, 202);
   ASSERT_TRUE(s.temporal->wait_applied(1, 30s));
-  const auto moved = c.Get((query + "&t=2000000001").c_str());
-  const auto before = c.Get((query + "&t=1999999999").c_str());
+  const auto moved = c.Get((query + "&t=1700000001").c_str());
+  const auto before = c.Get((query + "&t=1699999999").c_str());
   const auto latest = c.Get(query.c_str());
   ASSERT_EQ(moved->status, 200) << moved->body;
   ASSERT_EQ(before->status, 200) << before->body;
   ASSERT_EQ(latest->status, 200) << latest->body;
   EXPECT_EQ(moved->get_header_value("X-Tilf-Version"), "1");
-  EXPECT_EQ(moved->get_header_value("X-Tilf-Time").substr(0, 10), "2000000000");
+  EXPECT_EQ(moved->get_header_value("X-Tilf-Time").substr(0, 10), "1700000000");
   EXPECT_EQ(before->get_header_value("X-Tilf-Version"), "0");
   EXPECT_EQ(latest->get_header_value("X-Tilf-Version"), "1");
   EXPECT_EQ(before->body, start->body);  // the same version: the same frame, bit for bit
@@ -679,12 +679,12 @@ TEST(Frames, OnlyTheNewestVersionsStayMaterialised) {
   auto c = s.client();
   for (int i = 0; i < 3; ++i) {
     nlohmann::json change = nlohmann::json::parse(intensity_change("panel2", 0.1 * (i + 1)));
-    change["t"] = 2e9 + i;
+    change["t"] = 1.7e9 + i;
     ASSERT_EQ(post_json(c, "/v1/changes", change.dump())->status, 202);
   }
   ASSERT_TRUE(s.temporal->wait_applied(3, 30s));
   const auto frame = [&](int i) {
-    const auto r = c.Get(("/v1/frames?width=16&height=12&t=" + seconds_text(2e9 + i)).c_str());
+    const auto r = c.Get(("/v1/frames?width=16&height=12&t=" + seconds_text(1.7e9 + i)).c_str());
     EXPECT_EQ(r->status, 200) << r->body;
     EXPECT_EQ(r->get_header_value("X-Tilf-Version"), std::to_string(i + 1));
     return r->body;

@@ -4,7 +4,11 @@
 #include <unistd.h>
 #include <tilf/server/temporal_ilf.hpp>
 
+#include <atomic>
+#include <thread>
+
 #include "../ilf/probe_fixture.hpp"
+#include "sqlite_lock.hpp"
 
 namespace tilf::server {
 namespace {
@@ -49,9 +53,9 @@ class TemporalIlfTest : public ::testing::Test {
     for (const char* suffix : {"", "-wal", "-shm"})
       std::filesystem::remove(db_.string() + suffix);
   }
-  std::unique_ptr<TemporalIlf> open(Timeline& t) {
+  std::unique_ptr<TemporalIlf> open(Timeline& t, const TemporalIlfOptions& o = small()) {
     return std::make_unique<TemporalIlf>(capture().room, capture().ilf,
-                                         current_light_state(capture().room), t, small());
+                                         current_light_state(capture().room), t, o);
   }
   // What a fresh DCP predicts for a light-state JSON: the reference for every snapshot.
   std::vector<Rgb> reference(const std::vector<nlohmann::json>& changes) {
@@ -171,6 +175,111 @@ TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
   EXPECT_EQ(t->stats().coalesced, 2u);
   EXPECT_EQ(t->latest().snapshot.materialize().table, before);
   EXPECT_FLOAT_EQ(t->lights()["lights"][0]["intensity"].get<float>(), 0.7f);
+}
+
+double now_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+// One far-future t would push every later change after it (t never decreases): t is bounded by
+// what int64 ns hold and by the allowed skew past the clock.
+TEST_F(TemporalIlfTest, TimesAreBoundedByInt64NsAndBySkewPastTheClock) {
+  Timeline timeline(db_);
+  auto t = open(timeline);
+  nlohmann::json change = spot({{"intensity", 0.2}});
+  for (const double bad : {9e9, 9.3e9, 1e11, now_s() + 60.0, -1.0}) {
+    change["t"] = bad;
+    expect_code(*t, change, "invalid", "t");
+  }
+  EXPECT_EQ(timeline.size(), 0u);
+  change["t"] = now_s() + 1.0;  // within the default 5 s
+  EXPECT_EQ(t->post(change, "test").event_id, 1);
+  const Accepted later = t->post(spot({{"intensity", 0.3}}), "test");  // no t: now, or t's end
+  EXPECT_LT(static_cast<double>(later.t_ns) * 1e-9, now_s() + 5.0);
+
+  Timeline lenient_timeline(db_.string() + "-lenient");
+  TemporalIlfOptions lenient = small();
+  lenient.max_future_skew = 120.0;
+  auto l = open(lenient_timeline, lenient);
+  change["t"] = now_s() + 60.0;
+  EXPECT_EQ(l->post(change, "test").event_id, 1);
+  l.reset();
+  for (const char* suffix : {"-lenient", "-lenient-wal", "-lenient-shm"})
+    std::filesystem::remove(db_.string() + suffix);
+}
+
+// A change to the values the lights have already: no event, no version; the answer names the
+// current one.
+TEST_F(TemporalIlfTest, AChangeThatChangesNothingTakesNoVersion) {
+  Timeline timeline(db_);
+  auto t = open(timeline);
+  const nlohmann::json captured = t->lights()["lights"][0];
+  const Accepted same = t->post(spot({{"intensity", captured["intensity"]}}), "test");
+  EXPECT_TRUE(same.unchanged);
+  EXPECT_EQ(same.event_id, 0);
+  EXPECT_EQ(same.version, 0);
+  EXPECT_EQ(timeline.size(), 0u);
+
+  const Accepted dim = t->post(spot({{"intensity", 0.5}}), "test");
+  EXPECT_FALSE(dim.unchanged);
+  EXPECT_EQ(dim.event_id, 1);
+  nlohmann::json again = spot({{"intensity", 0.5}, {"on", captured["on"]}});
+  again["t"] = now_s();  // a time does not make it a change
+  const Accepted repeat = t->post(again, "test");
+  EXPECT_TRUE(repeat.unchanged);
+  EXPECT_EQ(repeat.event_id, 1);
+  EXPECT_EQ(repeat.version, 1);
+  EXPECT_EQ(repeat.t_ns, dim.t_ns);
+  EXPECT_EQ(timeline.size(), 1u);
+  EXPECT_EQ(t->stats().events, 1);
+  again["t"] = 1.0;  // before the timeline's end: a conflict still, changed or not
+  expect_code(*t, again, "conflict", "t");
+  // One field that differs makes the whole body an event.
+  EXPECT_EQ(t->post(spot({{"intensity", 0.5}, {"on", false}}), "test").event_id, 2);
+  EXPECT_EQ(timeline.size(), 2u);
+}
+
+// The database locked by another process past the busy timeout: the posts of the failed commit
+// (concurrent ones share it) are refused with a TimelineError and change nothing visible; the
+// next post, once the lock is gone, is stored, validated against what is durable (the failed
+// change is not in the state it is compared with), in order after the events before.
+TEST_F(TemporalIlfTest, AFailedCommitChangesNothingAndTheNextChangeIsStored) {
+  TimelineOptions options;
+  options.busy_timeout = 200ms;
+  Timeline timeline(db_, options);
+  auto t = open(timeline);
+  EXPECT_EQ(t->post(spot({{"intensity", 0.5}}), "test").event_id, 1);
+  const nlohmann::json before = t->lights();
+  {
+    test::SqliteLock lock(db_);
+    std::atomic<int> refused{0};
+    std::vector<std::thread> posters;
+    for (int i = 0; i < 4; ++i) {
+      posters.emplace_back([&, i] {
+        try {
+          t->post(spot({{"intensity", 0.1 * (i + 1)}}), "test");
+        } catch (const TimelineError&) {
+          ++refused;
+        }
+      });
+    }
+    for (std::thread& p : posters)
+      p.join();
+    EXPECT_EQ(refused, 4);
+    EXPECT_EQ(t->lights(), before);  // memory did not run ahead of the disk
+    EXPECT_EQ(t->stats().events, 1);
+    EXPECT_TRUE(timeline.failing());
+  }
+  // The same value as a refused change: a real change against the durable state.
+  const Accepted a = t->post(spot({{"intensity", 0.1}}), "test");
+  EXPECT_FALSE(a.unchanged);
+  EXPECT_EQ(a.event_id, 2);
+  EXPECT_FLOAT_EQ(t->lights()["lights"][0]["intensity"].get<float>(), 0.1f);
+  EXPECT_EQ(t->post(spot({{"intensity", 0.2}}), "test").event_id, 3);
+  EXPECT_FALSE(timeline.failing());
+  ASSERT_TRUE(t->wait_applied(3, 20s));
+  EXPECT_EQ(timeline.size(), 3u);
+  EXPECT_EQ(t->latest().snapshot.materialize().table, reference({spot({{"intensity", 0.2}})}));
 }
 
 }  // namespace

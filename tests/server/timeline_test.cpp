@@ -5,12 +5,15 @@
 #include <unistd.h>
 #include <tilf/server/timeline.hpp>
 
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <map>
 #include <set>
 #include <thread>
+
+#include "sqlite_lock.hpp"
 
 namespace tilf::server {
 namespace {
@@ -164,6 +167,49 @@ TEST_F(TimelineTest, AcknowledgedEventsSurviveKillNine) {
     EXPECT_EQ(events[i].t_ns, static_cast<std::int64_t>(i));
     EXPECT_EQ(events[i].state, dim(static_cast<double>(i)));
   }
+}
+
+// Another process holding the database's lock past the busy timeout fails the commit and the
+// events staged with it; the timeline reopens and the next commit, once the lock is gone,
+// stores events again (no restart). failing() tells it, without waiting for the lock.
+TEST_F(TimelineTest, AFailedCommitFailsItsEventsAndTheTimelineRecoversByItself) {
+  using namespace std::chrono_literals;
+  TimelineOptions options;
+  options.busy_timeout = 300ms;
+  Timeline t(db(), options);
+  t.append(1, "http", dim(0.1));
+  EXPECT_FALSE(t.failing());
+  {
+    test::SqliteLock lock(db());
+    const std::uint64_t a = t.stage(2, "http", dim(0.2), t.failures());
+    const std::uint64_t b = t.stage(3, "http", dim(0.3), t.failures());
+    EXPECT_THROW(t.commit(b), TimelineError);
+    EXPECT_THROW(t.commit(a), TimelineError);  // in the same failed transaction
+    EXPECT_EQ(t.failures(), 1u);
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_TRUE(t.failing());
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 150ms);  // did not wait out the lock
+    EXPECT_NE(t.last_error().find("locked"), std::string::npos) << t.last_error();
+    // Validated before the failure: refused, since it may build on the events that failed.
+    EXPECT_THROW(t.stage(4, "http", dim(0.4), 0), TimelineError);
+    EXPECT_EQ(t.size(), 1u);  // readers still read
+  }
+  EXPECT_FALSE(t.failing());  // the lock is gone: writable again
+  const TimelineEvent e = t.append(5, "http", dim(0.5));
+  EXPECT_EQ(e.id, 2);
+  const auto stored = t.after(0, 10);
+  ASSERT_EQ(stored.size(), 2u);
+  EXPECT_EQ(stored[1].t_ns, 5);
+  EXPECT_EQ(stored[1].state, dim(0.5));
+  // Still failing after a second failure, until a commit (or the check) succeeds.
+  {
+    test::SqliteLock lock(db());
+    EXPECT_THROW(t.append(6, "http", dim(0.6)), TimelineError);
+    EXPECT_EQ(t.failures(), 2u);
+    EXPECT_TRUE(t.failing());
+  }
+  EXPECT_EQ(t.append(7, "http", dim(0.7)).id, 3);
+  EXPECT_FALSE(t.failing());
 }
 
 TEST_F(TimelineTest, RefusesFilesThatAreNotATimelineAndLeavesThemAlone) {

@@ -163,6 +163,10 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--upoints", a->temporal.dcp.upoints, "DCP UPoints over the room")
       ->capture_default_str()
       ->check(CLI::Range(16, 16384));
+  cmd->add_option("--max-clock-skew", a->temporal.max_future_skew,
+                  "How far (seconds) past the server clock a change's t may be")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 86400.0));
   cmd->add_option("--snapshot-cache", a->temporal.snapshot_cache,
                   "Snapshot versions cached besides the latest")
       ->capture_default_str()

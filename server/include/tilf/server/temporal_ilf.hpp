@@ -3,7 +3,9 @@
 // changes, and a DCP worker that applies them in timeline order as they arrive.
 //
 // post() validates a change as a whole against the lights as accepted so far, appends it to
-// the timeline (durable before it returns) and wakes the worker. The worker takes every event
+// the timeline (durable before it returns) and wakes the worker. The accepted lights move only
+// once an event is on disk; a failed commit refuses its change and the timeline retries on the
+// next; a change to the values the lights already have takes no event. The worker takes every event
 // that arrived since its last run, folds them (the newest value of each light field wins:
 // a burst costs one DCP run; the others are counted as coalesced) and publishes a snapshot
 // version = the last event id it applied. Readers get snapshots of any time t: the latest
@@ -21,9 +23,16 @@
 
 namespace tilf::server {
 
+// The latest time a change or a query may name, in seconds since the Unix epoch: int64
+// nanoseconds end at 9.22e9 s (year 2262), so t · 1e9 always fits.
+inline constexpr double kMaxTimeSeconds = 9.2e9;
+
 struct TemporalIlfOptions {
   ilf::DcpOptions dcp;
   std::size_t snapshot_cache = 64;  // snapshot versions kept besides the latest
+  // A change's t may be at most this far (seconds) past the server clock: times never decrease
+  // along the timeline, so one far-future t would push every later change after it.
+  double max_future_skew = 5.0;
 };
 
 // A rejected change: field() is the JSON path ("lights[0].position", "t"), code() one of
@@ -43,6 +52,9 @@ struct Accepted {
   std::int64_t event_id = 0;
   std::int64_t version = 0;  // the snapshot version that will include it (= event_id)
   std::int64_t t_ns = 0;
+  // The change matched the accepted state already: no event was stored; event_id, version and
+  // t_ns are those of the timeline's last event (0 for the capture).
+  bool unchanged = false;
 };
 
 struct SnapshotAt {
@@ -72,9 +84,11 @@ class TemporalIlf {
   TemporalIlf(const TemporalIlf&) = delete;
   TemporalIlf& operator=(const TemporalIlf&) = delete;
 
-  // body: a light-state JSON object, optionally with "t" (seconds since the Unix epoch,
-  // default now; clamped up to the timeline's end if omitted). Throws ChangeError; on error
-  // nothing is stored. Thread-safe.
+  // body: a light-state JSON object, optionally with "t" (seconds since the Unix epoch, in
+  // [0, kMaxTimeSeconds] and at most max_future_skew past the clock; default now, clamped up
+  // to the timeline's end). Returns once the event is durable and visible in lights(). Throws
+  // ChangeError for a refused change, TimelineError when the commit failed (the change was not
+  // stored and can be sent again); either way nothing changes. Thread-safe.
   Accepted post(const nlohmann::json& body, const std::string& source);
 
   // The snapshot at time t (ns): the latest event with t_ns ≤ t.
@@ -87,7 +101,8 @@ class TemporalIlf {
   // shutdown); returns the timeline's last id.
   std::int64_t wait_event(std::int64_t after_id, std::chrono::milliseconds timeout) const;
 
-  // Every light's full state as accepted (the timeline's end), as light-state JSON.
+  // Every light's full state as accepted (the timeline's end, durable events only), as
+  // light-state JSON.
   nlohmann::json lights() const;
   // The same for the lights at version 0 (the capture).
   nlohmann::json captured_lights() const;

@@ -2,6 +2,7 @@
 // The service's timeline (DESIGN.md §1, §7): every accepted light change as an event,
 // append-only, in SQLite (WAL). An event is committed to disk before append() returns, so
 // an acknowledged change survives a crash; on start the service replays the stored events.
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <filesystem>
@@ -9,6 +10,7 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -31,11 +33,16 @@ class TimelineError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+struct TimelineOptions {
+  // How long a commit waits for a lock another connection holds before it fails.
+  std::chrono::milliseconds busy_timeout{5000};
+};
+
 class Timeline {
  public:
   // Opens the database at path, creating it and its schema if missing (":memory:" for a
   // throwaway one). A file that is not a tilf timeline is refused with a TimelineError.
-  explicit Timeline(const std::filesystem::path& path);
+  explicit Timeline(const std::filesystem::path& path, const TimelineOptions& options = {});
   ~Timeline();
   Timeline(const Timeline&) = delete;
   Timeline& operator=(const Timeline&) = delete;
@@ -47,10 +54,20 @@ class Timeline {
   // but must not hold that lock while the disk syncs: stage() takes the event's place in the
   // order and returns a ticket; commit(ticket) waits until the event is durable and returns
   // it with its id. Events commit in ticket order; whichever caller finds no commit running
-  // writes everything staged so far. A failed commit fails its ticket and every later one:
-  // the timeline is then closed to appends until it is opened again.
-  std::uint64_t stage(std::int64_t t_ns, const std::string& source, const nlohmann::json& state);
+  // writes everything staged so far. A failed commit fails (TimelineError) its tickets and
+  // every other one staged before it failed, and counts one failure; the next commit reopens
+  // the connection and tries again, so the timeline recovers by itself once the disk does.
+  // basis: the failures() count the caller validated the event against; if a commit has failed
+  // since, the event may depend on events that were never stored, and stage() refuses it.
+  std::uint64_t stage(std::int64_t t_ns, const std::string& source, const nlohmann::json& state,
+                      std::optional<std::uint64_t> basis = std::nullopt);
   TimelineEvent commit(std::uint64_t ticket);
+  std::uint64_t failures() const;  // commits that failed so far
+  // True while the last commit failed and none has succeeded since. While failing, it first
+  // checks, without waiting, whether the database can be written again (a write lock taken and
+  // released), and if so reports recovered; a commit under way is not waited for.
+  bool failing();
+  std::string last_error() const;  // of the last failed commit ("" if none)
   // Commits: transactions written (each ended by one sync), and events in them.
   struct CommitStats {
     std::int64_t commits = 0, events = 0;
@@ -72,8 +89,11 @@ class Timeline {
     void operator()(sqlite3* db) const;
   };
   std::filesystem::path path_;
+  TimelineOptions options_;
   std::unique_ptr<sqlite3, Close> db_;
   mutable std::mutex mutex_;  // one connection, used by one thread at a time
+  bool reopen_ = false;       // a commit failed: open a fresh connection first (mutex_)
+  void reopen();              // mutex_ held
 
   // Group commit: staged events wait in ticket order until a caller writes them.
   void write(std::vector<std::pair<std::uint64_t, TimelineEvent>>& batch);
@@ -82,8 +102,11 @@ class Timeline {
   std::uint64_t next_ticket_ = 1;
   std::vector<std::pair<std::uint64_t, TimelineEvent>> staged_;
   std::map<std::uint64_t, TimelineEvent> committed_;  // until their caller collects them
+  std::map<std::uint64_t, std::string> failed_;       // failed tickets, until collected
   bool committing_ = false;
-  std::string failure_;  // set by a failed commit
+  std::uint64_t failures_ = 0;
+  bool failing_ = false;
+  std::string last_error_;
   CommitStats stats_;
 };
 
