@@ -2,11 +2,15 @@ configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.
 
 tilf_module(server
   SOURCES
+    src/api_access.cpp
     src/api_routes.cpp
     src/api_service.cpp
+    src/connection_gate.cpp
     src/frame_renderer.cpp
     src/http_service.cpp
+    src/idempotency.cpp
     src/openapi.cpp
+    src/request_head.cpp
     src/sessions.cpp
     src/temporal_ilf.cpp
     src/timeline.cpp

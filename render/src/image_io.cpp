@@ -3,6 +3,7 @@
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIO.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/OpenEXRConfig.h>
@@ -47,28 +48,72 @@ cv::Mat to_bgr8(const Image& image, float exposure) {
 
 }  // namespace
 
+namespace {
+
+// An OpenEXR stream into memory: answers over HTTP need no file.
+class MemoryExrStream final : public Imf::OStream {
+ public:
+  MemoryExrStream() : Imf::OStream("memory") {}
+  void write(const char c[], int n) override {
+    const auto end = static_cast<std::size_t>(pos_) + static_cast<std::size_t>(n);
+    if (bytes_.size() < end) bytes_.resize(end);
+    std::copy_n(c, n, bytes_.begin() + static_cast<std::ptrdiff_t>(pos_));
+    pos_ = end;
+  }
+  uint64_t tellp() override { return pos_; }
+  void seekp(uint64_t pos) override { pos_ = pos; }
+  std::vector<unsigned char> take() { return std::move(bytes_); }
+
+ private:
+  std::vector<unsigned char> bytes_;
+  uint64_t pos_ = 0;
+};
+
+// Writes the image's RGB as float channels, ZIP-compressed, through file (an OutputFile).
+void write_rgb_exr(Imf::OutputFile& file, const Image& image) {
+  Imf::FrameBuffer fb;
+  // OpenEXR's Slice takes a mutable char*, though it only reads when writing.
+  auto* base = reinterpret_cast<char*>(const_cast<Rgb*>(image.pixels.data()));
+  const std::size_t row = kStride * image.width;
+  fb.insert("R", Imf::Slice(Imf::FLOAT, base, kStride, row));
+  fb.insert("G", Imf::Slice(Imf::FLOAT, base + sizeof(float), kStride, row));
+  fb.insert("B", Imf::Slice(Imf::FLOAT, base + 2 * sizeof(float), kStride, row));
+  file.setFrameBuffer(fb);
+  file.writePixels(image.height);
+}
+
+Imf::Header rgb_exr_header(const Image& image) {
+  Imf::Header header(image.width, image.height);
+  header.compression() = Imf::ZIP_COMPRESSION;
+  for (const char* name : {"R", "G", "B"})
+    header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+  return header;
+}
+
+}  // namespace
+
 void write_exr(const std::filesystem::path& path, const Image& image) {
   if (image.width <= 0 || image.height <= 0) {
     throw std::runtime_error("write_exr " + path.string() + ": empty image");
   }
   try {
-    Imf::Header header(image.width, image.height);
-    header.compression() = Imf::ZIP_COMPRESSION;
-    for (const char* name : {"R", "G", "B"})
-      header.channels().insert(name, Imf::Channel(Imf::FLOAT));
-    Imf::OutputFile file(path.c_str(), header);
-    Imf::FrameBuffer fb;
-    // OpenEXR's Slice takes a mutable char*, though it only reads when writing.
-    auto* base = reinterpret_cast<char*>(const_cast<Rgb*>(image.pixels.data()));
-    const std::size_t row = kStride * image.width;
-    fb.insert("R", Imf::Slice(Imf::FLOAT, base, kStride, row));
-    fb.insert("G", Imf::Slice(Imf::FLOAT, base + sizeof(float), kStride, row));
-    fb.insert("B", Imf::Slice(Imf::FLOAT, base + 2 * sizeof(float), kStride, row));
-    file.setFrameBuffer(fb);
-    file.writePixels(image.height);
+    Imf::OutputFile file(path.c_str(), rgb_exr_header(image));
+    write_rgb_exr(file, image);
   } catch (const std::exception& e) {
     throw std::runtime_error("write_exr " + path.string() + ": " + e.what());
   }
+}
+
+std::vector<unsigned char> encode_exr(const Image& image) {
+  if (image.width <= 0 || image.height <= 0) throw std::runtime_error("encode_exr: empty image");
+  MemoryExrStream stream;
+  try {
+    Imf::OutputFile file(stream, rgb_exr_header(image));
+    write_rgb_exr(file, image);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("encode_exr: ") + e.what());
+  }
+  return stream.take();
 }
 
 Image read_exr(const std::filesystem::path& path) {

@@ -4,6 +4,8 @@
 #include <httplib.h>
 #include <tilf/ilf/ilf.hpp>
 #include <tilf/server/api_service.hpp>
+#include <tilf/server/http_service.hpp>
+#include <tilf/server/request_head.hpp>
 
 #include <array>
 #include <atomic>
@@ -13,6 +15,9 @@
 #include <stdexcept>
 #include <string>
 #include <tuple>
+
+#include "idempotency.hpp"
+#include "prometheus.hpp"
 
 namespace tilf::server {
 
@@ -44,9 +49,11 @@ class Metrics {
  public:
   static constexpr std::array<double, 12> kBuckets = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
                                                       0.05,   0.1,   0.25,   0.5,   1.0,  2.5};
-  // seconds < 0: not timed (requests answered before routing).
-  void observe(const std::string& method, const std::string& route, int status, double seconds);
-  std::string prometheus() const;
+  // seconds < 0: not timed (requests answered before routing). Methods other than the
+  // standard ones are counted as "other".
+  void observe(std::string_view method, const std::string& route, int status, double seconds);
+  void write(PrometheusText& out) const;
+  static std::string_view method_label(std::string_view method);
 
  private:
   struct Histogram {
@@ -92,11 +99,17 @@ struct ApiService::Context {
   std::atomic<std::size_t> streams{0};  // open SSE responses
   std::atomic<std::uint64_t> session_changes{0}, session_retimed{0};
   RecentEvents recent;
+  IdempotencyCache idempotency{options.idempotency_window, 65536};
   const std::chrono::steady_clock::time_point started;
 
   // Frames, and the materialised snapshot tables that frames and slices read.
   std::unique_ptr<FrameRenderer> frames;
+  const HttpService* http = nullptr;  // set once serving: client_connected(), stats()
 };
+
+// Who may call a route: anyone; anyone unless --protect-reads (expensive reads: frames,
+// slices); only token holders (mutating calls).
+enum class Access { Open, Read, Write };
 
 using RouteHandler =
     std::function<void(const httplib::Request&, httplib::Response&, ApiService::Context&)>;
@@ -104,9 +117,26 @@ using RouteHandler =
 struct Route {
   std::string method;  // "GET", "POST", "DELETE"
   std::string path;    // OpenAPI form; "{name}" matches one path segment
-  bool mutating = false;
+  Access access = Access::Open;
+  bool stream = false;  // a long-lived answer (runs on the stream threads)
   RouteHandler handler;
 };
+
+// Whether path fits an OpenAPI path ("{name}": one non-empty segment).
+bool path_matches(std::string_view pattern, std::string_view path);
+
+// The access rules of api_access.cpp, fixed at start.
+struct AccessRules {
+  std::optional<std::string> token;
+  bool protect_reads = false;
+  std::string bound_host;  // lower case, "[v6]"; empty for a wildcard address
+  std::vector<std::string> allowed_hosts, allowed_origins;  // lower case
+};
+AccessRules access_rules(const ApiOptions& options);
+bool is_loopback_host(std::string_view host);
+// Token, Host, Origin and Content-Type of a request, from its head (nullopt: admitted).
+std::optional<Refusal> admit_request(const RequestHead& head, const Endpoint& local,
+                                     const AccessRules& rules, const std::vector<Route>& table);
 
 // Every route of the API, in the order they are registered (api_routes.cpp).
 std::vector<Route> api_routes();

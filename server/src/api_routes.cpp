@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "api_internal.hpp"
+#include "idempotency.hpp"
 #include "version.hpp"  // generated
 
 namespace tilf::server {
@@ -96,6 +97,17 @@ std::optional<std::int64_t> time_param(const Request& req, const std::string& na
 SnapshotAt snapshot_param(const Request& req, Context& ctx) {
   const auto t = time_param(req, "t");
   return t ? ctx.temporal.at(*t) : ctx.temporal.latest();
+}
+
+// A slot of the render pool for an expensive read (a frame, a slice, a snapshot at a new t):
+// 503 with Retry-After when the pool and its queue are full.
+RenderPool::Slot render_slot(Response& res, Context& ctx) {
+  try {
+    return ctx.frames->pool().acquire();
+  } catch (const FrameUnavailable& e) {
+    res.set_header("Retry-After", "1");
+    throw HttpError(503, "unavailable", "", e.what());
+  }
 }
 
 enum class ImageFormat { Png, Exr };
@@ -179,36 +191,43 @@ void get_health(const Request&, Response& res, Context& ctx) {
 
 void get_metrics(const Request&, Response& res, Context& ctx) {
   const TemporalStats s = ctx.temporal.stats();
-  std::ostringstream out;
-  out << ctx.metrics.prometheus();
-  const auto gauge = [&](const char* name, const char* type, const char* help, auto value) {
-    out << "# HELP " << name << " " << help << "\n# TYPE " << name << " " << type << "\n"
-        << name << " " << value << "\n";
-  };
-  gauge("tilf_timeline_events", "gauge", "Events on the timeline.", s.events);
+  PrometheusText out;
+  ctx.metrics.write(out);
+  out.single("tilf_timeline_events", "gauge", "Events on the timeline.", s.events);
   const Timeline::CommitStats commits = ctx.temporal.timeline().commit_stats();
-  gauge("tilf_timeline_commits_total", "counter",
-        "SQLite transactions (one sync each) that stored the events; concurrent changes share one.",
-        commits.commits);
-  gauge("tilf_snapshot_version", "gauge", "The DCP worker's latest snapshot version.",
-        s.applied_version);
-  gauge("tilf_dcp_runs_total", "counter", "DCP runs of the worker.", s.dcp_runs);
-  gauge("tilf_dcp_coalesced_changes_total", "counter",
-        "Changes folded into another change's DCP run.", s.coalesced);
-  gauge("tilf_dcp_rays_total", "counter", "Rays cast by DCP runs.", s.rays);
-  gauge("tilf_snapshots_recomputed_total", "counter", "Snapshots computed on demand.",
-        s.recomputed);
-  gauge("tilf_dcp_last_run_seconds", "gauge", "Duration of the last DCP run.", s.last_dcp_seconds);
+  out.single("tilf_timeline_commits_total", "counter",
+             "SQLite transactions (one sync each) that stored the events; concurrent changes "
+             "share one.",
+             commits.commits);
+  out.single("tilf_snapshot_version", "gauge", "The DCP worker's latest snapshot version.",
+             s.applied_version);
+  out.single("tilf_dcp_runs_total", "counter", "DCP runs of the worker.", s.dcp_runs);
+  out.single("tilf_dcp_coalesced_changes_total", "counter",
+             "Changes folded into another change's DCP run.", s.coalesced);
+  out.single("tilf_dcp_rays_total", "counter", "Rays cast by DCP runs.", s.rays);
+  out.single("tilf_snapshots_recomputed_total", "counter", "Snapshots computed on demand.",
+             s.recomputed);
+  out.single("tilf_dcp_last_run_seconds", "gauge", "Duration of the last DCP run.",
+             s.last_dcp_seconds);
   std::size_t running = 0, ended = 0;
   for (const SessionInfo& i : ctx.sessions->list())
     (i.state == SessionState::Running ? running : ended) += 1;
-  out << "# HELP tilf_sessions Tracking sessions by state.\n# TYPE tilf_sessions gauge\n"
-      << "tilf_sessions{state=\"running\"} " << running << "\n"
-      << "tilf_sessions{state=\"ended\"} " << ended << "\n";
-  gauge("tilf_session_changes_total", "counter", "Changes sessions put on the timeline.",
-        ctx.session_changes.load());
-  gauge("tilf_sse_clients", "gauge", "Open timeline streams.", ctx.streams.load());
-  out << ctx.frames->stats().prometheus();
+  out.family("tilf_sessions", "gauge", "Tracking sessions by state.");
+  out.sample("tilf_sessions", {{"state", "running"}}, running);
+  out.sample("tilf_sessions", {{"state", "ended"}}, ended);
+  out.single("tilf_session_changes_total", "counter", "Changes sessions put on the timeline.",
+             ctx.session_changes.load());
+  out.single("tilf_sse_clients", "gauge", "Open timeline streams.", ctx.streams.load());
+  if (ctx.http != nullptr) {
+    const TransportStats t = ctx.http->stats();
+    out.single("tilf_http_connections_total", "counter", "Connections accepted.", t.connections);
+    out.single("tilf_http_connections_open", "gauge", "Connections open now.", t.open);
+    out.family("tilf_http_refused_total", "counter",
+               "Requests and connections refused before routing, by error code.");
+    for (const auto& [code, n] : t.refused)
+      out.sample("tilf_http_refused_total", {{"code", code}}, n);
+  }
+  ctx.frames->stats().write(out);
   res.status = 200;
   res.set_content(out.str(), "text/plain; version=0.0.4");
 }
@@ -293,7 +312,7 @@ void get_light(const Request& req, Response& res, Context& ctx) {
 
 // ---- changes and the timeline ------------------------------------------------------------
 
-void post_changes(const Request& req, Response& res, Context& ctx) {
+void post_change(const Request& req, Response& res, Context& ctx) {
   const nlohmann::json body = parse_body(req);
   if (!body.is_object()) {
     throw HttpError(400, "invalid", "",
@@ -322,6 +341,38 @@ void post_changes(const Request& req, Response& res, Context& ctx) {
   }
   res.set_header("Location", "/v1/timeline?after=" + std::to_string(a.event_id - 1) + "&limit=1");
   send_json(res, answer, 202);
+}
+
+// POST /v1/changes, with an optional Idempotency-Key: a retry of an answered change gets the
+// first answer again (marked Idempotent-Replayed), not a second event.
+void post_changes(const Request& req, Response& res, Context& ctx) {
+  if (!req.has_header("Idempotency-Key")) return post_change(req, res, ctx);
+  const std::string key = req.get_header_value("Idempotency-Key");
+  if (req.get_header_value_count("Idempotency-Key") > 1 || !IdempotencyCache::valid_key(key)) {
+    throw HttpError(400, "invalid", "Idempotency-Key",
+                    "Idempotency-Key: one key of 1 to 128 printable characters");
+  }
+  StoredAnswer first;
+  switch (ctx.idempotency.claim(key, req.body, first)) {
+    case IdempotencyCache::Claim::Replay:
+      res.set_header("Idempotent-Replayed", "true");
+      if (!first.location.empty()) res.set_header("Location", first.location);
+      res.status = first.status;
+      res.set_content(first.body, "application/json");
+      return;
+    case IdempotencyCache::Claim::Mismatch:
+      throw HttpError(422, "idempotency_key_reused", "Idempotency-Key",
+                      "Idempotency-Key: already used for another change");
+    case IdempotencyCache::Claim::First:
+      break;
+  }
+  try {
+    post_change(req, res, ctx);
+  } catch (...) {
+    ctx.idempotency.abandon(key);  // refused or failed: a retry is judged anew
+    throw;
+  }
+  ctx.idempotency.finish(key, {res.status, res.body, res.get_header_value("Location")});
 }
 
 void get_timeline(const Request& req, Response& res, Context& ctx) {
@@ -480,29 +531,6 @@ void get_stream(const Request& req, Response& res, Context& ctx) {
 
 // ---- ILF slices --------------------------------------------------------------------------
 
-// OpenEXR writes files; a private temporary one, removed on every path.
-std::string encode_exr(const Image& img) {
-  static std::mutex mutex;
-  static std::mt19937_64 rng{std::random_device{}()};
-  std::uint64_t tag = 0;
-  {
-    const std::lock_guard lock(mutex);
-    tag = rng();
-  }
-  const std::filesystem::path path =
-      std::filesystem::temp_directory_path() / ("tilf-image-" + std::to_string(tag) + ".exr");
-  struct Remove {
-    std::filesystem::path p;
-    ~Remove() {
-      std::error_code ec;
-      std::filesystem::remove(p, ec);
-    }
-  } const remove{path};
-  write_exr(path, img);
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
-
 // An image of the snapshot: X-Tilf-Version and X-Tilf-Time name it.
 void send_image(Response& res, const SnapshotAt& snap, const Image& img, ImageFormat format,
                 float exposure) {
@@ -513,7 +541,8 @@ void send_image(Response& res, const SnapshotAt& snap, const Image& img, ImageFo
     const std::vector<unsigned char> png = encode_png(img, exposure);
     res.set_content(reinterpret_cast<const char*>(png.data()), png.size(), "image/png");
   } else {
-    res.set_content(encode_exr(img), "image/x-exr");
+    const std::vector<unsigned char> exr = encode_exr(img);
+    res.set_content(reinterpret_cast<const char*>(exr.data()), exr.size(), "image/x-exr");
   }
 }
 
@@ -570,6 +599,7 @@ void get_slice(const Request& req, Response& res, Context& ctx) {
     theta = glm::radians(static_cast<float>(d[0]));
     phi = glm::radians(static_cast<float>(d[1]));
   }
+  const RenderPool::Slot slot = render_slot(res, ctx);  // the snapshot and its table cost
   const SnapshotAt snap = snapshot_param(req, ctx);
   const std::shared_ptr<const ilf::Ilf> table = ctx.frames->table(snap);
   const Image img = at_text ? ilf::slice_at(*table, at, width, height, true)
@@ -605,13 +635,16 @@ void get_frame(const Request& req, Response& res, Context& ctx) {
   }
   f.spp = static_cast<int>(
       integer_param(req, "spp", std::min(limits.spp, limits.max_spp), 1, limits.max_spp));
+  const RenderPool::Slot slot = render_slot(res, ctx);
   const SnapshotAt snap = snapshot_param(req, ctx);
+  const auto client_gone = [&req, &ctx] {
+    return ctx.http != nullptr && !ctx.http->client_connected(req);
+  };
   Image img;
   try {
-    img = frames.render(snap, f);
-  } catch (const FrameUnavailable& e) {
-    res.set_header("Retry-After", "1");
-    throw HttpError(503, "unavailable", "", e.what());
+    img = frames.render(slot, snap, f, client_gone);
+  } catch (const FrameCancelled& e) {
+    throw HttpError(503, "cancelled", "", e.what());  // nobody is left to read it
   }
   res.set_header("X-Tilf-Camera", f.camera);
   send_image(res, snap, img, format, exposure);
@@ -688,22 +721,23 @@ void get_openapi(const Request&, Response& res, Context&) {
 }  // namespace
 
 std::vector<Route> api_routes() {
+  using enum Access;
   return {
-      {"GET", "/v1/health", false, get_health},
-      {"GET", "/v1/metrics", false, get_metrics},
-      {"GET", "/v1/openapi.json", false, get_openapi},
-      {"GET", "/v1/scene", false, get_scene},
-      {"GET", "/v1/lights", false, get_lights},
-      {"GET", "/v1/lights/{id}", false, get_light},
-      {"POST", "/v1/changes", true, post_changes},
-      {"GET", "/v1/timeline", false, get_timeline},
-      {"GET", "/v1/timeline/stream", false, get_stream},
-      {"GET", "/v1/frames", false, get_frame},
-      {"GET", "/v1/ilf/slice", false, get_slice},
-      {"POST", "/v1/sessions", true, post_session},
-      {"GET", "/v1/sessions", false, get_sessions},
-      {"GET", "/v1/sessions/{id}", false, get_session},
-      {"DELETE", "/v1/sessions/{id}", true, delete_session},
+      {"GET", "/v1/health", Open, false, get_health},
+      {"GET", "/v1/metrics", Open, false, get_metrics},
+      {"GET", "/v1/openapi.json", Open, false, get_openapi},
+      {"GET", "/v1/scene", Open, false, get_scene},
+      {"GET", "/v1/lights", Open, false, get_lights},
+      {"GET", "/v1/lights/{id}", Open, false, get_light},
+      {"POST", "/v1/changes", Write, false, post_changes},
+      {"GET", "/v1/timeline", Open, false, get_timeline},
+      {"GET", "/v1/timeline/stream", Open, true, get_stream},
+      {"GET", "/v1/frames", Read, false, get_frame},
+      {"GET", "/v1/ilf/slice", Read, false, get_slice},
+      {"POST", "/v1/sessions", Write, false, post_session},
+      {"GET", "/v1/sessions", Open, false, get_sessions},
+      {"GET", "/v1/sessions/{id}", Open, false, get_session},
+      {"DELETE", "/v1/sessions/{id}", Write, false, delete_session},
   };
 }
 

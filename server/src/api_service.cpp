@@ -4,6 +4,7 @@
 #include <tilf/render/light_state.hpp>
 #include <tilf/render/scene_loader.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -18,20 +19,23 @@ void send_json(httplib::Response& res, const nlohmann::json& body, int status) {
 
 void send_error(httplib::Response& res, int status, const std::string& code,
                 const std::string& message, const std::string& field) {
-  send_json(res,
-            {{"error",
-              {{"code", code},
-               {"message", message},
-               {"field", field.empty() ? nlohmann::json(nullptr) : nlohmann::json(field)}}}},
-            status);
+  send_json(res, error_json(code, message, field), status);
 }
 
-void Metrics::observe(const std::string& method, const std::string& route, int status,
+// A client can send any token as its method: unknown ones share one series.
+std::string_view Metrics::method_label(std::string_view method) {
+  for (const std::string_view known : {"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"})
+    if (method == known) return known;
+  return "other";
+}
+
+void Metrics::observe(std::string_view method, const std::string& route, int status,
                       double seconds) {
   const std::lock_guard lock(mutex_);
-  ++requests_[{method, route, status}];
+  const std::string m(method_label(method));
+  ++requests_[{m, route, status}];
   if (seconds < 0.0) return;
-  Histogram& h = latency_[{method, route}];
+  Histogram& h = latency_[{m, route}];
   for (std::size_t i = 0; i < kBuckets.size(); ++i) {
     if (seconds <= kBuckets[i]) {
       ++h.buckets[i];
@@ -42,32 +46,21 @@ void Metrics::observe(const std::string& method, const std::string& route, int s
   ++h.count;
 }
 
-std::string Metrics::prometheus() const {
+void Metrics::write(PrometheusText& out) const {
   const std::lock_guard lock(mutex_);
-  std::ostringstream out;
-  out << "# HELP tilf_http_requests_total HTTP requests by method, route and status.\n"
-         "# TYPE tilf_http_requests_total counter\n";
+  out.family("tilf_http_requests_total", "counter", "HTTP requests by method, route and status.");
   for (const auto& [key, n] : requests_) {
     const auto& [method, route, status] = key;
-    out << "tilf_http_requests_total{method=\"" << method << "\",route=\"" << route
-        << "\",status=\"" << status << "\"} " << n << "\n";
+    out.sample("tilf_http_requests_total",
+               {{"method", method}, {"route", route}, {"status", std::to_string(status)}}, n);
   }
-  out << "# HELP tilf_http_request_duration_seconds Handler time by method and route.\n"
-         "# TYPE tilf_http_request_duration_seconds histogram\n";
+  out.family("tilf_http_request_duration_seconds", "histogram",
+             "Handler time by method and route.");
   for (const auto& [key, h] : latency_) {
-    const std::string labels = "method=\"" + key.first + "\",route=\"" + key.second + "\"";
-    std::uint64_t cumulative = 0;
-    for (std::size_t i = 0; i < kBuckets.size(); ++i) {
-      cumulative += h.buckets[i];
-      out << "tilf_http_request_duration_seconds_bucket{" << labels << ",le=\"" << kBuckets[i]
-          << "\"} " << cumulative << "\n";
-    }
-    out << "tilf_http_request_duration_seconds_bucket{" << labels << ",le=\"+Inf\"} " << h.count
-        << "\n"
-        << "tilf_http_request_duration_seconds_sum{" << labels << "} " << h.sum << "\n"
-        << "tilf_http_request_duration_seconds_count{" << labels << "} " << h.count << "\n";
+    out.histogram("tilf_http_request_duration_seconds",
+                  {{"method", key.first}, {"route", key.second}}, kBuckets, h.buckets, h.sum,
+                  h.count);
   }
-  return out.str();
 }
 
 namespace {
@@ -90,44 +83,6 @@ std::string route_regex(const std::string& path) {
   return out;
 }
 
-// Whether path fits an OpenAPI path ("{name}": one non-empty segment). Plain string work:
-// GCC 12 warns falsely inside <regex> in sanitizer builds.
-bool path_matches(std::string_view pattern, std::string_view path) {
-  while (!pattern.empty() && !path.empty()) {
-    if (pattern.front() == '{') {
-      const auto close = pattern.find('}');
-      const auto slash = path.find('/');
-      if (close == std::string_view::npos || slash == 0) return false;
-      pattern.remove_prefix(close + 1);
-      path.remove_prefix(slash == std::string_view::npos ? path.size() : slash);
-    } else {
-      if (pattern.front() != path.front()) return false;
-      pattern.remove_prefix(1);
-      path.remove_prefix(1);
-    }
-  }
-  return pattern.empty() && path.empty();
-}
-
-// Constant time in the token's length, so that timing does not reveal a matching prefix.
-bool same_token(const std::string& given, const std::string& token) {
-  unsigned diff = given.size() == token.size() ? 0u : 1u;
-  for (std::size_t i = 0; i < token.size(); ++i)
-    diff |= static_cast<unsigned>(token[i] ^ (i < given.size() ? given[i] : 0));
-  return diff == 0;
-}
-
-void check_token(const httplib::Request& req, const std::string& token) {
-  const std::string header = req.get_header_value("Authorization");
-  static const std::string kBearer = "Bearer ";
-  if (header.empty())
-    throw HttpError(401, "unauthorized", "Authorization", "this call needs a bearer token");
-  if (header.compare(0, kBearer.size(), kBearer) != 0 ||
-      !same_token(header.substr(kBearer.size()), token)) {
-    throw HttpError(401, "unauthorized", "Authorization", "the bearer token is not valid");
-  }
-}
-
 void install(httplib::Server& server, ApiService::Context& ctx,
              const std::shared_ptr<const std::vector<Route>>& table) {
   for (const Route& r : *table) {
@@ -135,8 +90,14 @@ void install(httplib::Server& server, ApiService::Context& ctx,
     auto wrapped = [&ctx, route](const httplib::Request& req, httplib::Response& res) {
       const auto t0 = std::chrono::steady_clock::now();
       try {
-        if (route->mutating && ctx.options.token) check_token(req, *ctx.options.token);
-        route->handler(req, res, ctx);
+        if (req.method == "HEAD" && route->access == Access::Read) {
+          // The headers of an image answer, without rendering it.
+          res.status = 200;
+          res.set_header("Content-Type",
+                         req.get_param_value("format") == "exr" ? "image/x-exr" : "image/png");
+        } else {
+          route->handler(req, res, ctx);  // token, Host and Origin: checked by the admission
+        }
       } catch (const HttpError& e) {
         if (e.status() == 401) res.set_header("WWW-Authenticate", "Bearer");
         send_error(res, e.status(), e.code(), e.what(), e.field());
@@ -146,7 +107,7 @@ void install(httplib::Server& server, ApiService::Context& ctx,
       }
       if (res.status < 0) res.status = 200;
       ctx.metrics.observe(
-          route->method, route->path, res.status,
+          req.method, route->path, res.status,
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     };
     const std::string pattern = route_regex(route->path);
@@ -197,6 +158,24 @@ void install(httplib::Server& server, ApiService::Context& ctx,
 
 }  // namespace
 
+bool path_matches(std::string_view pattern, std::string_view path) {
+  // Plain string work: GCC 12 warns falsely inside <regex> in sanitizer builds.
+  while (!pattern.empty() && !path.empty()) {
+    if (pattern.front() == '{') {
+      const auto close = pattern.find('}');
+      const auto slash = path.find('/');
+      if (close == std::string_view::npos || slash == 0) return false;
+      pattern.remove_prefix(close + 1);
+      path.remove_prefix(slash == std::string_view::npos ? path.size() : slash);
+    } else {
+      if (pattern.front() != path.front()) return false;
+      pattern.remove_prefix(1);
+      path.remove_prefix(1);
+    }
+  }
+  return pattern.empty() && path.empty();
+}
+
 ApiService::ApiService(TemporalIlf& temporal, const ApiOptions& options)
     : ctx_(std::make_unique<Context>(temporal, options)) {
   Context& ctx = *ctx_;
@@ -229,11 +208,29 @@ ApiService::ApiService(TemporalIlf& temporal, const ApiOptions& options)
   ctx.sessions = std::make_unique<Sessions>(std::move(sink), options.sessions, std::move(prior));
   ctx.frames = std::make_unique<FrameRenderer>(temporal, options.frames);
 
+  if (!options.token && !options.allow_remote_without_token &&
+      !is_loopback_host(options.http.host)) {
+    throw std::invalid_argument("refusing to serve " + options.http.host +
+                                " without a token: give --token-file, or "
+                                "--allow-remote-without-token to serve it open");
+  }
   auto table = std::make_shared<const std::vector<Route>>(api_routes());
   HttpOptions http = options.http;
-  http.threads = options.http.threads + static_cast<int>(options.max_streams);
+  http.stream_threads = static_cast<int>(options.max_streams);
+  Admission admission;
+  admission.admit = [table, rules = access_rules(options)](const RequestHead& head,
+                                                           const Endpoint& local) {
+    return admit_request(head, local, rules, *table);
+  };
+  admission.is_stream = [table](const RequestHead& head) {
+    return std::any_of(table->begin(), table->end(), [&](const Route& r) {
+      return r.stream && r.method == head.method && path_matches(r.path, head.path());
+    });
+  };
   http_ = std::make_unique<HttpService>(
-      http, [&ctx, table](httplib::Server& server) { install(server, ctx, table); });
+      http, [&ctx, table](httplib::Server& server) { install(server, ctx, table); },
+      std::move(admission));
+  ctx.http = http_.get();
 }
 
 ApiService::~ApiService() {
@@ -264,6 +261,14 @@ Sessions& ApiService::sessions() {
 
 FrameRenderer& ApiService::frames() {
   return *ctx_->frames;
+}
+
+TransportStats ApiService::transport() const {
+  return http_->stats();
+}
+
+std::string ApiService::handle_raw(std::string_view request) {
+  return http_->handle_raw(request);
 }
 
 std::vector<RouteInfo> ApiService::routes() const {

@@ -8,6 +8,8 @@
 #include <future>
 #include <sstream>
 
+#include "prometheus.hpp"
+
 namespace tilf::server {
 
 // ---- the render pool ---------------------------------------------------------------------
@@ -79,35 +81,25 @@ std::uint64_t RenderPool::rejected() const {
 
 // ---- metrics -----------------------------------------------------------------------------
 
-std::string FrameStats::prometheus() const {
-  std::ostringstream out;
-  const auto line = [&](const char* name, const char* type, const char* help, auto value) {
-    out << "# HELP " << name << " " << help << "\n# TYPE " << name << " " << type << "\n"
-        << name << " " << value << "\n";
-  };
-  line("tilf_frames_rendered_total", "counter", "Frames rendered by GET /v1/frames.", frames);
-  out << "# HELP tilf_frame_render_seconds Render time of a frame (after its snapshot is "
-         "ready).\n# TYPE tilf_frame_render_seconds histogram\n";
-  std::uint64_t cumulative = 0;
-  for (std::size_t i = 0; i < kBuckets.size(); ++i) {
-    cumulative += buckets[i];
-    out << "tilf_frame_render_seconds_bucket{le=\"" << kBuckets[i] << "\"} " << cumulative << "\n";
-  }
-  out << "tilf_frame_render_seconds_bucket{le=\"+Inf\"} " << frames << "\n"
-      << "tilf_frame_render_seconds_sum " << render_seconds << "\n"
-      << "tilf_frame_render_seconds_count " << frames << "\n";
-  line("tilf_frame_renders", "gauge", "Frames rendering now.", running);
-  line("tilf_frame_renders_queued", "gauge", "Frames waiting for a render slot.", queued);
-  line("tilf_frame_renders_rejected_total", "counter", "Frames refused for want of a slot (503).",
-       rejected);
-  line("tilf_snapshot_materializations_total", "counter",
-       "Snapshot versions materialised into a table (frames and slices).", materializations);
-  line("tilf_snapshot_materialization_cache_hits_total", "counter",
-       "Table lookups that found the version materialised or being materialised.", cache_hits);
-  line("tilf_snapshot_materialization_seconds_total", "counter",
-       "Time spent materialising snapshots.", materialize_seconds);
-  line("tilf_snapshot_tables_cached", "gauge", "Materialised versions in the cache.", cached);
-  return out.str();
+void FrameStats::write(PrometheusText& out) const {
+  out.single("tilf_frames_rendered_total", "counter", "Frames rendered by GET /v1/frames.", frames);
+  out.family("tilf_frame_render_seconds", "histogram",
+             "Render time of a frame (after its snapshot is ready).");
+  out.histogram("tilf_frame_render_seconds", {}, kBuckets, buckets, render_seconds, frames);
+  out.single("tilf_frame_renders", "gauge", "Frames rendering now.", running);
+  out.single("tilf_frame_renders_queued", "gauge", "Frames waiting for a render slot.", queued);
+  out.single("tilf_frame_renders_rejected_total", "counter",
+             "Frames refused for want of a slot (503).", rejected);
+  out.single("tilf_frame_renders_cancelled_total", "counter",
+             "Frames stopped because their client went away.", cancelled);
+  out.single("tilf_snapshot_materializations_total", "counter",
+             "Snapshot versions materialised into a table (frames and slices).", materializations);
+  out.single("tilf_snapshot_materialization_cache_hits_total", "counter",
+             "Table lookups that found the version materialised or being materialised.",
+             cache_hits);
+  out.single("tilf_snapshot_materialization_seconds_total", "counter",
+             "Time spent materialising snapshots.", materialize_seconds);
+  out.single("tilf_snapshot_tables_cached", "gauge", "Materialised versions in the cache.", cached);
 }
 
 // ---- the renderer ------------------------------------------------------------------------
@@ -222,7 +214,8 @@ const ObjectRenderer& FrameRenderer::renderer(Prepared& p) {
   return p.lit->renderer();
 }
 
-Image FrameRenderer::render(const SnapshotAt& at, const FrameRequest& request) {
+Image FrameRenderer::render(const RenderPool::Slot&, const SnapshotAt& at,
+                            const FrameRequest& request, const std::function<bool()>& cancelled) {
   const auto camera = cameras_.find(request.camera);
   if (camera == cameras_.end())
     throw std::invalid_argument("frames: no camera '" + request.camera + "'");
@@ -232,7 +225,6 @@ Image FrameRenderer::render(const SnapshotAt& at, const FrameRequest& request) {
           options_.max_pixels) {
     throw std::invalid_argument("frames: size or samples beyond the limits");
   }
-  const RenderPool::Slot slot = pool_.acquire();
   const std::shared_ptr<Prepared> p = prepare(at);
   const ObjectRenderer& lit = renderer(*p);
   RenderSettings settings;
@@ -240,7 +232,17 @@ Image FrameRenderer::render(const SnapshotAt& at, const FrameRequest& request) {
   settings.height = request.height;
   settings.seed = 1;  // deterministic: one version, one frame
   const auto t0 = std::chrono::steady_clock::now();
-  Image image = render_image(lit, camera->second, settings, request.spp);
+  // Pass by pass: the same samples, numbered alike, as one render of request.spp.
+  ProgressiveRender progressive(lit, camera->second, settings);
+  for (int pass = 0; pass < request.spp; ++pass) {
+    if (cancelled && cancelled()) {
+      const std::lock_guard lock(mutex_);
+      ++counts_.cancelled;
+      throw FrameCancelled("frames: the client went away");
+    }
+    progressive.add_samples(1);
+  }
+  Image image = progressive.image();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::lock_guard lock(mutex_);
   ++counts_.frames;

@@ -50,6 +50,8 @@ constexpr const char* kDocument = R"json({
                          "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "Conflict": {"description": "The change's t is before the timeline's last event (conflict).",
                    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "KeyReused": {"description": "The Idempotency-Key was used within the window for another body (idempotency_key_reused).",
+                    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "LengthRequired": {"description": "A body with neither Content-Length nor chunked framing (length_required).",
                          "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "PayloadTooLarge": {"description": "The body (declared, or decoded from chunks) is larger than --max-body bytes (payload_too_large).",
@@ -84,8 +86,10 @@ constexpr const char* kDocument = R"json({
           "id": {"type": "string"},
           "position": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3, "description": "Inside the room (m)"},
           "direction": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3, "description": "Non-zero, finite length"},
-          "intensity": {"type": "number", "minimum": 0},
-          "color": {"type": "array", "items": {"type": "number", "minimum": 0}, "minItems": 3, "maxItems": 3},
+          "intensity": {"type": "number", "minimum": 0, "maximum": 1000000, "description": "emission x intensity x colour must stay finite in float"},
+          "color": {"description": "RGB, or one number for all three channels",
+                    "oneOf": [{"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 1000}, "minItems": 3, "maxItems": 3},
+                              {"type": "number", "minimum": 0, "maximum": 1000}]},
           "on": {"type": "boolean"}}
       },
       "LightState": {
@@ -113,7 +117,7 @@ constexpr const char* kDocument = R"json({
           "source": {"type": "string", "description": "replay://PATH?pace=realtime|asap (a regular file under tilf serve --media-root, no .. escaping it; without --media-root replay is refused), v4l2:///dev/videoN?... (V4L2 character devices only), libcamera://ID (a camera id)"},
           "config": {"type": "object", "description": "Tracking config (docs/tracking.md)"},
           "max_frames": {"type": "integer", "minimum": 0},
-          "exposure": {"type": "number", "exclusiveMinimum": true, "minimum": 0}}
+          "exposure": {"type": "number", "minimum": 0.000001, "maximum": 1000000}}
       },
       "Session": {
         "type": "object",
@@ -171,7 +175,8 @@ constexpr const char* kDocument = R"json({
                                      "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Accepted"}}}},
                              "202": {"description": "Accepted: the event id and the snapshot version that will include it.",
                                      "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Accepted"}}}},
-                             "409": {"$ref": "#/components/responses/Conflict"}}}
+                             "409": {"$ref": "#/components/responses/Conflict"},
+                             "422": {"$ref": "#/components/responses/KeyReused"}}}
     },
     "/v1/timeline": {
       "get": {"operationId": "getTimeline", "summary": "Events by time (from/to, s) or by id (after), with their snapshot versions.",
@@ -216,10 +221,10 @@ constexpr const char* kDocument = R"json({
               "security": [{}, {"bearerAuth": []}],
               "parameters": [
                 {"$ref": "#/components/parameters/t"},
-                {"name": "at", "in": "query", "schema": {"type": "string"}, "description": "x,y,z inside the capture region"},
+                {"name": "at", "in": "query", "schema": {"type": "string"}, "description": "x,y,z inside the capture region (|v| <= 1e6)"},
                 {"name": "res", "in": "query", "schema": {"type": "string", "default": "128x64"}, "description": "WxH of an at= slice, at most --max-slice-pixels"},
                 {"name": "face", "in": "query", "schema": {"type": "string", "enum": ["-x", "+x", "-y", "+y", "-z", "+z"]}},
-                {"name": "dir", "in": "query", "schema": {"type": "string", "default": "0,0"}, "description": "theta,phi in degrees for face="},
+                {"name": "dir", "in": "query", "schema": {"type": "string", "default": "0,0"}, "description": "theta,phi in degrees for face= (theta in [0, 90], |phi| <= 360)"},
                 {"name": "format", "in": "query", "schema": {"type": "string", "enum": ["png", "exr"], "default": "png"}},
                 {"name": "exposure", "in": "query", "schema": {"type": "number", "default": 0, "minimum": -64, "maximum": 64}, "description": "PNG exposure in stops"}],
               "responses": {"200": {"description": "The image; X-Tilf-Version and X-Tilf-Time name the snapshot.",

@@ -113,7 +113,7 @@ httplib::Client client_on(int port) {
 TEST(Serve, PrintsItsAddressAndStopsCleanlyOnSigterm) {
   const auto dir = temp_dir("serve");
   const auto ilf = saved_ilf(dir);
-  std::ofstream(dir / "token") << "tok-123\n";
+  std::ofstream(dir / "token") << "tok-0123456789abcdef\n";
   {
     ServeProcess p(dir, ilf, dir / "t.sqlite", "first", {"--token-file", (dir / "token").string()});
     const int port = p.wait_for_port(120s);
@@ -122,7 +122,7 @@ TEST(Serve, PrintsItsAddressAndStopsCleanlyOnSigterm) {
     EXPECT_EQ(c.Get("/v1/health")->status, 200);
     expect_error(post_json(c, "/v1/changes", intensity_change("spot", 0.5)), 401, "unauthorized");
     const auto ok = post_json(c, "/v1/changes", intensity_change("spot", 0.5),
-                              {{"Authorization", "Bearer tok-123"}});
+                              {{"Authorization", "Bearer tok-0123456789abcdef"}});
     ASSERT_EQ(ok->status, 202) << ok->body;
     // An open stream must not hold the stop up.
     SseReader reader(port, {}, "/v1/timeline/stream", nullptr);

@@ -2,6 +2,7 @@
 // timeline replayed, the DCP worker, and the HTTP API until SIGINT or SIGTERM.
 #include <pthread.h>
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
 #include <tilf/ilf/ilf_file.hpp>
 #include <tilf/ilf/object_render.hpp>
 #include <tilf/render/scene_loader.hpp>
@@ -10,6 +11,7 @@
 #include <tilf/server/timeline.hpp>
 
 #include <charconv>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -44,6 +46,8 @@ std::pair<std::string, int> parse_bind(const std::string& text) {
   return {host, port};
 }
 
+// The token file's single word. Refused when shorter than 16 bytes (guessable); a warning
+// when other users may read it.
 std::string read_token(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("--token-file: cannot open " + path.string());
@@ -54,7 +58,23 @@ std::string read_token(const std::filesystem::path& path) {
   if (token.empty()) throw std::runtime_error("--token-file: " + path.string() + " is empty");
   if (token.find_first_of(" \t\r\n") != std::string::npos)
     throw std::runtime_error("--token-file: the token must be one word");
+  if (token.size() < 16)
+    throw std::runtime_error("--token-file: the token must be at least 16 bytes long");
+  using std::filesystem::perms;
+  const perms p = std::filesystem::status(path).permissions();
+  if ((p & (perms::group_read | perms::others_read)) != perms::none) {
+    spdlog::warn("--token-file: {} is readable by other users (chmod 600 it)", path.string());
+  }
   return token;
+}
+
+// Each connection is a descriptor: let the service use as many as the hard limit allows.
+void raise_file_limit() {
+  rlimit limit{};
+  if (::getrlimit(RLIMIT_NOFILE, &limit) == 0 && limit.rlim_cur < limit.rlim_max) {
+    limit.rlim_cur = limit.rlim_max;
+    ::setrlimit(RLIMIT_NOFILE, &limit);
+  }
 }
 
 void run_serve(ServeArgs a) {
@@ -67,12 +87,13 @@ void run_serve(ServeArgs a) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   std::signal(SIGPIPE, SIG_IGN);  // a client gone mid-answer is an error return, not an exit
 
+  raise_file_limit();
+  if (!a.token_file.empty()) a.api.token = read_token(a.token_file);  // before the slow load
   const CapturedRoom loaded = load_captured_room(a.ilf, a.scene);
   const std::shared_ptr<const ilf::Ilf>& captured = loaded.ilf;
   const Scene& room = loaded.room;
   if (!a.objects.empty()) a.api.frames.objects = a.objects;
   a.api.scene_document = read_json_file(loaded.scene_path);
-  if (!a.token_file.empty()) a.api.token = read_token(a.token_file);
   std::tie(a.api.http.host, a.api.http.port) = parse_bind(a.bind);
 
   server::Timeline timeline(a.db);
@@ -121,7 +142,43 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--token-file", a->token_file,
                   "File holding the bearer token that POST and DELETE calls must present")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--threads", a->api.http.threads, "HTTP request threads (streams add their own)")
+  cmd->add_flag("--protect-reads", a->api.protect_reads,
+                "The token also covers frames and slices (the expensive reads)");
+  cmd->add_option("--allow-host", a->api.allowed_hosts,
+                  "A Host name (or name:port) to answer for besides loopback and the bound "
+                  "address (repeatable)");
+  cmd->add_option("--allow-origin", a->api.allowed_origins,
+                  "A web origin (https://name[:port]) whose pages may call the API (repeatable)");
+  cmd->add_flag("--allow-remote-without-token", a->api.allow_remote_without_token,
+                "Serve a non-loopback address without --token-file");
+  cmd->add_option_function<int>(
+         "--idempotency-window",
+         [a](int s) { a->api.idempotency_window = std::chrono::seconds(s); },
+         "Seconds an answer is kept for a retry with the same Idempotency-Key [600]")
+      ->check(CLI::Range(1, 86400));
+  cmd->add_option("--max-header-bytes", a->api.http.max_header_bytes,
+                  "Largest request line and headers (bytes); more get 431")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1024}, std::size_t{1} << 20));
+  cmd->add_option("--max-headers", a->api.http.max_headers, "Most header lines; more get 431")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{8}, std::size_t{10000}));
+  cmd->add_option_function<double>(
+         "--request-timeout",
+         [a](double s) {
+           a->api.http.request_timeout = std::chrono::milliseconds(std::llround(s * 1000.0));
+         },
+         "Seconds to receive one request whole (head and body); slower get 408 [10]")
+      ->check(CLI::Range(0.1, 3600.0));
+  cmd->add_option("--max-connections", a->api.http.max_connections,
+                  "Connections open at once; more get 503")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 20));
+  cmd->add_option("--max-connections-per-client", a->api.http.max_connections_per_client,
+                  "Connections open at once from one client address; more get 503")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 20));
+  cmd->add_option("--threads", a->api.http.threads, "HTTP request threads (streams have their own)")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));
   cmd->add_option("--max-body", a->api.http.max_body_bytes, "Largest request body (bytes)")

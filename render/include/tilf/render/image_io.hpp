@@ -11,6 +11,8 @@ namespace tilf {
 
 // Writes R, G, B as 32-bit float channels, ZIP-compressed; reading it back is bit-exact.
 void write_exr(const std::filesystem::path& path, const Image& image);
+// The same file's bytes, written in memory.
+std::vector<unsigned char> encode_exr(const Image& image);
 // Reads the R, G, B channels of any EXR (half or float) as float.
 Image read_exr(const std::filesystem::path& path);
 

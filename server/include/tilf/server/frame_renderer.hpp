@@ -25,6 +25,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <list>
 #include <map>
 #include <memory>
@@ -41,6 +42,8 @@ class ObjectRenderer;
 
 namespace tilf::server {
 
+class PrometheusText;
+
 struct FrameOptions {
   std::optional<std::filesystem::path> objects;  // objects JSON; unset: the room alone
   std::size_t max_pixels = 1920 * 1080;          // width × height of one frame
@@ -54,6 +57,12 @@ struct FrameOptions {
 
 // No render slot (the pool and its queue are full), or the service is stopping.
 class FrameUnavailable : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The frame's client went away: rendering stopped after the pass in progress.
+class FrameCancelled : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
@@ -110,9 +119,10 @@ struct FrameStats {
   double materialize_seconds = 0.0;
   std::size_t cached = 0;  // versions in the cache
   std::size_t running = 0, queued = 0;
-  std::uint64_t rejected = 0;  // refused for want of a slot
+  std::uint64_t rejected = 0;   // refused for want of a slot
+  std::uint64_t cancelled = 0;  // stopped because the client went away
 
-  std::string prometheus() const;  // the tilf_frame* and tilf_snapshot_materialization* lines
+  void write(PrometheusText& out) const;  // the tilf_frame* and tilf_snapshot_* families
 };
 
 class FrameRenderer {
@@ -127,10 +137,13 @@ class FrameRenderer {
   // The snapshot's table (materialised once per version, cached; the capture for version 0).
   std::shared_ptr<const ilf::Ilf> table(const SnapshotAt& at);
 
-  // Renders a frame of the snapshot: waits for a render slot (FrameUnavailable when none),
-  // then the table. The request must be within the options' limits and name a known camera
-  // (std::invalid_argument otherwise).
-  Image render(const SnapshotAt& at, const FrameRequest& request);
+  // Renders a frame of the snapshot (the table first, if not cached) one sample per pixel at a
+  // time, asking `cancelled` between passes (FrameCancelled when it says so). The caller holds
+  // one of pool()'s slots for the whole request, snapshot included, so that every expensive
+  // read is bounded by the same pool. The request must be within the options' limits and name
+  // a known camera (std::invalid_argument otherwise).
+  Image render(const RenderPool::Slot& held, const SnapshotAt& at, const FrameRequest& request,
+               const std::function<bool()>& cancelled = {});
 
   // Cameras by name: the objects file's, then the room's (the objects' win on a clash).
   const std::map<std::string, Camera>& cameras() const { return cameras_; }
