@@ -13,6 +13,7 @@ option(TILF_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer
 option(TILF_BUILD_TESTS "Build the unit tests" ON)
 option(TILF_BUILD_BENCHMARKS "Build the benchmarks under tests/bench" ON)
 option(TILF_BUILD_ACCURACY_TESTS "Build the slow accuracy tests (CTest label accuracy)" ON)
+option(TILF_FUZZ "Build the libFuzzer targets of tests/fuzz (clang, with TILF_SANITIZE)" OFF)
 
 include(cmake/TilfDependencies.cmake)
 include(cmake/TilfTargets.cmake)

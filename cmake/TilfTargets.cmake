@@ -15,6 +15,11 @@ if(TILF_SANITIZE)
   # all of OpenCV's and libcamera's dependencies, which ASan makes slow to start.
   target_link_options(tilf_options INTERFACE -fsanitize=address,undefined -Wl,--as-needed)
 endif()
+if(TILF_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR NOT TILF_SANITIZE)
+    message(FATAL_ERROR "TILF_FUZZ needs clang (libFuzzer) and TILF_SANITIZE=ON")
+  endif()
+endif()
 
 # tilf_module(NAME folder SOURCES ... PUBLIC_DEPS ... PRIVATE_DEPS ...)
 # One library per module folder, public headers under <folder>/include/tilf/<folder>/.
@@ -24,4 +29,9 @@ function(tilf_module name)
   add_library(tilf::${name} ALIAS tilf_${name})
   target_include_directories(tilf_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(tilf_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE tilf_options ${ARG_PRIVATE_DEPS})
+  if(TILF_FUZZ)
+    # libFuzzer's coverage feedback in the libraries only (the fuzz targets link libFuzzer; the
+    # unit tests link the same libraries, the sanitizer runtime stubs the coverage hooks).
+    target_compile_options(tilf_${name} PRIVATE -fsanitize=fuzzer-no-link)
+  endif()
 endfunction()

@@ -9,8 +9,11 @@ case "$kind" in
   release) flags=(-DCMAKE_BUILD_TYPE=Release) ;;
   # Benchmarks and accuracy tests are not run under the sanitizers, so that build skips them.
   # -O1 -g1: about half the compile time of -O2 -g, still line numbers in every report.
+  # clang-14, so that the same build also links the libFuzzer targets of tests/fuzz (a third
+  # build would not fit the test command's time); the Release build stays GCC's.
   asan) flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
-               -DTILF_SANITIZE=ON -DTILF_BUILD_BENCHMARKS=OFF -DTILF_BUILD_ACCURACY_TESTS=OFF) ;;
+               -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DTILF_SANITIZE=ON
+               -DTILF_FUZZ=ON -DTILF_BUILD_BENCHMARKS=OFF -DTILF_BUILD_ACCURACY_TESTS=OFF) ;;
   *) echo "build.sh: unknown build kind '$kind' (release|asan)" >&2; exit 2 ;;
 esac
 # Unity builds (16 sources per compiler run): the heavy headers (JSON, CLI11, GoogleTest,
@@ -19,5 +22,10 @@ esac
 # distinct within a target; a plain `cmake -S . -B build` builds file by file.
 flags+=(-DCMAKE_UNITY_BUILD=ON -DCMAKE_UNITY_BUILD_BATCH_SIZE=16)
 jobs=$(nproc)
+# CMake cannot switch a configured build folder to another compiler (build/asan was GCC's).
+cache="$root/build/$kind/CMakeCache.txt"
+if [[ $kind == asan && -f $cache ]] && ! grep -q '^CMAKE_CXX_COMPILER:.*clang++-14' "$cache"; then
+  rm -rf "$root/build/$kind"
+fi
 cmake -S "$root" -B "$root/build/$kind" -G Ninja "${flags[@]}" >/dev/null
 cmake --build "$root/build/$kind" -j "$jobs" ${targets[@]:+--target "${targets[@]}"}

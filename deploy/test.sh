@@ -1,21 +1,28 @@
 #!/usr/bin/env bash
 # The README's test command: installs what is missing, builds, runs the whole CTest suite in
-# Release, then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer.
-# Exits non-zero on any failure.
+# Release (GCC), then builds again with clang-14 under AddressSanitizer + UndefinedBehaviorSanitizer
+# and runs the unit tests there, with every libFuzzer target for a few seconds (label fuzz,
+# tests/fuzz). Exits non-zero on any failure. Prints each step's duration.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 start=$SECONDS
+step=$SECONDS
+took() { echo "== $1 took $((SECONDS - step)) s"; step=$SECONDS; }
 "$root/deploy/setup.sh"
 
 "$root/deploy/build.sh" release
+took "Release build"
 echo "== ctest (Release, all tests)"
 (cd "$root/build/release" && ctest --output-on-failure -j "$(nproc)") | tee "$root/build/release-ctest.log"
+took "Release tests"
 
 "$root/deploy/build.sh" asan
-echo "== ctest (ASan+UBSan, unit tests)"
+took "ASan+UBSan build (clang-14, with the fuzz targets)"
+echo "== ctest (ASan+UBSan, unit tests and fuzz targets)"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export LSAN_OPTIONS=suppressions=$root/deploy/lsan.supp
-(cd "$root/build/asan" && ctest --output-on-failure -j "$(nproc)" -L unit) | tee "$root/build/asan-ctest.log"
+(cd "$root/build/asan" && ctest --output-on-failure -j "$(nproc)" -L 'unit|fuzz') | tee "$root/build/asan-ctest.log"
+took "ASan+UBSan tests"
 
 echo "== summary"
 echo "Release:   $(grep -E 'tests passed' "$root/build/release-ctest.log")"
