@@ -3,7 +3,7 @@
 # the clang ASan+UBSan build, build/asan) and runs each for SECONDS (default 60) from its seeds
 # in tests/fuzz/corpus/<target>/, as many at once as there are cores (TILF_FUZZ_JOBS).
 # TARGETs (default: all): light_state scene objects tracking_config probe_manifest
-# frame_source_uri tilf. TILF_FUZZ_RUNS=N: stop each after N inputs instead.
+# frame_source_uri tilf http. TILF_FUZZ_RUNS=N: stop each after N inputs instead.
 # Inputs the fuzzer adds go to <dir>/corpus/<target>/ (kept across runs, never into the seeds),
 # a crash to <dir>/crash/<target>/, where <dir> is TILF_FUZZ_DIR (default build/asan/tests/fuzz);
 # reproduce one with <dir>/fuzz_<target> FILE. Prints per target the inputs run and the crash;
@@ -17,7 +17,7 @@ seconds=60
 if [[ ${1:-} =~ ^[0-9]+$ ]]; then seconds=$1; shift; fi
 targets=("$@")
 [[ ${#targets[@]} -gt 0 ]] ||
-  targets=(light_state scene objects tracking_config probe_manifest frame_source_uri tilf)
+  targets=(light_state scene objects tracking_config probe_manifest frame_source_uri tilf http)
 dir=${TILF_FUZZ_DIR:-$root/build/asan/tests/fuzz}
 if [[ $build -eq 1 ]]; then "$root/deploy/build.sh" asan "${targets[@]/#/fuzz_}" || exit; fi
 
