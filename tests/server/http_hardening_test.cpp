@@ -163,6 +163,18 @@ int raw_status(int port, const std::string& request, std::string* answer = nullp
   return status_of(a);
 }
 
+// One service with the default options, shared by the tests that need no other.
+class HttpDefaults : public testing::Test {
+ protected:
+  static void SetUpTestSuite() { svc_ = std::make_unique<Service>("hardening-defaults"); }
+  static void TearDownTestSuite() { svc_.reset(); }
+  static Service& svc() { return *svc_; }
+  static std::int64_t events() { return svc_->temporal->stats().events; }
+
+ private:
+  static inline std::unique_ptr<Service> svc_;
+};
+
 // ---- point 1: bounded requests -----------------------------------------------------------
 
 TEST(HttpHardening, ChunkedBodiesHeadersAndUnframedPostsAreBounded) {
@@ -334,10 +346,10 @@ TEST(HttpHardening, StreamsHaveTheirOwnThreads) {
 
 // ---- point 4: cross-site requests --------------------------------------------------------
 
-TEST(HttpHardening, BrowserRulesRefuseForeignPagesAndNames) {
-  Service svc("hardening-browser");
-  const int port = svc.api->port();
-  httplib::Client c = svc.client();
+TEST_F(HttpDefaults, BrowserRulesRefuseForeignPagesAndNames) {
+  const int port = svc().api->port();
+  const std::int64_t before = events();
+  httplib::Client c = svc().client();
   const std::string change = intensity_change("spot", 0.4);
   // A form or fetch() without preflight can only send text/plain.
   auto r = c.Post("/v1/changes", change, "text/plain");
@@ -355,14 +367,11 @@ TEST(HttpHardening, BrowserRulesRefuseForeignPagesAndNames) {
   r = post_json(c, "/v1/changes", change, {{"Origin", "http://127.0.0.1:" + std::to_string(port)}});
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 202) << r->body;
-  EXPECT_EQ(svc.temporal->stats().events, 1);
+  EXPECT_EQ(events(), before + 1);
 }
 
-TEST(HttpHardening, AnOpenServiceBindsOnlyLoopback) {
-  const StudioCapture& cap = studio();
-  const auto dir = temp_dir("hardening-bind");
-  Timeline timeline(dir / "timeline.sqlite");
-  TemporalIlf temporal(cap.room, cap.ilf, current_light_state(cap.room), timeline, small_dcp());
+TEST_F(HttpDefaults, AnOpenServiceBindsOnlyLoopback) {
+  TemporalIlf& temporal = *svc().temporal;
   ApiOptions options;
   options.http.host = "0.0.0.0";
   EXPECT_THROW(ApiService(temporal, options), std::invalid_argument);
@@ -421,9 +430,9 @@ TEST(HttpHardening, ExpensiveReadsAreBoundedCancelledAndProtectable) {
 
 // ---- point 12: retries --------------------------------------------------------------------
 
-TEST(HttpHardening, ARetryWithTheSameIdempotencyKeyGetsTheFirstAnswer) {
-  Service svc("hardening-idempotency");
-  httplib::Client c = svc.client();
+TEST_F(HttpDefaults, ARetryWithTheSameIdempotencyKeyGetsTheFirstAnswer) {
+  httplib::Client c = svc().client();
+  const std::int64_t before = events();
   const std::string change = intensity_change("spot", 0.3);
   const auto first = post_json(c, "/v1/changes", change, {{"Idempotency-Key", "retry-1"}});
   ASSERT_TRUE(first);
@@ -433,7 +442,7 @@ TEST(HttpHardening, ARetryWithTheSameIdempotencyKeyGetsTheFirstAnswer) {
   EXPECT_EQ(again->status, 202);
   EXPECT_EQ(again->body, first->body);
   EXPECT_EQ(again->get_header_value("Idempotent-Replayed"), "true");
-  EXPECT_EQ(svc.temporal->stats().events, 1);
+  EXPECT_EQ(events(), before + 1);
   expect_error(
       post_json(c, "/v1/changes", intensity_change("spot", 0.9), {{"Idempotency-Key", "retry-1"}}),
       422, "idempotency_key_reused", "Idempotency-Key");
@@ -447,7 +456,7 @@ TEST(HttpHardening, ARetryWithTheSameIdempotencyKeyGetsTheFirstAnswer) {
       post_json(c, "/v1/changes", intensity_change("spot", 0.7), {{"Idempotency-Key", "retry-2"}});
   ASSERT_TRUE(later);
   EXPECT_EQ(later->status, 202) << later->body;
-  EXPECT_EQ(svc.temporal->stats().events, 2);
+  EXPECT_EQ(events(), before + 2);
 }
 
 // The token file: refused when short, a warning when others may read it.
@@ -479,9 +488,8 @@ TEST(HttpHardening, TokenFilesMustBeLongAndShouldBePrivate) {
 
 // ---- point 11: metrics labels ------------------------------------------------------------
 
-TEST(HttpHardening, UnknownMethodsShareOneMetricsSeries) {
-  Service svc("hardening-metrics");
-  const int port = svc.api->port();
+TEST_F(HttpDefaults, UnknownMethodsShareOneMetricsSeries) {
+  const int port = svc().api->port();
   // httplib answers methods it does not know with 400.
   for (const char* method : {"FOO", "BAR", "BAZ"}) {
     EXPECT_EQ(raw_status(port, std::string(method) + " /v1/health HTTP/1.1\r\n" +
@@ -489,7 +497,7 @@ TEST(HttpHardening, UnknownMethodsShareOneMetricsSeries) {
               400);
   }
   EXPECT_EQ(raw_status(port, "G\"ET /v1/health HTTP/1.1\r\n" + host_header(port) + "\r\n"), 400);
-  httplib::Client c = svc.client();
+  httplib::Client c = svc().client();
   const std::string text = c.Get("/v1/metrics")->body;
   EXPECT_EQ(text.find("FOO"), std::string::npos);
   EXPECT_NE(
@@ -499,12 +507,12 @@ TEST(HttpHardening, UnknownMethodsShareOneMetricsSeries) {
   EXPECT_NE(text.find("tilf_http_refused_total{code=\"bad_request\"}"), std::string::npos);
 }
 
-TEST(HttpHardening, RawRequestsGoThroughTheWholeTransportInProcess) {
-  Service svc("hardening-raw");
-  const std::string a = svc.api->handle_raw("GET /v1/health HTTP/1.1\r\nHost: x\r\n\r\n");
+TEST_F(HttpDefaults, RawRequestsGoThroughTheWholeTransportInProcess) {
+  Service& s = svc();
+  const std::string a = s.api->handle_raw("GET /v1/health HTTP/1.1\r\nHost: x\r\n\r\n");
   EXPECT_EQ(status_of(a), 200) << a;
-  EXPECT_EQ(status_of(svc.api->handle_raw("POST /v1/changes HTTP/1.1\r\nHost: x\r\n\r\n")), 411);
-  EXPECT_EQ(status_of(svc.api->handle_raw("garbage\r\n\r\n")), 400);
+  EXPECT_EQ(status_of(s.api->handle_raw("POST /v1/changes HTTP/1.1\r\nHost: x\r\n\r\n")), 411);
+  EXPECT_EQ(status_of(s.api->handle_raw("garbage\r\n\r\n")), 400);
 }
 
 }  // namespace
