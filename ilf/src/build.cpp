@@ -14,17 +14,13 @@
 namespace tilf::ilf {
 namespace {
 
+using detail::FilledProbe;
 using detail::ViewCandidate;
+using detail::without_lights;
 
 struct Counters {
   std::size_t wall = 0, light = 0, empty = 0, unseen = 0, filled = 0;
   std::uint64_t rays = 0;
-};
-
-// A probe with the direct lights filled in, and which of its pixels were.
-struct FilledProbe {
-  LightProbe probe;
-  std::vector<std::uint8_t> filled;  // per pixel
 };
 
 class EntryGather {
@@ -74,49 +70,20 @@ class EntryGather {
   float delta_;
 };
 
-// A probe with the direct lights filled in: the pixels a light covers (detail::light_footprints)
-// take the mean of their unfilled neighbours, ring by ring from the outside in. Without this,
-// entries whose lines pass near a lamp would blend the lamp's radiance into the wall behind
-// it; direct light comes from the models instead.
-FilledProbe without_lights(const LightProbe& probe, std::span<const Light> lights,
-                           float margin_pixels) {
-  FilledProbe out{probe,
-                  detail::light_footprints(probe.position, probe.orientation, probe.image.width,
-                                           probe.image.height, lights, margin_pixels)};
-  Image& img = out.probe.image;
-  const int w = img.width, h = img.height;
-  std::size_t holes = static_cast<std::size_t>(std::count(out.filled.begin(), out.filled.end(), 1));
-  std::vector<std::uint8_t> open = out.filled;  // still to fill
-  while (holes > 0) {
-    std::vector<std::pair<std::size_t, Rgb>> filled;
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) {
-        if (!open[y * w + x]) continue;
-        Rgb sum(0.0f);
-        int n = 0;
-        for (int dy = -1; dy <= 1; ++dy) {
-          const int yy = y + dy;
-          if (yy < 0 || yy >= h) continue;
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int xx = (x + dx + w) % w;  // azimuth wraps
-            if (!open[yy * w + xx]) {
-              sum += img.at(xx, yy);
-              ++n;
-            }
-          }
-        }
-        if (n > 0)
-          filled.emplace_back(static_cast<std::size_t>(y) * w + x, sum / static_cast<float>(n));
-      }
-    }
-    if (filled.empty()) break;  // the lights cover the whole probe: nothing to fill from
-    for (const auto& [i, v] : filled) {
-      img.pixels[i] = v;
-      open[i] = 0;
-    }
-    holes -= filled.size();
+// The probes' geometry, so that DCP can replay the capture's views (capture_views.hpp).
+nlohmann::json probe_views_json(std::span<const LightProbe> probes) {
+  nlohmann::json views = nlohmann::json::array();
+  for (const LightProbe& p : probes) {
+    nlohmann::json m = nlohmann::json::array();
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r)
+        m.push_back(p.orientation[c][r]);
+    views.push_back({{"position", {p.position.x, p.position.y, p.position.z}},
+                     {"orientation", std::move(m)},
+                     {"width", p.image.width},
+                     {"height", p.image.height}});
   }
-  return out;
+  return views;
 }
 
 void validate(std::span<const LightProbe> probes, const Scene& room) {
@@ -141,6 +108,34 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
   ilf.layout = Layout::make(room.capture_region, options.face_res, options.dir_res);
   ilf.lights = std::move(light_models);
   ilf.scene_hash = room.source_hash;
+  if (options.representation == Representation::Atlas) {
+    AtlasReport ar;
+    ilf.atlas = std::make_shared<const SurfaceAtlas>(
+        build_surface_atlas(probes, room, ilf.lights, options.atlas, &ar));
+    ilf.provenance = {{"probes", probes.size()},
+                      {"representation", "atlas"},
+                      {"scene", room.name},
+                      {"build_seconds", ar.seconds},
+                      {"light_margin_pixels", options.atlas.light_margin_pixels},
+                      {"atlas",
+                       {{"charts", ar.charts},
+                        {"texels", ar.texels},
+                        {"read", ar.read_texels},
+                        {"measured", ar.measured},
+                        {"lamp_only", ar.lamp_only},
+                        {"filled", ar.filled},
+                        {"texel_m", {ar.texel_min, ar.texel_median, ar.texel_max}},
+                        {"views_per_texel", options.atlas.views_per_texel},
+                        {"footprint_exponent", options.atlas.footprint_exponent}}}};
+    ilf.provenance["probe_views"] = probe_views_json(probes);
+    if (report != nullptr) {
+      *report = {};
+      report->seconds = ar.seconds;
+      report->rays = ar.rays;
+      report->atlas = ar;
+    }
+    return ilf;
+  }
   ilf.table.assign(ilf.layout.entry_count, Rgb(0.0f));
   ilf.hits.assign(ilf.layout.entry_count, HitRecord{});
 
@@ -212,6 +207,7 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ilf.provenance = {{"probes", probes.size()},
+                    {"representation", "table"},
                     {"face_res", options.face_res},
                     {"dir_res", options.dir_res},
                     {"probes_per_entry", views_per_entry},
@@ -224,19 +220,7 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
                       {"empty", total.empty},
                       {"unseen", total.unseen},
                       {"filled", total.filled}}}};
-  // The probes' geometry, so that DCP can replay the capture's views (capture_views.hpp).
-  nlohmann::json views = nlohmann::json::array();
-  for (const LightProbe& p : probes) {
-    nlohmann::json m = nlohmann::json::array();
-    for (int c = 0; c < 3; ++c)
-      for (int r = 0; r < 3; ++r)
-        m.push_back(p.orientation[c][r]);
-    views.push_back({{"position", {p.position.x, p.position.y, p.position.z}},
-                     {"orientation", std::move(m)},
-                     {"width", p.image.width},
-                     {"height", p.image.height}});
-  }
-  ilf.provenance["probe_views"] = std::move(views);
+  ilf.provenance["probe_views"] = probe_views_json(probes);
   if (report != nullptr)
     *report = {secs, total.wall, total.light, total.empty, total.unseen, total.filled, total.rays};
   return ilf;

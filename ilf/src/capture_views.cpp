@@ -135,6 +135,10 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   std::vector<Vec3> positions;
   for (const Probe& p : probes_)
     positions.push_back(p.position);
+  if (ilf.atlas != nullptr) {
+    atlas_views(*ilf.atlas, ilf.provenance, room, positions, filled);
+    return;
+  }
   const Layout& layout = ilf.layout;
   stride_ = k;
   views_.assign(layout.entry_count * static_cast<std::size_t>(k), View{});
@@ -166,18 +170,64 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
           parallel_[e] = 1;
         }
         for (int t = 0; t < m; ++t) {
-          const Probe& probe = probes_[chosen[t].probe];
-          const Vec3 d = parallel ? dir : glm::normalize(y - probe.position);
-          const LatLongCorner c = latlong_corner(probe.orientation, probe.width, probe.height, d);
-          View& v = views_[e * k + t];
-          v.probe = static_cast<std::uint16_t>(chosen[t].probe);
-          v.x0 = static_cast<std::uint16_t>(c.x0);
-          v.y0 = static_cast<std::uint16_t>(c.y0);
-          v.tx = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(c.tx, 0.0f, 1.0f)));
-          v.ty = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(c.ty, 0.0f, 1.0f)));
-          v.weight = static_cast<std::uint16_t>(
-              std::max(1L, std::lround(65535.0f * std::clamp(chosen[t].weight, 0.0f, 1.0f))));
+          const Vec3 d = parallel ? dir : glm::normalize(y - probes_[chosen[t].probe].position);
+          set_view(e * k + t, chosen[t].probe, d, chosen[t].weight);
         }
+        if (m > 0) ++viewed.local();
+      }
+    }
+  });
+  viewed_ = viewed.combine(std::plus<>());
+}
+
+void CaptureViews::set_view(std::size_t slot, int probe, const Vec3& d, float weight) {
+  const Probe& p = probes_[probe];
+  const LatLongCorner c = latlong_corner(p.orientation, p.width, p.height, d);
+  View& v = views_[slot];
+  v.probe = static_cast<std::uint16_t>(probe);
+  v.x0 = static_cast<std::uint16_t>(c.x0);
+  v.y0 = static_cast<std::uint16_t>(c.y0);
+  v.tx = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(c.tx, 0.0f, 1.0f)));
+  v.ty = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(c.ty, 0.0f, 1.0f)));
+  v.weight = static_cast<std::uint16_t>(
+      std::max(1L, std::lround(65535.0f * std::clamp(weight, 0.0f, 1.0f))));
+}
+
+void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
+                               const RenderScene& room, std::span<const Vec3> positions,
+                               std::span<const std::vector<std::uint8_t>> filled) {
+  const nlohmann::json options = provenance.value("atlas", nlohmann::json::object());
+  const int k = std::clamp(options.value("views_per_texel", 4), 1, detail::kMaxViews);
+  const float exponent = options.contains("footprint_exponent")
+                             ? number(options["footprint_exponent"], "atlas.footprint_exponent")
+                             : 8.0f;
+  std::vector<int> heights;
+  for (const Probe& p : probes_)
+    heights.push_back(p.height);
+  const auto clean = [&](int i, const Vec3& d) {
+    const Probe& p = probes_[i];
+    return filled[i].empty() || !detail::touches(filled[i], p.orientation, p.width, p.height, d);
+  };
+  stride_ = k;
+  views_.assign(atlas.texel_count() * static_cast<std::size_t>(k), View{});
+  tbb::enumerable_thread_specific<std::vector<detail::TexelCandidate>> scratch;
+  tbb::combinable<std::size_t> viewed;
+  tbb::parallel_for(std::size_t{0}, atlas.charts.size(), [&](std::size_t ci) {
+    const AtlasChart& c = atlas.charts[ci];
+    std::array<detail::ProbeView, detail::kMaxViews> chosen;
+    std::uint64_t rays = 0;
+    for (std::uint32_t j = 0; j < c.nv; ++j) {
+      for (std::uint32_t i = 0; i < c.nu; ++i) {
+        const std::uint64_t t = c.first + static_cast<std::uint64_t>(j) * c.nu + i;
+        if (atlas.views[t] == 0) continue;  // unread, or a hole the build filled
+        const Vec3 y = c.texel_center(i, j);
+        bool clean_views = false;
+        const int m =
+            detail::select_texel_views(positions, heights, room, y, c.normal, k, exponent,
+                                       scratch.local(), chosen, rays, clean, &clean_views);
+        for (int q = 0; q < m; ++q)
+          set_view(t * k + q, chosen[q].probe, glm::normalize(y - positions[chosen[q].probe]),
+                   chosen[q].weight);
         if (m > 0) ++viewed.local();
       }
     }

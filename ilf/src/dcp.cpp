@@ -43,14 +43,14 @@ std::pair<std::vector<Rgb>, std::vector<Rgb>> sum_per_upoint(const Ilf& table,
                                                              const EntryLinks& links, std::size_t n,
                                                              const Terms& terms) {
   constexpr std::size_t kChunk = 1 << 16;
-  const std::size_t chunks = (table.table.size() + kChunk - 1) / kChunk;
+  const std::size_t chunks = (table.sample_count() + kChunk - 1) / kChunk;
   std::vector<std::vector<Rgb>> chunk_a(chunks), chunk_b(chunks);
   tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) {
     chunk_a[c].assign(n, Rgb(0.0f));
     chunk_b[c].assign(n, Rgb(0.0f));
-    const std::size_t end = std::min(table.table.size(), (c + 1) * kChunk);
+    const std::size_t end = std::min(table.sample_count(), (c + 1) * kChunk);
     for (std::size_t e = c * kChunk; e < end; ++e) {
-      if (!table.hits[e].measured_wall() || !(links.weight[e][0] > 0.0f)) continue;
+      if (!table.measured_sample(e) || !(links.weight[e][0] > 0.0f)) continue;
       Rgb a, b;
       if (!terms(e, a, b)) continue;
       for (int q = 0; q < kLinks; ++q) {
@@ -359,7 +359,8 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   const std::size_t n = s.upoints.size();
   s.base = std::make_shared<SnapshotBase>();
   s.base->ilf = ilf;
-  s.base->links = link_entries(ilf->layout, *s.room, s.upoints);
+  s.base->links = ilf->atlas != nullptr ? link_texels(*ilf->atlas, s.upoints)
+                                        : link_entries(ilf->layout, *s.room, s.upoints);
   auto views = options.view_subsamples > 0 ? std::make_shared<CaptureViews>(
                                                  *ilf, *s.room, s.base->links,
                                                  options.view_subsamples, options.max_view_points)
@@ -369,7 +370,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   s.g = FormFactors(s.upoints, *s.room, options.form_factor_samples, options.seed);
   s.clusters = Clusters(s.upoints, s.g, options.cluster_size, options.seed);
   s.report.clusters = s.clusters.size();
-  s.report.rays = s.g.rays() + ilf->layout.entry_count;
+  s.report.rays = s.g.rays() + ilf->sample_count();
 
   // Direct irradiance of each light under the captured state.
   std::vector<std::vector<Rgb>> direct;
@@ -461,7 +462,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   const auto fit_albedo = [&](const auto& x_of, std::vector<Rgb>* ratio,
                               std::vector<float>* weight) {
     const auto [tx, xx] = sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
-      const Rgb t = table.table[e];
+      const Rgb t = table.sample(e);
       Rgb x(0.0f);
       if (!is_finite(t) || !x_of(e, x)) return false;
       a = t * x;
@@ -498,14 +499,14 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     // Per UPoint over its viewed entries: Σ T and Σ X_later, then Σ X_l per light.
     const auto viewed_sum = [&](const auto& term_a, const auto& term_b) {
       return sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
-        if (!is_finite(table.table[e]) || !views->viewed(e) || views->parallel(e)) return false;
+        if (!is_finite(table.sample(e)) || !views->viewed(e) || views->parallel(e)) return false;
         a = term_a(e);
         b = term_b(e);
         return true;
       });
     };
     const auto [seen_sum, later_sum] =
-        viewed_sum([&](std::size_t e) { return table.table[e]; }, later_of);
+        viewed_sum([&](std::size_t e) { return table.sample(e); }, later_of);
     std::vector<std::vector<Rgb>> first_sum;
     for (const std::vector<Rgb>& f : first)
       first_sum.push_back(viewed_sum([&](std::size_t e) { return views->blend(f, e); },
@@ -583,7 +584,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
       add(pixels, f);
     const auto [seen_sum, model_sum] =
         sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
-          a = table.table[e];
+          a = table.sample(e);
           b = views->viewed(e) ? views->blend(pixels, e) : s.base->interpolate(model, e);
           return is_finite(a) && is_finite(b) && !views->parallel(e);
         });
@@ -617,8 +618,8 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   }
   s.radiance = s.sum_responses();
   s.base->captured = *s.radiance;
-  s.base->captured_model.resize(ilf->table.size());
-  tbb::parallel_for(std::size_t{0}, ilf->table.size(), [&](std::size_t e) {
+  s.base->captured_model.resize(ilf->sample_count());
+  tbb::parallel_for(std::size_t{0}, ilf->sample_count(), [&](std::size_t e) {
     s.base->captured_model[e] = s.base->model(s.base->captured, e);
   });
   for (const Light& l : s.lights.lights)

@@ -5,6 +5,20 @@
 namespace tilf::ilf {
 
 Rgb Ilf::lookup(const Vec3& origin, const Vec3& dir, bool include_lights) const {
+  if (atlas != nullptr) {
+    const auto hit = atlas->trace(origin, dir);
+    if (include_lights) {
+      float nearest = hit ? hit->t : INFINITY;
+      const Light* seen = nullptr;
+      for (const Light& l : lights) {
+        if (!l.on) continue;
+        const float t = intersect_emitter(l, Ray{origin, dir});
+        if (t < nearest) nearest = t, seen = &l;
+      }
+      if (seen != nullptr) return light_radiance(*seen, origin + nearest * dir, -dir);
+    }
+    return hit ? atlas->read(*hit) : atlas->read_distant(dir);
+  }
   if (table.empty()) return Rgb(0.0f);
   return detail::interpolate(
       layout, hits, origin, dir,

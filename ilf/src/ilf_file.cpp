@@ -30,6 +30,50 @@ int header_int(const nlohmann::json& header, const char* key) {
   throw std::invalid_argument(std::string("header field '") + key + "' must be an integer");
 }
 
+// The atlas sections, copied out of the mapping and checked (SurfaceAtlas::prepare).
+template <class Fail>
+SurfaceAtlas load_atlas(const TilfFile& file, const Fail& fail) {
+  SurfaceAtlas a;
+  const auto charts = file.section("atlas_charts");
+  if (charts.size() % sizeof(AtlasChart) != 0)
+    throw fail("section 'atlas_charts' is not a whole number of charts");
+  a.charts.resize(charts.size() / sizeof(AtlasChart));
+  std::memcpy(a.charts.data(), charts.data(), charts.size());
+  const auto rgb = [&](const char* name) {
+    const auto f = file.typed<float>(name, ElementType::kF32);
+    if (f.size() % 3 != 0) throw fail(std::string("section '") + name + "' is not RGB triples");
+    std::vector<Rgb> out(f.size() / 3);
+    std::memcpy(out.data(), f.data(), f.size_bytes());
+    return out;
+  };
+  a.radiance = rgb("atlas_radiance");
+  const auto dev = file.typed<float>("atlas_deviation", ElementType::kF32);
+  a.deviation.assign(dev.begin(), dev.end());
+  const auto views = file.typed<std::uint8_t>("atlas_views", ElementType::kU8);
+  a.views.assign(views.begin(), views.end());
+  const auto flags = file.typed<std::uint8_t>("atlas_flags", ElementType::kU8);
+  a.flags.assign(flags.begin(), flags.end());
+  const nlohmann::json& d = file.header().value("distant", nlohmann::json::array());
+  if (!d.is_array() || d.size() != 2 || !d[0].is_number_integer() || !d[1].is_number_integer() ||
+      !std::in_range<int>(d[0].get<std::int64_t>()) ||
+      !std::in_range<int>(d[1].get<std::int64_t>()))
+    throw fail("header field 'distant' must be [width, height]");
+  a.distant.width = static_cast<int>(d[0].get<std::int64_t>());
+  a.distant.height = static_cast<int>(d[1].get<std::int64_t>());
+  a.distant.pixels = rgb("atlas_distant");
+  if (a.distant.width < 0 || a.distant.height < 0 ||
+      a.distant.pixels.size() != static_cast<std::size_t>(a.distant.width) * a.distant.height)
+    throw fail("section 'atlas_distant' disagrees with header field 'distant'");
+  for (const Rgb& v : a.radiance)
+    if (!is_finite(v)) throw fail("section 'atlas_radiance' holds a non-finite value");
+  try {
+    a.prepare();
+  } catch (const std::invalid_argument& e) {
+    throw fail(e.what());
+  }
+  return a;
+}
+
 }  // namespace
 
 nlohmann::json light_to_json(const Light& l) {
@@ -75,7 +119,8 @@ Light light_from_json(const nlohmann::json& j) {
 
 void save_ilf(const std::filesystem::path& path, const Ilf& ilf) {
   const Layout& l = ilf.layout;
-  if (ilf.table.size() != l.entry_count || ilf.hits.size() != l.entry_count) {
+  const bool atlas = ilf.atlas != nullptr;
+  if (!atlas && (ilf.table.size() != l.entry_count || ilf.hits.size() != l.entry_count)) {
     throw std::invalid_argument("save_ilf " + path.string() +
                                 ": table and hit map must have one element per entry");
   }
@@ -85,26 +130,46 @@ void save_ilf(const std::filesystem::path& path, const Ilf& ilf) {
   nlohmann::json cells = nlohmann::json::array();
   for (const auto& c : l.cells)
     cells.push_back({c.x, c.y});
+  nlohmann::json header = {{"format", kIlfFormat},
+                           {"layout_version", kIlfLayoutVersion},
+                           {"representation", atlas ? "atlas" : "table"},
+                           {"region", {{"min", vec(l.region.lo)}, {"max", vec(l.region.hi)}}},
+                           {"face_res", l.face_res},
+                           {"dir_res", l.dir_res},
+                           {"units", {{"length", "m"}, {"radiance", "W sr^-1 m^-2"}}},
+                           {"radiance_type", "f32 rgb"},
+                           {"scene_hash", ilf.scene_hash}};
   TilfWriter w;
-  w.set_header(
-      {{"format", kIlfFormat},
-       {"layout_version", kIlfLayoutVersion},
-       {"region", {{"min", vec(l.region.lo)}, {"max", vec(l.region.hi)}}},
-       {"face_res", l.face_res},
-       {"dir_res", l.dir_res},
-       {"cells", cells},
-       {"entries", l.entry_count},
-       {"faces", {"-x", "+x", "-y", "+y", "-z", "+z"}},
-       {"entry_order", "face, cell row j, cell column i, direction row b, direction column a"},
-       {"direction_map",
-        "equal-area concentric square -> hemisphere about the outward face normal"},
-       {"units", {{"length", "m"}, {"radiance", "W sr^-1 m^-2"}}},
-       {"radiance_type", "f32 rgb"},
-       {"scene_hash", ilf.scene_hash}});
   static_assert(sizeof(Rgb) == 3 * sizeof(float));
-  w.add_section("radiance",
-                std::span(reinterpret_cast<const float*>(ilf.table.data()), 3 * ilf.table.size()));
-  w.add_section("hitmap", std::as_bytes(std::span(ilf.hits)));
+  const auto floats = [](std::span<const Rgb> v) {
+    return std::span(reinterpret_cast<const float*>(v.data()), 3 * v.size());
+  };
+  if (atlas) {
+    const SurfaceAtlas& a = *ilf.atlas;
+    header["charts"] = a.charts.size();
+    header["texels"] = a.texel_count();
+    header["distant"] = {a.distant.width, a.distant.height};
+    header["chart_layout"] =
+        "p0, e1, e2, normal (f32 x3 each), surface i32, nu, nv, reserved u32, first u64; "
+        "texels row-major over (u, v) in [0, 1]^2, u along e1";
+    w.set_header(header);
+    w.add_section("atlas_charts", std::as_bytes(std::span(a.charts)));
+    w.add_section("atlas_radiance", floats(a.radiance));
+    w.add_section("atlas_deviation", a.deviation);
+    w.add_section("atlas_views", a.views);
+    w.add_section("atlas_flags", a.flags);
+    w.add_section("atlas_distant", floats(a.distant.pixels));
+  } else {
+    header["cells"] = cells;
+    header["entries"] = l.entry_count;
+    header["faces"] = {"-x", "+x", "-y", "+y", "-z", "+z"};
+    header["entry_order"] = "face, cell row j, cell column i, direction row b, direction column a";
+    header["direction_map"] =
+        "equal-area concentric square -> hemisphere about the outward face normal";
+    w.set_header(header);
+    w.add_section("radiance", floats(ilf.table));
+    w.add_section("hitmap", std::as_bytes(std::span(ilf.hits)));
+  }
   const std::string lights_text = lights.dump();
   const std::string prov_text = ilf.provenance.dump();
   w.add_section("lights", std::as_bytes(std::span(lights_text.data(), lights_text.size())));
@@ -122,10 +187,14 @@ Ilf load_ilf(const std::filesystem::path& path) {
   if (!h.contains("format") || h["format"] != kIlfFormat)
     throw fail("not an ILF database (header format is not \"tilf-ilf\")");
   const nlohmann::json version = h.value("layout_version", nlohmann::json(0));
-  if (version != kIlfLayoutVersion) {
-    throw fail("ILF layout version " + version.dump() + ", this build reads version " +
+  if (version != 1 && version != kIlfLayoutVersion) {
+    throw fail("ILF layout version " + version.dump() + ", this build reads versions 1 to " +
                std::to_string(kIlfLayoutVersion));
   }
+  const nlohmann::json representation = h.value("representation", nlohmann::json("table"));
+  if (representation != "table" && representation != "atlas")
+    throw fail("header representation " + representation.dump() +
+               " is neither \"table\" nor \"atlas\"");
   Ilf ilf;
   try {
     Bounds3 region;
@@ -142,6 +211,10 @@ Ilf load_ilf(const std::filesystem::path& path) {
     throw fail(std::string("malformed light or provenance section: ") + e.what());
   } catch (const std::invalid_argument& e) {
     throw fail(e.what());
+  }
+  if (representation == "atlas") {
+    ilf.atlas = std::make_shared<const SurfaceAtlas>(load_atlas(file, fail));
+    return ilf;
   }
   if (h.value("entries", nlohmann::json(0)) != ilf.layout.entry_count)
     throw fail("header entry count disagrees with its layout");

@@ -54,6 +54,22 @@ ErrorMetrics compare(std::span<const Rgb> prediction, std::span<const Rgb> groun
 }
 
 ErrorMetrics compare(const Ilf& prediction, const Ilf& ground_truth, bool walls_only) {
+  if ((prediction.atlas == nullptr) != (ground_truth.atlas == nullptr))
+    throw std::invalid_argument("one ILF is an atlas, the other a table");
+  if (prediction.atlas != nullptr) {
+    const SurfaceAtlas& pa = *prediction.atlas;
+    const SurfaceAtlas& ga = *ground_truth.atlas;
+    if (pa.charts.size() != ga.charts.size() || pa.texel_count() != ga.texel_count())
+      throw std::invalid_argument("the two atlases have different charts or texels");
+    std::vector<Rgb> p, g;
+    for (std::size_t t = 0; t < pa.texel_count(); ++t) {
+      const std::uint8_t need = walls_only ? kTexelRead | kTexelMeasured : kTexelRead;
+      if ((pa.flags[t] & need) != need || (ga.flags[t] & need) != need) continue;
+      p.push_back(pa.radiance[t]);
+      g.push_back(ga.radiance[t]);
+    }
+    return compare(p, g);
+  }
   if (!(prediction.layout == ground_truth.layout))
     throw std::invalid_argument("the two ILFs have different layouts (region or resolutions)");
   std::vector<Rgb> p, g;

@@ -2,6 +2,7 @@
 
 #include <tilf/render/latlong.hpp>
 
+#include <algorithm>
 #include <cmath>
 
 namespace tilf::ilf::detail {
@@ -72,6 +73,46 @@ std::vector<std::uint8_t> light_footprints(const Vec3& position, const Mat3& ori
     }
   }
   return mask;
+}
+
+FilledProbe without_lights(const LightProbe& probe, std::span<const Light> lights,
+                           float margin_pixels) {
+  FilledProbe out{probe, light_footprints(probe.position, probe.orientation, probe.image.width,
+                                          probe.image.height, lights, margin_pixels)};
+  Image& img = out.probe.image;
+  const int w = img.width, h = img.height;
+  std::size_t holes = static_cast<std::size_t>(std::count(out.filled.begin(), out.filled.end(), 1));
+  std::vector<std::uint8_t> open = out.filled;  // still to fill
+  while (holes > 0) {
+    std::vector<std::pair<std::size_t, Rgb>> filled;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        if (!open[y * w + x]) continue;
+        Rgb sum(0.0f);
+        int n = 0;
+        for (int dy = -1; dy <= 1; ++dy) {
+          const int yy = y + dy;
+          if (yy < 0 || yy >= h) continue;
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int xx = (x + dx + w) % w;  // azimuth wraps
+            if (!open[yy * w + xx]) {
+              sum += img.at(xx, yy);
+              ++n;
+            }
+          }
+        }
+        if (n > 0)
+          filled.emplace_back(static_cast<std::size_t>(y) * w + x, sum / static_cast<float>(n));
+      }
+    }
+    if (filled.empty()) break;  // the lights cover the whole probe: nothing to fill from
+    for (const auto& [i, v] : filled) {
+      img.pixels[i] = v;
+      open[i] = 0;
+    }
+    holes -= filled.size();
+  }
+  return out;
 }
 
 }  // namespace tilf::ilf::detail

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <span>
 #include <vector>
 
@@ -37,6 +38,19 @@ inline float view_delta(int dir_res) {
 std::vector<std::uint8_t> light_footprints(const Vec3& position, const Mat3& orientation, int width,
                                            int height, std::span<const Light> lights,
                                            float margin_pixels);
+
+// A probe with the direct lights filled in, and which of its pixels were.
+struct FilledProbe {
+  LightProbe probe;
+  std::vector<std::uint8_t> filled;  // per pixel
+};
+
+// A probe with the direct lights filled in: the pixels a light covers (light_footprints) take
+// the mean of their unfilled neighbours, ring by ring from the outside in. Without this, walls
+// seen next to a lamp would blend the lamp's radiance into the wall behind it; direct light
+// comes from the models instead.
+FilledProbe without_lights(const LightProbe& probe, std::span<const Light> lights,
+                           float margin_pixels);
 
 // Whether a probe's lookup in direction d (unit) blends a marked pixel of mask.
 inline bool touches(std::span<const std::uint8_t> mask, const Mat3& orientation, int width,
@@ -90,6 +104,67 @@ int select_views(std::span<const Vec3> probes, const RenderScene& scene, const V
   if (taken > 0 || !rejected) return taken;
   if (fallback != nullptr) *fallback = true;
   return take(true);
+}
+
+// The linear size of a probe pixel's footprint on a wall point at distance r seen at cosine
+// cos_theta, for a lat-long probe of the given image height.
+inline float footprint(float r, float cos_theta, int height) {
+  return r * (kPi / static_cast<float>(height)) / std::sqrt(std::max(cos_theta, 0.05f));
+}
+
+struct TexelCandidate {
+  float footprint;
+  int probe;
+};
+
+// The probes a surface-atlas texel at wall point y (unit normal n on the side the probes see)
+// is fused from: among the 3k + 4 with the smallest footprint there, up to k (≤ kMaxViews)
+// that see y unoccluded, those clean(probe, direction) accepts (no lamp pixel) preferred,
+// weighted by (best footprint / footprint)^exponent, normalised. Returns how many; *clean_out:
+// whether they are clean ones. rays counts the occlusion tests.
+template <class Clean>
+int select_texel_views(std::span<const Vec3> positions, std::span<const int> heights,
+                       const RenderScene& scene, const Vec3& y, const Vec3& n, int k,
+                       float exponent, std::vector<TexelCandidate>& cand,
+                       std::array<ProbeView, kMaxViews>& out, std::uint64_t& rays,
+                       const Clean& clean, bool* clean_out) {
+  k = std::clamp(k, 1, kMaxViews);
+  cand.clear();
+  for (int p = 0; p < static_cast<int>(positions.size()); ++p) {
+    const Vec3 d = positions[p] - y;
+    const float r = glm::length(d);
+    const float cos_n = r > 0.0f ? glm::dot(d, n) / r : 0.0f;
+    if (cos_n < 1e-3f) continue;  // behind the texel's side
+    cand.push_back({footprint(r, cos_n, heights[p]), p});
+  }
+  const auto tries = std::min<std::ptrdiff_t>(static_cast<std::ptrdiff_t>(cand.size()), 3 * k + 4);
+  std::partial_sort(
+      cand.begin(), cand.begin() + tries, cand.end(),
+      [](const TexelCandidate& a, const TexelCandidate& b) { return a.footprint < b.footprint; });
+  std::array<TexelCandidate, kMaxViews> good{}, lamp{};
+  int n_good = 0, n_lamp = 0;
+  const Vec3 off = y + scene.epsilon() * n;
+  for (std::ptrdiff_t q = 0; q < tries && n_good < k; ++q) {
+    const int p = cand[q].probe;
+    ++rays;
+    if (scene.occluded(positions[p], off)) continue;
+    if (clean(p, glm::normalize(y - positions[p]))) {
+      good[n_good++] = cand[q];
+    } else if (n_lamp < k) {
+      lamp[n_lamp++] = cand[q];
+    }
+  }
+  *clean_out = n_good > 0;
+  const auto& use = n_good > 0 ? good : lamp;
+  const int m = n_good > 0 ? n_good : n_lamp;
+  float wsum = 0.0f;
+  for (int q = 0; q < m; ++q) {
+    out[q] = {use[q].probe, std::pow(use[0].footprint / use[q].footprint, exponent)};
+    wsum += out[q].weight;
+  }
+  for (int q = 0; q < m; ++q)
+    out[q].weight /= wsum;
+  return m;
 }
 
 // The k (≤ kMaxViews) probes nearest to the line through x along dir, with normalised weights

@@ -40,6 +40,15 @@ Image face_slice(const Ilf& ilf, int face, float theta, float phi) {
   const Layout& l = ilf.layout;
   const Vec3 local(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi),
                    std::cos(theta));
+  if (ilf.atlas != nullptr) {  // the atlas has no cells: look up at the layout's cell centres
+    const FaceFrame fr = l.frame(face);
+    const Vec3 dir = glm::normalize(local.x * fr.u + local.y * fr.v + local.z * fr.normal);
+    Image img(l.cells[face].x, l.cells[face].y);
+    for (int j = 0; j < img.height; ++j)
+      for (int i = 0; i < img.width; ++i)
+        img.at(i, j) = ilf.lookup(l.cell_center(face, i, j), dir, false);
+    return img;
+  }
   const Vec2 s = hemisphere_to_square(local);
   const int a = std::min(static_cast<int>(s.x * l.dir_res), l.dir_res - 1);
   const int b = std::min(static_cast<int>(s.y * l.dir_res), l.dir_res - 1);

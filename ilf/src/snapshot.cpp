@@ -39,15 +39,14 @@ Rgb Snapshot::model(std::size_t e) const {
 Rgb Snapshot::entry(std::size_t e) const {
   const Ilf& ilf = *base_->ilf;
   const EntryLinks& links = base_->links;
-  const Rgb captured_entry = ilf.table[e];
+  const Rgb captured_entry = ilf.sample(e);
   const auto& w = links.weight[e];
   if (!(w[0] > 0.0f)) return captured_entry;  // the line leaves the room: nothing changes
   // The model then and now, as the capture saw it.
   const Rgb now = base_->model(*now_, e);
   // A value the capture filled in over a lamp holds no texture to keep: the model alone (it
   // measured 5 % nearer a new capture than the fill corrected by the model's change).
-  if ((ilf.hits[e].flags & kHitFilled) != 0)
-    return is_finite(now) ? glm::max(now, Rgb(0.0f)) : Rgb(0.0f);
+  if (ilf.estimated_sample(e)) return is_finite(now) ? glm::max(now, Rgb(0.0f)) : Rgb(0.0f);
   const Rgb then = base_->captured_model[e];
   // entry·a + (now - a·then): the captured entry scaled by the model's change a where the
   // model explains it (exact for any pure rescaling of the lights, and it keeps the captured
@@ -66,6 +65,19 @@ Rgb Snapshot::entry(std::size_t e) const {
 
 Rgb Snapshot::lookup(const Vec3& origin, const Vec3& dir, bool include_lights) const {
   const Ilf& ilf = *base_->ilf;
+  if (ilf.atlas != nullptr) {
+    const auto hit = ilf.atlas->trace(origin, dir);
+    if (include_lights) {
+      float t = INFINITY;
+      const int l = first_light(lights_, origin, dir, hit ? hit->t : INFINITY, &t);
+      if (l >= 0) return light_radiance(lights_[l], origin + t * dir, -dir);
+    }
+    if (!hit) return ilf.atlas->read_distant(dir);
+    Rgb sum(0.0f);
+    for (int k = 0; k < 4; ++k)
+      if (hit->weight[k] > 0.0f) sum += hit->weight[k] * entry(hit->texel[k]);
+    return sum;
+  }
   if (ilf.table.empty()) return Rgb(0.0f);
   if (include_lights && is_finite(origin) && is_finite(dir)) {
     float t = INFINITY;
@@ -87,6 +99,14 @@ Ilf Snapshot::materialize() const {
   out.lights = lights_;
   out.scene_hash = src.scene_hash;
   out.provenance = src.provenance;
+  if (src.atlas != nullptr) {
+    std::vector<Rgb> radiance(src.atlas->texel_count());
+    tbb::parallel_for(std::size_t{0}, radiance.size(), [&](std::size_t t) {
+      if (src.atlas->flags[t] & kTexelRead) radiance[t] = entry(t);
+    });
+    out.atlas = std::make_shared<const SurfaceAtlas>(src.atlas->with_radiance(std::move(radiance)));
+    return out;
+  }
   out.table.resize(src.table.size());
   out.hits = src.hits;
   tbb::parallel_for(std::size_t{0}, src.layout.cell_count(), [&](std::size_t cell) {

@@ -201,6 +201,39 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
   return links;
 }
 
+EntryLinks link_texels(const SurfaceAtlas& atlas, std::span<const UPoint> upoints) {
+  const std::size_t n = atlas.texel_count();
+  EntryLinks links;
+  links.upoint.assign(n, {});
+  links.weight.assign(n, {});
+  links.distance.assign(n, INFINITY);
+  links.surface.assign(n, -1);
+  links.cosine.assign(n, 1.0f);
+  if (upoints.empty()) return links;
+  const float h = link_radius(upoints);
+  const UPointGrid grid(upoints, h);
+  std::vector<std::size_t> linked(atlas.charts.size(), 0);
+  tbb::parallel_for(std::size_t{0}, atlas.charts.size(), [&](std::size_t ci) {
+    const AtlasChart& c = atlas.charts[ci];
+    const Vec3 modelled = glm::normalize(glm::cross(c.e1, c.e2));  // as the UPoints face
+    for (std::uint32_t j = 0; j < c.nv; ++j) {
+      for (std::uint32_t i = 0; i < c.nu; ++i) {
+        const std::uint64_t t = c.first + static_cast<std::uint64_t>(j) * c.nu + i;
+        if ((atlas.flags[t] & kTexelRead) == 0) continue;
+        links.surface[t] = c.surface;
+        PointLink pl;
+        if (!link_point(grid, upoints, h, c.texel_center(i, j), modelled, c.surface, pl)) continue;
+        links.upoint[t] = pl.upoint;
+        links.weight[t] = pl.weight;
+        ++linked[ci];
+      }
+    }
+  });
+  for (const std::size_t k : linked)
+    links.linked += k;
+  return links;
+}
+
 std::vector<PointLink> link_points(std::span<const UPoint> points,
                                    std::span<const UPoint> upoints) {
   std::vector<PointLink> out(points.size());
@@ -237,9 +270,9 @@ UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::
   obs.radiance.assign(count, Rgb(0.0f));
   obs.weight.assign(count, 0.0f);
   for (std::size_t e = 0; e < links.weight.size(); ++e) {
-    if (!ilf.hits[e].measured_wall()) continue;  // filled in over a lamp: not observed
+    if (!ilf.measured_sample(e)) continue;  // filled in over a lamp: not observed
     if (!unseen.empty() && unseen[e] != 0) continue;
-    const Rgb v = ilf.table[e];
+    const Rgb v = ilf.sample(e);
     if (!is_finite(v)) continue;
     for (int s = 0; s < kLinks; ++s) {
       const float w = links.weight[e][s];

@@ -14,6 +14,7 @@
 
 #include <filesystem>
 #include <iostream>
+#include <map>
 
 #include "commands.hpp"
 #include "scene_setup.hpp"
@@ -83,6 +84,17 @@ void run_build(const BuildArgs& a) {
   ilf.provenance["probe_light_state"] = set.manifest.light_state;
   ilf.provenance["slf"] = slf;
   ilf::save_ilf(a.out, ilf);
+  if (ilf.atlas != nullptr) {
+    const ilf::AtlasReport& ar = report.atlas;
+    spdlog::info(
+        "built an atlas of {} texels on {} charts ({} read: {} measured, {} seen only near "
+        "lamps, {} filled; texels {:.3f}/{:.3f}/{:.3f} m min/median/max) from {} probes in "
+        "{:.2f} s; {} rays; {:.1f} MiB in memory, {:.1f} MiB file; peak RSS {:.0f} MiB -> {}",
+        ar.texels, ar.charts, ar.read_texels, ar.measured, ar.lamp_only, ar.filled, ar.texel_min,
+        ar.texel_median, ar.texel_max, set.probes.size(), ar.seconds, ar.rays, ar.bytes / 1048576.0,
+        std::filesystem::file_size(a.out) / 1048576.0, peak_rss_mib(), a.out);
+    return;
+  }
   spdlog::info(
       "built {} entries ({} wall, {} light, {} empty, {} unseen, {} filled in near lights) from "
       "{} probes in {:.2f} s; {} rays; {:.1f} MiB file; peak RSS {:.0f} MiB -> {}",
@@ -101,6 +113,10 @@ void run_info(const std::string& path) {
     std::cout << "  " << s.name << std::string(12 - std::min<std::size_t>(11, s.name.size()), ' ')
               << s.size << " bytes, " << ilf::to_string(s.type) << ", crc32 " << std::hex << s.crc32
               << std::dec << "\n";
+  }
+  if (ilf.atlas != nullptr) {
+    std::cout << "atlas     " << ilf.atlas->charts.size() << " charts, " << ilf.atlas->texel_count()
+              << " texels, " << ilf.atlas->memory_bytes() << " bytes in memory\n";
   }
   std::cout << "cells    ";
   for (int f = 0; f < ilf::kFaceCount; ++f) {
@@ -178,6 +194,18 @@ void add_ilf_command(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   b->add_option("--out", build->out, "Output .tilf")->required();
+  const std::map<std::string, ilf::Representation> representations{
+      {"atlas", ilf::Representation::Atlas}, {"table", ilf::Representation::Table}};
+  b->add_option("--representation", build->options.representation,
+                "atlas: radiance on the room's surfaces; table: the 4D table on the region's "
+                "faces (--face-res, --dir-res, --probes-per-entry)")
+      ->transform(CLI::CheckedTransformer(representations, CLI::ignore_case))
+      ->default_str(build->options.representation == ilf::Representation::Atlas ? "atlas"
+                                                                                : "table");
+  b->add_option("--max-texels", build->options.atlas.max_texels,
+                "Atlas: texel budget (texels coarsen everywhere beyond it)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 28));
   b->add_option("--face-res", build->options.face_res, "Cells along the region's longest edge")
       ->capture_default_str()
       ->check(CLI::Range(1, 1024));

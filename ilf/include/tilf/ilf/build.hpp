@@ -1,12 +1,14 @@
 #pragma once
-// Building the static ILF from a probe set and the room geometry (DESIGN.md §4).
+// Building the static ILF from a probe set and the room geometry (DESIGN.md §4), as a surface
+// atlas (atlas_build.hpp) or as the 4D table.
 //
-// Every table entry's line is traced outward through the room (the hit map). Where it meets
+// The table: every entry's line is traced outward through the room (the hit map). Where it meets
 // a surface at y, the probes that see y are re-projected onto it: probe k contributes the
 // radiance it recorded in direction (y - x_k), weighted by how close that view is to the
 // entry's own direction. This is exact for diffuse walls whatever the probe spacing, and
 // keeps the captured texture. Lines that meet nothing fall back to the nearest parallel
 // probe rays.
+#include <tilf/ilf/atlas_build.hpp>
 #include <tilf/ilf/ilf.hpp>
 #include <tilf/render/light_probe.hpp>
 #include <tilf/render/scene.hpp>
@@ -17,7 +19,11 @@
 
 namespace tilf::ilf {
 
+enum class Representation { Atlas, Table };
+
 struct BuildOptions {
+  Representation representation = Representation::Table;
+  AtlasOptions atlas;        // for Representation::Atlas
   int face_res = 32;         // cells along the capture region's longest edge
   int dir_res = 32;          // direction bins per side of each cell's hemisphere square
   int probes_per_entry = 4;  // nearest views blended per entry
@@ -32,6 +38,7 @@ struct BuildReport {
   std::size_t unseen_entries = 0;  // wall entries no probe sees (parallel fallback used)
   std::size_t filled_entries = 0;  // entries that blend filled-in pixels (kHitFilled)
   std::uint64_t rays = 0;
+  AtlasReport atlas;  // for Representation::Atlas (the entry counts stay 0)
 };
 
 // room: the scene's surfaces (its declared lights are ignored: the hit map uses the light

@@ -26,8 +26,9 @@ class CaptureViews {
   // The probes recorded in ilf.provenance["probe_views"] by build_ilf, traced through room (its
   // surfaces; lights ignored) at subsamples × subsamples wall points per pixel (fewer if that
   // would make more than max_points in all, but at least one), and the views of every wall
-  // entry whose line meets the room at links.distance. Throws std::invalid_argument naming
-  // the provenance field when it is malformed.
+  // entry whose line meets the room at links.distance; for an atlas, of every texel the build
+  // fused from probe views, chosen as it chose them ("entries" are then texels). Throws
+  // std::invalid_argument naming the provenance field when it is malformed.
   CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links, int subsamples,
                std::size_t max_points = SIZE_MAX);
   int subsamples() const { return n_; }  // wall points per pixel side
@@ -85,6 +86,12 @@ class CaptureViews {
     float radius = -1.0f;  // < 0: no wall points
   };
   static constexpr int kTile = 8;
+
+  void atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
+                   const RenderScene& room, std::span<const Vec3> positions,
+                   std::span<const std::vector<std::uint8_t>> filled);
+  // views_[slot]: the bilinear taps of probe's lookup in direction d, with its weight.
+  void set_view(std::size_t slot, int probe, const Vec3& d, float weight);
 
   std::vector<Probe> probes_;
   std::vector<Tile> tiles_;

@@ -1,12 +1,16 @@
 #pragma once
-// The incident light field: the table of radiance on the capture region's boundary, its hit
-// map (what each entry's line sees outside the region), and the direct lights extracted from
-// the probes (SLF). It is render's IncidentLight for synthetic objects inside the region.
+// The incident light field: the radiance the room sends into the capture region, in one of two
+// representations: the surface atlas (radiance on the room's walls, surface_atlas.hpp), or
+// the 4D table on the region's boundary with its hit map (what each entry's line sees outside
+// the region); and the direct lights extracted from the probes (SLF). It is render's
+// IncidentLight for synthetic objects inside the region.
 #include <tilf/ilf/layout.hpp>
+#include <tilf/ilf/surface_atlas.hpp>
 #include <tilf/render/incident_light.hpp>
 #include <tilf/render/light.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -34,20 +38,38 @@ struct HitRecord {
 static_assert(sizeof(HitRecord) == 12);
 
 struct Ilf final : public IncidentLight {
-  Layout layout;
-  std::vector<Rgb> table;       // radiance per entry, layout.entry_count
-  std::vector<HitRecord> hits;  // layout.entry_count
-  std::vector<Light> lights;    // fitted light models, ids matched to the scene's
+  Layout layout;           // the capture region; the table's cells and directions when it has one
+  std::vector<Rgb> table;  // radiance per entry, layout.entry_count; empty with an atlas
+  std::vector<HitRecord> hits;                // likewise
+  std::shared_ptr<const SurfaceAtlas> atlas;  // prepared; null for a table
+  std::vector<Light> lights;                  // fitted light models, ids matched to the scene's
   std::string scene_hash;
   nlohmann::json provenance = nlohmann::json::object();  // build inputs and reports
 
-  // Radiance arriving at origin from direction dir (unit), interpolated between the 16
-  // nearest entries (cells × directions). With include_lights false, entries whose line sees
-  // a light are left out (their weight goes to the others), so direct light can come from the
-  // light models instead; all-light neighbourhoods give black.
+  // Radiance arriving at origin from direction dir (unit). From the atlas: the texels where
+  // the ray meets a wall, or the light model it meets first when include_lights. From the
+  // table: interpolated between the 16 nearest entries (cells × directions); with
+  // include_lights false, entries whose line sees a light are left out (their weight goes to
+  // the others), so direct light can come from the light models instead; all-light
+  // neighbourhoods give black.
   Rgb lookup(const Vec3& origin, const Vec3& dir, bool include_lights = true) const;
 
-  // IncidentLight: the table without direct light (render adds that from `lights`).
+  // The samples of wall radiance DCP propagates: the table's entries, or the atlas's texels.
+  std::size_t sample_count() const { return atlas ? atlas->texel_count() : table.size(); }
+  const Rgb& sample(std::size_t e) const { return atlas ? atlas->radiance[e] : table[e]; }
+  // A sample the probes measured on a wall (not filled in over a lamp, nor a hole).
+  bool measured_sample(std::size_t e) const {
+    return atlas
+               ? (atlas->flags[e] & (kTexelRead | kTexelMeasured)) == (kTexelRead | kTexelMeasured)
+               : hits[e].measured_wall();
+  }
+  // A sample that holds an estimate instead (DCP replaces it by its model).
+  bool estimated_sample(std::size_t e) const {
+    return atlas ? (atlas->flags[e] & (kTexelRead | kTexelMeasured)) == kTexelRead
+                 : (hits[e].flags & kHitFilled) != 0;
+  }
+
+  // IncidentLight: the ILF without direct light (render adds that from `lights`).
   Rgb radiance(const Ray& ray) const override { return lookup(ray.origin, ray.dir, false); }
 };
 

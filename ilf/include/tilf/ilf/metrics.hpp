@@ -23,7 +23,9 @@ ErrorMetrics compare(std::span<const Rgb> prediction, std::span<const Rgb> groun
 
 // Two ILFs entry by entry (same layout, else std::invalid_argument); walls_only keeps the
 // entries whose lines meet a wall in both and whose values are measured in both (not filled
-// in over a lamp, kHitFilled): DESIGN.md §6, DCP is judged on indirect light.
+// in over a lamp, kHitFilled): DESIGN.md §6, DCP is judged on indirect light. Two atlases are
+// compared texel by texel (same charts, else std::invalid_argument), walls_only keeping the
+// texels measured in both.
 ErrorMetrics compare(const Ilf& prediction, const Ilf& ground_truth, bool walls_only);
 // Whether compare(…, walls_only = true) judges entry e: a measured wall in both.
 inline bool judged_wall(const Ilf& prediction, const Ilf& ground_truth, std::size_t e) {

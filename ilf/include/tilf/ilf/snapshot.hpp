@@ -53,8 +53,9 @@ class Snapshot final : public IncidentLight {
   Snapshot(std::shared_ptr<const SnapshotBase> base, std::shared_ptr<const SnapshotFields> now,
            std::vector<Light> lights, Rgb max_gain);
 
-  // The predicted radiance of table entry e: what a new capture would store there, the wall
-  // behind a lamp for entries that saw one (direct light comes from lights()).
+  // The predicted radiance of sample e (a table entry or atlas texel, Ilf::sample): what a new
+  // capture would store there, the wall behind a lamp for entries that saw one (direct light
+  // comes from lights()).
   Rgb entry(std::size_t e) const;
   // The model alone for entry e, as the capture would have seen it (no captured texture):
   // what entry() compares with the capture's model to scale the table.

@@ -44,6 +44,10 @@ struct EntryLinks {
 EntryLinks link_entries(const Layout& layout, const RenderScene& room,
                         std::span<const UPoint> upoints);
 
+// The same links for the texels of an atlas (entries are texels; distance stays infinite,
+// cosine 1): from each read texel's centre on its chart's side.
+EntryLinks link_texels(const SurfaceAtlas& atlas, std::span<const UPoint> upoints);
+
 // The same links for arbitrary wall points (position, the normal facing the viewer, surface);
 // points with surface -1 or no UPoint of their surface nearby get weight 0 everywhere.
 struct PointLink {
@@ -57,7 +61,8 @@ std::vector<PointLink> link_points(std::span<const UPoint> points, std::span<con
 std::vector<std::vector<std::uint32_t>> upoint_neighbours(std::span<const UPoint> upoints,
                                                           float radius);
 
-// Hit points of the entries' lines (for the captured radiance of each UPoint).
+// Hit points of the entries' lines, or the atlas's texels (for the captured radiance of each
+// UPoint).
 struct UPointObservation {
   std::vector<Rgb> radiance;  // weighted mean of the linked entries' table values
   std::vector<float> weight;  // sum of link weights: how well the capture saw the patch

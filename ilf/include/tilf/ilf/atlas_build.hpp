@@ -1,0 +1,54 @@
+#pragma once
+// Building the surface atlas (surface_atlas.hpp) from a probe set and the room geometry.
+//
+// 1. Charts: the room's triangles split along their longest edge until no edge is longer
+//    than max_chart_edge, so that each chart's texel size can follow the probes' footprint.
+// 2. Texel size per chart: the smallest footprint of a probe pixel on it (distance × pixel
+//    angle, stretched by 1/√cos at grazing views) over texels_per_footprint, within
+//    [min_texel, max_texel], coarser everywhere if the room would exceed max_texels.
+// 3. Fusion: each texel's wall point takes the views of the probes that see it unoccluded
+//    (Embree), weighted by (best footprint / footprint)^footprint_exponent, so the nearest,
+//    most frontal views decide; views that read pixels a lamp covered are used only where no
+//    other view exists (those texels are not "measured").
+// 4. Holes: texels no probe sees take their chart neighbours' values (flagged kTexelFilled).
+// 5. The distant map: what the probes see in directions that leave the room.
+#include <tilf/ilf/surface_atlas.hpp>
+#include <tilf/render/light_probe.hpp>
+#include <tilf/render/scene.hpp>
+
+#include <cstdint>
+#include <span>
+
+namespace tilf::ilf {
+
+struct AtlasOptions {
+  float max_chart_edge = 1.0f;  // m
+  float texels_per_footprint = 2.0f;
+  float min_texel = 0.01f, max_texel = 0.5f;  // m
+  std::size_t max_texels = std::size_t{3} << 20;
+  int views_per_texel = 4;
+  float footprint_exponent = 8.0f;
+  // Probe pixels whose footprint a light model covers are filled in from their neighbours;
+  // the model's angular radius is widened by this many pixels, for its fitted position's error.
+  float light_margin_pixels = 0.25f;
+  int distant_height = 32;  // rows of the distant map
+};
+
+struct AtlasReport {
+  double seconds = 0.0;
+  std::size_t charts = 0, texels = 0, read_texels = 0;
+  std::size_t measured = 0;   // texels fused from clean views
+  std::size_t lamp_only = 0;  // texels seen only through pixels a lamp covered
+  std::size_t filled = 0;     // texels no probe sees
+  float texel_min = 0, texel_median = 0, texel_max = 0;  // m, over charts
+  std::size_t bytes = 0;
+  std::uint64_t rays = 0;
+};
+
+// room: the scene's surfaces (its lights are ignored: light_models stand in for them, as
+// for the table). Throws std::invalid_argument for empty probes or non-lat-long images.
+SurfaceAtlas build_surface_atlas(std::span<const LightProbe> probes, const Scene& room,
+                                 std::span<const Light> light_models, const AtlasOptions& options,
+                                 AtlasReport* report = nullptr);
+
+}  // namespace tilf::ilf

@@ -1,0 +1,99 @@
+#pragma once
+// The room's outgoing radiance stored on its surfaces (DESIGN.md §4, "radiance on the
+// surfaces"): the room's triangles, split into charts no longer than a metre, each with a
+// grid of texels over its barycentric coordinates. A texel holds the radiance its wall point
+// sends towards the capture region, fused from every probe that sees the point (the nearest,
+// sharpest views weigh most). A lookup casts the query ray to its wall point and reads the
+// texels there, so it is as sharp from any point as the probes that saw that wall.
+#include <tilf/render/embree.hpp>
+#include <tilf/render/image.hpp>
+#include <tilf/render/light.hpp>
+#include <tilf/render/math.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <vector>
+
+namespace tilf::ilf {
+
+// One chart: a triangle p(u, v) = p0 + u·e1 + v·e2 (u, v: Embree's barycentrics of the second
+// and third vertex) with nu × nv texels over the square [0, 1]², row-major from `first`.
+// Texels whose centre lies beyond the triangle's diagonal by more than a texel are never read.
+struct AtlasChart {
+  Vec3 p0{0.0f}, e1{1, 0, 0}, e2{0, 0, 1};
+  Vec3 normal{0, 1, 0};       // unit, the side the probes see (±normalize(e1 × e2), as modelled)
+  std::int32_t surface = -1;  // Scene::surfaces index
+  std::uint32_t nu = 1, nv = 1;
+  std::uint32_t reserved = 0;  // zero: the chart is stored as is in .tilf files
+  std::uint64_t first = 0;
+
+  Vec3 texel_center(std::uint32_t i, std::uint32_t j) const {
+    return p0 + (static_cast<float>(i) + 0.5f) / static_cast<float>(nu) * e1 +
+           (static_cast<float>(j) + 0.5f) / static_cast<float>(nv) * e2;
+  }
+  bool texel_read(std::uint32_t i, std::uint32_t j) const {
+    return (static_cast<float>(i) - 0.5f) / static_cast<float>(nu) +
+               (static_cast<float>(j) - 0.5f) / static_cast<float>(nv) <=
+           1.0f;
+  }
+};
+static_assert(sizeof(AtlasChart) == 72);
+
+// Texel flags.
+inline constexpr std::uint8_t kTexelRead = 1;      // a lookup can read it (AtlasChart::texel_read)
+inline constexpr std::uint8_t kTexelMeasured = 2;  // fused from probe pixels no lamp covered
+inline constexpr std::uint8_t kTexelFilled = 4;    // no probe saw it: filled from neighbours
+inline constexpr std::uint8_t kTexelKnownFlags = 7;
+
+// Where a ray meets the atlas, and the four texels a lookup blends there.
+struct AtlasHit {
+  float t = INFINITY;
+  std::uint32_t chart = 0;
+  std::array<std::uint64_t, 4> texel{};
+  std::array<float, 4> weight{};
+};
+
+class SurfaceAtlas {
+ public:
+  std::vector<AtlasChart> charts;
+  std::vector<Rgb> radiance;        // per texel, W sr^-1 m^-2
+  std::vector<float> deviation;     // per texel: the spread of its views' luminance, relative
+  std::vector<std::uint8_t> views;  // per texel: probe views fused (0: filled or unread)
+  std::vector<std::uint8_t> flags;  // per texel: kTexel*
+  // Radiance of directions that leave the room (lat-long, scene frame), the mean of the
+  // probes' views that meet nothing; black for a closed room.
+  Image distant;
+
+  SurfaceAtlas() = default;
+  SurfaceAtlas(const SurfaceAtlas&) = delete;
+  SurfaceAtlas& operator=(const SurfaceAtlas&) = delete;
+  SurfaceAtlas(SurfaceAtlas&&) noexcept = default;
+  SurfaceAtlas& operator=(SurfaceAtlas&&) noexcept = default;
+  ~SurfaceAtlas();
+
+  std::size_t texel_count() const { return radiance.size(); }
+  std::size_t memory_bytes() const;
+
+  // The same charts and texel flags with other radiance (one per texel), prepared.
+  SurfaceAtlas with_radiance(std::vector<Rgb> radiance) const;
+
+  // Checks the charts against the texel arrays and builds the ray-tracing structure; call once
+  // after filling the arrays, before trace() or lookup(). Throws std::invalid_argument naming
+  // what is inconsistent.
+  void prepare();
+
+  // The first wall the ray from origin along dir (unit) meets, or nothing.
+  std::optional<AtlasHit> trace(const Vec3& origin, const Vec3& dir, float max_t = INFINITY) const;
+  Rgb read(const AtlasHit& hit) const;
+  Rgb read_distant(const Vec3& dir) const;
+  // Radiance arriving at origin from dir: the wall it meets, or the distant map.
+  Rgb lookup(const Vec3& origin, const Vec3& dir) const;
+
+ private:
+  struct Tracer;
+  std::unique_ptr<Tracer> tracer_;
+};
+
+}  // namespace tilf::ilf
