@@ -223,7 +223,7 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
         if (!c.texel_read(i, j)) continue;
         const std::uint64_t t = c.first + static_cast<std::uint64_t>(j) * c.nu + i;
         atlas.flags[t] = kTexelRead;
-        const Vec3 y = c.texel_center(i, j);
+        const Vec3 y = c.texel_point(i, j);
         bool measured = false;
         const int m = detail::select_texel_views(positions, heights, scene, y, c.normal,
                                                  o.views_per_texel, o.footprint_exponent,

@@ -220,7 +220,7 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
       for (std::uint32_t i = 0; i < c.nu; ++i) {
         const std::uint64_t t = c.first + static_cast<std::uint64_t>(j) * c.nu + i;
         if (atlas.views[t] == 0) continue;  // unread, or a hole the build filled
-        const Vec3 y = c.texel_center(i, j);
+        const Vec3 y = c.texel_point(i, j);
         bool clean_views = false;
         const int m =
             detail::select_texel_views(positions, heights, room, y, c.normal, k, exponent,

@@ -13,7 +13,10 @@ struct SurfaceAtlas::Tracer {
   RayScene scene{device};
 };
 
+SurfaceAtlas::SurfaceAtlas() = default;
 SurfaceAtlas::~SurfaceAtlas() = default;
+SurfaceAtlas::SurfaceAtlas(SurfaceAtlas&&) noexcept = default;
+SurfaceAtlas& SurfaceAtlas::operator=(SurfaceAtlas&&) noexcept = default;
 
 std::size_t SurfaceAtlas::memory_bytes() const {
   return charts.size() * sizeof(AtlasChart) + radiance.size() * sizeof(Rgb) +

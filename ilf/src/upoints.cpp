@@ -222,7 +222,7 @@ EntryLinks link_texels(const SurfaceAtlas& atlas, std::span<const UPoint> upoint
         if ((atlas.flags[t] & kTexelRead) == 0) continue;
         links.surface[t] = c.surface;
         PointLink pl;
-        if (!link_point(grid, upoints, h, c.texel_center(i, j), modelled, c.surface, pl)) continue;
+        if (!link_point(grid, upoints, h, c.texel_point(i, j), modelled, c.surface, pl)) continue;
         links.upoint[t] = pl.upoint;
         links.weight[t] = pl.weight;
         ++linked[ci];

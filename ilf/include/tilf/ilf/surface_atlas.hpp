@@ -10,6 +10,8 @@
 #include <tilf/render/light.hpp>
 #include <tilf/render/math.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -29,9 +31,18 @@ struct AtlasChart {
   std::uint32_t reserved = 0;  // zero: the chart is stored as is in .tilf files
   std::uint64_t first = 0;
 
-  Vec3 texel_center(std::uint32_t i, std::uint32_t j) const {
-    return p0 + (static_cast<float>(i) + 0.5f) / static_cast<float>(nu) * e1 +
-           (static_cast<float>(j) + 0.5f) / static_cast<float>(nv) * e2;
+  // The wall point texel (i, j) stands for: its centre, moved inside the triangle by half a
+  // texel when it lies beyond the diagonal (a point off the triangle, or on its edge, may be
+  // outside the room or seen past a corner).
+  Vec3 texel_point(std::uint32_t i, std::uint32_t j) const {
+    float s = (static_cast<float>(i) + 0.5f) / static_cast<float>(nu);
+    float t = (static_cast<float>(j) + 0.5f) / static_cast<float>(nv);
+    const float limit = 1.0f - 0.5f / static_cast<float>(std::max(nu, nv));
+    if (const float over = s + t - limit; over > 0.0f) {
+      s = std::clamp(s - 0.5f * over, 0.0f, limit);
+      t = limit - s;
+    }
+    return p0 + s * e1 + t * e2;
   }
   bool texel_read(std::uint32_t i, std::uint32_t j) const {
     return (static_cast<float>(i) - 0.5f) / static_cast<float>(nu) +
@@ -66,11 +77,11 @@ class SurfaceAtlas {
   // probes' views that meet nothing; black for a closed room.
   Image distant;
 
-  SurfaceAtlas() = default;
+  SurfaceAtlas();
   SurfaceAtlas(const SurfaceAtlas&) = delete;
   SurfaceAtlas& operator=(const SurfaceAtlas&) = delete;
-  SurfaceAtlas(SurfaceAtlas&&) noexcept = default;
-  SurfaceAtlas& operator=(SurfaceAtlas&&) noexcept = default;
+  SurfaceAtlas(SurfaceAtlas&&) noexcept;
+  SurfaceAtlas& operator=(SurfaceAtlas&&) noexcept;
   ~SurfaceAtlas();
 
   std::size_t texel_count() const { return radiance.size(); }

@@ -1,0 +1,280 @@
+// The surface atlas: its build (charts, texel sizes, fusion, holes), lookups, the .tilf section
+// and DCP reading it, on a small captured simple-room.
+#include <gtest/gtest.h>
+#include <tilf/ilf/atlas_build.hpp>
+#include <tilf/ilf/build.hpp>
+#include <tilf/ilf/dcp.hpp>
+#include <tilf/ilf/ilf_file.hpp>
+#include <tilf/ilf/slice.hpp>
+#include <tilf/render/light_state.hpp>
+
+#include <filesystem>
+#include <memory>
+
+#include "probe_fixture.hpp"
+
+namespace tilf::ilf {
+namespace {
+
+struct AtlasRoom {
+  test::RoomProbes room{"simple-room", {32, 16, 64, 1}};
+  std::vector<LightProbe> probes = room.grid({2, 1, 2});
+};
+
+const AtlasRoom& atlas_room() {
+  static const AtlasRoom r;
+  return r;
+}
+
+BuildOptions atlas_options() {
+  BuildOptions o;
+  o.representation = Representation::Atlas;
+  return o;
+}
+
+std::shared_ptr<const Ilf> atlas_ilf() {
+  static const auto ilf =
+      std::make_shared<const Ilf>(build_ilf(atlas_room().probes, atlas_room().room.scene,
+                                            atlas_room().room.scene.lights, atlas_options()));
+  return ilf;
+}
+
+std::filesystem::path atlas_temp(const std::string& name) {
+  return std::filesystem::path(testing::TempDir()) / name;
+}
+
+TEST(AtlasBuild, TexelsFollowTheProbesFootprintAndCoverTheRoom) {
+  AtlasReport report;
+  const AtlasRoom& r = atlas_room();
+  const SurfaceAtlas atlas =
+      build_surface_atlas(r.probes, r.room.scene, r.room.scene.lights, AtlasOptions{}, &report);
+  EXPECT_EQ(report.charts, atlas.charts.size());
+  EXPECT_EQ(report.texels, atlas.texel_count());
+  // 32x16 probes see a wall 1 m away through 20 cm pixels, so texels near the probes are
+  // about 10 cm, the far walls' coarser, capped at max_texel.
+  EXPECT_LT(report.texel_min, 0.15f);
+  EXPECT_GT(report.texel_max, 2.0f * report.texel_min);
+  EXPECT_LE(report.texel_max, AtlasOptions{}.max_texel * 1.0001f);
+  // Nearly every texel is measured: the room is a box, the probes see all of it but the
+  // ceiling behind the spot.
+  EXPECT_GT(report.measured, report.read_texels * 95 / 100);
+  for (std::size_t t = 0; t < atlas.texel_count(); ++t) {
+    ASSERT_TRUE(is_finite(atlas.radiance[t])) << t;
+    ASSERT_GE(atlas.radiance[t].r, 0.0f) << t;
+  }
+  // Every chart is no longer than the chart edge and its texels no wider than max_texel.
+  for (const AtlasChart& c : atlas.charts) {
+    EXPECT_LE(glm::length(c.e1), 1.0001f);
+    EXPECT_LE(glm::length(c.e1) / c.nu, AtlasOptions{}.max_texel * 1.0001f);
+  }
+}
+
+TEST(AtlasBuild, MaxTexelsCoarsensEverywhere) {
+  const AtlasRoom& r = atlas_room();
+  AtlasOptions o;
+  o.max_texels = 20000;
+  AtlasReport report;
+  const SurfaceAtlas atlas =
+      build_surface_atlas(r.probes, r.room.scene, r.room.scene.lights, o, &report);
+  EXPECT_LE(atlas.texel_count(), 20000u);
+  EXPECT_GT(atlas.texel_count(), 10000u);
+}
+
+// At a probe's own position the atlas reads each wall point from the sharpest probes that saw
+// it: against a path trace there (512 spp) it is as close as the probe itself.
+TEST(AtlasLookup, AtAProbeItMatchesAPathTraceThere) {
+  const AtlasRoom& r = atlas_room();
+  const Ilf& ilf = *atlas_ilf();
+  const test::RoomProbes truth("simple-room", {32, 16, 512, 9});
+  for (const LightProbe& p : r.probes) {
+    const LightProbe gt = truth.probe(p.position, static_cast<std::uint64_t>(p.id));
+    const Image slice = slice_at(ilf, p.position, p.image.width, p.image.height, false);
+    const auto keep = test::indirect_mask(r.room.scene, p.position, p.image.width, p.image.height);
+    const ErrorMetrics atlas = test::compare_masked(slice, gt.image, keep);
+    const ErrorMetrics probe = test::compare_masked(p.image, gt.image, keep);
+    std::printf("probe %d: NRMSE atlas %.3f, the probe itself %.3f\n", p.id, atlas.nrmse_luma,
+                probe.nrmse_luma);
+    EXPECT_LT(atlas.nrmse_luma, 1.2f * probe.nrmse_luma + 0.02f) << p.id;
+  }
+}
+
+TEST(AtlasLookup, NonFiniteQueriesAndMissesGiveFiniteValues) {
+  const Ilf& ilf = *atlas_ilf();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(ilf.lookup(Vec3(nan, 1, 0), Vec3(0, 1, 0)), Rgb(0.0f));
+  EXPECT_EQ(ilf.lookup(Vec3(0, 1, 0), Vec3(inf, 0, 0)), Rgb(0.0f));
+  // From outside the room every ray misses the walls' fronts or hits their backs: finite.
+  const Rgb outside = ilf.lookup(Vec3(0, 100, 0), Vec3(0, 1, 0));
+  EXPECT_TRUE(is_finite(outside));
+  // With lights: looking straight at the spot gives its emission.
+  const Vec3 at(0, 1.25f, 0);
+  const Rgb lamp = ilf.lookup(at, Vec3(0, 1, 0), true);
+  EXPECT_GT(luminance(lamp), 100.0f * luminance(ilf.lookup(at, Vec3(0, 1, 0), false)));
+}
+
+TEST(AtlasBuild, DegenerateAndNonFiniteTrianglesGetNoCharts) {
+  const AtlasRoom& r = atlas_room();
+  Scene room = r.room.scene;
+  const std::size_t before =
+      build_surface_atlas(r.probes, room, room.lights, AtlasOptions{}).charts.size();
+  Surface bad;
+  bad.name = "degenerate";
+  bad.mesh.positions = {Vec3(0, 1, 0), Vec3(1, 1, 0), Vec3(2, 1, 0),
+                        Vec3(std::numeric_limits<float>::quiet_NaN(), 1, 0), Vec3(0, 1, 1)};
+  bad.mesh.indices = {{0, 1, 2}, {0, 3, 4}, {0, 0, 4}};  // a line, a NaN corner, a repeat
+  room.surfaces.push_back(bad);
+  const SurfaceAtlas atlas = build_surface_atlas(r.probes, room, room.lights, AtlasOptions{});
+  EXPECT_EQ(atlas.charts.size(), before);
+}
+
+// A box standing just above the floor: no probe sees its underside, whose texels are filled
+// from the rest of its surface and flagged.
+TEST(AtlasBuild, TexelsNoProbeSeesAreFilledAndFlagged) {
+  const AtlasRoom& r = atlas_room();
+  Scene room = r.room.scene;
+  Surface box;
+  box.name = "box";
+  box.mesh = make_box(Vec3(-0.4f, 0.02f, -0.4f), Vec3(0.4f, 0.6f, 0.4f));
+  box.material = room.surfaces.front().material;
+  room.surfaces.push_back(box);
+  const int box_index = static_cast<int>(room.surfaces.size()) - 1;
+  const SurfaceAtlas atlas = build_surface_atlas(r.probes, room, room.lights, AtlasOptions{});
+  std::size_t under = 0, filled = 0;
+  for (const AtlasChart& c : atlas.charts) {
+    if (c.surface != box_index || c.p0.y > 0.03f || (c.p0 + c.e1).y > 0.03f ||
+        (c.p0 + c.e2).y > 0.03f)
+      continue;
+    for (std::uint64_t t = c.first; t < c.first + std::uint64_t{c.nu} * c.nv; ++t) {
+      if ((atlas.flags[t] & kTexelRead) == 0) continue;
+      ++under;
+      filled += (atlas.flags[t] & kTexelFilled) != 0;
+      EXPECT_EQ(atlas.flags[t] & kTexelMeasured, 0) << t;
+      EXPECT_TRUE(is_finite(atlas.radiance[t]));
+    }
+  }
+  EXPECT_GT(under, 0u);
+  EXPECT_EQ(filled, under);
+}
+
+TEST(AtlasFile, RoundTripIsBitIdenticalAndTablesOfLayoutOneStillLoad) {
+  const Ilf& ilf = *atlas_ilf();
+  const auto path = atlas_temp("atlas.tilf");
+  save_ilf(path, ilf);
+  const Ilf back = load_ilf(path);
+  ASSERT_NE(back.atlas, nullptr);
+  EXPECT_TRUE(back.table.empty());
+  const SurfaceAtlas& a = *ilf.atlas;
+  const SurfaceAtlas& b = *back.atlas;
+  ASSERT_EQ(a.charts.size(), b.charts.size());
+  EXPECT_EQ(std::memcmp(a.charts.data(), b.charts.data(), a.charts.size() * sizeof(AtlasChart)), 0);
+  EXPECT_EQ(a.radiance, b.radiance);
+  EXPECT_EQ(a.flags, b.flags);
+  EXPECT_EQ(a.views, b.views);
+  EXPECT_EQ(a.deviation, b.deviation);
+  EXPECT_EQ(a.distant.pixels, b.distant.pixels);
+  for (int k = 0; k < 64; ++k) {
+    const Vec3 d = glm::normalize(Vec3(std::sin(k * 0.7f), std::cos(k * 1.3f), std::sin(k * 2.1f)));
+    EXPECT_EQ(ilf.lookup(Vec3(0.3f, 1.2f, -0.4f), d), back.lookup(Vec3(0.3f, 1.2f, -0.4f), d));
+  }
+  // A version-1 file (a table, from before the atlas) reads as before.
+  const Ilf v1 =
+      load_ilf(std::filesystem::path(TILF_SOURCE_DIR) / "tests/fuzz/corpus/tilf/studio-2x2x2.tilf");
+  EXPECT_EQ(v1.atlas, nullptr);
+  EXPECT_EQ(v1.table.size(), v1.layout.entry_count);
+}
+
+TEST(AtlasFile, InconsistentChartsAreRejectedNamingThem) {
+  const auto one_chart = [] {
+    Ilf ilf;
+    Bounds3 region;
+    region.lo = Vec3(-1, 0, -1);
+    region.hi = Vec3(1, 1, 1);
+    ilf.layout = Layout::make(region, 2, 2);
+    auto a = std::make_shared<SurfaceAtlas>();
+    AtlasChart c;
+    c.nu = 2, c.nv = 2;
+    a->charts = {c};
+    a->radiance.assign(4, Rgb(0.5f));
+    a->deviation.assign(4, 0.0f);
+    a->views.assign(4, 1);
+    a->flags.assign(4, kTexelRead | kTexelMeasured);
+    a->distant = Image(4, 2);
+    return std::pair{ilf, a};
+  };
+  const auto load_error = [&](const auto& mutate) {
+    auto [ilf, a] = one_chart();
+    mutate(*a);
+    ilf.atlas = a;  // save_ilf writes what it is given: the reader must judge
+    const auto path = atlas_temp("bad-atlas.tilf");
+    save_ilf(path, ilf);
+    try {
+      (void)load_ilf(path);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("loaded");
+  };
+  EXPECT_EQ(load_error([](SurfaceAtlas&) {}), "loaded");
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.charts[0].nu = 0; }).find("chart 0"),
+            std::string::npos);
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.charts[0].first = 1; }).find("chart 0"),
+            std::string::npos);
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.charts[0].p0.x = NAN; }).find("chart 0"),
+            std::string::npos);
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.radiance.pop_back(); }).find("texel"),
+            std::string::npos);
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.radiance[1].g = INFINITY; }).find("atlas_radiance"),
+            std::string::npos);
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.flags[2] = 0x80; }).find("flags"),
+            std::string::npos);
+}
+
+LightState atlas_state(const nlohmann::json& j, const Dcp& dcp) {
+  return parse_light_state(j, dcp.lights_scene());
+}
+
+DcpOptions atlas_dcp_options() {
+  DcpOptions o;
+  o.upoints = 512;
+  return o;
+}
+
+// DCP reads the atlas's texels as it reads table entries: the captured state gives the
+// capture back, an intensity change scales every texel exactly, a move stays finite.
+TEST(AtlasDcp, CapturedStateReproducesTheAtlasAndARescaleScalesIt) {
+  const auto ilf = atlas_ilf();
+  const Scene& room = atlas_room().room.scene;
+  Dcp dcp(ilf, room, current_light_state(room), atlas_dcp_options());
+  EXPECT_GT(dcp.precompute_report().linked_entries, ilf->atlas->texel_count() / 2);
+  const Ilf same = dcp.snapshot().materialize();
+  ASSERT_NE(same.atlas, nullptr);
+  float worst = 0.0f, scale = 0.0f;
+  for (std::size_t t = 0; t < ilf->atlas->texel_count(); ++t) {
+    if (!ilf->measured_sample(t)) continue;
+    worst = std::max(worst, max_component(glm::abs(same.atlas->radiance[t] - ilf->sample(t))));
+    scale = std::max(scale, max_component(ilf->sample(t)));
+  }
+  EXPECT_LT(worst, 1e-4f * scale);
+
+  const float intensity = room.lights.front().intensity;
+  dcp.apply(atlas_state({{"lights", {{{"id", "spot"}, {"intensity", 2.0f * intensity}}}}}, dcp));
+  const Snapshot doubled = dcp.snapshot();
+  for (int k = 0; k < 32; ++k) {
+    const Vec3 d =
+        glm::normalize(Vec3(std::sin(k * 0.9f), -0.2f + std::cos(k * 1.7f), std::cos(k * 0.4f)));
+    const Vec3 at(0.5f, 1.0f, -0.5f);
+    const Rgb before = ilf->lookup(at, d);
+    EXPECT_NEAR(luminance(doubled.lookup(at, d)), 2.0f * luminance(before),
+                2e-3f * luminance(before) + 1e-6f)
+        << k;
+  }
+
+  dcp.apply(atlas_state({{"lights", {{{"id", "spot"}, {"position", {2.5, 5.5, -2.0}}}}}}, dcp));
+  const Ilf moved = dcp.snapshot().materialize();
+  for (const Rgb& v : moved.atlas->radiance)
+    ASSERT_TRUE(is_finite(v) && v.r >= 0.0f && v.g >= 0.0f && v.b >= 0.0f);
+}
+
+}  // namespace
+}  // namespace tilf::ilf
