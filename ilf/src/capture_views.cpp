@@ -32,6 +32,15 @@ std::vector<float> numbers(const nlohmann::json& j, const char* key, std::size_t
   return out;
 }
 
+// j[key] if it is an integer within [0, 65535], else fallback (checked before converting: a
+// provenance value of 1e10 would not fit an int).
+int small_int(const nlohmann::json& j, const char* key, int fallback) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_number_integer()) return fallback;
+  const auto v = it->get<std::int64_t>();
+  return v >= 0 && v <= 65535 ? static_cast<int>(v) : fallback;
+}
+
 }  // namespace
 
 CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links,
@@ -52,8 +61,8 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     for (int c = 0; c < 3; ++c)
       for (int r = 0; r < 3; ++r)
         probe.orientation[c][r] = m[3 * c + r];
-    probe.width = p.value("width", 0);
-    probe.height = p.value("height", 0);
+    probe.width = small_int(p, "width", -1);
+    probe.height = small_int(p, "height", -1);
     if (probe.height < 1 || probe.width != 2 * probe.height || probe.width > 65535)
       throw std::invalid_argument("ILF provenance: " + f +
                                   ".width/height must be a lat-long size (width = 2 · height)");
@@ -62,7 +71,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     probes_.push_back(probe);
   }
   if (probes_.empty()) return;
-  const int k = std::clamp(ilf.provenance.value("probes_per_entry", 4), 1, detail::kMaxViews);
+  const int k = std::clamp(small_int(ilf.provenance, "probes_per_entry", 4), 1, detail::kMaxViews);
   // The pixels build_ilf filled in over the lamps, which its views avoid where they can (an
   // ILF from before this was recorded blended every view).
   std::vector<std::vector<std::uint8_t>> filled(probes_.size());
@@ -197,7 +206,7 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
                                const RenderScene& room, std::span<const Vec3> positions,
                                std::span<const std::vector<std::uint8_t>> filled) {
   const nlohmann::json options = provenance.value("atlas", nlohmann::json::object());
-  const int k = std::clamp(options.value("views_per_texel", 4), 1, detail::kMaxViews);
+  const int k = std::clamp(small_int(options, "views_per_texel", 4), 1, detail::kMaxViews);
   const float exponent = options.contains("footprint_exponent")
                              ? number(options["footprint_exponent"], "atlas.footprint_exponent")
                              : 8.0f;

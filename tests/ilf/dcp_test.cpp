@@ -248,6 +248,7 @@ struct CapturedRoom {
     const test::RoomProbes probes("simple-room", {32, 16, 8, 1});
     room = probes.scene;
     ilf::BuildOptions opts;
+    opts.representation = ilf::Representation::Table;
     opts.face_res = 8;
     opts.dir_res = 8;
     ilf = std::make_shared<const ilf::Ilf>(
@@ -366,6 +367,7 @@ struct DirectCapture {
   }
   static ilf::BuildOptions options(int face_res) {
     ilf::BuildOptions opts;
+    opts.representation = ilf::Representation::Table;
     opts.face_res = face_res;
     opts.dir_res = 8;
     return opts;
@@ -495,6 +497,14 @@ TEST(CaptureViews, MalformedProvenanceIsRejectedNamingTheField) {
   EXPECT_THROW(ilf::CaptureViews(bad, rs, links, 2), std::invalid_argument);
   bad.provenance["probe_views"][0]["position"] = {0.0, NAN, 0.0};
   EXPECT_THROW(ilf::CaptureViews(bad, rs, links, 2), std::invalid_argument);
+  // Sizes beyond int are refused before they are converted (UBSan's float-cast-overflow).
+  bad = *c.ilf;
+  bad.provenance["probe_views"][0]["width"] = 1e10;
+  bad.provenance["probe_views"][0]["height"] = 5e9;
+  EXPECT_THROW(ilf::CaptureViews(bad, rs, links, 2), std::invalid_argument);
+  bad = *c.ilf;
+  bad.provenance["probes_per_entry"] = 1e12;
+  EXPECT_NO_THROW(ilf::CaptureViews(bad, rs, links, 2));  // a bad option falls back to 4
 }
 
 // An ILF built before the views were recorded still propagates, from the UPoints alone.
