@@ -36,7 +36,7 @@ rm -f "$out/serve.pid"
 # 1. Inputs, made once: the key is the commands and the files they read (not the binary, so a
 # rebuild that does not touch them reuses the cache; delete out/studio/cache to redo them).
 capture=(capture synth --scene "$scene" --grid 6x2x4 --res 64x32 --spp 64 --seed 1)
-build=(ilf build --scene "$scene")
+build=(ilf build --scene "$scene" --representation atlas)
 footage=(footage synth --scene "$scene" --trajectory "$scenes/trajectory.json"
          --config "$scenes/tracking.json" --codec h264 --spp 8 --max-depth 3 --static-background
          --bloom 0.3 --blur 2 --noise 1)

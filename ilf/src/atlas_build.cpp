@@ -194,9 +194,54 @@ void assign_texels(std::vector<AtlasChart>& charts, std::vector<float>& texel,
   }
 }
 
+struct Fused {
+  Rgb radiance{0.0f};
+  float deviation = 0.0f;  // of the kept views' luminance, relative to their mean
+  int views = 0, outliers = 0;
+};
+
+// Step 3a: one texel's views, weighted; with three or more, a view brighter than
+// kOutlier × their median luminance is left out: a lamp no light model stands for, seen past
+// the texel's wall point by one probe, would otherwise be painted on the wall (a pool's edge
+// seen sharp beside blurred views differs by a few times at most).
+Fused fuse_views(std::span<const Rgb> values, std::span<const float> weights) {
+  constexpr float kOutlier = 8.0f;
+  std::array<float, detail::kMaxViews> lum{};
+  int n = 0;
+  for (const Rgb& v : values)
+    if (is_finite(v)) lum[n++] = luminance(glm::max(v, Rgb(0.0f)));
+  float limit = INFINITY;
+  if (n >= 3) {
+    std::nth_element(lum.begin(), lum.begin() + n / 2, lum.begin() + n);
+    limit = kOutlier * lum[n / 2] + 1e-6f;
+  }
+  Fused out;
+  float wsum = 0.0f, lsum = 0.0f, l2sum = 0.0f;
+  for (std::size_t q = 0; q < values.size(); ++q) {
+    if (!is_finite(values[q]) || !(weights[q] > 0.0f)) continue;
+    const Rgb v = glm::max(values[q], Rgb(0.0f));
+    const float l = luminance(v);
+    if (l > limit) {
+      ++out.outliers;
+      continue;
+    }
+    out.radiance += weights[q] * v;
+    wsum += weights[q];
+    lsum += weights[q] * l;
+    l2sum += weights[q] * l * l;
+    ++out.views;
+  }
+  if (!(wsum > 0.0f)) return Fused{Rgb(0.0f), 0.0f, 0, out.outliers};
+  out.radiance /= wsum;
+  const float mean = lsum / wsum;
+  out.deviation = mean > 0.0f ? std::sqrt(std::max(l2sum / wsum - mean * mean, 0.0f)) / mean : 0.0f;
+  return out;
+}
+
 // Step 3: every read texel fused from the probes that see it.
 void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const RenderScene& scene,
-                 const AtlasOptions& o, std::atomic<std::uint64_t>& rays) {
+                 const AtlasOptions& o, std::atomic<std::uint64_t>& rays,
+                 std::atomic<std::uint64_t>& outliers_out) {
   const AtlasChart& last = atlas.charts.back();
   const std::size_t n = last.first + std::size_t{last.nu} * last.nv;
   atlas.radiance.assign(n, Rgb(0.0f));
@@ -216,7 +261,7 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
   tbb::enumerable_thread_specific<std::vector<detail::TexelCandidate>> scratch;
   tbb::parallel_for(std::size_t{0}, atlas.charts.size(), [&](std::size_t ci) {
     const AtlasChart& c = atlas.charts[ci];
-    std::uint64_t cast = 0;
+    std::uint64_t cast = 0, outliers = 0;
     std::array<detail::ProbeView, detail::kMaxViews> chosen;
     for (std::uint32_t j = 0; j < c.nv; ++j) {
       for (std::uint32_t i = 0; i < c.nu; ++i) {
@@ -228,28 +273,24 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
         const int m = detail::select_texel_views(positions, heights, scene, y, c.normal,
                                                  o.views_per_texel, o.footprint_exponent,
                                                  scratch.local(), chosen, cast, clean, &measured);
-        Rgb sum(0.0f);
-        float wsum = 0.0f, lsum = 0.0f, l2sum = 0.0f;
+        std::array<Rgb, detail::kMaxViews> values;
+        std::array<float, detail::kMaxViews> weights;
         for (int q = 0; q < m; ++q) {
           const LightProbe& p = probes[chosen[q].probe].probe;
-          const Rgb v = p.radiance(glm::normalize(y - p.position));
-          if (!is_finite(v)) continue;
-          const float w = chosen[q].weight, l = luminance(v);
-          sum += w * glm::max(v, Rgb(0.0f));
-          wsum += w;
-          lsum += w * l;
-          l2sum += w * l * l;
+          values[q] = p.radiance(glm::normalize(y - p.position));
+          weights[q] = chosen[q].weight;
         }
-        if (!(wsum > 0.0f)) continue;  // a hole, filled in step 4
-        atlas.radiance[t] = sum / wsum;
-        const float mean = lsum / wsum;
-        const float var = std::max(l2sum / wsum - mean * mean, 0.0f);
-        atlas.deviation[t] = mean > 0.0f ? std::sqrt(var) / mean : 0.0f;
-        atlas.views[t] = static_cast<std::uint8_t>(m);
+        const Fused f = fuse_views(std::span(values).first(m), std::span(weights).first(m));
+        outliers += f.outliers;
+        if (f.views == 0) continue;  // a hole, filled in step 4
+        atlas.radiance[t] = f.radiance;
+        atlas.deviation[t] = f.deviation;
+        atlas.views[t] = static_cast<std::uint8_t>(f.views);
         if (measured) atlas.flags[t] |= kTexelMeasured;
       }
     }
     rays += cast;
+    outliers_out += outliers;
   });
 }
 
@@ -364,7 +405,7 @@ SurfaceAtlas build_surface_atlas(std::span<const LightProbe> probes, const Scene
   tbb::parallel_for(std::size_t{0}, probes.size(), [&](std::size_t i) {
     filled[i] = detail::without_lights(probes[i], light_models, options.light_margin_pixels);
   });
-  std::atomic<std::uint64_t> rays{0};
+  std::atomic<std::uint64_t> rays{0}, outliers{0};
 
   SurfaceAtlas atlas;
   atlas.charts = make_charts(room, std::max(options.max_chart_edge, 1e-3f));
@@ -372,7 +413,7 @@ SurfaceAtlas build_surface_atlas(std::span<const LightProbe> probes, const Scene
       orient_and_size(atlas.charts, filled, scene,
                       0.5f * (room.capture_region.lo + room.capture_region.hi), options, rays);
   assign_texels(atlas.charts, texel, std::max<std::size_t>(options.max_texels, 1));
-  if (!atlas.charts.empty()) fuse_texels(atlas, filled, scene, options, rays);
+  if (!atlas.charts.empty()) fuse_texels(atlas, filled, scene, options, rays, outliers);
   fill_holes(atlas);
   atlas.distant = distant_map(filled, scene, options.distant_height, rays);
   atlas.prepare();
@@ -401,6 +442,7 @@ SurfaceAtlas build_surface_atlas(std::span<const LightProbe> probes, const Scene
     }
     r.bytes = atlas.memory_bytes();
     r.rays = rays.load();
+    r.outlier_views = outliers.load();
     *report = r;
   }
   return atlas;

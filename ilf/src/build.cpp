@@ -124,6 +124,7 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
                         {"measured", ar.measured},
                         {"lamp_only", ar.lamp_only},
                         {"filled", ar.filled},
+                        {"outlier_views", ar.outlier_views},
                         {"texel_m", {ar.texel_min, ar.texel_median, ar.texel_max}},
                         {"views_per_texel", options.atlas.views_per_texel},
                         {"footprint_exponent", options.atlas.footprint_exponent}}}};

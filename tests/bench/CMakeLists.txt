@@ -27,3 +27,7 @@ target_compile_definitions(bench_render_ilf PRIVATE TILF_SOURCE_DIR="${PROJECT_S
 add_executable(bench_http http_bench.cpp)
 target_link_libraries(bench_http PRIVATE tilf::server tilf::capture PkgConfig::HTTPLIB tilf_options)
 target_compile_definitions(bench_http PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Static ILF accuracy at held-out points, table against atlas: its own main, not a Google Benchmark.
+add_executable(bench_ilf_accuracy ilf_accuracy_bench.cpp)
+target_link_libraries(bench_ilf_accuracy PRIVATE tilf::ilf tilf::capture CLI11::CLI11 tilf_options)
+target_compile_definitions(bench_ilf_accuracy PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,5 +1,6 @@
-// ILF lookups per second (one thread, all threads), and build time, peak memory and file size
-// against probe count, on the bundled simple-room. Run: build/release/tests/bench/bench_ilf
+// ILF lookups per second (one thread, all threads), and build time, memory and file size
+// against probe count, on the bundled simple-room, for the 32/32 table (representation 0) and
+// the surface atlas (1). Run: build/release/tests/bench/bench_ilf
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 #include <tbb/global_control.h>
@@ -43,10 +44,25 @@ const Room& room() {
   return r;
 }
 
-const ilf::Ilf& default_ilf() {
-  static const ilf::Ilf ilf =
-      ilf::build_ilf(room().probes({6, 2, 6}), room().scene, room().scene.lights, {});
-  return ilf;
+ilf::BuildOptions options(std::int64_t representation) {
+  ilf::BuildOptions o;
+  o.representation = representation == 0 ? ilf::Representation::Table : ilf::Representation::Atlas;
+  return o;
+}
+
+const ilf::Ilf& default_ilf(std::int64_t representation) {
+  static const auto probes = room().probes({6, 2, 6});
+  static const ilf::Ilf table =
+      ilf::build_ilf(probes, room().scene, room().scene.lights, options(0));
+  static const ilf::Ilf atlas =
+      ilf::build_ilf(probes, room().scene, room().scene.lights, options(1));
+  return representation == 0 ? table : atlas;
+}
+
+std::size_t memory_bytes(const ilf::Ilf& ilf) {
+  return ilf.atlas != nullptr
+             ? ilf.atlas->memory_bytes()
+             : ilf.table.size() * sizeof(Rgb) + ilf.hits.size() * sizeof(ilf::HitRecord);
 }
 
 std::vector<Ray> query_rays(std::size_t n) {
@@ -63,7 +79,7 @@ std::vector<Ray> query_rays(std::size_t n) {
 }
 
 void BM_IlfLookup(benchmark::State& state) {
-  const ilf::Ilf& ilf = default_ilf();
+  const ilf::Ilf& ilf = default_ilf(state.range(1));
   const int threads = static_cast<int>(state.range(0));
   const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
   const auto rays = query_rays(1 << 20);
@@ -78,15 +94,21 @@ void BM_IlfLookup(benchmark::State& state) {
   state.counters["Mlookups/s"] = benchmark::Counter(double(rays.size()) * state.iterations() * 1e-6,
                                                     benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_IlfLookup)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_IlfLookup)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "atlas"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_IlfBuild(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const auto probes = room().probes({n, 2, n});
   ilf::BuildReport report;
-  std::size_t file_bytes = 0;
+  std::size_t file_bytes = 0, memory = 0;
   for (auto _ : state) {
-    const ilf::Ilf ilf = ilf::build_ilf(probes, room().scene, room().scene.lights, {}, &report);
+    const ilf::Ilf ilf =
+        ilf::build_ilf(probes, room().scene, room().scene.lights, options(state.range(1)), &report);
+    memory = memory_bytes(ilf);
     const auto path = std::filesystem::temp_directory_path() / "bench_ilf.tilf";
     ilf::save_ilf(path, ilf);
     file_bytes = std::filesystem::file_size(path);
@@ -97,13 +119,12 @@ void BM_IlfBuild(benchmark::State& state) {
   state.counters["probes"] = static_cast<double>(probes.size());
   state.counters["build_s"] = report.seconds;
   state.counters["file_MiB"] = file_bytes / 1048576.0;
+  state.counters["memory_MiB"] = memory / 1048576.0;
   state.counters["peak_rss_MiB"] = usage.ru_maxrss / 1024.0;
 }
 BENCHMARK(BM_IlfBuild)
-    ->Arg(2)
-    ->Arg(4)
-    ->Arg(6)
-    ->Arg(8)
+    ->ArgsProduct({{2, 4, 6, 8}, {0, 1}})
+    ->ArgNames({"grid", "atlas"})
     ->Unit(benchmark::kSecond)
     ->UseRealTime()
     ->Iterations(1);

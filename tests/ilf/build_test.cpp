@@ -65,6 +65,7 @@ Filled check_around_the_lamps(const Ilf& ilf, std::span<const LightProbe> probes
 // A coarse table: these tests are about which entries are measured, not about resolution.
 BuildOptions coarse() {
   BuildOptions options;
+  options.representation = Representation::Table;
   options.face_res = 16;
   options.dir_res = 16;
   return options;

@@ -36,6 +36,7 @@ std::shared_ptr<const ilf::Ilf> capture(const Scene& room, const LightState& sta
   const std::vector<LightProbe> probes =
       capture::render_probes(tracer, capture::probe_grid(room.capture_region, grid), settings);
   ilf::BuildOptions o;
+  o.representation = ilf::Representation::Table;  // DCP on the table, judged entry by entry
   o.face_res = 16;
   o.dir_res = 16;
   if (fitted)

@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 #include <tilf/ilf/slice.hpp>
 
-
 #include "probe_fixture.hpp"
 
 namespace tilf::ilf {
@@ -27,9 +26,10 @@ TEST(IlfAccuracy, SliceAtAProbeReproducesIt) {
     const ErrorMetrics m = test::compare_masked(slice, p.image, keep);
     std::printf("probe %d at its own position: NRMSE %.4f MAPE %.2f%% RMSE/max %.4f\n", k,
                 m.nrmse_luma, m.mape, m.rmse_max);
-    // Measured 0.072-0.085 NRMSE, 6.1-7.1 % MAPE (studio, 64x32 probes at 128 spp): what is
-    // left is the table's interpolation of the probe's own pixel noise.
-    EXPECT_LT(m.nrmse_luma, 0.10f) << k;
+    // Measured 0.077-0.101 NRMSE, 6.2-8.0 % MAPE (studio, 64x32 probes at 128 spp; the 32/32
+    // table: 0.072-0.085, 6.1-7.1 %): the atlas reads each wall point from the probes with the
+    // finest footprint there, often a neighbour nearer the wall, whose noise is not this one's.
+    EXPECT_LT(m.nrmse_luma, 0.115f) << k;
     EXPECT_LT(m.mape, 9.0f) << k;
   }
 }
@@ -64,8 +64,9 @@ TEST(IlfAccuracy, HeldOutProbesMatchAndErrorFallsWithDensity) {
   }
   std::printf("held-out NRMSE: 2x1x2 probes %.4f, 5x2x5 probes %.4f; noise floor %.4f\n", error[0],
               error[1], floor);
-  // Measured: 0.138 (4 probes), 0.093 (50 probes), noise floor 0.116. The prediction blends
-  // several probes, so it is less noisy than the single render it is compared with.
+  // Measured with the atlas: 0.108 (4 probes), 0.095 (50 probes), noise floor 0.116 (the 32/32
+  // table: 0.138, 0.093). The prediction blends several probes, so it is less noisy than the
+  // single render it is compared with.
   EXPECT_LT(error[1], 0.9f * error[0]);
   EXPECT_LT(error[1], 0.12f);
   EXPECT_LT(error[1], 1.2f * floor);

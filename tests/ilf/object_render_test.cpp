@@ -32,6 +32,7 @@ struct TinyCapture {
     const auto probes = capture::render_probes(
         tracer, capture::probe_grid(room.capture_region, {2, 1, 2}), {32, 16, 4, 1});
     ilf::BuildOptions o;
+    o.representation = ilf::Representation::Table;  // the test paints the table's lamp entries
     o.face_res = 8;
     o.dir_res = 8;
     capture = std::make_shared<const ilf::Ilf>(ilf::build_ilf(probes, room, room.lights, o));

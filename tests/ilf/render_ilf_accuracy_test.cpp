@@ -55,8 +55,6 @@ struct Lab {
     const auto probes = capture::render_probes(
         tracer, capture::probe_grid(room.capture_region, setup.grid), {64, 32, 64, 1});
     ilf::BuildOptions o;
-    o.face_res = 16;
-    o.dir_res = 16;
     // The scene's own lights as the models: a few low-resolution probes cannot triangulate a
     // 10 cm spot (SLF is judged in slf_test.cpp); this judges the renderer and DCP.
     capture = std::make_shared<const ilf::Ilf>(ilf::build_ilf(probes, room, room.lights, o));

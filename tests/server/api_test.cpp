@@ -62,7 +62,8 @@ TEST(Api, HealthSceneAndLights) {
   EXPECT_EQ(health.at("events"), 0);
 
   const nlohmann::json scene = body_of(c.Get("/v1/scene"));
-  EXPECT_EQ(scene.at("ilf").at("face_res"), 8);
+  EXPECT_EQ(scene.at("ilf").at("representation"), "atlas");
+  EXPECT_EQ(scene.at("ilf").at("texels"), studio().ilf->atlas->texel_count());
   EXPECT_EQ(scene.at("ilf").at("light_models").size(), studio().room.lights.size());
   EXPECT_EQ(scene.at("capture_region").at("min").size(), 3u);
   EXPECT_EQ(scene.at("dcp").at("upoints"), 512);

@@ -84,12 +84,24 @@ TEST(Cli, CaptureBuildInfoSliceAndCompareEndToEnd) {
   ASSERT_EQ(cap.status, 0) << cap.text;
   ASSERT_TRUE(std::filesystem::exists(dir + "/probes/probe_0011.exr"));
   const Output build = run("ilf build --probes " + dir + "/probes/probes.json --scene " + kScene +
-                           " --face-res 8 --dir-res 4 --out " + dir + "/a.tilf");
+                           " --out " + dir + "/a.tilf");
   ASSERT_EQ(build.status, 0) << build.text;
   const Output info = run("ilf info " + dir + "/a.tilf");
   EXPECT_EQ(info.status, 0) << info.text;
   EXPECT_NE(info.text.find("\"format\":\"tilf-ilf\""), std::string::npos) << info.text;
-  EXPECT_NE(info.text.find("hitmap"), std::string::npos);
+  EXPECT_NE(info.text.find("\"representation\":\"atlas\""), std::string::npos) << info.text;
+  EXPECT_NE(info.text.find("atlas_radiance"), std::string::npos);
+  // The table stays selectable.
+  const Output table =
+      run("ilf build --probes " + dir + "/probes/probes.json --scene " + kScene +
+          " --representation table --face-res 8 --dir-res 4 --out " + dir + "/t.tilf");
+  ASSERT_EQ(table.status, 0) << table.text;
+  const Output table_info = run("ilf info " + dir + "/t.tilf");
+  EXPECT_NE(table_info.text.find("hitmap"), std::string::npos) << table_info.text;
+  EXPECT_NE(run("ilf build --probes " + dir + "/probes/probes.json --scene " + kScene +
+                " --representation hologram --out " + dir + "/h.tilf")
+                .status,
+            0);
   const Output slice =
       run("ilf slice " + dir + "/a.tilf --at 0,1.0,0 --res 32x16 --out " + dir + "/s.exr");
   EXPECT_EQ(slice.status, 0) << slice.text;

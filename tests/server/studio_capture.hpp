@@ -26,10 +26,7 @@ struct StudioCapture {
     const PathTracer tracer(rs, black);
     const auto positions = capture::probe_grid(room.capture_region, {2, 1, 2});
     const auto probes = capture::render_probes(tracer, positions, {32, 16, 8, 1});
-    ilf::BuildOptions options;
-    options.face_res = 8;
-    options.dir_res = 8;
-    ilf::Ilf built = ilf::build_ilf(probes, room, room.lights, options);
+    ilf::Ilf built = ilf::build_ilf(probes, room, room.lights, ilf::BuildOptions{});
     built.provenance["scene_path"] = kStudio.string();
     built.provenance["probe_light_state"] = to_json(current_light_state(room));
     ilf = std::make_shared<const ilf::Ilf>(std::move(built));

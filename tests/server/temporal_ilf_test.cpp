@@ -21,17 +21,22 @@ struct Capture {
   Capture() {
     const test::RoomProbes probes("simple-room", {32, 16, 8, 1});
     room = probes.scene;
-    ilf::BuildOptions o;
-    o.face_res = 8;
-    o.dir_res = 8;
     ilf = std::make_shared<const ilf::Ilf>(
-        ilf::build_ilf(probes.grid({2, 1, 2}), room, room.lights, o));
+        ilf::build_ilf(probes.grid({2, 1, 2}), room, room.lights, ilf::BuildOptions{}));
   }
 };
 
 const Capture& capture() {
   static const Capture c;
   return c;
+}
+
+// A snapshot's predicted samples (the atlas's texels): what the tests compare.
+std::vector<Rgb> samples(const ilf::Ilf& i) {
+  std::vector<Rgb> out(i.sample_count());
+  for (std::size_t e = 0; e < out.size(); ++e)
+    out[e] = i.sample(e);
+  return out;
 }
 
 TemporalIlfOptions small() {
@@ -63,7 +68,9 @@ class TemporalIlfTest : public ::testing::Test {
     ilf::Dcp dcp(capture().ilf, capture().room, current_light_state(capture().room), o);
     for (const nlohmann::json& c : changes)
       dcp.apply(parse_light_state(c, dcp.lights_scene()));
-    return dcp.snapshot().materialize().table;
+    std::vector<Rgb> out = samples(dcp.snapshot().materialize());
+    EXPECT_GT(out.size(), 1000u);
+    return out;
   }
   std::filesystem::path db_;
 };
@@ -129,7 +136,7 @@ TEST_F(TemporalIlfTest, WorkerCoalescesABurstAndPredictsWhatADcpWould) {
   // fold depends on the speeds of disk and DCP; the replay test folds deterministically).
   EXPECT_EQ(st.dcp_runs + st.coalesced, 30u);
   EXPECT_GT(st.rays, 0u);
-  EXPECT_EQ(t->latest().snapshot.materialize().table, reference({changes.back()}));
+  EXPECT_EQ(samples(t->latest().snapshot.materialize()), reference({changes.back()}));
 }
 
 TEST_F(TemporalIlfTest, SnapshotAtTimeIsTheLatestEventAtOrBeforeIt) {
@@ -144,16 +151,16 @@ TEST_F(TemporalIlfTest, SnapshotAtTimeIsTheLatestEventAtOrBeforeIt) {
   ASSERT_TRUE(t->wait_applied(2, 20s));
   const std::int64_t s = 1'000'000'000;
   EXPECT_EQ(t->at(50 * s).version, 0);
-  EXPECT_EQ(t->at(50 * s).snapshot.materialize().table, reference({}));
+  EXPECT_EQ(samples(t->at(50 * s).snapshot.materialize()), reference({}));
   const SnapshotAt mid = t->at(150 * s);  // coalesced away by the worker, or not: recomputed
   EXPECT_EQ(mid.version, 1);
   EXPECT_EQ(mid.t_ns, 100 * s);
   move.erase("t"), dim.erase("t");
-  EXPECT_EQ(mid.snapshot.materialize().table, reference({move}));
+  EXPECT_EQ(samples(mid.snapshot.materialize()), reference({move}));
   EXPECT_EQ(t->at(250 * s).version, 2);
-  EXPECT_EQ(t->at(250 * s).snapshot.materialize().table, reference({move, dim}));
+  EXPECT_EQ(samples(t->at(250 * s).snapshot.materialize()), reference({move, dim}));
   // The worker's own state is untouched by the recomputation.
-  EXPECT_EQ(t->latest().snapshot.materialize().table, reference({move, dim}));
+  EXPECT_EQ(samples(t->latest().snapshot.materialize()), reference({move, dim}));
 }
 
 TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
@@ -165,7 +172,7 @@ TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
     t->post(spot({{"on", false}}), "b");
     t->post(spot({{"on", true}, {"intensity", 0.7}}), "c");
     ASSERT_TRUE(t->wait_applied(3, 20s));
-    before = t->latest().snapshot.materialize().table;
+    before = samples(t->latest().snapshot.materialize());
   }
   Timeline timeline(db_);
   auto t = open(timeline);
@@ -173,7 +180,7 @@ TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
   EXPECT_EQ(t->stats().events, 3);
   EXPECT_EQ(t->stats().dcp_runs, 1u);  // the stored events are folded into one run
   EXPECT_EQ(t->stats().coalesced, 2u);
-  EXPECT_EQ(t->latest().snapshot.materialize().table, before);
+  EXPECT_EQ(samples(t->latest().snapshot.materialize()), before);
   EXPECT_FLOAT_EQ(t->lights()["lights"][0]["intensity"].get<float>(), 0.7f);
 }
 
@@ -279,7 +286,7 @@ TEST_F(TemporalIlfTest, AFailedCommitChangesNothingAndTheNextChangeIsStored) {
   EXPECT_FALSE(timeline.failing());
   ASSERT_TRUE(t->wait_applied(3, 20s));
   EXPECT_EQ(timeline.size(), 3u);
-  EXPECT_EQ(t->latest().snapshot.materialize().table, reference({spot({{"intensity", 0.2}})}));
+  EXPECT_EQ(samples(t->latest().snapshot.materialize()), reference({spot({{"intensity", 0.2}})}));
 }
 
 }  // namespace

@@ -9,7 +9,8 @@
 // 3. Fusion: each texel's wall point takes the views of the probes that see it unoccluded
 //    (Embree), weighted by (best footprint / footprint)^footprint_exponent, so the nearest,
 //    most frontal views decide; views that read pixels a lamp covered are used only where no
-//    other view exists (those texels are not "measured").
+//    other view exists (those texels are not "measured"); a view far brighter than the
+//    others (a lamp no model stands for) is left out.
 // 4. Holes: texels no probe sees take their chart neighbours' values (flagged kTexelFilled).
 // 5. The distant map: what the probes see in directions that leave the room.
 #include <tilf/ilf/surface_atlas.hpp>
@@ -37,9 +38,10 @@ struct AtlasOptions {
 struct AtlasReport {
   double seconds = 0.0;
   std::size_t charts = 0, texels = 0, read_texels = 0;
-  std::size_t measured = 0;   // texels fused from clean views
-  std::size_t lamp_only = 0;  // texels seen only through pixels a lamp covered
-  std::size_t filled = 0;     // texels no probe sees
+  std::size_t measured = 0;         // texels fused from clean views
+  std::size_t lamp_only = 0;        // texels seen only through pixels a lamp covered
+  std::size_t filled = 0;           // texels no probe sees
+  std::uint64_t outlier_views = 0;  // views left out as far brighter than the others
   float texel_min = 0, texel_median = 0, texel_max = 0;  // m, over charts
   std::size_t bytes = 0;
   std::uint64_t rays = 0;

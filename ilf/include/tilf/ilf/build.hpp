@@ -22,8 +22,9 @@ namespace tilf::ilf {
 enum class Representation { Atlas, Table };
 
 struct BuildOptions {
-  Representation representation = Representation::Table;
-  AtlasOptions atlas;        // for Representation::Atlas
+  Representation representation = Representation::Atlas;
+  AtlasOptions atlas;  // for Representation::Atlas
+  // For Representation::Table (the atlas's face slices sample its faces at face_res too).
   int face_res = 32;         // cells along the capture region's longest edge
   int dir_res = 32;          // direction bins per side of each cell's hemisphere square
   int probes_per_entry = 4;  // nearest views blended per entry
