@@ -172,9 +172,9 @@ void assign_texels(std::vector<AtlasChart>& charts, std::vector<float>& texel,
     std::uint64_t total = 0;
     for (std::size_t i = 0; i < charts.size(); ++i) {
       const float h = texel[i] * scale;
-      const auto nu = static_cast<std::uint64_t>(std::ceil(glm::length(charts[i].e1) / h));
-      const auto nv = static_cast<std::uint64_t>(std::ceil(glm::length(charts[i].e2) / h));
-      total += std::clamp<std::uint64_t>(nu, 1, 65535) * std::clamp<std::uint64_t>(nv, 1, 65535);
+      const auto nu = static_cast<std::uint64_t>(std::ceil(glm::length(charts[i].e1) / h)) + 1;
+      const auto nv = static_cast<std::uint64_t>(std::ceil(glm::length(charts[i].e2) / h)) + 1;
+      total += std::clamp<std::uint64_t>(nu, 2, 65535) * std::clamp<std::uint64_t>(nv, 2, 65535);
     }
     return total;
   };
@@ -185,10 +185,11 @@ void assign_texels(std::vector<AtlasChart>& charts, std::vector<float>& texel,
   for (std::size_t i = 0; i < charts.size(); ++i) {
     texel[i] *= scale;
     AtlasChart& c = charts[i];
+    // Cells of at most the texel size; one sample more than cells per side.
     c.nu = static_cast<std::uint32_t>(
-        std::clamp<double>(std::ceil(glm::length(c.e1) / texel[i]), 1, 65535));
+        std::clamp<double>(std::ceil(glm::length(c.e1) / texel[i]) + 1, 2, 65535));
     c.nv = static_cast<std::uint32_t>(
-        std::clamp<double>(std::ceil(glm::length(c.e2) / texel[i]), 1, 65535));
+        std::clamp<double>(std::ceil(glm::length(c.e2) / texel[i]) + 1, 2, 65535));
     c.first = first;
     first += static_cast<std::uint64_t>(c.nu) * c.nv;
   }

@@ -49,8 +49,8 @@ void SurfaceAtlas::prepare() {
     const std::string name = "chart " + std::to_string(c);
     if (!is_finite(ch.p0) || !is_finite(ch.e1) || !is_finite(ch.e2) || !is_finite(ch.normal))
       fail(name + " has a non-finite corner or normal");
-    if (ch.nu < 1 || ch.nv < 1 || ch.nu > 65535 || ch.nv > 65535)
-      fail(name + " must have 1..65535 texels per side");
+    if (ch.nu < 2 || ch.nv < 2 || ch.nu > 65535 || ch.nv > 65535)
+      fail(name + " must have 2..65535 texels per side");
     if (ch.first != next) fail(name + " does not start where the previous chart ends");
     next += static_cast<std::uint64_t>(ch.nu) * ch.nv;
     const auto base = static_cast<std::uint32_t>(vertices.size());
@@ -79,12 +79,12 @@ std::optional<AtlasHit> SurfaceAtlas::trace(const Vec3& origin, const Vec3& dir,
   AtlasHit out;
   out.t = hit->t;
   out.chart = hit->prim_id;
-  // Bilinear between texel centres, clamped at the chart's edges.
+  // Bilinear between the grid's corners.
   const auto axis = [](float f, std::uint32_t n, std::uint32_t& i0, std::uint32_t& i1, float& w) {
-    const float x = std::clamp(f * static_cast<float>(n) - 0.5f, 0.0f, static_cast<float>(n - 1));
-    i0 = std::min(static_cast<std::uint32_t>(x), n - 1);
-    i1 = std::min(i0 + 1, n - 1);
-    w = x - static_cast<float>(i0);
+    const float x = std::clamp(f, 0.0f, 1.0f) * static_cast<float>(n - 1);
+    i0 = std::min(static_cast<std::uint32_t>(x), n - 2);
+    i1 = i0 + 1;
+    w = std::clamp(x - static_cast<float>(i0), 0.0f, 1.0f);
   };
   std::uint32_t i0, i1, j0, j1;
   float wu, wv;

@@ -65,7 +65,7 @@ TEST(AtlasBuild, TexelsFollowTheProbesFootprintAndCoverTheRoom) {
   // Every chart is no longer than the chart edge and its texels no wider than max_texel.
   for (const AtlasChart& c : atlas.charts) {
     EXPECT_LE(glm::length(c.e1), 1.0001f);
-    EXPECT_LE(glm::length(c.e1) / c.nu, AtlasOptions{}.max_texel * 1.0001f);
+    EXPECT_LE(glm::length(c.e1) / (c.nu - 1), AtlasOptions{}.max_texel * 1.0001f);
   }
 }
 
@@ -193,7 +193,7 @@ TEST(AtlasFile, InconsistentChartsAreRejectedNamingThem) {
     ilf.layout = Layout::make(region, 2, 2);
     auto a = std::make_shared<SurfaceAtlas>();
     AtlasChart c;
-    c.nu = 2, c.nv = 2;
+    c.nu = 2, c.nv = 2;  // the smallest chart: its three corners (and a fourth, unread)
     a->charts = {c};
     a->radiance.assign(4, Rgb(0.5f));
     a->deviation.assign(4, 0.0f);
@@ -216,7 +216,7 @@ TEST(AtlasFile, InconsistentChartsAreRejectedNamingThem) {
     return std::string("loaded");
   };
   EXPECT_EQ(load_error([](SurfaceAtlas&) {}), "loaded");
-  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.charts[0].nu = 0; }).find("chart 0"),
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.charts[0].nu = 1; }).find("chart 0"),
             std::string::npos);
   EXPECT_NE(load_error([](SurfaceAtlas& a) { a.charts[0].first = 1; }).find("chart 0"),
             std::string::npos);

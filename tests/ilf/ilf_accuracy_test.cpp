@@ -34,43 +34,66 @@ TEST(IlfAccuracy, SliceAtAProbeReproducesIt) {
   }
 }
 
-TEST(IlfAccuracy, HeldOutProbesMatchAndErrorFallsWithDensity) {
-  const RoomProbes& room = simple_room();
-  // Fractions of the capture region, away from the grid's cell centres.
-  std::vector<Vec3> held_out;
+// Held-out slices (the light at points between the probes) of the default representation, the
+// surface atlas, against probes path-traced there, per room: relative L1 on luminance at 32×16
+// (slices at 128×64 and truths at 64×32 box-filtered down), the lamps' own directions left
+// out, beside the noise floor of a second truth.
+struct HeldOut {
+  const char* room;
+  float bound;  // relative L1, measured when written (printed), with a margin
+};
+
+class IlfHeldOut : public testing::TestWithParam<HeldOut> {};
+
+TEST_P(IlfHeldOut, SlicesBetweenProbesMatchAPathTraceThere) {
+  const HeldOut& param = GetParam();
+  const RoomProbes room(param.room, capture::ProbeSettings{64, 32, 64, 1});
+  const RoomProbes truth(param.room, capture::ProbeSettings{64, 32, 512, 7});
+  const auto probes = room.grid({6, 2, 6});
+  const Ilf ilf = build_ilf(probes, room.scene, room.scene.lights, BuildOptions{});
+  ASSERT_NE(ilf.atlas, nullptr);
   const Bounds3 r = room.scene.capture_region;
-  for (const Vec3& f : {Vec3(0.37f, 0.3f, 0.61f), Vec3(0.82f, 0.55f, 0.2f), Vec3(0.15f, 0.7f, 0.9f),
-                        Vec3(0.55f, 0.45f, 0.42f)}) {
-    held_out.push_back(r.lo + f * r.extent());
+  float error = 0.0f, floor = 0.0f;
+  // Between the grid's cell centres ((i + 0.5) / 6 across, (j + 0.5) / 2 up) on every axis.
+  const std::array<Vec3, 3> fractions{Vec3(0.333f, 0.45f, 0.667f), Vec3(0.833f, 0.55f, 0.167f),
+                                      Vec3(0.167f, 0.5f, 0.5f)};
+  const Vec3 cell = r.extent() / Vec3(6, 2, 6);
+  for (std::size_t i = 0; i < fractions.size(); ++i) {
+    const Vec3 at = r.lo + fractions[i] * r.extent();
+    float nearest = INFINITY;
+    for (const LightProbe& p : probes)
+      nearest = std::min(nearest, glm::length(p.position - at));
+    ASSERT_GT(nearest, 0.4f * std::min({cell.x, cell.y, cell.z}))
+        << "point " << i << " is a probe's";
+    const Image gt = box_downsample(truth.probe(at, 1000 + i).image, 32, 16);
+    const Image gt2 = box_downsample(truth.probe(at, 1000 + i, 77).image, 32, 16);
+    const Image slice = box_downsample(slice_at(ilf, at, 128, 64, true), 32, 16);
+    const auto keep = test::indirect_mask(room.scene, at, 32, 16);
+    error += test::relative_l1(slice, gt, keep) / fractions.size();
+    floor += test::relative_l1(gt2, gt, keep) / fractions.size();
   }
-  std::vector<LightProbe> truth, truth2;
-  for (std::size_t i = 0; i < held_out.size(); ++i) {
-    truth.push_back(room.probe(held_out[i], 1000 + i));
-    truth2.push_back(room.probe(held_out[i], 1000 + i, 77));  // same place, other seed
-  }
-  float error[2] = {0, 0}, floor = 0;
-  const std::array<std::array<int, 3>, 2> densities{{{2, 1, 2}, {5, 2, 5}}};
-  for (int d = 0; d < 2; ++d) {
-    const auto probes = room.grid(densities[d]);
-    const Ilf ilf = build_ilf(probes, room.scene, room.scene.lights, BuildOptions{});
-    for (std::size_t i = 0; i < held_out.size(); ++i) {
-      const Image& gt = truth[i].image;
-      const auto keep = test::indirect_mask(room.scene, held_out[i], gt.width, gt.height);
-      const Image slice = slice_at(ilf, held_out[i], gt.width, gt.height, false);
-      error[d] += test::compare_masked(slice, gt, keep).nrmse_luma / held_out.size();
-      if (d == 0)
-        floor += test::compare_masked(truth2[i].image, gt, keep).nrmse_luma / held_out.size();
-    }
-  }
-  std::printf("held-out NRMSE: 2x1x2 probes %.4f, 5x2x5 probes %.4f; noise floor %.4f\n", error[0],
-              error[1], floor);
-  // Measured with the atlas: 0.108 (4 probes), 0.095 (50 probes), noise floor 0.116 (the 32/32
-  // table: 0.138, 0.093). The prediction blends several probes, so it is less noisy than the
-  // single render it is compared with.
-  EXPECT_LT(error[1], 0.9f * error[0]);
-  EXPECT_LT(error[1], 0.12f);
-  EXPECT_LT(error[1], 1.2f * floor);
+  std::printf(
+      "%s held out, atlas of 6x2x6 64x32 probes at 64 spp: relative L1 %.4f, noise floor "
+      "%.4f (512 spp)\n",
+      param.room, error, floor);
+  EXPECT_LT(error, param.bound);
+  // The truth's own noise dominates at 512 spp: the atlas stays near it (the 32/32 table, whose
+  // blur is its own error, would be 1.5-2x above it).
+  EXPECT_LT(error, 1.25f * floor);
 }
+
+// Measured 0.096 (simple-room), 0.097 (uneven-room), 0.021 (studio), against noise floors of
+// 0.093, 0.095, 0.020 at 512 spp. With 2048-spp truths (bench_ilf_accuracy, 10 points, 256-spp
+// probes): atlas 0.065, 0.066, 0.015, the 32/32 table 0.137, 0.138, 0.021, floors 0.045,
+// 0.046, 0.011.
+INSTANTIATE_TEST_SUITE_P(Rooms, IlfHeldOut,
+                         testing::Values(HeldOut{"simple-room", 0.12f},
+                                         HeldOut{"uneven-room", 0.12f}, HeldOut{"studio", 0.027f}),
+                         [](const testing::TestParamInfo<HeldOut>& room_info) {
+                           std::string name = room_info.param.room;
+                           std::erase(name, '-');
+                           return name;
+                         });
 
 }  // namespace
 }  // namespace tilf::ilf

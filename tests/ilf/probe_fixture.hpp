@@ -77,4 +77,15 @@ inline ilf::ErrorMetrics compare_masked(const Image& pred, const Image& gt,
   return ilf::compare(p, g);
 }
 
+// Σ|p − g| / Σ g on luminance over the kept pixels (0 when the ground truth is black).
+inline float relative_l1(const Image& pred, const Image& gt, const std::vector<bool>& keep) {
+  double diff = 0.0, sum = 0.0;
+  for (std::size_t i = 0; i < keep.size(); ++i) {
+    if (!keep[i]) continue;
+    diff += std::abs(luminance(pred.pixels[i]) - luminance(gt.pixels[i]));
+    sum += luminance(gt.pixels[i]);
+  }
+  return sum > 0.0 ? static_cast<float>(diff / sum) : 0.0f;
+}
+
 }  // namespace tilf::test

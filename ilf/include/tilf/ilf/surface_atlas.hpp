@@ -21,33 +21,38 @@
 namespace tilf::ilf {
 
 // One chart: a triangle p(u, v) = p0 + u·e1 + v·e2 (u, v: Embree's barycentrics of the second
-// and third vertex) with nu × nv texels over the square [0, 1]², row-major from `first`.
-// Texels whose centre lies beyond the triangle's diagonal by more than a texel are never read.
+// and third vertex) with nu × nv texels, row-major from `first`: samples at the corners of a
+// grid over the square [0, 1]² (texel (i, j) at u = i / (nu − 1), v = j / (nv − 1)), so that
+// two charts sharing an edge both sample it and a lookup is continuous across it. Texels only
+// beyond the triangle's diagonal are never read.
 struct AtlasChart {
   Vec3 p0{0.0f}, e1{1, 0, 0}, e2{0, 0, 1};
   Vec3 normal{0, 1, 0};       // unit, the side the probes see (±normalize(e1 × e2), as modelled)
   std::int32_t surface = -1;  // Scene::surfaces index
-  std::uint32_t nu = 1, nv = 1;
-  std::uint32_t reserved = 0;  // zero: the chart is stored as is in .tilf files
+  std::uint32_t nu = 2, nv = 2;  // ≥ 2
+  std::uint32_t reserved = 0;    // zero: the chart is stored as is in .tilf files
   std::uint64_t first = 0;
 
-  // The wall point texel (i, j) stands for: its centre, moved inside the triangle by half a
-  // texel when it lies beyond the diagonal (a point off the triangle, or on its edge, may be
-  // outside the room or seen past a corner).
+  // The wall point texel (i, j) samples: its grid corner, moved a twentieth of a cell into
+  // the triangle (a point on an edge may be seen past the corner it lies on, or lie outside
+  // the room beyond the diagonal).
   Vec3 texel_point(std::uint32_t i, std::uint32_t j) const {
-    float s = (static_cast<float>(i) + 0.5f) / static_cast<float>(nu);
-    float t = (static_cast<float>(j) + 0.5f) / static_cast<float>(nv);
-    const float limit = 1.0f - 0.5f / static_cast<float>(std::max(nu, nv));
+    const float du = 1.0f / static_cast<float>(nu - 1), dv = 1.0f / static_cast<float>(nv - 1);
+    const float inset = 0.05f * std::min(du, dv);
+    float s = std::max(static_cast<float>(i) * du, inset);
+    float t = std::max(static_cast<float>(j) * dv, inset);
+    const float limit = 1.0f - inset;
     if (const float over = s + t - limit; over > 0.0f) {
-      s = std::clamp(s - 0.5f * over, 0.0f, limit);
+      s = std::clamp(s - 0.5f * over, inset, limit - inset);
       t = limit - s;
     }
     return p0 + s * e1 + t * e2;
   }
+  // Whether a grid cell next to texel (i, j) overlaps the triangle.
   bool texel_read(std::uint32_t i, std::uint32_t j) const {
-    return (static_cast<float>(i) - 0.5f) / static_cast<float>(nu) +
-               (static_cast<float>(j) - 0.5f) / static_cast<float>(nv) <=
-           1.0f;
+    const float a = static_cast<float>(i > 0 ? i - 1 : 0) / static_cast<float>(nu - 1);
+    const float b = static_cast<float>(j > 0 ? j - 1 : 0) / static_cast<float>(nv - 1);
+    return a + b < 1.0f;
   }
 };
 static_assert(sizeof(AtlasChart) == 72);
