@@ -34,12 +34,20 @@
 // 1024, noise floor 0.045): --spp 1024 for the atlas's own error, at ~4x the probes' time.
 // Default run: about 8 min on 2 cores (three rooms); --probe-counts on simple-room: ~4 min.
 #include <tilf/capture/synthetic_capture.hpp>
+#include <tilf/ilf/dcp.hpp>
 #include <tilf/ilf/metrics.hpp>
+#include <tilf/ilf/object_render.hpp>
 #include <tilf/ilf/slice.hpp>
 #include <tilf/ilf/static_ilf.hpp>
+#include <tilf/render/image_io.hpp>
 #include <tilf/render/latlong.hpp>
+#include <tilf/render/light_state.hpp>
+#include <tilf/render/objects.hpp>
+#include <tilf/render/renderer.hpp>
 #include <tilf/render/rng.hpp>
 #include <tilf/render/scene_loader.hpp>
+
+#include <tbb/parallel_for.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -48,6 +56,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <optional>
 #include <span>
 #include <sstream>
@@ -488,6 +497,479 @@ void print_row(const std::string& room, const Grid& g, const std::string& method
   std::fflush(stdout);
 }
 
+// ---- --dcp: light changes propagated by DCP against new path traces at the held-out points.
+
+// A light state for the room's main light (by the scene's id).
+struct Change {
+  std::string name;
+  LightChange change;
+};
+
+// The held-out changes of the room's main light: a move (with its intensity back at 100 %) and
+// a dim to 40 %. Applied in the order given (dim first: a pure rescale, then the move).
+std::vector<Change> held_out_changes(const std::string& room_name, const Scene& room) {
+  std::vector<Change> out;
+  const Light* main_light = nullptr;
+  for (const Light& l : room.lights)
+    if (l.id == "spot") main_light = &l;
+  if (main_light == nullptr && !room.lights.empty()) main_light = &room.lights.front();
+  if (main_light == nullptr) return out;
+  LightChange dim;
+  dim.id = main_light->id;
+  dim.intensity = 0.4f;
+  out.push_back({"dim 40%", dim});
+  LightChange move;
+  move.id = main_light->id;
+  move.intensity = 1.0f;
+  if (room_name == "simple-room" || room_name == "uneven-room") {
+    move.position = Vec3(1.8f, 5.5f, -1.4f);
+    move.direction = Vec3(0.0f, -1.0f, 0.0f);
+  } else if (room_name == "studio") {
+    // From the back right corner of the ceiling, aimed at the table's centre (was (0, 2.8, 2)).
+    move.position = Vec3(2.2f, 2.8f, 1.6f);
+    move.direction = glm::normalize(Vec3(0.0f, 0.75f, 0.0f) - *move.position);
+  } else {
+    move.position = main_light->position + Vec3(1.8f, 0.0f, -1.4f);
+    move.direction = main_light->direction;
+  }
+  out.push_back({"move", move});
+  return out;
+}
+
+std::string describe(const LightChange& c) {
+  char buf[256];
+  std::string s = "'" + c.id + "'";
+  if (c.position) {
+    std::snprintf(buf, sizeof buf, " to (%.2f, %.2f, %.2f)", c.position->x, c.position->y,
+                  c.position->z);
+    s += buf;
+  }
+  if (c.direction) {
+    std::snprintf(buf, sizeof buf, " aiming (%.2f, %.2f, %.2f)", c.direction->x, c.direction->y,
+                  c.direction->z);
+    s += buf;
+  }
+  if (c.intensity) {
+    std::snprintf(buf, sizeof buf, " at %.0f %%", 100.0 * *c.intensity);
+    s += buf;
+  }
+  return s;
+}
+
+// Lat-long image of any lookup(at, dir) at w x h (pixel centres).
+template <class Lookup>
+Image lookup_slice(const Lookup& lookup, const Vec3& at, int w, int h) {
+  Image img(w, h);
+  tbb::parallel_for(0, h, [&](int y) {
+    for (int x = 0; x < w; ++x)
+      img.at(x, y) = lookup(at, latlong_direction(Vec2((x + 0.5f) / w, (y + 0.5f) / h)));
+  });
+  return img;
+}
+
+// Ground truth at the held-out points under one light state.
+struct StateTruth {
+  std::vector<Image> truth, second;  // at the comparison resolution
+  std::vector<std::vector<bool>> keep;
+  Score floor;
+};
+
+StateTruth state_truth(const Scene& lit, const std::vector<HeldOut>& points, const Settings& s,
+                       std::span<const Light> model_lights, bool mask_models) {
+  const EmbreeDevice device;
+  const RenderScene render(device, lit);
+  const BlackIncidentLight black;
+  const PathTracer tracer(render, black);
+  StateTruth out;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const std::uint64_t index = 1000 + i;
+    const Vec3& at = points[i].at;
+    out.truth.push_back(
+        downsample(capture::render_probe(tracer, at, {s.width, s.height, s.truth_spp, 2}, index),
+                   s.compare_width, s.compare_height));
+    out.second.push_back(
+        downsample(capture::render_probe(tracer, at, {s.width, s.height, s.truth_spp, 3}, index),
+                   s.compare_width, s.compare_height));
+    std::vector<bool> keep(static_cast<std::size_t>(s.compare_width) * s.compare_height, true);
+    leave_out(keep, emitter_pixels(render, at, s.compare_width, s.compare_height), s.compare_width,
+              s.compare_height, s.lamp_margin);
+    if (mask_models)
+      leave_out(keep, light_pixels(model_lights, render, at, s.compare_width, s.compare_height),
+                s.compare_width, s.compare_height, s.lamp_margin);
+    out.floor += score(out.second.back(), out.truth.back(), keep);
+    out.keep.push_back(std::move(keep));
+  }
+  out.floor = out.floor.scaled(1.0 / static_cast<double>(points.size()));
+  return out;
+}
+
+// A lookup's error at every point against a truth, averaged; points with non-finite pixels
+// or rel L1 >= 1 are named on stderr.
+template <class Lookup>
+Score score_lookup(const Lookup& lookup, const std::vector<HeldOut>& points, const StateTruth& t,
+                   const Settings& s, const std::string& label, bool per_point) {
+  Score total;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Image pred = downsample(lookup_slice(lookup, points[i].at, s.compare_width * s.slice_ss,
+                                               s.compare_height * s.slice_ss),
+                                  s.compare_width, s.compare_height);
+    const Score one = score(pred, t.truth[i], t.keep[i]);
+    if (per_point)
+      std::printf("  %-30s point %2zu: rel L1 %.4f MAPE %6.2f %%\n", label.c_str(), i, one.rel_l1,
+                  one.mape);
+    if (one.non_finite > 0 || !(one.rel_l1 < 1.0))
+      std::fprintf(stderr, "%s: point %zu: rel L1 %.4g, MAPE %.4g %%, %zu non-finite pixels\n",
+                   label.c_str(), i, one.rel_l1, one.mape, one.non_finite);
+    total += one;
+  }
+  return total.scaled(1.0 / static_cast<double>(points.size()));
+}
+
+void print_dcp_header() {
+  std::printf("%-12s %-9s %-14s %8s %8s %9s %8s %8s %8s %10s %9s %12s %12s\n", "room", "change",
+              "method", "rel L1", "MAPE %", "RMSE/max", "NRMSE", "xstat L1", "xstat MA",
+              "precomp s", "change ms", "floor rel L1", "floor MAPE %");
+}
+
+void print_dcp_row(const std::string& room, const std::string& change, const std::string& method,
+                   const Score& m, const Score& floor, const Score* statics, double precompute_s,
+                   double change_ms) {
+  std::printf("%-12s %-9s %-14s %8.4f %8.2f %9.5f %8.4f", room.c_str(), change.c_str(),
+              method.c_str(), m.rel_l1, m.mape, m.rmse_max, m.nrmse);
+  if (statics != nullptr)
+    std::printf(" %8.2f %8.2f", m.rel_l1 / statics->rel_l1, m.mape / statics->mape);
+  else
+    std::printf(" %8s %8s", "-", "-");
+  if (std::isfinite(precompute_s))
+    std::printf(" %10.2f", precompute_s);
+  else
+    std::printf(" %10s", "-");
+  if (std::isfinite(change_ms))
+    std::printf(" %9.1f", change_ms);
+  else
+    std::printf(" %9s", "-");
+  std::printf(" %12.4f %12.2f\n", floor.rel_l1, floor.mape);
+  std::fflush(stdout);
+}
+
+// For each representation: DCP from the static ILF (captured under the scene's declared state),
+// the held-out changes applied in turn, each snapshot's slices against new path traces at the
+// same points; beside the static ILF at the same points and the same lookup
+// (include_lights = false) against the declared state's truth.
+void run_dcp(const std::string& name, const Scene& room, const std::vector<HeldOut>& points,
+             const std::vector<const Built*>& builds, const Settings& s, bool mask_models,
+             bool per_point) {
+  const std::vector<Change> changes = held_out_changes(name, room);
+  if (changes.empty() || builds.empty()) {
+    std::printf("%-12s DCP: no light to change\n", name.c_str());
+    return;
+  }
+  const auto t_truth = std::chrono::steady_clock::now();
+  // The models as SLF fitted them (the same for both representations), for --mask-models.
+  std::vector<Light> models;
+  for (const Light& l : builds.front()->ilf.ilf.lights)
+    if (l.on) models.push_back(l);
+  Scene model_scene;
+  model_scene.lights = models;
+
+  StateTruth captured = state_truth(room, points, s, models, mask_models);
+  std::vector<StateTruth> truths;
+  Scene lit = room;
+  for (const Change& c : changes) {
+    const LightState state{{c.change}};
+    apply_light_state(lit, state);
+    // The models under the same change (ids are the scene's where SLF matched them).
+    std::vector<Light> moved_models;
+    if (mask_models) {
+      Scene m = model_scene;
+      LightState ms;
+      for (const Light& l : m.lights)
+        if (l.id == c.change.id) ms.lights.push_back(c.change);
+      apply_light_state(m, ms);
+      moved_models = m.lights;
+    }
+    truths.push_back(state_truth(lit, points, s, moved_models, mask_models));
+  }
+  std::fprintf(stderr, "%s: DCP truths (%zu states) in %.1f s\n", name.c_str(), changes.size() + 1,
+               seconds_since(t_truth));
+  for (const Change& c : changes)
+    std::printf("%-12s %s: %s\n", name.c_str(), c.name.c_str(), describe(c.change).c_str());
+  print_dcp_header();
+
+  std::vector<std::string> failures;
+  for (const Built* b : builds) {
+    const std::string label = name + " " + b->name;
+    const auto f = std::make_shared<const ilf::Ilf>(b->ilf.ilf);
+    const Score statics =
+        score_lookup([&](const Vec3& at, const Vec3& d) { return f->lookup(at, d, false); }, points,
+                     captured, s, label + " static", per_point);
+    print_dcp_row(name, "none", b->name + " static", statics, captured.floor, nullptr, NAN, NAN);
+    try {
+      const auto t0 = std::chrono::steady_clock::now();
+      ilf::Dcp dcp(f, room, current_light_state(room), ilf::DcpOptions{});
+      const double wall = seconds_since(t0);
+      const ilf::DcpPrecomputeReport& rep = dcp.precompute_report();
+      std::fprintf(stderr,
+                   "%s DCP: precomputed in %.2f s (wall %.2f s): %zu UPoints (%zu observed, %zu "
+                   "borrowed), %zu linked entries, %zu viewed (%d per side), %d bounces\n",
+                   label.c_str(), rep.seconds, wall, rep.upoints, rep.observed, rep.borrowed,
+                   rep.linked_entries, rep.viewed_entries, rep.view_subsamples, rep.bounces);
+      for (std::size_t k = 0; k < rep.emission_scale.size() && k < dcp.lights().size(); ++k)
+        std::fprintf(stderr, "%s DCP: light %s emission scale %.3f\n", label.c_str(),
+                     dcp.lights()[k].id.c_str(), rep.emission_scale[k]);
+      {
+        const ilf::Snapshot snap = dcp.snapshot();
+        const Score m =
+            score_lookup([&](const Vec3& at, const Vec3& d) { return snap.lookup(at, d, false); },
+                         points, captured, s, label + " dcp unchanged", per_point);
+        print_dcp_row(name, "none", b->name + " DCP", m, captured.floor, &statics, rep.seconds,
+                      NAN);
+      }
+      for (std::size_t c = 0; c < changes.size(); ++c) {
+        const LightChange& ch = changes[c].change;
+        const bool known = std::any_of(dcp.lights().begin(), dcp.lights().end(),
+                                       [&](const Light& l) { return l.id == ch.id; });
+        if (!known) {
+          failures.push_back(label + ": no light model '" + ch.id + "' to change");
+          continue;
+        }
+        const ilf::DcpResult r = dcp.apply(LightState{{ch}});
+        for (const std::string& w : r.warnings)
+          std::fprintf(stderr, "%s DCP %s: warning: %s\n", label.c_str(), changes[c].name.c_str(),
+                       w.c_str());
+        std::fprintf(stderr,
+                     "%s DCP %s: %.1f ms, %zu moved, %zu rescaled, %llu rays, %zu UPoints "
+                     "updated, %zu skipped\n",
+                     label.c_str(), changes[c].name.c_str(), r.seconds * 1e3, r.lights_moved,
+                     r.lights_rescaled, static_cast<unsigned long long>(r.rays), r.upoints_updated,
+                     r.upoints_skipped);
+        const ilf::Snapshot snap = dcp.snapshot();
+        const Score m =
+            score_lookup([&](const Vec3& at, const Vec3& d) { return snap.lookup(at, d, false); },
+                         points, truths[c], s, label + " dcp " + changes[c].name, per_point);
+        print_dcp_row(name, changes[c].name, b->name + " DCP", m, truths[c].floor, &statics,
+                      rep.seconds, r.seconds * 1e3);
+      }
+    } catch (const std::exception& e) {
+      failures.push_back(label + ": DCP failed: " + e.what());
+    }
+  }
+  for (const std::string& f : failures)
+    std::printf("%s\n", f.c_str());
+  std::printf("%-12s %zu points; floors: none %.4f / %.2f %%", name.c_str(), points.size(),
+              captured.floor.rel_l1, captured.floor.mape);
+  for (std::size_t c = 0; c < changes.size(); ++c)
+    std::printf(", %s %.4f / %.2f %%", changes[c].name.c_str(), truths[c].floor.rel_l1,
+                truths[c].floor.mape);
+  std::printf(" (rel L1 / MAPE)\n");
+}
+
+// ---- --frames: ILF-lit frames of the room's objects against reference path traces.
+
+struct FrameSettings {
+  int width = 320, height = 180, spp = 1024;
+  int bin = 4;  // the binned comparison: bin x bin pixel blocks, box-filtered
+  std::string camera = "main", out_dir;
+};
+
+// What a background pixel's room point is to the capture, as ObjectRenderer::room_view reads
+// it: Through, the camera ray crosses the region before the room (the lookup is along the ray
+// itself); Seen, the point is in sight of the region's centre or of the region's point nearest
+// to it (the lookup is from there); Hidden, in sight of neither (the lookup from the nearest
+// point then reads whatever lies in between: the capture never saw the point from there).
+enum class Sight { Through, Seen, Hidden };
+
+bool crosses_box(const Ray& ray, const Bounds3& box, float t_end) {
+  float t0 = 0.0f, t1 = t_end;
+  for (int a = 0; a < 3; ++a) {
+    const float inv = 1.0f / ray.dir[a];
+    float ta = (box.lo[a] - ray.origin[a]) * inv, tb = (box.hi[a] - ray.origin[a]) * inv;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+    if (!(t0 <= t1)) return false;
+  }
+  return true;
+}
+
+Sight sight(const RenderScene& room, const Bounds3& region, const Ray& ray) {
+  const auto hit = room.intersect(ray);
+  if (crosses_box(ray, region, hit ? hit->t : INFINITY)) return Sight::Through;
+  if (!hit) return Sight::Seen;
+  const Vec3 centre = 0.5f * (region.lo + region.hi);
+  if (!room.occluded(centre, hit->p)) return Sight::Seen;
+  return room.occluded(glm::clamp(hit->p, region.lo, region.hi), hit->p) ? Sight::Hidden
+                                                                         : Sight::Seen;
+}
+
+// Sums bin x bin blocks (width and height must divide); a block is in a mask if all its pixels
+// are (all_of) or if any is.
+std::vector<bool> bin_mask(const std::vector<bool>& m, int w, int h, int bin, bool all_of) {
+  std::vector<bool> out(static_cast<std::size_t>(w / bin) * (h / bin), all_of);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t o = static_cast<std::size_t>(y / bin) * (w / bin) + x / bin;
+      const bool v = m[static_cast<std::size_t>(y) * w + x];
+      out[o] = all_of ? out[o] && v : out[o] || v;
+    }
+  return out;
+}
+
+void run_frames(const std::string& name, const Scene& room, const std::vector<const Built*>& builds,
+                const FrameSettings& fs) {
+  const std::filesystem::path objects_path =
+      std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes" / name / "objects.json";
+  if (!std::filesystem::exists(objects_path)) {
+    std::printf("%-12s frames: no objects.json, skipped\n", name.c_str());
+    return;
+  }
+  const ObjectSet objects = load_objects(objects_path);
+  Camera camera;
+  if (const auto it = objects.scene.cameras.find(fs.camera); it != objects.scene.cameras.end())
+    camera = it->second;
+  else if (const auto jt = room.cameras.find(fs.camera); jt != room.cameras.end())
+    camera = jt->second;
+  else
+    throw std::invalid_argument(name + ": no camera '" + fs.camera + "'");
+
+  const EmbreeDevice device;
+  RenderSettings rs;
+  rs.width = fs.width, rs.height = fs.height;
+  const auto render_timed = [&](const RadianceEstimator& est, std::uint64_t seed,
+                                const std::string& what) {
+    rs.seed = seed;
+    const auto t0 = std::chrono::steady_clock::now();
+    Image img = render_image(est, camera, rs, fs.spp);
+    std::fprintf(stderr, "%s frames: %s in %.1f s\n", name.c_str(), what.c_str(),
+                 seconds_since(t0));
+    return img;
+  };
+  // References: the room with the objects in it, path-traced (as `tilf render ref`).
+  const RenderScene with(device, with_objects(room, objects));
+  const BlackIncidentLight black;
+  PathTracerOptions pt;
+  pt.max_depth = 16;
+  const PathTracer tracer(with, black, pt);
+  const Image ref_a = render_timed(tracer, 1, "reference seed 1");
+  const Image ref_b = render_timed(tracer, 2, "reference seed 2");
+
+  // ILF-lit (as `tilf render ilf`, differential catcher), seed 3.
+  ObjectRenderOptions options;
+  options.paths.max_depth = 16;
+  options.differential = true;
+  std::vector<std::pair<std::string, Image>> lit_frames;
+  const std::size_t n = static_cast<std::size_t>(fs.width) * fs.height;
+  std::vector<bool> object_px;         // any of 4x4 primary rays across the pixel meets an object
+  std::vector<Sight> sights(n);        // of the pixel centre's room point
+  std::array<std::size_t, 5> kinds{};  // by the pixel centre's ViewKind
+  const RenderScene bare(device, room);
+  const float aspect = static_cast<float>(fs.width) / static_cast<float>(fs.height);
+  for (const Built* b : builds) {
+    const ilf::IlfObjectRenderer lit(device, room, objects,
+                                     std::make_shared<const ilf::Ilf>(b->ilf.ilf), options);
+    if (object_px.empty()) {
+      object_px.assign(n, false);
+      for (int y = 0; y < fs.height; ++y)
+        for (int x = 0; x < fs.width; ++x) {
+          const std::size_t i = static_cast<std::size_t>(y) * fs.width + x;
+          for (int k = 0; k < 16 && !object_px[i]; ++k) {
+            const Vec2 film((x + (k % 4 + 0.5f) / 4.0f) / fs.width,
+                            (y + (k / 4 + 0.5f) / 4.0f) / fs.height);
+            object_px[i] = lit.renderer().view(camera.generate(film, aspect)) == ViewKind::Object;
+          }
+          const Ray centre =
+              camera.generate(Vec2((x + 0.5f) / fs.width, (y + 0.5f) / fs.height), aspect);
+          ++kinds[static_cast<std::size_t>(lit.renderer().view(centre))];
+          sights[i] = sight(bare, lit.renderer().region(), centre);
+        }
+    }
+    lit_frames.emplace_back(b->name, render_timed(lit.renderer(), 3, "ILF-lit " + b->name));
+  }
+  std::vector<bool> all(n, true), background(n), seen(n), hidden(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    background[i] = !object_px[i];
+    seen[i] = background[i] && sights[i] != Sight::Hidden;
+    hidden[i] = background[i] && sights[i] == Sight::Hidden;
+  }
+  const auto count = [](const std::vector<bool>& m) {
+    return static_cast<std::size_t>(std::count(m.begin(), m.end(), true));
+  };
+  std::size_t through = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    through += background[i] && sights[i] == Sight::Through;
+  std::printf(
+      "%-12s frames: camera '%s' %dx%d, %d spp (references seeds 1, 2; ILF-lit seed 3; max "
+      "depth 16; differential catcher)\n%-12s pixels: %zu background (no object under any of "
+      "4x4 rays: %zu seen by the capture, %zu of them through the region; %zu hidden from it), "
+      "%zu on objects; pixel centres see: room %zu, catcher %zu, light %zu, object %zu, "
+      "nothing %zu\n",
+      name.c_str(), fs.camera.c_str(), fs.width, fs.height, fs.spp, name.c_str(), count(background),
+      count(seen), through, count(hidden), n - count(background),
+      kinds[static_cast<int>(ViewKind::Room)], kinds[static_cast<int>(ViewKind::Catcher)],
+      kinds[static_cast<int>(ViewKind::Light)], kinds[static_cast<int>(ViewKind::Object)],
+      kinds[static_cast<int>(ViewKind::Nothing)]);
+
+  // Rows at full resolution and binned (the bins in a mask: all their pixels background, seen
+  // or hidden; for the objects, any pixel on an object).
+  const int bw = fs.width / fs.bin, bh = fs.height / fs.bin;
+  const bool binned = fs.bin > 1 && fs.width % fs.bin == 0 && fs.height % fs.bin == 0;
+  for (int pass = 0; pass < (binned ? 2 : 1); ++pass) {
+    const bool b = pass == 1;
+    const auto img = [&](const Image& i) { return b ? downsample(i, bw, bh) : i; };
+    const auto mask = [&](const std::vector<bool>& m, bool all_of) {
+      return b ? bin_mask(m, fs.width, fs.height, fs.bin, all_of) : m;
+    };
+    const std::vector<bool> m_all = mask(all, true), m_bg = mask(background, true),
+                            m_seen = mask(seen, true), m_hidden = mask(hidden, true),
+                            m_obj = mask(object_px, false);
+    const Image ra = img(ref_a);
+    if (b)
+      std::printf(
+          "%-12s binned %dx%d (%dx%d box): %zu background bins (%zu seen, %zu hidden), "
+          "%zu with an object pixel\n",
+          name.c_str(), bw, bh, fs.bin, fs.bin, count(m_bg), count(m_seen), count(m_hidden),
+          count(m_obj));
+    std::printf("%-12s %-7s %-24s %8s %8s %8s %8s %8s %9s %8s\n", "room", "res",
+                "frame against ref 1", "frame L1", "MAPE %", "bg L1", "MAPE %", "seen L1",
+                "hidden L1", "obj L1");
+    const auto row = [&](const std::string& what, const Image& full) {
+      const Image p = img(full);
+      const Score w = score(p, ra, m_all), bg = score(p, ra, m_bg), se = score(p, ra, m_seen),
+                  hi = score(p, ra, m_hidden), ob = score(p, ra, m_obj);
+      char res[32];
+      std::snprintf(res, sizeof res, "%dx%d", p.width, p.height);
+      std::printf("%-12s %-7s %-24s %8.4f %8.2f %8.4f %8.2f %8.4f %9.4f %8.4f\n", name.c_str(), res,
+                  what.c_str(), w.rel_l1, w.mape, bg.rel_l1, bg.mape, se.rel_l1, hi.rel_l1,
+                  ob.rel_l1);
+      if (w.non_finite > 0)
+        std::printf("%-12s %s: %zu non-finite pixels\n", name.c_str(), what.c_str(), w.non_finite);
+    };
+    for (const auto& [method, frame] : lit_frames)
+      row("ILF-lit " + method, frame);
+    row("noise floor (ref 2)", ref_b);
+  }
+  std::fflush(stdout);
+
+  if (!fs.out_dir.empty()) {
+    const std::filesystem::path dir(fs.out_dir);
+    std::filesystem::create_directories(dir);
+    const auto write = [&](const std::string& stem, const Image& img) {
+      write_image(dir / (name + "-" + stem + ".exr"), img);
+      write_image(dir / (name + "-" + stem + ".png"), img);
+    };
+    write("ref-seed1", ref_a);
+    write("ref-seed2", ref_b);
+    for (const auto& [method, frame] : lit_frames)
+      write("ilf-" + std::string(method.starts_with("table") ? "table" : method), frame);
+    Image mask(fs.width, fs.height);  // white: objects; grey: background seen; red: hidden
+    for (std::size_t i = 0; i < n; ++i)
+      mask.pixels[i] = object_px[i]                 ? Rgb(1.0f)
+                       : sights[i] == Sight::Hidden ? Rgb(0.8f, 0.0f, 0.0f)
+                                                    : Rgb(0.2f);
+    write_image(dir / (name + "-pixels.png"), mask);
+    std::fprintf(stderr, "%s frames -> %s\n", name.c_str(), dir.c_str());
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -538,7 +1020,24 @@ int main(int argc, char** argv) {
   app.add_flag("--diagnose", diagnose,
                "Print (stderr) the light models, the atlas's brightest texels and each point's "
                "worst pixel");
+  bool dcp_mode = false, frames = false, frames_only = false;
+  FrameSettings fs;
+  std::string frame_res = "320x180";
+  app.add_flag("--dcp", dcp_mode,
+               "Also DCP at the held-out points: the main light dimmed to 40 % and moved, "
+               "against new path traces under each state (both representations)");
+  app.add_flag("--frames", frames,
+               "Also ILF-lit frames of the room's objects (deploy/scenes/<room>/objects.json) "
+               "against two reference path traces (rooms without objects are skipped)");
+  app.add_flag("--frames-only", frames_only,
+               "Only the frames: probes and both builds, no held-out points");
+  app.add_option("--frame-res", frame_res, "Frame resolution WxH")->capture_default_str();
+  app.add_option("--frame-spp", fs.spp, "Samples per pixel of every frame")->capture_default_str();
+  app.add_option("--frame-camera", fs.camera, "Camera of the objects file or the scene")
+      ->capture_default_str();
+  app.add_option("--frames-out", fs.out_dir, "Write the frames (EXR and PNG) to this folder");
   CLI11_PARSE(app, argc, argv);
+  if (frames_only) frames = true;
 
   std::string command;
   for (int i = 0; i < argc; ++i)
@@ -551,6 +1050,13 @@ int main(int argc, char** argv) {
         std::sscanf(compare.c_str(), "%dx%d", &s.compare_width, &s.compare_height) != 2)
       throw std::invalid_argument("bad --res or --compare (want WxH)");
     if (s.points <= 0 || s.slice_ss <= 0) throw std::invalid_argument("--points, --slice-ss > 0");
+    if (std::sscanf(frame_res.c_str(), "%dx%d", &fs.width, &fs.height) != 2 || fs.width <= 0 ||
+        fs.height <= 0 || fs.spp <= 0)
+      throw std::invalid_argument("bad --frame-res or --frame-spp");
+    if (frames_only && (dcp_mode || probe_counts))
+      throw std::invalid_argument(
+          "--frames-only leaves out the held-out points: no --dcp, "
+          "--probe-counts");
     std::vector<Grid> sweep;
     if (probe_counts)
       for (const std::string& g : split(sweep_grids))
@@ -590,6 +1096,22 @@ int main(int argc, char** argv) {
       const Bounds3& region = room.capture_region;
       const bool in_main = !(sweep_only && name == sweep_room);
       const bool in_sweep = probe_counts && name == sweep_room;
+      if (frames_only) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const auto probes = capture::render_probes(tracer, capture::probe_grid(region, s.grid),
+                                                   {s.width, s.height, s.spp, 1});
+        std::fprintf(stderr, "%s: %s probes in %.1f s\n", name.c_str(), grid_name(s.grid).c_str(),
+                     seconds_since(t0));
+        std::vector<Built> built;
+        for (const auto r : {ilf::Representation::Table, ilf::Representation::Atlas})
+          built.push_back(build(probes, room, r, s));
+        std::vector<const Built*> ptrs;
+        for (const Built& b : built)
+          ptrs.push_back(&b);
+        run_frames(name, room, ptrs, fs);
+        std::fprintf(stderr, "%s: done in %.1f s\n", name.c_str(), seconds_since(t_room));
+        continue;
+      }
 
       // Held-out points: far enough from the probes of every grid they are judged with.
       std::vector<Grid> grids;
@@ -711,6 +1233,18 @@ int main(int argc, char** argv) {
                     name.c_str(), points.size(), nearest, 100.0 * main_run.kept);
         csv.row("rooms", name, s.grid, "probe at the point", main_run.probe, main_run.floor);
         csv.row("rooms", name, s.grid, "noise floor", main_run.floor, main_run.floor);
+        std::vector<const Built*> builds;
+        for (const auto& row : main_run.rows)
+          builds.push_back(&row.first);
+        if (dcp_mode) {
+          std::printf("\n");
+          run_dcp(name, room, points, builds, s, mask_models, per_point);
+        }
+        if (frames) {
+          std::printf("\n");
+          run_frames(name, room, builds, fs);
+        }
+        if (dcp_mode || frames) std::printf("\n");
       }
       if (in_sweep) {
         for (const Grid& g : sweep) {
