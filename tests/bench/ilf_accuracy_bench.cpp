@@ -33,6 +33,34 @@
 // spp, 0.127 at 1024), but a fair part of the atlas's is probe noise (0.065 at 256, 0.055 at
 // 1024, noise floor 0.045): --spp 1024 for the atlas's own error, at ~4x the probes' time.
 // Default run: about 8 min on 2 cores (three rooms); --probe-counts on simple-room: ~4 min.
+//
+// --dcp (off by default): for each room, DCP (default DcpOptions) from each representation,
+// captured under the scene's declared state, then the main light ("spot") dimmed to 40 % and
+// moved (simple-room, uneven-room: to (1.8, 5.5, -1.4) aiming down; studio: to (2.2, 2.8, 1.6)
+// aiming at the table's centre; the move also puts the intensity back at 100 %). The truth of
+// each state: the held-out points path-traced in the scene with that state applied, at
+// --truth-spp with seeds 2 and 3 (the floor). Each snapshot is read at the points through
+// Snapshot::lookup(…, include_lights = false), with the same supersampling, box filter and
+// masks (the emitters of the changed scene) as the static comparison, beside the static ILF
+// read the same way (Ilf::lookup, include_lights = false) at the same points under the
+// declared state ("L1/stat", "MAPE/st": the change's error over that one), the snapshot before
+// any change, the static ILF left unchanged against the changed truth ("no DCP": what the change
+// does at the points), DCP's precompute seconds and each change's ms. In a room with one light a
+// dim is an exact rescale on both sides: its relative errors are the static ones.
+//   build/release/tests/bench/bench_ilf_accuracy --points 5 --dcp   (~9 min on 2 cores)
+// --frames (off by default): for each room with deploy/scenes/<room>/objects.json, the objects
+// seen from --frame-camera ("main", of the objects file or else the scene) at --frame-res, lit
+// by each representation as `tilf render ilf` renders them (IlfObjectRenderer, differential
+// catcher, seed 3), against `tilf render ref`'s path trace of the room with the objects in it
+// (seed 1; seed 2: the noise floor), all at --frame-spp. Relative L1 (and MAPE) of luminance
+// over the whole frame, the background (pixels none of whose 4x4 primary rays meets an object),
+// split into what the capture region sees (ObjectRenderer::room_view's lookup along the ray or
+// from the region towards the room point) and what is hidden from it, and the object pixels;
+// then the same on --frame-bin blocks (box-filtered), where the references' noise is smaller.
+// --frames-only skips the held-out points (probes and both builds only); --frames-out DIR
+// writes every frame (EXR, PNG) and a pixel-class map.
+//   build/release/tests/bench/bench_ilf_accuracy --rooms simple-room,studio --frames-only
+//     --frame-spp 1024   (~9 min on 2 cores)
 #include <tilf/capture/synthetic_capture.hpp>
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/ilf/metrics.hpp>
@@ -626,15 +654,15 @@ Score score_lookup(const Lookup& lookup, const std::vector<HeldOut>& points, con
 }
 
 void print_dcp_header() {
-  std::printf("%-12s %-9s %-14s %8s %8s %9s %8s %8s %8s %10s %9s %12s %12s\n", "room", "change",
-              "method", "rel L1", "MAPE %", "RMSE/max", "NRMSE", "xstat L1", "xstat MA",
-              "precomp s", "change ms", "floor rel L1", "floor MAPE %");
+  std::printf("%-12s %-8s %-18s %8s %8s %9s %8s %8s %8s %10s %9s %12s %12s\n", "room", "change",
+              "method", "rel L1", "MAPE %", "RMSE/max", "NRMSE", "L1/stat", "MAPE/st", "precomp s",
+              "change ms", "floor rel L1", "floor MAPE %");
 }
 
 void print_dcp_row(const std::string& room, const std::string& change, const std::string& method,
                    const Score& m, const Score& floor, const Score* statics, double precompute_s,
                    double change_ms) {
-  std::printf("%-12s %-9s %-14s %8.4f %8.2f %9.5f %8.4f", room.c_str(), change.c_str(),
+  std::printf("%-12s %-8s %-18s %8.4f %8.2f %9.5f %8.4f", room.c_str(), change.c_str(),
               method.c_str(), m.rel_l1, m.mape, m.rmse_max, m.nrmse);
   if (statics != nullptr)
     std::printf(" %8.2f %8.2f", m.rel_l1 / statics->rel_l1, m.mape / statics->mape);
@@ -672,7 +700,24 @@ void run_dcp(const std::string& name, const Scene& room, const std::vector<HeldO
   Scene model_scene;
   model_scene.lights = models;
 
-  StateTruth captured = state_truth(room, points, s, models, mask_models);
+  // The declared state's truths are the static comparison's (seeds 2, 3, the scene's emitters).
+  StateTruth captured;
+  {
+    const EmbreeDevice device;
+    const RenderScene render(device, room);
+    for (const HeldOut& h : points) {
+      captured.truth.push_back(h.truth_c);
+      captured.second.push_back(h.second_c);
+      std::vector<bool> keep(h.emitters.size(), true);
+      leave_out(keep, h.emitters, s.compare_width, s.compare_height, s.lamp_margin);
+      if (mask_models)
+        leave_out(keep, light_pixels(models, render, h.at, s.compare_width, s.compare_height),
+                  s.compare_width, s.compare_height, s.lamp_margin);
+      captured.floor += score(captured.second.back(), captured.truth.back(), keep);
+      captured.keep.push_back(std::move(keep));
+    }
+    captured.floor = captured.floor.scaled(1.0 / static_cast<double>(points.size()));
+  }
   std::vector<StateTruth> truths;
   Scene lit = room;
   for (const Change& c : changes) {
@@ -690,7 +735,7 @@ void run_dcp(const std::string& name, const Scene& room, const std::vector<HeldO
     }
     truths.push_back(state_truth(lit, points, s, moved_models, mask_models));
   }
-  std::fprintf(stderr, "%s: DCP truths (%zu states) in %.1f s\n", name.c_str(), changes.size() + 1,
+  std::fprintf(stderr, "%s: DCP truths (%zu states) in %.1f s\n", name.c_str(), changes.size(),
                seconds_since(t_truth));
   for (const Change& c : changes)
     std::printf("%-12s %s: %s\n", name.c_str(), c.name.c_str(), describe(c.change).c_str());
@@ -749,6 +794,12 @@ void run_dcp(const std::string& name, const Scene& room, const std::vector<HeldO
                          points, truths[c], s, label + " dcp " + changes[c].name, per_point);
         print_dcp_row(name, changes[c].name, b->name + " DCP", m, truths[c].floor, &statics,
                       rep.seconds, r.seconds * 1e3);
+        // What the change does to the points: the static ILF left as captured.
+        const Score stale =
+            score_lookup([&](const Vec3& at, const Vec3& d) { return f->lookup(at, d, false); },
+                         points, truths[c], s, label + " no DCP " + changes[c].name, false);
+        print_dcp_row(name, changes[c].name, b->name + " no DCP", stale, truths[c].floor, &statics,
+                      NAN, NAN);
       }
     } catch (const std::exception& e) {
       failures.push_back(label + ": DCP failed: " + e.what());
@@ -1033,6 +1084,8 @@ int main(int argc, char** argv) {
                "Only the frames: probes and both builds, no held-out points");
   app.add_option("--frame-res", frame_res, "Frame resolution WxH")->capture_default_str();
   app.add_option("--frame-spp", fs.spp, "Samples per pixel of every frame")->capture_default_str();
+  app.add_option("--frame-bin", fs.bin, "Block size of the binned frame comparison")
+      ->capture_default_str();
   app.add_option("--frame-camera", fs.camera, "Camera of the objects file or the scene")
       ->capture_default_str();
   app.add_option("--frames-out", fs.out_dir, "Write the frames (EXR and PNG) to this folder");
@@ -1051,8 +1104,8 @@ int main(int argc, char** argv) {
       throw std::invalid_argument("bad --res or --compare (want WxH)");
     if (s.points <= 0 || s.slice_ss <= 0) throw std::invalid_argument("--points, --slice-ss > 0");
     if (std::sscanf(frame_res.c_str(), "%dx%d", &fs.width, &fs.height) != 2 || fs.width <= 0 ||
-        fs.height <= 0 || fs.spp <= 0)
-      throw std::invalid_argument("bad --frame-res or --frame-spp");
+        fs.height <= 0 || fs.spp <= 0 || fs.bin <= 0)
+      throw std::invalid_argument("bad --frame-res, --frame-spp or --frame-bin");
     if (frames_only && (dcp_mode || probe_counts))
       throw std::invalid_argument(
           "--frames-only leaves out the held-out points: no --dcp, "

@@ -118,12 +118,15 @@ void run_info(const std::string& path) {
     std::cout << "atlas     " << ilf.atlas->charts.size() << " charts, " << ilf.atlas->texel_count()
               << " texels, " << ilf.atlas->memory_bytes() << " bytes in memory\n";
   }
-  std::cout << "cells    ";
-  for (int f = 0; f < ilf::kFaceCount; ++f) {
-    std::cout << " " << ilf::face_name(f) << " " << ilf.layout.cells[f].x << "x"
-              << ilf.layout.cells[f].y;
+  if (ilf.atlas == nullptr) {
+    std::cout << "cells    ";
+    for (int f = 0; f < ilf::kFaceCount; ++f) {
+      std::cout << " " << ilf::face_name(f) << " " << ilf.layout.cells[f].x << "x"
+                << ilf.layout.cells[f].y;
+    }
+    std::cout << "\n";
   }
-  std::cout << "\nlights    " << ilf.lights.size() << "\n";
+  std::cout << "lights    " << ilf.lights.size() << "\n";
   for (const Light& l : ilf.lights)
     std::cout << "  " << ilf::light_to_json(l).dump() << "\n";
   // The probes' geometry is long (DCP reads it); its size is enough here.
