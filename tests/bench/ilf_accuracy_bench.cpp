@@ -46,8 +46,11 @@
 // declared state ("L1/stat", "MAPE/st": the change's error over that one), the snapshot before
 // any change, the static ILF left unchanged against the changed truth ("no DCP": what the change
 // does at the points), DCP's precompute seconds and each change's ms. In a room with one light a
-// dim is an exact rescale on both sides: its relative errors are the static ones.
-//   build/release/tests/bench/bench_ilf_accuracy --points 5 --dcp   (~9 min on 2 cores)
+// dim is an exact rescale on both sides: its relative errors are the static ones. With
+// --diagnose, also where the unchanged snapshot departs from the static ILF (stderr): it
+// replaces the estimated samples (table entries filled over a lamp, atlas texels filled or
+// lamp-only) by DCP's model even at the captured state.
+//   build/release/tests/bench/bench_ilf_accuracy --points 5 --dcp   (~6 min on 2 idle cores)
 // --frames (off by default): for each room with deploy/scenes/<room>/objects.json, the objects
 // seen from --frame-camera ("main", of the objects file or else the scene) at --frame-res, lit
 // by each representation as `tilf render ilf` renders them (IlfObjectRenderer, differential
@@ -55,12 +58,16 @@
 // (seed 1; seed 2: the noise floor), all at --frame-spp. Relative L1 (and MAPE) of luminance
 // over the whole frame, the background (pixels none of whose 4x4 primary rays meets an object),
 // split into what the capture region sees (ObjectRenderer::room_view's lookup along the ray or
-// from the region towards the room point) and what is hidden from it, and the object pixels;
-// then the same on --frame-bin blocks (box-filtered), where the references' noise is smaller.
-// --frames-only skips the held-out points (probes and both builds only); --frames-out DIR
-// writes every frame (EXR, PNG) and a pixel-class map.
+// from the region towards the room point: "room", and "catch" for the catcher) and what is
+// hidden from it (room_view then reads whatever lies between the region and the point), and
+// the object pixels; then the same on --frame-bin blocks (box-filtered). At 1024 spp the
+// floor of simple-room stays high (frame 0.22): the mirror ball and the glossy torus reflect
+// the small spot onto the room, caustics the path tracer finds only as fireflies, which also
+// binning hardly lowers. --frames-only skips the held-out points (probes and both builds only);
+// --frames-out DIR writes every frame (EXR, PNG) and a pixel-class map (white: objects; grey:
+// seen; red: hidden).
 //   build/release/tests/bench/bench_ilf_accuracy --rooms simple-room,studio --frames-only
-//     --frame-spp 1024   (~9 min on 2 cores)
+//     --frame-spp 1024   (~5 min on 2 idle cores)
 #include <tilf/capture/synthetic_capture.hpp>
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/ilf/metrics.hpp>
@@ -686,7 +693,7 @@ void print_dcp_row(const std::string& room, const std::string& change, const std
 // (include_lights = false) against the declared state's truth.
 void run_dcp(const std::string& name, const Scene& room, const std::vector<HeldOut>& points,
              const std::vector<const Built*>& builds, const Settings& s, bool mask_models,
-             bool per_point) {
+             bool per_point, bool diagnose) {
   const std::vector<Change> changes = held_out_changes(name, room);
   if (changes.empty() || builds.empty()) {
     std::printf("%-12s DCP: no light to change\n", name.c_str());
@@ -769,6 +776,39 @@ void run_dcp(const std::string& name, const Scene& room, const std::vector<HeldO
                          points, captured, s, label + " dcp unchanged", per_point);
         print_dcp_row(name, "none", b->name + " DCP", m, captured.floor, &statics, rep.seconds,
                       NAN);
+        if (diagnose)  // where the unchanged snapshot departs from the static ILF most
+          for (std::size_t i = 0; i < points.size(); ++i) {
+            const int w = s.compare_width * s.slice_ss, h = s.compare_height * s.slice_ss;
+            const Image a =
+                lookup_slice([&](const Vec3& at, const Vec3& d) { return f->lookup(at, d, false); },
+                             points[i].at, w, h);
+            const Image c = lookup_slice(
+                [&](const Vec3& at, const Vec3& d) { return snap.lookup(at, d, false); },
+                points[i].at, w, h);
+            double sum = 0, total = 0, worst = -1;
+            std::size_t k_worst = 0, moved = 0;
+            for (std::size_t k = 0; k < a.pixels.size(); ++k) {
+              const double e = std::abs(luminance(c.pixels[k]) - luminance(a.pixels[k]));
+              sum += e, total += luminance(a.pixels[k]);
+              moved += e > 1e-3 * luminance(a.pixels[k]);
+              if (e > worst) worst = e, k_worst = k;
+            }
+            const int x = static_cast<int>(k_worst) % w, y = static_cast<int>(k_worst) / w;
+            const Vec3 d = latlong_direction(Vec2((x + 0.5f) / w, (y + 0.5f) / h));
+            const EmbreeDevice device;
+            const RenderScene render(device, room);
+            const auto hit = render.intersect(Ray{points[i].at, d});
+            std::fprintf(
+                stderr,
+                "%s unchanged snapshot point %zu: rel L1 to the static ILF %.4f (all "
+                "pixels), %zu of %zu lookups differ by > 0.1 %%; largest at dir (%.2f, "
+                "%.2f, %.2f) seeing %s: static %.4g, snapshot %.4g\n",
+                label.c_str(), i, sum / std::max(total, 1e-30), moved, a.pixels.size(), d.x, d.y,
+                d.z,
+                hit ? (hit->light >= 0 ? "a light" : room.surfaces[hit->surface].name.c_str())
+                    : "nothing",
+                luminance(a.pixels[k_worst]), luminance(c.pixels[k_worst]));
+          }
       }
       for (std::size_t c = 0; c < changes.size(); ++c) {
         const LightChange& ch = changes[c].change;
@@ -909,8 +949,9 @@ void run_frames(const std::string& name, const Scene& room, const std::vector<co
   options.differential = true;
   std::vector<std::pair<std::string, Image>> lit_frames;
   const std::size_t n = static_cast<std::size_t>(fs.width) * fs.height;
-  std::vector<bool> object_px;         // any of 4x4 primary rays across the pixel meets an object
-  std::vector<Sight> sights(n);        // of the pixel centre's room point
+  std::vector<bool> object_px;   // any of 4x4 primary rays across the pixel meets an object
+  std::vector<Sight> sights(n);  // of the pixel centre's room point
+  std::vector<ViewKind> centre_kind(n);
   std::array<std::size_t, 5> kinds{};  // by the pixel centre's ViewKind
   const RenderScene bare(device, room);
   const float aspect = static_cast<float>(fs.width) / static_cast<float>(fs.height);
@@ -929,16 +970,21 @@ void run_frames(const std::string& name, const Scene& room, const std::vector<co
           }
           const Ray centre =
               camera.generate(Vec2((x + 0.5f) / fs.width, (y + 0.5f) / fs.height), aspect);
-          ++kinds[static_cast<std::size_t>(lit.renderer().view(centre))];
+          centre_kind[i] = lit.renderer().view(centre);
+          ++kinds[static_cast<std::size_t>(centre_kind[i])];
           sights[i] = sight(bare, lit.renderer().region(), centre);
         }
     }
     lit_frames.emplace_back(b->name, render_timed(lit.renderer(), 3, "ILF-lit " + b->name));
   }
-  std::vector<bool> all(n, true), background(n), seen(n), hidden(n);
+  // Background pixels: seen by the capture (the room, the catcher: by the pixel centre) or
+  // hidden from it.
+  std::vector<bool> all(n, true), background(n), seen(n), seen_room(n), seen_catcher(n), hidden(n);
   for (std::size_t i = 0; i < n; ++i) {
     background[i] = !object_px[i];
     seen[i] = background[i] && sights[i] != Sight::Hidden;
+    seen_room[i] = seen[i] && centre_kind[i] != ViewKind::Catcher;
+    seen_catcher[i] = seen[i] && centre_kind[i] == ViewKind::Catcher;
     hidden[i] = background[i] && sights[i] == Sight::Hidden;
   }
   const auto count = [](const std::vector<bool>& m) {
@@ -970,27 +1016,28 @@ void run_frames(const std::string& name, const Scene& room, const std::vector<co
       return b ? bin_mask(m, fs.width, fs.height, fs.bin, all_of) : m;
     };
     const std::vector<bool> m_all = mask(all, true), m_bg = mask(background, true),
-                            m_seen = mask(seen, true), m_hidden = mask(hidden, true),
-                            m_obj = mask(object_px, false);
+                            m_room = mask(seen_room, true), m_catcher = mask(seen_catcher, true),
+                            m_hidden = mask(hidden, true), m_obj = mask(object_px, false);
     const Image ra = img(ref_a);
     if (b)
       std::printf(
-          "%-12s binned %dx%d (%dx%d box): %zu background bins (%zu seen, %zu hidden), "
-          "%zu with an object pixel\n",
-          name.c_str(), bw, bh, fs.bin, fs.bin, count(m_bg), count(m_seen), count(m_hidden),
-          count(m_obj));
-    std::printf("%-12s %-7s %-24s %8s %8s %8s %8s %8s %9s %8s\n", "room", "res",
-                "frame against ref 1", "frame L1", "MAPE %", "bg L1", "MAPE %", "seen L1",
-                "hidden L1", "obj L1");
+          "%-12s binned %dx%d (%dx%d box): %zu background bins (seen: %zu room, %zu "
+          "catcher; %zu hidden), %zu with an object pixel\n",
+          name.c_str(), bw, bh, fs.bin, fs.bin, count(m_bg), count(m_room), count(m_catcher),
+          count(m_hidden), count(m_obj));
+    std::printf("%-12s %-7s %-22s %8s %8s %8s %8s %8s %8s %9s %8s\n", "room", "res",
+                "frame against ref 1", "frame L1", "MAPE %", "bg L1", "MAPE %", "room L1",
+                "catch L1", "hidden L1", "obj L1");
     const auto row = [&](const std::string& what, const Image& full) {
       const Image p = img(full);
-      const Score w = score(p, ra, m_all), bg = score(p, ra, m_bg), se = score(p, ra, m_seen),
-                  hi = score(p, ra, m_hidden), ob = score(p, ra, m_obj);
+      const Score w = score(p, ra, m_all), bg = score(p, ra, m_bg), ro = score(p, ra, m_room),
+                  ca = score(p, ra, m_catcher), hi = score(p, ra, m_hidden),
+                  ob = score(p, ra, m_obj);
       char res[32];
       std::snprintf(res, sizeof res, "%dx%d", p.width, p.height);
-      std::printf("%-12s %-7s %-24s %8.4f %8.2f %8.4f %8.2f %8.4f %9.4f %8.4f\n", name.c_str(), res,
-                  what.c_str(), w.rel_l1, w.mape, bg.rel_l1, bg.mape, se.rel_l1, hi.rel_l1,
-                  ob.rel_l1);
+      std::printf("%-12s %-7s %-22s %8.4f %8.2f %8.4f %8.2f %8.4f %8.4f %9.4f %8.4f\n",
+                  name.c_str(), res, what.c_str(), w.rel_l1, w.mape, bg.rel_l1, bg.mape, ro.rel_l1,
+                  ca.rel_l1, hi.rel_l1, ob.rel_l1);
       if (w.non_finite > 0)
         std::printf("%-12s %s: %zu non-finite pixels\n", name.c_str(), what.c_str(), w.non_finite);
     };
@@ -1119,15 +1166,19 @@ int main(int argc, char** argv) {
                                                       sweep_room) == room_names.end();
     if (sweep_only) room_names.push_back(sweep_room);
 
-    std::printf(
-        "probes %s at %dx%d, %d spp (seed 1); %d held-out points per room (seed %llu, >= %.2f "
-        "cells from every probe); ground truth and noise floor %dx%d at %d spp (seeds 2, 3); "
-        "compared at %dx%d luminance (slices %dx%d, box-filtered), pixels that see an emitter "
-        "left out (margin %d)%s\n\n",
-        grid.c_str(), s.width, s.height, s.spp, s.points, static_cast<unsigned long long>(s.seed),
-        s.min_spacing, s.width, s.height, s.truth_spp, s.compare_width, s.compare_height,
-        s.compare_width * s.slice_ss, s.compare_height * s.slice_ss, s.lamp_margin,
-        mask_models ? ", and those that see a light model" : "");
+    if (frames_only)
+      std::printf("probes %s at %dx%d, %d spp (seed 1); frames only\n\n", grid.c_str(), s.width,
+                  s.height, s.spp);
+    else
+      std::printf(
+          "probes %s at %dx%d, %d spp (seed 1); %d held-out points per room (seed %llu, >= %.2f "
+          "cells from every probe); ground truth and noise floor %dx%d at %d spp (seeds 2, 3); "
+          "compared at %dx%d luminance (slices %dx%d, box-filtered), pixels that see an emitter "
+          "left out (margin %d)%s\n\n",
+          grid.c_str(), s.width, s.height, s.spp, s.points, static_cast<unsigned long long>(s.seed),
+          s.min_spacing, s.width, s.height, s.truth_spp, s.compare_width, s.compare_height,
+          s.compare_width * s.slice_ss, s.compare_height * s.slice_ss, s.lamp_margin,
+          mask_models ? ", and those that see a light model" : "");
     Csv csv(csv_path);
     struct SweepRow {
       Grid grid;
@@ -1291,7 +1342,7 @@ int main(int argc, char** argv) {
           builds.push_back(&row.first);
         if (dcp_mode) {
           std::printf("\n");
-          run_dcp(name, room, points, builds, s, mask_models, per_point);
+          run_dcp(name, room, points, builds, s, mask_models, per_point, diagnose);
         }
         if (frames) {
           std::printf("\n");
