@@ -140,26 +140,6 @@ std::vector<std::string> split(const std::string& s) {
   return out;
 }
 
-// Box filter by whole factors (width and height must divide).
-Image downsample(const Image& in, int w, int h) {
-  if (in.width % w != 0 || in.height % h != 0)
-    throw std::invalid_argument("downsample: " + std::to_string(in.width) + "x" +
-                                std::to_string(in.height) + " is not a multiple of " +
-                                std::to_string(w) + "x" + std::to_string(h));
-  const int fx = in.width / w, fy = in.height / h;
-  Image out(w, h);
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      Rgb sum(0.0f);
-      for (int j = 0; j < fy; ++j)
-        for (int i = 0; i < fx; ++i)
-          sum += in.at(x * fx + i, y * fy + j);
-      out.at(x, y) = sum / static_cast<float>(fx * fy);
-    }
-  }
-  return out;
-}
-
 // Comparison pixels (w x h, lat-long) any of whose kSub x kSub directions satisfies sees(dir).
 constexpr int kSub = 8;
 template <class Sees>
@@ -456,7 +436,7 @@ Score evaluate(const Built& b, const std::vector<HeldOut>& points,
     const HeldOut& h = points[i];
     const Image slice = slice_at(b.ilf.ilf, h.at, s.compare_width * s.slice_ss,
                                  s.compare_height * s.slice_ss, /*draw_lights=*/false);
-    const Image pred = downsample(slice, s.compare_width, s.compare_height);
+    const Image pred = box_downsample(slice, s.compare_width, s.compare_height);
     const Score one = score(pred, h.truth_c, keeps[i]);
     if (diagnose != nullptr) {
       const std::string where = label + " " + b.name + " point " + std::to_string(i);
@@ -619,12 +599,12 @@ StateTruth state_truth(const Scene& lit, const std::vector<HeldOut>& points, con
   for (std::size_t i = 0; i < points.size(); ++i) {
     const std::uint64_t index = 1000 + i;
     const Vec3& at = points[i].at;
-    out.truth.push_back(
-        downsample(capture::render_probe(tracer, at, {s.width, s.height, s.truth_spp, 2}, index),
-                   s.compare_width, s.compare_height));
-    out.second.push_back(
-        downsample(capture::render_probe(tracer, at, {s.width, s.height, s.truth_spp, 3}, index),
-                   s.compare_width, s.compare_height));
+    out.truth.push_back(box_downsample(
+        capture::render_probe(tracer, at, {s.width, s.height, s.truth_spp, 2}, index),
+        s.compare_width, s.compare_height));
+    out.second.push_back(box_downsample(
+        capture::render_probe(tracer, at, {s.width, s.height, s.truth_spp, 3}, index),
+        s.compare_width, s.compare_height));
     std::vector<bool> keep(static_cast<std::size_t>(s.compare_width) * s.compare_height, true);
     leave_out(keep, emitter_pixels(render, at, s.compare_width, s.compare_height), s.compare_width,
               s.compare_height, s.lamp_margin);
@@ -645,9 +625,10 @@ Score score_lookup(const Lookup& lookup, const std::vector<HeldOut>& points, con
                    const Settings& s, const std::string& label, bool per_point) {
   Score total;
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const Image pred = downsample(lookup_slice(lookup, points[i].at, s.compare_width * s.slice_ss,
-                                               s.compare_height * s.slice_ss),
-                                  s.compare_width, s.compare_height);
+    const Image pred =
+        box_downsample(lookup_slice(lookup, points[i].at, s.compare_width * s.slice_ss,
+                                    s.compare_height * s.slice_ss),
+                       s.compare_width, s.compare_height);
     const Score one = score(pred, t.truth[i], t.keep[i]);
     if (per_point)
       std::printf("  %-30s point %2zu: rel L1 %.4f MAPE %6.2f %%\n", label.c_str(), i, one.rel_l1,
@@ -1011,7 +992,7 @@ void run_frames(const std::string& name, const Scene& room, const std::vector<co
   const bool binned = fs.bin > 1 && fs.width % fs.bin == 0 && fs.height % fs.bin == 0;
   for (int pass = 0; pass < (binned ? 2 : 1); ++pass) {
     const bool b = pass == 1;
-    const auto img = [&](const Image& i) { return b ? downsample(i, bw, bh) : i; };
+    const auto img = [&](const Image& i) { return b ? box_downsample(i, bw, bh) : i; };
     const auto mask = [&](const std::vector<bool>& m, bool all_of) {
       return b ? bin_mask(m, fs.width, fs.height, fs.bin, all_of) : m;
     };
@@ -1244,9 +1225,9 @@ int main(int argc, char** argv) {
         h.truth = capture::render_probe(tracer, h.at, {s.width, s.height, s.truth_spp, 2}, index);
         h.second = capture::render_probe(tracer, h.at, {s.width, s.height, s.truth_spp, 3}, index);
         h.probe = capture::render_probe(tracer, h.at, {s.width, s.height, s.spp, 4}, index);
-        h.truth_c = downsample(h.truth, s.compare_width, s.compare_height);
-        h.second_c = downsample(h.second, s.compare_width, s.compare_height);
-        h.probe_c = downsample(h.probe, s.compare_width, s.compare_height);
+        h.truth_c = box_downsample(h.truth, s.compare_width, s.compare_height);
+        h.second_c = box_downsample(h.second, s.compare_width, s.compare_height);
+        h.probe_c = box_downsample(h.probe, s.compare_width, s.compare_height);
         h.emitters = emitter_pixels(render, h.at, s.compare_width, s.compare_height);
       }
       const double n = static_cast<double>(points.size());
