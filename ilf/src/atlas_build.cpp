@@ -2,6 +2,7 @@
 #include <tilf/render/latlong.hpp>
 #include <tilf/render/render_scene.hpp>
 
+#include "glossy_reflection.hpp"
 #include "probe_views.hpp"
 
 #include <tbb/enumerable_thread_specific.h>
@@ -239,16 +240,69 @@ Fused fuse_views(std::span<const Rgb> values, std::span<const float> weights) {
   return out;
 }
 
-// Step 3: every read texel fused from the probes that see it.
+// Step 3b, on glossy surfaces: the scale b of the lobe's part of a texel's views. Fits
+// l = a + b·γ over the views (their luminance l and that of the lobe reflecting the light
+// models towards each, γ) by weighted least squares, with b shrunk towards 1 (the material and
+// the models as they are) where the views' γ differ too little to tell it from noise.
+float fit_gloss(std::span<const Rgb> values, std::span<const float> weights,
+                std::span<const Rgb> reflected) {
+  constexpr float kShrink = 0.1f;  // γ spread, relative to the texel, that weighs as the prior
+  float w = 0.0f, l = 0.0f, g = 0.0f;
+  for (std::size_t q = 0; q < values.size(); ++q) {
+    if (!is_finite(values[q]) || !(weights[q] > 0.0f)) continue;
+    w += weights[q];
+    l += weights[q] * luminance(values[q]);
+    g += weights[q] * luminance(reflected[q]);
+  }
+  if (!(w > 0.0f)) return 1.0f;
+  l /= w, g /= w;
+  float cov = 0.0f, var = 0.0f;
+  for (std::size_t q = 0; q < values.size(); ++q) {
+    if (!is_finite(values[q]) || !(weights[q] > 0.0f)) continue;
+    const float dg = luminance(reflected[q]) - g;
+    cov += weights[q] * (luminance(values[q]) - l) * dg;
+    var += weights[q] * dg * dg;
+  }
+  const float prior = kShrink * kShrink * std::max(l * l, 1e-12f);
+  const float b = (cov / w + prior) / (var / w + prior);
+  return std::isfinite(b) ? std::clamp(b, 0.0f, kMaxGloss) : 1.0f;
+}
+
+// The glossy surfaces of the room (their materials' lobes), in surface order.
+std::vector<AtlasGloss> glossy_surfaces(const Scene& room) {
+  std::vector<AtlasGloss> out;
+  for (std::size_t s = 0; s < room.surfaces.size(); ++s) {
+    const int m = room.surfaces[s].material;
+    if (m < 0 || m >= static_cast<int>(room.materials.size()) || !room.materials[m]) continue;
+    const auto lobe = room.materials[m]->glossy_lobe();
+    if (!lobe) continue;
+    AtlasGloss g;
+    g.surface = static_cast<std::int32_t>(s);
+    g.kind = lobe->kind;
+    g.roughness = lobe->roughness;
+    g.ior = lobe->ior;
+    g.f0 = lobe->f0;
+    out.push_back(g);
+  }
+  return out;
+}
+
+// Step 3: every read texel fused from the probes that see it; on glossy surfaces, the views
+// less their lobe's part (fit_gloss).
 void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const RenderScene& scene,
-                 const AtlasOptions& o, std::atomic<std::uint64_t>& rays,
-                 std::atomic<std::uint64_t>& outliers_out) {
+                 std::span<const Light> light_models, const AtlasOptions& o,
+                 std::atomic<std::uint64_t>& rays, std::atomic<std::uint64_t>& outliers_out) {
   const AtlasChart& last = atlas.charts.back();
   const std::size_t n = last.first + std::size_t{last.nu} * last.nv;
   atlas.radiance.assign(n, Rgb(0.0f));
   atlas.deviation.assign(n, 0.0f);
   atlas.views.assign(n, 0);
   atlas.flags.assign(n, 0);
+  atlas.gloss.assign(atlas.glossy.empty() ? 0 : n, 0.0f);
+  std::vector<MaterialPtr> lobes(scene.scene().surfaces.size());
+  for (const AtlasGloss& g : atlas.glossy)
+    lobes[g.surface] = make_glossy_lobe(g.lobe());
+  const auto blocked = [&](const Vec3& a, const Vec3& b) { return scene.occluded(a, b); };
   std::vector<Vec3> positions;
   std::vector<int> heights;
   for (const FilledProbe& fp : probes) {
@@ -280,6 +334,19 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
           const LightProbe& p = probes[chosen[q].probe].probe;
           values[q] = p.radiance(glm::normalize(y - p.position));
           weights[q] = chosen[q].weight;
+        }
+        if (const Material* lobe = lobes[c.surface].get(); lobe != nullptr && m > 0) {
+          std::array<Rgb, detail::kMaxViews> reflected;
+          for (int q = 0; q < m; ++q) {
+            const Vec3 to_probe = glm::normalize(probes[chosen[q].probe].probe.position - y);
+            reflected[q] = detail::reflect_lights(*lobe, y + 1e-4f * c.normal, c.normal, to_probe,
+                                                  light_models, blocked);
+          }
+          const float b = fit_gloss(std::span(values).first(m), std::span(weights).first(m),
+                                    std::span(reflected).first(m));
+          atlas.gloss[t] = b;
+          for (int q = 0; q < m; ++q)
+            values[q] = glm::max(values[q] - b * reflected[q], Rgb(0.0f));
         }
         const Fused f = fuse_views(std::span(values).first(m), std::span(weights).first(m));
         outliers += f.outliers;
@@ -414,8 +481,14 @@ SurfaceAtlas build_surface_atlas(std::span<const LightProbe> probes, const Scene
       orient_and_size(atlas.charts, filled, scene,
                       0.5f * (room.capture_region.lo + room.capture_region.hi), options, rays);
   assign_texels(atlas.charts, texel, std::max<std::size_t>(options.max_texels, 1));
-  if (!atlas.charts.empty()) fuse_texels(atlas, filled, scene, options, rays, outliers);
+  if (!atlas.charts.empty()) {
+    atlas.glossy = glossy_surfaces(room);
+    fuse_texels(atlas, filled, scene, light_models, options, rays, outliers);
+  }
   fill_holes(atlas);
+  // A hole on a glossy surface reflects as the material and the light models predict.
+  for (std::size_t t = 0; t < atlas.gloss.size(); ++t)
+    if (atlas.flags[t] & kTexelFilled) atlas.gloss[t] = 1.0f;
   atlas.distant = distant_map(filled, scene, options.distant_height, rays);
   atlas.prepare();
 

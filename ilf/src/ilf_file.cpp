@@ -64,6 +64,18 @@ SurfaceAtlas load_atlas(const TilfFile& file, const Fail& fail) {
   if (a.distant.width < 0 || a.distant.height < 0 ||
       a.distant.pixels.size() != static_cast<std::size_t>(a.distant.width) * a.distant.height)
     throw fail("section 'atlas_distant' disagrees with header field 'distant'");
+  // Glossy surfaces are optional (an atlas of a Lambertian room has none).
+  if (file.has_section("atlas_glossy") != file.has_section("atlas_gloss"))
+    throw fail("sections 'atlas_glossy' and 'atlas_gloss' must come together");
+  if (file.has_section("atlas_glossy")) {
+    const auto glossy = file.section("atlas_glossy");
+    if (glossy.size() % sizeof(AtlasGloss) != 0)
+      throw fail("section 'atlas_glossy' is not a whole number of glossy surfaces");
+    a.glossy.resize(glossy.size() / sizeof(AtlasGloss));
+    std::memcpy(a.glossy.data(), glossy.data(), glossy.size());
+    const auto gloss = file.typed<float>("atlas_gloss", ElementType::kF32);
+    a.gloss.assign(gloss.begin(), gloss.end());
+  }
   for (const Rgb& v : a.radiance)
     if (!is_finite(v)) throw fail("section 'atlas_radiance' holds a non-finite value");
   try {
@@ -152,6 +164,10 @@ void save_ilf(const std::filesystem::path& path, const Ilf& ilf) {
     header["chart_layout"] =
         "p0, e1, e2, normal (f32 x3 each), surface i32, nu, nv, reserved u32, first u64; "
         "texels row-major over (u, v) in [0, 1]^2, u along e1";
+    if (!a.glossy.empty())
+      header["glossy_layout"] =
+          "surface i32, kind u8 (1 dielectric, 2 conductor), reserved u8 x3, roughness f32, "
+          "ior f32, f0 f32 x3";
     w.set_header(header);
     w.add_section("atlas_charts", std::as_bytes(std::span(a.charts)));
     w.add_section("atlas_radiance", floats(a.radiance));
@@ -159,6 +175,10 @@ void save_ilf(const std::filesystem::path& path, const Ilf& ilf) {
     w.add_section("atlas_views", a.views);
     w.add_section("atlas_flags", a.flags);
     w.add_section("atlas_distant", floats(a.distant.pixels));
+    if (!a.glossy.empty()) {
+      w.add_section("atlas_glossy", std::as_bytes(std::span(a.glossy)));
+      w.add_section("atlas_gloss", a.gloss);
+    }
   } else {
     header["cells"] = cells;
     header["entries"] = l.entry_count;

@@ -1,5 +1,6 @@
 #include <tilf/ilf/slf.hpp>
 #include <tilf/render/onb.hpp>
+#include <tilf/render/render_scene.hpp>
 
 #include <glm/mat2x2.hpp>
 #include <glm/mat3x3.hpp>
@@ -1293,6 +1294,49 @@ void match_lights(std::vector<FittedLight>& fits, std::span<const Light> scene_l
     f.matched_id = s.id;
     f.match_distance = p.d;
   }
+}
+
+std::size_t drop_reflections(std::vector<FittedLight>& fits, const Scene& room, SlfReport* report) {
+  const auto glossy = [&](int surface) {
+    const int m = room.surfaces[static_cast<std::size_t>(surface)].material;
+    return m >= 0 && m < static_cast<int>(room.materials.size()) && room.materials[m] &&
+           room.materials[m]->glossy_lobe().has_value();
+  };
+  bool any = false;
+  for (int s = 0; s < static_cast<int>(room.surfaces.size()); ++s)
+    any = any || glossy(s);
+  if (!any) return 0;
+  Scene geometry = room;
+  geometry.lights.clear();
+  const EmbreeDevice device;
+  const RenderScene scene(device, std::move(geometry));
+  std::size_t dropped = 0;
+  std::vector<FittedLight> kept;
+  for (FittedLight& f : fits) {
+    std::size_t through = 0;
+    std::string surface;
+    for (const Vec3& p : f.probe_positions) {
+      const Vec3 d = f.model.position - p;
+      const float len = glm::length(d);
+      if (!(len > 0.0f) || !is_finite(d)) continue;
+      const auto hit = scene.intersect(Ray{p, d / len, 0.0f, len});
+      if (hit && hit->surface >= 0 && glossy(hit->surface))
+        ++through, surface = room.surfaces[static_cast<std::size_t>(hit->surface)].name;
+    }
+    if (!f.matched_id.empty() || 2 * through <= f.probe_positions.size()) {
+      kept.push_back(std::move(f));
+      continue;
+    }
+    if (report != nullptr) {
+      report->messages.push_back("light " + f.model.id + ": seen by " + std::to_string(through) +
+                                 " of its " + std::to_string(f.probe_positions.size()) +
+                                 " probes through glossy surface '" + surface +
+                                 "': a reflection, not a light: dropped");
+    }
+    ++dropped;
+  }
+  fits = std::move(kept);
+  return dropped;
 }
 
 std::size_t confine_lights(std::vector<FittedLight>& fits, const Bounds3& room, SlfReport* report,

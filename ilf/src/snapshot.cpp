@@ -76,7 +76,7 @@ Rgb Snapshot::lookup(const Vec3& origin, const Vec3& dir, bool include_lights) c
     Rgb sum(0.0f);
     for (int k = 0; k < 4; ++k)
       if (hit->weight[k] > 0.0f) sum += hit->weight[k] * entry(hit->texel[k]);
-    return sum;
+    return sum + ilf.atlas->reflection(*hit, dir, lights_);
   }
   if (ilf.table.empty()) return Rgb(0.0f);
   if (include_lights && is_finite(origin) && is_finite(dir)) {

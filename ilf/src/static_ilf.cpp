@@ -7,6 +7,7 @@ StaticIlf build_static_ilf(std::span<const LightProbe> probes, const Scene& room
   StaticIlf out;
   out.fits = extract_lights(probes, slf, &out.slf);
   match_lights(out.fits, room.lights);
+  drop_reflections(out.fits, room, &out.slf);         // the atlas draws reflections from the lamps
   confine_lights(out.fits, room.bounds(), &out.slf);  // DCP could not light one outside the room
   std::vector<Light> models;
   for (const FittedLight& f : out.fits)

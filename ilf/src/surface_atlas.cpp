@@ -1,3 +1,5 @@
+#include "glossy_reflection.hpp"
+
 #include <tilf/ilf/surface_atlas.hpp>
 #include <tilf/render/latlong.hpp>
 #include <tilf/render/light_probe.hpp>
@@ -21,6 +23,7 @@ SurfaceAtlas& SurfaceAtlas::operator=(SurfaceAtlas&&) noexcept = default;
 std::size_t SurfaceAtlas::memory_bytes() const {
   return charts.size() * sizeof(AtlasChart) + radiance.size() * sizeof(Rgb) +
          deviation.size() * sizeof(float) + views.size() + flags.size() +
+         glossy.size() * sizeof(AtlasGloss) + gloss.size() * sizeof(float) +
          distant.pixels.size() * sizeof(Rgb);
 }
 
@@ -31,6 +34,8 @@ SurfaceAtlas SurfaceAtlas::with_radiance(std::vector<Rgb> values) const {
   out.deviation = deviation;
   out.views = views;
   out.flags = flags;
+  out.glossy = glossy;
+  out.gloss = gloss;
   out.distant = distant;
   out.prepare();
   return out;
@@ -64,10 +69,44 @@ void SurfaceAtlas::prepare() {
     if ((f & ~kTexelKnownFlags) != 0) fail("a texel has unknown flags");
   if (!distant.pixels.empty() && distant.width != 2 * distant.height)
     fail("the distant map must be lat-long (width = 2 x height)");
+  prepare_lobes(fail);
   auto tracer = std::make_unique<Tracer>();
   if (!indices.empty()) tracer->scene.add_triangles(vertices, indices);
   tracer->scene.commit();
   tracer_ = std::move(tracer);
+}
+
+template <class Fail>
+void SurfaceAtlas::prepare_lobes(const Fail& fail) {
+  if (!gloss.empty() && gloss.size() != radiance.size())
+    fail("the gloss array must be empty or hold one factor per texel");
+  if (!glossy.empty() && gloss.empty()) fail("glossy surfaces need a gloss array");
+  for (const float g : gloss)
+    if (!(g >= 0.0f && g <= kMaxGloss)) fail("a texel's gloss is outside [0, 4]");
+  lobes_.clear();
+  chart_lobe_.assign(charts.size(), nullptr);
+  for (std::size_t k = 0; k < glossy.size(); ++k) {
+    const AtlasGloss& g = glossy[k];
+    const std::string name = "glossy surface " + std::to_string(k);
+    if (g.surface < 0 || (k > 0 && g.surface <= glossy[k - 1].surface))
+      fail(name + " must name surfaces in increasing order");
+    if (g.kind != GlossyLobe::Kind::Dielectric && g.kind != GlossyLobe::Kind::Conductor)
+      fail(name + " has an unknown kind");
+    if (g.reserved[0] != 0 || g.reserved[1] != 0 || g.reserved[2] != 0)
+      fail(name + " has non-zero reserved bytes");
+    if (!(g.roughness > 0.0f && g.roughness <= 1.0f) || !(g.ior >= 1.0f && g.ior <= 100.0f) ||
+        !is_finite(g.f0) || !(glm::all(glm::greaterThanEqual(g.f0, Rgb(0.0f)))) ||
+        !(glm::all(glm::lessThanEqual(g.f0, Rgb(1.0f)))))
+      fail(name + " has a roughness, ior or f0 out of range");
+    lobes_.push_back(make_glossy_lobe(g.lobe()));
+  }
+  for (std::size_t c = 0; c < charts.size(); ++c) {
+    const auto it = std::lower_bound(
+        glossy.begin(), glossy.end(), charts[c].surface,
+        [](const AtlasGloss& g, std::int32_t surface) { return g.surface < surface; });
+    if (it != glossy.end() && it->surface == charts[c].surface)
+      chart_lobe_[c] = lobes_[static_cast<std::size_t>(it - glossy.begin())].get();
+  }
 }
 
 std::optional<AtlasHit> SurfaceAtlas::trace(const Vec3& origin, const Vec3& dir,
@@ -78,6 +117,7 @@ std::optional<AtlasHit> SurfaceAtlas::trace(const Vec3& origin, const Vec3& dir,
   const AtlasChart& ch = charts[hit->prim_id];
   AtlasHit out;
   out.t = hit->t;
+  out.point = origin + hit->t * dir;
   out.chart = hit->prim_id;
   // Bilinear between the grid's corners.
   const auto axis = [](float f, std::uint32_t n, std::uint32_t& i0, std::uint32_t& i1, float& w) {
@@ -117,6 +157,29 @@ Rgb SurfaceAtlas::read(const AtlasHit& hit) const {
   return out;
 }
 
+bool SurfaceAtlas::blocked(const Vec3& from, const Vec3& to) const {
+  const Vec3 d = to - from;
+  const float len = glm::length(d);
+  constexpr float kEps = 1e-3f;  // m: off the wall the segment starts on, short of the lamp
+  if (tracer_ == nullptr || !(len > 2.0f * kEps)) return false;
+  return tracer_->scene.occluded(Ray{from, d / len, kEps, len - kEps});
+}
+
+Rgb SurfaceAtlas::reflection(const AtlasHit& hit, const Vec3& dir,
+                             std::span<const Light> lights) const {
+  const Material* m = lobe(hit.chart);
+  if (m == nullptr || lights.empty()) return Rgb(0.0f);
+  float scale = 0.0f;
+  for (int k = 0; k < 4; ++k)
+    if (hit.weight[k] > 0.0f) scale += hit.weight[k] * gloss[hit.texel[k]];
+  if (!(scale > 0.0f)) return Rgb(0.0f);
+  const Vec3& n = charts[hit.chart].normal;
+  const Vec3 y = hit.point + 1e-4f * n;
+  return scale * detail::reflect_lights(*m, y, n, -dir, lights, [&](const Vec3& a, const Vec3& b) {
+           return blocked(a, b);
+         });
+}
+
 Rgb SurfaceAtlas::read_distant(const Vec3& dir) const {
   if (distant.pixels.empty() || !is_finite(dir)) return Rgb(0.0f);
   const LatLongTaps taps = latlong_taps(Mat3(1.0f), distant.width, distant.height, dir);
@@ -126,9 +189,9 @@ Rgb SurfaceAtlas::read_distant(const Vec3& dir) const {
   return out;
 }
 
-Rgb SurfaceAtlas::lookup(const Vec3& origin, const Vec3& dir) const {
+Rgb SurfaceAtlas::lookup(const Vec3& origin, const Vec3& dir, std::span<const Light> lights) const {
   const auto hit = trace(origin, dir);
-  return hit ? read(*hit) : read_distant(dir);
+  return hit ? read(*hit) + reflection(*hit, dir, lights) : read_distant(dir);
 }
 
 }  // namespace tilf::ilf

@@ -124,6 +124,8 @@ Rgb ObjectRenderer::room_view(const Ray& camera_ray, RayCounts* counts) const {
 
 Rgb ObjectRenderer::room_view(const Ray& ray, const std::optional<Interaction>& room_hit,
                               RayCounts& counts) const {
+  // An atlas holds the wall point the camera sees, however far it is from the region.
+  if (incident_.answers_anywhere()) return incident_.radiance(ray);
   const float t_end = room_hit ? room_hit->t : INFINITY;
   float t0 = 0.0f, t1 = 0.0f;
   if (clip_to_box(ray, region_, t0, t1) && std::max(t0, 0.0f) <= std::min(t1, t_end)) {

@@ -288,6 +288,17 @@ struct Built {
   double mib = 0;
 };
 
+// The atlas with its glossy lobes switched off (gloss 0): what the view-dependent part adds.
+Built without_lobes(const Built& b) {
+  Built out = b;
+  out.name = "atlas, no lobes";
+  auto atlas = std::make_shared<ilf::SurfaceAtlas>(
+      b.ilf.ilf.atlas->with_radiance(b.ilf.ilf.atlas->radiance));
+  std::fill(atlas->gloss.begin(), atlas->gloss.end(), 0.0f);
+  out.ilf.ilf.atlas = std::move(atlas);
+  return out;
+}
+
 Built build(std::span<const LightProbe> probes, const Scene& room, ilf::Representation r,
             const Settings& s) {
   ilf::BuildOptions options;
@@ -1301,7 +1312,14 @@ int main(int argc, char** argv) {
               evaluate(b, points, keeps, models, s, label, per_point, diagnose ? &render : nullptr);
           csv.row(series, name, g, b.name, m, out.floor, b.ilf.build.seconds, b.wall_seconds,
                   b.mib);
+          const bool glossy = b.ilf.ilf.atlas != nullptr && !b.ilf.ilf.atlas->glossy.empty();
           out.rows.emplace_back(std::move(b), m);
+          if (glossy) {
+            Built plain = without_lobes(out.rows.back().first);
+            const Score pm = evaluate(plain, points, keeps, models, s, label, per_point, nullptr);
+            csv.row(series, name, g, plain.name, pm, out.floor, NAN, NAN, plain.mib);
+            out.rows.emplace_back(std::move(plain), pm);
+          }
         }
         return out;
       };

@@ -6,6 +6,7 @@
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/ilf/ilf_file.hpp>
 #include <tilf/ilf/slice.hpp>
+#include <tilf/ilf/static_ilf.hpp>
 #include <tilf/render/light_state.hpp>
 
 #include <filesystem>
@@ -274,6 +275,135 @@ TEST(AtlasDcp, CapturedStateReproducesTheAtlasAndARescaleScalesIt) {
   const Ilf moved = dcp.snapshot().materialize();
   for (const Rgb& v : moved.atlas->radiance)
     ASSERT_TRUE(is_finite(v) && v.r >= 0.0f && v.g >= 0.0f && v.b >= 0.0f);
+}
+
+// glossy-room: simple-room with a plastic floor of roughness 0.1, captured coarsely, its lights
+// extracted from the probes (SLF) as the service's build does.
+struct GlossyRoom {
+  test::RoomProbes room{"glossy-room", {64, 32, 16, 1}};
+  StaticIlf built = build_static_ilf(room.grid({6, 2, 6}), room.scene, atlas_options());
+};
+
+const GlossyRoom& glossy_room() {
+  static const GlossyRoom r;
+  return r;
+}
+
+// A floor point y, a viewpoint where the floor mirrors the spot at (0, 5.5, 0) towards it,
+// and one the same distance away on the other side.
+constexpr Vec3 kFloorPoint(1.0f, 0.0f, 0.5f);
+Vec3 mirror_view(const Vec3& spot) {
+  const Vec3 up = spot - kFloorPoint;  // reflected in the floor: (x, −y, z) → seen from above
+  const Vec3 d = glm::normalize(Vec3(-up.x, up.y, -up.z));
+  return kFloorPoint + (1.2f / d.y) * d;
+}
+
+TEST(AtlasGloss, AGlossyFloorKeepsItsLobeALambertianRoomNone) {
+  EXPECT_TRUE(atlas_ilf()->atlas->glossy.empty());
+  EXPECT_TRUE(atlas_ilf()->atlas->gloss.empty());
+
+  const GlossyRoom& g = glossy_room();
+  const Ilf& ilf = g.built.ilf;
+  ASSERT_NE(ilf.atlas, nullptr);
+  const SurfaceAtlas& a = *ilf.atlas;
+  ASSERT_EQ(a.glossy.size(), 1u);
+  EXPECT_EQ(g.room.scene.surfaces[a.glossy[0].surface].name, "floor");
+  EXPECT_NEAR(a.glossy[0].roughness, 0.1f, 1e-6f);
+  ASSERT_EQ(a.gloss.size(), a.texel_count());
+  // SLF saw the spot's highlight in the floor too, and triangulated it below the floor: that
+  // is the spot's reflection, which the lobe draws, not a second lamp.
+  ASSERT_EQ(ilf.lights.size(), 1u);
+  EXPECT_EQ(ilf.lights[0].id, "spot");
+
+  // The same floor point, seen where it mirrors the spot and from the other side: the lobe
+  // makes the first brighter; the texel alone is the same from both.
+  const Vec3 spot = ilf.lights[0].position;
+  const Vec3 a_view = mirror_view(spot);
+  const Vec3 b_view = kFloorPoint + (a_view - kFloorPoint) * Vec3(-1, 1, -1);
+  const auto towards = [](const Vec3& from) { return glm::normalize(kFloorPoint - from); };
+  const Rgb bright = ilf.lookup(a_view, towards(a_view), false);
+  const Rgb plain = ilf.lookup(b_view, towards(b_view), false);
+  const auto hit_a = a.trace(a_view, towards(a_view));
+  const auto hit_b = a.trace(b_view, towards(b_view));
+  ASSERT_TRUE(hit_a && hit_b);
+  EXPECT_NEAR(luminance(a.read(*hit_a)), luminance(a.read(*hit_b)),
+              0.25f * luminance(a.read(*hit_a)));
+  EXPECT_GT(luminance(bright), 1.5f * luminance(plain));
+  EXPECT_GT(luminance(a.reflection(*hit_a, towards(a_view), ilf.lights)), 0.0f);
+  // Against a path trace at the mirror viewpoint, averaged over the directions around the
+  // highlight (the truth's pixel is 11 degrees wide): the lobe brings the lookup nearer.
+  const LightProbe truth = g.room.probe(a_view, 900, 5);
+  const Rgb seen = truth.radiance(towards(a_view));
+  const float with_lobe = std::abs(luminance(bright) - luminance(seen));
+  const float without = std::abs(luminance(a.read(*hit_a)) - luminance(seen));
+  std::printf("glossy floor at the spot's mirror point: truth %.4f, atlas %.4f (no lobe %.4f)\n",
+              luminance(seen), luminance(bright), luminance(a.read(*hit_a)));
+  EXPECT_LT(with_lobe, without);
+}
+
+TEST(AtlasGloss, TheHighlightFollowsAMovedLampAndSurvivesTheFile) {
+  const GlossyRoom& g = glossy_room();
+  const auto ilf = std::make_shared<const Ilf>(g.built.ilf);
+  const Scene& room = g.room.scene;
+  Dcp dcp(ilf, room, current_light_state(room), atlas_dcp_options());
+  // Still within the spot's 15-degree half-angle of the floor point, 20 degrees round it.
+  const Vec3 moved_to(1.0f, 5.5f, -0.7f);
+  dcp.apply(atlas_state({{"lights", {{{"id", "spot"}, {"position", {1.0, 5.5, -0.7}}}}}}, dcp));
+  const Snapshot after = dcp.snapshot();
+  const auto towards = [](const Vec3& from) { return glm::normalize(kFloorPoint - from); };
+  const Vec3 old_view = mirror_view(ilf->lights[0].position);
+  const Vec3 new_view = mirror_view(moved_to);
+  // Before, the old mirror viewpoint sees the highlight; after, the new one does.
+  const float old_before = luminance(ilf->lookup(old_view, towards(old_view), false));
+  const float old_after = luminance(after.lookup(old_view, towards(old_view), false));
+  const float new_after = luminance(after.lookup(new_view, towards(new_view), false));
+  std::printf("glossy floor point after a move: old mirror view %.4f -> %.4f, new one %.4f\n",
+              old_before, old_after, new_after);
+  EXPECT_LT(old_after, 0.8f * old_before);
+  EXPECT_GT(new_after, 1.5f * old_after);
+
+  const auto path = atlas_temp("glossy.tilf");
+  save_ilf(path, *ilf);
+  const Ilf back = load_ilf(path);
+  ASSERT_NE(back.atlas, nullptr);
+  EXPECT_EQ(back.atlas->gloss, ilf->atlas->gloss);
+  ASSERT_EQ(back.atlas->glossy.size(), 1u);
+  EXPECT_EQ(std::memcmp(back.atlas->glossy.data(), ilf->atlas->glossy.data(), sizeof(AtlasGloss)),
+            0);
+  EXPECT_EQ(back.lookup(old_view, towards(old_view), false),
+            ilf->lookup(old_view, towards(old_view), false));
+}
+
+TEST(AtlasGloss, BadGlossSectionsAreRejectedNamingThem) {
+  const auto load_error = [&](const auto& mutate) {
+    Ilf ilf = glossy_room().built.ilf;
+    auto a = std::make_shared<SurfaceAtlas>(ilf.atlas->with_radiance(ilf.atlas->radiance));
+    mutate(*a);
+    ilf.atlas = a;
+    const auto path = atlas_temp("bad-gloss.tilf");
+    save_ilf(path, ilf);
+    try {
+      (void)load_ilf(path);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("loaded");
+  };
+  EXPECT_EQ(load_error([](SurfaceAtlas&) {}), "loaded");
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.gloss.pop_back(); }).find("gloss"),
+            std::string::npos);
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.gloss[3] = NAN; }).find("gloss"), std::string::npos);
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.gloss[3] = 1e9f; }).find("gloss"),
+            std::string::npos);
+  EXPECT_NE(
+      load_error([](SurfaceAtlas& a) { a.glossy[0].roughness = 0.0f; }).find("glossy surface 0"),
+      std::string::npos);
+  EXPECT_NE(load_error([](SurfaceAtlas& a) {
+              a.glossy[0].kind = static_cast<GlossyLobe::Kind>(9);
+            }).find("glossy surface 0"),
+            std::string::npos);
+  EXPECT_NE(load_error([](SurfaceAtlas& a) { a.glossy[0].surface = -2; }).find("glossy surface 0"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -250,6 +250,31 @@ TEST(Material, ConductorAlbedoFallsWithRoughness) {
   EXPECT_NEAR(smooth.mean.r, 1.0f, 0.005f);
 }
 
+TEST(Material, GlossyLobeIsTheViewDependentPartAlone) {
+  EXPECT_FALSE(make_lambertian(Rgb(0.5f))->glossy_lobe());
+  EXPECT_FALSE(make_mirror()->glossy_lobe());  // a delta: eval() shows none of it
+  const MaterialPtr plastic = make_plastic(Rgb(0.4f, 0.5f, 0.6f), 0.1f, 1.5f);
+  const auto lobe = plastic->glossy_lobe();
+  ASSERT_TRUE(lobe);
+  EXPECT_EQ(lobe->kind, GlossyLobe::Kind::Dielectric);
+  EXPECT_FLOAT_EQ(lobe->roughness, 0.1f);
+  EXPECT_FLOAT_EQ(lobe->ior, 1.5f);
+  EXPECT_TRUE(make_emissive(plastic, Rgb(1.0f))->glossy_lobe());
+  // The lobe alone: the plastic less its (Fresnel-weighted) Lambertian base, which is the
+  // same plastic with a black base.
+  const MaterialPtr alone = make_glossy_lobe(*lobe);
+  const MaterialPtr black_base = make_plastic(Rgb(0.0f), 0.1f, 1.5f);
+  const MaterialPtr conductor = make_conductor(Rgb(0.9f, 0.6f, 0.3f), 0.2f);
+  const MaterialPtr conductor_lobe = make_glossy_lobe(*conductor->glossy_lobe());
+  Rng rng(7, 3);
+  for (int k = 0; k < 64; ++k) {
+    const Vec3 wo = sample_cosine_hemisphere(rng.uniform2());
+    const Vec3 wi = sample_cosine_hemisphere(rng.uniform2());
+    EXPECT_EQ(alone->eval(wo, wi, Vec2(0)), black_base->eval(wo, wi, Vec2(0))) << k;
+    EXPECT_EQ(conductor_lobe->eval(wo, wi, Vec2(0)), conductor->eval(wo, wi, Vec2(0))) << k;
+  }
+}
+
 TEST(Material, PlasticWithoutInterfaceIsLambertian) {
   const Rgb diffuse(0.2f, 0.5f, 0.8f);
   for (const float r : {0.01f, 0.3f, 1.0f}) {

@@ -240,6 +240,31 @@ TEST(ObjectRenderer, CamerasOutsideTheRegionSeeTheRoomThroughIt) {
   EXPECT_NEAR(b.b, 0.5f + 0.5f * d.z, 1e-5f);
 }
 
+TEST(ObjectRenderer, LightStoredOnSurfacesIsReadAlongTheCameraRayItself) {
+  // An incident light that answers anywhere (a surface atlas) is asked along the camera ray,
+  // from the camera, even where the ray never passes through the region.
+  struct Anywhere final : IncidentLight {
+    Rgb radiance(const Ray& ray) const override {
+      return Rgb(ray.origin.y, 0.5f + 0.5f * ray.dir.y, 0.5f + 0.5f * ray.dir.z);
+    }
+    bool answers_anywhere() const override { return true; }
+  };
+  Scene room = floor_room();
+  Surface wall = test::quad_surface("wall", 20.0f, 0.0f, 0);
+  for (Vec3& p : wall.mesh.positions)
+    p = Vec3(p.x, p.z + 10.0f, -5.0f);
+  room.surfaces.push_back(wall);
+  const Anywhere anywhere;
+  const EmbreeDevice device;
+  const ObjectRenderer r(device, room, three_balls(), {}, anywhere, kRegion);
+  const Ray over{Vec3(0, 3.0f, 4.0f), Vec3(0, 0, -1)};
+  ASSERT_EQ(r.view(over), ViewKind::Room);
+  const Rgb b = r.room_view(over);
+  EXPECT_NEAR(b.r, 3.0f, 1e-5f);
+  EXPECT_NEAR(b.g, 0.5f, 1e-5f);
+  EXPECT_NEAR(b.b, 0.0f, 1e-5f);
+}
+
 TEST(ObjectRenderer, NonFiniteRaysAndIncidentLightGiveFiniteZeros) {
   struct Broken final : IncidentLight {
     Rgb radiance(const Ray&) const override { return Rgb(std::numeric_limits<float>::quiet_NaN()); }

@@ -43,6 +43,9 @@ class Conductor final : public Material {
     return BsdfSample{wi, weight, density, false};
   }
 
+  std::optional<GlossyLobe> glossy_lobe() const override {
+    return GlossyLobe{GlossyLobe::Kind::Conductor, alpha_, 1.0f, f0_};
+  }
   Rgb diffuse_albedo(const Vec2&) const override { return Rgb(0.0f); }
 
  private:
@@ -54,6 +57,12 @@ class Conductor final : public Material {
 
 MaterialPtr make_conductor(const Rgb& f0, float roughness) {
   return std::make_shared<Conductor>(f0, roughness);
+}
+
+MaterialPtr make_glossy_lobe(const GlossyLobe& lobe) {
+  return lobe.kind == GlossyLobe::Kind::Conductor
+             ? make_conductor(lobe.f0, lobe.roughness)
+             : make_plastic(Rgb(0.0f), lobe.roughness, lobe.ior);
 }
 
 }  // namespace tilf

@@ -21,6 +21,7 @@ class Emissive final : public Material {
     return base_->sample(wo, uv, u_lobe, u);
   }
   bool is_delta() const override { return base_->is_delta(); }
+  std::optional<GlossyLobe> glossy_lobe() const override { return base_->glossy_lobe(); }
   Rgb diffuse_albedo(const Vec2& uv) const override { return base_->diffuse_albedo(uv); }
   Rgb emission(const Vec2&) const override { return radiance_; }
 

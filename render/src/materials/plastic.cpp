@@ -54,6 +54,9 @@ class Plastic final : public Material {
     return BsdfSample{wi, weight, density, false};
   }
 
+  std::optional<GlossyLobe> glossy_lobe() const override {
+    return GlossyLobe{GlossyLobe::Kind::Dielectric, alpha_, eta_, Rgb(0.0f)};
+  }
   Rgb diffuse_albedo(const Vec2&) const override { return diffuse_; }
 
  private:

@@ -10,7 +10,9 @@
 //    (Embree), weighted by (best footprint / footprint)^footprint_exponent, so the nearest,
 //    most frontal views decide; views that read pixels a lamp covered are used only where no
 //    other view exists (those texels are not "measured"); a view far brighter than the
-//    others (a lamp no model stands for) is left out.
+//    others (a lamp no model stands for) is left out. On glossy surfaces the views first lose
+//    their lobe's part: the material's lobe reflecting the light models towards each view,
+//    times a per-texel scale fitted to the views' spread (the texel's `gloss`).
 // 4. Holes: texels no probe sees take their chart neighbours' values (flagged kTexelFilled).
 // 5. The distant map: what the probes see in directions that leave the room.
 #include <tilf/ilf/surface_atlas.hpp>

@@ -71,6 +71,7 @@ struct Ilf final : public IncidentLight {
 
   // IncidentLight: the ILF without direct light (render adds that from `lights`).
   Rgb radiance(const Ray& ray) const override { return lookup(ray.origin, ray.dir, false); }
+  bool answers_anywhere() const override { return atlas != nullptr; }
 };
 
 }  // namespace tilf::ilf

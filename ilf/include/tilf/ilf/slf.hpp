@@ -183,6 +183,15 @@ std::vector<FittedLight> extract_lights(std::span<const LightProbe> probes,
 void match_lights(std::vector<FittedLight>& fits, std::span<const Light> scene_lights,
                   float max_distance = INFINITY);
 
+// Unmatched fits that most of their probes see through a glossy surface of the room (the
+// segment from the probe to the fit meets, first, a surface whose material has a glossy lobe:
+// glossy-room's floor shows the spot's highlight, which triangulates below the floor): a lamp's
+// reflection, not a lamp. The surface atlas draws the reflection from the lamp's own model
+// (surface_atlas.hpp); a light fitted there would light the room a second time. Dropped, each
+// reported in report->messages. Returns how many.
+std::size_t drop_reflections(std::vector<FittedLight>& fits, const Scene& room,
+                             SlfReport* report = nullptr);
+
 // Fits whose position lies outside the room (room: the box of its surfaces, Scene::bounds).
 // A coarse capture can triangulate a lamp past a wall or the ceiling (simple-room at 4×2×4
 // probes of 32×16: the spot at y = 8.4 m, the ceiling at 6 m), and DCP can neither light the

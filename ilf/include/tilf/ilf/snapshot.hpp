@@ -63,6 +63,7 @@ class Snapshot final : public IncidentLight {
   // As Ilf::lookup; include_lights adds the radiance of the light models the ray hits first.
   Rgb lookup(const Vec3& origin, const Vec3& dir, bool include_lights = false) const;
   Rgb radiance(const Ray& ray) const override { return lookup(ray.origin, ray.dir, false); }
+  bool answers_anywhere() const override { return base_->ilf->answers_anywhere(); }
 
   const std::vector<Light>& lights() const { return lights_; }
   const Layout& layout() const { return base_->ilf->layout; }

@@ -4,10 +4,14 @@
 // grid of texels over its barycentric coordinates. A texel holds the radiance its wall point
 // sends towards the capture region, fused from every probe that sees the point (the nearest,
 // sharpest views weigh most). A lookup casts the query ray to its wall point and reads the
-// texels there, so it is as sharp from any point as the probes that saw that wall.
+// texels there, so it is as sharp from any point as the probes that saw that wall. On glossy
+// surfaces a texel holds what its point sends out alike in every direction, and a lookup adds
+// the material's lobe reflecting the light models towards the query, scaled per texel by what
+// the probes' views measured (`gloss`).
 #include <tilf/render/embree.hpp>
 #include <tilf/render/image.hpp>
 #include <tilf/render/light.hpp>
+#include <tilf/render/material.hpp>
 #include <tilf/render/math.hpp>
 
 #include <algorithm>
@@ -62,10 +66,25 @@ inline constexpr std::uint8_t kTexelRead = 1;      // a lookup can read it (Atla
 inline constexpr std::uint8_t kTexelMeasured = 2;  // fused from probe pixels no lamp covered
 inline constexpr std::uint8_t kTexelFilled = 4;    // no probe saw it: filled from neighbours
 inline constexpr std::uint8_t kTexelKnownFlags = 7;
+// The largest gloss factor a texel may hold (the build clamps its fit to it).
+inline constexpr float kMaxGloss = 4.0f;
+
+// A surface whose material has a glossy lobe (stored as is in .tilf files).
+struct AtlasGloss {
+  std::int32_t surface = -1;  // Scene::surfaces index
+  GlossyLobe::Kind kind = GlossyLobe::Kind::Dielectric;
+  std::uint8_t reserved[3] = {0, 0, 0};  // zero
+  float roughness = 0.1f, ior = 1.5f;
+  Rgb f0{0.0f};
+
+  GlossyLobe lobe() const { return {kind, roughness, ior, f0}; }
+};
+static_assert(sizeof(AtlasGloss) == 28);
 
 // Where a ray meets the atlas, and the four texels a lookup blends there.
 struct AtlasHit {
   float t = INFINITY;
+  Vec3 point{0.0f};
   std::uint32_t chart = 0;
   std::array<std::uint64_t, 4> texel{};
   std::array<float, 4> weight{};
@@ -78,6 +97,10 @@ class SurfaceAtlas {
   std::vector<float> deviation;     // per texel: the spread of its views' luminance, relative
   std::vector<std::uint8_t> views;  // per texel: probe views fused (0: filled or unread)
   std::vector<std::uint8_t> flags;  // per texel: kTexel*
+  std::vector<AtlasGloss> glossy;   // the glossy surfaces, by increasing surface index
+  // Per texel, empty without glossy surfaces: the factor by which the probes' views saw the
+  // lobe reflect the light models (1: as the material and the models predict; 0 elsewhere).
+  std::vector<float> gloss;
   // Radiance of directions that leave the room (lat-long, scene frame), the mean of the
   // probes' views that meet nothing; black for a closed room.
   Image distant;
@@ -102,14 +125,31 @@ class SurfaceAtlas {
 
   // The first wall the ray from origin along dir (unit) meets, or nothing.
   std::optional<AtlasHit> trace(const Vec3& origin, const Vec3& dir, float max_t = INFINITY) const;
+  // What the hit's texels send out alike in every direction.
   Rgb read(const AtlasHit& hit) const;
+  // The view-dependent part at the hit, towards a query looking along dir: the glossy lobe
+  // reflecting `lights` (the light models of the state read), shadowed by the charts; black
+  // off glossy surfaces.
+  Rgb reflection(const AtlasHit& hit, const Vec3& dir, std::span<const Light> lights) const;
+  // The glossy lobe of chart c, or null.
+  const Material* lobe(std::uint32_t chart) const {
+    return chart < chart_lobe_.size() ? chart_lobe_[chart] : nullptr;
+  }
+  // Whether a segment between two points is blocked by the charts.
+  bool blocked(const Vec3& from, const Vec3& to) const;
   Rgb read_distant(const Vec3& dir) const;
-  // Radiance arriving at origin from dir: the wall it meets, or the distant map.
-  Rgb lookup(const Vec3& origin, const Vec3& dir) const;
+  // Radiance arriving at origin from dir under the light models `lights`: the wall it meets
+  // (read + reflection), or the distant map.
+  Rgb lookup(const Vec3& origin, const Vec3& dir, std::span<const Light> lights) const;
 
  private:
+  template <class Fail>
+  void prepare_lobes(const Fail& fail);
+
   struct Tracer;
   std::unique_ptr<Tracer> tracer_;
+  std::vector<MaterialPtr> lobes_;           // one per `glossy` entry
+  std::vector<const Material*> chart_lobe_;  // per chart: into lobes_, or null
 };
 
 }  // namespace tilf::ilf

@@ -11,6 +11,9 @@ class IncidentLight {
   virtual ~IncidentLight() = default;
   // Radiance arriving at ray.origin from direction ray.dir (unit).
   virtual Rgb radiance(const Ray& ray) const = 0;
+  // True when the light is stored where it leaves the room's surfaces, so a ray from anywhere
+  // in the room reads what it meets; false when only rays through the capture region do.
+  virtual bool answers_anywhere() const { return false; }
 };
 
 class BlackIncidentLight final : public IncidentLight {

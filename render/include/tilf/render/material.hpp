@@ -5,11 +5,22 @@
 #include <tilf/render/image.hpp>
 #include <tilf/render/math.hpp>
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
 
 namespace tilf {
+
+// The view-dependent part of a material as plain data (a GGX lobe), for stores that keep it
+// apart from what the surface sends out alike in every direction (the ILF's surface atlas).
+struct GlossyLobe {
+  enum class Kind : std::uint8_t { Dielectric = 1, Conductor = 2 };
+  Kind kind = Kind::Dielectric;
+  float roughness = 0.1f;  // GGX alpha
+  float ior = 1.5f;        // Dielectric: the coat's index
+  Rgb f0{0.0f};            // Conductor: reflectance at normal incidence
+};
 
 struct BsdfSample {
   Vec3 wi{0.0f};
@@ -32,6 +43,9 @@ class Material {
 
   // True when every lobe is a delta (perfect mirror): no light sampling pays there.
   virtual bool is_delta() const { return false; }
+  // The part of the BSDF that changes with the view, where there is one that eval() shows
+  // (rough lobes; a perfect mirror's delta is not).
+  virtual std::optional<GlossyLobe> glossy_lobe() const { return std::nullopt; }
   // Hemispherical diffuse reflectance at uv (the Lambertian part), used by DCP for albedo priors.
   virtual Rgb diffuse_albedo(const Vec2& uv) const = 0;
   // Radiance the surface itself emits (both sides). Only BSDF-sampled paths find it: use light
@@ -54,6 +68,8 @@ MaterialPtr make_conductor(const Rgb& f0, float roughness);
 // A diffuse base under a dielectric GGX coat of index ior: Fresnel-weighted specular lobe plus
 // (1 - F) times the Lambertian base, energy-bounded.
 MaterialPtr make_plastic(const Rgb& diffuse, float roughness, float ior = 1.5f);
+// The lobe alone: a plastic without its base, or the conductor.
+MaterialPtr make_glossy_lobe(const GlossyLobe& lobe);
 // Perfect specular reflection.
 MaterialPtr make_mirror(const Rgb& reflectance = Rgb(1.0f));
 // base, also emitting a uniform radiance (glowing walls; the white-furnace test).
