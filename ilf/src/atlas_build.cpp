@@ -2,7 +2,6 @@
 #include <tilf/render/latlong.hpp>
 #include <tilf/render/render_scene.hpp>
 
-#include "glossy_reflection.hpp"
 #include "probe_views.hpp"
 
 #include <tbb/enumerable_thread_specific.h>
@@ -287,22 +286,46 @@ std::vector<AtlasGloss> glossy_surfaces(const Scene& room) {
   return out;
 }
 
-// Step 3: every read texel fused from the probes that see it; on glossy surfaces, the views
-// less their lobe's part (fit_gloss).
+// A glossy texel's views less what the lobe reflects towards each (GlossTerms, read from the
+// first pass's atlas), divided by the share of the base the coat lets out towards it; the
+// texel's gloss fitted on the way (fit_gloss). Returns the gloss.
+float remove_lobe(const SurfaceAtlas& first, std::uint32_t chart, const Vec3& y,
+                  std::span<const Vec3> to_probe, std::span<const Light> light_models,
+                  std::span<Rgb> values, std::span<const float> weights) {
+  const std::size_t m = values.size();
+  std::array<Rgb, detail::kMaxViews> reflected{}, transmitted{};
+  transmitted.fill(Rgb(1.0f));
+  for (std::size_t q = 0; q < m; ++q) {
+    const auto terms = first.gloss_terms(chart, y, -to_probe[q], light_models);
+    if (!terms) continue;
+    const Rgb mirrored =
+        terms->mirror_hit ? first.read(*terms->mirror_hit) : first.read_distant(terms->mirror);
+    values[q] = glm::max(values[q] - terms->albedo * mirrored, Rgb(0.0f));
+    reflected[q] = terms->lights;
+    transmitted[q] = glm::max(terms->transmitted, Rgb(0.05f));
+  }
+  const float b = fit_gloss(values, weights, std::span(reflected).first(m));
+  for (std::size_t q = 0; q < m; ++q)
+    values[q] = glm::max(values[q] - b * reflected[q], Rgb(0.0f)) / transmitted[q];
+  return b;
+}
+
+// Step 3: every read texel fused from the probes that see it. Without `first`, every chart as
+// if it were Lambertian; with the first pass's atlas, the glossy charts again, each view less
+// its lobe's part (remove_lobe), since what a glossy floor mirrors is the walls fused before.
 void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const RenderScene& scene,
                  std::span<const Light> light_models, const AtlasOptions& o,
-                 std::atomic<std::uint64_t>& rays, std::atomic<std::uint64_t>& outliers_out) {
-  const AtlasChart& last = atlas.charts.back();
-  const std::size_t n = last.first + std::size_t{last.nu} * last.nv;
-  atlas.radiance.assign(n, Rgb(0.0f));
-  atlas.deviation.assign(n, 0.0f);
-  atlas.views.assign(n, 0);
-  atlas.flags.assign(n, 0);
-  atlas.gloss.assign(atlas.glossy.empty() ? 0 : n, 0.0f);
-  std::vector<MaterialPtr> lobes(scene.scene().surfaces.size());
-  for (const AtlasGloss& g : atlas.glossy)
-    lobes[g.surface] = make_glossy_lobe(g.lobe());
-  const auto blocked = [&](const Vec3& a, const Vec3& b) { return scene.occluded(a, b); };
+                 const SurfaceAtlas* first, std::atomic<std::uint64_t>& rays,
+                 std::atomic<std::uint64_t>& outliers_out) {
+  if (first == nullptr) {
+    const AtlasChart& last = atlas.charts.back();
+    const std::size_t n = last.first + std::size_t{last.nu} * last.nv;
+    atlas.radiance.assign(n, Rgb(0.0f));
+    atlas.deviation.assign(n, 0.0f);
+    atlas.views.assign(n, 0);
+    atlas.flags.assign(n, 0);
+    atlas.gloss.assign(atlas.glossy.empty() ? 0 : n, 0.0f);
+  }
   std::vector<Vec3> positions;
   std::vector<int> heights;
   for (const FilledProbe& fp : probes) {
@@ -315,6 +338,8 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
   };
   tbb::enumerable_thread_specific<std::vector<detail::TexelCandidate>> scratch;
   tbb::parallel_for(std::size_t{0}, atlas.charts.size(), [&](std::size_t ci) {
+    const auto chart = static_cast<std::uint32_t>(ci);
+    if (first != nullptr && !first->glossy_chart(chart)) return;
     const AtlasChart& c = atlas.charts[ci];
     std::uint64_t cast = 0, outliers = 0;
     std::array<detail::ProbeView, detail::kMaxViews> chosen;
@@ -323,6 +348,7 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
         if (!c.texel_read(i, j)) continue;
         const std::uint64_t t = c.first + static_cast<std::uint64_t>(j) * c.nu + i;
         atlas.flags[t] = kTexelRead;
+        atlas.radiance[t] = Rgb(0.0f), atlas.deviation[t] = 0.0f, atlas.views[t] = 0;
         const Vec3 y = c.texel_point(i, j);
         bool measured = false;
         const int m = detail::select_texel_views(positions, heights, scene, y, c.normal,
@@ -330,24 +356,16 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
                                                  scratch.local(), chosen, cast, clean, &measured);
         std::array<Rgb, detail::kMaxViews> values;
         std::array<float, detail::kMaxViews> weights;
+        std::array<Vec3, detail::kMaxViews> to_probe;
         for (int q = 0; q < m; ++q) {
           const LightProbe& p = probes[chosen[q].probe].probe;
-          values[q] = p.radiance(glm::normalize(y - p.position));
+          to_probe[q] = glm::normalize(p.position - y);
+          values[q] = p.radiance(-to_probe[q]);
           weights[q] = chosen[q].weight;
         }
-        if (const Material* lobe = lobes[c.surface].get(); lobe != nullptr && m > 0) {
-          std::array<Rgb, detail::kMaxViews> reflected;
-          for (int q = 0; q < m; ++q) {
-            const Vec3 to_probe = glm::normalize(probes[chosen[q].probe].probe.position - y);
-            reflected[q] = detail::reflect_lights(*lobe, y + 1e-4f * c.normal, c.normal, to_probe,
-                                                  light_models, blocked);
-          }
-          const float b = fit_gloss(std::span(values).first(m), std::span(weights).first(m),
-                                    std::span(reflected).first(m));
-          atlas.gloss[t] = b;
-          for (int q = 0; q < m; ++q)
-            values[q] = glm::max(values[q] - b * reflected[q], Rgb(0.0f));
-        }
+        if (first != nullptr && m > 0)
+          atlas.gloss[t] = remove_lobe(*first, chart, y, std::span(to_probe).first(m), light_models,
+                                       std::span(values).first(m), std::span(weights).first(m));
         const Fused f = fuse_views(std::span(values).first(m), std::span(weights).first(m));
         outliers += f.outliers;
         if (f.views == 0) continue;  // a hole, filled in step 4
@@ -482,14 +500,20 @@ SurfaceAtlas build_surface_atlas(std::span<const LightProbe> probes, const Scene
                       0.5f * (room.capture_region.lo + room.capture_region.hi), options, rays);
   assign_texels(atlas.charts, texel, std::max<std::size_t>(options.max_texels, 1));
   if (!atlas.charts.empty()) {
-    atlas.glossy = glossy_surfaces(room);
-    fuse_texels(atlas, filled, scene, light_models, options, rays, outliers);
+    if (options.glossy_lobes) atlas.glossy = glossy_surfaces(room);
+    fuse_texels(atlas, filled, scene, light_models, options, nullptr, rays, outliers);
   }
   fill_holes(atlas);
+  atlas.distant = distant_map(filled, scene, options.distant_height, rays);
+  if (!atlas.glossy.empty()) {  // 3c: the glossy charts again, against the first pass
+    const SurfaceAtlas first = atlas.with_radiance(atlas.radiance);
+    std::atomic<std::uint64_t> again{0};
+    fuse_texels(atlas, filled, scene, light_models, options, &first, rays, again);
+    fill_holes(atlas);
+  }
   // A hole on a glossy surface reflects as the material and the light models predict.
   for (std::size_t t = 0; t < atlas.gloss.size(); ++t)
     if (atlas.flags[t] & kTexelFilled) atlas.gloss[t] = 1.0f;
-  atlas.distant = distant_map(filled, scene, options.distant_height, rays);
   atlas.prepare();
 
   if (report != nullptr) {

@@ -17,8 +17,8 @@ Rgb Ilf::lookup(const Vec3& origin, const Vec3& dir, bool include_lights) const 
       }
       if (seen != nullptr) return light_radiance(*seen, origin + nearest * dir, -dir);
     }
-    return hit ? atlas->read(*hit) + atlas->reflection(*hit, dir, lights)
-               : atlas->read_distant(dir);
+    if (!hit) return atlas->read_distant(dir);
+    return atlas->shade(*hit, dir, lights, [&](std::uint64_t t) { return atlas->radiance[t]; });
   }
   if (table.empty()) return Rgb(0.0f);
   return detail::interpolate(

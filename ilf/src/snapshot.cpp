@@ -73,10 +73,7 @@ Rgb Snapshot::lookup(const Vec3& origin, const Vec3& dir, bool include_lights) c
       if (l >= 0) return light_radiance(lights_[l], origin + t * dir, -dir);
     }
     if (!hit) return ilf.atlas->read_distant(dir);
-    Rgb sum(0.0f);
-    for (int k = 0; k < 4; ++k)
-      if (hit->weight[k] > 0.0f) sum += hit->weight[k] * entry(hit->texel[k]);
-    return sum + ilf.atlas->reflection(*hit, dir, lights_);
+    return ilf.atlas->shade(*hit, dir, lights_, [&](std::uint64_t t) { return entry(t); });
   }
   if (ilf.table.empty()) return Rgb(0.0f);
   if (include_lights && is_finite(origin) && is_finite(dir)) {

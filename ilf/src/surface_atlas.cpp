@@ -76,6 +76,40 @@ void SurfaceAtlas::prepare() {
   tracer_ = std::move(tracer);
 }
 
+namespace {
+
+constexpr std::size_t kAlbedoBins = 32;
+
+// The bin of cos θo in a lobe's albedo table.
+std::size_t albedo_bin(float cos_o) {
+  const float x = std::clamp(cos_o, 0.0f, 1.0f) * static_cast<float>(kAlbedoBins);
+  return std::min(static_cast<std::size_t>(x), kAlbedoBins - 1);
+}
+
+}  // namespace
+
+SurfaceAtlas::Lobe SurfaceAtlas::tabulate_lobe(MaterialPtr material) {
+  // The lobe's directional albedo ∫ f cos θi dωi per bin of cos θo, from its own importance
+  // sampling on a 16 x 16 stratified grid: deterministic, so a loaded atlas equals the built one.
+  Lobe lobe;
+  constexpr int kGrid = 16;
+  for (std::size_t b = 0; b < kAlbedoBins; ++b) {
+    const float cos_o = (static_cast<float>(b) + 0.5f) / static_cast<float>(kAlbedoBins);
+    const Vec3 wo(std::sqrt(std::max(1.0f - cos_o * cos_o, 0.0f)), 0.0f, cos_o);
+    Rgb sum(0.0f);
+    for (int i = 0; i < kGrid; ++i)
+      for (int j = 0; j < kGrid; ++j) {
+        const Vec2 u((static_cast<float>(i) + 0.5f) / kGrid,
+                     (static_cast<float>(j) + 0.5f) / kGrid);
+        if (const auto s = material->sample(wo, Vec2(0.0f), 0.5f, u); s && is_finite(s->weight))
+          sum += s->weight;
+      }
+    lobe.albedo[b] = glm::clamp(sum / static_cast<float>(kGrid * kGrid), Rgb(0.0f), Rgb(1.0f));
+  }
+  lobe.material = std::move(material);
+  return lobe;
+}
+
 template <class Fail>
 void SurfaceAtlas::prepare_lobes(const Fail& fail) {
   if (!gloss.empty() && gloss.size() != radiance.size())
@@ -98,14 +132,14 @@ void SurfaceAtlas::prepare_lobes(const Fail& fail) {
         !is_finite(g.f0) || !(glm::all(glm::greaterThanEqual(g.f0, Rgb(0.0f)))) ||
         !(glm::all(glm::lessThanEqual(g.f0, Rgb(1.0f)))))
       fail(name + " has a roughness, ior or f0 out of range");
-    lobes_.push_back(make_glossy_lobe(g.lobe()));
+    lobes_.push_back(tabulate_lobe(make_glossy_lobe(g.lobe())));
   }
   for (std::size_t c = 0; c < charts.size(); ++c) {
     const auto it = std::lower_bound(
         glossy.begin(), glossy.end(), charts[c].surface,
         [](const AtlasGloss& g, std::int32_t surface) { return g.surface < surface; });
     if (it != glossy.end() && it->surface == charts[c].surface)
-      chart_lobe_[c] = lobes_[static_cast<std::size_t>(it - glossy.begin())].get();
+      chart_lobe_[c] = &lobes_[static_cast<std::size_t>(it - glossy.begin())];
   }
 }
 
@@ -150,13 +184,6 @@ std::optional<AtlasHit> SurfaceAtlas::trace(const Vec3& origin, const Vec3& dir,
   return out;
 }
 
-Rgb SurfaceAtlas::read(const AtlasHit& hit) const {
-  Rgb out(0.0f);
-  for (int k = 0; k < 4; ++k)
-    if (hit.weight[k] > 0.0f) out += hit.weight[k] * radiance[hit.texel[k]];
-  return out;
-}
-
 bool SurfaceAtlas::blocked(const Vec3& from, const Vec3& to) const {
   const Vec3 d = to - from;
   const float len = glm::length(d);
@@ -165,19 +192,30 @@ bool SurfaceAtlas::blocked(const Vec3& from, const Vec3& to) const {
   return tracer_->scene.occluded(Ray{from, d / len, kEps, len - kEps});
 }
 
-Rgb SurfaceAtlas::reflection(const AtlasHit& hit, const Vec3& dir,
-                             std::span<const Light> lights) const {
-  const Material* m = lobe(hit.chart);
-  if (m == nullptr || lights.empty()) return Rgb(0.0f);
-  float scale = 0.0f;
+float SurfaceAtlas::blend_gloss(const AtlasHit& hit) const {
+  float out = 0.0f;
   for (int k = 0; k < 4; ++k)
-    if (hit.weight[k] > 0.0f) scale += hit.weight[k] * gloss[hit.texel[k]];
-  if (!(scale > 0.0f)) return Rgb(0.0f);
-  const Vec3& n = charts[hit.chart].normal;
-  const Vec3 y = hit.point + 1e-4f * n;
-  return scale * detail::reflect_lights(*m, y, n, -dir, lights, [&](const Vec3& a, const Vec3& b) {
-           return blocked(a, b);
-         });
+    if (hit.weight[k] > 0.0f) out += hit.weight[k] * gloss[hit.texel[k]];
+  return out;
+}
+
+std::optional<SurfaceAtlas::GlossTerms> SurfaceAtlas::gloss_terms(
+    std::uint32_t chart, const Vec3& y, const Vec3& dir, std::span<const Light> lights) const {
+  if (!glossy_chart(chart) || !is_finite(y) || !is_finite(dir)) return std::nullopt;
+  const Lobe& lobe = *chart_lobe_[chart];
+  const Vec3& n = charts[chart].normal;
+  const Vec3 wo = -dir;
+  const float cos_o = glm::dot(wo, n);
+  if (!(cos_o > 0.0f)) return std::nullopt;  // seen from behind: the texels alone
+  const Vec3 from = y + 1e-4f * n;
+  GlossTerms out;
+  out.albedo = lobe.albedo[albedo_bin(cos_o)];
+  out.transmitted = Rgb(1.0f) - out.albedo;
+  out.lights = detail::reflect_lights(*lobe.material, from, n, wo, lights,
+                                      [&](const Vec3& a, const Vec3& b) { return blocked(a, b); });
+  out.mirror = glm::normalize(2.0f * cos_o * n - wo);
+  out.mirror_hit = trace(from, out.mirror);
+  return out;
 }
 
 Rgb SurfaceAtlas::read_distant(const Vec3& dir) const {
@@ -191,7 +229,8 @@ Rgb SurfaceAtlas::read_distant(const Vec3& dir) const {
 
 Rgb SurfaceAtlas::lookup(const Vec3& origin, const Vec3& dir, std::span<const Light> lights) const {
   const auto hit = trace(origin, dir);
-  return hit ? read(*hit) + reflection(*hit, dir, lights) : read_distant(dir);
+  if (!hit) return read_distant(dir);
+  return shade(*hit, dir, lights, [&](std::uint64_t t) { return radiance[t]; });
 }
 
 }  // namespace tilf::ilf

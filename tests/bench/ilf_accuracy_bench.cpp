@@ -288,27 +288,18 @@ struct Built {
   double mib = 0;
 };
 
-// The atlas with its glossy lobes switched off (gloss 0): what the view-dependent part adds.
-Built without_lobes(const Built& b) {
-  Built out = b;
-  out.name = "atlas, no lobes";
-  auto atlas = std::make_shared<ilf::SurfaceAtlas>(
-      b.ilf.ilf.atlas->with_radiance(b.ilf.ilf.atlas->radiance));
-  std::fill(atlas->gloss.begin(), atlas->gloss.end(), 0.0f);
-  out.ilf.ilf.atlas = std::move(atlas);
-  return out;
-}
-
 Built build(std::span<const LightProbe> probes, const Scene& room, ilf::Representation r,
-            const Settings& s) {
+            const Settings& s, bool glossy_lobes = true) {
   ilf::BuildOptions options;
   options.representation = r;
+  options.atlas.glossy_lobes = glossy_lobes;
   options.face_res = s.face_res;
   options.dir_res = s.dir_res;
   Built b;
   b.name = r == ilf::Representation::Table
                ? "table " + std::to_string(s.face_res) + "/" + std::to_string(s.dir_res)
-               : "atlas";
+           : glossy_lobes ? "atlas"
+                          : "atlas, no lobes";
   const auto t0 = std::chrono::steady_clock::now();
   b.ilf = ilf::build_static_ilf(probes, room, options);
   b.wall_seconds = seconds_since(t0);
@@ -968,6 +959,13 @@ void run_frames(const std::string& name, const Scene& room, const std::vector<co
         }
     }
     lit_frames.emplace_back(b->name, render_timed(lit.renderer(), 3, "ILF-lit " + b->name));
+    // As the service renders it: through DCP's snapshot at the captured state, whose model
+    // stands in for the samples the probes did not measure (holes, lamp-only texels).
+    const auto capture = std::make_shared<const ilf::Ilf>(b->ilf.ilf);
+    const ilf::Dcp dcp(capture, room, ilf::captured_light_state(*capture, room), ilf::DcpOptions{});
+    const ilf::IlfObjectRenderer served(device, room, objects, dcp.snapshot(), options);
+    lit_frames.emplace_back(b->name + " DCP",
+                            render_timed(served.renderer(), 3, "ILF-lit " + b->name + " DCP"));
   }
   // Background pixels: seen by the capture (the room, the catcher: by the pixel centre) or
   // hidden from it.
@@ -1314,8 +1312,8 @@ int main(int argc, char** argv) {
                   b.mib);
           const bool glossy = b.ilf.ilf.atlas != nullptr && !b.ilf.ilf.atlas->glossy.empty();
           out.rows.emplace_back(std::move(b), m);
-          if (glossy) {
-            Built plain = without_lobes(out.rows.back().first);
+          if (glossy) {  // the same probes fused as if every surface were Lambertian
+            Built plain = build(probes, room, ilf::Representation::Atlas, s, false);
             const Score pm = evaluate(plain, points, keeps, models, s, label, per_point, nullptr);
             csv.row(series, name, g, plain.name, pm, out.floor, NAN, NAN, plain.mib);
             out.rows.emplace_back(std::move(plain), pm);

@@ -329,7 +329,10 @@ TEST(AtlasGloss, AGlossyFloorKeepsItsLobeALambertianRoomNone) {
   EXPECT_NEAR(luminance(a.read(*hit_a)), luminance(a.read(*hit_b)),
               0.25f * luminance(a.read(*hit_a)));
   EXPECT_GT(luminance(bright), 1.5f * luminance(plain));
-  EXPECT_GT(luminance(a.reflection(*hit_a, towards(a_view), ilf.lights)), 0.0f);
+  const auto terms = a.gloss_terms(hit_a->chart, hit_a->point, towards(a_view), ilf.lights);
+  ASSERT_TRUE(terms);
+  EXPECT_GT(luminance(terms->lights), 0.0f);
+  EXPECT_GT(luminance(terms->albedo), 0.0f);
   // Against a path trace at the mirror viewpoint, averaged over the directions around the
   // highlight (the truth's pixel is 11 degrees wide): the lobe brings the lookup nearer.
   const LightProbe truth = g.room.probe(a_view, 900, 5);

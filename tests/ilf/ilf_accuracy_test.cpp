@@ -40,7 +40,8 @@ TEST(IlfAccuracy, SliceAtAProbeReproducesIt) {
 // out, beside the noise floor of a second truth.
 struct HeldOut {
   const char* room;
-  float bound;  // relative L1, measured when written (printed), with a margin
+  float bound;        // relative L1, measured when written (printed), with a margin
+  float floor_ratio;  // the most the error may be over the noise floor
 };
 
 class IlfHeldOut : public testing::TestWithParam<HeldOut> {};
@@ -53,7 +54,13 @@ TEST_P(IlfHeldOut, SlicesBetweenProbesMatchAPathTraceThere) {
   const Ilf ilf = build_ilf(probes, room.scene, room.scene.lights, BuildOptions{});
   ASSERT_NE(ilf.atlas, nullptr);
   const Bounds3 r = room.scene.capture_region;
-  float error = 0.0f, floor = 0.0f;
+  float error = 0.0f, floor = 0.0f, plain = 0.0f;
+  // The same probes fused as if every surface were Lambertian (only glossy rooms differ).
+  const bool glossy = !ilf.atlas->glossy.empty();
+  BuildOptions lambertian;
+  lambertian.atlas.glossy_lobes = false;
+  const Ilf no_lobes =
+      glossy ? build_ilf(probes, room.scene, room.scene.lights, lambertian) : Ilf{};
   // Between the grid's cell centres ((i + 0.5) / 6 across, (j + 0.5) / 2 up) on every axis.
   const std::array<Vec3, 3> fractions{Vec3(0.333f, 0.45f, 0.667f), Vec3(0.833f, 0.55f, 0.167f),
                                       Vec3(0.167f, 0.5f, 0.5f)};
@@ -71,6 +78,10 @@ TEST_P(IlfHeldOut, SlicesBetweenProbesMatchAPathTraceThere) {
     const auto keep = test::indirect_mask(room.scene, at, 32, 16);
     error += test::relative_l1(slice, gt, keep) / fractions.size();
     floor += test::relative_l1(gt2, gt, keep) / fractions.size();
+    if (glossy) {
+      const Image flat = box_downsample(slice_at(no_lobes, at, 128, 64, true), 32, 16);
+      plain += test::relative_l1(flat, gt, keep) / fractions.size();
+    }
   }
   std::printf(
       "%s held out, atlas of 6x2x6 64x32 probes at 64 spp: relative L1 %.4f, noise floor "
@@ -79,16 +90,22 @@ TEST_P(IlfHeldOut, SlicesBetweenProbesMatchAPathTraceThere) {
   EXPECT_LT(error, param.bound);
   // The truth's own noise dominates at 512 spp: the atlas stays near it (the 32/32 table, whose
   // blur is its own error, would be 1.5-2x above it).
-  EXPECT_LT(error, 1.25f * floor);
+  EXPECT_LT(error, param.floor_ratio * floor);
+  if (glossy) {
+    std::printf("%s held out without the glossy lobes: relative L1 %.4f\n", param.room, plain);
+    EXPECT_LT(error, plain);
+  }
 }
 
-// Measured 0.096 (simple-room), 0.097 (uneven-room), 0.021 (studio), against noise floors of
-// 0.093, 0.095, 0.020 at 512 spp. With 2048-spp truths (bench_ilf_accuracy, 10 points, 256-spp
-// probes): atlas 0.065, 0.066, 0.015, the 32/32 table 0.137, 0.138, 0.021, floors 0.045,
-// 0.046, 0.011.
+// Measured 0.096 (simple-room), 0.097 (uneven-room), 0.021 (studio), 0.116 (glossy-room; 0.219
+// fused as if Lambertian), against noise floors of 0.093, 0.095, 0.020, 0.104 at 512 spp. With
+// 2048-spp truths (bench_ilf_accuracy, 10 points, 256-spp probes): atlas 0.065, 0.066, 0.015, the
+// 32/32 table 0.137, 0.138, 0.021, floors 0.045, 0.046, 0.011.
 INSTANTIATE_TEST_SUITE_P(Rooms, IlfHeldOut,
-                         testing::Values(HeldOut{"simple-room", 0.12f},
-                                         HeldOut{"uneven-room", 0.12f}, HeldOut{"studio", 0.027f}),
+                         testing::Values(HeldOut{"simple-room", 0.12f, 1.25f},
+                                         HeldOut{"uneven-room", 0.12f, 1.25f},
+                                         HeldOut{"studio", 0.027f, 1.25f},
+                                         HeldOut{"glossy-room", 0.14f, 1.25f}),
                          [](const testing::TestParamInfo<HeldOut>& room_info) {
                            std::string name = room_info.param.room;
                            std::erase(name, '-');

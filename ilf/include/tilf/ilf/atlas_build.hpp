@@ -35,6 +35,9 @@ struct AtlasOptions {
   // the model's angular radius is widened by this many pixels, for its fitted position's error.
   float light_margin_pixels = 0.25f;
   int distant_height = 32;  // rows of the distant map
+  // false: every surface fused as if it were Lambertian (the reference that shows what the
+  // glossy lobes add).
+  bool glossy_lobes = true;
 };
 
 struct AtlasReport {

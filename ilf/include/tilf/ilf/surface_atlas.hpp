@@ -5,9 +5,9 @@
 // sends towards the capture region, fused from every probe that sees the point (the nearest,
 // sharpest views weigh most). A lookup casts the query ray to its wall point and reads the
 // texels there, so it is as sharp from any point as the probes that saw that wall. On glossy
-// surfaces a texel holds what its point sends out alike in every direction, and a lookup adds
-// the material's lobe reflecting the light models towards the query, scaled per texel by what
-// the probes' views measured (`gloss`).
+// surfaces a texel holds the base under the material's coat, and a lookup adds what the lobe
+// reflects towards the query: the light models, scaled per texel by what the probes' views
+// measured (`gloss`), and the room in the mirror direction (shade()).
 #include <tilf/render/embree.hpp>
 #include <tilf/render/image.hpp>
 #include <tilf/render/light.hpp>
@@ -126,30 +126,74 @@ class SurfaceAtlas {
   // The first wall the ray from origin along dir (unit) meets, or nothing.
   std::optional<AtlasHit> trace(const Vec3& origin, const Vec3& dir, float max_t = INFINITY) const;
   // What the hit's texels send out alike in every direction.
-  Rgb read(const AtlasHit& hit) const;
-  // The view-dependent part at the hit, towards a query looking along dir: the glossy lobe
-  // reflecting `lights` (the light models of the state read), shadowed by the charts; black
-  // off glossy surfaces.
-  Rgb reflection(const AtlasHit& hit, const Vec3& dir, std::span<const Light> lights) const;
-  // The glossy lobe of chart c, or null.
-  const Material* lobe(std::uint32_t chart) const {
-    return chart < chart_lobe_.size() ? chart_lobe_[chart] : nullptr;
+  Rgb read(const AtlasHit& hit) const {
+    return blend(hit, [&](std::uint64_t t) { return radiance[t]; });
+  }
+  Rgb read_distant(const Vec3& dir) const;
+
+  // What a glossy chart adds at wall point y seen along dir (the query's direction, towards
+  // the wall): the share of the base that its coat lets out towards the viewer, the lobe
+  // reflecting the light models (before a texel's gloss), and the lobe's albedo with what it
+  // mirrors of the room (the wall the mirror direction meets, or the distant map there).
+  struct GlossTerms {
+    Rgb transmitted{1.0f};
+    Rgb lights{0.0f};
+    Rgb albedo{0.0f};
+    Vec3 mirror{0.0f};
+    std::optional<AtlasHit> mirror_hit;
+  };
+  std::optional<GlossTerms> gloss_terms(std::uint32_t chart, const Vec3& y, const Vec3& dir,
+                                        std::span<const Light> lights) const;
+  bool glossy_chart(std::uint32_t chart) const {
+    return chart < chart_lobe_.size() && chart_lobe_[chart] != nullptr;
+  }
+
+  // Radiance the hit's wall point sends back along dir, texel(t) giving each texel's
+  // view-independent radiance (the atlas's own, or a snapshot's): the blended texels; on a
+  // glossy chart their transmitted share, plus gloss times the lobe's reflection of `lights`
+  // (the light models of the state read), plus the lobe's albedo times the mirrored room.
+  template <class Texel>
+  Rgb shade(const AtlasHit& hit, const Vec3& dir, std::span<const Light> lights,
+            const Texel& texel) const {
+    const Rgb base = blend(hit, texel);
+    if (!glossy_chart(hit.chart)) return base;
+    const auto terms = gloss_terms(hit.chart, hit.point, dir, lights);
+    if (!terms) return base;
+    const float scale = blend_gloss(hit);
+    const Rgb mirrored =
+        terms->mirror_hit ? blend(*terms->mirror_hit, texel) : read_distant(terms->mirror);
+    const Rgb out = terms->transmitted * base + scale * terms->lights + terms->albedo * mirrored;
+    return is_finite(out) ? glm::max(out, Rgb(0.0f)) : Rgb(0.0f);
   }
   // Whether a segment between two points is blocked by the charts.
   bool blocked(const Vec3& from, const Vec3& to) const;
-  Rgb read_distant(const Vec3& dir) const;
   // Radiance arriving at origin from dir under the light models `lights`: the wall it meets
-  // (read + reflection), or the distant map.
+  // (shade), or the distant map.
   Rgb lookup(const Vec3& origin, const Vec3& dir, std::span<const Light> lights) const;
 
  private:
   template <class Fail>
   void prepare_lobes(const Fail& fail);
 
+  template <class Texel>
+  Rgb blend(const AtlasHit& hit, const Texel& texel) const {
+    Rgb out(0.0f);
+    for (int k = 0; k < 4; ++k)
+      if (hit.weight[k] > 0.0f) out += hit.weight[k] * texel(hit.texel[k]);
+    return out;
+  }
+  float blend_gloss(const AtlasHit& hit) const;
+
+  // A glossy surface's lobe, with its directional albedo tabulated over cos θo.
+  struct Lobe {
+    MaterialPtr material;
+    std::array<Rgb, 32> albedo{};
+  };
+  static Lobe tabulate_lobe(MaterialPtr material);
   struct Tracer;
   std::unique_ptr<Tracer> tracer_;
-  std::vector<MaterialPtr> lobes_;           // one per `glossy` entry
-  std::vector<const Material*> chart_lobe_;  // per chart: into lobes_, or null
+  std::vector<Lobe> lobes_;              // one per `glossy` entry
+  std::vector<const Lobe*> chart_lobe_;  // per chart: into lobes_, or null
 };
 
 }  // namespace tilf::ilf
