@@ -65,7 +65,7 @@ Vec3 rotate_about(const Vec3& axis, float angle, const Vec3& v) {
 }
 
 LightChange change_of(const Light& l) {
-  return LightChange{l.id, l.position, l.direction, l.intensity, l.color, l.on};
+  return LightChange{l.id, l.position, l.direction, std::nullopt, l.intensity, l.color, l.on};
 }
 
 }  // namespace

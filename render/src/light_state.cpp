@@ -57,12 +57,31 @@ Vec3 rotate_between(const Vec3& a, const Vec3& b, const Vec3& v) {
 constexpr detail::Range kStateIntensity{0.0, false, kMaxLightIntensity, false};
 constexpr detail::Range kStateColor{0.0, false, kMaxLightColor, false};
 
+// The unit part of t perpendicular to unit d, if t has one.
+std::optional<Vec3> perpendicular(const Vec3& t, const Vec3& d) {
+  const Vec3 p = t - glm::dot(t, d) * d;
+  const float len = glm::length(p);
+  if (!(len > 1e-3f * std::max(glm::length(t), 1e-30f)) || !is_finite(p)) return std::nullopt;
+  return p / len;
+}
+
+// The width edge a light whose direction turns from `from` to `to` ends with.
+Vec3 turned_tangent(const Vec3& from, const Vec3& to, const Vec3& tangent) {
+  const Vec3 t = rotate_between(from, to, tangent);
+  return perpendicular(t, to).value_or(tangent);
+}
+
 LightChange read_change(const JsonObject& l) {
   LightChange change;
   change.id = l.string("id");
-  l.allow({"id", "position", "direction", "intensity", "color", "on"}, "a light state");
+  l.allow({"id", "position", "direction", "tangent", "intensity", "color", "on"}, "a light state");
   if (l.has("position")) change.position = l.vec3("position");
   if (l.has("direction")) change.direction = l.direction("direction");
+  if (l.has("tangent")) {
+    if (!change.direction) fail(l.field("tangent"), "a tangent needs a direction beside it");
+    change.tangent = perpendicular(l.direction("tangent"), *change.direction);
+    if (!change.tangent) fail(l.field("tangent"), "tangent is parallel to the direction");
+  }
   if (l.has("intensity")) change.intensity = l.number("intensity", kStateIntensity);
   if (l.has("color")) change.color = l.rgb("color", kStateColor);
   if (l.has("on")) change.on = detail::read_bool(l.at("on"), l.field("on"));
@@ -156,8 +175,8 @@ void apply_light_state(Scene& scene, const LightState& state) {
     if (c.direction) {
       const Vec3 d = glm::normalize(*c.direction);
       // A rect's width edge turns with it and must stay perpendicular to its normal.
-      const Vec3 t = rotate_between(light.direction, d, light.tangent);
-      light.tangent = glm::normalize(t - glm::dot(t, d) * d);
+      const auto given = c.tangent ? perpendicular(*c.tangent, d) : std::nullopt;
+      light.tangent = given ? *given : turned_tangent(light.direction, d, light.tangent);
       light.direction = d;
     }
     if (c.intensity) light.intensity = *c.intensity;
@@ -166,12 +185,50 @@ void apply_light_state(Scene& scene, const LightState& state) {
   }
 }
 
+LightState complete(const LightState& change, const Scene& before) {
+  LightState out = change;
+  for (LightChange& c : out.lights) {
+    const Light* light = before.find_light(c.id);
+    // Only a rect's width edge shows, so only a rect's change needs it.
+    if (!c.direction || c.tangent || light == nullptr || light->type != LightType::Rect) continue;
+    const Vec3 d = glm::normalize(*c.direction);
+    c.tangent = turned_tangent(light->direction, d, light->tangent);
+  }
+  return out;
+}
+
+LightState compose(const LightState& a, const LightState& b) {
+  LightState out = a;
+  for (const LightChange& c : b.lights) {
+    auto it = std::find_if(out.lights.begin(), out.lights.end(),
+                           [&](const LightChange& x) { return x.id == c.id; });
+    if (it == out.lights.end()) {
+      out.lights.push_back(c);
+      continue;
+    }
+    if (c.position) it->position = c.position;
+    if (c.direction) {
+      const Vec3 d = glm::normalize(*c.direction);
+      std::optional<Vec3> t = c.tangent;
+      if (!t && it->direction && it->tangent)
+        t = turned_tangent(glm::normalize(*it->direction), d, *it->tangent);
+      it->direction = c.direction;
+      it->tangent = t;
+    }
+    if (c.intensity) it->intensity = c.intensity;
+    if (c.color) it->color = c.color;
+    if (c.on) it->on = c.on;
+  }
+  return out;
+}
+
 nlohmann::json to_json(const LightState& state) {
   json lights = json::array();
   for (const LightChange& c : state.lights) {
     json entry = {{"id", c.id}};
     if (c.position) entry["position"] = to_array(*c.position);
     if (c.direction) entry["direction"] = to_array(*c.direction);
+    if (c.tangent) entry["tangent"] = to_array(*c.tangent);
     if (c.intensity) entry["intensity"] = shortest(*c.intensity);
     if (c.color) entry["color"] = to_array(*c.color);
     if (c.on) entry["on"] = *c.on;
@@ -183,7 +240,10 @@ nlohmann::json to_json(const LightState& state) {
 LightState current_light_state(const Scene& scene) {
   LightState state;
   for (const Light& l : scene.lights) {
-    state.lights.push_back({l.id, l.position, l.direction, l.intensity, l.color, l.on});
+    // Only a rect's width edge shows; other lights' tangents stay out of the JSON.
+    const std::optional<Vec3> tangent =
+        l.type == LightType::Rect ? std::optional<Vec3>(l.tangent) : std::nullopt;
+    state.lights.push_back({l.id, l.position, l.direction, tangent, l.intensity, l.color, l.on});
   }
   return state;
 }

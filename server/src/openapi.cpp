@@ -86,6 +86,7 @@ constexpr const char* kDocument = R"json({
           "id": {"type": "string"},
           "position": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3, "description": "Inside the room (m)"},
           "direction": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3, "description": "Non-zero, finite length"},
+          "tangent": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3, "description": "With direction only: a rect's width edge, not parallel to the direction. Left out, it is turned from the light's previous orientation and stored so."},
           "intensity": {"type": "number", "minimum": 0, "maximum": 1000000, "description": "emission x intensity x colour must stay finite in float"},
           "color": {"description": "RGB, or one number for all three channels",
                     "oneOf": [{"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 1000}, "minItems": 3, "maxItems": 3},

@@ -22,19 +22,13 @@ std::int64_t now_ns() {
 }
 
 // Later changes of a light override the fields they set; the others stay.
-void fold_into(LightState& into, const LightState& next) {
-  for (const LightChange& c : next.lights) {
-    auto it = std::find_if(into.lights.begin(), into.lights.end(),
-                           [&](const LightChange& x) { return x.id == c.id; });
-    if (it == into.lights.end()) {
-      into.lights.push_back(c);
-      continue;
-    }
-    if (c.position) it->position = c.position;
-    if (c.direction) it->direction = c.direction;
-    if (c.intensity) it->intensity = c.intensity;
-    if (c.color) it->color = c.color;
-    if (c.on) it->on = c.on;
+// The posted state with each completed tangent written beside its direction (the rest as
+// posted).
+void with_tangents(nlohmann::json& state, const LightState& change) {
+  auto& lights = state["lights"];
+  for (std::size_t i = 0; i < change.lights.size() && i < lights.size(); ++i) {
+    if (const auto& t = change.lights[i].tangent; t && !lights[i].contains("tangent"))
+      lights[i]["tangent"] = {t->x, t->y, t->z};
   }
 }
 
@@ -159,7 +153,7 @@ struct TemporalIlf::State {
         const std::shared_lock lock(events_mutex);
         for (const TemporalEvent& e : events) {
           if (e.id <= applied) continue;
-          fold_into(folded, e.state);
+          folded = compose(folded, e.state);
           target = e.id, t_ns = e.t_ns, ++count;
         }
       }
@@ -214,7 +208,9 @@ TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
     for (const TimelineEvent& e : batch) {
       TemporalEvent ev{e.id, e.t_ns, {}};
       try {
-        ev.state = parse_light_state(e.state, s.accepted);
+        // Completed, so that the worker's merged changes orient lights as these, one by one,
+        // do (events stored before tangents were recorded have none).
+        ev.state = complete(parse_light_state(e.state, s.accepted), s.accepted);
       } catch (const SceneError& err) {
         throw TimelineError("timeline " + timeline.path().string() + ": stored event " +
                             std::to_string(e.id) +
@@ -266,7 +262,7 @@ Accepted TemporalIlf::post(const nlohmann::json& body, const std::string& source
     }
     LightState change;
     try {
-      change = parse_light_state(state, s.pending);
+      change = complete(parse_light_state(state, s.pending), s.pending);
     } catch (const SceneError& e) {
       const bool unknown =
           e.field().ends_with(".id") && std::string(e.what()).find("unknown") != std::string::npos;
@@ -304,6 +300,8 @@ Accepted TemporalIlf::post(const nlohmann::json& body, const std::string& source
     // The event's place in the order is fixed here; the disk sync happens outside the lock, so
     // concurrent posts share one commit. A stage refused (a commit failed meanwhile) changes
     // nothing.
+    // Stored with the tangents completed: a replay merges them as exactly as the worker does.
+    with_tangents(state, change);
     const std::uint64_t ticket = timeline_.stage(t, source, state, s.basis);
     {
       const std::unique_lock durable(s.events_mutex);

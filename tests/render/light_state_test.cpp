@@ -11,6 +11,7 @@
 #include "test_support.hpp"
 
 #include <tilf/render/light_state.hpp>
+#include <tilf/render/rng.hpp>
 #include <tilf/render/scene_loader.hpp>
 
 namespace tilf {
@@ -273,8 +274,10 @@ TEST(LightState, ApplyRejectsUnknownIdsWithoutChangingAnything) {
   const Scene before = studio();
   Scene scene = before;
   LightState state;
-  state.lights.push_back({"spot", std::nullopt, std::nullopt, 0.0f, std::nullopt, std::nullopt});
-  state.lights.push_back({"lamp", std::nullopt, std::nullopt, 0.0f, std::nullopt, std::nullopt});
+  state.lights.push_back(
+      {"spot", std::nullopt, std::nullopt, std::nullopt, 0.0f, std::nullopt, std::nullopt});
+  state.lights.push_back(
+      {"lamp", std::nullopt, std::nullopt, std::nullopt, 0.0f, std::nullopt, std::nullopt});
   try {
     apply_light_state(scene, state);
     FAIL() << "accepted";
@@ -287,7 +290,8 @@ TEST(LightState, ApplyRejectsUnknownIdsWithoutChangingAnything) {
 
 TEST(LightState, ToJsonWritesOnlyPresentFieldsInShortForm) {
   LightState state;
-  state.lights.push_back({"spot", Vec3(0.1f, 2, 3), std::nullopt, 0.3f, std::nullopt, true});
+  state.lights.push_back(
+      {"spot", Vec3(0.1f, 2, 3), std::nullopt, std::nullopt, 0.3f, std::nullopt, true});
   const json j = to_json(state);
   const json expected = json::parse(
       R"({"lights": [{"id": "spot", "position": [0.1, 2, 3], "intensity": 0.3, "on": true}]})");
@@ -299,9 +303,9 @@ TEST(LightState, ToJsonParseRoundTripIsExact) {
   const Scene scene = studio();
   LightState state;
   state.lights.push_back({"spot", Vec3(0.1f, -1.7f, 2.33333f), glm::normalize(Vec3(1, 2, 3)),
-                          0.123456f, Rgb(1.0f, 0.9f, 0.8f), false});
+                          std::nullopt, 0.123456f, Rgb(1.0f, 0.9f, 0.8f), false});
   state.lights.push_back(
-      {"panel2", std::nullopt, std::nullopt, std::nullopt, Rgb(3.0f), std::nullopt});
+      {"panel2", std::nullopt, std::nullopt, std::nullopt, std::nullopt, Rgb(3.0f), std::nullopt});
   // Through text, as a client would send it.
   const LightState back = parse_light_state(json::parse(to_json(state).dump()), scene);
   ASSERT_EQ(back.lights.size(), 2u);
@@ -376,6 +380,113 @@ TEST(LightState, LoadPrefixesTheFile) {
     EXPECT_EQ(e.field(), "lights[0].on");
   }
   EXPECT_THROW(load_light_state(path.string() + ".missing", scene), SceneError);
+}
+
+// Random changes: each light mentioned or not, each field set or not.
+LightState random_change(const Scene& scene, Rng& rng) {
+  const auto unit = [&] {
+    for (;;) {
+      const Vec3 v(2 * rng.uniform() - 1, 2 * rng.uniform() - 1, 2 * rng.uniform() - 1);
+      if (glm::length(v) > 0.2f) return glm::normalize(v);
+    }
+  };
+  LightState state;
+  for (const Light& l : scene.lights) {
+    if (rng.uniform() < 0.3f) continue;
+    LightChange c{l.id};
+    if (rng.uniform() < 0.4f) c.position = Vec3(rng.uniform(), 1 + rng.uniform(), rng.uniform());
+    if (rng.uniform() < 0.6f) c.direction = unit();
+    if (rng.uniform() < 0.4f) c.intensity = 2 * rng.uniform();
+    if (rng.uniform() < 0.3f) c.color = Rgb(rng.uniform(), rng.uniform(), rng.uniform());
+    if (rng.uniform() < 0.3f) c.on = rng.uniform() < 0.5f;
+    state.lights.push_back(c);
+  }
+  return state;
+}
+
+void expect_near_light(const Light& a, const Light& b) {
+  SCOPED_TRACE(a.id);
+  EXPECT_LT(glm::length(a.position - b.position), 1e-5f);
+  EXPECT_LT(glm::length(a.direction - b.direction), 1e-5f);
+  if (a.type == LightType::Rect) EXPECT_LT(glm::length(a.tangent - b.tangent), 1e-4f);  // shows
+  EXPECT_EQ(a.intensity, b.intensity);
+  EXPECT_EQ(a.color, b.color);
+  EXPECT_EQ(a.on, b.on);
+}
+
+TEST(LightState, ComposingCompletedChangesEqualsApplyingThemInOrder) {
+  // The studio's rects and spot, and a point light, turned -Y -> +Z -> +X and at random: a
+  // rect's width edge depends on the way it turned, so changes merged by overwriting the
+  // direction would end elsewhere (along +Y instead of -Z here).
+  Scene scene = studio();
+  Light point = *scene.find_light("spot");
+  point.id = "bulb";
+  point.type = LightType::Point;
+  scene.lights.push_back(point);
+  {
+    Scene in_order = scene;
+    LightState merged, uncompleted;
+    for (const Vec3 d : {Vec3(0, -1, 0), Vec3(0, 0, 1), Vec3(1, 0, 0)}) {
+      LightState turn;
+      turn.lights.push_back(LightChange{"panel1"});
+      turn.lights.back().direction = d;
+      merged = compose(merged, complete(turn, in_order));
+      uncompleted = compose(uncompleted, turn);
+      apply_light_state(in_order, turn);
+    }
+    Scene at_once = scene, naive = scene;
+    apply_light_state(at_once, merged);
+    expect_near_light(*in_order.find_light("panel1"), *at_once.find_light("panel1"));
+    EXPECT_LT(glm::length(in_order.find_light("panel1")->tangent - Vec3(0, 0, -1)), 1e-4f);
+    // Merged without the tangents, the last direction turns the edge from the first one.
+    apply_light_state(naive, uncompleted);
+    EXPECT_GT(glm::length(naive.find_light("panel1")->tangent - Vec3(0, 0, -1)), 0.5f);
+  }
+  Rng rng(2026, 22);
+  for (int run = 0; run < 200; ++run) {
+    SCOPED_TRACE(run);
+    Scene in_order = scene;
+    LightState merged;
+    const int n = 1 + static_cast<int>(rng.uniform() * 6);
+    for (int k = 0; k < n; ++k) {
+      const LightState change = random_change(scene, rng);
+      // As the service does: completed against the lights as they stand when accepted.
+      merged = compose(merged, complete(change, in_order));
+      apply_light_state(in_order, change);
+    }
+    Scene at_once = scene;
+    apply_light_state(at_once, merged);
+    for (const Light& l : in_order.lights)
+      expect_near_light(l, *at_once.find_light(l.id));
+    // And through JSON, as stored events are.
+    Scene from_json = scene;
+    apply_light_state(from_json, parse_light_state(to_json(merged), scene));
+    for (const Light& l : in_order.lights)
+      expect_near_light(l, *from_json.find_light(l.id));
+  }
+}
+
+TEST(LightState, ATangentNeedsADirectionAndMustNotBeParallelToIt) {
+  const Scene scene = studio();
+  const auto field_of = [&](const char* text) {
+    try {
+      (void)parse_light_state(nlohmann::json::parse(text), scene);
+    } catch (const SceneError& e) {
+      return e.field();
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(field_of(R"({"lights": [{"id": "panel1", "tangent": [1, 0, 0]}]})"),
+            "lights[0].tangent");
+  EXPECT_EQ(field_of(R"({"lights": [{"id": "panel1", "direction": [0, -1, 0],
+                                     "tangent": [0, 2, 0]}]})"),
+            "lights[0].tangent");
+  EXPECT_EQ(field_of(R"({"lights": [{"id": "panel1", "direction": [0, -1, 0],
+                                     "tangent": [0, 0, 0]}]})"),
+            "lights[0].tangent");
+  EXPECT_EQ(field_of(R"({"lights": [{"id": "panel1", "direction": [0, -1, 0],
+                                     "tangent": [1, 0.5, 0]}]})"),
+            "accepted");
 }
 
 }  // namespace

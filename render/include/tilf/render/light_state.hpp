@@ -19,6 +19,10 @@ struct LightChange {
   std::string id;
   std::optional<Vec3> position;
   std::optional<Vec3> direction;  // normalised on parse
+  // With direction: a rect's width edge (⊥ direction, normalised on parse). Without it, a new
+  // direction turns the edge by the shortest rotation from the light's previous direction,
+  // which depends on that direction: complete() fixes it so changes compose exactly.
+  std::optional<Vec3> tangent;
   std::optional<float> intensity;
   std::optional<Rgb> color;
   std::optional<bool> on;
@@ -41,6 +45,14 @@ LightState parse_light_state(const nlohmann::json& json, const Scene& scene);
 LightState load_light_state(const std::filesystem::path& path, const Scene& scene);
 // Applies a validated state; unmentioned lights and fields keep their values.
 void apply_light_state(Scene& scene, const LightState& state);
+// The change with every new direction's tangent filled in as applying it to `before` would
+// derive it: applying the result to any scene orients lights as the change does to `before`.
+LightState complete(const LightState& change, const Scene& before);
+// One state equal to applying a, then b: later fields replace earlier ones, lights keep
+// their order of first mention. Exact (apply_light_state(s, compose(a, b)) leaves s as applying
+// a and then b does) when a's directions carry their tangents (complete()); a direction of b
+// without one is oriented from a's.
+LightState compose(const LightState& a, const LightState& b);
 nlohmann::json to_json(const LightState& state);
 // The full current state of every light in the scene.
 LightState current_light_state(const Scene& scene);
