@@ -31,7 +31,10 @@
 //
 // Probe spp: at the default 256 the table's error is its own (simple-room rel L1 0.137 at 256
 // spp, 0.127 at 1024), but a fair part of the atlas's is probe noise (0.065 at 256, 0.055 at
-// 1024, noise floor 0.045): --spp 1024 for the atlas's own error, at ~4x the probes' time.
+// 1024, noise floor 0.045): --spp 1024 for the atlas's own error, at ~4x the probes' time
+// (with --truth-spp 8192 too: simple-room 0.042, uneven-room 0.042, floors 0.022, a probe at
+// the point 0.048). Rooms with glossy surfaces (glossy-room) add a row "atlas, no lobes": the
+// same probes fused as if every surface were Lambertian (0.168 against 0.081 with the lobes).
 // Default run: about 8 min on 2 cores (three rooms); --probe-counts on simple-room: ~4 min.
 //
 // --dcp (off by default): for each room, DCP (default DcpOptions) from each representation,
@@ -86,6 +89,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -1046,8 +1050,13 @@ void run_frames(const std::string& name, const Scene& room, const std::vector<co
     };
     write("ref-seed1", ref_a);
     write("ref-seed2", ref_b);
-    for (const auto& [method, frame] : lit_frames)
-      write("ilf-" + std::string(method.starts_with("table") ? "table" : method), frame);
+    for (const auto& [method, frame] : lit_frames) {
+      std::string stem = "ilf-" + method;  // "ilf-table-32-32-DCP", "ilf-atlas"
+      std::replace_if(
+          stem.begin(), stem.end(),
+          [](char c) { return !std::isalnum(static_cast<unsigned char>(c)); }, '-');
+      write(stem, frame);
+    }
     Image mask(fs.width, fs.height);  // white: objects; grey: background seen; red: hidden
     for (std::size_t i = 0; i < n; ++i)
       mask.pixels[i] = object_px[i]                 ? Rgb(1.0f)
