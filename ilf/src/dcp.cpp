@@ -240,15 +240,18 @@ struct Dcp::State {
     return out;
   }
 
-  // Σ state × response.
-  std::shared_ptr<const SnapshotFields> sum_responses() const {
+  // Σ state × response, over the lights of `at` (the current ones, or a prediction's),
+  // `replaced` standing in for the responses of the lights it names.
+  std::shared_ptr<const SnapshotFields> sum_responses(
+      const Scene& at, const std::map<std::size_t, const SnapshotFields*>& replaced = {}) const {
     auto out = std::make_shared<SnapshotFields>();
     out->total.assign(upoints.size(), Rgb(0.0f));
     out->pixels.assign(views->pixel_count(), Rgb(0.0f));
     for (std::size_t l = 0; l < responses.size(); ++l) {
-      const Rgb sc = state_scale(lights.lights[l]);
+      const Rgb sc = state_scale(at.lights[l]);
       if (sc == Rgb(0.0f)) continue;
-      const SnapshotFields& r = responses[l];
+      const auto it = replaced.find(l);
+      const SnapshotFields& r = it != replaced.end() ? *it->second : responses[l];
       for (std::size_t k = 0; k < r.total.size(); ++k)
         out->total[k] += sc * r.total[k];
       for (std::size_t p = 0; p < r.pixels.size(); ++p)
@@ -616,7 +619,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
     s.report.bounces = std::max(s.report.bounces, r.bounces);
     s.report.rays += r.rays;
   }
-  s.radiance = s.sum_responses();
+  s.radiance = s.sum_responses(s.lights);
   s.base->captured = *s.radiance;
   s.base->captured_model.resize(ilf->sample_count());
   tbb::parallel_for(std::size_t{0}, ilf->sample_count(), [&](std::size_t e) {
@@ -637,43 +640,64 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
 
 Dcp::~Dcp() = default;
 
-DcpResult Dcp::apply(const LightState& state) {
-  const auto t0 = Clock::now();
-  State& s = *s_;
+// What applying `state` gives, without changing anything: the validated lights after it, and
+// the responses of the lights it moves (rescaled lights keep theirs).
+struct Dcp::Prediction {
+  Scene next;
+  std::map<std::size_t, SnapshotFields> moved;
   DcpResult result;
-  Scene next = s.lights;
-  apply_light_state(next, state);  // unknown ids and zero directions: SceneError, no change
+};
+
+Dcp::Prediction Dcp::predict_state(const LightState& state) const {
+  const State& s = *s_;
+  Prediction p;
+  p.next = s.lights;
+  apply_light_state(p.next, state);  // unknown ids and zero directions: SceneError, no change
   std::map<std::string, std::size_t> field_of;
   for (std::size_t i = 0; i < state.lights.size(); ++i)
     field_of.emplace(state.lights[i].id, i);
-
   std::vector<std::size_t> moved;
-  for (std::size_t l = 0; l < next.lights.size(); ++l) {
-    const Light& now = next.lights[l];
+  for (std::size_t l = 0; l < p.next.lights.size(); ++l) {
+    const Light& now = p.next.lights[l];
     const Light& before = s.lights.lights[l];
     const auto f = field_of.find(now.id);
     const std::string field = "lights[" + std::to_string(f != field_of.end() ? f->second : l) + "]";
     if (!same_geometry(now, before)) {
-      s.check_light(now, field, result, changed_aspects(now, before));
+      s.check_light(now, field, p.result, changed_aspects(now, before));
       moved.push_back(l);
     } else if (!same_scale(now, before)) {
-      s.check_light(now, field, result, changed_aspects(now, before));
-      ++result.lights_rescaled;
+      s.check_light(now, field, p.result, changed_aspects(now, before));
+      ++p.result.lights_rescaled;
     } else {
-      ++result.lights_unchanged;
+      ++p.result.lights_unchanged;
     }
   }
-  // Everything is valid: compute, then commit.
-  std::vector<SnapshotFields> responses;
-  for (const std::size_t l : moved)
-    responses.push_back(s.response(next.lights[l], l, &result));
-  for (std::size_t i = 0; i < moved.size(); ++i)
-    s.responses[moved[i]] = std::move(responses[i]);
-  result.lights_moved = moved.size();
-  s.lights = std::move(next);
-  if (!moved.empty() || result.lights_rescaled > 0) s.radiance = s.sum_responses();
-  result.seconds = seconds_since(t0);
-  return result;
+  for (const std::size_t l : moved)  // everything is valid: compute
+    p.moved.emplace(l, s.response(p.next.lights[l], l, &p.result));
+  p.result.lights_moved = moved.size();
+  return p;
+}
+
+DcpResult Dcp::apply(const LightState& state) {
+  const auto t0 = Clock::now();
+  State& s = *s_;
+  Prediction p = predict_state(state);
+  for (auto& [l, response] : p.moved)  // commit
+    s.responses[l] = std::move(response);
+  const bool changed = !p.moved.empty() || p.result.lights_rescaled > 0;
+  s.lights = std::move(p.next);
+  if (changed) s.radiance = s.sum_responses(s.lights);
+  p.result.seconds = seconds_since(t0);
+  return p.result;
+}
+
+Snapshot Dcp::predict(const LightState& state) const {
+  const Prediction p = predict_state(state);
+  std::map<std::size_t, const SnapshotFields*> replaced;
+  for (const auto& [l, response] : p.moved)
+    replaced.emplace(l, &response);
+  const bool changed = !p.moved.empty() || p.result.lights_rescaled > 0;
+  return snapshot_of(p.next, changed ? s_->sum_responses(p.next, replaced) : s_->radiance);
 }
 
 void Dcp::validate(const Scene& lights, const LightState& state) const {
@@ -705,7 +729,7 @@ DcpResult Dcp::add_light(const Light& model) {
   s.responses.push_back(std::move(r));
   result.lights_added = 1;
   result.lights_unchanged = s.lights.lights.size() - 1;
-  s.radiance = s.sum_responses();
+  s.radiance = s.sum_responses(s.lights);
   result.seconds = seconds_since(t0);
   return result;
 }
@@ -722,21 +746,26 @@ DcpResult Dcp::remove_light(const std::string& id) {
   s.responses.erase(s.responses.begin() + static_cast<std::ptrdiff_t>(index));
   result.lights_removed = 1;
   result.lights_unchanged = s.lights.lights.size();
-  s.radiance = s.sum_responses();
+  s.radiance = s.sum_responses(s.lights);
   result.seconds = seconds_since(t0);
   return result;
 }
 
 Snapshot Dcp::snapshot() const {
+  return snapshot_of(s_->lights, s_->radiance);
+}
+
+Snapshot Dcp::snapshot_of(const Scene& lights,
+                          std::shared_ptr<const SnapshotFields> radiance) const {
   Rgb gain(1.0f);
-  for (const Light& l : s_->lights.lights) {
+  for (const Light& l : lights.lights) {
     const auto it = s_->captured_scale.find(l.id);
     if (it == s_->captured_scale.end()) continue;
     const Rgb now = state_scale(l);
     for (int c = 0; c < 3; ++c)
       if (it->second[c] > 0.0f) gain[c] = std::max(gain[c], now[c] / it->second[c]);
   }
-  return Snapshot(s_->base, s_->radiance, s_->lights.lights, gain);
+  return Snapshot(s_->base, std::move(radiance), lights.lights, gain);
 }
 const std::vector<Light>& Dcp::lights() const {
   return s_->lights.lights;

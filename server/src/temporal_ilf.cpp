@@ -104,7 +104,8 @@ struct TemporalIlf::State {
   }
 
   // Worker side.
-  std::mutex dcp_mutex;  // the Dcp: the worker's runs and on-demand recomputation
+  // The Dcp: the worker's runs (exclusive) and predictions for reads at past times (shared).
+  std::shared_mutex dcp_mutex;
   mutable std::mutex applied_mutex;
   mutable std::condition_variable applied_cv, event_cv;
   std::optional<SnapshotAt> latest;  // set from construction on
@@ -355,15 +356,13 @@ SnapshotAt TemporalIlf::at(std::int64_t t_ns) {
     const std::lock_guard lock(s.applied_mutex);
     if (const auto it = s.cache.find(version); it != s.cache.end()) return it->second;
   }
-  // Coalesced away, evicted or not yet applied: recompute it, then put the worker's state back.
+  // Coalesced away, evicted or not yet applied: predicted from the worker's DCP, which a read
+  // never changes.
   const LightState target = s.state_at(version);
   std::optional<ilf::Snapshot> snap;
   {
-    const std::lock_guard lock(s.dcp_mutex);
-    const LightState current = current_light_state(s.dcp->lights_scene());
-    s.dcp->apply(target);
-    snap = s.dcp->snapshot();
-    s.dcp->apply(current);
+    const std::shared_lock lock(s.dcp_mutex);
+    snap = s.dcp->predict(target);
   }
   const SnapshotAt out{version, version_t, *snap};
   const std::lock_guard lock(s.applied_mutex);

@@ -588,6 +588,26 @@ TEST(Dcp, SkipsWhatTheStateDoesNotNeed) {
   EXPECT_EQ(move.rays, move.upoints_updated + move.view_pixels_updated);
 }
 
+TEST(Dcp, PredictGivesWhatApplyWouldAndChangesNothing) {
+  const CapturedRoom& c = captured_room();
+  ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());
+  const auto before = materialized(dcp);
+  const LightState move = state_of(
+      {{"lights", {{{"id", "spot"}, {"position", {-2.0, 5.0, 1.0}}, {"intensity", 0.7}}}}}, dcp);
+  const ilf::Snapshot predicted = dcp.predict(move);
+  EXPECT_EQ(materialized(dcp), before);  // the DCP is as it was
+  ASSERT_EQ(predicted.lights().size(), 1u);
+  EXPECT_EQ(predicted.lights()[0].position, Vec3(-2.0f, 5.0f, 1.0f));
+  EXPECT_THROW(
+      dcp.predict(state_of({{"lights", {{{"id", "spot"}, {"position", {0, 50, 0}}}}}}, dcp)),
+      ilf::DcpError);
+  dcp.apply(move);
+  const ilf::Snapshot applied = dcp.snapshot();
+  for (std::size_t e = 0; e < c.ilf->sample_count(); ++e)
+    ASSERT_EQ(predicted.entry(e), applied.entry(e)) << e;
+  EXPECT_GT(max_relative_difference(materialized(dcp), before), 0.1f);
+}
+
 TEST(Dcp, ChangeAndInverseReturnToTheOriginalAndRepeatedSolvesDoNotDrift) {
   const CapturedRoom& c = captured_room();
   ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());

@@ -121,6 +121,9 @@ class Dcp {
   DcpResult remove_light(const std::string& id);
 
   Snapshot snapshot() const;
+  // The snapshot apply(state) would give, without changing anything (safe beside other
+  // readers; apply() must not run at the same time). Throws as apply() does.
+  Snapshot predict(const LightState& state) const;
   const std::vector<Light>& lights() const;
   // A scene holding only the current light models: what parse_light_state validates against.
   const Scene& lights_scene() const;
@@ -132,6 +135,9 @@ class Dcp {
 
  private:
   struct State;
+  struct Prediction;
+  Prediction predict_state(const LightState& state) const;
+  Snapshot snapshot_of(const Scene& lights, std::shared_ptr<const SnapshotFields> radiance) const;
   std::unique_ptr<State> s_;
 };
 
