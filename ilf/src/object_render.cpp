@@ -20,14 +20,12 @@ IlfObjectRenderer::IlfObjectRenderer(const EmbreeDevice& device, const Scene& ro
                                                        checked(capture).lights, *capture,
                                                        capture->layout.region, options)) {}
 
+// Materialised, as the service renders every version: one lookup path for every frame.
 IlfObjectRenderer::IlfObjectRenderer(const EmbreeDevice& device, const Scene& room,
-                                     const ObjectSet& objects, Snapshot snapshot,
-                                     const ObjectRenderOptions& options) {
-  const auto owned = std::make_shared<const Snapshot>(std::move(snapshot));
-  light_ = owned;
-  renderer_ = std::make_unique<const ObjectRenderer>(device, room, objects, owned->lights(), *owned,
-                                                     owned->layout().region, options);
-}
+                                     const ObjectSet& objects, const Snapshot& snapshot,
+                                     const ObjectRenderOptions& options)
+    : IlfObjectRenderer(device, room, objects, std::make_shared<const Ilf>(snapshot.materialize()),
+                        options) {}
 
 std::optional<std::filesystem::path> recorded_scene_path(const Ilf& ilf) {
   const auto it = ilf.provenance.find("scene_path");

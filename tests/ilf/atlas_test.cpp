@@ -277,6 +277,26 @@ TEST(AtlasDcp, CapturedStateReproducesTheAtlasAndARescaleScalesIt) {
     ASSERT_TRUE(is_finite(v) && v.r >= 0.0f && v.g >= 0.0f && v.b >= 0.0f);
 }
 
+TEST(AtlasDcp, AMaterialisedSnapshotAgreesWithTheLazyOneEntryForEntry) {
+  // Frames render from the materialised snapshot (IlfObjectRenderer, the service), the CLI's
+  // slices and DCP's own checks read the lazy one: both must be the same light.
+  const auto ilf = atlas_ilf();
+  const Scene& room = atlas_room().room.scene;
+  Dcp dcp(ilf, room, current_light_state(room), atlas_dcp_options());
+  dcp.apply(atlas_state(
+      {{"lights", {{{"id", "spot"}, {"position", {1.5, 5.0, -1.0}}, {"intensity", 0.6}}}}}, dcp));
+  const Snapshot lazy = dcp.snapshot();
+  const Ilf table = lazy.materialize();
+  for (std::size_t t = 0; t < ilf->sample_count(); ++t)
+    if (ilf->atlas->flags[t] & kTexelRead) ASSERT_EQ(table.sample(t), lazy.entry(t)) << t;
+  for (int k = 0; k < 256; ++k) {
+    const Vec3 d =
+        glm::normalize(Vec3(std::sin(k * 0.37f), std::cos(k * 0.91f), std::sin(k * 1.3f)));
+    const Ray ray{Vec3(0.4f * std::sin(k * 0.2f), 1.2f, -0.3f), d};
+    ASSERT_EQ(table.radiance(ray), lazy.radiance(ray)) << k;
+  }
+}
+
 // glossy-room: simple-room with a plastic floor of roughness 0.1, captured coarsely, its lights
 // extracted from the probes (SLF) as the service's build does.
 struct GlossyRoom {

@@ -19,8 +19,9 @@ class IlfObjectRenderer {
  public:
   IlfObjectRenderer(const EmbreeDevice& device, const Scene& room, const ObjectSet& objects,
                     std::shared_ptr<const Ilf> capture, const ObjectRenderOptions& options = {});
+  // Lit by the snapshot materialised (Snapshot::materialize), as the service renders it.
   IlfObjectRenderer(const EmbreeDevice& device, const Scene& room, const ObjectSet& objects,
-                    Snapshot snapshot, const ObjectRenderOptions& options = {});
+                    const Snapshot& snapshot, const ObjectRenderOptions& options = {});
 
   const ObjectRenderer& renderer() const { return *renderer_; }
   const IncidentLight& light() const { return *light_; }
