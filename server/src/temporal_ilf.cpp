@@ -86,7 +86,9 @@ struct TemporalIlf::State {
     std::optional<std::int64_t> id;  // set once committed
   };
   mutable std::shared_mutex events_mutex;
-  std::vector<TemporalEvent> events;           // durable events, in id order
+  std::vector<TemporalEvent> events;  // durable events, in id order
+  // The lights' full state after events [0, (k + 1) · options.checkpoint_every), for state_at.
+  std::vector<LightState> checkpoints;
   Scene accepted;                              // lights after every durable event
   std::int64_t accepted_t = 0;                 // time of the last durable event
   std::map<std::uint64_t, Inflight> inflight;  // by ticket
@@ -98,7 +100,7 @@ struct TemporalIlf::State {
       Inflight& e = inflight.begin()->second;
       apply_light_state(accepted, e.change);
       accepted_t = e.t_ns;
-      events.push_back({*e.id, e.t_ns, std::move(e.change)});
+      record({*e.id, e.t_ns, std::move(e.change)}, accepted);
       inflight.erase(inflight.begin());
     }
   }
@@ -120,16 +122,36 @@ struct TemporalIlf::State {
     return events.empty() ? 0 : events.back().id;
   }
 
-  // Every light's full state after the events up to version (in id order).
+  // The first durable event with an id above `id` (events_mutex held): ids increase.
+  std::vector<TemporalEvent>::const_iterator after_id(std::int64_t id) const {
+    return std::upper_bound(events.begin(), events.end(), id,
+                            [](std::int64_t v, const TemporalEvent& e) { return v < e.id; });
+  }
+
+  // Every light's full state after the events up to version (in id order): from the nearest
+  // checkpoint at or before it, so the cost does not grow with the timeline.
   LightState state_at(std::int64_t version) const {
-    Scene s = captured_lights;
     const std::shared_lock lock(events_mutex);
-    for (const TemporalEvent& e : events) {
-      if (e.id > version) break;
-      apply_light_state(s, e.state);
+    const auto end = after_id(version);
+    const auto n = static_cast<std::size_t>(end - events.begin());
+    Scene s = captured_lights;
+    std::size_t from = 0;
+    if (const std::size_t c = n / every(); c > 0) {
+      apply_light_state(s, checkpoints[c - 1]);
+      from = c * every();
     }
+    for (auto it = events.begin() + static_cast<std::ptrdiff_t>(from); it != end; ++it)
+      apply_light_state(s, it->state);
     return current_light_state(s);
   }
+
+  // Appends a durable event (events_mutex held), and every checkpoint_every events the
+  // lights' full state after it.
+  void record(TemporalEvent e, const Scene& after) {
+    events.push_back(std::move(e));
+    if (events.size() % every() == 0) checkpoints.push_back(current_light_state(after));
+  }
+  std::size_t every() const { return std::max<std::size_t>(options.checkpoint_every, 1); }
 
   void remember(const SnapshotAt& snap) {  // applied_mutex held
     if (cache.emplace(snap.version, snap).second) cache_order.push_back(snap.version);
@@ -152,10 +174,9 @@ struct TemporalIlf::State {
       std::int64_t target = applied, t_ns = 0, count = 0;
       {
         const std::shared_lock lock(events_mutex);
-        for (const TemporalEvent& e : events) {
-          if (e.id <= applied) continue;
-          folded = compose(folded, e.state);
-          target = e.id, t_ns = e.t_ns, ++count;
+        for (auto it = after_id(applied); it != events.end(); ++it) {
+          folded = compose(folded, it->state);
+          target = it->id, t_ns = it->t_ns, ++count;
         }
       }
       ilf::DcpResult r;
@@ -218,7 +239,7 @@ TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
                             " does not fit this ILF's lights: " + err.what());
       }
       apply_light_state(s.accepted, ev.state);
-      s.events.push_back(std::move(ev));
+      s.record(std::move(ev), s.accepted);
       after = e.id;
     }
   }

@@ -163,6 +163,35 @@ TEST_F(TemporalIlfTest, SnapshotAtTimeIsTheLatestEventAtOrBeforeIt) {
   EXPECT_EQ(samples(t->latest().snapshot.materialize()), reference({move, dim}));
 }
 
+TEST_F(TemporalIlfTest, StateAtAnyVersionIsTheSameFromCheckpointsAfterARestart) {
+  // Checkpoints every 4 events: versions before, at and between them, live and replayed.
+  TemporalIlfOptions o = small();
+  o.checkpoint_every = 4;
+  Timeline timeline(db_);
+  std::vector<nlohmann::json> changes;
+  {
+    auto t = open(timeline, o);
+    for (int k = 0; k < 11; ++k) {
+      nlohmann::json c = k % 3 == 0 ? spot({{"position", {0.5 * k - 2.0, 5.0, 0.3 * k - 1.0}}})
+                                    : spot({{"intensity", 0.1 + 0.07 * k}});
+      c["t"] = 10.0 * (k + 1);
+      t->post(c, "test");
+      c.erase("t");
+      changes.push_back(c);
+    }
+    ASSERT_TRUE(t->wait_applied(11, 20s));
+  }
+  auto t = open(timeline, o);  // replayed
+  const std::int64_t s = 1'000'000'000;
+  for (const int version : {3, 4, 5, 8, 9, 11}) {
+    const SnapshotAt at = t->at(10 * version * s + s);
+    ASSERT_EQ(at.version, version);
+    EXPECT_EQ(samples(at.snapshot.materialize()),
+              reference({changes.begin(), changes.begin() + version}))
+        << version;
+  }
+}
+
 TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
   std::vector<Rgb> before;
   {

@@ -33,6 +33,9 @@ struct TemporalIlfOptions {
   // A change's t may be at most this far (seconds) past the server clock: times never decrease
   // along the timeline, so one far-future t would push every later change after it.
   double max_future_skew = 5.0;
+  // The lights' full state is kept after every this many events, so the state at any version
+  // costs at most this many applications whatever the timeline's length.
+  std::size_t checkpoint_every = 1024;
 };
 
 // A rejected change: field() is the JSON path ("lights[0].position", "t"), code() one of
