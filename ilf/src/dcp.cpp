@@ -782,8 +782,5 @@ std::span<const UPoint> Dcp::upoints() const {
 std::span<const Rgb> Dcp::albedo() const {
   return s_->albedo;
 }
-std::span<const Rgb> Dcp::captured_radiance() const {
-  return s_->observed;
-}
 
 }  // namespace tilf::ilf

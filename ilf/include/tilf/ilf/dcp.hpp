@@ -131,7 +131,6 @@ class Dcp {
   const DcpPrecomputeReport& precompute_report() const;
   std::span<const UPoint> upoints() const;
   std::span<const Rgb> albedo() const;
-  std::span<const Rgb> captured_radiance() const;  // observed, per UPoint (0 where unseen)
 
  private:
   struct State;

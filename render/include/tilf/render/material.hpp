@@ -46,7 +46,8 @@ class Material {
   // The part of the BSDF that changes with the view, where there is one that eval() shows
   // (rough lobes; a perfect mirror's delta is not).
   virtual std::optional<GlossyLobe> glossy_lobe() const { return std::nullopt; }
-  // Hemispherical diffuse reflectance at uv (the Lambertian part), used by DCP for albedo priors.
+  // Hemispherical diffuse reflectance at uv (the Lambertian part), as the scene declares it
+  // (DCP fits its own albedo from the capture instead).
   virtual Rgb diffuse_albedo(const Vec2& uv) const = 0;
   // Radiance the surface itself emits (both sides). Only BSDF-sampled paths find it: use light
   // sources for anything bright and small.

@@ -39,17 +39,6 @@ inline Vec3 sample_uniform_sphere(const Vec2& u) {
 }
 inline constexpr float kUniformSpherePdf = 1.0f / (4.0f * kPi);
 
-// Directions within angle acos(cos_max) of local +z, uniform in solid angle.
-inline Vec3 sample_uniform_cone(const Vec2& u, float cos_max) {
-  const float z = 1.0f - u.x * (1.0f - cos_max);
-  const float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
-  const float phi = 2.0f * kPi * u.y;
-  return {r * std::cos(phi), r * std::sin(phi), z};
-}
-inline float uniform_cone_pdf(float cos_max) {
-  return 1.0f / (2.0f * kPi * (1.0f - cos_max));
-}
-
 // Veach's power heuristic (β = 2) for MIS between two strategies with one sample each.
 inline float power_heuristic(float pdf_a, float pdf_b) {
   const float a = pdf_a * pdf_a;
