@@ -1,6 +1,7 @@
 #include "glossy_reflection.hpp"
 
 #include <tilf/ilf/surface_atlas.hpp>
+#include <tilf/render/embree.hpp>
 #include <tilf/render/latlong.hpp>
 #include <tilf/render/light_probe.hpp>
 

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <vector>
 
+static_assert(tilf::kNoGeometry == RTC_INVALID_GEOMETRY_ID);
+
 namespace tilf {
 namespace {
 

@@ -8,11 +8,11 @@
 // surfaces a texel holds the base under the material's coat, and a lookup adds what the lobe
 // reflects towards the query: the light models, scaled per texel by what the probes' views
 // measured (`gloss`), and the room in the mirror direction (shade()).
-#include <tilf/render/embree.hpp>
 #include <tilf/render/image.hpp>
 #include <tilf/render/light.hpp>
 #include <tilf/render/material.hpp>
 #include <tilf/render/math.hpp>
+#include <tilf/render/ray.hpp>
 
 #include <algorithm>
 #include <array>

@@ -1,6 +1,6 @@
 #pragma once
 // Cameras generate primary rays from film coordinates in [0,1)^2 (x right, y down).
-#include <tilf/render/embree.hpp>
+#include <tilf/render/ray.hpp>
 #include <tilf/render/math.hpp>
 
 namespace tilf {

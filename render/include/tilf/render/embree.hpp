@@ -3,6 +3,7 @@
 // single rays and for batches (rtcIntersect1M / rtcOccluded1M streams). Thread-safe for
 // queries once committed.
 #include <tilf/render/math.hpp>
+#include <tilf/render/ray.hpp>
 
 #include <embree3/rtcore.h>
 
@@ -25,23 +26,6 @@ class EmbreeDevice {
     void operator()(RTCDevice d) const { rtcReleaseDevice(d); }
   };
   std::unique_ptr<RTCDeviceTy, Release> device_;
-};
-
-struct Ray {
-  Vec3 origin{0.0f};
-  Vec3 dir{0.0f, 0.0f, 1.0f};
-  float tnear = 0.0f;
-  float tfar = INFINITY;
-};
-
-struct Hit {
-  float t = INFINITY;
-  std::uint32_t geom_id = RTC_INVALID_GEOMETRY_ID;
-  std::uint32_t prim_id = RTC_INVALID_GEOMETRY_ID;
-  Vec2 uv{0.0f};  // barycentrics of vertices 1 and 2
-  Vec3 ng{0.0f};  // geometric normal, unnormalised, as Embree returns it (v0v1 x v0v2 order)
-
-  bool valid() const { return geom_id != RTC_INVALID_GEOMETRY_ID; }
 };
 
 class RayScene {

@@ -1,7 +1,7 @@
 #pragma once
 // Radiance arriving along a ray that leaves the local scene (nothing was hit). The reference
 // path tracer uses black; the ILF implements it to light synthetic objects with captured light.
-#include <tilf/render/embree.hpp>
+#include <tilf/render/ray.hpp>
 #include <tilf/render/math.hpp>
 
 namespace tilf {

@@ -1,7 +1,7 @@
 #pragma once
 // What ProgressiveRender asks of a renderer: the radiance arriving along one camera ray, from
 // one seeded random stream. The reference PathTracer and the ILF-lit ObjectRenderer both are.
-#include <tilf/render/embree.hpp>
+#include <tilf/render/ray.hpp>
 #include <tilf/render/math.hpp>
 #include <tilf/render/rng.hpp>
 
