@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
-# The README's test command: installs what is missing, builds, runs the whole CTest suite in
-# Release (GCC), then builds again with clang-14 under AddressSanitizer + UndefinedBehaviorSanitizer
-# and runs the unit tests there, with every libFuzzer target for a few seconds (label fuzz,
-# tests/fuzz). Exits non-zero on any failure. Prints each step's duration.
+# The README's test command: installs what is missing, checks every C++ file's formatting,
+# builds, runs the whole CTest suite in Release (GCC), then builds again with clang-14 under
+# AddressSanitizer + UndefinedBehaviorSanitizer and runs the unit tests there, with every
+# libFuzzer target for a few seconds (label fuzz, tests/fuzz). Exits non-zero on any failure.
+# Prints each step's duration.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 start=$SECONDS
 step=$SECONDS
 took() { echo "== $1 took $((SECONDS - step)) s"; step=$SECONDS; }
 "$root/deploy/setup.sh"
+
+echo "== format (clang-format --dry-run -Werror, the repository's .clang-format)"
+(cd "$root" && git ls-files -z '*.cpp' '*.hpp' '*.h' | xargs -0 clang-format --dry-run -Werror)
+took "Format check"
 
 "$root/deploy/build.sh" release
 took "Release build"

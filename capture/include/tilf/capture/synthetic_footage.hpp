@@ -7,8 +7,8 @@
 // blur (sub-frame times), over-exposure bloom, the exposure/response, sensor noise and 8-bit
 // quantisation. Trajectory format: docs/tracking.md.
 #include <tilf/render/camera.hpp>
-#include <tilf/render/ray.hpp>
 #include <tilf/render/light_state.hpp>
+#include <tilf/render/ray.hpp>
 #include <tilf/render/scene.hpp>
 
 #include <nlohmann/json_fwd.hpp>

@@ -1,7 +1,7 @@
 #pragma once
 // Cameras generate primary rays from film coordinates in [0,1)^2 (x right, y down).
-#include <tilf/render/ray.hpp>
 #include <tilf/render/math.hpp>
+#include <tilf/render/ray.hpp>
 
 namespace tilf {
 

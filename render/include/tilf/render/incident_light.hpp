@@ -1,8 +1,8 @@
 #pragma once
 // Radiance arriving along a ray that leaves the local scene (nothing was hit). The reference
 // path tracer uses black; the ILF implements it to light synthetic objects with captured light.
-#include <tilf/render/ray.hpp>
 #include <tilf/render/math.hpp>
+#include <tilf/render/ray.hpp>
 
 namespace tilf {
 

@@ -6,8 +6,8 @@
 //          radiance falls to zero at half the `cone_angle` over the outer `falloff` fraction,
 //   rect:  a width × height rectangle facing `direction` (one- or two-sided), radiance L.
 // Emission = base emission (scene) × state intensity × state colour, zero when off.
-#include <tilf/render/ray.hpp>
 #include <tilf/render/math.hpp>
+#include <tilf/render/ray.hpp>
 
 #include <optional>
 #include <string>

@@ -1,8 +1,8 @@
 #pragma once
 // What ProgressiveRender asks of a renderer: the radiance arriving along one camera ray, from
 // one seeded random stream. The reference PathTracer and the ILF-lit ObjectRenderer both are.
-#include <tilf/render/ray.hpp>
 #include <tilf/render/math.hpp>
+#include <tilf/render/ray.hpp>
 #include <tilf/render/rng.hpp>
 
 #include <cstdint>
