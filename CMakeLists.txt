@@ -14,6 +14,12 @@ option(TILF_BUILD_TESTS "Build the unit tests" ON)
 option(TILF_BUILD_BENCHMARKS "Build the benchmarks under tests/bench" ON)
 option(TILF_BUILD_ACCURACY_TESTS "Build the slow accuracy tests (CTest label accuracy)" ON)
 option(TILF_FUZZ "Build the libFuzzer targets of tests/fuzz (clang, with TILF_SANITIZE)" OFF)
+# Unity builds (16 sources per compiler run): the heavy headers (JSON, CLI11, GoogleTest,
+# OpenCV) are parsed once per batch, which roughly halves the build; file-local names must be
+# distinct within a target. A hand build compiles as CI does; OFF builds file by file.
+option(TILF_UNITY_BUILD "Compile 16 sources per compiler run" ON)
+set(CMAKE_UNITY_BUILD ${TILF_UNITY_BUILD})
+set(CMAKE_UNITY_BUILD_BATCH_SIZE 16)
 
 include(cmake/TilfDependencies.cmake)
 include(cmake/TilfTargets.cmake)

@@ -16,11 +16,7 @@ case "$kind" in
                -DTILF_FUZZ=ON -DTILF_BUILD_BENCHMARKS=OFF -DTILF_BUILD_ACCURACY_TESTS=OFF) ;;
   *) echo "build.sh: unknown build kind '$kind' (release|asan)" >&2; exit 2 ;;
 esac
-# Unity builds (16 sources per compiler run): the heavy headers (JSON, CLI11, GoogleTest,
-# OpenCV) are parsed and their inline code compiled once per batch instead of once per file,
-# which roughly halves the test command's build time. File-local names must therefore be
-# distinct within a target; a plain `cmake -S . -B build` builds file by file.
-flags+=(-DCMAKE_UNITY_BUILD=ON -DCMAKE_UNITY_BUILD_BATCH_SIZE=16)
+# Unity builds are the CMake default (TILF_UNITY_BUILD, CMakeLists.txt).
 jobs=$(nproc)
 # CMake cannot switch a configured build folder to another compiler (build/asan was GCC's).
 cache="$root/build/$kind/CMakeCache.txt"
