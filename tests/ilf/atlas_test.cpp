@@ -44,6 +44,19 @@ std::filesystem::path atlas_temp(const std::string& name) {
   return std::filesystem::path(testing::TempDir()) / name;
 }
 
+// Writes ilf as is (save_ilf writes what it is given: the reader must judge) and reads it
+// back: the reader's error, or "loaded".
+std::string saved_and_loaded(const Ilf& ilf, const std::string& name) {
+  const auto path = atlas_temp(name);
+  save_ilf(path, ilf);
+  try {
+    (void)load_ilf(path);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "loaded";
+}
+
 TEST(AtlasBuild, TexelsFollowTheProbesFootprintAndCoverTheRoom) {
   AtlasReport report;
   const AtlasRoom& r = atlas_room();
@@ -206,15 +219,8 @@ TEST(AtlasFile, InconsistentChartsAreRejectedNamingThem) {
   const auto load_error = [&](const auto& mutate) {
     auto [ilf, a] = one_chart();
     mutate(*a);
-    ilf.atlas = a;  // save_ilf writes what it is given: the reader must judge
-    const auto path = atlas_temp("bad-atlas.tilf");
-    save_ilf(path, ilf);
-    try {
-      (void)load_ilf(path);
-    } catch (const std::runtime_error& e) {
-      return std::string(e.what());
-    }
-    return std::string("loaded");
+    ilf.atlas = a;
+    return saved_and_loaded(ilf, "bad-atlas.tilf");
   };
   EXPECT_EQ(load_error([](SurfaceAtlas&) {}), "loaded");
   EXPECT_NE(load_error([](SurfaceAtlas& a) { a.charts[0].nu = 1; }).find("chart 0"),
@@ -288,7 +294,9 @@ TEST(AtlasDcp, AMaterialisedSnapshotAgreesWithTheLazyOneEntryForEntry) {
   const Snapshot lazy = dcp.snapshot();
   const Ilf table = lazy.materialize();
   for (std::size_t t = 0; t < ilf->sample_count(); ++t)
-    if (ilf->atlas->flags[t] & kTexelRead) ASSERT_EQ(table.sample(t), lazy.entry(t)) << t;
+    if (ilf->atlas->flags[t] & kTexelRead) {
+      ASSERT_EQ(table.sample(t), lazy.entry(t)) << t;
+    }
   for (int k = 0; k < 256; ++k) {
     const Vec3 d =
         glm::normalize(Vec3(std::sin(k * 0.37f), std::cos(k * 0.91f), std::sin(k * 1.3f)));
@@ -403,14 +411,7 @@ TEST(AtlasGloss, BadGlossSectionsAreRejectedNamingThem) {
     auto a = std::make_shared<SurfaceAtlas>(ilf.atlas->with_radiance(ilf.atlas->radiance));
     mutate(*a);
     ilf.atlas = a;
-    const auto path = atlas_temp("bad-gloss.tilf");
-    save_ilf(path, ilf);
-    try {
-      (void)load_ilf(path);
-    } catch (const std::runtime_error& e) {
-      return std::string(e.what());
-    }
-    return std::string("loaded");
+    return saved_and_loaded(ilf, "bad-gloss.tilf");
   };
   EXPECT_EQ(load_error([](SurfaceAtlas&) {}), "loaded");
   EXPECT_NE(load_error([](SurfaceAtlas& a) { a.gloss.pop_back(); }).find("gloss"),

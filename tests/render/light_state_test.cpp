@@ -408,7 +408,9 @@ void expect_near_light(const Light& a, const Light& b) {
   SCOPED_TRACE(a.id);
   EXPECT_LT(glm::length(a.position - b.position), 1e-5f);
   EXPECT_LT(glm::length(a.direction - b.direction), 1e-5f);
-  if (a.type == LightType::Rect) EXPECT_LT(glm::length(a.tangent - b.tangent), 1e-4f);  // shows
+  if (a.type == LightType::Rect) {  // only a rect's width edge shows
+    EXPECT_LT(glm::length(a.tangent - b.tangent), 1e-4f);
+  }
   EXPECT_EQ(a.intensity, b.intensity);
   EXPECT_EQ(a.color, b.color);
   EXPECT_EQ(a.on, b.on);
