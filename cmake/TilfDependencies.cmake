@@ -13,7 +13,7 @@ find_package(embree 3 REQUIRED)
 find_package(TBB 2021 REQUIRED)
 find_package(OpenEXR 3.1 REQUIRED)
 find_package(apriltag 3.3 REQUIRED)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d photo)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(ZLIB REQUIRED) # crc32() for the .tilf container

@@ -1,0 +1,42 @@
+#pragma once
+// The geometry of the two probe photographs tilf unwraps, in one place for the unwrap and the
+// camera simulator. Image points are normalised to the circle of the ball or fisheye: q = (p -
+// centre) / radius, q.x right, q.y down, |q| <= 1 inside.
+//   mirror ball (orthographic): the camera looks along `forward` (from the camera to the ball);
+//     the ball's normal at q is n = q.x right - q.y up - sqrt(1 - |q|^2) forward, and the room
+//     direction seen there is forward reflected about n;
+//   equidistant fisheye: the angle from `forward` grows linearly with |q|, reaching fov / 2 on
+//     the circle.
+#include <tilf/render/math.hpp>
+
+#include <optional>
+#include <string>
+
+namespace tilf::capture {
+
+// A circle in an image, in pixels: centre (pixel centres at +0.5) and radius.
+struct PixelCircle {
+  float cx = 0.0f, cy = 0.0f, r = 0.0f;
+};
+
+// A camera's axes in the room frame: forward (the view direction), right and up (image up).
+struct ViewFrame {
+  Vec3 forward{0.0f, 0.0f, -1.0f};
+  Vec3 right{1.0f, 0.0f, 0.0f};
+  Vec3 up{0.0f, 1.0f, 0.0f};
+  // Throws std::invalid_argument naming `option` when view and up are zero or parallel.
+  static ViewFrame from(const Vec3& view_dir, const Vec3& up, const std::string& option);
+};
+
+// Room direction reflected at normalised point q of an orthographic mirror ball (|q| <= 1).
+Vec3 mirror_ball_direction(const ViewFrame& frame, const Vec2& q);
+// The normalised point that reflects room direction d (unit); nullopt only for d = forward
+// (the point behind the ball, on its rim).
+std::optional<Vec2> mirror_ball_point(const ViewFrame& frame, const Vec3& d);
+
+// Room direction at normalised point q of an equidistant fisheye of full field fov (radians).
+Vec3 fisheye_direction(const ViewFrame& frame, const Vec2& q, float fov);
+// The normalised point that sees direction d (unit); nullopt outside the field of view.
+std::optional<Vec2> fisheye_point(const ViewFrame& frame, const Vec3& d, float fov);
+
+}  // namespace tilf::capture

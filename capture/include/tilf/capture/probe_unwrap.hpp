@@ -1,0 +1,64 @@
+#pragma once
+// A linear HDR photograph of a mirror ball, or through an equidistant fisheye, resampled to a
+// lat-long probe in the room's frame (tilf/render/latlong.hpp), with a validity mask: a probe
+// pixel is valid when every sample of it lands inside the circle and outside the masked cones
+// (the ball's blind spot behind it, where the rim smears a wide solid angle into a few pixels;
+// the camera and photographer, reflected around the direction back to the camera).
+#include <tilf/capture/probe_mapping.hpp>
+#include <tilf/render/image.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace tilf::capture {
+
+enum class ProbeMapping { MirrorBall, Fisheye };
+ProbeMapping parse_probe_mapping(const std::string& text);  // "mirror-ball" | "fisheye"
+
+struct UnwrapSpec {
+  ProbeMapping mapping = ProbeMapping::MirrorBall;
+  Vec3 view_dir{0.0f, 0.0f, -1.0f};  // room frame: camera -> ball (fisheye: its optical axis)
+  Vec3 up{0.0f, 1.0f, 0.0f};         // room frame: the photograph's up
+  int width = 256, height = 128;     // lat-long, width = 2 height
+  // The ball's (fisheye: the image circle's) circle; nullopt: detected (mirror ball) or the
+  // circle inscribed in the frame (fisheye).
+  std::optional<PixelCircle> circle;
+  float fisheye_fov_deg = 180.0f;
+  float blind_spot_deg = 30.0f;   // mirror ball: half-angle of the masked cone behind the ball
+  float camera_cone_deg = 10.0f;  // mirror ball: half-angle of the masked cone towards the camera
+  float reflectance = 1.0f;       // mirror ball: the coating's, divided out
+  int supersample = 2;            // samples per probe pixel along each axis
+};
+
+struct UnwrappedProbe {
+  Image image;                      // lat-long, room frame; 0 where masked
+  std::vector<std::uint8_t> valid;  // per pixel: 1 measured, 0 masked
+  PixelCircle circle;               // as used
+  double valid_fraction = 0.0;      // of the sphere's solid angle
+};
+
+// The mirror ball's circle in a photograph: a Hough circle on the log-luminance image refined
+// to sub-pixel precision by a least-squares fit to the strongest edge along radial lines.
+// Throws std::runtime_error naming `name` when no ball is found.
+PixelCircle detect_ball(const Image& photo, const std::string& name);
+
+// Throws std::invalid_argument naming `name` when the circle does not fit inside the photograph
+// or the spec is out of range.
+UnwrappedProbe unwrap_probe(const Image& photo, const UnwrapSpec& spec, const std::string& name);
+
+// Several photographs of one probe position (two balls from view directions about 90° apart):
+// each probe pixel is the solid-angle-weighted mean of the photographs that see it validly, so
+// one ball's blind spot is filled by the other's view. All share the spec's size.
+UnwrappedProbe merge_unwrapped(const std::vector<UnwrappedProbe>& views);
+
+// The mask beside a probe: "probe.exr" -> "probe.mask.png" (8-bit gray, 255 valid, 0 masked).
+std::filesystem::path probe_mask_path(const std::filesystem::path& probe_image);
+void write_probe_mask(const std::filesystem::path& path, const std::vector<std::uint8_t>& valid,
+                      int width, int height);
+// Throws std::runtime_error naming the file when it is unreadable or not width x height.
+std::vector<std::uint8_t> read_probe_mask(const std::filesystem::path& path, int width, int height);
+
+}  // namespace tilf::capture

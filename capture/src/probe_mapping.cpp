@@ -1,0 +1,50 @@
+#include <tilf/capture/probe_mapping.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace tilf::capture {
+
+ViewFrame ViewFrame::from(const Vec3& view_dir, const Vec3& up, const std::string& option) {
+  const Vec3 f = glm::normalize(view_dir);
+  const Vec3 r = glm::normalize(glm::cross(f, up));
+  if (!is_finite(f) || !is_finite(r) || glm::length(glm::cross(f, glm::normalize(up))) < 1e-3f)
+    throw std::invalid_argument(option +
+                                ": the view direction and up must be non-zero and not parallel");
+  return {f, r, glm::cross(r, f)};
+}
+
+Vec3 mirror_ball_direction(const ViewFrame& v, const Vec2& q) {
+  const float z = std::sqrt(std::max(0.0f, 1.0f - glm::dot(q, q)));
+  const Vec3 n = q.x * v.right - q.y * v.up - z * v.forward;
+  return glm::normalize(v.forward - 2.0f * glm::dot(v.forward, n) * n);
+}
+
+std::optional<Vec2> mirror_ball_point(const ViewFrame& v, const Vec3& d) {
+  // The normal halves the angle between the reflected direction and the way back to the camera.
+  const Vec3 h = d - v.forward;
+  const float len = glm::length(h);
+  if (len < 1e-6f) return std::nullopt;
+  const Vec3 n = h / len;
+  return Vec2(glm::dot(n, v.right), -glm::dot(n, v.up));
+}
+
+Vec3 fisheye_direction(const ViewFrame& v, const Vec2& q, float fov) {
+  const float rho = glm::length(q);
+  const float theta = rho * 0.5f * fov;
+  if (rho < 1e-9f) return v.forward;
+  const Vec3 side = (q.x / rho) * v.right - (q.y / rho) * v.up;
+  return glm::normalize(std::cos(theta) * v.forward + std::sin(theta) * side);
+}
+
+std::optional<Vec2> fisheye_point(const ViewFrame& v, const Vec3& d, float fov) {
+  const float theta = std::acos(std::clamp(glm::dot(d, v.forward), -1.0f, 1.0f));
+  if (theta > 0.5f * fov) return std::nullopt;
+  const Vec2 side(glm::dot(d, v.right), -glm::dot(d, v.up));
+  const float len = glm::length(side);
+  if (len < 1e-9f) return Vec2(0.0f);
+  return side / len * (theta / (0.5f * fov));
+}
+
+}  // namespace tilf::capture

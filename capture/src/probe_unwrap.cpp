@@ -1,0 +1,316 @@
+#include <tilf/capture/probe_unwrap.hpp>
+#include <tilf/render/latlong.hpp>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "atomic_write.hpp"
+
+namespace tilf::capture {
+namespace {
+
+constexpr int kEdgeRays = 256;        // radial lines of the sub-pixel circle fit
+constexpr float kEdgeSearch = 0.15f;  // searched band: radius x (1 +- this)
+
+cv::Mat image_mat(const Image& img) {
+  // Rgb is three packed floats: the image's pixels viewed as a CV_32FC3 matrix (no copy).
+  return cv::Mat(img.height, img.width, CV_32FC3, const_cast<Rgb*>(img.pixels.data()));
+}
+
+std::string circle_text(const PixelCircle& c) {
+  return std::to_string(c.cx) + "," + std::to_string(c.cy) + "," + std::to_string(c.r);
+}
+
+// Log luminance: edges of a ball are as strong in a dim room as in a bright one.
+cv::Mat log_luminance(const Image& photo) {
+  cv::Mat out(photo.height, photo.width, CV_32F);
+  for (int y = 0; y < photo.height; ++y)
+    for (int x = 0; x < photo.width; ++x)
+      out.at<float>(y, x) = std::log(std::max(luminance(photo.at(x, y)), 1e-6f));
+  return out;
+}
+
+float sample_bilinear(const cv::Mat& m, float x, float y) {
+  const float fx = std::clamp(x, 0.0f, static_cast<float>(m.cols - 1));
+  const float fy = std::clamp(y, 0.0f, static_cast<float>(m.rows - 1));
+  const int x0 = std::min(static_cast<int>(fx), m.cols - 2 < 0 ? 0 : m.cols - 2);
+  const int y0 = std::min(static_cast<int>(fy), m.rows - 2 < 0 ? 0 : m.rows - 2);
+  const int x1 = std::min(x0 + 1, m.cols - 1), y1 = std::min(y0 + 1, m.rows - 1);
+  const float tx = fx - static_cast<float>(x0), ty = fy - static_cast<float>(y0);
+  return (1 - ty) * ((1 - tx) * m.at<float>(y0, x0) + tx * m.at<float>(y0, x1)) +
+         ty * ((1 - tx) * m.at<float>(y1, x0) + tx * m.at<float>(y1, x1));
+}
+
+std::optional<cv::Vec3f> hough_circle(const cv::Mat& log_lum) {
+  double lo = 0.0, hi = 0.0;
+  cv::minMaxLoc(log_lum, &lo, &hi);
+  cv::Mat gray;
+  log_lum.convertTo(gray, CV_8U, hi > lo ? 255.0 / (hi - lo) : 1.0,
+                    hi > lo ? -255.0 * lo / (hi - lo) : 0.0);
+  cv::GaussianBlur(gray, gray, cv::Size(5, 5), 1.5);
+  const int side = std::min(gray.cols, gray.rows);
+  std::vector<cv::Vec3f> circles;
+  cv::HoughCircles(gray, circles, cv::HOUGH_GRADIENT, 1.0, side, 60.0, 20.0,
+                   static_cast<int>(0.15 * side), static_cast<int>(0.55 * side));
+  if (circles.empty()) return std::nullopt;
+  return circles.front();
+}
+
+// Where the log luminance changes fastest along each radial line near the circle (parabolic
+// sub-sample peak), in continuous pixel coordinates.
+std::vector<cv::Point2f> edge_points(const cv::Mat& log_lum, const PixelCircle& c) {
+  std::vector<cv::Point2f> pts;
+  const float step = 0.25f;
+  const int n = static_cast<int>(2.0f * kEdgeSearch * c.r / step) + 1;
+  for (int k = 0; k < kEdgeRays; ++k) {
+    const float a = 2.0f * kPi * static_cast<float>(k) / kEdgeRays;
+    const float dx = std::cos(a), dy = std::sin(a);
+    std::vector<float> profile(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      const float r = c.r * (1.0f - kEdgeSearch) + step * static_cast<float>(i);
+      profile[static_cast<std::size_t>(i)] =
+          sample_bilinear(log_lum, c.cx + r * dx - 0.5f, c.cy + r * dy - 0.5f);
+    }
+    int best = -1;
+    float best_g = 0.0f;
+    for (int i = 1; i + 1 < n; ++i) {
+      const float g = std::abs(profile[i + 1] - profile[i - 1]);
+      if (g > best_g) best_g = g, best = i;
+    }
+    if (best < 2 || best > n - 3) continue;
+    const float gm = std::abs(profile[best] - profile[best - 2]);
+    const float gp = std::abs(profile[best + 2] - profile[best]);
+    const float denom = gm - 2.0f * best_g + gp;
+    const float offset = denom < 0.0f ? 0.5f * (gm - gp) / denom : 0.0f;
+    const float r = c.r * (1.0f - kEdgeSearch) + step * (static_cast<float>(best) + offset);
+    pts.emplace_back(c.cx + r * dx, c.cy + r * dy);
+  }
+  return pts;
+}
+
+// Algebraic least-squares circle (Kasa): x^2 + y^2 + a x + b y + c = 0.
+std::optional<PixelCircle> fit_circle(const std::vector<cv::Point2f>& pts) {
+  if (pts.size() < 16) return std::nullopt;
+  cv::Mat A(static_cast<int>(pts.size()), 3, CV_64F), rhs(static_cast<int>(pts.size()), 1, CV_64F);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const int r = static_cast<int>(i);
+    A.at<double>(r, 0) = pts[i].x;
+    A.at<double>(r, 1) = pts[i].y;
+    A.at<double>(r, 2) = 1.0;
+    rhs.at<double>(r) = -(pts[i].x * pts[i].x + pts[i].y * pts[i].y);
+  }
+  cv::Mat s;
+  if (!cv::solve(A, rhs, s, cv::DECOMP_SVD)) return std::nullopt;
+  const double cx = -0.5 * s.at<double>(0), cy = -0.5 * s.at<double>(1);
+  const double r2 = cx * cx + cy * cy - s.at<double>(2);
+  if (!(r2 > 0.0)) return std::nullopt;
+  return PixelCircle{static_cast<float>(cx), static_cast<float>(cy),
+                     static_cast<float>(std::sqrt(r2))};
+}
+
+// Drops edge points far from the fitted circle (a reflection's own edge, a lamp) and refits.
+std::optional<PixelCircle> robust_fit(std::vector<cv::Point2f> pts) {
+  std::optional<PixelCircle> c = fit_circle(pts);
+  for (int pass = 0; pass < 2 && c; ++pass) {
+    std::vector<float> res;
+    for (const auto& p : pts)
+      res.push_back(std::abs(std::hypot(p.x - c->cx, p.y - c->cy) - c->r));
+    std::vector<float> sorted = res;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const float limit = 2.0f * sorted[sorted.size() / 2] + 0.5f;
+    std::vector<cv::Point2f> kept;
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      if (res[i] <= limit) kept.push_back(pts[i]);
+    pts = std::move(kept);
+    c = fit_circle(pts);
+  }
+  return c;
+}
+
+void check_spec(const UnwrapSpec& s, const std::string& name) {
+  if (s.height <= 0 || s.width != 2 * s.height)
+    throw std::invalid_argument(name + ": --res must be W x H with W = 2 H (got " +
+                                std::to_string(s.width) + "x" + std::to_string(s.height) + ")");
+  if (s.supersample < 1 || s.supersample > 8)
+    throw std::invalid_argument(name + ": supersample must be in [1, 8]");
+  if (!(s.fisheye_fov_deg > 0.0f) || s.fisheye_fov_deg > 360.0f)
+    throw std::invalid_argument(name + ": --fisheye-fov must be in (0, 360] degrees");
+  if (!(s.reflectance > 0.0f) || s.reflectance > 1.0f)
+    throw std::invalid_argument(name + ": --ball-reflectance must be in (0, 1]");
+  if (!(s.blind_spot_deg >= 0.0f && s.blind_spot_deg < 180.0f) ||
+      !(s.camera_cone_deg >= 0.0f && s.camera_cone_deg < 180.0f))
+    throw std::invalid_argument(name + ": mask cones must be in [0, 180) degrees");
+}
+
+PixelCircle resolve_circle(const Image& photo, const UnwrapSpec& s, const std::string& name) {
+  PixelCircle c;
+  if (s.circle) {
+    c = *s.circle;
+  } else if (s.mapping == ProbeMapping::MirrorBall) {
+    c = detect_ball(photo, name);
+  } else {
+    c = {0.5f * photo.width, 0.5f * photo.height, 0.5f * std::min(photo.width, photo.height)};
+  }
+  // A pixel of slack: a detected circle may graze the frame.
+  const float slack = 1.0f;
+  if (!(c.r > 1.0f) || c.cx - c.r < -slack || c.cy - c.r < -slack ||
+      c.cx + c.r > static_cast<float>(photo.width) + slack ||
+      c.cy + c.r > static_cast<float>(photo.height) + slack)
+    throw std::invalid_argument(
+        name + ": the " + (s.mapping == ProbeMapping::MirrorBall ? "ball" : "image circle") + " (" +
+        circle_text(c) + ") does not fit inside the " + std::to_string(photo.width) + "x" +
+        std::to_string(photo.height) + " image");
+  return c;
+}
+
+// Where in the photograph (continuous pixel coordinates) room direction d is seen, if it is a
+// valid measurement.
+std::optional<Vec2> photo_point(const UnwrapSpec& s, const ViewFrame& v, const PixelCircle& c,
+                                const Vec3& d) {
+  std::optional<Vec2> q;
+  if (s.mapping == ProbeMapping::MirrorBall) {
+    const float cos_back = glm::dot(d, -v.forward);
+    if (cos_back > std::cos(glm::radians(s.camera_cone_deg))) return std::nullopt;
+    if (glm::dot(d, v.forward) > std::cos(glm::radians(s.blind_spot_deg))) return std::nullopt;
+    q = mirror_ball_point(v, d);
+  } else {
+    q = fisheye_point(v, d, glm::radians(s.fisheye_fov_deg));
+  }
+  if (!q || glm::dot(*q, *q) > 1.0f) return std::nullopt;
+  return Vec2(c.cx + c.r * q->x, c.cy + c.r * q->y);
+}
+
+}  // namespace
+
+ProbeMapping parse_probe_mapping(const std::string& text) {
+  if (text == "mirror-ball") return ProbeMapping::MirrorBall;
+  if (text == "fisheye") return ProbeMapping::Fisheye;
+  throw std::invalid_argument("--mapping: '" + text + "' (expected mirror-ball or fisheye)");
+}
+
+PixelCircle detect_ball(const Image& photo, const std::string& name) {
+  if (photo.width < 16 || photo.height < 16)
+    throw std::runtime_error(name + ": image too small to find a ball in");
+  const cv::Mat log_lum = log_luminance(photo);
+  const std::optional<cv::Vec3f> h = hough_circle(log_lum);
+  if (!h)
+    throw std::runtime_error(name +
+                             ": no mirror ball found (crop the photograph around the ball, or "
+                             "give it with --ball cx,cy,r)");
+  const PixelCircle rough{(*h)[0] + 0.5f, (*h)[1] + 0.5f, (*h)[2]};
+  const std::optional<PixelCircle> fine = robust_fit(edge_points(log_lum, rough));
+  // The fit refines the Hough circle; one that wandered off (too few clean edges) does not.
+  if (fine && std::abs(fine->r - rough.r) < kEdgeSearch * rough.r &&
+      std::hypot(fine->cx - rough.cx, fine->cy - rough.cy) < kEdgeSearch * rough.r)
+    return *fine;
+  return rough;
+}
+
+UnwrappedProbe unwrap_probe(const Image& photo, const UnwrapSpec& s, const std::string& name) {
+  check_spec(s, name);
+  if (photo.width <= 0 || photo.height <= 0) throw std::invalid_argument(name + ": empty image");
+  const ViewFrame view = ViewFrame::from(s.view_dir, s.up, "--view-dir/--up");
+  UnwrappedProbe out;
+  out.circle = resolve_circle(photo, s, name);
+  const int k = s.supersample, W = s.width * k, H = s.height * k;
+  cv::Mat map_x(H, W, CV_32F), map_y(H, W, CV_32F);
+  std::vector<std::uint8_t> sample_ok(static_cast<std::size_t>(W) * H, 0);
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const Vec3 d = latlong_direction(Vec2((x + 0.5f) / W, (y + 0.5f) / H));
+      const std::optional<Vec2> p = photo_point(s, view, out.circle, d);
+      // OpenCV's remap puts pixel i's centre at i.
+      map_x.at<float>(y, x) = p ? p->x - 0.5f : -1.0f;
+      map_y.at<float>(y, x) = p ? p->y - 0.5f : -1.0f;
+      sample_ok[static_cast<std::size_t>(y) * W + x] = p ? 1 : 0;
+    }
+  }
+  Image fine(W, H);
+  cv::Mat fine_mat = image_mat(fine);
+  cv::remap(image_mat(photo), fine_mat, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  out.image = box_downsample(fine, s.width, s.height);
+  out.valid.assign(out.image.size(), 1);
+  double valid_sa = 0.0;
+  for (int y = 0; y < s.height; ++y) {
+    for (int x = 0; x < s.width; ++x) {
+      bool ok = true;
+      for (int j = 0; j < k && ok; ++j)
+        for (int i = 0; i < k && ok; ++i)
+          ok = sample_ok[static_cast<std::size_t>(y * k + j) * W + (x * k + i)] != 0;
+      const std::size_t p = static_cast<std::size_t>(y) * s.width + x;
+      out.valid[p] = ok ? 1 : 0;
+      out.image.pixels[p] = ok ? out.image.pixels[p] / s.reflectance : Rgb(0.0f);
+      if (ok) valid_sa += latlong_pixel_solid_angle(y, s.width, s.height);
+    }
+  }
+  out.valid_fraction = valid_sa / (4.0 * kPi);
+  return out;
+}
+
+UnwrappedProbe merge_unwrapped(const std::vector<UnwrappedProbe>& views) {
+  if (views.empty()) throw std::invalid_argument("merge_unwrapped: no views");
+  const Image& first = views.front().image;
+  UnwrappedProbe out;
+  out.image = Image(first.width, first.height);
+  out.valid.assign(first.size(), 0);
+  out.circle = views.front().circle;
+  double valid_sa = 0.0;
+  for (std::size_t p = 0; p < first.size(); ++p) {
+    Rgb sum(0.0f);
+    int n = 0;
+    for (const UnwrappedProbe& v : views) {
+      if (v.image.width != first.width || v.image.height != first.height)
+        throw std::invalid_argument("merge_unwrapped: views of different sizes");
+      if (v.valid[p] == 0) continue;
+      sum += v.image.pixels[p];
+      ++n;
+    }
+    if (n == 0) continue;
+    out.image.pixels[p] = sum / static_cast<float>(n);
+    out.valid[p] = 1;
+    valid_sa +=
+        latlong_pixel_solid_angle(static_cast<int>(p) / first.width, first.width, first.height);
+  }
+  out.valid_fraction = valid_sa / (4.0 * kPi);
+  return out;
+}
+
+std::filesystem::path probe_mask_path(const std::filesystem::path& probe_image) {
+  std::filesystem::path p = probe_image;
+  return p.replace_extension(".mask.png");
+}
+
+void write_probe_mask(const std::filesystem::path& path, const std::vector<std::uint8_t>& valid,
+                      int width, int height) {
+  if (valid.size() != static_cast<std::size_t>(width) * height)
+    throw std::invalid_argument(path.string() + ": mask size does not match " +
+                                std::to_string(width) + "x" + std::to_string(height));
+  cv::Mat m(height, width, CV_8U);
+  for (std::size_t i = 0; i < valid.size(); ++i)
+    m.at<std::uint8_t>(static_cast<int>(i)) = valid[i] != 0 ? 255 : 0;
+  write_atomically(path, [&](const std::filesystem::path& tmp) {
+    if (!cv::imwrite(tmp.string(), m))
+      throw std::runtime_error(path.string() + ": cannot write the mask");
+  });
+}
+
+std::vector<std::uint8_t> read_probe_mask(const std::filesystem::path& path, int width,
+                                          int height) {
+  const cv::Mat m = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+  if (m.empty()) throw std::runtime_error(path.string() + ": cannot read the mask");
+  if (m.cols != width || m.rows != height)
+    throw std::runtime_error(path.string() + ": mask is " + std::to_string(m.cols) + "x" +
+                             std::to_string(m.rows) + ", its probe " + std::to_string(width) + "x" +
+                             std::to_string(height));
+  std::vector<std::uint8_t> valid(static_cast<std::size_t>(width) * height);
+  for (std::size_t i = 0; i < valid.size(); ++i)
+    valid[i] = m.at<std::uint8_t>(static_cast<int>(i)) >= 128 ? 1 : 0;
+  return valid;
+}
+
+}  // namespace tilf::capture
