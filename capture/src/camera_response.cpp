@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include "atomic_write.hpp"
+#include <tilf/capture/atomic_file.hpp>
 #include "bracket_images.hpp"
 
 namespace tilf::capture {
@@ -28,7 +28,7 @@ cv::Mat response_curve(const BracketImages& b, ResponseMethod method) {
   if (method == ResponseMethod::Debevec) {
     // More samples than OpenCV's 70: a small bracket of a mostly dark room needs them to reach
     // the levels of its highlights.
-    cv::createCalibrateDebevec(300, 10.0f, false)->process(b.frames, curve, times);
+    cv::createCalibrateDebevec(120, 50.0f, false)->process(b.frames, curve, times);
   } else {
     cv::createCalibrateRobertson()->process(b.frames, curve, times);
   }

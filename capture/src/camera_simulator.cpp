@@ -11,7 +11,7 @@
 #include <random>
 #include <stdexcept>
 
-#include "atomic_write.hpp"
+#include <tilf/capture/atomic_file.hpp>
 
 namespace tilf::capture {
 namespace {
@@ -124,6 +124,25 @@ double inverse_sensor_response(const SensorModel& m, double pixel) {
   return m.full_well * std::pow(std::clamp(y, 0.0, 1.0), m.gamma);
 }
 
+CameraResponse simulated_response(const SensorModel& m) {
+  CameraResponse r;
+  r.method = "simulated";
+  for (int z = 0; z < 256; ++z)
+    r.inverse.push_back(Rgb(static_cast<float>(inverse_sensor_response(m, z / 255.0) / m.gain)));
+  return r;
+}
+
+double metered_exposure(const Image& radiance, const SensorModel& m) {
+  std::vector<float> lum;
+  for (const Rgb& c : radiance.pixels)
+    lum.push_back(luminance(c));
+  if (lum.empty()) throw std::invalid_argument("metered_exposure: empty image");
+  std::nth_element(lum.begin(), lum.begin() + static_cast<std::ptrdiff_t>(lum.size() / 2),
+                   lum.end());
+  const double median = std::max(1e-9, static_cast<double>(lum[lum.size() / 2]));
+  return 0.18 * m.full_well / (m.gain * median);
+}
+
 Frame expose(const Image& radiance, double exposure_time, const SensorModel& m,
              std::uint64_t seed) {
   if (!(exposure_time > 0.0)) throw std::invalid_argument("expose: exposure time must be > 0");
@@ -175,7 +194,7 @@ Bracket write_simulated_bracket(const Image& radiance, const std::vector<double>
     });
     b.frames.push_back({file, times[i]});
   }
-  write_bracket_sidecar(out_dir / (stem + ".json"), b);
+  write_bracket_sidecar(out_dir / "bracket.json", b);
   return b;
 }
 

@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include "atomic_write.hpp"
+#include <tilf/capture/atomic_file.hpp>
 
 namespace tilf::capture {
 namespace {

@@ -30,6 +30,32 @@ std::optional<Vec2> mirror_ball_point(const ViewFrame& v, const Vec3& d) {
   return Vec2(glm::dot(n, v.right), -glm::dot(n, v.up));
 }
 
+Vec3 mirror_ball_direction(const ViewFrame& v, const Vec2& q, float distance) {
+  const float tan_alpha = std::tan(std::asin(1.0f / distance));
+  const Vec3 ray = glm::normalize(v.forward + tan_alpha * (q.x * v.right - q.y * v.up));
+  // Unit ball at the origin, camera at -distance forward.
+  const Vec3 eye = -distance * v.forward;
+  const float b = glm::dot(eye, ray);
+  const float disc = std::max(0.0f, b * b - (distance * distance - 1.0f));
+  const Vec3 n = glm::normalize(eye + (-b - std::sqrt(disc)) * ray);
+  return glm::normalize(ray - 2.0f * glm::dot(ray, n) * n);
+}
+
+std::optional<Vec2> mirror_ball_point(const ViewFrame& v, const Vec3& d, float distance) {
+  const std::optional<Vec2> target = mirror_ball_point(v, d);
+  if (!target) return std::nullopt;
+  Vec2 q = *target;
+  for (int step = 0; step < 8; ++step) {
+    const std::optional<Vec2> seen = mirror_ball_point(v, mirror_ball_direction(v, q, distance));
+    if (!seen) return std::nullopt;
+    const Vec2 correction = *target - *seen;
+    q += correction;
+    if (glm::dot(q, q) > 1.0f) q /= glm::length(q);
+    if (glm::length(correction) < 1e-5f) break;
+  }
+  return q;
+}
+
 Vec3 fisheye_direction(const ViewFrame& v, const Vec2& q, float fov) {
   const float rho = glm::length(q);
   const float theta = rho * 0.5f * fov;

@@ -9,7 +9,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "atomic_write.hpp"
+#include <tilf/capture/atomic_file.hpp>
 
 namespace tilf::capture {
 namespace {
@@ -26,12 +26,11 @@ std::string circle_text(const PixelCircle& c) {
   return std::to_string(c.cx) + "," + std::to_string(c.cy) + "," + std::to_string(c.r);
 }
 
-// Log luminance: edges of a ball are as strong in a dim room as in a bright one.
-cv::Mat log_luminance(const Image& photo) {
+cv::Mat luminance_mat(const Image& photo) {
   cv::Mat out(photo.height, photo.width, CV_32F);
   for (int y = 0; y < photo.height; ++y)
     for (int x = 0; x < photo.width; ++x)
-      out.at<float>(y, x) = std::log(std::max(luminance(photo.at(x, y)), 1e-6f));
+      out.at<float>(y, x) = luminance(photo.at(x, y));
   return out;
 }
 
@@ -61,9 +60,11 @@ std::optional<cv::Vec3f> hough_circle(const cv::Mat& log_lum) {
   return circles.front();
 }
 
-// Where the log luminance changes fastest along each radial line near the circle (parabolic
-// sub-sample peak), in continuous pixel coordinates.
-std::vector<cv::Point2f> edge_points(const cv::Mat& log_lum, const PixelCircle& c) {
+// Where the log luminance rises fastest outwards along each radial line near the circle
+// (parabolic sub-sample peak), in continuous pixel coordinates. The rim reflects what lies
+// just behind the ball, dimmed by the coating's reflectance, so the ball's edge is a step up
+// into the background; reflected edges inside the ball have either sign.
+std::vector<cv::Point2f> edge_points(const cv::Mat& lum, const PixelCircle& c) {
   std::vector<cv::Point2f> pts;
   const float step = 0.25f;
   const int n = static_cast<int>(2.0f * kEdgeSearch * c.r / step) + 1;
@@ -74,20 +75,30 @@ std::vector<cv::Point2f> edge_points(const cv::Mat& log_lum, const PixelCircle& 
     for (int i = 0; i < n; ++i) {
       const float r = c.r * (1.0f - kEdgeSearch) + step * static_cast<float>(i);
       profile[static_cast<std::size_t>(i)] =
-          sample_bilinear(log_lum, c.cx + r * dx - 0.5f, c.cy + r * dy - 0.5f);
+          sample_bilinear(lum, c.cx + r * dx - 0.5f, c.cy + r * dy - 0.5f);
     }
+    // The edge is where the profile crosses halfway between the ball's level just inside and
+    // the background's just outside: unbiased for a blurred step, whatever its contrast.
+    const auto level = [&](int from, int to) {
+      float sum = 0.0f;
+      for (int i = from; i < to; ++i)
+        sum += profile[static_cast<std::size_t>(i)];
+      return sum / static_cast<float>(to - from);
+    };
+    const int ends = std::max(2, n / 8);
+    const float inside = level(0, ends), outside = level(n - ends, n);
+    if (!(outside > 1.1f * inside)) continue;  // no step up into the background here
+    const float mid = 0.5f * (inside + outside);
     int best = -1;
     float best_g = 0.0f;
-    for (int i = 1; i + 1 < n; ++i) {
-      const float g = std::abs(profile[i + 1] - profile[i - 1]);
-      if (g > best_g) best_g = g, best = i;
+    for (int i = 0; i + 1 < n; ++i) {
+      const float lo = profile[static_cast<std::size_t>(i)],
+                  hi = profile[static_cast<std::size_t>(i + 1)];
+      if (lo <= mid && hi > mid && hi - lo > best_g) best_g = hi - lo, best = i;
     }
-    if (best < 2 || best > n - 3) continue;
-    const float gm = std::abs(profile[best] - profile[best - 2]);
-    const float gp = std::abs(profile[best + 2] - profile[best]);
-    const float denom = gm - 2.0f * best_g + gp;
-    const float offset = denom < 0.0f ? 0.5f * (gm - gp) / denom : 0.0f;
-    const float r = c.r * (1.0f - kEdgeSearch) + step * (static_cast<float>(best) + offset);
+    if (best < 0) continue;
+    const float frac = (mid - profile[static_cast<std::size_t>(best)]) / best_g;
+    const float r = c.r * (1.0f - kEdgeSearch) + step * (static_cast<float>(best) + frac);
     pts.emplace_back(c.cx + r * dx, c.cy + r * dy);
   }
   return pts;
@@ -142,6 +153,9 @@ void check_spec(const UnwrapSpec& s, const std::string& name) {
     throw std::invalid_argument(name + ": --fisheye-fov must be in (0, 360] degrees");
   if (!(s.reflectance > 0.0f) || s.reflectance > 1.0f)
     throw std::invalid_argument(name + ": --ball-reflectance must be in (0, 1]");
+  if (s.ball_distance != 0.0f && !(s.ball_distance > 1.0f))
+    throw std::invalid_argument(name +
+                                ": --ball-distance must be > 1 ball radius (0: orthographic)");
   if (!(s.blind_spot_deg >= 0.0f && s.blind_spot_deg < 180.0f) ||
       !(s.camera_cone_deg >= 0.0f && s.camera_cone_deg < 180.0f))
     throw std::invalid_argument(name + ": mask cones must be in [0, 180) degrees");
@@ -177,7 +191,7 @@ std::optional<Vec2> photo_point(const UnwrapSpec& s, const ViewFrame& v, const P
     const float cos_back = glm::dot(d, -v.forward);
     if (cos_back > std::cos(glm::radians(s.camera_cone_deg))) return std::nullopt;
     if (glm::dot(d, v.forward) > std::cos(glm::radians(s.blind_spot_deg))) return std::nullopt;
-    q = mirror_ball_point(v, d);
+    q = s.ball_distance > 0.0f ? mirror_ball_point(v, d, s.ball_distance) : mirror_ball_point(v, d);
   } else {
     q = fisheye_point(v, d, glm::radians(s.fisheye_fov_deg));
   }
@@ -196,14 +210,18 @@ ProbeMapping parse_probe_mapping(const std::string& text) {
 PixelCircle detect_ball(const Image& photo, const std::string& name) {
   if (photo.width < 16 || photo.height < 16)
     throw std::runtime_error(name + ": image too small to find a ball in");
-  const cv::Mat log_lum = log_luminance(photo);
+  // Hough on log luminance (a ball's edges are as strong in a dim room as in a bright one); the
+  // sub-pixel fit on linear luminance, where a blurred step is steepest at the edge itself.
+  const cv::Mat lum = luminance_mat(photo);
+  cv::Mat log_lum;
+  cv::log(cv::max(lum, 1e-6f), log_lum);
   const std::optional<cv::Vec3f> h = hough_circle(log_lum);
   if (!h)
     throw std::runtime_error(name +
                              ": no mirror ball found (crop the photograph around the ball, or "
                              "give it with --ball cx,cy,r)");
   const PixelCircle rough{(*h)[0] + 0.5f, (*h)[1] + 0.5f, (*h)[2]};
-  const std::optional<PixelCircle> fine = robust_fit(edge_points(log_lum, rough));
+  const std::optional<PixelCircle> fine = robust_fit(edge_points(lum, rough));
   // The fit refines the Hough circle; one that wandered off (too few clean edges) does not.
   if (fine && std::abs(fine->r - rough.r) < kEdgeSearch * rough.r &&
       std::hypot(fine->cx - rough.cx, fine->cy - rough.cy) < kEdgeSearch * rough.r)

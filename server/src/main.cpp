@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   tilf::cli::add_track_command(app);
   tilf::cli::add_serve_command(app);
   tilf::cli::add_api_command(app);
+  tilf::cli::add_probe_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

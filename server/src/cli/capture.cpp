@@ -1,11 +1,16 @@
 // `tilf capture synth`: path-traced light probes on a grid over the capture region, or at one
-// point.
+// point; with --photos, what a camera would photograph there instead (a bracket of a mirror
+// ball or through a fisheye, docs/capture.md).
 #include <spdlog/spdlog.h>
+#include <tilf/capture/camera_simulator.hpp>
 #include <tilf/capture/synthetic_capture.hpp>
 #include <tilf/render/image_io.hpp>
 #include <tilf/render/light_state.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <fstream>
+#include <sstream>
 
 #include "commands.hpp"
 #include "scene_setup.hpp"
@@ -20,7 +25,94 @@ struct SynthOptions {
   std::string at;
   int spp = 64;
   std::uint64_t seed = 1;
+  // --photos
+  std::string photos;  // "", "mirror-ball", "fisheye"
+  std::string view_dir = "0,0,-1", up = "0,1,0";
+  std::string bracket = "-4,-2,0,2,4";
+  std::string exposure = "auto";
+  int photo_size = 192;
+  float ball_radius = 0.05f, distance = 1.5f, reflectance = 1.0f, fisheye_fov = 190.0f;
 };
+
+std::vector<double> parse_evs(const std::string& text) {
+  std::vector<double> evs;
+  std::stringstream ss(text);
+  std::string part;
+  while (std::getline(ss, part, ',')) {
+    try {
+      std::size_t used = 0;
+      evs.push_back(std::stod(part, &used));
+      if (used != part.size()) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      throw std::invalid_argument("--bracket: '" + part + "' is not a number of stops");
+    }
+  }
+  if (evs.size() < 2) throw std::invalid_argument("--bracket: at least two exposures (EV list)");
+  return evs;
+}
+
+// A bracket of photographs as a camera at --at would take them, with the simulated camera's
+// true response and the shot's geometry beside them.
+void run_photos(const SynthOptions& o, const PathTracer& tracer) {
+  if (o.at.empty()) throw std::invalid_argument("--photos needs --at x,y,z (the probe position)");
+  const Vec3 at = parse_point(o.at, "--at");
+  const Vec3 view = parse_point(o.view_dir, "--view-dir"), up = parse_point(o.up, "--up");
+  const capture::SensorModel sensor;
+  Image radiance;
+  nlohmann::json shot = {{"mapping", o.photos},
+                         {"position", {at.x, at.y, at.z}},
+                         {"view_dir", {view.x, view.y, view.z}},
+                         {"up", {up.x, up.y, up.z}}};
+  if (o.photos == "mirror-ball") {
+    capture::MirrorBallShot s;
+    s.centre = at;
+    s.radius = o.ball_radius;
+    s.view_dir = view;
+    s.up = up;
+    s.distance = o.distance;
+    s.reflectance = o.reflectance;
+    s.size = o.photo_size;
+    s.spp = o.spp;
+    s.seed = o.seed;
+    radiance = capture::render_mirror_ball(tracer, s);
+    const capture::PixelCircle c = capture::ball_circle(s);
+    shot["ball"] = {c.cx, c.cy, c.r};
+    shot["reflectance"] = o.reflectance;
+  } else if (o.photos == "fisheye") {
+    capture::FisheyeShot s;
+    s.position = at;
+    s.view_dir = view;
+    s.up = up;
+    s.fov_deg = o.fisheye_fov;
+    s.size = o.photo_size;
+    s.spp = o.spp;
+    s.seed = o.seed;
+    radiance = capture::render_fisheye(tracer, s);
+    shot["fisheye_fov_deg"] = o.fisheye_fov;
+  } else {
+    throw std::invalid_argument("--photos: '" + o.photos + "' (expected mirror-ball or fisheye)");
+  }
+  std::vector<float> lum;
+  for (const Rgb& c : radiance.pixels)
+    lum.push_back(luminance(c));
+  std::sort(lum.begin(), lum.end());
+  spdlog::info(
+      "radiance at the sensor: luminance min {:.3g}, median {:.3g}, 99th percentile "
+      "{:.3g}, max {:.3g}",
+      lum.front(), lum[lum.size() / 2], lum[lum.size() * 99 / 100], lum.back());
+  const double t0 = o.exposure == "auto" ? capture::metered_exposure(radiance, sensor)
+                                         : capture::parse_exposure_time(o.exposure, "--exposure");
+  const auto times = capture::bracket_times(t0, parse_evs(o.bracket));
+  const std::filesystem::path out(o.out);
+  const capture::Bracket b =
+      capture::write_simulated_bracket(radiance, times, sensor, o.seed, out, "photo");
+  capture::write_camera_response(out / "camera-response.json", capture::simulated_response(sensor));
+  std::ofstream(out / "shot.json") << shot.dump(2) << "\n";
+  spdlog::info(
+      "{} bracket of {} frames ({}x{}, 0 EV = {:.6f} s) -> {}/bracket.json; the "
+      "simulated camera's response: {}/camera-response.json; geometry: {}/shot.json",
+      o.photos, b.frames.size(), o.photo_size, o.photo_size, t0, o.out, o.out, o.out);
+}
 
 void run_synth(const SynthOptions& o) {
   const auto dims = parse_dims(o.res, 2, "--res");
@@ -34,7 +126,9 @@ void run_synth(const SynthOptions& o) {
   manifest.capture_region = scene.capture_region;
   manifest.light_state = to_json(current_light_state(scene));
   std::vector<Vec3> positions;
-  if (!o.at.empty()) {
+  if (!o.photos.empty()) {
+    // run_photos reads --at itself.
+  } else if (!o.at.empty()) {
     positions.push_back(parse_point(o.at, "--at"));
   } else {
     const auto g = parse_dims(o.grid, 3, "--grid");
@@ -43,6 +137,7 @@ void run_synth(const SynthOptions& o) {
   const RenderScene rs(device, std::move(scene));
   const BlackIncidentLight black;
   const PathTracer tracer(rs, black);
+  if (!o.photos.empty()) return run_photos(o, tracer);
   const auto t0 = std::chrono::steady_clock::now();
   capture::capture_probes(tracer, positions, settings, std::move(manifest), o.out);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -71,6 +166,29 @@ void add_capture_command(CLI::App& app) {
       ->check(CLI::Range(1, 1 << 20));
   synth->add_option("--seed", opts->seed, "Random seed")->capture_default_str();
   synth->add_option("--out", opts->out, "Output folder (probes.json + probe_NNNN.exr)")->required();
+  synth->add_option("--photos", opts->photos,
+                    "mirror-ball|fisheye: a bracket of simulated photographs at --at instead "
+                    "(photo_N.png, bracket.json, camera-response.json, shot.json)");
+  synth->add_option("--view-dir", opts->view_dir, "--photos: camera -> ball (fisheye: its axis)")
+      ->capture_default_str();
+  synth->add_option("--up", opts->up, "--photos: the photograph's up")->capture_default_str();
+  synth->add_option("--bracket", opts->bracket, "--photos: exposures in stops around 0 EV")
+      ->capture_default_str();
+  synth
+      ->add_option("--exposure", opts->exposure,
+                   "--photos: 0 EV exposure time (s, 1/60) or auto (median at 18 % grey)")
+      ->capture_default_str();
+  synth->add_option("--photo-size", opts->photo_size, "--photos: square frame size (pixels)")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 4096));
+  synth->add_option("--ball-radius", opts->ball_radius, "--photos: ball radius (m)")
+      ->capture_default_str();
+  synth->add_option("--distance", opts->distance, "--photos: camera to ball centre (m)")
+      ->capture_default_str();
+  synth->add_option("--reflectance", opts->reflectance, "--photos: the ball's reflectance")
+      ->capture_default_str();
+  synth->add_option("--fisheye-fov", opts->fisheye_fov, "--photos: fisheye field (degrees)")
+      ->capture_default_str();
   synth->callback([opts] { run_synth(*opts); });
 }
 

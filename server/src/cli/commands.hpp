@@ -14,5 +14,6 @@ void add_footage_command(CLI::App& app);  // tilf footage synth
 void add_track_command(CLI::App& app);    // tilf track
 void add_serve_command(CLI::App& app);    // tilf serve
 void add_api_command(CLI::App& app);      // tilf api openapi
+void add_probe_command(CLI::App& app);    // tilf probe response|merge|unwrap
 
 }  // namespace tilf::cli

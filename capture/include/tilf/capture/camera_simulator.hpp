@@ -3,6 +3,7 @@
 // equidistant fisheye) at a probe position in a room, rendered by the path tracer, then
 // exposed through a sensor and a tone curve: vignetting, photon and read noise, clipping at
 // full well, a nonlinear response (gamma with an S-curve), 8-bit quantisation.
+#include <tilf/capture/camera_response.hpp>
 #include <tilf/capture/exposure_bracket.hpp>
 #include <tilf/capture/frame_source.hpp>
 #include <tilf/capture/probe_mapping.hpp>
@@ -64,6 +65,13 @@ struct SensorModel {
 double sensor_response(const SensorModel& m, double sensor);
 double inverse_sensor_response(const SensorModel& m, double pixel);
 
+// The simulated camera's own curve as a response file would hold it: inverse[z] is the
+// radiance x time that reaches level z (vignetting aside), so a merge with it is absolute.
+CameraResponse simulated_response(const SensorModel& m);
+
+// Exposure time that puts the median radiance at 18 % of full well (a meter's grey).
+double metered_exposure(const Image& radiance, const SensorModel& m);
+
 // One exposure of `radiance` for exposure_time seconds: an 8-bit BGR frame.
 Frame expose(const Image& radiance, double exposure_time, const SensorModel& model,
              std::uint64_t seed);
@@ -71,8 +79,8 @@ Frame expose(const Image& radiance, double exposure_time, const SensorModel& mod
 // exposure_time_s at 0 EV and an EV list (-2, 0, 2) -> times t0 * 2^ev.
 std::vector<double> bracket_times(double exposure_time_s, const std::vector<double>& evs);
 
-// Exposes the radiance at each time and writes <stem>_<i>.png and a bracket sidecar
-// (<stem>.json) into out_dir; returns the bracket (file paths under out_dir).
+// Exposes the radiance at each time and writes <stem>_<i>.png and their bracket sidecar
+// (bracket.json) into out_dir; returns the bracket (file paths under out_dir).
 Bracket write_simulated_bracket(const Image& radiance, const std::vector<double>& times,
                                 const SensorModel& model, std::uint64_t seed,
                                 const std::filesystem::path& out_dir, const std::string& stem);

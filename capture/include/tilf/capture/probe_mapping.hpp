@@ -34,6 +34,13 @@ Vec3 mirror_ball_direction(const ViewFrame& frame, const Vec2& q);
 // (the point behind the ball, on its rim).
 std::optional<Vec2> mirror_ball_point(const ViewFrame& frame, const Vec3& d);
 
+// The same for a perspective camera at `distance` ball radii from the ball's centre (> 1): the
+// silhouette's rays graze the ball at asin(1 / distance) from the view axis. The inverse is
+// solved by fixed-point steps on the orthographic inverse (a few suffice: the two models differ
+// by about that angle).
+Vec3 mirror_ball_direction(const ViewFrame& frame, const Vec2& q, float distance);
+std::optional<Vec2> mirror_ball_point(const ViewFrame& frame, const Vec3& d, float distance);
+
 // Room direction at normalised point q of an equidistant fisheye of full field fov (radians).
 Vec3 fisheye_direction(const ViewFrame& frame, const Vec2& q, float fov);
 // The normalised point that sees direction d (unit); nullopt outside the field of view.

@@ -30,7 +30,10 @@ struct UnwrapSpec {
   float blind_spot_deg = 30.0f;   // mirror ball: half-angle of the masked cone behind the ball
   float camera_cone_deg = 10.0f;  // mirror ball: half-angle of the masked cone towards the camera
   float reflectance = 1.0f;       // mirror ball: the coating's, divided out
-  int supersample = 2;            // samples per probe pixel along each axis
+  // Mirror ball: camera to ball centre in ball radii for the perspective model; 0: orthographic
+  // (a distant camera or a long lens).
+  float ball_distance = 0.0f;
+  int supersample = 2;  // samples per probe pixel along each axis
 };
 
 struct UnwrappedProbe {
