@@ -34,18 +34,9 @@ Image read_rgbe(const std::filesystem::path& path) {
 
 Image read_hdr_file(const std::filesystem::path& path) {
   const std::string ext = lower_extension(path);
-  Image img;
-  if (ext == ".exr") {
-    img = read_exr(path);
-  } else if (ext == ".hdr" || ext == ".pic") {
-    img = read_rgbe(path);
-  } else {
-    throw std::runtime_error(path.string() + ": expected an .exr or Radiance .hdr image");
-  }
-  for (const Rgb& c : img.pixels)
-    if (!is_finite(c) || c.r < 0.0f || c.g < 0.0f || c.b < 0.0f)
-      throw std::runtime_error(path.string() + ": holds non-finite or negative pixels");
-  return img;
+  if (ext == ".exr") return read_exr(path);
+  if (ext == ".hdr" || ext == ".pic") return read_rgbe(path);
+  throw std::runtime_error(path.string() + ": expected an .exr or Radiance .hdr image");
 }
 
 }  // namespace tilf::capture

@@ -48,19 +48,48 @@ cv::Mat gray8(const cv::Mat& m) {
   return g;
 }
 
-// Shifts every frame onto the middle exposure's (median threshold bitmaps, Ward 2003).
+// A frame whose median level is clipped or black has a degenerate median threshold bitmap:
+// MTB would return an arbitrary shift for it.
+bool alignable(const cv::Mat& gray) {
+  std::vector<unsigned char> v(gray.begin<unsigned char>(), gray.end<unsigned char>());
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  const double median = v[v.size() / 2];
+  return !is_clipped_level(median, 255.0) && !is_black_level(median, 255.0);
+}
+
+// Shifts every frame onto the middle exposure (median threshold bitmaps, Ward 2003), each
+// through its neighbour towards the middle, since neighbours share the most unclipped
+// pixels; shifts are limited to a sixteenth of the frame.
 void align_frames(BracketImages& b, MergeReport& report) {
-  const auto mtb = cv::createAlignMTB();
+  const int side = std::min(b.frames.front().cols, b.frames.front().rows);
+  int bits = 1;
+  while (bits < 6 && (2 << bits) <= side / 16)
+    ++bits;
+  const auto mtb = cv::createAlignMTB(bits);
   const std::size_t ref = b.frames.size() / 2;
-  const cv::Mat ref_gray = gray8(b.frames[ref]);
+  std::vector<cv::Mat> gray;
+  for (const cv::Mat& f : b.frames)
+    gray.push_back(gray8(f));
+  std::vector<cv::Point> shift(b.frames.size(), cv::Point(0, 0));
+  const auto chain = [&](std::size_t i, std::size_t towards) {
+    if (!alignable(gray[i]) || !alignable(gray[towards])) {
+      shift[i] = shift[towards];
+      report.frames[i].aligned = false;
+      return;
+    }
+    shift[i] = shift[towards] + mtb->calculateShift(gray[towards], gray[i]);
+  };
+  for (std::size_t i = ref; i-- > 0;)
+    chain(i, i + 1);
+  for (std::size_t i = ref + 1; i < b.frames.size(); ++i)
+    chain(i, i - 1);
   for (std::size_t i = 0; i < b.frames.size(); ++i) {
-    if (i == ref) continue;
-    const cv::Point shift = mtb->calculateShift(ref_gray, gray8(b.frames[i]));
+    if (shift[i] == cv::Point(0, 0)) continue;
     cv::Mat moved;
-    mtb->shiftMat(b.frames[i], moved, shift);
+    mtb->shiftMat(b.frames[i], moved, shift[i]);
     b.frames[i] = moved;
-    report.frames[i].shift_x = shift.x;
-    report.frames[i].shift_y = shift.y;
+    report.frames[i].shift_x = shift[i].x;
+    report.frames[i].shift_y = shift[i].y;
   }
 }
 
@@ -162,7 +191,7 @@ HdrImage merge(BracketImages b, const std::optional<CameraResponse>& response,
                const MergeOptions& o) {
   MergeReport report;
   for (std::size_t i = 0; i < b.frames.size(); ++i)
-    report.frames.push_back({b.names[i], b.times[i], 0.0, 0.0, 0, 0});
+    report.frames.push_back({b.names[i], b.times[i], 0.0, 0.0, 0, 0, true});
   const std::vector<Rgb> inv = choose_inverse(b, response, report.response);
   if (o.align) align_frames(b, report);
   if (b.frames.front().depth() == CV_16U)

@@ -402,3 +402,38 @@ TEST(ProbeCaptureErrors, AFailedWriteLeavesNoFile) {
 
 }  // namespace
 }  // namespace tilf::capture
+
+namespace tilf::capture {
+namespace {
+
+// Frames of the committed bracket moved by a few pixels (a hand-held bracket) are moved back.
+TEST(CommittedBracket, AlignmentUndoesAShakenBracket) {
+  const Bracket b = read_bracket_sidecar(kBracketData / "bracket.json");
+  const fs::path d = probe_temp_dir("shaken");
+  Bracket shaken = b;
+  const std::vector<cv::Point> moves = {{0, 0}, {3, -2}, {0, 0}, {-2, 1}, {0, 0}};
+  for (std::size_t i = 0; i < b.frames.size(); ++i) {
+    const cv::Mat m = cv::imread(b.frames[i].file.string());
+    cv::Mat moved = cv::Mat::zeros(m.size(), m.type());
+    const cv::Rect src(std::max(0, -moves[i].x), std::max(0, -moves[i].y),
+                       m.cols - std::abs(moves[i].x), m.rows - std::abs(moves[i].y));
+    m(src).copyTo(
+        moved(cv::Rect(std::max(0, moves[i].x), std::max(0, moves[i].y), src.width, src.height)));
+    shaken.frames[i].file = d / b.frames[i].file.filename();
+    ASSERT_TRUE(cv::imwrite(shaken.frames[i].file.string(), moved));
+  }
+  MergeOptions o;
+  o.align = true;
+  const HdrImage hdr =
+      merge_bracket(shaken, read_camera_response(kBracketData / "camera-response.json"), o);
+  for (std::size_t i = 0; i < moves.size(); ++i) {
+    if (!hdr.report.frames[i].aligned) continue;  // the all-clipped longest frame
+    EXPECT_EQ(hdr.report.frames[i].shift_x, -moves[i].x) << i;
+    EXPECT_EQ(hdr.report.frames[i].shift_y, -moves[i].y) << i;
+  }
+  EXPECT_TRUE(hdr.report.frames[1].aligned);
+  EXPECT_TRUE(hdr.report.frames[3].aligned);
+}
+
+}  // namespace
+}  // namespace tilf::capture

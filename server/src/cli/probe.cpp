@@ -96,7 +96,11 @@ void run_merge(const MergeCliOptions& o) {
   for (const capture::FrameReport& f : r.frames) {
     spdlog::info("  {} ({:.6g} s): {} clipped, {} black{}", f.name, f.exposure_time,
                  percent(f.clipped), percent(f.black),
-                 o.align ? fmt::format(", shifted {},{} px", f.shift_x, f.shift_y) : "");
+                 o.align ? fmt::format(", shifted {},{} px{}", f.shift_x, f.shift_y,
+                                       f.aligned ? ""
+                                                 : " (not aligned itself: median clipped "
+                                                   "or black)")
+                         : "");
   }
   spdlog::info("dynamic range recovered: {:.1f} stops", r.dynamic_range_stops);
   if (r.clipped_everywhere > 0.0)
@@ -116,6 +120,7 @@ struct UnwrapOptions {
   std::string mapping = "mirror-ball", view_dirs, ups = "0,1,0", res = "256x128", out;
   std::string balls = "auto";
   float fisheye_fov = 180.0f, blind_spot = 30.0f, camera_cone = 10.0f, reflectance = 1.0f;
+  float ball_distance = 0.0f;
 };
 
 std::vector<std::string> split(const std::string& text, char sep) {
@@ -162,6 +167,7 @@ void run_unwrap(const UnwrapOptions& o) {
     s.blind_spot_deg = o.blind_spot;
     s.camera_cone_deg = o.camera_cone;
     s.reflectance = o.reflectance;
+    s.ball_distance = o.ball_distance;
     const Image photo = capture::read_hdr_file(o.images[i]);
     unwrapped.push_back(capture::unwrap_probe(photo, s, o.images[i]));
     const capture::PixelCircle& c = unwrapped.back().circle;
@@ -227,6 +233,11 @@ void add_probe_command(CLI::App& app) {
                    "Mirror ball: masked cone around the camera's reflection (degrees)")
       ->capture_default_str();
   unwrap->add_option("--ball-reflectance", uo->reflectance, "Mirror ball: coating reflectance")
+      ->capture_default_str();
+  unwrap
+      ->add_option("--ball-distance", uo->ball_distance,
+                   "Mirror ball: camera to ball centre in ball radii (perspective model); 0: "
+                   "orthographic")
       ->capture_default_str();
   unwrap->add_option("--out", uo->out, "Probe EXR (the mask is written beside it, .mask.png)")
       ->required();

@@ -7,8 +7,8 @@
 
 namespace tilf::capture {
 
-// Throws std::runtime_error naming the file when it cannot be read, has another extension, or
-// holds non-finite or negative pixels.
+// Throws std::runtime_error naming the file when it cannot be read or has another extension.
+// Pixels are as stored (callers check finiteness: load_probe_set names the pixel).
 Image read_hdr_file(const std::filesystem::path& path);
 
 }  // namespace tilf::capture

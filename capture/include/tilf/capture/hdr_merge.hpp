@@ -29,6 +29,7 @@ struct FrameReport {
   double clipped = 0.0;          // fraction of pixels with a clipped channel
   double black = 0.0;            // fraction of pixels with a black channel
   int shift_x = 0, shift_y = 0;  // alignment applied (pixels)
+  bool aligned = true;  // false: its median was clipped or black, so it kept its neighbour's shift
 };
 
 struct MergeReport {
