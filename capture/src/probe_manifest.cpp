@@ -84,15 +84,17 @@ T read_integer(const std::filesystem::path& path, const nlohmann::json& object, 
 void write_probe_manifest(const std::filesystem::path& path, const ProbeManifest& m) {
   nlohmann::json probes = nlohmann::json::array();
   for (const ProbeRecord& p : m.probes) {
-    probes.push_back(
-        {{"id", p.id},
-         {"image", p.image},
-         {"position", vec(p.position)},
-         {"orientation", {vec(p.orientation[0]), vec(p.orientation[1]), vec(p.orientation[2])}},
-         {"width", p.width},
-         {"height", p.height},
-         {"spp", p.spp},
-         {"seed", p.seed}});
+    nlohmann::json pj = {
+        {"id", p.id},
+        {"image", p.image},
+        {"position", vec(p.position)},
+        {"orientation", {vec(p.orientation[0]), vec(p.orientation[1]), vec(p.orientation[2])}},
+        {"width", p.width},
+        {"height", p.height},
+        {"spp", p.spp},
+        {"seed", p.seed}};
+    if (!p.mask.empty()) pj["mask"] = p.mask;
+    probes.push_back(std::move(pj));
   }
   const nlohmann::json j = {
       {"format", kManifestFormat},
@@ -146,6 +148,7 @@ ProbeManifest read_probe_manifest(const std::filesystem::path& path) {
     p.id = read_integer(path, pj, "id", f + ".id", static_cast<int>(i));
     p.image = read_text(path, pj, "image", f + ".image");
     if (p.image.empty()) fail(path, f + ".image", "missing");
+    p.mask = read_text(path, pj, "mask", f + ".mask");
     const nlohmann::json* position = member(pj, "position");
     p.position = read_vec(path, position ? *position : none, f + ".position");
     if (const nlohmann::json* o = member(pj, "orientation")) {

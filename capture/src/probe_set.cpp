@@ -1,5 +1,6 @@
+#include <tilf/capture/hdr_file.hpp>
 #include <tilf/capture/probe_set.hpp>
-#include <tilf/render/image_io.hpp>
+#include <tilf/capture/probe_unwrap.hpp>
 
 #include <cmath>
 #include <stdexcept>
@@ -38,7 +39,7 @@ ProbeSet load_probe_set(const std::filesystem::path& manifest_path) {
     probe.position = rec.position;
     probe.orientation = rec.orientation;
     try {
-      probe.image = read_exr(image_path);
+      probe.image = read_hdr_file(image_path);  // .exr or Radiance .hdr
     } catch (const std::exception& e) {
       throw fail(rec, std::string("unreadable image: ") + e.what());
     }
@@ -57,6 +58,13 @@ ProbeSet load_probe_set(const std::filesystem::path& manifest_path) {
       throw fail(rec, "image size differs from the first probe's (" +
                           std::to_string(set.probes.front().image.width) + "x" +
                           std::to_string(set.probes.front().image.height) + ")");
+    }
+    if (!rec.mask.empty()) {
+      try {
+        probe.valid = read_probe_mask(dir / rec.mask, img.width, img.height);
+      } catch (const std::exception& e) {
+        throw fail(rec, std::string("mask: ") + e.what());
+      }
     }
     for (int y = 0; y < img.height; ++y) {
       for (int x = 0; x < img.width; ++x) {

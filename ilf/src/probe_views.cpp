@@ -79,6 +79,9 @@ FilledProbe without_lights(const LightProbe& probe, std::span<const Light> light
                            float margin_pixels) {
   FilledProbe out{probe, light_footprints(probe.position, probe.orientation, probe.image.width,
                                           probe.image.height, lights, margin_pixels)};
+  // A masked pixel (probe.valid) measured nothing: filled in, and avoided, as a lamp's are.
+  for (std::size_t i = 0; i < probe.valid.size() && i < out.filled.size(); ++i)
+    if (probe.valid[i] == 0) out.filled[i] = 1;
   Image& img = out.probe.image;
   const int w = img.width, h = img.height;
   std::size_t holes = static_cast<std::size_t>(std::count(out.filled.begin(), out.filled.end(), 1));

@@ -45,7 +45,8 @@ struct FilledProbe {
   std::vector<std::uint8_t> filled;  // per pixel
 };
 
-// A probe with the direct lights filled in: the pixels a light covers (light_footprints) take
+// A probe with the direct lights filled in: the pixels a light covers (light_footprints), and
+// those its mask marks unmeasured (LightProbe::valid), take
 // the mean of their unfilled neighbours, ring by ring from the outside in. Without this, walls
 // seen next to a lamp would blend the lamp's radiance into the wall behind it; direct light
 // comes from the models instead.

@@ -1,9 +1,12 @@
 #include <gtest/gtest.h>
 #include <tilf/capture/probe_set.hpp>
+#include <tilf/capture/probe_unwrap.hpp>
 #include <tilf/render/image_io.hpp>
 
 #include <filesystem>
 #include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
 
 namespace tilf::capture {
 namespace {
@@ -107,6 +110,64 @@ TEST(ProbeSet, EveryProblemNamesTheProbe) {
     ProbeDir d("corrupt");
     std::ofstream(d.dir / "p0.exr") << "not an exr";
     expect_error(d.load_error(), "probe 0 (p0.exr): unreadable image");
+  }
+}
+
+}  // namespace
+}  // namespace tilf::capture
+
+namespace tilf::capture {
+namespace {
+
+void write_hdr(const fs::path& path, int w, int h, float value) {
+  ASSERT_TRUE(cv::imwrite(path.string(), cv::Mat(h, w, CV_32FC3, cv::Scalar(value, value, value))));
+}
+
+TEST(ProbeSet, RadianceHdrProbesLoadAndTheirErrorsNameTheFile) {
+  {
+    ProbeDir d("hdr");
+    d.manifest.probes[1].image = "p1.hdr";
+    write_hdr(d.dir / "p1.hdr", 8, 4, 2.0f);
+    write_probe_manifest(d.dir / "probes.json", d.manifest);
+    const ProbeSet set = load_probe_set(d.dir / "probes.json");
+    EXPECT_NEAR(set.probes[1].image.at(5, 2).g, 2.0f, 0.02f);  // RGBE: 1 % steps
+  }
+  {
+    ProbeDir d("hdr-aspect");
+    d.manifest.probes[1].image = "p1.hdr";
+    d.manifest.probes[1].width = d.manifest.probes[1].height = 0;
+    write_hdr(d.dir / "p1.hdr", 12, 4, 1.0f);
+    expect_error(d.load_error(),
+                 "probe 1 (p1.hdr): image is 12x4, a lat-long probe needs width = 2 x height");
+  }
+  {
+    ProbeDir d("hdr-broken");
+    d.manifest.probes[2].image = "p2.hdr";
+    std::ofstream(d.dir / "p2.hdr") << "#?RADIANCE\ngarbage";
+    expect_error(d.load_error(), "probe 2 (p2.hdr): unreadable image:");
+    expect_error(d.load_error(), "p2.hdr: cannot read the Radiance .hdr image");
+  }
+}
+
+TEST(ProbeSet, MasksLoadBesideTheirProbes) {
+  {
+    ProbeDir d("mask");
+    std::vector<std::uint8_t> valid(32, 1);
+    valid[5] = 0;
+    write_probe_mask(d.dir / "p0.mask.png", valid, 8, 4);
+    d.manifest.probes[0].mask = "p0.mask.png";
+    write_probe_manifest(d.dir / "probes.json", d.manifest);
+    EXPECT_EQ(read_probe_manifest(d.dir / "probes.json").probes[0].mask, "p0.mask.png");
+    const ProbeSet set = load_probe_set(d.dir / "probes.json");
+    EXPECT_EQ(set.probes[0].valid, valid);
+    EXPECT_TRUE(set.probes[1].valid.empty());  // no mask: every pixel measured
+  }
+  {
+    ProbeDir d("mask-size");
+    write_probe_mask(d.dir / "p0.mask.png", std::vector<std::uint8_t>(8, 1), 4, 2);
+    d.manifest.probes[0].mask = "p0.mask.png";
+    expect_error(d.load_error(), "probe 0 (p0.exr): mask: ");
+    expect_error(d.load_error(), "p0.mask.png: mask is 4x2, its probe 8x4");
   }
 }
 

@@ -99,3 +99,30 @@ TEST(IlfBuild, FittedLampsLeaveNoLampLightInTheTable) {
 
 }  // namespace
 }  // namespace tilf::ilf
+
+namespace tilf::ilf {
+namespace {
+
+// Pixels a probe's mask marks unmeasured (LightProbe::valid: a mirror ball's blind spot, the
+// photographer) never reach the table: each probe here has a band of garbage a thousand times
+// brighter than any wall, masked, and the other probes see those walls.
+TEST(IlfBuild, MaskedProbePixelsAreNotMeasurements) {
+  const test::RoomProbes room("simple-room", {32, 16, 16, 1});
+  const std::vector<LightProbe> clean = room.grid({3, 1, 3});
+  std::vector<LightProbe> masked = clean;
+  for (std::size_t k = 0; k < masked.size(); ++k) {
+    LightProbe& p = masked[k];
+    p.valid.assign(p.image.size(), 1);
+    for (int y = 0; y < p.image.height; ++y)
+      for (int x = 0; x < 4; ++x) {
+        const int col = (static_cast<int>(k) * 3 + x) % p.image.width;
+        p.image.at(col, y) = Rgb(1e4f);
+        p.valid[static_cast<std::size_t>(y) * p.image.width + col] = 0;
+      }
+  }
+  const Ilf ilf = build_ilf(masked, room.scene, room.scene.lights, coarse());
+  check_around_the_lamps(ilf, clean, room.scene.lights, 2.5f);  // walls below 1.5 x the brightest
+}
+
+}  // namespace
+}  // namespace tilf::ilf

@@ -15,6 +15,9 @@ namespace tilf::capture {
 struct ProbeRecord {
   int id = 0;
   std::string image;  // file name relative to the manifest's folder
+  // Its validity mask (8-bit gray, 255 measured, 0 masked; tilf probe unwrap writes one), or
+  // empty: every pixel measured.
+  std::string mask;
   Vec3 position{0.0f};
   Mat3 orientation{1.0f};  // columns: the probe's x, y, z axes in the scene frame
   int width = 0, height = 0;

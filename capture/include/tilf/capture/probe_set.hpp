@@ -1,5 +1,5 @@
 #pragma once
-// Probe ingestion: a probe manifest and its EXR lat-long images, validated as a whole before
+// Probe ingestion: a probe manifest and its lat-long images (EXR or Radiance .hdr), validated as a whole before
 // anything is built from them (each failure names the probe and the problem).
 #include <tilf/capture/probe_manifest.hpp>
 #include <tilf/render/light_probe.hpp>

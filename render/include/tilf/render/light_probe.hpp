@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
+#include <vector>
 
 namespace tilf {
 
@@ -47,6 +49,10 @@ struct LightProbe {
   Vec3 position{0.0f};
   Mat3 orientation{1.0f};  // probe frame → scene frame (columns: probe x, y, z axes)
   Image image;             // lat-long, width = 2 · height
+  // Per pixel (row-major): 1 measured, 0 masked (a mirror ball's blind spot, the camera's
+  // reflection, outside a fisheye's circle); empty: every pixel measured. A masked pixel's
+  // value is not a measurement.
+  std::vector<std::uint8_t> valid;
 
   // Direction (scene frame) at the centre of pixel (x, y).
   Vec3 pixel_direction(int x, int y) const {
