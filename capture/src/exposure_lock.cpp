@@ -1,0 +1,106 @@
+#include <tilf/capture/exposure_lock.hpp>
+
+#include <libv4l2.h>
+#include <linux/videodev2.h>
+
+#include <cerrno>
+#include <cmath>
+#include <stdexcept>
+
+#include "errno_text.hpp"
+
+namespace tilf::capture {
+namespace {
+
+std::string control_name(std::uint32_t id) {
+  switch (id) {
+    case V4L2_CID_EXPOSURE_AUTO:
+      return "exposure, auto";
+    case V4L2_CID_EXPOSURE_ABSOLUTE:
+      return "exposure, absolute";
+    case V4L2_CID_GAIN:
+      return "gain";
+    default:
+      return "control " + std::to_string(id);
+  }
+}
+
+class V4l2Controls final : public CameraControls {
+ public:
+  explicit V4l2Controls(const V4l2Device& device) : device_(device) {}
+
+  std::optional<ControlRange> query(std::uint32_t id) override {
+    v4l2_queryctrl q{};
+    q.id = id;
+    if (v4l2_ioctl(device_.fd(), VIDIOC_QUERYCTRL, &q) < 0) return std::nullopt;
+    if ((q.flags & V4L2_CTRL_FLAG_DISABLED) != 0) return std::nullopt;
+    return ControlRange{q.minimum, q.maximum, q.step > 0 ? q.step : 1};
+  }
+
+  void set(std::uint32_t id, std::int64_t value) override {
+    v4l2_control c{};
+    c.id = id;
+    c.value = static_cast<std::int32_t>(value);
+    if (v4l2_ioctl(device_.fd(), VIDIOC_S_CTRL, &c) < 0)
+      throw std::runtime_error("V4L2 device " + device_.path() + ": setting '" + control_name(id) +
+                               "' to " + std::to_string(value) +
+                               " failed: " + detail::errno_text(errno));
+  }
+
+  std::string device() const override { return "V4L2 device " + device_.path(); }
+
+ private:
+  const V4l2Device& device_;
+};
+
+ControlRange require(CameraControls& c, std::uint32_t id) {
+  const std::optional<ControlRange> r = c.query(id);
+  if (!r)
+    throw std::runtime_error(c.device() + " has no '" + control_name(id) +
+                             "' control: it cannot take a bracket at fixed exposure");
+  return *r;
+}
+
+std::int64_t control_value(CameraControls& c, std::uint32_t id, const ControlRange& r, double value,
+                           const std::string& what) {
+  const auto steps =
+      std::llround((value - static_cast<double>(r.min)) / static_cast<double>(r.step));
+  const std::int64_t v = r.min + steps * r.step;
+  if (v < r.min || v > r.max)
+    throw std::runtime_error(c.device() + ": " + what + " is outside its '" + control_name(id) +
+                             "' range [" + std::to_string(r.min) + ", " + std::to_string(r.max) +
+                             "]");
+  return v;
+}
+
+}  // namespace
+
+std::unique_ptr<CameraControls> v4l2_controls(const V4l2Device& device) {
+  return std::make_unique<V4l2Controls>(device);
+}
+
+double lock_exposure(CameraControls& c, const ExposureSetting& s) {
+  if (!(s.exposure_time > 0.0) || !std::isfinite(s.exposure_time))
+    throw std::invalid_argument(c.device() + ": exposure time must be > 0 s");
+  // Every control is checked before any is changed: a camera that cannot take the whole
+  // setting is left as it was.
+  const ControlRange mode = require(c, V4L2_CID_EXPOSURE_AUTO);
+  const ControlRange exposure = require(c, V4L2_CID_EXPOSURE_ABSOLUTE);
+  std::optional<ControlRange> gain;
+  if (s.gain) gain = require(c, V4L2_CID_GAIN);
+  if (V4L2_EXPOSURE_MANUAL < mode.min || V4L2_EXPOSURE_MANUAL > mode.max)
+    throw std::runtime_error(c.device() + ": its 'exposure, auto' control has no manual mode");
+  const std::int64_t units =
+      control_value(c, V4L2_CID_EXPOSURE_ABSOLUTE, exposure, s.exposure_time / 100e-6,
+                    "exposure " + std::to_string(s.exposure_time) + " s");
+  std::int64_t gain_value = 0;
+  if (gain)
+    gain_value = control_value(c, V4L2_CID_GAIN, *gain, static_cast<double>(*s.gain),
+                               "gain " + std::to_string(*s.gain));
+  c.set(V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL);
+  c.set(V4L2_CID_EXPOSURE_ABSOLUTE, units);
+  if (gain) c.set(V4L2_CID_GAIN, gain_value);
+  return static_cast<double>(units) * 100e-6;
+}
+
+}  // namespace tilf::capture
