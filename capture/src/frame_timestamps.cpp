@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -65,6 +66,12 @@ std::string validate_frame_timestamps(const FrameTimestamps& ts) {
              "] = " + std::to_string(ts.t_ns[i - 1]) + " (timestamps must be strictly increasing)";
     }
   }
+  if (!ts.exposure_s.empty() && ts.exposure_s.size() != ts.t_ns.size())
+    return "exposure_s: " + std::to_string(ts.exposure_s.size()) + " times for " +
+           std::to_string(ts.t_ns.size()) + " frames";
+  for (std::size_t i = 0; i < ts.exposure_s.size(); ++i)
+    if (!std::isfinite(ts.exposure_s[i]) || !(ts.exposure_s[i] > 0.0))
+      return "exposure_s[" + std::to_string(i) + "]: not a positive number of seconds";
   return {};
 }
 
@@ -97,6 +104,14 @@ FrameTimestamps read_frame_timestamps(const std::filesystem::path& path) {
       fail(path, "t_ns[" + std::to_string(i) + "]: expected an integer (nanoseconds)");
     ts.t_ns.push_back(v.get<std::int64_t>());
   }
+  if (const auto e = j.find("exposure_s"); e != j.end()) {
+    if (!e->is_array()) fail(path, "exposure_s: expected an array of seconds");
+    for (std::size_t i = 0; i < e->size(); ++i) {
+      if (!(*e)[i].is_number())
+        fail(path, "exposure_s[" + std::to_string(i) + "]: expected a number (seconds)");
+      ts.exposure_s.push_back((*e)[i].get<double>());
+    }
+  }
   if (const std::string why = validate_frame_timestamps(ts); !why.empty()) fail(path, why);
   return ts;
 }
@@ -104,8 +119,9 @@ FrameTimestamps read_frame_timestamps(const std::filesystem::path& path) {
 void write_frame_timestamps(const std::filesystem::path& path, const FrameTimestamps& ts) {
   if (const std::string why = validate_frame_timestamps(ts); !why.empty())
     fail(path, "refusing to write invalid timestamps: " + why);
-  const nlohmann::json j = {
+  nlohmann::json j = {
       {"format", kTimestampsFormat}, {"version", kTimestampsVersion}, {"t_ns", ts.t_ns}};
+  if (!ts.exposure_s.empty()) j["exposure_s"] = ts.exposure_s;
   std::ofstream out(path);
   out << j.dump() << "\n";
   if (!out) fail(path, "cannot write the timestamp sidecar");

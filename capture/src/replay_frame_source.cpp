@@ -40,7 +40,9 @@ class ReplayFrameSource final : public FrameSource {
            default_timestamps_path(options.clip).filename().string() + " next to the clip)");
     }
     try {
-      timestamps_ = read_frame_timestamps(options.timestamps).t_ns;
+      FrameTimestamps ts = read_frame_timestamps(options.timestamps);
+      timestamps_ = std::move(ts.t_ns);
+      exposures_ = std::move(ts.exposure_s);
     } catch (const std::runtime_error& e) {
       fail(std::string("timestamps: ") + e.what());
     }
@@ -147,6 +149,7 @@ class ReplayFrameSource final : public FrameSource {
     pending_.reset();
     frame.timestamp_ns = timestamps_[index_] + loop_offset_;
     frame.sequence = sequence_++;
+    if (!exposures_.empty()) frame.exposure_time = exposures_[index_];
     ++index_;
     if (options_.pace == ReplayPace::Realtime) {
       // Deliver at the sidecar's spacing from the first delivery on; a slow consumer is not
@@ -232,6 +235,7 @@ class ReplayFrameSource final : public FrameSource {
   std::int64_t loop_offset_ = 0;
   std::int64_t period_ = 0;
   std::int64_t sequence_ = 0;
+  std::vector<double> exposures_;  // per frame, or empty
   bool started_ = false;
   std::chrono::steady_clock::time_point start_;
   std::int64_t first_t_ns_ = 0;

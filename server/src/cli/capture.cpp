@@ -3,6 +3,8 @@
 // ball or through a fisheye, docs/capture.md).
 #include <spdlog/spdlog.h>
 #include <tilf/capture/camera_simulator.hpp>
+#include <tilf/capture/frame_source.hpp>
+#include <tilf/capture/probe_session.hpp>
 #include <tilf/capture/synthetic_capture.hpp>
 #include <tilf/render/image_io.hpp>
 #include <tilf/render/light_state.hpp>
@@ -147,6 +149,61 @@ void run_synth(const SynthOptions& o) {
       secs / positions.size(), o.out);
 }
 
+// ---- tilf capture probes ----
+
+struct SessionOptions {
+  std::string source, at, bracket = "-4,-2,0,2,4", response, scene, out;
+  std::string mapping = "mirror-ball", view_dir, up = "0,1,0", ball = "auto", res = "128x64";
+  bool align = false;
+  float ball_distance = 0.0f, reflectance = 1.0f, fisheye_fov = 180.0f;
+};
+
+std::vector<Vec3> parse_positions(const std::string& text) {
+  std::vector<Vec3> out;
+  std::stringstream ss(text);
+  std::string part;
+  while (std::getline(ss, part, ';'))
+    out.push_back(parse_point(part, "--at (x,y,z;x,y,z;...)"));
+  return out;
+}
+
+void run_session(const SessionOptions& o) {
+  capture::ProbeSessionSpec spec;
+  spec.positions = parse_positions(o.at);
+  spec.bracket_size = static_cast<int>(parse_evs(o.bracket).size());
+  if (!o.response.empty()) spec.response = capture::read_camera_response(o.response);
+  spec.merge.align = o.align;
+  const auto dims = parse_dims(o.res, 2, "--res");
+  capture::UnwrapSpec& u = spec.unwrap;
+  u.mapping = capture::parse_probe_mapping(o.mapping);
+  u.view_dir = parse_point(o.view_dir, "--view-dir");
+  u.up = parse_point(o.up, "--up");
+  u.width = dims[0];
+  u.height = dims[1];
+  if (o.ball != "auto") {
+    const Vec3 c = parse_point(o.ball, "--ball (cx,cy,r in pixels, or auto)");
+    u.circle = capture::PixelCircle{c.x, c.y, c.z};
+  }
+  u.ball_distance = o.ball_distance;
+  u.reflectance = o.reflectance;
+  u.fisheye_fov_deg = o.fisheye_fov;
+  if (!o.scene.empty()) {
+    const Scene scene = load_scene_and_state(o.scene, std::nullopt);
+    spec.manifest.scene = scene.name;
+    spec.manifest.scene_hash = scene.source_hash;
+    spec.manifest.capture_region = scene.capture_region;
+    spec.manifest.light_state = to_json(current_light_state(scene));
+  } else {
+    spec.manifest.light_state = nlohmann::json::object();
+    for (const Vec3& p : spec.positions)
+      spec.manifest.capture_region.extend(p);
+  }
+  const std::unique_ptr<capture::FrameSource> source = capture::open_frame_source(o.source);
+  const auto manifest = capture::run_probe_session(
+      *source, spec, o.out, [](const std::string& line) { spdlog::info("{}", line); });
+  spdlog::info("{} probes -> {}/probes.json", manifest.probes.size(), o.out);
+}
+
 }  // namespace
 
 void add_capture_command(CLI::App& app) {
@@ -190,6 +247,42 @@ void add_capture_command(CLI::App& app) {
   synth->add_option("--fisheye-fov", opts->fisheye_fov, "--photos: fisheye field (degrees)")
       ->capture_default_str();
   synth->callback([opts] { run_synth(*opts); });
+
+  auto so = std::make_shared<SessionOptions>();
+  auto* probes = capture->add_subcommand(
+      "probes",
+      "A capture session: a bracket per probe from a frame source, merged, unwrapped, "
+      "appended to probes.json");
+  probes
+      ->add_option("--source", so->source,
+                   "Frame source whose frames carry exposure times (replay://DIR with "
+                   "exposure_s in its timestamp sidecar)")
+      ->required();
+  probes->add_option("--at", so->at, "Probe positions x,y,z;x,y,z;... in capture order")
+      ->required();
+  probes->add_option("--bracket", so->bracket, "The bracket's exposures in stops (its size counts)")
+      ->capture_default_str();
+  probes->add_option("--response", so->response, "Camera response JSON (tilf probe response)")
+      ->check(CLI::ExistingFile);
+  probes->add_flag("--align", so->align, "Align each bracket (AlignMTB)");
+  probes->add_option("--mapping", so->mapping, "mirror-ball|fisheye")->capture_default_str();
+  probes->add_option("--view-dir", so->view_dir, "Camera -> ball, room coordinates")->required();
+  probes->add_option("--up", so->up, "The photographs' up")->capture_default_str();
+  probes->add_option("--ball", so->ball, "Ball circle cx,cy,r px, or auto")->capture_default_str();
+  probes
+      ->add_option("--ball-distance", so->ball_distance,
+                   "Camera to ball in ball radii (0: orthographic)")
+      ->capture_default_str();
+  probes->add_option("--ball-reflectance", so->reflectance, "The ball's reflectance")
+      ->capture_default_str();
+  probes->add_option("--fisheye-fov", so->fisheye_fov, "Fisheye field (degrees)")
+      ->capture_default_str();
+  probes->add_option("--res", so->res, "Probe resolution WxH (W = 2H)")->capture_default_str();
+  probes->add_option("--scene", so->scene, "The room's scene (name, hash, capture region)")
+      ->check(CLI::ExistingFile);
+  probes->add_option("--out", so->out, "Output folder (probes.json, probe_NNNN.exr + masks)")
+      ->required();
+  probes->callback([so] { run_session(*so); });
 }
 
 }  // namespace tilf::cli

@@ -25,6 +25,7 @@ struct Frame {
   std::vector<std::uint8_t> pixels;
   std::int64_t timestamp_ns = 0;  // capture time; strictly increasing within one source
   std::int64_t sequence = 0;      // 0, 1, 2, ... in delivery order
+  double exposure_time = 0.0;     // seconds, when the source knows it (replay: exposure_s); else 0
 };
 
 struct FrameSourceInfo {

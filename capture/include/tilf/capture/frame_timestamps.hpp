@@ -13,6 +13,9 @@ namespace tilf::capture {
 
 struct FrameTimestamps {
   std::vector<std::int64_t> t_ns;
+  // Optional "exposure_s": each frame's exposure time in seconds (a recorded bracket); empty,
+  // or one positive time per frame.
+  std::vector<double> exposure_s;
 };
 
 // Throws std::runtime_error naming the path and the field ("t_ns[4]: not after t_ns[3]") when

@@ -1,6 +1,6 @@
 #pragma once
-// Probe ingestion: a probe manifest and its lat-long images (EXR or Radiance .hdr), validated as a whole before
-// anything is built from them (each failure names the probe and the problem).
+// Probe ingestion: a probe manifest and its lat-long images (EXR or Radiance .hdr), validated as a
+// whole before anything is built from them (each failure names the probe and the problem).
 #include <tilf/capture/probe_manifest.hpp>
 #include <tilf/render/light_probe.hpp>
 
