@@ -246,3 +246,46 @@ TEST(Cli, ErrorsAndLogsGoToStderrDataToStdout) {
 }
 
 }  // namespace
+
+namespace {
+
+// Simulated photographs through the three probe commands, and the errors a user meets first.
+TEST(Cli, ProbeResponseMergeUnwrapFromSimulatedPhotographs) {
+  const std::string dir = temp_dir("probe-photos");
+  const Output photos =
+      run("capture synth --scene " + kScene + " --at 0.3,1.0,0.2 --photos mirror-ball " +
+          "--photo-size 64 --spp 2 --out " + dir + "/photos");
+  ASSERT_EQ(photos.status, 0) << photos.text;
+  const Output response =
+      run("probe response --stack " + dir + "/photos --out " + dir + "/response.json");
+  ASSERT_EQ(response.status, 0) << response.text;
+  EXPECT_NE(response.text.find("fit: "), std::string::npos) << response.text;
+  const Output merge = run("probe merge --stack " + dir + "/photos --response " + dir +
+                           "/response.json --out " + dir + "/camera.exr");
+  ASSERT_EQ(merge.status, 0) << merge.text;
+  EXPECT_NE(merge.text.find("dynamic range recovered"), std::string::npos) << merge.text;
+  const Output unwrap = run("probe unwrap --image " + dir +
+                            "/camera.exr --view-dir 0,0,-1 --ball 32,32,28.8 --res 32x16 --out " +
+                            dir + "/probe.exr");
+  ASSERT_EQ(unwrap.status, 0) << unwrap.text;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/probe.exr"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/probe.mask.png"));
+
+  const Output one = run("probe merge --images " + dir + "/photos/photo_0.png --exposure-times " +
+                         "1/60 --out " + dir + "/one.exr");
+  EXPECT_NE(one.status, 0);
+  EXPECT_NE(one.text.find("at least two exposures"), std::string::npos) << one.text;
+  const Output times = run("probe merge --images " + dir + "/photos/photo_0.png," + dir +
+                           "/photos/photo_1.png --out " + dir + "/t.exr");
+  EXPECT_NE(times.status, 0);
+  EXPECT_NE(times.text.find("--exposure-times: missing"), std::string::npos) << times.text;
+  const Output big = run("probe unwrap --image " + dir +
+                         "/camera.exr --view-dir 0,0,-1 --ball 32,32,60 --out " + dir + "/b.exr");
+  EXPECT_NE(big.status, 0);
+  EXPECT_NE(big.text.find("camera.exr: the ball"), std::string::npos) << big.text;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/one.exr"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/b.exr"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/b.mask.png"));
+}
+
+}  // namespace
