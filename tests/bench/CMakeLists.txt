@@ -31,3 +31,8 @@ target_compile_definitions(bench_http PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_
 add_executable(bench_ilf_accuracy ilf_accuracy_bench.cpp)
 target_link_libraries(bench_ilf_accuracy PRIVATE tilf::ilf tilf::capture CLI11::CLI11 tilf_options)
 target_compile_definitions(bench_ilf_accuracy PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Real probe capture end to end: the ILF from simulated-camera probes against the ILF from ideal
+# probes at held-out points. Its own main.
+add_executable(bench_probe_capture probe_capture_bench.cpp)
+target_link_libraries(bench_probe_capture PRIVATE tilf::ilf tilf::capture CLI11::CLI11 tilf_options)
+target_compile_definitions(bench_probe_capture PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
