@@ -376,7 +376,9 @@ TEST(AtlasGloss, TheHighlightFollowsAMovedLampAndSurvivesTheFile) {
   const GlossyRoom& g = glossy_room();
   const auto ilf = std::make_shared<const Ilf>(g.built.ilf);
   const Scene& room = g.room.scene;
-  Dcp dcp(ilf, room, current_light_state(room), atlas_dcp_options());
+  DcpOptions options = atlas_dcp_options();
+  options.view_subsamples = 2;  // the highlight is the lobe's, not the views' blur
+  Dcp dcp(ilf, room, current_light_state(room), options);
   // Still within the spot's 15-degree half-angle of the floor point, 20 degrees round it.
   const Vec3 moved_to(1.0f, 5.5f, -0.7f);
   dcp.apply(atlas_state({{"lights", {{{"id", "spot"}, {"position", {1.0, 5.5, -0.7}}}}}}, dcp));
