@@ -91,6 +91,8 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   while (n_ > 1 && pixel_count_ * static_cast<std::size_t>(n_) * n_ > max_points)
     --n_;
   const std::size_t per_pixel = static_cast<std::size_t>(n_) * n_;
+  for (Probe& p : probes_)
+    p.subsamples = n_, p.first_point = p.offset * per_pixel;
   points_.assign(pixel_count_ * per_pixel, UPoint{Vec3(0.0f), Vec3(0.0f), 0.0f, -1});
   tbb::parallel_for(std::size_t{0}, probes_.size(), [&](std::size_t pi) {
     const Probe& probe = probes_[pi];
@@ -114,31 +116,8 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
       }
     }
   });
-  albedo_.assign(points_.size(), Rgb(1.0f));
-  for (std::uint32_t pi = 0; pi < probes_.size(); ++pi) {
-    const Probe& probe = probes_[pi];
-    for (int ty = 0; ty < probe.height; ty += kTile) {
-      for (int tx = 0; tx < probe.width; tx += kTile) {
-        Tile t;
-        t.probe = pi;
-        t.x0 = static_cast<std::uint16_t>(tx);
-        t.y0 = static_cast<std::uint16_t>(ty);
-        t.x1 = static_cast<std::uint16_t>(std::min(tx + kTile, probe.width));
-        t.y1 = static_cast<std::uint16_t>(std::min(ty + kTile, probe.height));
-        Bounds3 box;
-        for (int y = t.y0; y < t.y1; ++y) {
-          const std::size_t row = probe.offset + static_cast<std::size_t>(y) * probe.width;
-          for (std::size_t i = (row + t.x0) * per_pixel; i < (row + t.x1) * per_pixel; ++i)
-            if (points_[i].surface >= 0) box.extend(points_[i].position);
-        }
-        if (!box.empty()) {
-          t.center = 0.5f * (box.lo + box.hi);
-          t.radius = 0.5f * glm::length(box.hi - box.lo);
-        }
-        tiles_.push_back(t);
-      }
-    }
-  }
+  for (std::uint32_t pi = 0; pi < probes_.size(); ++pi)
+    add_tiles(pi, kTile, kTile);
 
   // Each wall entry's views, chosen as ilf::build chose them, as bilinear taps.
   std::vector<Vec3> positions;
@@ -146,8 +125,10 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     positions.push_back(p.position);
   if (ilf.atlas != nullptr) {
     atlas_views(*ilf.atlas, ilf.provenance, room, positions, filled);
+    albedo_.assign(points_.size(), Rgb(1.0f));
     return;
   }
+  albedo_.assign(points_.size(), Rgb(1.0f));
   const Layout& layout = ilf.layout;
   stride_ = k;
   views_.assign(layout.entry_count * static_cast<std::size_t>(k), View{});
@@ -187,6 +168,33 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     }
   });
   viewed_ = viewed.combine(std::plus<>());
+}
+
+void CaptureViews::add_tiles(std::uint32_t pi, int tile_w, int tile_h) {
+  const Probe& probe = probes_[pi];
+  const std::size_t per_pixel = static_cast<std::size_t>(probe.subsamples) * probe.subsamples;
+  for (int ty = 0; ty < probe.height; ty += tile_h) {
+    for (int tx = 0; tx < probe.width; tx += tile_w) {
+      Tile t;
+      t.probe = pi;
+      t.x0 = static_cast<std::uint16_t>(tx);
+      t.y0 = static_cast<std::uint16_t>(ty);
+      t.x1 = static_cast<std::uint16_t>(std::min(tx + tile_w, probe.width));
+      t.y1 = static_cast<std::uint16_t>(std::min(ty + tile_h, probe.height));
+      Bounds3 box;
+      for (int y = t.y0; y < t.y1; ++y) {
+        const std::size_t row = static_cast<std::size_t>(y) * probe.width;
+        for (std::size_t i = probe.first_point + (row + t.x0) * per_pixel;
+             i < probe.first_point + (row + t.x1) * per_pixel; ++i)
+          if (points_[i].surface >= 0) box.extend(points_[i].position);
+      }
+      if (!box.empty()) {
+        t.center = 0.5f * (box.lo + box.hi);
+        t.radius = 0.5f * glm::length(box.hi - box.lo);
+      }
+      tiles_.push_back(t);
+    }
+  }
 }
 
 void CaptureViews::set_view(std::size_t slot, int probe, const Vec3& d, float weight) {
@@ -242,6 +250,51 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
     }
   });
   viewed_ = viewed.combine(std::plus<>());
+  std::vector<std::uint64_t> without;
+  for (std::uint64_t t = 0; t < atlas.texel_count(); ++t)
+    if ((atlas.flags[t] & kTexelRead) && views_[t * k].weight == 0) without.push_back(t);
+  own_views(atlas, without);
+}
+
+void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uint64_t> texels) {
+  // The texels' charts, found by their first texel (charts are in texel order).
+  std::vector<std::uint64_t> firsts;
+  for (const AtlasChart& c : atlas.charts)
+    firsts.push_back(c.first);
+  // Rows of at most 65534 "pixels" (a view's x is 16 bits), one wall point each.
+  constexpr std::size_t kRow = 65534;
+  for (std::size_t begin = 0; begin < texels.size(); begin += kRow) {
+    const std::size_t count = std::min(kRow, texels.size() - begin);
+    Probe row;
+    row.width = static_cast<int>(count);
+    row.height = 1;
+    row.subsamples = 1;
+    row.offset = pixel_count_;
+    row.first_point = points_.size();
+    const auto index = static_cast<std::uint16_t>(probes_.size());
+    for (std::size_t x = 0; x < count; ++x) {
+      const std::uint64_t t = texels[begin + x];
+      const auto chart = static_cast<std::size_t>(
+          std::upper_bound(firsts.begin(), firsts.end(), t) - firsts.begin() - 1);
+      const AtlasChart& c = atlas.charts[chart];
+      const std::uint64_t local = t - c.first;
+      const auto i = static_cast<std::uint32_t>(local % c.nu);
+      const auto j = static_cast<std::uint32_t>(local / c.nu);
+      // Facing as modelled, as the UPoints do: the build turns a chart no probe sees towards
+      // the capture region, which is its inside for an object's far side.
+      const Vec3 modelled = glm::normalize(glm::cross(c.e1, c.e2));
+      points_.push_back(UPoint{c.texel_point(i, j), modelled, 0.0f, c.surface});
+      View& v = views_[t * stride_];
+      v.probe = index;
+      v.x0 = static_cast<std::uint16_t>(x);
+      v.weight = 65535;
+      own_.push_back(t);
+    }
+    pixel_count_ += count;
+    probes_.push_back(row);
+    // Neighbouring texels of a chart lie side by side: 64 to a tile, as 8 × 8 probe pixels.
+    add_tiles(index, kTile * kTile, 1);
+  }
 }
 
 void CaptureViews::set_albedo(std::span<const UPoint> upoints, std::span<const Rgb> albedo) {
@@ -252,29 +305,33 @@ void CaptureViews::set_albedo(std::span<const UPoint> upoints, std::span<const R
       if (links[i].weight[s] > 0.0f) albedo_[i] += links[i].weight[s] * albedo[links[i].upoint[s]];
     }
   }
-  const std::size_t per_pixel = static_cast<std::size_t>(n_) * n_;
-  const float share = 1.0f / static_cast<float>(per_pixel);
   pixel_begin_.assign(1, 0);
   pixel_upoint_.clear();
   pixel_weight_.clear();
-  for (std::size_t p = 0; p < pixel_count_; ++p) {
-    const std::size_t first = pixel_upoint_.size();
-    for (std::size_t i = p * per_pixel; i < (p + 1) * per_pixel; ++i) {
-      for (int s = 0; s < kLinks; ++s) {
-        const float w = links[i].weight[s];
-        if (!(w > 0.0f)) continue;
-        const std::uint32_t u = links[i].upoint[s];
-        const auto it = std::find(pixel_upoint_.begin() + static_cast<std::ptrdiff_t>(first),
-                                  pixel_upoint_.end(), u);
-        if (it != pixel_upoint_.end()) {
-          pixel_weight_[static_cast<std::size_t>(it - pixel_upoint_.begin())] += share * w;
-        } else {
-          pixel_upoint_.push_back(u);
-          pixel_weight_.push_back(share * w);
+  for (const Probe& probe : probes_) {
+    const std::size_t per_pixel = static_cast<std::size_t>(probe.subsamples) * probe.subsamples;
+    const float share = 1.0f / static_cast<float>(per_pixel);
+    const std::size_t pixels = static_cast<std::size_t>(probe.width) * probe.height;
+    for (std::size_t p = 0; p < pixels; ++p) {
+      const std::size_t first = pixel_upoint_.size();
+      const std::size_t from = probe.first_point + p * per_pixel;
+      for (std::size_t i = from; i < from + per_pixel; ++i) {
+        for (int s = 0; s < kLinks; ++s) {
+          const float w = links[i].weight[s];
+          if (!(w > 0.0f)) continue;
+          const std::uint32_t u = links[i].upoint[s];
+          const auto it = std::find(pixel_upoint_.begin() + static_cast<std::ptrdiff_t>(first),
+                                    pixel_upoint_.end(), u);
+          if (it != pixel_upoint_.end()) {
+            pixel_weight_[static_cast<std::size_t>(it - pixel_upoint_.begin())] += share * w;
+          } else {
+            pixel_upoint_.push_back(u);
+            pixel_weight_.push_back(share * w);
+          }
         }
       }
+      pixel_begin_.push_back(static_cast<std::uint32_t>(pixel_upoint_.size()));
     }
-    pixel_begin_.push_back(static_cast<std::uint32_t>(pixel_upoint_.size()));
   }
 }
 
@@ -297,12 +354,13 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
   if (empty()) return out;
   const Rgb emission = is_finite(light.emission) ? glm::max(light.emission, Rgb(0.0f)) : Rgb(0.0f);
   const float scale = 1.0f / kPi;
-  const std::size_t per_pixel = static_cast<std::size_t>(n_) * n_;
   tbb::combinable<DirectStats> local;
   const IrradianceFactor factor(light);
   tbb::parallel_for(std::size_t{0}, tiles_.size(), [&](std::size_t ti) {
     const Tile& t = tiles_[ti];
     const Probe& probe = probes_[t.probe];
+    const int n = probe.subsamples;
+    const std::size_t per_pixel = static_cast<std::size_t>(n) * n;
     DirectStats& st = local.local();
     const std::size_t pixels = static_cast<std::size_t>(t.x1 - t.x0) * (t.y1 - t.y0);
     if (t.radius < 0.0f || !may_reach(light, t.center, t.radius)) {
@@ -311,10 +369,11 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
     }
     for (int y = t.y0; y < t.y1; ++y) {
       for (int x = t.x0; x < t.x1; ++x) {
-        const std::size_t p = probe.offset + static_cast<std::size_t>(y) * probe.width + x;
+        const std::size_t local_pixel = static_cast<std::size_t>(y) * probe.width + x;
+        const std::size_t p = probe.offset + local_pixel;
         // The four corner samples first; where they agree (inside or outside a pool, away
         // from its edge) their mean is the pixel's, else every sample counts.
-        const std::size_t first = p * per_pixel;
+        const std::size_t first = probe.first_point + local_pixel * per_pixel;
         Rgb sum(0.0f);
         float best = 0.0f;
         std::size_t from = 0;
@@ -328,10 +387,10 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
           return f;
         };
         float weight = 1.0f / static_cast<float>(per_pixel);
-        if (n_ >= 4) {
-          const std::size_t last = static_cast<std::size_t>(n_ - 1);
-          const std::array<std::size_t, 4> corners = {first, first + last, first + last * n_,
-                                                      first + last * n_ + last};
+        if (n >= 4) {
+          const std::size_t last = static_cast<std::size_t>(n - 1);
+          const std::array<std::size_t, 4> corners = {first, first + last, first + last * n,
+                                                      first + last * n + last};
           float lo = INFINITY, hi = 0.0f;
           for (const std::size_t i : corners) {
             const float f = add(i);

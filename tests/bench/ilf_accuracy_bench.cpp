@@ -67,7 +67,8 @@
 // floor of simple-room stays high (frame 0.22): the mirror ball and the glossy torus reflect
 // the small spot onto the room, caustics the path tracer finds only as fireflies, which also
 // binning hardly lowers. --frames-only skips the held-out points (probes and both builds only);
-// --frames-out DIR writes every frame (EXR, PNG) and a pixel-class map (white: objects; grey:
+// --frames-out DIR writes every frame (EXR, PNG), its ratio to the first reference (PNG: red
+// brighter, blue darker, saturating at 2×) and a pixel-class map (white: objects; grey:
 // seen; red: hidden).
 //   build/release/tests/bench/bench_ilf_accuracy --rooms simple-room,studio --frames-only
 //     --frame-spp 1024   (~5 min on 2 idle cores)
@@ -750,9 +751,11 @@ void run_dcp(const std::string& name, const Scene& room, const std::vector<HeldO
       const ilf::DcpPrecomputeReport& rep = dcp.precompute_report();
       std::fprintf(stderr,
                    "%s DCP: precomputed in %.2f s (wall %.2f s): %zu UPoints (%zu observed, %zu "
-                   "borrowed), %zu linked entries, %zu viewed (%d per side), %d bounces\n",
+                   "borrowed), %zu linked entries, %zu viewed (%d per side), %zu at their own point, "
+                   "%d bounces\n",
                    label.c_str(), rep.seconds, wall, rep.upoints, rep.observed, rep.borrowed,
-                   rep.linked_entries, rep.viewed_entries, rep.view_subsamples, rep.bounces);
+                   rep.linked_entries, rep.viewed_entries, rep.view_subsamples,
+                   rep.own_view_entries, rep.bounces);
       for (std::size_t k = 0; k < rep.emission_scale.size() && k < dcp.lights().size(); ++k)
         std::fprintf(stderr, "%s DCP: light %s emission scale %.3f\n", label.c_str(),
                      dcp.lights()[k].id.c_str(), rep.emission_scale[k]);
@@ -1056,6 +1059,15 @@ void run_frames(const std::string& name, const Scene& room, const std::vector<co
           stem.begin(), stem.end(),
           [](char c) { return !std::isalnum(static_cast<unsigned char>(c)); }, '-');
       write(stem, frame);
+      // Red where the frame is brighter than the reference, blue where darker: a factor of 2
+      // saturates.
+      Image ratio(fs.width, fs.height);
+      for (std::size_t i = 0; i < n; ++i) {
+        const float r = std::log2(std::max(luminance(frame.pixels[i]), 1e-6f) /
+                                  std::max(luminance(ref_a.pixels[i]), 1e-6f));
+        ratio.pixels[i] = Rgb(std::clamp(r, 0.0f, 1.0f), 0.0f, std::clamp(-r, 0.0f, 1.0f));
+      }
+      write_image(dir / (name + "-" + stem + "-ratio.png"), ratio);
     }
     Image mask(fs.width, fs.height);  // white: objects; grey: background seen; red: hidden
     for (std::size_t i = 0; i < n; ++i)

@@ -320,14 +320,17 @@ struct DirectCapture {
   std::vector<ilf::UPoint> upoints;
   ilf::EntryLinks links;
 
-  DirectCapture(const std::string& name, int face_res)
+  DirectCapture(const std::string& name, int face_res,
+                ilf::Representation representation = ilf::Representation::Table)
       : room(name, {32, 16, 256, 3}),
         probes(render_direct(room)),
-        ilf(ilf::build_ilf(probes, room.scene, room.scene.lights, options(face_res))),
+        ilf(ilf::build_ilf(probes, room.scene, room.scene.lights,
+                           options(face_res, representation))),
         surfaces(without_lights(room.scene)),
         rs(room.device, surfaces),
         upoints(ilf::sample_upoints(surfaces, 2048, 1)),
-        links(ilf::link_entries(ilf.layout, rs, upoints)) {}
+        links(ilf.atlas != nullptr ? ilf::link_texels(*ilf.atlas, upoints)
+                                   : ilf::link_entries(ilf.layout, rs, upoints)) {}
 
   // The scene's albedo at each UPoint.
   std::vector<Rgb> albedo() const {
@@ -338,11 +341,11 @@ struct DirectCapture {
     return out;
   }
   // The scene's lights' first bounce per probe pixel, through views at the scene's albedo.
-  std::vector<Rgb> replay(ilf::CaptureViews& views) const {
+  std::vector<Rgb> replay(ilf::CaptureViews& views, int light_samples = 1) const {
     views.set_albedo(upoints, albedo());
     std::vector<Rgb> out(views.pixel_count(), Rgb(0.0f));
     for (const Light& l : room.scene.lights) {
-      const std::vector<Rgb> f = views.first_bounce(l, rs, 1, 1);
+      const std::vector<Rgb> f = views.first_bounce(l, rs, light_samples, 1);
       for (std::size_t p = 0; p < f.size(); ++p)
         out[p] += l.scaled_emission() / l.emission * f[p];
     }
@@ -365,9 +368,9 @@ struct DirectCapture {
     }
     return out;
   }
-  static ilf::BuildOptions options(int face_res) {
+  static ilf::BuildOptions options(int face_res, ilf::Representation representation) {
     ilf::BuildOptions opts;
-    opts.representation = ilf::Representation::Table;
+    opts.representation = representation;
     opts.face_res = face_res;
     opts.dir_res = 8;
     return opts;
@@ -473,6 +476,73 @@ TEST(CaptureViews, WallPointsNoProbeSeesReplayTheViewAlongTheLine) {
               parallel, m.nrmse_luma, hidden.nrmse_luma);
   EXPECT_LT(m.nrmse_luma, 0.2);  // 0.13 measured, at 256 spp
   EXPECT_GT(hidden.nrmse_luma, 3.0 * m.nrmse_luma);
+}
+
+// Atlas texels no probe sees (the studio's table front, the floor behind it, from 2×1×2 probes)
+// are replayed at their own wall point: their first bounce is the direct light there, as a
+// first-bounce path trace finds it (two traces differ by their noise), where the UPoints
+// around them blur it over their spacing.
+TEST(CaptureViews, AtlasTexelsNoProbeSeesReplayTheirOwnWallPoint) {
+  const DirectCapture c("studio", 16, ilf::Representation::Atlas);
+  const ilf::SurfaceAtlas& atlas = *c.ilf.atlas;
+  ilf::CaptureViews views(c.ilf, c.rs, c.links, 4);
+  ASSERT_GT(views.own_view_entries(), 200u);
+  EXPECT_EQ(views.pixel_count(), c.probes.size() * 32 * 16 + views.own_view_entries());
+  const std::vector<Rgb> replay = c.replay(views, 16);
+  const std::vector<Rgb> albedo = c.albedo();
+  std::vector<Rgb> upoint_direct(c.upoints.size(), Rgb(0.0f));
+  for (const Light& l : c.room.scene.lights) {
+    const std::vector<Rgb> d = ilf::direct_irradiance(l, c.upoints, c.rs, 4, 1);
+    for (std::size_t k = 0; k < d.size(); ++k)
+      upoint_direct[k] += l.scaled_emission() / l.emission * albedo[k] * d[k] * (1.0f / kPi);
+  }
+  PathTracerOptions first_bounce;
+  first_bounce.max_depth = 1;
+  const PathTracer truth(c.room.render, c.room.black, first_bounce);
+  std::vector<Rgb> traced, own, interpolated, traced2;
+  std::size_t own_texels = 0;
+  for (const ilf::AtlasChart& chart : atlas.charts) {
+    for (std::uint32_t j = 0; j < chart.nv; ++j) {
+      for (std::uint32_t i = 0; i < chart.nu; ++i) {
+        const std::uint64_t t = chart.first + static_cast<std::uint64_t>(j) * chart.nu + i;
+        if (!views.own_view(t)) continue;
+        ASSERT_TRUE(views.viewed(t));
+        if (own_texels++ % 7 != 0) continue;  // every seventh: ~220 path traces
+        const Vec3 y = chart.texel_point(i, j);
+        const Vec3 n = glm::normalize(glm::cross(chart.e1, chart.e2));  // as modelled
+        const Ray ray{y + 0.01f * n, -n, 0.0f, INFINITY};
+        const auto hit = c.rs.intersect(ray);
+        if (!hit || std::abs(hit->t - 0.01f) > 1e-3f) continue;  // the point lies in a corner
+        Rng rng(t, 1);
+        const auto trace = [&] {
+          constexpr int kSpp = 1024;
+          Rgb sum(0.0f);
+          for (int s = 0; s < kSpp; ++s)
+            sum += truth.radiance(ray, rng);
+          return sum / static_cast<float>(kSpp);
+        };
+        traced.push_back(trace());
+        traced2.push_back(trace());
+        own.push_back(views.blend(replay, t));
+        Rgb at(0.0f);
+        for (int q = 0; q < ilf::kLinks; ++q)
+          if (c.links.weight[t][q] > 0.0f)
+            at += c.links.weight[t][q] * upoint_direct[c.links.upoint[t][q]];
+        interpolated.push_back(at);
+      }
+    }
+  }
+  EXPECT_EQ(own_texels, views.own_view_entries());
+  ASSERT_GT(traced.size(), 100u);
+  const ilf::ErrorMetrics m = ilf::compare(own, traced);
+  const ilf::ErrorMetrics upoints = ilf::compare(interpolated, traced);
+  const ilf::ErrorMetrics floor = ilf::compare(traced2, traced);
+  std::printf(
+      "%zu texels at their own point, %zu traced: NRMSE %.3f (UPoints' %.3f; two traces "
+      "%.3f)\n",
+      own_texels, traced.size(), m.nrmse_luma, upoints.nrmse_luma, floor.nrmse_luma);
+  EXPECT_LT(m.nrmse_luma, 1.2 * floor.nrmse_luma);    // 0.072 against 0.080 measured
+  EXPECT_LT(m.nrmse_luma, 0.5 * upoints.nrmse_luma);  // 0.284
 }
 
 TEST(CaptureViews, MalformedProvenanceIsRejectedNamingTheField) {

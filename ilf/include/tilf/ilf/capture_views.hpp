@@ -9,10 +9,14 @@
 // spread over the pixel, and each entry blends those pixels exactly as ilf::build blended the
 // probes. Later bounces are smooth: each pixel gathers them from the UPoints around its wall
 // points, which still mixes surfaces where a pixel straddles an edge, as the capture did.
+// An atlas texel no probe view reaches (a hole the build filled) is replayed at its own wall
+// point, as if a probe sat on it: DCP then lights it as sharply as the light's closed form and
+// one shadow test allow, where the UPoints' interpolation would blur a shadow over decimetres.
 #include <tilf/ilf/ilf.hpp>
 #include <tilf/ilf/transport.hpp>
 #include <tilf/ilf/upoints.hpp>
 
+#include <algorithm>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -27,16 +31,19 @@ class CaptureViews {
   // surfaces; lights ignored) at subsamples × subsamples wall points per pixel (fewer if that
   // would make more than max_points in all, but at least one), and the views of every wall
   // entry whose line meets the room at links.distance; for an atlas, of every texel the build
-  // fused from probe views, chosen as it chose them ("entries" are then texels). Throws
+  // fused from probe views, chosen as it chose them ("entries" are then texels), and of every
+  // other read texel its own wall point (own_view()). Throws
   // std::invalid_argument naming the provenance field when it is malformed.
   CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links, int subsamples,
                std::size_t max_points = SIZE_MAX);
   int subsamples() const { return n_; }  // wall points per pixel side
 
   bool empty() const { return pixel_count_ == 0; }
-  std::size_t pixel_count() const { return pixel_count_; }    // over all probes
+  std::size_t pixel_count() const { return pixel_count_; }    // over all probes, own views too
   std::size_t wall_points() const { return points_.size(); }  // incl. samples meeting nothing
-  std::size_t viewed_entries() const { return viewed_; }
+  std::size_t viewed_entries() const { return viewed_; }      // through probes' views
+  std::size_t own_view_entries() const { return own_.size(); }
+  bool own_view(std::size_t e) const { return std::binary_search(own_.begin(), own_.end(), e); }
 
   // The wall points' albedo, from the UPoints' (1 until this is called); also links each
   // pixel to the UPoints around its wall points, for gather().
@@ -55,6 +62,7 @@ class CaptureViews {
   std::vector<Rgb> first_bounce(const Light& light, const RenderScene& room, int light_samples,
                                 std::uint64_t seed, DirectStats* stats = nullptr) const;
 
+  // Entry e has views to blend(): probes' or its own wall point's.
   bool viewed(std::size_t e) const { return !views_.empty() && views_[e * stride_].weight > 0; }
   // No probe saw entry e's wall point: the capture recorded there (ilf::build's fallback), and
   // e's views replay, the nearest probes' view along the entry's line. That shows other
@@ -65,11 +73,14 @@ class CaptureViews {
   Rgb blend(std::span<const Rgb> pixels, std::size_t e) const;
 
  private:
+  // A probe of the capture, or a row of texels' own wall points (one point per "pixel").
   struct Probe {
     Vec3 position{0.0f};
     Mat3 orientation{1.0f};
     int width = 0, height = 0;
-    std::size_t offset = 0;  // of its first pixel in the probe-major pixel arrays
+    int subsamples = 1;           // wall points per pixel side
+    std::size_t offset = 0;       // of its first pixel in the probe-major pixel arrays
+    std::size_t first_point = 0;  // of its first pixel's wall points in points_
   };
   // One probe's bilinear lookup in direction (y − probe): 10 bytes, as LightProbe::radiance.
   struct View {
@@ -90,22 +101,27 @@ class CaptureViews {
   void atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
                    const RenderScene& room, std::span<const Vec3> positions,
                    std::span<const std::vector<std::uint8_t>> filled);
+  // Texels (sorted, each without views) replayed at their own wall points.
+  void own_views(const SurfaceAtlas& atlas, std::span<const std::uint64_t> texels);
+  // Tiles of tile_w × tile_h pixels over probe pi, bounded by its wall points.
+  void add_tiles(std::uint32_t pi, int tile_w, int tile_h);
   // views_[slot]: the bilinear taps of probe's lookup in direction d, with its weight.
   void set_view(std::size_t slot, int probe, const Vec3& d, float weight);
 
   std::vector<Probe> probes_;
   std::vector<Tile> tiles_;
   std::size_t pixel_count_ = 0;
-  std::vector<UPoint> points_;  // n_² wall points per pixel, pixel by pixel
+  std::vector<UPoint> points_;  // a probe's subsamples² wall points per pixel, pixel by pixel
   std::vector<Rgb> albedo_;     // per wall point
   // Per pixel, the UPoints its wall points link to and their summed weights (CSR).
   std::vector<std::uint32_t> pixel_begin_, pixel_upoint_;
   std::vector<float> pixel_weight_;
-  int n_ = 1;  // wall points per pixel side
+  int n_ = 1;  // wall points per pixel side of the capture's probes
   // Corner samples within this fraction of each other: the pixel is smooth, four suffice.
   static constexpr float kSmooth = 0.1f;
   std::vector<View> views_;             // stride_ per entry
   std::vector<std::uint8_t> parallel_;  // per entry, 1: parallel()
+  std::vector<std::uint64_t> own_;      // the entries replayed at their own wall point, sorted
   int stride_ = 0;
   std::size_t viewed_ = 0;
 };
