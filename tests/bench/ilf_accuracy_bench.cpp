@@ -749,13 +749,14 @@ void run_dcp(const std::string& name, const Scene& room, const std::vector<HeldO
       ilf::Dcp dcp(f, room, current_light_state(room), ilf::DcpOptions{});
       const double wall = seconds_since(t0);
       const ilf::DcpPrecomputeReport& rep = dcp.precompute_report();
-      std::fprintf(stderr,
-                   "%s DCP: precomputed in %.2f s (wall %.2f s): %zu UPoints (%zu observed, %zu "
-                   "borrowed), %zu linked entries, %zu viewed (%d per side), %zu at their own point, "
-                   "%d bounces\n",
-                   label.c_str(), rep.seconds, wall, rep.upoints, rep.observed, rep.borrowed,
-                   rep.linked_entries, rep.viewed_entries, rep.view_subsamples,
-                   rep.own_view_entries, rep.bounces);
+      std::fprintf(
+          stderr,
+          "%s DCP: precomputed in %.2f s (wall %.2f s): %zu UPoints (%zu observed, %zu "
+          "borrowed), %zu linked entries, %zu viewed (%d per side), %zu at their own point, "
+          "%d bounces\n",
+          label.c_str(), rep.seconds, wall, rep.upoints, rep.observed, rep.borrowed,
+          rep.linked_entries, rep.viewed_entries, rep.view_subsamples, rep.own_view_entries,
+          rep.bounces);
       for (std::size_t k = 0; k < rep.emission_scale.size() && k < dcp.lights().size(); ++k)
         std::fprintf(stderr, "%s DCP: light %s emission scale %.3f\n", label.c_str(),
                      dcp.lights()[k].id.c_str(), rep.emission_scale[k]);
