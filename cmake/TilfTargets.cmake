@@ -4,10 +4,18 @@ add_library(tilf_options INTERFACE)
 target_compile_options(tilf_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                                               -Wnon-virtual-dtor -Wno-missing-field-initializers)
 target_compile_definitions(tilf_options INTERFACE GLM_ENABLE_EXPERIMENTAL)
-# The heaviest headers almost every file includes, compiled once per target: the test command
-# builds everything twice on two cores.
-target_precompile_headers(tilf_options INTERFACE <nlohmann/json.hpp> <glm/glm.hpp> <vector>
-                          <string> <memory> <algorithm> <functional>)
+# The heaviest headers almost every file includes, precompiled: the test command builds
+# everything twice on two cores. Each library has its own (the fuzz build instruments them
+# with other flags); every executable reuses one (tilf_reuse_pch), which saves compiling it
+# some twenty times.
+set(TILF_PCH_HEADERS <nlohmann/json.hpp> <glm/glm.hpp> <vector> <string> <memory> <algorithm>
+                     <functional>)
+add_library(tilf_executable_pch OBJECT ${PROJECT_SOURCE_DIR}/cmake/pch.cpp)
+target_link_libraries(tilf_executable_pch PRIVATE tilf_options nlohmann_json::nlohmann_json glm::glm)
+target_precompile_headers(tilf_executable_pch PRIVATE ${TILF_PCH_HEADERS})
+function(tilf_reuse_pch target)
+  target_precompile_headers(${target} REUSE_FROM tilf_executable_pch)
+endfunction()
 if(TILF_SANITIZE)
   target_compile_options(tilf_options INTERFACE -fsanitize=address,undefined
                                                 -fno-omit-frame-pointer -fno-sanitize-recover=all)
@@ -29,6 +37,7 @@ function(tilf_module name)
   add_library(tilf::${name} ALIAS tilf_${name})
   target_include_directories(tilf_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(tilf_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE tilf_options ${ARG_PRIVATE_DEPS})
+  target_precompile_headers(tilf_${name} PRIVATE ${TILF_PCH_HEADERS})
   if(TILF_FUZZ)
     # libFuzzer's coverage feedback in the libraries only (the fuzz targets link libFuzzer; the
     # unit tests link the same libraries, the sanitizer runtime stubs the coverage hooks).

@@ -24,3 +24,4 @@ file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)  # one file per subcomman
 add_executable(tilf src/main.cpp ${cli_sources})
 target_include_directories(tilf PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(tilf PRIVATE tilf::server CLI11::CLI11 spdlog::spdlog tilf_options)
+tilf_reuse_pch(tilf)

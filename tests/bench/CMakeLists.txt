@@ -3,6 +3,7 @@ function(tilf_bench name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark_main tilf_options)
+  tilf_reuse_pch(${name})
 endfunction()
 
 tilf_bench(bench_embree SOURCES embree_bench.cpp DEPS tilf::render TBB::tbb)
@@ -21,18 +22,22 @@ add_executable(bench_dcp_accuracy dcp_accuracy_bench.cpp)
 target_link_libraries(bench_dcp_accuracy PRIVATE tilf::ilf tilf::capture CLI11::CLI11 opencv_core
                                                  opencv_imgproc opencv_imgcodecs tilf_options)
 target_compile_definitions(bench_dcp_accuracy PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+tilf_reuse_pch(bench_dcp_accuracy)
 tilf_bench(bench_render_ilf SOURCES render_ilf_bench.cpp DEPS tilf::ilf tilf::capture TBB::tbb)
 target_compile_definitions(bench_render_ilf PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The service over loopback HTTP: its own main (open-loop load, percentiles), not a Google Benchmark.
 add_executable(bench_http http_bench.cpp)
 target_link_libraries(bench_http PRIVATE tilf::server tilf::capture PkgConfig::HTTPLIB tilf_options)
 target_compile_definitions(bench_http PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+tilf_reuse_pch(bench_http)
 # Static ILF accuracy at held-out points, table against atlas: its own main, not a Google Benchmark.
 add_executable(bench_ilf_accuracy ilf_accuracy_bench.cpp)
 target_link_libraries(bench_ilf_accuracy PRIVATE tilf::ilf tilf::capture CLI11::CLI11 tilf_options)
 target_compile_definitions(bench_ilf_accuracy PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+tilf_reuse_pch(bench_ilf_accuracy)
 # Real probe capture end to end: the ILF from simulated-camera probes against the ILF from ideal
 # probes at held-out points. Its own main.
 add_executable(bench_probe_capture probe_capture_bench.cpp)
 target_link_libraries(bench_probe_capture PRIVATE tilf::ilf tilf::capture CLI11::CLI11 tilf_options)
 target_compile_definitions(bench_probe_capture PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+tilf_reuse_pch(bench_probe_capture)

@@ -14,8 +14,7 @@ function(tilf_fuzz_target name)
   target_link_libraries(${target} PRIVATE ${ARG_DEPS} tilf_options)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
   target_compile_definitions(${target} PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  # One source each: a precompiled header would be built per target and used once.
-  set_target_properties(${target} PROPERTIES DISABLE_PRECOMPILE_HEADERS ON)
+  tilf_reuse_pch(${target})
   # deploy/fuzz.sh holds the run options (dictionary, time-out, memory limit, folders).
   add_test(NAME ${target}
            COMMAND ${PROJECT_SOURCE_DIR}/deploy/fuzz.sh --no-build ${TILF_FUZZ_SECONDS} ${name})
