@@ -19,6 +19,7 @@ constexpr std::array<int, 3> kGrid = {3, 1, 3};
 // is low enough for DCP's own error to show.
 constexpr capture::ProbeSettings kNoisy{64, 32, 128, 0};
 constexpr capture::ProbeSettings kQuiet{32, 16, 1024, 0};
+constexpr capture::ProbeSettings kHalfNoisy{64, 32, 64, 0};
 
 // fitted: the lamps as SLF fits them to the probes (a real capture's models), on grid.
 std::shared_ptr<const ilf::Ilf> capture(const Scene& room, const LightState& state,
@@ -57,6 +58,7 @@ LightState spot(std::optional<Vec3> position, std::optional<float> intensity) {
 
 struct Outcome {
   ilf::ErrorMetrics dcp, floor;
+  std::shared_ptr<const ilf::Ilf> truth;  // the new capture DCP is judged against
 };
 
 Outcome judge(const Scene& room, ilf::Dcp& dcp, const LightState& change,
@@ -66,7 +68,7 @@ Outcome judge(const Scene& room, ilf::Dcp& dcp, const LightState& change,
   const auto truth = capture(room, change, 2, settings, fitted, grid);
   const auto second = capture(room, change, 3, settings, fitted, grid);
   const Outcome o{ilf::compare(dcp.snapshot().materialize(), *truth, true),
-                  ilf::compare(*second, *truth, true)};
+                  ilf::compare(*second, *truth, true), truth};
   std::printf(
       "dcp nrmse %.4f mape %.2f%% rmse/max %.5f | floor nrmse %.4f mape %.2f%% rmse/max %.5f\n",
       o.dcp.nrmse_luma, o.dcp.mape, o.dcp.rmse_max, o.floor.nrmse_luma, o.floor.mape,
@@ -98,8 +100,7 @@ TEST(DcpAccuracy, IntensityWithinTheNoiseFloorAndMoveWithinItsMeasuredBound) {
   EXPECT_LE(move.dcp.rmse_max, move.floor.rmse_max);
   EXPECT_LE(move.dcp.nrmse_luma, move.floor.nrmse_luma);
   // Still far better than not propagating at all.
-  const auto truth = capture(room, spot(start + Vec3(2, 0, 0), {}), 2);
-  EXPECT_LT(move.dcp.rmse_max, 0.5f * ilf::compare(*s0, *truth, true).rmse_max);
+  EXPECT_LT(move.dcp.rmse_max, 0.5f * ilf::compare(*s0, *move.truth, true).rmse_max);
 }
 
 // With little noise (floor NRMSE 0.07 instead of 0.18) a move's own error shows. Measured:
@@ -118,22 +119,24 @@ TEST(DcpAccuracy, MoveWithinItsBoundWhenTheNoiseIsLow) {
   EXPECT_LE(move.dcp.rmse_max, 1.1f * move.floor.rmse_max);
 }
 
-// The lamps as SLF fits them (72 probes, as the main job's capture) and the spot moved 5 m,
-// 2 m from the green wall: the fitted spot's flux error (81.7 W/sr for 100) must not pass into
-// the albedo (it did through the albedo rounds before DCP calibrated the emission against the
-// walls: NRMSE 0.50 against a floor of 0.18). Measured: NRMSE 0.182, RMSE/max 0.0039 against
-// a floor of 0.183 / 0.0039; the emission calibrated to within 2 % of the scene's.
+// The lamps as SLF fits them (72 probes, as the main job's capture, at half kNoisy's samples:
+// this judges a bias, not the noise) and the spot moved 5 m, 2 m from the green wall: the
+// fitted spot's flux error must not pass into the albedo (it did through the albedo rounds
+// before DCP calibrated the emission against the walls: NRMSE 0.50 against a floor of 0.18 at
+// 128 spp). Measured: NRMSE 0.239, RMSE/max 0.0051 against a floor of 0.257 / 0.0055 (at 128
+// spp 0.182 / 0.0039 against 0.183 / 0.0039); the emission calibrated to within 2 % of the
+// scene's.
 TEST(DcpAccuracy, MoveNearAWallWithFittedLamps) {
   const Scene room =
       load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes/simple-room/scene.json");
   constexpr std::array<int, 3> kFull = {6, 2, 6};
-  const auto s0 = capture(room, current_light_state(room), 1, kNoisy, true, kFull);
+  const auto s0 = capture(room, current_light_state(room), 1, kHalfNoisy, true, kFull);
   ilf::Dcp dcp(s0, room, current_light_state(room));
   ASSERT_EQ(dcp.lights().size(), 1u);
   const float scene_flux = luminance(room.find_light("spot")->scaled_emission());
   EXPECT_NEAR(luminance(dcp.lights().front().scaled_emission()), scene_flux, 0.05f * scene_flux);
   const Vec3 start = dcp.lights().front().position;
-  const Outcome move = judge(room, dcp, spot(start + Vec3(5, 0, 0), {}), kNoisy, true, kFull);
+  const Outcome move = judge(room, dcp, spot(start + Vec3(5, 0, 0), {}), kHalfNoisy, true, kFull);
   EXPECT_LE(move.dcp.nrmse_luma, 1.1f * move.floor.nrmse_luma);
   EXPECT_LE(move.dcp.rmse_max, 1.1f * move.floor.rmse_max);
 }
