@@ -123,7 +123,7 @@ std::vector<float> orient_and_size(std::vector<AtlasChart>& charts,
                                    std::span<const FilledProbe> probes, const RenderScene& scene,
                                    const Vec3& region_center, const AtlasOptions& o,
                                    std::atomic<std::uint64_t>& rays) {
-  std::vector<float> texel(charts.size(), o.max_texel);
+  std::vector<float> texel(charts.size(), std::clamp(o.unseen_texel, o.min_texel, o.max_texel));
   const float eps = scene.epsilon();
   tbb::parallel_for(std::size_t{0}, charts.size(), [&](std::size_t ci) {
     AtlasChart& c = charts[ci];

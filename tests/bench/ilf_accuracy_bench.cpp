@@ -96,6 +96,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <span>
@@ -896,6 +897,34 @@ std::vector<bool> bin_mask(const std::vector<bool>& m, int w, int h, int bin, bo
   return out;
 }
 
+// The hidden pixels' error split by what their wall point's texel holds: fused from k probe
+// views (k > 0), or none (DCP's model alone, at the texel's own point).
+void print_hidden_by_views(const std::string& name, const ilf::SurfaceAtlas& atlas,
+                           const Camera& camera, float aspect, const FrameSettings& fs,
+                           const std::vector<bool>& hidden, const Image& frame, const Image& ref) {
+  std::map<int, std::array<double, 3>> by_views;  // Σ|frame − ref|, Σ ref, pixels
+  for (int y = 0; y < fs.height; ++y) {
+    for (int x = 0; x < fs.width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * fs.width + x;
+      if (!hidden[i]) continue;
+      const Ray centre =
+          camera.generate(Vec2((x + 0.5f) / fs.width, (y + 0.5f) / fs.height), aspect);
+      const auto hit = atlas.trace(centre.origin, centre.dir);
+      if (!hit) continue;
+      const auto nearest = std::max_element(hit->weight.begin(), hit->weight.end());
+      const std::uint64_t t = hit->texel[static_cast<std::size_t>(nearest - hit->weight.begin())];
+      auto& [diff, sum, pixels] =
+          by_views[(atlas.flags[t] & ilf::kTexelMeasured) ? atlas.views[t] : 0];
+      diff += std::abs(luminance(frame.pixels[i]) - luminance(ref.pixels[i]));
+      sum += luminance(ref.pixels[i]);
+      pixels += 1;
+    }
+  }
+  for (const auto& [views, c] : by_views)
+    std::printf("%-12s hidden pixels whose texel has %d probe views: %.0f, relative L1 %.4f\n",
+                name.c_str(), views, c[2], c[0] / c[1]);
+}
+
 void run_frames(const std::string& name, const Scene& room, const std::vector<const Built*>& builds,
                 const FrameSettings& fs) {
   const std::filesystem::path objects_path =
@@ -988,6 +1017,11 @@ void run_frames(const std::string& name, const Scene& room, const std::vector<co
   const auto count = [](const std::vector<bool>& m) {
     return static_cast<std::size_t>(std::count(m.begin(), m.end(), true));
   };
+  for (const Built* b : builds) {
+    for (const auto& [method, frame] : lit_frames)
+      if (b->ilf.ilf.atlas != nullptr && method == b->name + " DCP")
+        print_hidden_by_views(name, *b->ilf.ilf.atlas, camera, aspect, fs, hidden, frame, ref_a);
+  }
   std::size_t through = 0;
   for (std::size_t i = 0; i < n; ++i)
     through += background[i] && sights[i] == Sight::Through;

@@ -28,6 +28,9 @@ struct AtlasOptions {
   float max_chart_edge = 1.0f;  // m
   float texels_per_footprint = 2.0f;
   float min_texel = 0.01f, max_texel = 0.5f;  // m
+  // Charts no probe sees: DCP lights their texels one by one at their own wall points
+  // (CaptureViews), so they are as fine as a shadow's edge needs, not as coarse as max_texel.
+  float unseen_texel = 0.05f;  // m
   std::size_t max_texels = std::size_t{3} << 20;
   int views_per_texel = 4;
   float footprint_exponent = 8.0f;
