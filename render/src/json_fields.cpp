@@ -87,8 +87,13 @@ float read_number(const json& v, const std::string& field, const Range& range) {
   if (std::fabs(d) > static_cast<double>(std::numeric_limits<float>::max())) {
     fail(field, "is out of single-precision range (got " + format_number(d) + ")");
   }
-  if (!range.contains(d)) fail(field, range.describe() + " (got " + format_number(d) + ")");
+  check_number(d, field, range);
   return static_cast<float>(d);
+}
+
+void check_number(double v, const std::string& field, const Range& range) {
+  if (!std::isfinite(v)) fail(field, "must be finite (got " + format_number(v) + ")");
+  if (!range.contains(v)) fail(field, range.describe() + " (got " + format_number(v) + ")");
 }
 
 Vec3 read_vec3(const json& v, const std::string& field, const Range& range) {
@@ -113,7 +118,11 @@ Rgb read_rgb(const json& v, const std::string& field, const Range& range) {
 }
 
 Vec3 read_direction(const json& v, const std::string& field) {
-  const Vec3 d = read_vec3(v, field);
+  return unit_direction(read_vec3(v, field), field);
+}
+
+Vec3 unit_direction(const Vec3& d, const std::string& field) {
+  if (!is_finite(d)) fail(field, "must be finite (got " + format_vec(d) + ")");
   // In double: in float, a length past 1.8e19 overflows (the vector would normalise to zero)
   // and one of tiny components underflows to zero; a double holds any three floats' length.
   const glm::dvec3 e(d);

@@ -52,6 +52,10 @@ inline constexpr Range kNonNegative{0.0, false};
 inline constexpr Range kAlbedo{0.0, false, 1.0, true};  // [0, 1): energy must be lost
 inline constexpr Range kUnit{0.0, false, 1.0, false};
 
+// A number already read (from JSON or built in code) that is finite and lies in range.
+void check_number(double v, const std::string& field, const Range& range = kAnyNumber);
+// d normalised (in double: any three floats' length fits); a zero or non-finite d fails.
+Vec3 unit_direction(const Vec3& d, const std::string& field);
 // A finite number that fits a float and lies in range.
 float read_number(const json& v, const std::string& field, const Range& range = kAnyNumber);
 Vec3 read_vec3(const json& v, const std::string& field, const Range& range = kAnyNumber);

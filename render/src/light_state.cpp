@@ -71,16 +71,17 @@ Vec3 turned_tangent(const Vec3& from, const Vec3& to, const Vec3& tangent) {
   return perpendicular(t, to).value_or(tangent);
 }
 
+// One light's fields as JSON gives them: types, structure and bounds, directions as given
+// (validate_change normalises them, once, whichever way a change arrives).
 LightChange read_change(const JsonObject& l) {
   LightChange change;
   change.id = l.string("id");
   l.allow({"id", "position", "direction", "tangent", "intensity", "color", "on"}, "a light state");
   if (l.has("position")) change.position = l.vec3("position");
-  if (l.has("direction")) change.direction = l.direction("direction");
+  if (l.has("direction")) change.direction = l.vec3("direction");
   if (l.has("tangent")) {
     if (!change.direction) fail(l.field("tangent"), "a tangent needs a direction beside it");
-    change.tangent = perpendicular(l.direction("tangent"), *change.direction);
-    if (!change.tangent) fail(l.field("tangent"), "tangent is parallel to the direction");
+    change.tangent = l.vec3("tangent");
   }
   if (l.has("intensity")) change.intensity = l.number("intensity", kStateIntensity);
   if (l.has("color")) change.color = l.rgb("color", kStateColor);
@@ -88,10 +89,34 @@ LightChange read_change(const JsonObject& l) {
   return change;
 }
 
+void check_vec3(const Vec3& v, const std::string& field, const detail::Range& range) {
+  for (std::size_t k = 0; k < 3; ++k)
+    detail::check_number(static_cast<double>(v[static_cast<int>(k)]), field_index(field, k), range);
+}
+
+// The values of a change however it was built (JSON read or code): finite and bounded,
+// directions normalised and a tangent made perpendicular to its direction.
+void validate_change(LightChange& c, const std::string& field) {
+  if (c.position) check_vec3(*c.position, field_key(field, "position"), detail::kAnyNumber);
+  if (c.direction)
+    c.direction = detail::unit_direction(*c.direction, field_key(field, "direction"));
+  if (c.tangent) {
+    const std::string tangent = field_key(field, "tangent");
+    if (!c.direction) fail(tangent, "a tangent needs a direction beside it");
+    c.tangent = perpendicular(detail::unit_direction(*c.tangent, tangent), *c.direction);
+    if (!c.tangent) fail(tangent, "tangent is parallel to the direction");
+  }
+  if (c.intensity) {
+    detail::check_number(static_cast<double>(*c.intensity), field_key(field, "intensity"),
+                         kStateIntensity);
+  }
+  if (c.color) check_vec3(*c.color, field_key(field, "color"), kStateColor);
+}
+
 // The light as the change leaves it must emit a finite amount: the scene's emission times
 // the state's intensity and colour (what the renderer multiplies), and its power (what it
 // picks lights by). Each bound alone does not see a scene whose emission is already huge.
-void check_emission(const Light& declared, const LightChange& change, const JsonObject& l) {
+void check_emission(const Light& declared, const LightChange& change, const std::string& field) {
   if (!change.intensity && !change.color) return;
   Light light = declared;
   light.on = true;
@@ -104,15 +129,36 @@ void check_emission(const Light& declared, const LightChange& change, const Json
       std::isfinite(light_power(light))) {
     return;
   }
-  const std::string field = change.intensity ? "intensity" : "color";
-  fail(l.field(field), "intensity x color x the scene's emission " +
-                           detail::format_vec(declared.emission) + " is too large (" +
-                           detail::format_number(largest) + ")");
+  const std::string key = change.intensity ? "intensity" : "color";
+  fail(field_key(field, key), "intensity x color x the scene's emission " +
+                                  detail::format_vec(declared.emission) + " is too large (" +
+                                  detail::format_number(largest) + ")");
+}
+
+// Every change names a light of the scene (UnknownLightError otherwise).
+const Light& known_light(const Scene& scene, const std::string& id, const std::string& field) {
+  const Light* light = scene.find_light(id);
+  if (light == nullptr) {
+    throw UnknownLightError(field_key(field, "id"),
+                            "unknown light id '" + id + "' (" + known_ids(scene) + ")");
+  }
+  return *light;
+}
+
+// Runs one light's checks, naming the light in the message: "lights[3]" alone is hard to
+// trace back in a long state.
+template <typename Check>
+void for_light(const std::string& id, Check&& check) {
+  try {
+    check();
+  } catch (const SceneError& e) {
+    throw SceneError(e.field(), "light '" + id + "': " + e.message());
+  }
 }
 
 }  // namespace
 
-LightState parse_light_state(const nlohmann::json& json, const Scene& scene) {
+LightState read_light_state(const nlohmann::json& json) {
   const JsonObject root(json, "");
   root.allow({"lights"}, "a light state");
   const auto& list = root.at("lights");
@@ -121,25 +167,32 @@ LightState parse_light_state(const nlohmann::json& json, const Scene& scene) {
   for (std::size_t i = 0; i < list.size(); ++i) {
     const JsonObject l(list[i], field_index("lights", i));
     const std::string id = l.string("id");
-    if (scene.find_light(id) == nullptr) {
-      fail(l.field("id"), "unknown light id '" + id + "' (" + known_ids(scene) + ")");
-    }
-    for (std::size_t j = 0; j < state.lights.size(); ++j) {
-      if (state.lights[j].id == id) {
-        fail(l.field("id"),
-             "light '" + id + "' appears twice (also lights[" + std::to_string(j) + "])");
-      }
-    }
-    try {
-      LightChange change = read_change(l);
-      check_emission(*scene.find_light(id), change, l);
-      state.lights.push_back(std::move(change));
-    } catch (const SceneError& e) {
-      // Name the light: "lights[3]" alone is hard to trace back in a long state.
-      throw SceneError(e.field(), "light '" + id + "': " + e.message());
-    }
+    for_light(id, [&] { state.lights.push_back(read_change(l)); });
   }
   return state;
+}
+
+LightState validate_light_state(LightState state, const Scene& scene) {
+  for (std::size_t i = 0; i < state.lights.size(); ++i) {
+    LightChange& c = state.lights[i];
+    const std::string field = field_index("lights", i);
+    const Light& declared = known_light(scene, c.id, field);
+    for (std::size_t j = 0; j < i; ++j) {
+      if (state.lights[j].id == c.id) {
+        fail(field_key(field, "id"),
+             "light '" + c.id + "' appears twice (also lights[" + std::to_string(j) + "])");
+      }
+    }
+    for_light(c.id, [&] {
+      validate_change(c, field);
+      check_emission(declared, c, field);
+    });
+  }
+  return state;
+}
+
+LightState parse_light_state(const nlohmann::json& json, const Scene& scene) {
+  return validate_light_state(read_light_state(json), scene);
 }
 
 LightState load_light_state(const std::filesystem::path& path, const Scene& scene) {
@@ -162,9 +215,7 @@ void apply_light_state(Scene& scene, const LightState& state) {
   for (std::size_t i = 0; i < state.lights.size(); ++i) {
     const LightChange& c = state.lights[i];
     const std::string field = field_index("lights", i);
-    if (scene.find_light(c.id) == nullptr) {
-      fail(field_key(field, "id"), "unknown light id '" + c.id + "' (" + known_ids(scene) + ")");
-    }
+    known_light(scene, c.id, field);
     if (c.direction && !(glm::length(*c.direction) > 0.0f && is_finite(*c.direction))) {
       fail(field_key(field, "direction"), "light '" + c.id + "': direction has zero length");
     }

@@ -170,7 +170,7 @@ nlohmann::json vec_json(const Vec3& v) {
 void get_health(const Request&, Response& res, Context& ctx) {
   const TemporalStats s = ctx.temporal.stats();
   // Failing: the last commit failed and the database cannot be written yet; changes get 503.
-  const bool failing = ctx.temporal.timeline().failing();
+  const bool failing = ctx.temporal.timeline_failing();
   nlohmann::json body = {
       {"status", ctx.stopping ? "stopping"
                  : failing    ? "degraded"
@@ -267,7 +267,7 @@ void get_scene(const Request&, Response& res, Context& ctx) {
         {"observed", pre.observed},
         {"emission_scale", emission_scale},
         {"precompute_s", pre.seconds}}},
-      {"captured", ctx.temporal.captured_lights()}};
+      {"captured", to_json(ctx.temporal.captured_lights())}};
   const FrameRenderer& frames = *ctx.frames;
   nlohmann::json frame_cameras = nlohmann::json::array(), objects = nlohmann::json::array();
   for (const auto& [name, camera] : frames.cameras())
@@ -287,7 +287,7 @@ void get_lights(const Request&, Response& res, Context& ctx) {
   // The id first: the lights read after it are at least that new. (From memory: the
   // timeline's own count would wait behind an append's fsync.)
   const std::int64_t last = ctx.temporal.stats().events;
-  nlohmann::json body = ctx.temporal.lights();
+  nlohmann::json body = to_json(ctx.temporal.lights());
   body["event_id"] = last;
   send_json(res, body);
 }
@@ -302,8 +302,8 @@ const nlohmann::json* find_light(const nlohmann::json& state, const std::string&
 void get_light(const Request& req, Response& res, Context& ctx) {
   const std::string id = req.matches[1];
   const std::int64_t last = ctx.temporal.stats().events;
-  const nlohmann::json now = ctx.temporal.lights();
-  const nlohmann::json captured = ctx.temporal.captured_lights();
+  const nlohmann::json now = to_json(ctx.temporal.lights());
+  const nlohmann::json captured = to_json(ctx.temporal.captured_lights());
   const nlohmann::json* light = find_light(now, id);
   if (light == nullptr) throw HttpError(404, "unknown_light", "id", "no light '" + id + "'");
   const nlohmann::json* at_capture = find_light(captured, id);
@@ -325,9 +325,10 @@ void post_change(const Request& req, Response& res, Context& ctx) {
     throw HttpError(400, "invalid", "lights", "lights: a change needs at least one light");
   Accepted a;
   try {
-    a = ctx.temporal.post(body, "http");
+    a = ctx.temporal.post(parse_change(body), "http");  // JSON to a typed change, once
   } catch (const ChangeError& e) {
-    throw HttpError(e.code() == "conflict" ? 409 : 400, e.code(), e.field(), e.what());
+    throw HttpError(e.code() == ChangeErrorCode::Conflict ? 409 : 400,
+                    ilf::change_error_code_name(e.code()), e.field(), e.what());
   } catch (const TimelineError&) {
     // Not stored, nothing changed; the timeline reopens and retries on the next change.
     res.set_header("Retry-After", "1");

@@ -182,25 +182,24 @@ ApiService::ApiService(TemporalIlf& temporal, const ApiOptions& options)
   // A session's change keeps its capture time unless another source already put the
   // timeline past it (two sessions at once): then it lands at the timeline's end. A replay
   // faster than real time (pace=asap) runs ahead of the clock: its changes land at most now.
-  ChangeSink sink = [&ctx](const nlohmann::json& state, std::int64_t t_ns, const std::string& id) {
-    nlohmann::json body = state;
+  ChangeSink sink = [&ctx](const LightState& state, std::int64_t t_ns, const std::string& id) {
     const std::int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
                                  std::chrono::system_clock::now().time_since_epoch())
                                  .count();
-    body["t"] = static_cast<double>(std::min(t_ns, now)) * 1e-9;
+    Change change{state, std::min(t_ns, now), nullptr};
     try {
-      ctx.temporal.post(body, "session/" + id);
+      ctx.temporal.post(change, "session/" + id);
     } catch (const ChangeError& e) {
-      if (e.code() != "conflict") throw;
-      body.erase("t");
-      ctx.temporal.post(body, "session/" + id);
+      if (e.code() != ChangeErrorCode::Conflict) throw;
+      change.t_ns.reset();
+      ctx.temporal.post(change, "session/" + id);
       ++ctx.session_retimed;
     }
     ++ctx.session_changes;
   };
   PriorSource prior = [&ctx]() -> std::optional<LightState> {
     try {
-      return parse_light_state(ctx.temporal.lights(), ctx.temporal.room());
+      return validate_light_state(ctx.temporal.lights(), ctx.temporal.room());
     } catch (const SceneError&) {
       return std::nullopt;  // the room declares other ids than the ILF: no prior
     }

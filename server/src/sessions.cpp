@@ -191,7 +191,7 @@ void Sessions::Session::run(std::stop_token stop, std::unique_ptr<capture::Frame
     }
     const std::int64_t t = first_wall_ns + (ev.t_ns - first_frame_ns.value_or(ev.t_ns));
     try {
-      sink(tracker_light_state(ev), t, id);
+      sink(LightState{{ev.state}}, t, id);
       const std::lock_guard lock(s.mutex);
       ++s.info.changes;
     } catch (const std::exception& e) {

@@ -491,5 +491,53 @@ TEST(LightState, ATangentNeedsADirectionAndMustNotBeParallelToIt) {
             "accepted");
 }
 
+TEST(LightState, AStateBuiltInCodeIsValidatedAsItsJsonWouldBe) {
+  // A tracker's change reaches the timeline typed: the same checks as JSON, and the same result
+  // as validating its JSON read back (what a replay from storage does), bit for bit.
+  const Scene scene = studio();
+  LightChange spot{"spot"};
+  spot.position = Vec3(0.3f, 2.1f, -0.7f);
+  spot.direction = Vec3(0.31f, -0.93f, 0.17f);  // not unit: normalised once
+  spot.intensity = 0.37f;
+  spot.color = Rgb(1.0f, 0.9f, 0.1f);
+  LightChange panel{"panel1"};
+  panel.direction = Vec3(0.0f, -1.0f, 0.2f);
+  panel.tangent = Vec3(1.0f, 0.3f, 0.0f);  // made perpendicular to the direction
+  const LightState typed{{spot, panel}};
+  const LightState validated = validate_light_state(typed, scene);
+  EXPECT_EQ(to_json(validated), to_json(parse_light_state(to_json(typed), scene)));
+  EXPECT_EQ(to_json(validate_light_state(read_light_state(to_json(typed)), scene)),
+            to_json(validated));
+  EXPECT_NEAR(glm::length(*validated.lights[0].direction), 1.0f, 1e-6f);
+  EXPECT_NEAR(glm::dot(*validated.lights[1].tangent, *validated.lights[1].direction), 0.0f, 1e-6f);
+
+  const auto field_of = [&](const LightChange& c) {
+    try {
+      validate_light_state(LightState{{c}}, scene);
+    } catch (const SceneError& e) {
+      return e.field();
+    }
+    return std::string("accepted");
+  };
+  LightChange bad{"spot"};
+  bad.intensity = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(field_of(bad), "lights[0].intensity");
+  bad = LightChange{"spot"};
+  bad.color = Rgb(1.0f, 2000.0f, 1.0f);
+  EXPECT_EQ(field_of(bad), "lights[0].color[1]");
+  bad = LightChange{"spot"};
+  bad.direction = Vec3(0.0f, std::numeric_limits<float>::infinity(), 0.0f);
+  EXPECT_EQ(field_of(bad), "lights[0].direction");
+  bad = LightChange{"spot"};
+  bad.tangent = Vec3(1.0f, 0.0f, 0.0f);
+  EXPECT_EQ(field_of(bad), "lights[0].tangent");
+  try {
+    validate_light_state(LightState{{LightChange{"lamp"}}}, scene);
+    ADD_FAILURE() << "accepted an unknown light";
+  } catch (const UnknownLightError& e) {
+    EXPECT_EQ(e.field(), "lights[0].id");
+  }
+}
+
 }  // namespace
 }  // namespace tilf

@@ -40,7 +40,7 @@ struct Received {
 };
 
 TEST(Sessions, BadSourcesAndConfigsNameTheField) {
-  Sessions sessions([](const nlohmann::json&, std::int64_t, const std::string&) {});
+  Sessions sessions([](const LightState&, std::int64_t, const std::string&) {});
   const auto refused = [&](const SessionRequest& r, const std::string& code,
                            const std::string& field_prefix) {
     try {
@@ -68,10 +68,10 @@ TEST(Sessions, BadSourcesAndConfigsNameTheField) {
 TEST(Sessions, ReplayEmitsTheTrackersChangesWithTheClipsPacing) {
   Received got;
   Sessions sessions(
-      [&](const nlohmann::json& state, std::int64_t t, const std::string& id) {
+      [&](const LightState& state, std::int64_t t, const std::string& id) {
         EXPECT_FALSE(id.empty());
         const std::lock_guard lock(got.mutex);
-        got.changes.emplace_back(state, t);
+        got.changes.emplace_back(to_json(state), t);
       },
       with_media_root());
   const std::string id = sessions.start({replay_uri(), tracking_config()});
@@ -106,7 +106,7 @@ TEST(Sessions, LimitStopAndRejectedChanges) {
   options.max_running = 1;
   std::atomic<int> calls{0};
   Sessions sessions(
-      [&](const nlohmann::json&, std::int64_t, const std::string&) {
+      [&](const LightState&, std::int64_t, const std::string&) {
         ++calls;
         throw std::runtime_error("refused by the sink");
       },
@@ -262,7 +262,7 @@ TEST(Sessions, NetworkSourcesAreConfinedAndRefusalsNameTheRule) {
   ASSERT_EQ(::mkfifo((m.root / "fifo.json").c_str(), 0600), 0);
   SessionsOptions options;
   options.media_root = m.root;
-  Sessions sessions([](const nlohmann::json&, std::int64_t, const std::string&) {}, options);
+  Sessions sessions([](const LightState&, std::int64_t, const std::string&) {}, options);
   const auto refused = [&](const std::string& source, const std::string& rule) {
     const auto t0 = std::chrono::steady_clock::now();
     try {
@@ -312,14 +312,14 @@ TEST(Sessions, NetworkSourcesAreConfinedAndRefusalsNameTheRule) {
   EXPECT_EQ(sessions.get(id)->state, SessionState::Finished) << sessions.get(id)->error;
 
   // Without a media root, replay is refused outright, with what to do about it.
-  Sessions closed([](const nlohmann::json&, std::int64_t, const std::string&) {});
+  Sessions closed([](const LightState&, std::int64_t, const std::string&) {});
   try {
     closed.start({"replay://" + (m.root / "clip.mkv").string(), tracking_config()});
     ADD_FAILURE() << "replayed without a media root";
   } catch (const SessionError& e) {
     EXPECT_NE(std::string(e.what()).find("--media-root"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(Sessions([](const nlohmann::json&, std::int64_t, const std::string&) {},
+  EXPECT_THROW(Sessions([](const LightState&, std::int64_t, const std::string&) {},
                         [&] {
                           SessionsOptions o;
                           o.media_root = m.base / "missing";

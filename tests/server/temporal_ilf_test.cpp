@@ -82,13 +82,22 @@ nlohmann::json spot(std::initializer_list<std::pair<const std::string, nlohmann:
   return {{"lights", {l}}};
 }
 
+// A change as the HTTP layer hands it over: JSON converted once, then posted typed.
+Accepted post(TemporalIlf& t, const nlohmann::json& body, const std::string& source) {
+  return t.post(parse_change(body), source);
+}
+
+nlohmann::json lights(const TemporalIlf& t) {
+  return to_json(t.lights());
+}
+
 void expect_code(TemporalIlf& t, const nlohmann::json& body, const std::string& code,
                  const std::string& field) {
   try {
-    t.post(body, "test");
+    post(t, body, "test");
     ADD_FAILURE() << "accepted " << body.dump();
   } catch (const ChangeError& e) {
-    EXPECT_EQ(e.code(), code) << e.what();
+    EXPECT_EQ(ilf::change_error_code_name(e.code()), code) << e.what();
     EXPECT_EQ(e.field(), field) << e.what();
   }
 }
@@ -96,10 +105,10 @@ void expect_code(TemporalIlf& t, const nlohmann::json& body, const std::string& 
 TEST_F(TemporalIlfTest, RejectsBadChangesBeforeStoringAnything) {
   Timeline timeline(db_);
   auto t = open(timeline);
-  const Accepted ok = t->post(spot({{"intensity", 0.5}}), "test");
+  const Accepted ok = post(*t, spot({{"intensity", 0.5}}), "test");
   EXPECT_EQ(ok.event_id, 1);
   EXPECT_EQ(ok.version, 1);
-  const nlohmann::json before = t->lights();
+  const nlohmann::json before = lights(*t);
 
   expect_code(*t, {{"lights", {{{"id", "nope"}}}}}, "unknown_light", "lights[0].id");
   expect_code(*t, spot({{"position", {0.0, 50.0, 0.0}}}), "invalid", "lights[0].position");
@@ -116,7 +125,7 @@ TEST_F(TemporalIlfTest, RejectsBadChangesBeforeStoringAnything) {
   expect_code(*t, late, "invalid", "t");
 
   EXPECT_EQ(timeline.size(), 1u);  // only the good one
-  EXPECT_EQ(t->lights(), before);
+  EXPECT_EQ(lights(*t), before);
 }
 
 TEST_F(TemporalIlfTest, WorkerCoalescesABurstAndPredictsWhatADcpWould) {
@@ -126,7 +135,7 @@ TEST_F(TemporalIlfTest, WorkerCoalescesABurstAndPredictsWhatADcpWould) {
   for (int i = 0; i < 30; ++i) {
     changes.push_back(
         spot({{"position", {-2.0 + 0.1 * i, 5.5, 0.5}}, {"intensity", 0.5 + 0.01 * i}}));
-    t->post(changes.back(), "burst");
+    post(*t, changes.back(), "burst");
   }
   ASSERT_TRUE(t->wait_applied(30, 20s));
   const TemporalStats st = t->stats();
@@ -146,8 +155,8 @@ TEST_F(TemporalIlfTest, SnapshotAtTimeIsTheLatestEventAtOrBeforeIt) {
   nlohmann::json dim = spot({{"intensity", 0.3}});
   move["t"] = 100.0;
   dim["t"] = 200.0;
-  t->post(move, "a");
-  t->post(dim, "b");
+  post(*t, move, "a");
+  post(*t, dim, "b");
   ASSERT_TRUE(t->wait_applied(2, 20s));
   const std::int64_t s = 1'000'000'000;
   EXPECT_EQ(t->at(50 * s).version, 0);
@@ -175,7 +184,7 @@ TEST_F(TemporalIlfTest, StateAtAnyVersionIsTheSameFromCheckpointsAfterARestart) 
       nlohmann::json c = k % 3 == 0 ? spot({{"position", {0.5 * k - 2.0, 5.0, 0.3 * k - 1.0}}})
                                     : spot({{"intensity", 0.1 + 0.07 * k}});
       c["t"] = 10.0 * (k + 1);
-      t->post(c, "test");
+      post(*t, c, "test");
       c.erase("t");
       changes.push_back(c);
     }
@@ -197,9 +206,9 @@ TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
   {
     Timeline timeline(db_);
     auto t = open(timeline);
-    t->post(spot({{"position", {-1.0, 5.0, 1.0}}, {"color", {1.0, 0.5, 0.2}}}), "a");
-    t->post(spot({{"on", false}}), "b");
-    t->post(spot({{"on", true}, {"intensity", 0.7}}), "c");
+    post(*t, spot({{"position", {-1.0, 5.0, 1.0}}, {"color", {1.0, 0.5, 0.2}}}), "a");
+    post(*t, spot({{"on", false}}), "b");
+    post(*t, spot({{"on", true}, {"intensity", 0.7}}), "c");
     ASSERT_TRUE(t->wait_applied(3, 20s));
     before = samples(t->latest().snapshot.materialize());
   }
@@ -210,7 +219,7 @@ TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
   EXPECT_EQ(t->stats().dcp_runs, 1u);  // the stored events are folded into one run
   EXPECT_EQ(t->stats().coalesced, 2u);
   EXPECT_EQ(samples(t->latest().snapshot.materialize()), before);
-  EXPECT_FLOAT_EQ(t->lights()["lights"][0]["intensity"].get<float>(), 0.7f);
+  EXPECT_FLOAT_EQ(lights(*t)["lights"][0]["intensity"].get<float>(), 0.7f);
 }
 
 double now_s() {
@@ -229,8 +238,8 @@ TEST_F(TemporalIlfTest, TimesAreBoundedByInt64NsAndBySkewPastTheClock) {
   }
   EXPECT_EQ(timeline.size(), 0u);
   change["t"] = now_s() + 1.0;  // within the default 5 s
-  EXPECT_EQ(t->post(change, "test").event_id, 1);
-  const Accepted later = t->post(spot({{"intensity", 0.3}}), "test");  // no t: now, or t's end
+  EXPECT_EQ(post(*t, change, "test").event_id, 1);
+  const Accepted later = post(*t, spot({{"intensity", 0.3}}), "test");  // no t: now, or t's end
   EXPECT_LT(static_cast<double>(later.t_ns) * 1e-9, now_s() + 5.0);
 
   Timeline lenient_timeline(db_.string() + "-lenient");
@@ -238,7 +247,7 @@ TEST_F(TemporalIlfTest, TimesAreBoundedByInt64NsAndBySkewPastTheClock) {
   lenient.max_future_skew = 120.0;
   auto l = open(lenient_timeline, lenient);
   change["t"] = now_s() + 60.0;
-  EXPECT_EQ(l->post(change, "test").event_id, 1);
+  EXPECT_EQ(post(*l, change, "test").event_id, 1);
   l.reset();
   for (const char* suffix : {"-lenient", "-lenient-wal", "-lenient-shm"})
     std::filesystem::remove(db_.string() + suffix);
@@ -249,19 +258,19 @@ TEST_F(TemporalIlfTest, TimesAreBoundedByInt64NsAndBySkewPastTheClock) {
 TEST_F(TemporalIlfTest, AChangeThatChangesNothingTakesNoVersion) {
   Timeline timeline(db_);
   auto t = open(timeline);
-  const nlohmann::json captured = t->lights()["lights"][0];
-  const Accepted same = t->post(spot({{"intensity", captured["intensity"]}}), "test");
+  const nlohmann::json captured = lights(*t)["lights"][0];
+  const Accepted same = post(*t, spot({{"intensity", captured["intensity"]}}), "test");
   EXPECT_TRUE(same.unchanged);
   EXPECT_EQ(same.event_id, 0);
   EXPECT_EQ(same.version, 0);
   EXPECT_EQ(timeline.size(), 0u);
 
-  const Accepted dim = t->post(spot({{"intensity", 0.5}}), "test");
+  const Accepted dim = post(*t, spot({{"intensity", 0.5}}), "test");
   EXPECT_FALSE(dim.unchanged);
   EXPECT_EQ(dim.event_id, 1);
   nlohmann::json again = spot({{"intensity", 0.5}, {"on", captured["on"]}});
   again["t"] = now_s();  // a time does not make it a change
-  const Accepted repeat = t->post(again, "test");
+  const Accepted repeat = post(*t, again, "test");
   EXPECT_TRUE(repeat.unchanged);
   EXPECT_EQ(repeat.event_id, 1);
   EXPECT_EQ(repeat.version, 1);
@@ -271,7 +280,7 @@ TEST_F(TemporalIlfTest, AChangeThatChangesNothingTakesNoVersion) {
   again["t"] = 1.0;  // before the timeline's end: a conflict still, changed or not
   expect_code(*t, again, "conflict", "t");
   // One field that differs makes the whole body an event.
-  EXPECT_EQ(t->post(spot({{"intensity", 0.5}, {"on", false}}), "test").event_id, 2);
+  EXPECT_EQ(post(*t, spot({{"intensity", 0.5}, {"on", false}}), "test").event_id, 2);
   EXPECT_EQ(timeline.size(), 2u);
 }
 
@@ -284,8 +293,8 @@ TEST_F(TemporalIlfTest, AFailedCommitChangesNothingAndTheNextChangeIsStored) {
   options.busy_timeout = 200ms;
   Timeline timeline(db_, options);
   auto t = open(timeline);
-  EXPECT_EQ(t->post(spot({{"intensity", 0.5}}), "test").event_id, 1);
-  const nlohmann::json before = t->lights();
+  EXPECT_EQ(post(*t, spot({{"intensity", 0.5}}), "test").event_id, 1);
+  const nlohmann::json before = lights(*t);
   {
     test::SqliteLock lock(db_);
     std::atomic<int> refused{0};
@@ -293,7 +302,7 @@ TEST_F(TemporalIlfTest, AFailedCommitChangesNothingAndTheNextChangeIsStored) {
     for (int i = 0; i < 4; ++i) {
       posters.emplace_back([&, i] {
         try {
-          t->post(spot({{"intensity", 0.1 * (i + 1)}}), "test");
+          post(*t, spot({{"intensity", 0.1 * (i + 1)}}), "test");
         } catch (const TimelineError&) {
           ++refused;
         }
@@ -302,16 +311,16 @@ TEST_F(TemporalIlfTest, AFailedCommitChangesNothingAndTheNextChangeIsStored) {
     for (std::thread& p : posters)
       p.join();
     EXPECT_EQ(refused, 4);
-    EXPECT_EQ(t->lights(), before);  // memory did not run ahead of the disk
+    EXPECT_EQ(lights(*t), before);  // memory did not run ahead of the disk
     EXPECT_EQ(t->stats().events, 1);
     EXPECT_TRUE(timeline.failing());
   }
   // The same value as a refused change: a real change against the durable state.
-  const Accepted a = t->post(spot({{"intensity", 0.1}}), "test");
+  const Accepted a = post(*t, spot({{"intensity", 0.1}}), "test");
   EXPECT_FALSE(a.unchanged);
   EXPECT_EQ(a.event_id, 2);
-  EXPECT_FLOAT_EQ(t->lights()["lights"][0]["intensity"].get<float>(), 0.1f);
-  EXPECT_EQ(t->post(spot({{"intensity", 0.2}}), "test").event_id, 3);
+  EXPECT_FLOAT_EQ(lights(*t)["lights"][0]["intensity"].get<float>(), 0.1f);
+  EXPECT_EQ(post(*t, spot({{"intensity", 0.2}}), "test").event_id, 3);
   EXPECT_FALSE(timeline.failing());
   ASSERT_TRUE(t->wait_applied(3, 20s));
   EXPECT_EQ(timeline.size(), 3u);

@@ -5,6 +5,7 @@
 // Every field but id is optional; intensity scales the scene's declared emission, color
 // multiplies it per channel, position and direction are absolute in the scene frame.
 #include <tilf/render/scene.hpp>
+#include <tilf/render/scene_loader.hpp>  // SceneError
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -36,12 +37,27 @@ struct LightState {
 inline constexpr double kMaxLightIntensity = 1e6;  // the scale of the scene's emission
 inline constexpr double kMaxLightColor = 1e3;      // each channel
 
-// Parses and validates against the scene: unknown ids, non-finite numbers, negative intensity
-// or colour, numbers above the bounds, an emission (intensity x colour x the scene's) beyond
-// float, zero-length directions and unknown fields are errors: SceneError with field() the
-// JSON path and a message naming the light, e.g. field "lights[0].direction", message
+// A change names a light the scene does not have (field "lights[i].id").
+class UnknownLightError : public SceneError {
+ public:
+  using SceneError::SceneError;
+};
+
+// Parses and validates against the scene: unknown ids (UnknownLightError), non-finite numbers,
+// negative intensity or colour, numbers above the bounds, an emission (intensity x colour x the
+// scene's) beyond float, zero-length directions and unknown fields are errors: SceneError with
+// field() the JSON path and a message naming the light, e.g. field "lights[0].direction", message
 // "light 'spot': direction has zero length".
+// = validate_light_state(read_light_state(json), scene).
 LightState parse_light_state(const nlohmann::json& json, const Scene& scene);
+// The JSON's structure, types and bounds alone (no scene): ids as given, directions as given.
+LightState read_light_state(const nlohmann::json& json);
+// The checks of parse_light_state that need the scene or apply to a state built in code (a
+// tracker's): ids known and not repeated, numbers finite and bounded, emission finite; returns
+// the state with directions normalised and tangents made perpendicular to them. to_json
+// writes every float exactly, so validating read_light_state(to_json(s)) gives what validating
+// s does: a change taken typed and the same change replayed from storage agree bit for bit.
+LightState validate_light_state(LightState state, const Scene& scene);
 LightState load_light_state(const std::filesystem::path& path, const Scene& scene);
 // Applies a validated state; unmentioned lights and fields keep their values.
 void apply_light_state(Scene& scene, const LightState& state);

@@ -64,10 +64,11 @@ struct SessionInfo {
   nlohmann::json to_json() const;
 };
 
-// light_state: {"lights": [one light's full state]}; t_ns: see the header comment. Throwing
-// rejects the change (counted; the session goes on). Called from the sessions' threads.
-using ChangeSink = std::function<void(const nlohmann::json& light_state, std::int64_t t_ns,
-                                      const std::string& session_id)>;
+// change: one light's full state as tracked (typed: no JSON between tracker and timeline);
+// t_ns: see the header comment. Throwing rejects the change (counted; the session goes on).
+// Called from the sessions' threads.
+using ChangeSink =
+    std::function<void(const LightState& change, std::int64_t t_ns, const std::string& session_id)>;
 // The lights as the service believes them now: the tracker's prior for first sightings.
 using PriorSource = std::function<std::optional<LightState>()>;
 

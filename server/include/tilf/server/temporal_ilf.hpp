@@ -1,31 +1,33 @@
 #pragma once
-// The temporal ILF (DESIGN.md §1, §5.5): the captured ILF, the durable timeline of light
-// changes, and a DCP worker that applies them in timeline order as they arrive.
+// The service's temporal ILF (DESIGN.md §1, §5.5): the typed core (ilf/temporal_ilf.hpp)
+// between the durable timeline (SQLite) and a DCP worker that applies changes in timeline
+// order as they arrive.
 //
-// post() validates a change as a whole against the lights as accepted so far, appends it to
-// the timeline (durable before it returns) and wakes the worker. The accepted lights move only
-// once an event is on disk; a failed commit refuses its change and the timeline retries on the
-// next; a change to the values the lights already have takes no event. The worker takes every event
-// that arrived since its last run, folds them (the newest value of each light field wins:
-// a burst costs one DCP run; the others are counted as coalesced) and publishes a snapshot
-// version = the last event id it applied. Readers get snapshots of any time t: the latest
-// event at or before t; versions the worker coalesced away, or evicted from the cache, are
-// recomputed on demand. Times are ns since the Unix epoch and never decrease along the
-// timeline (an event's t is at least its predecessor's).
-#include <tilf/ilf/dcp.hpp>
+// post() validates a typed change as a whole against the lights as accepted so far, appends it
+// to the timeline (durable before it returns) and wakes the worker. The accepted lights move
+// only once an event is on disk; a failed commit refuses its change and the timeline retries on
+// the next; a change to the values the lights already have takes no event. The worker takes
+// every event that arrived since its last run, composes them (a burst costs one DCP run; the
+// others are counted as coalesced) and publishes a snapshot version = the last event id it
+// applied. Readers get snapshots of any time t: the latest event at or before t; versions the
+// worker coalesced away, or evicted from the cache, are predicted on demand (the worker's DCP
+// is never rewound). Times are ns since the Unix epoch and never decrease along the timeline.
+#include <tilf/ilf/temporal_ilf.hpp>
 #include <tilf/server/timeline.hpp>
 
 #include <chrono>
 #include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 namespace tilf::server {
 
-// The latest time a change or a query may name, in seconds since the Unix epoch: int64
-// nanoseconds end at 9.22e9 s (year 2262), so t · 1e9 always fits.
-inline constexpr double kMaxTimeSeconds = 9.2e9;
+using ilf::ChangeError;
+using ilf::ChangeErrorCode;
+using ilf::kMaxTimeSeconds;
+using ilf::SnapshotAt;
 
 struct TemporalIlfOptions {
   ilf::DcpOptions dcp;
@@ -38,18 +40,18 @@ struct TemporalIlfOptions {
   std::size_t checkpoint_every = 1024;
 };
 
-// A rejected change: field() is the JSON path ("lights[0].position", "t"), code() one of
-// "invalid" (bad value or type), "unknown_light", "conflict" (t before the timeline's end).
-class ChangeError : public std::runtime_error {
- public:
-  ChangeError(std::string code, std::string field, const std::string& message)
-      : std::runtime_error(message), code_(std::move(code)), field_(std::move(field)) {}
-  const std::string& code() const { return code_; }
-  const std::string& field() const { return field_; }
-
- private:
-  std::string code_, field_;
+// A change as the service takes it, from the HTTP layer (parse_change) or a tracking session.
+struct Change {
+  LightState lights;                 // as read or tracked; post() validates it
+  std::optional<std::int64_t> t_ns;  // unset: now, clamped up to the timeline's end
+  // What the timeline stores (and GET /v1/timeline shows): the light-state JSON as posted.
+  // Null: to_json(lights).
+  nlohmann::json posted;
 };
+
+// The body of POST /v1/changes as a Change: a light-state object, optionally with "t" (seconds
+// since the Unix epoch, in [0, kMaxTimeSeconds]). Throws ChangeError naming the field.
+Change parse_change(const nlohmann::json& body);
 
 struct Accepted {
   std::int64_t event_id = 0;
@@ -58,12 +60,6 @@ struct Accepted {
   // The change matched the accepted state already: no event was stored; event_id, version and
   // t_ns are those of the timeline's last event (0 for the capture).
   bool unchanged = false;
-};
-
-struct SnapshotAt {
-  std::int64_t version = 0;  // 0: the captured state
-  std::int64_t t_ns = 0;     // of that version's event (0 for the capture)
-  ilf::Snapshot snapshot;
 };
 
 struct TemporalStats {
@@ -80,19 +76,18 @@ class TemporalIlf {
  public:
   // captured: the light state the probes were taken under. Replays the timeline's stored
   // events (their snapshots recompute identically), then starts the worker. A stored event
-  // that no longer parses against the ILF's lights is a TimelineError: nothing is dropped.
+  // that no longer fits the ILF's lights is a TimelineError: nothing is dropped.
   TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf, const LightState& captured,
               Timeline& timeline, const TemporalIlfOptions& options = {});
   ~TemporalIlf();  // stops and joins the worker
   TemporalIlf(const TemporalIlf&) = delete;
   TemporalIlf& operator=(const TemporalIlf&) = delete;
 
-  // body: a light-state JSON object, optionally with "t" (seconds since the Unix epoch, in
-  // [0, kMaxTimeSeconds] and at most max_future_skew past the clock; default now, clamped up
-  // to the timeline's end). Returns once the event is durable and visible in lights(). Throws
-  // ChangeError for a refused change, TimelineError when the commit failed (the change was not
-  // stored and can be sent again); either way nothing changes. Thread-safe.
-  Accepted post(const nlohmann::json& body, const std::string& source);
+  // Returns once the event is durable and visible in lights(). t at most max_future_skew past
+  // the clock. Throws ChangeError for a refused change, TimelineError when the commit failed
+  // (the change was not stored and can be sent again); either way nothing changes.
+  // Thread-safe.
+  Accepted post(const Change& change, const std::string& source);
 
   // The snapshot at time t (ns): the latest event with t_ns ≤ t.
   SnapshotAt at(std::int64_t t_ns);
@@ -104,13 +99,13 @@ class TemporalIlf {
   // shutdown); returns the timeline's last id.
   std::int64_t wait_event(std::int64_t after_id, std::chrono::milliseconds timeout) const;
 
-  // Every light's full state as accepted (the timeline's end, durable events only), as
-  // light-state JSON.
-  nlohmann::json lights() const;
+  // Every light's full state as accepted (the timeline's end, durable events only).
+  LightState lights() const;
   // The same for the lights at version 0 (the capture).
-  nlohmann::json captured_lights() const;
+  LightState captured_lights() const;
 
-  Timeline& timeline() { return timeline_; }
+  const Timeline& timeline() const { return timeline_; }
+  bool timeline_failing() { return timeline_.failing(); }
   const ilf::Ilf& ilf() const;
   const Scene& room() const;
   TemporalStats stats() const;
