@@ -35,81 +35,98 @@ LightState accept_change(const LightState& change, const Scene& before, const Dc
   return completed;
 }
 
-LightTimeline::LightTimeline(Scene captured, std::size_t checkpoint_every, EventReader older)
+LightTimeline::LightTimeline(Scene captured, std::size_t checkpoint_every, const EventStore& store)
     : captured_(std::move(captured)),
       lights_(captured_),
+      checkpoint_lights_(captured_),
       every_(std::max<std::size_t>(checkpoint_every, 1)),
-      older_(std::move(older)) {}
+      store_(store) {}
 
-void LightTimeline::append(LightEvent event) {
-  const Version end = last();
-  if (event.id <= end.id || event.t_ns < end.t_ns) {
+std::vector<Checkpoint> LightTimeline::resume() {
+  if (std::optional<Checkpoint> c = store_.checkpoint(store_.last().id)) {
+    checkpoint_ = std::move(*c);
+    composed_ = checkpoint_.lights;
+    checkpoint_lights_ = captured_;
+    apply_light_state(checkpoint_lights_, checkpoint_.lights);
+    lights_ = checkpoint_lights_;
+    last_ = checkpoint_.version;
+  }
+  std::vector<Checkpoint> taken;
+  for (;;) {
+    std::vector<LightEvent> batch = store_.after(last_.id, 4096);
+    if (batch.empty()) return taken;
+    for (LightEvent& e : batch) {
+      if (std::optional<Checkpoint> c = append(std::move(e))) taken.push_back(std::move(*c));
+    }
+  }
+}
+
+std::optional<Checkpoint> LightTimeline::append(LightEvent event) {
+  if (event.id <= last_.id || event.t_ns < last_.t_ns) {
     throw ChangeError(ChangeErrorCode::Conflict, "t",
                       "event " + std::to_string(event.id) + " is not after the timeline's last (" +
-                          std::to_string(end.id) + ")");
+                          std::to_string(last_.id) + ")");
   }
-  // Completed, so that merged changes orient lights as these, one by one, do (events stored
+  // Completed, so that composed changes orient lights as these, one by one, do (events stored
   // before tangents were recorded have none).
   event.change = complete(event.change, lights_);
   apply_light_state(lights_, event.change);
-  index_.push_back({event.id, event.t_ns});
+  composed_ = compose(composed_, event.change);
+  last_ = {event.id, event.t_ns};
   recent_.push_back(std::move(event));
-  if (index_.size() % every_ == 0) {
-    checkpoints_.push_back(current_light_state(lights_));
-    recent_.clear();  // from here on read back from the store
-  }
+  if (recent_.size() < every_) return std::nullopt;
+  checkpoint_ = {last_, composed_};
+  checkpoint_lights_ = lights_;
+  recent_.clear();
+  return checkpoint_;
 }
 
 Version LightTimeline::at(std::int64_t t_ns) const {
-  const auto it = std::upper_bound(index_.begin(), index_.end(), t_ns,
-                                   [](std::int64_t t, const Version& v) { return t < v.t_ns; });
-  return it == index_.begin() ? Version{} : *std::prev(it);
-}
-
-std::size_t LightTimeline::position(std::int64_t id) const {
-  const auto it = std::upper_bound(index_.begin(), index_.end(), id,
-                                   [](std::int64_t v, const Version& e) { return v < e.id; });
-  return static_cast<std::size_t>(it - index_.begin());
-}
-
-Scene LightTimeline::replay(std::size_t n, std::size_t from,
-                            const std::function<void(const LightEvent&)>& visit) const {
-  Scene s = captured_;
-  const std::size_t c = std::min(from, n) / every_;
-  if (c > 0) apply_light_state(s, checkpoints_[c - 1]);
-  std::size_t pos = c * every_;
-  const auto step = [&](const LightEvent& e) {
-    LightEvent done{e.id, e.t_ns, complete(e.change, s)};
-    apply_light_state(s, done.change);
-    if (pos >= from && visit) visit(done);
-    ++pos;
-  };
-  const std::size_t recent_from = checkpoints_.size() * every_;
-  while (pos < std::min(n, recent_from)) {
-    const std::int64_t after = pos == 0 ? 0 : index_[pos - 1].id;
-    const std::vector<LightEvent> batch = older_(after, std::min(n, recent_from) - pos);
-    if (batch.empty() || batch.front().id != index_[pos].id) {
-      throw std::runtime_error("the event store lacks event " + std::to_string(index_[pos].id));
-    }
-    for (const LightEvent& e : batch)
-      step(e);
+  if (t_ns >= last_.t_ns) return last_;
+  if (!recent_.empty() && t_ns >= recent_.front().t_ns) {
+    const auto it =
+        std::upper_bound(recent_.begin(), recent_.end(), t_ns,
+                         [](std::int64_t t, const LightEvent& e) { return t < e.t_ns; });
+    return {std::prev(it)->id, std::prev(it)->t_ns};
   }
-  while (pos < n)
-    step(recent_[pos - recent_from]);
-  return s;
+  if (checkpoint_.version.id > 0 && t_ns >= checkpoint_.version.t_ns) return checkpoint_.version;
+  // Stored events the service has not published yet lie after last_, so at t_ns < last_.t_ns
+  // the store answers with a published one.
+  return store_.at(t_ns);
 }
 
 LightState LightTimeline::state_at(std::int64_t id) const {
-  const std::size_t n = position(id);
-  return current_light_state(replay(n, n, {}));
+  if (id >= last_.id) return current_light_state(lights_);
+  Scene s = captured_;
+  if (id >= checkpoint_.version.id) {
+    s = checkpoint_lights_;
+    for (auto it = recent_.begin(); it != recent_.end() && it->id <= id; ++it)
+      apply_light_state(s, it->change);
+    return current_light_state(s);
+  }
+  // Before the newest checkpoint: from the one before it in the store, and its events.
+  const Checkpoint c = store_.checkpoint(id).value_or(Checkpoint{});
+  apply_light_state(s, c.lights);
+  for (std::int64_t after = c.version.id; after < id;) {
+    const std::vector<LightEvent> batch =
+        store_.after(after, static_cast<std::size_t>(std::min<std::int64_t>(id - after, 4096)));
+    if (batch.empty())
+      throw std::runtime_error("the event store lacks event " + std::to_string(id));
+    for (const LightEvent& e : batch) {
+      if (e.id > id) break;
+      apply_light_state(s, complete(e.change, s));
+      after = e.id;
+    }
+    if (batch.back().id > id) break;
+  }
+  return current_light_state(s);
 }
 
-std::vector<LightEvent> LightTimeline::events(std::int64_t after_id, std::int64_t up_to) const {
-  std::vector<LightEvent> out;
-  const std::size_t from = position(after_id), n = position(up_to);
-  if (n <= from) return out;
-  out.reserve(n - from);
-  replay(n, from, [&out](const LightEvent& e) { out.push_back(e); });
+LightState LightTimeline::changes_since(std::int64_t id) const {
+  LightState out = id < checkpoint_.version.id ? checkpoint_.lights : LightState{};
+  for (const LightEvent& e : recent_) {
+    if (e.id > id) out = compose(out, e.change);
+  }
   return out;
 }
 

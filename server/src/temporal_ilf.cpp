@@ -67,6 +67,49 @@ std::vector<ilf::LightEvent> read_stored(const Timeline& store, const Scene& lig
   return out;
 }
 
+// The timeline in SQLite as the typed core reads it.
+class StoredEvents final : public ilf::EventStore {
+ public:
+  StoredEvents(Timeline& store, Scene lights) : store_(store), lights_(std::move(lights)) {}
+  ilf::Version last() const override {
+    const Timeline::Stamp s = store_.last();
+    return {s.id, s.t_ns};
+  }
+  ilf::Version at(std::int64_t t_ns) const override {
+    const Timeline::Stamp s = store_.latest_at(t_ns);
+    return {s.id, s.t_ns};
+  }
+  std::vector<ilf::LightEvent> after(std::int64_t after_id, std::size_t limit) const override {
+    return read_stored(store_, lights_, after_id, limit);
+  }
+  std::optional<ilf::Checkpoint> checkpoint(std::int64_t id) const override {
+    const auto stored = store_.checkpoint(id);
+    if (!stored) return std::nullopt;
+    try {
+      // Written by save() from validated changes: read back exactly, not normalised again.
+      return ilf::Checkpoint{{stored->first.id, stored->first.t_ns},
+                             read_light_state(stored->second)};
+    } catch (const SceneError& err) {
+      throw TimelineError("timeline " + store_.path().string() + ": checkpoint " +
+                          std::to_string(stored->first.id) + " is unreadable: " + err.what());
+    }
+  }
+  // A failed write loses only a shortcut: reads fall back to the checkpoint before it.
+  void save(const std::vector<ilf::Checkpoint>& checkpoints) const {
+    for (const ilf::Checkpoint& c : checkpoints) {
+      try {
+        store_.put_checkpoint({c.version.id, c.version.t_ns}, to_json(c.lights));
+      } catch (const TimelineError& e) {
+        spdlog::warn("checkpoint after event {} not stored: {}", c.version.id, e.what());
+      }
+    }
+  }
+
+ private:
+  Timeline& store_;
+  Scene lights_;
+};
+
 }  // namespace
 
 Change parse_change(const nlohmann::json& body) {
@@ -101,11 +144,8 @@ struct TemporalIlf::State {
         ilf(std::move(ilf_)),
         dcp(std::make_unique<ilf::Dcp>(ilf, room, captured, options.dcp)),
         store(store_),
-        timeline(
-            dcp->lights_scene(), options.checkpoint_every,
-            [&store = store_, lights = dcp->lights_scene()](std::int64_t after, std::size_t limit) {
-              return read_stored(store, lights, after, limit);
-            }),
+        stored(store_, dcp->lights_scene()),
+        timeline(dcp->lights_scene(), options.checkpoint_every, stored),
         latest{0, 0, dcp->snapshot()},
         cache(options.snapshot_cache) {
     cache.put(latest);  // the capture is always at hand (never evicted)
@@ -118,6 +158,7 @@ struct TemporalIlf::State {
   std::unique_ptr<ilf::Dcp> dcp;
   std::shared_mutex dcp_mutex;
   Timeline& store;
+  StoredEvents stored;  // the store as the core reads it
 
   // post_mutex serialises posts and guards what a new change is validated against: pending,
   // the lights after every staged event (stored or on its way to disk), its time, and the
@@ -139,21 +180,15 @@ struct TemporalIlf::State {
   mutable std::condition_variable_any changed;
   ilf::LightTimeline timeline;
   std::map<std::uint64_t, Inflight> inflight;  // by ticket
+  std::vector<ilf::Checkpoint> unsaved;        // taken by drain(), not yet stored
   SnapshotAt latest;
   ilf::SnapshotCache cache;
   TemporalStats stats;
   bool stop = false;
   std::thread worker;
 
-  void replay() {
-    for (std::int64_t after = 0;;) {
-      const std::vector<ilf::LightEvent> batch =
-          read_stored(store, timeline.captured(), after, 4096);
-      if (batch.empty()) break;
-      for (const ilf::LightEvent& e : batch)
-        timeline.append(e);
-      after = batch.back().id;
-    }
+  void resume() {
+    stored.save(timeline.resume());
     stats.events = timeline.last().id;
     pending = timeline.lights();
     pending_t = timeline.last().t_ns;
@@ -164,7 +199,8 @@ struct TemporalIlf::State {
   void drain() {
     while (!inflight.empty() && inflight.begin()->second.id) {
       Inflight& e = inflight.begin()->second;
-      timeline.append({*e.id, e.t_ns, std::move(e.change)});
+      if (auto c = timeline.append({*e.id, e.t_ns, std::move(e.change)}))
+        unsaved.push_back(std::move(*c));
       stats.events = std::max(stats.events, *e.id);
       inflight.erase(inflight.begin());
     }
@@ -201,9 +237,9 @@ struct TemporalIlf::State {
 
   // Waits until the staged event is durable and published in ticket order; returns its id.
   std::int64_t commit(std::uint64_t ticket) {
-    TimelineEvent stored;
+    TimelineEvent event;
     try {
-      stored = store.commit(ticket);  // durable from here on
+      event = store.commit(ticket);  // durable from here on
     } catch (const TimelineError&) {
       {
         const std::unique_lock lock(mutex);
@@ -216,27 +252,32 @@ struct TemporalIlf::State {
     // Readers see events in ticket order: publish this one and any committed before it, or
     // wait until the posts before it have published theirs (and so this one).
     std::unique_lock lock(mutex);
-    inflight.at(ticket).id = stored.id;
+    inflight.at(ticket).id = event.id;
     drain();
     changed.notify_all();
     changed.wait(lock, [&] { return !inflight.contains(ticket); });
-    return stored.id;
+    std::vector<ilf::Checkpoint> taken;
+    taken.swap(unsaved);
+    lock.unlock();
+    stored.save(taken);  // outside the lock: its own sync
+    return event.id;
   }
 
   // The worker: every event since its last run composed into one DCP run, then published.
+  // (DCP compares the lights a change leaves with its own, so a composed change costs only
+  // the lights that differ.)
   void run_worker() {
     std::int64_t applied = 0;
     for (;;) {
-      std::vector<ilf::LightEvent> batch;
+      ilf::Version target;
+      LightState folded;
       {
         std::shared_lock lock(mutex);
         changed.wait(lock, [&] { return stop || timeline.last().id > applied; });
         if (stop) return;
-        batch = timeline.events(applied, timeline.last().id);
+        target = timeline.last();
+        folded = timeline.changes_since(applied);
       }
-      LightState folded;
-      for (const ilf::LightEvent& e : batch)
-        folded = compose(folded, e.change);
       ilf::DcpResult r;
       std::optional<ilf::Snapshot> snap;
       {
@@ -245,21 +286,21 @@ struct TemporalIlf::State {
           r = dcp->apply(folded);
         } catch (const std::exception& e) {
           // Validated on acceptance, so this is a bug; the version keeps its predecessor's light.
-          spdlog::error("DCP could not apply events up to {}: {}", batch.back().id, e.what());
+          spdlog::error("DCP could not apply events up to {}: {}", target.id, e.what());
         }
         snap = dcp->snapshot();
       }
-      applied = batch.back().id;
       {
         const std::unique_lock lock(mutex);
-        latest = SnapshotAt{applied, batch.back().t_ns, *snap};
+        latest = SnapshotAt{target.id, target.t_ns, *snap};
         cache.put(latest);
-        stats.applied_version = applied;
+        stats.applied_version = target.id;
         ++stats.dcp_runs;
-        stats.coalesced += batch.size() - 1;
+        stats.coalesced += static_cast<std::uint64_t>(target.id - applied - 1);  // ids: 1, 2, …
         stats.rays += r.rays;
         stats.last_dcp_seconds = r.seconds;
       }
+      applied = target.id;
       changed.notify_all();
     }
   }
@@ -270,7 +311,7 @@ TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
                          const TemporalIlfOptions& options)
     : timeline_(timeline),
       s_(std::make_unique<State>(room, std::move(ilf), captured, timeline, options)) {
-  s_->replay();
+  s_->resume();
   s_->worker = std::thread([s = s_.get()] { s->run_worker(); });
 }
 

@@ -90,7 +90,8 @@ std::int64_t clamp_limit(std::size_t limit) {
 
 // Identifies the database as a tilf timeline (PRAGMA application_id) and versions its schema.
 constexpr std::int64_t kApplicationId = 0x74696c66;  // "tilf" = 1953066086
-constexpr std::int64_t kSchemaVersion = 1;
+// 2: checkpoints of the lights (a version-1 file gains the table on open).
+constexpr std::int64_t kSchemaVersion = 2;
 
 std::int64_t single_integer(sqlite3* db, const char* sql) {
   Statement s(db, sql);
@@ -117,7 +118,11 @@ void prepare_schema(sqlite3* db) {
        " received_ns INTEGER NOT NULL,"
        " source TEXT NOT NULL,"
        " state TEXT NOT NULL);"
-       "CREATE INDEX IF NOT EXISTS events_by_time ON events (t_ns, id);");
+       "CREATE INDEX IF NOT EXISTS events_by_time ON events (t_ns, id);"
+       "CREATE TABLE IF NOT EXISTS checkpoints ("
+       " id INTEGER PRIMARY KEY,"
+       " t_ns INTEGER NOT NULL,"
+       " state TEXT NOT NULL);");
   char stamp[96];
   std::snprintf(stamp, sizeof stamp, "PRAGMA application_id=%lld; PRAGMA user_version=%lld;",
                 static_cast<long long>(kApplicationId), static_cast<long long>(kSchemaVersion));
@@ -322,6 +327,44 @@ std::vector<TimelineEvent> Timeline::after(std::int64_t after_id, std::size_t li
               " WHERE id > ? ORDER BY id LIMIT ?");
   s.bind(1, after_id).bind(2, clamp_limit(limit));
   return read_events(s);
+}
+
+Timeline::Stamp Timeline::last() const {
+  const std::lock_guard lock(mutex_);
+  Statement s(db_.get(), "SELECT id, t_ns FROM events ORDER BY id DESC LIMIT 1");
+  return s.step() ? Stamp{s.integer(0), s.integer(1)} : Stamp{};
+}
+
+Timeline::Stamp Timeline::latest_at(std::int64_t t_ns) const {
+  const std::lock_guard lock(mutex_);
+  Statement s(db_.get(),
+              "SELECT id, t_ns FROM events WHERE t_ns <= ? ORDER BY t_ns DESC, id DESC LIMIT 1");
+  s.bind(1, t_ns);
+  return s.step() ? Stamp{s.integer(0), s.integer(1)} : Stamp{};
+}
+
+void Timeline::put_checkpoint(const Stamp& after, const nlohmann::json& state) {
+  const std::lock_guard lock(mutex_);
+  if (reopen_) reopen();
+  Statement s(db_.get(), "INSERT OR REPLACE INTO checkpoints (id, t_ns, state) VALUES (?, ?, ?)");
+  s.bind(1, after.id).bind(2, after.t_ns).bind(3, state.dump());
+  s.step();
+}
+
+std::optional<std::pair<Timeline::Stamp, nlohmann::json>> Timeline::checkpoint(
+    std::int64_t id) const {
+  const std::lock_guard lock(mutex_);
+  Statement s(db_.get(),
+              "SELECT id, t_ns, state FROM checkpoints WHERE id <= ? ORDER BY id DESC LIMIT 1");
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  const Stamp at{s.integer(0), s.integer(1)};
+  try {
+    return std::pair{at, parse_json(s.text(2))};
+  } catch (const JsonError& error) {
+    throw TimelineError("timeline: checkpoint " + std::to_string(at.id) +
+                        " holds an unreadable state: " + error.what());
+  }
 }
 
 std::int64_t Timeline::last_id() const {

@@ -4,10 +4,10 @@
 // no storage: the service (server/temporal_ilf.hpp) keeps the events durably (SQLite), runs DCP
 // on a worker thread and locks around these classes; none of them is synchronised.
 //
-// Cost does not grow with the timeline: the lights' full state is kept every checkpoint_every
-// events, so the state at any version is a binary search and at most checkpoint_every
-// applications. In memory per event: its id and time (16 bytes); the changes themselves only
-// since the last checkpoint, older ones are read back from the store on demand.
+// Cost does not grow with the timeline: a checkpoint is stored every checkpoint_every events, so
+// the state at any version is a lookup and at most checkpoint_every applications, and start-up
+// reads one checkpoint and the events after it. Only the events since the last checkpoint stay in
+// memory; older ones are read back from the store on demand.
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/render/light_state.hpp>
 
@@ -63,46 +63,64 @@ struct Version {
 // lights it leaves. Returns the validated, completed change; throws ChangeError.
 LightState accept_change(const LightState& change, const Scene& before, const Dcp& dcp);
 
-// Stored events with id > after_id in id order, at most limit of them, validated (the
-// service: parsed back from SQLite). Must return every event appended so far.
-using EventReader =
-    std::function<std::vector<LightEvent>(std::int64_t after_id, std::size_t limit)>;
+// The lights after an event, as one change from the capture: every event up to it composed
+// (compose()), so that applying it to the captured lights, the DCP's included, gives exactly
+// what applying the events one by one did. Id 0: the capture, no change.
+struct Checkpoint {
+  Version version;
+  LightState lights;
+};
+
+// Where the events are kept (the service: SQLite), read back only for versions before the
+// last checkpoint and on start. Every read sees at least the events appended so far.
+class EventStore {
+ public:
+  virtual ~EventStore() = default;
+  virtual Version last() const = 0;                 // the newest stored event
+  virtual Version at(std::int64_t t_ns) const = 0;  // the latest with t ≤ t_ns
+  // Events with id > after_id in id order, at most limit, validated as they were accepted.
+  virtual std::vector<LightEvent> after(std::int64_t after_id, std::size_t limit) const = 0;
+  // The newest checkpoint stored at or before event id, if any.
+  virtual std::optional<Checkpoint> checkpoint(std::int64_t id) const = 0;
+};
 
 // The accepted events in timeline order and the lights' state at any of them.
 class LightTimeline {
  public:
-  // captured: a scene holding the lights as captured (Dcp::lights_scene()); older: where
-  // events before the last checkpoint are read back from.
-  LightTimeline(Scene captured, std::size_t checkpoint_every, EventReader older);
+  // captured: a scene holding the lights as captured (Dcp::lights_scene()).
+  LightTimeline(Scene captured, std::size_t checkpoint_every, const EventStore& store);
+
+  // Reads the store from its newest checkpoint on: start-up reads at most about
+  // checkpoint_every events whatever the timeline's length. Returns the checkpoints taken on
+  // the way (a timeline stored before checkpoints were), for the caller to store.
+  std::vector<Checkpoint> resume();
 
   // Appends an accepted event (completed against lights() here). Its id must be above the
-  // last's and its t not before it: ChangeError (Conflict) otherwise, nothing changed.
-  void append(LightEvent event);
+  // last's and its t not before it: ChangeError (Conflict) otherwise, nothing changed. Returns
+  // a checkpoint every checkpoint_every events, for the caller to store.
+  std::optional<Checkpoint> append(LightEvent event);
 
   const Scene& captured() const { return captured_; }
   const Scene& lights() const { return lights_; }  // after every event
-  Version last() const { return index_.empty() ? Version{} : index_.back(); }
-  std::size_t size() const { return index_.size(); }
+  Version last() const { return last_; }
 
   // The latest version with t_ns ≤ t (the capture's if none).
   Version at(std::int64_t t_ns) const;
   // Every light's full state after the events up to version id.
   LightState state_at(std::int64_t id) const;
-  // The events with after_id < id ≤ up_to, completed, in order.
-  std::vector<LightEvent> events(std::int64_t after_id, std::int64_t up_to) const;
+  // One change that takes lights at version id (or any older one) to the timeline's end: the
+  // events in memory composed, after the newest checkpoint when id is older. Reads no store.
+  LightState changes_since(std::int64_t id) const;
 
  private:
-  std::size_t position(std::int64_t id) const;  // events with an id ≤ id
-  // The lights after the first n events; visits, completed, those from position `from` on.
-  Scene replay(std::size_t n, std::size_t from,
-               const std::function<void(const LightEvent&)>& visit) const;
-
   Scene captured_, lights_;
+  LightState composed_;      // every event so far as one change
+  Scene checkpoint_lights_;  // the lights at checkpoint_
   std::size_t every_;
-  EventReader older_;
-  std::vector<Version> index_;           // every event's id and time
-  std::vector<LightState> checkpoints_;  // full state after events [0, (k + 1) · every_)
-  std::vector<LightEvent> recent_;       // the events after the last checkpoint
+  const EventStore& store_;
+  Version last_;
+  Checkpoint checkpoint_;           // the newest (id 0: the capture, no lights)
+  std::vector<LightEvent> recent_;  // the events after it, completed
 };
 
 struct SnapshotAt {

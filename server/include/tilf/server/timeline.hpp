@@ -1,7 +1,8 @@
 #pragma once
 // The service's timeline (DESIGN.md §1, §7): every accepted light change as an event,
 // append-only, in SQLite (WAL). An event is committed to disk before append() returns, so
-// an acknowledged change survives a crash; on start the service replays the stored events.
+// an acknowledged change survives a crash; on start the service resumes from the newest
+// checkpoint of the lights and replays the events after it.
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -79,6 +80,20 @@ class Timeline {
                                    std::size_t limit) const;
   // Events with id > after_id in id order, at most limit of them (SSE resume, replay).
   std::vector<TimelineEvent> after(std::int64_t after_id, std::size_t limit) const;
+
+  // An event's place: its id and time ({0, 0}: none, the capture).
+  struct Stamp {
+    std::int64_t id = 0, t_ns = 0;
+  };
+  Stamp last() const;                        // the newest event
+  Stamp latest_at(std::int64_t t_ns) const;  // the latest with t_ns <= t (by t, then id)
+
+  // Checkpoints (TemporalIlf's): a light-state JSON kept beside the event it follows, so that
+  // the state at a version or on start costs a bounded read. Written in a transaction of its
+  // own: a checkpoint lost is only a longer read, never a different state.
+  void put_checkpoint(const Stamp& after, const nlohmann::json& state);
+  // The newest checkpoint at or before event id.
+  std::optional<std::pair<Stamp, nlohmann::json>> checkpoint(std::int64_t id) const;
 
   std::int64_t last_id() const;
   std::size_t size() const;
