@@ -67,7 +67,10 @@ std::vector<ilf::LightEvent> read_stored(const Timeline& store, const Scene& lig
   return out;
 }
 
-// The timeline in SQLite as the typed core reads it.
+}  // namespace
+
+// The timeline in SQLite as the typed core reads it (not file-local: TemporalIlf::State holds
+// one).
 class StoredEvents final : public ilf::EventStore {
  public:
   StoredEvents(Timeline& store, Scene lights) : store_(store), lights_(std::move(lights)) {}
@@ -109,8 +112,6 @@ class StoredEvents final : public ilf::EventStore {
   Timeline& store_;
   Scene lights_;
 };
-
-}  // namespace
 
 Change parse_change(const nlohmann::json& body) {
   if (!body.is_object()) {

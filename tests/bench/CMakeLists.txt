@@ -27,6 +27,10 @@ target_compile_definitions(bench_render_ilf PRIVATE TILF_SOURCE_DIR="${PROJECT_S
 add_executable(bench_http http_bench.cpp)
 target_link_libraries(bench_http PRIVATE tilf::server tilf::capture PkgConfig::HTTPLIB tilf_options)
 target_compile_definitions(bench_http PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The timeline's cost against its length (10^3 to 10^6 events): its own main.
+add_executable(bench_timeline timeline_bench.cpp)
+target_link_libraries(bench_timeline PRIVATE tilf::server tilf::capture tilf_options)
+target_compile_definitions(bench_timeline PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Static ILF accuracy at held-out points, table against atlas: its own main, not a Google Benchmark.
 add_executable(bench_ilf_accuracy ilf_accuracy_bench.cpp)
 target_link_libraries(bench_ilf_accuracy PRIVATE tilf::ilf tilf::capture CLI11::CLI11 tilf_options)
