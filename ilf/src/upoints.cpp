@@ -171,7 +171,6 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
   links.weight.assign(layout.entry_count, {});
   links.distance.assign(layout.entry_count, INFINITY);
   links.surface.assign(layout.entry_count, -1);
-  links.cosine.assign(layout.entry_count, 0.0f);
   if (upoints.empty()) return links;
   const float h = link_radius(upoints);
   const UPointGrid grid(upoints, h);
@@ -187,7 +186,6 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
         if (!hit || hit->surface < 0) continue;
         links.distance[e] = hit->t;
         links.surface[e] = hit->surface;
-        links.cosine[e] = std::abs(glm::dot(layout.bin_direction(face, a, b), hit->ng));
         PointLink pl;
         if (!link_point(grid, upoints, h, hit->p, hit->ng, hit->surface, pl)) continue;
         links.upoint[e] = pl.upoint;
@@ -208,7 +206,6 @@ EntryLinks link_texels(const SurfaceAtlas& atlas, std::span<const UPoint> upoint
   links.weight.assign(n, {});
   links.distance.assign(n, INFINITY);
   links.surface.assign(n, -1);
-  links.cosine.assign(n, 1.0f);
   if (upoints.empty()) return links;
   const float h = link_radius(upoints);
   const UPointGrid grid(upoints, h);

@@ -34,7 +34,6 @@ struct EntryLinks {
   std::vector<std::array<float, kLinks>> weight;
   std::vector<float> distance;        // from the cell centre to the wall point, m
   std::vector<std::int32_t> surface;  // the wall's Scene::surfaces index, -1 if none
-  std::vector<float> cosine;          // |cos| between the line and the wall's normal
   std::size_t linked = 0;             // entries with at least one link
 };
 
@@ -44,8 +43,8 @@ struct EntryLinks {
 EntryLinks link_entries(const Layout& layout, const RenderScene& room,
                         std::span<const UPoint> upoints);
 
-// The same links for the texels of an atlas (entries are texels; distance stays infinite,
-// cosine 1): from each read texel's centre on its chart's side.
+// The same links for the texels of an atlas (entries are texels; distance stays infinite):
+// from each read texel's centre on its chart's side.
 EntryLinks link_texels(const SurfaceAtlas& atlas, std::span<const UPoint> upoints);
 
 // The same links for arbitrary wall points (position, the normal facing the viewer, surface);
