@@ -62,10 +62,16 @@ class TemporalIlfTest : public ::testing::Test {
     return std::make_unique<TemporalIlf>(capture().room, capture().ilf,
                                          current_light_state(capture().room), t, o);
   }
-  // What a fresh DCP predicts for a light-state JSON: the reference for every snapshot.
+  // What a DCP of its own predicts after applying the changes one by one from the capture:
+  // the reference for every snapshot. One DCP per test, set back to the captured state before
+  // each use (its precompute is most of the test's time).
   std::vector<Rgb> reference(const std::vector<nlohmann::json>& changes) {
-    ilf::DcpOptions o = small().dcp;
-    ilf::Dcp dcp(capture().ilf, capture().room, current_light_state(capture().room), o);
+    if (!reference_dcp_) {
+      reference_dcp_ = std::make_unique<ilf::Dcp>(capture().ilf, capture().room,
+                                                  current_light_state(capture().room), small().dcp);
+    }
+    ilf::Dcp& dcp = *reference_dcp_;
+    dcp.apply(current_light_state(capture().room));
     for (const nlohmann::json& c : changes)
       dcp.apply(parse_light_state(c, dcp.lights_scene()));
     std::vector<Rgb> out = samples(dcp.snapshot().materialize());
@@ -73,6 +79,7 @@ class TemporalIlfTest : public ::testing::Test {
     return out;
   }
   std::filesystem::path db_;
+  std::unique_ptr<ilf::Dcp> reference_dcp_;
 };
 
 nlohmann::json spot(std::initializer_list<std::pair<const std::string, nlohmann::json>> fields) {

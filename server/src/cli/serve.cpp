@@ -100,8 +100,8 @@ void run_serve(ServeArgs a) {
   server::TemporalIlf temporal(room, captured, ilf::captured_light_state(*captured, room), timeline,
                                a.temporal);
   const auto& pre = temporal.precompute_report();
-  spdlog::info("DCP: {} UPoints precomputed in {:.2f} s; timeline {}: {} events replayed",
-               pre.upoints, pre.seconds, a.db, timeline.size());
+  spdlog::info("DCP: {} UPoints precomputed in {:.2f} s; timeline {}: {} events", pre.upoints,
+               pre.seconds, a.db, temporal.stats().events);
   server::ApiService api(temporal, a.api);
   spdlog::info(
       "frames: {} ({} cameras, default '{}'), at most {} pixels and {} spp, {} renders "
@@ -111,15 +111,16 @@ void run_serve(ServeArgs a) {
       a.api.frames.max_spp, a.api.frames.max_renders, a.api.frames.render_queue,
       a.api.frames.cache);
   // One line on stdout that scripts and tests read for the address.
-  std::printf("tilf serving %s/v1 (timeline %s, %zu events%s)\n", api.url().c_str(), a.db.c_str(),
-              timeline.size(), a.api.token ? ", token required" : "");
+  std::printf("tilf serving %s/v1 (timeline %s, %lld events%s)\n", api.url().c_str(), a.db.c_str(),
+              static_cast<long long>(temporal.stats().events),
+              a.api.token ? ", token required" : "");
   std::fflush(stdout);
 
   int sig = 0;
   sigwait(&signals, &sig);
   spdlog::info("{}: stopping", sig == SIGINT ? "SIGINT" : "SIGTERM");
   api.stop();
-  spdlog::info("stopped; {} events on the timeline", timeline.size());
+  spdlog::info("stopped; {} events on the timeline", temporal.stats().events);
 }
 
 }  // namespace
