@@ -5,6 +5,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <shared_mutex>
 #include <thread>
@@ -137,17 +138,72 @@ Change parse_change(const nlohmann::json& body) {
   return change;
 }
 
+// The DCP and the thread that applies the timeline to it. A run holds the DCP exclusively;
+// predictions for reads at past times share it, so a read never rewinds it nor waits for
+// another read.
+class DcpWorker {
+ public:
+  // The change to the timeline's end from version `applied` and that end; nullopt: stop.
+  using Next = std::function<std::optional<std::pair<ilf::Version, LightState>>(std::int64_t)>;
+  using Publish = std::function<void(const ilf::Version&, const ilf::Snapshot&,
+                                     const ilf::DcpResult&, std::int64_t applied_before)>;
+
+  explicit DcpWorker(std::unique_ptr<ilf::Dcp> dcp) : dcp_(std::move(dcp)) {}
+  ~DcpWorker() { join(); }
+  DcpWorker(const DcpWorker&) = delete;
+  DcpWorker& operator=(const DcpWorker&) = delete;
+
+  const ilf::Dcp& dcp() const { return *dcp_; }  // its const parts only: no lock needed
+
+  void start(Next next, Publish publish) {
+    thread_ = std::thread([this, next = std::move(next), publish = std::move(publish)] {
+      for (std::int64_t applied = 0;;) {
+        const auto work = next(applied);
+        if (!work) return;
+        const auto [result, snapshot] = apply(work->first.id, work->second);
+        publish(work->first, snapshot, result, applied);
+        applied = work->first.id;
+      }
+    });
+  }
+  void join() {
+    if (thread_.joinable()) thread_.join();
+  }
+
+  ilf::Snapshot predict(const LightState& state) const {
+    const std::shared_lock lock(mutex_);
+    return dcp_->predict(state);
+  }
+
+ private:
+  std::pair<ilf::DcpResult, ilf::Snapshot> apply(std::int64_t version, const LightState& change) {
+    const std::lock_guard lock(mutex_);
+    ilf::DcpResult r;
+    try {
+      r = dcp_->apply(change);
+    } catch (const std::exception& e) {
+      // Validated on acceptance, so this is a bug; the version keeps its predecessor's light.
+      spdlog::error("DCP could not apply events up to {}: {}", version, e.what());
+    }
+    return {r, dcp_->snapshot()};
+  }
+
+  std::unique_ptr<ilf::Dcp> dcp_;
+  mutable std::shared_mutex mutex_;
+  std::thread thread_;
+};
+
 struct TemporalIlf::State {
   State(const Scene& room_, std::shared_ptr<const ilf::Ilf> ilf_, const LightState& captured,
         Timeline& store_, const TemporalIlfOptions& options_)
       : options(options_),
         room(room_),
         ilf(std::move(ilf_)),
-        dcp(std::make_unique<ilf::Dcp>(ilf, room, captured, options.dcp)),
+        worker(std::make_unique<ilf::Dcp>(ilf, room, captured, options.dcp)),
         store(store_),
-        stored(store_, dcp->lights_scene()),
-        timeline(dcp->lights_scene(), options.checkpoint_every, stored),
-        latest{0, 0, dcp->snapshot()},
+        stored(store_, worker.dcp().lights_scene()),
+        timeline(worker.dcp().lights_scene(), options.checkpoint_every, stored),
+        latest{0, 0, worker.dcp().snapshot()},
         cache(options.snapshot_cache) {
     cache.put(latest);  // the capture is always at hand (never evicted)
   }
@@ -155,9 +211,7 @@ struct TemporalIlf::State {
   TemporalIlfOptions options;
   Scene room;
   std::shared_ptr<const ilf::Ilf> ilf;
-  // The worker's runs hold dcp_mutex exclusively, predictions for reads at past times shared.
-  std::unique_ptr<ilf::Dcp> dcp;
-  std::shared_mutex dcp_mutex;
+  DcpWorker worker;  // started once the timeline is resumed
   Timeline& store;
   StoredEvents stored;  // the store as the core reads it
 
@@ -186,7 +240,6 @@ struct TemporalIlf::State {
   ilf::SnapshotCache cache;
   TemporalStats stats;
   bool stop = false;
-  std::thread worker;
 
   void resume() {
     stored.save(timeline.resume());
@@ -264,46 +317,28 @@ struct TemporalIlf::State {
     return event.id;
   }
 
-  // The worker: every event since its last run composed into one DCP run, then published.
-  // (DCP compares the lights a change leaves with its own, so a composed change costs only
-  // the lights that differ.)
-  void run_worker() {
-    std::int64_t applied = 0;
-    for (;;) {
-      ilf::Version target;
-      LightState folded;
-      {
-        std::shared_lock lock(mutex);
-        changed.wait(lock, [&] { return stop || timeline.last().id > applied; });
-        if (stop) return;
-        target = timeline.last();
-        folded = timeline.changes_since(applied);
-      }
-      ilf::DcpResult r;
-      std::optional<ilf::Snapshot> snap;
-      {
-        const std::lock_guard lock(dcp_mutex);
-        try {
-          r = dcp->apply(folded);
-        } catch (const std::exception& e) {
-          // Validated on acceptance, so this is a bug; the version keeps its predecessor's light.
-          spdlog::error("DCP could not apply events up to {}: {}", target.id, e.what());
-        }
-        snap = dcp->snapshot();
-      }
-      {
-        const std::unique_lock lock(mutex);
-        latest = SnapshotAt{target.id, target.t_ns, *snap};
-        cache.put(latest);
-        stats.applied_version = target.id;
-        ++stats.dcp_runs;
-        stats.coalesced += static_cast<std::uint64_t>(target.id - applied - 1);  // ids: 1, 2, …
-        stats.rays += r.rays;
-        stats.last_dcp_seconds = r.seconds;
-      }
-      applied = target.id;
-      changed.notify_all();
+  // The worker's work: every event since its last run composed into one change (DCP compares
+  // the lights a change leaves with its own, so it costs only the lights that differ).
+  std::optional<std::pair<ilf::Version, LightState>> next_change(std::int64_t applied) {
+    std::shared_lock lock(mutex);
+    changed.wait(lock, [&] { return stop || timeline.last().id > applied; });
+    if (stop) return std::nullopt;
+    return std::pair{timeline.last(), timeline.changes_since(applied)};
+  }
+
+  void publish(const ilf::Version& v, const ilf::Snapshot& snapshot, const ilf::DcpResult& r,
+               std::int64_t applied_before) {
+    {
+      const std::unique_lock lock(mutex);
+      latest = SnapshotAt{v.id, v.t_ns, snapshot};
+      cache.put(latest);
+      stats.applied_version = v.id;
+      ++stats.dcp_runs;
+      stats.coalesced += static_cast<std::uint64_t>(v.id - applied_before - 1);  // ids: 1, 2, …
+      stats.rays += r.rays;
+      stats.last_dcp_seconds = r.seconds;
     }
+    changed.notify_all();
   }
 };
 
@@ -312,8 +347,11 @@ TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
                          const TemporalIlfOptions& options)
     : timeline_(timeline),
       s_(std::make_unique<State>(room, std::move(ilf), captured, timeline, options)) {
-  s_->resume();
-  s_->worker = std::thread([s = s_.get()] { s->run_worker(); });
+  State& s = *s_;
+  s.resume();
+  s.worker.start([&s](std::int64_t applied) { return s.next_change(applied); },
+                 [&s](const ilf::Version& v, const ilf::Snapshot& snapshot, const ilf::DcpResult& r,
+                      std::int64_t before) { s.publish(v, snapshot, r, before); });
 }
 
 TemporalIlf::~TemporalIlf() {
@@ -322,7 +360,7 @@ TemporalIlf::~TemporalIlf() {
     s_->stop = true;
   }
   s_->changed.notify_all();
-  if (s_->worker.joinable()) s_->worker.join();
+  s_->worker.join();
 }
 
 Accepted TemporalIlf::post(const Change& posted, const std::string& source) {
@@ -331,7 +369,7 @@ Accepted TemporalIlf::post(const Change& posted, const std::string& source) {
   for (;;) {
     std::unique_lock lock(s.post_mutex);
     s.rebase_after_failure();
-    const LightState change = ilf::accept_change(posted.lights, s.pending, *s.dcp);
+    const LightState change = ilf::accept_change(posted.lights, s.pending, s.worker.dcp());
     Scene next = s.pending;
     apply_light_state(next, change);
     if (posted.t_ns && *posted.t_ns < s.pending_t) {
@@ -374,12 +412,7 @@ SnapshotAt TemporalIlf::at(std::int64_t t_ns) {
   }
   // Coalesced away, evicted or not yet applied: predicted from the worker's DCP, which a read
   // never changes.
-  std::optional<ilf::Snapshot> snap;
-  {
-    const std::shared_lock lock(s.dcp_mutex);
-    snap = s.dcp->predict(target);
-  }
-  const SnapshotAt out{version.id, version.t_ns, *snap};
+  const SnapshotAt out{version.id, version.t_ns, s.worker.predict(target)};
   const std::unique_lock lock(s.mutex);
   s.cache.put(out);
   ++s.stats.recomputed;
@@ -426,7 +459,7 @@ TemporalStats TemporalIlf::stats() const {
   return s_->stats;
 }
 const ilf::DcpPrecomputeReport& TemporalIlf::precompute_report() const {
-  return s_->dcp->precompute_report();
+  return s_->worker.dcp().precompute_report();
 }
 
 }  // namespace tilf::server
