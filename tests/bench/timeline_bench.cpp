@@ -4,7 +4,8 @@
 // DCP's prediction), to read a page of GET /v1/timeline at a random id, and to restart (open
 // the timeline and have the latest snapshot). Each must stay within 2x of its figure at 10^3.
 // RSS (VmRSS, VmHWM) is printed after each restart. replay_ms is restart_ms without the DCP
-// precompute (which depends on the ILF, not the timeline). The small studio ILF of the server
+// precompute (which depends on the ILF, not the timeline): a few ms at every size, too small
+// for a ratio, so the check compares whole restarts. The small studio ILF of the server
 // tests; the timelines are filled straight into SQLite (batched), and their first open writes the
 // checkpoints, as it does for a timeline stored before checkpoints were.
 //
@@ -195,14 +196,14 @@ int main(int argc, char** argv) {
   for (std::size_t k = 0; k + 1 < all.size(); ++k) {
     const Figures& a = all[k];
     const double worst =
-        std::max({ratio(b.replay_ms, a.replay_ms), ratio(b.append_p99, a.append_p99),
+        std::max({ratio(b.restart_ms, a.restart_ms), ratio(b.append_p99, a.append_p99),
                   ratio(b.at_p99, a.at_p99), ratio(b.page_p99, a.page_p99)});
     within = within && worst <= 2.0;
     std::printf(
-        "%lld vs %lld events: replay x%.2f, post p50 x%.2f p99 x%.2f, at(t) p50 x%.2f "
+        "%lld vs %lld events: restart x%.2f, post p50 x%.2f p99 x%.2f, at(t) p50 x%.2f "
         "p99 x%.2f, page p50 x%.2f p99 x%.2f: %s\n",
         static_cast<long long>(b.events), static_cast<long long>(a.events),
-        ratio(b.replay_ms, a.replay_ms), ratio(b.append_p50, a.append_p50),
+        ratio(b.restart_ms, a.restart_ms), ratio(b.append_p50, a.append_p50),
         ratio(b.append_p99, a.append_p99), ratio(b.at_p50, a.at_p50), ratio(b.at_p99, a.at_p99),
         ratio(b.page_p50, a.page_p50), ratio(b.page_p99, a.page_p99),
         worst <= 2.0 ? "within 2x" : "NOT within 2x");

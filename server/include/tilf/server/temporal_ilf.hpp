@@ -35,9 +35,11 @@ struct TemporalIlfOptions {
   // A change's t may be at most this far (seconds) past the server clock: times never decrease
   // along the timeline, so one far-future t would push every later change after it.
   double max_future_skew = 5.0;
-  // The lights' full state is kept after every this many events, so the state at any version
-  // costs at most this many applications whatever the timeline's length.
-  std::size_t checkpoint_every = 1024;
+  // A checkpoint is stored after every this many events, so the state at any version costs at
+  // most this many events read back and applied whatever the timeline's length
+  // (bench_timeline, 10^6 events: a random past t took 1.6 ms at p50 with 1024, 0.4 ms with
+  // 256; 10^6 / 256 checkpoints are about 4,000 rows).
+  std::size_t checkpoint_every = 256;
 };
 
 // A change as the service takes it, from the HTTP layer (parse_change) or a tracking session.
