@@ -2,6 +2,7 @@
 #include <tilf/render/latlong.hpp>
 
 #include <opencv2/core.hpp>
+#include <opencv2/core/optim.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -143,6 +144,146 @@ std::optional<PixelCircle> robust_fit(std::vector<cv::Point2f> pts) {
   return c;
 }
 
+// ---- sub-pixel refinement: the rim as a pixel-area step between two smooth sides ----
+
+// P(X + Y <= t) for X ~ U(-a/2, a/2), Y ~ U(-b/2, b/2): the fraction of a unit pixel on the
+// inner side of a line at signed distance t from its centre, whose normal has |components| a, b.
+double square_cover(double t, double a, double b) {
+  if (a < b) std::swap(a, b);
+  if (b < 1e-6) return std::clamp(t / a + 0.5, 0.0, 1.0);
+  const double outer = 0.5 * (a + b), inner = 0.5 * (a - b);
+  if (t <= -outer) return 0.0;
+  if (t >= outer) return 1.0;
+  if (t < -inner) return (t + outer) * (t + outer) / (2.0 * a * b);
+  if (t > inner) return 1.0 - (outer - t) * (outer - t) / (2.0 * a * b);
+  return (t + 0.5 * a) / a;
+}
+
+struct RimPixel {
+  double x, y, value;  // pixel centre, continuous coordinates; linear luminance
+};
+using RimSector = std::vector<RimPixel>;
+
+// The band around the rim: wide outside, where the background is smooth at a long lens's
+// scale, narrow inside, where the ball squeezes everything behind it into a few pixels (half a
+// pixel in is already 12 degrees of reflected room) and no smooth model holds further in.
+constexpr int kRimSectors = 72;
+constexpr double kRimOutside = 6.0, kRimInside = 1.5;  // pixels from the rough rim
+constexpr double kRimKeep = 0.7;  // fraction of sectors kept: the best-fitting ones
+
+// Pixels are grouped by angular sector around the rough circle and kept fixed while the circle
+// moves, so that the cost is smooth in the circle's parameters.
+std::vector<RimSector> rim_sectors(const cv::Mat& lum, const PixelCircle& c) {
+  std::vector<RimSector> sectors(kRimSectors);
+  const auto lo = [](float v) { return std::max(0, static_cast<int>(v - kRimOutside)); };
+  const int x1 = std::min(lum.cols - 1, static_cast<int>(c.cx + c.r + kRimOutside));
+  const int y1 = std::min(lum.rows - 1, static_cast<int>(c.cy + c.r + kRimOutside));
+  for (int y = lo(c.cy - c.r); y <= y1; ++y) {
+    for (int x = lo(c.cx - c.r); x <= x1; ++x) {
+      const double px = x + 0.5, py = y + 0.5;
+      const double s = std::hypot(px - c.cx, py - c.cy) - c.r;
+      if (s > kRimOutside || s < -kRimInside) continue;
+      const double a = std::atan2(py - c.cy, px - c.cx) + kPi;
+      const int k = std::min(kRimSectors - 1, static_cast<int>(a / (2.0 * kPi) * kRimSectors));
+      sectors[static_cast<std::size_t>(k)].push_back({px, py, lum.at<float>(y, x)});
+    }
+  }
+  return sectors;
+}
+
+// One sector's pixels modelled as cover (a + b s) + (1 - cover) (c + d s), s the signed
+// distance from the circle (cx, cy, r) = p: both sides linear across the band, blended by the
+// pixel's area inside the circle. Returns the least-squares residual relative to the sector's
+// level, so that a dim sector counts as much as one facing a lamp; a sector without contrast
+// (the table's edge below the ball) fits any circle equally and does not pull.
+double sector_cost(const RimSector& sector, const double* p) {
+  if (sector.size() < 12) return 0.0;
+  cv::Matx44d ata = cv::Matx44d::zeros();
+  cv::Vec4d atb(0, 0, 0, 0);
+  double btb = 0.0, level = 0.0;
+  for (const RimPixel& q : sector) {
+    const double dx = q.x - p[0], dy = q.y - p[1];
+    const double d = std::max(1e-9, std::hypot(dx, dy));
+    const double s = d - p[2];
+    const double cover = square_cover(-s, std::abs(dx / d), std::abs(dy / d));
+    const cv::Vec4d row(cover, cover * s, 1.0 - cover, (1.0 - cover) * s);
+    ata += row * row.t();
+    atb += row * q.value;
+    btb += q.value * q.value;
+    level += q.value;
+  }
+  level /= static_cast<double>(sector.size());
+  cv::Vec4d fit;
+  if (!cv::solve(ata, atb, fit, cv::DECOMP_CHOLESKY)) return 0.0;
+  return std::max(0.0, btb - fit.dot(atb)) / std::max(1e-30, level * level);
+}
+
+// The sectors' costs under a Cauchy loss, log(1 + cost / scale): a sector that a reflected
+// panel's edge crosses near the rim pulls less the worse it fits.
+class RimStepCost final : public cv::MinProblemSolver::Function {
+ public:
+  RimStepCost(std::vector<RimSector> sectors, double scale)
+      : sectors_(std::move(sectors)), scale_(scale) {}
+  int getDims() const override { return 3; }
+  double calc(const double* p) const override {
+    double cost = 0.0;
+    for (const RimSector& sector : sectors_)
+      cost += std::log1p(sector_cost(sector, p) / scale_);
+    return cost;
+  }
+
+ private:
+  std::vector<RimSector> sectors_;
+  double scale_;
+};
+
+// Drops the sectors that fit the step worst at the start (a lamp's or a panel's edge right at
+// the rim): trimmed least squares, the rest under the Cauchy loss scaled by the median cost.
+cv::Ptr<RimStepCost> rim_cost(const cv::Mat& lum, const PixelCircle& c) {
+  std::vector<RimSector> sectors = rim_sectors(lum, c);
+  const double p[3] = {c.cx, c.cy, c.r};
+  std::vector<double> cost;
+  for (const RimSector& s : sectors)
+    cost.push_back(sector_cost(s, p));
+  std::vector<double> sorted = cost;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  const double limit =
+      sorted[static_cast<std::size_t>(kRimKeep * static_cast<double>(sorted.size()))];
+  std::vector<RimSector> kept;
+  for (std::size_t i = 0; i < sectors.size(); ++i)
+    if (cost[i] < limit) kept.push_back(std::move(sectors[i]));
+  return cv::makePtr<RimStepCost>(std::move(kept), std::max(1e-12, median));
+}
+
+// Nelder-Mead (OpenCV's DownhillSolver) on the rim-step cost.
+PixelCircle minimise_rim_cost(const cv::Mat& lum, const PixelCircle& start) {
+  const cv::Ptr<cv::DownhillSolver> solver = cv::DownhillSolver::create(
+      rim_cost(lum, start), cv::Mat(cv::Vec3d(0.5, 0.5, 0.5)),
+      cv::TermCriteria(cv::TermCriteria::MAX_ITER + cv::TermCriteria::EPS, 400, 1e-7));
+  cv::Mat x = (cv::Mat_<double>(1, 3) << start.cx, start.cy, start.r);
+  solver->minimize(x);
+  return {static_cast<float>(x.at<double>(0)), static_cast<float>(x.at<double>(1)),
+          static_cast<float>(x.at<double>(2))};
+}
+
+// The band is cut around the circle it starts from, and the narrow inner side sees the true rim
+// only when that circle is within about a pixel: re-cut and minimise again until it settles.
+PixelCircle refine_by_rim_model(const cv::Mat& lum, const PixelCircle& start) {
+  PixelCircle c = start;
+  for (int pass = 0; pass < 5; ++pass) {
+    const PixelCircle next = minimise_rim_cost(lum, c);
+    const double moved = std::hypot(next.cx - c.cx, next.cy - c.cy) + std::abs(next.r - c.r);
+    // A circle that ran off (no contrast anywhere) is no refinement.
+    if (std::hypot(next.cx - start.cx, next.cy - start.cy) > kEdgeSearch * start.r ||
+        std::abs(next.r - start.r) > kEdgeSearch * start.r)
+      return start;
+    c = next;
+    if (moved < 0.02) break;
+  }
+  return c;
+}
+
 void check_spec(const UnwrapSpec& s, const std::string& name) {
   if (s.height <= 0 || s.width != 2 * s.height)
     throw std::invalid_argument(name + ": --res must be W x H with W = 2 H (got " +
@@ -223,10 +364,9 @@ PixelCircle detect_ball(const Image& photo, const std::string& name) {
   const PixelCircle rough{(*h)[0] + 0.5f, (*h)[1] + 0.5f, (*h)[2]};
   const std::optional<PixelCircle> fine = robust_fit(edge_points(lum, rough));
   // The fit refines the Hough circle; one that wandered off (too few clean edges) does not.
-  if (fine && std::abs(fine->r - rough.r) < kEdgeSearch * rough.r &&
-      std::hypot(fine->cx - rough.cx, fine->cy - rough.cy) < kEdgeSearch * rough.r)
-    return *fine;
-  return rough;
+  const bool fine_ok = fine && std::abs(fine->r - rough.r) < kEdgeSearch * rough.r &&
+                       std::hypot(fine->cx - rough.cx, fine->cy - rough.cy) < kEdgeSearch * rough.r;
+  return refine_by_rim_model(lum, fine_ok ? *fine : rough);
 }
 
 UnwrappedProbe unwrap_probe(const Image& photo, const UnwrapSpec& s, const std::string& name) {

@@ -224,11 +224,11 @@ TEST_F(ProbeCapture, DetectsTheBallToAPixel) {
   const PixelCircle got = detect_ball(hdr.image, "photo");
   std::printf("ball: detected (%.2f, %.2f) r %.2f, true (%.2f, %.2f) r %.2f\n", got.cx, got.cy,
               got.r, truth.cx, truth.cy, truth.r);
-  // Measured: within 0.25 px in x and r, 0.7 px in y (the table below the ball leaves its lower
-  // rim without contrast).
-  EXPECT_NEAR(got.cx, truth.cx, 1.0);
-  EXPECT_NEAR(got.cy, truth.cy, 1.0);
-  EXPECT_NEAR(got.r, truth.r, 1.0);
+  // Measured: within 0.1 px (the rim-step fit; the edge-point fit alone was 0.7 px off in y,
+  // where the table below the ball leaves its lower rim without contrast).
+  EXPECT_NEAR(got.cx, truth.cx, 0.25);
+  EXPECT_NEAR(got.cy, truth.cy, 0.25);
+  EXPECT_NEAR(got.r, truth.r, 0.25);
 }
 
 // End to end: photographs -> response -> merge -> unwrap, against the probe rendered at the
@@ -260,12 +260,12 @@ TEST_F(ProbeCapture, MirrorBallProbeMatchesTheDirectRender) {
       "response, scale fitted), %.4f (recovered response, ball detected), noise floor "
       "%.4f, valid %.3f of the sphere\n",
       err_absolute, err, err_detected, noise_floor(), given.valid_fraction);
-  // Measured 0.085, 0.093 and 0.233 beside a noise floor of 0.033: the panels' sharp edges make
+  // Measured 0.085, 0.093 and 0.086 beside a noise floor of 0.033: the panels' sharp edges make
   // the probe sensitive to a fraction of a pixel of ball position (0.25 px costs about 4 %).
   EXPECT_GT(given.valid_fraction, 0.85);
   EXPECT_LT(err_absolute, 0.10);
   EXPECT_LT(err, 0.12);
-  EXPECT_LT(err_detected, 0.30);
+  EXPECT_LT(err_detected, 0.10);  // the acceptance
 }
 
 TEST_F(ProbeCapture, TwoBallsFillEachOthersBlindSpot) {

@@ -43,8 +43,9 @@ struct UnwrappedProbe {
   double valid_fraction = 0.0;      // of the sphere's solid angle
 };
 
-// The mirror ball's circle in a photograph: a Hough circle on the log-luminance image refined
-// to sub-pixel precision by a least-squares fit to the strongest edge along radial lines.
+// The mirror ball's circle in a photograph: a Hough circle on the log-luminance image, a
+// robust least-squares fit to edge points along radial lines, then a sub-pixel fit of the rim
+// as a step of pixel area between a smooth background and the ball (probe_unwrap.cpp).
 // Throws std::runtime_error naming `name` when no ball is found.
 PixelCircle detect_ball(const Image& photo, const std::string& name);
 
