@@ -20,18 +20,138 @@ constexpr const char* kResponseFormat = "tilf-camera-response";
 constexpr int kResponseVersion = 1;
 constexpr int kFitGrid = 48;  // sampled pixels per side for the fit report
 
+// ---- Debevec & Malik's least squares over (nearly) every pixel ----
+// OpenCV's CalibrateDebevec solves for the curve and one log exposure per sample in one dense
+// system, so it takes a hundred random samples; the curve then wiggles by 10-20 % between the
+// levels the samples happen to hit. Each pixel's log exposure has a closed-form optimum given
+// the curve, so it is eliminated (Schur complement) and the system keeps the 256 levels only,
+// whatever the number of pixels.
+
+constexpr int kCurveLevels = 256;
+constexpr int kMaxCurvePixels = 40000;  // a grid over the frame, at most this many
+
+// The normal equations of sum_i sum_j w_ij^2 (g(z_ij) - ln E_i - ln t_j)^2 over g, with each
+// ln E_i at its optimum: per pixel, H += diag(a) - a a^T / S and rhs += a (ln t) - a (a.ln t) / S
+// on the levels it shows (a_j = w_ij^2, S = sum a_j).
+struct CurveSystem {
+  cv::Mat h = cv::Mat::zeros(kCurveLevels, kCurveLevels, CV_64F);
+  cv::Mat rhs = cv::Mat::zeros(kCurveLevels, 1, CV_64F);
+  double observations = 0.0;
+};
+
+void add_pixel(CurveSystem& sys, const std::vector<int>& z, const std::vector<double>& log_t,
+               const std::vector<double>& weight) {
+  std::vector<double> a(z.size());
+  double sum_a = 0.0, sum_at = 0.0;
+  for (std::size_t j = 0; j < z.size(); ++j) {
+    a[j] = weight[static_cast<std::size_t>(z[j])];
+    sum_a += a[j];
+    sum_at += a[j] * log_t[j];
+  }
+  for (std::size_t j = 0; j < z.size(); ++j) {
+    sys.h.at<double>(z[j], z[j]) += a[j];
+    sys.rhs.at<double>(z[j]) += a[j] * log_t[j] - a[j] * sum_at / sum_a;
+    for (std::size_t k = 0; k < z.size(); ++k)
+      sys.h.at<double>(z[j], z[k]) -= a[j] * a[k] / sum_a;
+  }
+  sys.observations += static_cast<double>(z.size());
+}
+
+// Data from one channel: every pixel of a grid seen unclipped and above black by two frames
+// or more (one frame says nothing about the curve).
+CurveSystem curve_system(const BracketImages& b, int channel, const std::vector<double>& weight) {
+  const cv::Mat& first = b.frames.front();
+  const int stride =
+      std::max(1, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(first.total()) /
+                                                       static_cast<double>(kMaxCurvePixels)))));
+  std::vector<double> log_times;
+  for (const double t : b.times)
+    log_times.push_back(std::log(t));
+  CurveSystem sys;
+  std::vector<int> z;
+  std::vector<double> lt;
+  for (int y = stride / 2; y < first.rows; y += stride) {
+    for (int x = stride / 2; x < first.cols; x += stride) {
+      z.clear();
+      lt.clear();
+      for (std::size_t i = 0; i < b.frames.size(); ++i) {
+        const int level = b.frames[i].at<cv::Vec3b>(y, x)[2 - channel];
+        if (is_clipped_level(level, 255.0) || is_black_level(level, 255.0)) continue;
+        z.push_back(level);
+        lt.push_back(log_times[i]);
+      }
+      if (z.size() >= 2) add_pixel(sys, z, lt, weight);
+    }
+  }
+  return sys;
+}
+
+// The curve's shape: g(z) = a ln p + sum_k c_k p^k, p = z / 255: a power law at the toe (gamma,
+// or sRGB's linear segment) and a smooth shoulder. A bracket of exposures in one ratio r cannot
+// tell g from g plus any function periodic in ln exposure with period ln r (every pixel's
+// estimates shift together, absorbed into its ln E); a free curve picks up such 10-20 %
+// wiggles, which a few smooth basis functions cannot represent.
+constexpr int kCurveDegree = 5;
+std::vector<double> curve_basis(int z) {
+  const double p = (static_cast<double>(z) + 0.5) / kCurveLevels;
+  std::vector<double> f{std::log(p)};
+  for (int k = 1; k <= kCurveDegree; ++k)
+    f.push_back(std::pow(p, k));
+  return f;
+}
+
+// Solves for the basis coefficients (g's constant is free: every ln E absorbs it) and returns
+// exp(g) normalised to 1 at mid grey, the inverse response.
+std::vector<double> solve_curve(const CurveSystem& sys) {
+  const int n = kCurveDegree + 1;
+  cv::Mat basis(kCurveLevels, n, CV_64F);
+  for (int z = 0; z < kCurveLevels; ++z) {
+    const std::vector<double> f = curve_basis(z);
+    for (int k = 0; k < n; ++k)
+      basis.at<double>(z, k) = f[static_cast<std::size_t>(k)];
+  }
+  const cv::Mat h = basis.t() * sys.h * basis, rhs = basis.t() * sys.rhs;
+  cv::Mat theta;
+  cv::solve(h, rhs, theta, cv::DECOMP_SVD);
+  const cv::Mat g = basis * theta;
+  const int mid = kCurveLevels / 2;
+  std::vector<double> inv(kCurveLevels);
+  for (int z = 0; z < kCurveLevels; ++z)
+    inv[static_cast<std::size_t>(z)] = std::exp(g.at<double>(z) - g.at<double>(mid));
+  return inv;
+}
+
+// Each observation weighted by the inverse variance of ln X it gives, for a level's noise of
+// about constant size: 1 / g'(z)^2, from a first fit with equal weights. Near the top of a
+// gamma-like curve a level pins ln X down finely (g' ~ gamma / z), and the longest unclipped
+// exposure, which the merge trusts most, lives there; Debevec's hat weight would neglect it.
+std::vector<double> fit_curve(const BracketImages& b, int channel) {
+  std::vector<double> weight(kCurveLevels, 1.0);
+  std::vector<double> inv = solve_curve(curve_system(b, channel, weight));
+  for (int z = 0; z < kCurveLevels; ++z) {
+    const int lo = std::max(0, z - 1), hi = std::min(kCurveLevels - 1, z + 1);
+    const double slope = (std::log(inv[static_cast<std::size_t>(hi)]) -
+                          std::log(inv[static_cast<std::size_t>(lo)])) /
+                         static_cast<double>(hi - lo);
+    weight[static_cast<std::size_t>(z)] = 1.0 / std::max(1e-6, slope * slope);
+  }
+  return solve_curve(curve_system(b, channel, weight));
+}
+
 cv::Mat response_curve(const BracketImages& b, ResponseMethod method) {
+  cv::Mat curve(kCurveLevels, 1, CV_32FC3);
+  if (method == ResponseMethod::Debevec) {
+    for (int c = 0; c < 3; ++c) {
+      const std::vector<double> inv = fit_curve(b, c);
+      for (int z = 0; z < kCurveLevels; ++z)
+        curve.at<cv::Vec3f>(z)[2 - c] = static_cast<float>(inv[static_cast<std::size_t>(z)]);
+    }
+    return curve;
+  }
   cv::Mat times(static_cast<int>(b.times.size()), 1, CV_32F);
   for (std::size_t i = 0; i < b.times.size(); ++i)
     times.at<float>(static_cast<int>(i)) = static_cast<float>(b.times[i]);
-  cv::Mat curve;
-  if (method == ResponseMethod::Debevec) {
-    // More samples than OpenCV's 70: a small bracket of a mostly dark room needs them to reach
-    // the levels of its highlights.
-    cv::createCalibrateDebevec(120, 50.0f, false)->process(b.frames, curve, times);
-  } else {
-    cv::createCalibrateRobertson()->process(b.frames, curve, times);
-  }
+  cv::createCalibrateRobertson()->process(b.frames, curve, times);
   return curve;  // levels x 1, CV_32FC3 (BGR)
 }
 

@@ -6,9 +6,9 @@
 // Walls only: pixels of the room's emitters (luminance above 5) are left out of both sums.
 //   bench_probe_capture [--grid 3x2x2] [--photo-size 192] [--photo-spp 16] [--res 64x32]
 //                       [--truth-spp 512] [--points 4] [--recovered-response]
-// Measured (2 cores, about 30 s): true response: table 0.091 ideal / 0.106 recovered (1.17x),
-// atlas 0.053 / 0.090 (1.70x), noise floor 0.045; --recovered-response: table 0.237 (2.6x),
-// atlas 0.243 (4.6x): the Debevec curve's 10-20 % wiggles over the levels dominate.
+// Measured (2 cores, about 60 s): true response: table 0.091 ideal / 0.106 recovered (1.17x),
+// atlas 0.053 / 0.090 (1.70x), noise floor 0.045; --recovered-response (tilf's Debevec, one
+// scale fitted over the walls): table 0.108 (1.19x), atlas 0.092 (1.74x).
 #include <tilf/capture/camera_response.hpp>
 #include <tilf/capture/camera_simulator.hpp>
 #include <tilf/capture/hdr_merge.hpp>
@@ -36,6 +36,8 @@ struct Settings {
   int photo_size = 192, photo_spp = 16, width = 64, height = 32, truth_spp = 512, points = 4;
   bool recovered_response = false;
 };
+
+constexpr float kEmitter = 5.0f;  // luminance above which a pixel sees a lamp, not a wall
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -83,7 +85,7 @@ double relative_l1(const Image& pred, const Image& truth) {
   for (int y = 0; y < truth.height; ++y) {
     const double sa = latlong_pixel_solid_angle(y, truth.width, truth.height);
     for (int x = 0; x < truth.width; ++x) {
-      if (luminance(truth.at(x, y)) > 5.0f) continue;  // an emitter
+      if (luminance(truth.at(x, y)) > kEmitter) continue;
       for (int c = 0; c < 3; ++c) {
         num += sa * std::abs(pred.at(x, y)[c] - truth.at(x, y)[c]);
         den += sa * truth.at(x, y)[c];
@@ -137,11 +139,12 @@ int main(int argc, char** argv) {
   }
   if (s.recovered_response) {
     // A recovered response knows radiance up to one factor: the one that matches the ideal
-    // probes' total (what a photographed grey card would fix).
+    // probes' total over the walls (what a photographed grey card would fix; a lamp clipped in
+    // every frame holds only a lower bound).
     double a = 0.0, b = 0.0;
     for (std::size_t i = 0; i < ideal.size(); ++i)
       for (std::size_t p = 0; p < ideal[i].image.size(); ++p)
-        if (recovered[i].valid[p] != 0) {
+        if (recovered[i].valid[p] != 0 && luminance(ideal[i].image.pixels[p]) <= kEmitter) {
           a += luminance(recovered[i].image.pixels[p]);
           b += luminance(ideal[i].image.pixels[p]);
         }

@@ -181,7 +181,9 @@ TEST(CommittedBracket, DebevecRecoversTheSimulatedResponse) {
       "response: max relative error over levels 32..240 = %.3f; fit spread median "
       "%.3f, p95 %.3f\n",
       worst, got.fit.median_spread, got.fit.p95_spread);
-  EXPECT_LT(worst, 0.25);  // measured 0.18 (OpenCV's Debevec, 120 samples, lambda 50)
+  // Measured 0.064, at the toe (level 32); within 3 % over 40..248.
+  // OpenCV's Debevec (120 samples, lambda 50) gave 0.18.
+  EXPECT_LT(worst, 0.10);
   EXPECT_GT(got.fit.pixels, 100);
 }
 
@@ -260,7 +262,7 @@ TEST_F(ProbeCapture, MirrorBallProbeMatchesTheDirectRender) {
       "response, scale fitted), %.4f (recovered response, ball detected), noise floor "
       "%.4f, valid %.3f of the sphere\n",
       err_absolute, err, err_detected, noise_floor(), given.valid_fraction);
-  // Measured 0.085, 0.093 and 0.086 beside a noise floor of 0.033: the panels' sharp edges make
+  // Measured 0.085, 0.081 and 0.073 beside a noise floor of 0.033: the panels' sharp edges make
   // the probe sensitive to a fraction of a pixel of ball position (0.25 px costs about 4 %).
   EXPECT_GT(given.valid_fraction, 0.85);
   EXPECT_LT(err_absolute, 0.10);

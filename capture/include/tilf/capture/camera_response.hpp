@@ -1,6 +1,7 @@
 #pragma once
-// A camera's response curve, recovered from an exposure bracket (OpenCV's CalibrateDebevec or
-// CalibrateRobertson) and stored as JSON (docs/capture.md):
+// A camera's response curve, recovered from an exposure bracket (Debevec and Malik's least
+// squares over a smooth parametric curve, camera_response.cpp, or OpenCV's CalibrateRobertson)
+// and stored as JSON (docs/capture.md):
 //   {"format": "tilf-camera-response", "version": 1, "method": "debevec", "levels": 256,
 //    "inverse": [[r, g, b] per pixel level], "fit": {...}}
 // `inverse` maps a pixel level to the relative exposure (radiance x time) that produced it, per
