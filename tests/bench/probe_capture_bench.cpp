@@ -6,9 +6,10 @@
 // Walls only: pixels of the room's emitters (luminance above 5) are left out of both sums.
 //   bench_probe_capture [--grid 3x2x2] [--photo-size 192] [--photo-spp 16] [--res 64x32]
 //                       [--truth-spp 512] [--points 4] [--recovered-response]
-// Measured (2 cores, about 60 s): true response: table 0.091 ideal / 0.106 recovered (1.17x),
-// atlas 0.053 / 0.090 (1.70x), noise floor 0.045; --recovered-response (tilf's Debevec, one
-// scale fitted over the walls): table 0.108 (1.19x), atlas 0.092 (1.74x).
+// Measured (2 cores, about 60 s): true response: table 0.091 ideal / 0.106 recovered (1.16x),
+// atlas 0.053 / 0.079 (1.48x; 1.70x with the unwrap's former 2x2 samples per pixel), noise floor
+// 0.045; --recovered-response (tilf's Debevec, one scale fitted over the walls): table 0.115
+// (1.26x), atlas 0.087 (1.63x).
 #include <tilf/capture/camera_response.hpp>
 #include <tilf/capture/camera_simulator.hpp>
 #include <tilf/capture/hdr_merge.hpp>

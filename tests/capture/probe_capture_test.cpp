@@ -262,7 +262,7 @@ TEST_F(ProbeCapture, MirrorBallProbeMatchesTheDirectRender) {
       "response, scale fitted), %.4f (recovered response, ball detected), noise floor "
       "%.4f, valid %.3f of the sphere\n",
       err_absolute, err, err_detected, noise_floor(), given.valid_fraction);
-  // Measured 0.085, 0.081 and 0.073 beside a noise floor of 0.033: the panels' sharp edges make
+  // Measured 0.074, 0.069 and 0.059 beside a noise floor of 0.033: the panels' sharp edges make
   // the probe sensitive to a fraction of a pixel of ball position (0.25 px costs about 4 %).
   EXPECT_GT(given.valid_fraction, 0.85);
   EXPECT_LT(err_absolute, 0.10);
@@ -292,7 +292,7 @@ TEST_F(ProbeCapture, TwoBallsFillEachOthersBlindSpot) {
       "true response)\n",
       both.valid_fraction, views[0].valid_fraction, err);
   EXPECT_GT(both.valid_fraction, 0.99);
-  EXPECT_LT(err, 0.10);  // measured 0.066
+  EXPECT_LT(err, 0.10);  // measured 0.058
 }
 
 TEST_F(ProbeCapture, FisheyeProbeMatchesTheDirectRender) {
@@ -310,8 +310,9 @@ TEST_F(ProbeCapture, FisheyeProbeMatchesTheDirectRender) {
   const double err = probe_relative_l1(probe.image, s.truth, probe.valid);
   std::printf("fisheye: relative L1 %.4f (absolute), valid %.3f of the sphere\n", err,
               probe.valid_fraction);
-  EXPECT_GT(probe.valid_fraction, 0.5);
-  EXPECT_LT(err, 0.08);  // measured 0.055
+  // A probe pixel is valid when all its 6x6 samples fall inside the 190-degree field: 50 %.
+  EXPECT_GT(probe.valid_fraction, 0.45);
+  EXPECT_LT(err, 0.08);  // measured 0.048
 }
 
 // ---- bad input: clear errors naming the file, nothing written ----

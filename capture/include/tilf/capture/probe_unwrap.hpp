@@ -33,7 +33,10 @@ struct UnwrapSpec {
   // Mirror ball: camera to ball centre in ball radii for the perspective model; 0: orthographic
   // (a distant camera or a long lens).
   float ball_distance = 0.0f;
-  int supersample = 2;  // samples per probe pixel along each axis
+  // Samples per probe pixel along each axis, box-filtered: a probe pixel near the ball's rim spans
+  // many photo pixels, and 2x2 samples aliased the panels' edges (bench_probe_capture: the atlas
+  // ILF from recovered probes 1.70x the ideal-probe one at 2, 1.48x at 6, 1.47x at 8).
+  int supersample = 6;
 };
 
 struct UnwrappedProbe {
