@@ -1,6 +1,8 @@
 #include <tilf/capture/probe_unwrap.hpp>
+#include <tilf/render/json_parse.hpp>
 #include <tilf/render/latlong.hpp>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/optim.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -8,6 +10,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include <tilf/capture/atomic_file.hpp>
@@ -340,6 +345,39 @@ std::optional<Vec2> photo_point(const UnwrapSpec& s, const ViewFrame& v, const P
   return Vec2(c.cx + c.r * q->x, c.cy + c.r * q->y);
 }
 
+// The calibrated fisheye: every sample's direction within the field, in camera axes, projected
+// in one cv::fisheye::projectPoints call; samples landing outside the photograph are invalid.
+void project_fisheye(const FisheyeIntrinsics& in, const ViewFrame& v, float fov, const Image& photo,
+                     cv::Mat& map_x, cv::Mat& map_y, std::vector<std::uint8_t>& ok) {
+  const int W = map_x.cols, H = map_x.rows;
+  std::vector<cv::Point3d> rays;
+  std::vector<int> index;
+  const float cos_limit = std::cos(0.5f * fov);
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const Vec3 d = latlong_direction(Vec2((x + 0.5f) / W, (y + 0.5f) / H));
+      if (fov < 2.0f * kPi && glm::dot(d, v.forward) < cos_limit) continue;
+      rays.emplace_back(glm::dot(d, v.right), -glm::dot(d, v.up), glm::dot(d, v.forward));
+      index.push_back(y * W + x);
+    }
+  }
+  if (rays.empty()) return;
+  const cv::Matx33d k(in.fx, 0.0, in.cx, 0.0, in.fy, in.cy, 0.0, 0.0, 1.0);
+  const cv::Vec4d d(in.d[0], in.d[1], in.d[2], in.d[3]);
+  std::vector<cv::Point2d> px;
+  cv::fisheye::projectPoints(rays, px, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d);
+  for (std::size_t i = 0; i < px.size(); ++i) {
+    // OpenCV's pixel centres are at integers, as remap's.
+    if (!(px[i].x >= -0.5 && px[i].y >= -0.5 && px[i].x <= photo.width - 0.5 &&
+          px[i].y <= photo.height - 0.5))
+      continue;
+    const int j = index[i];
+    map_x.at<float>(j / W, j % W) = static_cast<float>(px[i].x);
+    map_y.at<float>(j / W, j % W) = static_cast<float>(px[i].y);
+    ok[static_cast<std::size_t>(j)] = 1;
+  }
+}
+
 }  // namespace
 
 ProbeMapping parse_probe_mapping(const std::string& text) {
@@ -369,25 +407,68 @@ PixelCircle detect_ball(const Image& photo, const std::string& name) {
   return refine_by_rim_model(lum, fine_ok ? *fine : rough);
 }
 
+FisheyeIntrinsics read_fisheye_intrinsics(const std::filesystem::path& path) {
+  const auto fail = [&](const std::string& what) {
+    throw std::invalid_argument(path.string() + ": " + what);
+  };
+  std::ifstream file(path);
+  if (!file) fail("cannot open the intrinsics");
+  nlohmann::json j;
+  try {
+    j = parse_json(std::string(std::istreambuf_iterator<char>(file), {}));
+  } catch (const JsonError& e) {
+    fail(std::string("not valid JSON: ") + e.what());
+  }
+  const auto number = [&](const nlohmann::json& v, const std::string& field) {
+    if (!v.is_number() || !std::isfinite(v.get<double>())) fail(field + ": expected a number");
+    return v.get<double>();
+  };
+  if (!j.is_object() || !j.contains("K") || !j["K"].is_array() || j["K"].size() != 3)
+    fail("K: expected a 3x3 camera matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]");
+  double k[3][3];
+  for (int r = 0; r < 3; ++r) {
+    const nlohmann::json& row = j["K"][static_cast<std::size_t>(r)];
+    if (!row.is_array() || row.size() != 3)
+      fail("K[" + std::to_string(r) + "]: expected 3 numbers");
+    for (int c = 0; c < 3; ++c)
+      k[r][c] = number(row[static_cast<std::size_t>(c)],
+                       "K[" + std::to_string(r) + "][" + std::to_string(c) + "]");
+  }
+  FisheyeIntrinsics in{k[0][0], k[1][1], k[0][2], k[1][2], {}};
+  if (!(in.fx > 0.0) || !(in.fy > 0.0)) fail("K: fx and fy must be > 0");
+  if (!j.contains("D") || !j["D"].is_array() || j["D"].size() != 4)
+    fail("D: expected the 4 fisheye coefficients [k1, k2, k3, k4]");
+  for (std::size_t i = 0; i < 4; ++i)
+    in.d[i] = number(j["D"][i], "D[" + std::to_string(i) + "]");
+  return in;
+}
+
 UnwrappedProbe unwrap_probe(const Image& photo, const UnwrapSpec& s, const std::string& name) {
   check_spec(s, name);
   if (photo.width <= 0 || photo.height <= 0) throw std::invalid_argument(name + ": empty image");
   const ViewFrame view = ViewFrame::from(s.view_dir, s.up, "--view-dir/--up");
   UnwrappedProbe out;
-  out.circle = resolve_circle(photo, s, name);
+  if (!(s.mapping == ProbeMapping::Fisheye && s.intrinsics))
+    out.circle = resolve_circle(photo, s, name);
   const int k = s.supersample, W = s.width * k, H = s.height * k;
   cv::Mat map_x(H, W, CV_32F), map_y(H, W, CV_32F);
   std::vector<std::uint8_t> sample_ok(static_cast<std::size_t>(W) * H, 0);
   for (int y = 0; y < H; ++y) {
     for (int x = 0; x < W; ++x) {
       const Vec3 d = latlong_direction(Vec2((x + 0.5f) / W, (y + 0.5f) / H));
-      const std::optional<Vec2> p = photo_point(s, view, out.circle, d);
+      const std::optional<Vec2> p =
+          s.intrinsics && s.mapping == ProbeMapping::Fisheye
+              ? std::optional<Vec2>()  // project_fisheye fills these in, all at once
+              : photo_point(s, view, out.circle, d);
       // OpenCV's remap puts pixel i's centre at i.
       map_x.at<float>(y, x) = p ? p->x - 0.5f : -1.0f;
       map_y.at<float>(y, x) = p ? p->y - 0.5f : -1.0f;
       sample_ok[static_cast<std::size_t>(y) * W + x] = p ? 1 : 0;
     }
   }
+  if (s.mapping == ProbeMapping::Fisheye && s.intrinsics)
+    project_fisheye(*s.intrinsics, view, glm::radians(s.fisheye_fov_deg), photo, map_x, map_y,
+                    sample_ok);
   Image fine(W, H);
   cv::Mat fine_mat = image_mat(fine);
   cv::remap(image_mat(photo), fine_mat, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);

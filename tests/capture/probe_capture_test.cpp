@@ -215,3 +215,73 @@ TEST(CommittedBracket, AlignmentUndoesAShakenBracket) {
 
 }  // namespace
 }  // namespace tilf::capture
+
+namespace tilf::capture {
+namespace {
+
+// OpenCV's fisheye model with no distortion and f = r / (fov / 2) is the equidistant image
+// circle of radius r: both unwraps of one photograph agree; a distortion term moves them apart.
+TEST(FisheyeIntrinsics, UndistortedModelIsTheEquidistantCircle) {
+  Image photo(96, 96);
+  for (int y = 0; y < 96; ++y)
+    for (int x = 0; x < 96; ++x)
+      photo.at(x, y) = Rgb(1.0f + 0.01f * x, 1.0f + 0.02f * y, 2.0f + std::sin(0.1f * (x + y)));
+  UnwrapSpec circle;
+  circle.mapping = ProbeMapping::Fisheye;
+  circle.view_dir = Vec3(0, 1, 0);
+  circle.up = Vec3(0, 0, -1);
+  circle.fisheye_fov_deg = 180.0f;
+  circle.width = 32;
+  circle.height = 16;
+  circle.circle = PixelCircle{48.0f, 48.0f, 46.0f};
+  UnwrapSpec model = circle;
+  model.circle.reset();
+  const double f = 46.0 / (0.5 * kPi);
+  model.intrinsics = FisheyeIntrinsics{f, f, 47.5, 47.5, {0.0, 0.0, 0.0, 0.0}};
+  const UnwrappedProbe a = unwrap_probe(photo, circle, "circle");
+  const UnwrappedProbe b = unwrap_probe(photo, model, "model");
+  EXPECT_NEAR(a.valid_fraction, b.valid_fraction, 0.01);
+  EXPECT_GT(b.valid_fraction, 0.45);
+  double worst = 0.0;
+  for (std::size_t p = 0; p < a.image.size(); ++p) {
+    if (a.valid[p] == 0 || b.valid[p] == 0) continue;
+    for (int c = 0; c < 3; ++c)
+      worst = std::max(worst,
+                       static_cast<double>(std::abs(a.image.pixels[p][c] - b.image.pixels[p][c])));
+  }
+  EXPECT_LT(worst, 1e-3);
+  model.intrinsics->d = {0.05, 0.0, 0.0, 0.0};
+  const UnwrappedProbe c = unwrap_probe(photo, model, "model");
+  double moved = 0.0;
+  for (std::size_t p = 0; p < a.image.size(); ++p)
+    if (a.valid[p] != 0 && c.valid[p] != 0)
+      moved =
+          std::max(moved, static_cast<double>(std::abs(a.image.pixels[p].g - c.image.pixels[p].g)));
+  EXPECT_GT(moved, 0.01);
+}
+
+TEST(FisheyeIntrinsics, BadFilesNameTheField) {
+  const fs::path d = probe_temp_dir("intrinsics");
+  const auto error_for = [&](const std::string& text) {
+    std::ofstream(d / "camera.json") << text;
+    return probe_error_of([&] { read_fisheye_intrinsics(d / "camera.json"); });
+  };
+  const std::string good = error_for(R"({"K": [[300, 0, 320], [0, 300, 240], [0, 0, 1]],
+                                        "D": [0.01, -0.002, 0, 0]})");
+  EXPECT_EQ(good, "(no error)");
+  EXPECT_NE(error_for(R"({"D": [0, 0, 0, 0]})").find("camera.json: K: expected"),
+            std::string::npos);
+  EXPECT_NE(error_for(R"({"K": [[300, 0, 320], [0, "a", 240], [0, 0, 1]], "D": [0, 0, 0, 0]})")
+                .find("K[1][1]: expected a number"),
+            std::string::npos);
+  EXPECT_NE(error_for(R"({"K": [[300, 0, 320], [0, 300, 240], [0, 0, 1]], "D": [0, 0]})")
+                .find("D: expected the 4 fisheye coefficients"),
+            std::string::npos);
+  EXPECT_NE(probe_error_of([&] {
+              read_fisheye_intrinsics(d / "missing.json");
+            }).find("missing.json: cannot open"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace tilf::capture

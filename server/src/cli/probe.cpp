@@ -121,6 +121,7 @@ struct UnwrapOptions {
   std::string balls = "auto";
   float fisheye_fov = 180.0f, blind_spot = 30.0f, camera_cone = 10.0f, reflectance = 1.0f;
   float ball_distance = 0.0f;
+  std::string intrinsics;
 };
 
 std::vector<std::string> split(const std::string& text, char sep) {
@@ -168,9 +169,15 @@ void run_unwrap(const UnwrapOptions& o) {
     s.camera_cone_deg = o.camera_cone;
     s.reflectance = o.reflectance;
     s.ball_distance = o.ball_distance;
+    if (!o.intrinsics.empty()) s.intrinsics = capture::read_fisheye_intrinsics(o.intrinsics);
     const Image photo = capture::read_hdr_file(o.images[i]);
     unwrapped.push_back(capture::unwrap_probe(photo, s, o.images[i]));
     const capture::PixelCircle& c = unwrapped.back().circle;
+    if (s.intrinsics && s.mapping == capture::ProbeMapping::Fisheye) {
+      spdlog::info("{}: fisheye through {}; {} of the sphere valid", o.images[i], o.intrinsics,
+                   percent(unwrapped.back().valid_fraction));
+      continue;
+    }
     spdlog::info("{}: {} circle at ({:.2f}, {:.2f}), r = {:.2f} px{}; {} of the sphere valid",
                  o.images[i], o.mapping, c.cx, c.cy, c.r, s.circle ? "" : " (detected)",
                  percent(unwrapped.back().valid_fraction));
@@ -239,6 +246,11 @@ void add_probe_command(CLI::App& app) {
                    "Mirror ball: camera to ball centre in ball radii (perspective model); 0: "
                    "orthographic")
       ->capture_default_str();
+  unwrap
+      ->add_option("--intrinsics", uo->intrinsics,
+                   "Fisheye: calibrated camera JSON {\"K\": 3x3, \"D\": [k1..k4]} (OpenCV's "
+                   "fisheye model) instead of the equidistant image circle")
+      ->check(CLI::ExistingFile);
   unwrap->add_option("--out", uo->out, "Probe EXR (the mask is written beside it, .mask.png)")
       ->required();
   unwrap->callback([uo] { run_unwrap(*uo); });

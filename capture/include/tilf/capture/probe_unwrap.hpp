@@ -7,6 +7,7 @@
 #include <tilf/capture/probe_mapping.hpp>
 #include <tilf/render/image.hpp>
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -18,6 +19,18 @@ namespace tilf::capture {
 enum class ProbeMapping { MirrorBall, Fisheye };
 ProbeMapping parse_probe_mapping(const std::string& text);  // "mirror-ball" | "fisheye"
 
+// A calibrated fisheye (OpenCV's cv::fisheye model, as cv::fisheye::calibrate gives it): camera
+// matrix K = [fx 0 cx; 0 fy cy; 0 0 1] in pixels (OpenCV's convention: pixel centres at
+// integers) and distortion D = k1..k4 of theta_d = theta (1 + k1 theta^2 + ... + k4 theta^8).
+// Camera axes: x right, y down, z along the view direction.
+struct FisheyeIntrinsics {
+  double fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0;
+  std::array<double, 4> d{0.0, 0.0, 0.0, 0.0};
+};
+// Reads {"K": [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], "D": [k1, k2, k3, k4]}; throws
+// std::invalid_argument naming the file and the field.
+FisheyeIntrinsics read_fisheye_intrinsics(const std::filesystem::path& path);
+
 struct UnwrapSpec {
   ProbeMapping mapping = ProbeMapping::MirrorBall;
   Vec3 view_dir{0.0f, 0.0f, -1.0f};  // room frame: camera -> ball (fisheye: its optical axis)
@@ -27,6 +40,9 @@ struct UnwrapSpec {
   // circle inscribed in the frame (fisheye).
   std::optional<PixelCircle> circle;
   float fisheye_fov_deg = 180.0f;
+  // Fisheye: the calibrated model instead of the equidistant image circle (`circle` unused);
+  // fisheye_fov_deg still bounds the valid field.
+  std::optional<FisheyeIntrinsics> intrinsics;
   float blind_spot_deg = 30.0f;   // mirror ball: half-angle of the masked cone behind the ball
   float camera_cone_deg = 10.0f;  // mirror ball: half-angle of the masked cone towards the camera
   float reflectance = 1.0f;       // mirror ball: the coating's, divided out
