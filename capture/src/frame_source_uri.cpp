@@ -191,7 +191,7 @@ V4l2SourceOptions v4l2_options(const FrameSourceUri& uri) {
 
 LibcameraSourceOptions libcamera_options(const FrameSourceUri& uri) {
   expect_scheme(uri, "libcamera");
-  const Params params(uri, {"width", "height", "output", "timeout_ms"});
+  const Params params(uri, {"width", "height", "output", "timeout_ms", "exposure_s", "gain"});
   LibcameraSourceOptions o;
   o.uri = uri.text;
   o.camera_id = uri.path == "auto" ? std::string() : uri.path;
@@ -200,6 +200,10 @@ LibcameraSourceOptions libcamera_options(const FrameSourceUri& uri) {
   if ((o.width == 0) != (o.height == 0)) fail(uri.text, "width and height must be given together");
   o.output = params.output(PixelFormat::Bgr8);
   o.timeout_ms = params.integer("timeout_ms", 2000, 1, 600000);
+  o.exposure_s = params.number("exposure_s", 0.0, 1e-6, 2000.0);
+  o.analogue_gain = static_cast<float>(params.number("gain", 0.0, 0.01, 1000.0));
+  if (o.analogue_gain > 0.0f && o.exposure_s == 0.0)
+    fail(uri.text, "gain needs exposure_s (a manual exposure)");
   return o;
 }
 

@@ -1,6 +1,7 @@
 // libcamera:// — frames from a libcamera camera (0.0.3 API). libcamera completes requests on
 // its own thread; the completion handler only queues the request, and next() converts it on
 // the caller's thread and queues it again with the same buffer.
+#include <tilf/capture/libcamera_exposure.hpp>
 #include <tilf/capture/pixel_convert.hpp>
 
 #include "frame_source_openers.hpp"
@@ -174,7 +175,18 @@ class LibcameraFrameSource final : public FrameSource {
     camera_->requestCompleted.connect(this, &LibcameraFrameSource::on_request_completed);
     camera_->disconnected.connect(this, &LibcameraFrameSource::on_disconnected);
     connected_ = true;
-    if (const int rc = camera_->start(); rc != 0)
+    // A locked exposure goes with start(), so that the first frame already has it.
+    std::optional<lc::ControlList> locked;
+    if (options_.exposure_s > 0.0) {
+      LibcameraExposure e{options_.exposure_s, std::nullopt};
+      if (options_.analogue_gain > 0.0f) e.analogue_gain = options_.analogue_gain;
+      try {
+        locked = libcamera_exposure_controls(camera_->controls(), e, camera_->id());
+      } catch (const std::exception& err) {
+        fail(err.what());
+      }
+    }
+    if (const int rc = camera_->start(locked ? &*locked : nullptr); rc != 0)
       fail(std::string("cannot start the camera: ") + std::strerror(-rc));
     started_ = true;
     for (const auto& request : requests_) {
@@ -340,9 +352,14 @@ class LibcameraFrameSource final : public FrameSource {
     }
     // The buffer's timestamp is the sensor's capture time on CLOCK_MONOTONIC.
     const auto t = static_cast<std::int64_t>(buffer->metadata().timestamp);
+    // The exposure the sensor used, as the pipeline reports it (microseconds); read before the
+    // request is reused.
+    const std::optional<std::int32_t> exposure_us =
+        request->metadata().get(lc::controls::ExposureTime);
     requeue(request);
     if (!frame) throw FrameSourceError(error);
     frame->timestamp_ns = std::max(t, last_timestamp_ + 1);
+    if (exposure_us) frame->exposure_time = static_cast<double>(*exposure_us) * 1e-6;
     last_timestamp_ = frame->timestamp_ns;
     frame->sequence = sequence_++;
     return std::move(*frame);

@@ -2,7 +2,9 @@
 // Frame source URIs (docs/frame-sources.md), parsed into typed options before anything is
 // opened, so that a bad URI is rejected with the offending field named and no device touched:
 //   v4l2:///dev/video0?width=1280&height=720&fps=60&format=yuyv|mjpeg|grey
-//   libcamera://<camera-id>?width=&height=      (empty id or "auto": the first camera)
+//   libcamera://<camera-id>?width=&height=&exposure_s=&gain=   (empty id or "auto": the first
+//                                               camera; exposure_s: manual exposure, gain:
+//                                               analogue)
 //   replay://clip.mkv?timestamps=clip.json&pace=realtime|asap&loop=0|1
 // Shared by all schemes: output=bgr|gray (the delivered PixelFormat). Paths and values may be
 // percent-encoded (%20). Errors are FrameSourceError "<uri>: <field> must be ..., got '...'".
@@ -47,6 +49,10 @@ struct LibcameraSourceOptions {
   int height = 0;
   PixelFormat output = PixelFormat::Bgr8;
   int timeout_ms = 2000;
+  // exposure_s > 0: auto exposure off and this exposure time (and analogue_gain, when > 0),
+  // checked against the camera's controls (tilf/capture/libcamera_exposure.hpp).
+  double exposure_s = 0.0;
+  float analogue_gain = 0.0f;
 };
 
 enum class ReplayPace { Realtime, Asap };
