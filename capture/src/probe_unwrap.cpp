@@ -1,12 +1,18 @@
 #include <tilf/capture/probe_unwrap.hpp>
+#include <tilf/render/json_parse.hpp>
 #include <tilf/render/latlong.hpp>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/core/optim.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include <tilf/capture/atomic_file.hpp>
@@ -143,6 +149,146 @@ std::optional<PixelCircle> robust_fit(std::vector<cv::Point2f> pts) {
   return c;
 }
 
+// ---- sub-pixel refinement: the rim as a pixel-area step between two smooth sides ----
+
+// P(X + Y <= t) for X ~ U(-a/2, a/2), Y ~ U(-b/2, b/2): the fraction of a unit pixel on the
+// inner side of a line at signed distance t from its centre, whose normal has |components| a, b.
+double square_cover(double t, double a, double b) {
+  if (a < b) std::swap(a, b);
+  if (b < 1e-6) return std::clamp(t / a + 0.5, 0.0, 1.0);
+  const double outer = 0.5 * (a + b), inner = 0.5 * (a - b);
+  if (t <= -outer) return 0.0;
+  if (t >= outer) return 1.0;
+  if (t < -inner) return (t + outer) * (t + outer) / (2.0 * a * b);
+  if (t > inner) return 1.0 - (outer - t) * (outer - t) / (2.0 * a * b);
+  return (t + 0.5 * a) / a;
+}
+
+struct RimPixel {
+  double x, y, value;  // pixel centre, continuous coordinates; linear luminance
+};
+using RimSector = std::vector<RimPixel>;
+
+// The band around the rim: wide outside, where the background is smooth at a long lens's
+// scale, narrow inside, where the ball squeezes everything behind it into a few pixels (half a
+// pixel in is already 12 degrees of reflected room) and no smooth model holds further in.
+constexpr int kRimSectors = 72;
+constexpr double kRimOutside = 6.0, kRimInside = 1.5;  // pixels from the rough rim
+constexpr double kRimKeep = 0.7;  // fraction of sectors kept: the best-fitting ones
+
+// Pixels are grouped by angular sector around the rough circle and kept fixed while the circle
+// moves, so that the cost is smooth in the circle's parameters.
+std::vector<RimSector> rim_sectors(const cv::Mat& lum, const PixelCircle& c) {
+  std::vector<RimSector> sectors(kRimSectors);
+  const auto lo = [](float v) { return std::max(0, static_cast<int>(v - kRimOutside)); };
+  const int x1 = std::min(lum.cols - 1, static_cast<int>(c.cx + c.r + kRimOutside));
+  const int y1 = std::min(lum.rows - 1, static_cast<int>(c.cy + c.r + kRimOutside));
+  for (int y = lo(c.cy - c.r); y <= y1; ++y) {
+    for (int x = lo(c.cx - c.r); x <= x1; ++x) {
+      const double px = x + 0.5, py = y + 0.5;
+      const double s = std::hypot(px - c.cx, py - c.cy) - c.r;
+      if (s > kRimOutside || s < -kRimInside) continue;
+      const double a = std::atan2(py - c.cy, px - c.cx) + kPi;
+      const int k = std::min(kRimSectors - 1, static_cast<int>(a / (2.0 * kPi) * kRimSectors));
+      sectors[static_cast<std::size_t>(k)].push_back({px, py, lum.at<float>(y, x)});
+    }
+  }
+  return sectors;
+}
+
+// One sector's pixels modelled as cover (a + b s) + (1 - cover) (c + d s), s the signed
+// distance from the circle (cx, cy, r) = p: both sides linear across the band, blended by the
+// pixel's area inside the circle. Returns the least-squares residual relative to the sector's
+// level, so that a dim sector counts as much as one facing a lamp; a sector without contrast
+// (the table's edge below the ball) fits any circle equally and does not pull.
+double sector_cost(const RimSector& sector, const double* p) {
+  if (sector.size() < 12) return 0.0;
+  cv::Matx44d ata = cv::Matx44d::zeros();
+  cv::Vec4d atb(0, 0, 0, 0);
+  double btb = 0.0, level = 0.0;
+  for (const RimPixel& q : sector) {
+    const double dx = q.x - p[0], dy = q.y - p[1];
+    const double d = std::max(1e-9, std::hypot(dx, dy));
+    const double s = d - p[2];
+    const double cover = square_cover(-s, std::abs(dx / d), std::abs(dy / d));
+    const cv::Vec4d row(cover, cover * s, 1.0 - cover, (1.0 - cover) * s);
+    ata += row * row.t();
+    atb += row * q.value;
+    btb += q.value * q.value;
+    level += q.value;
+  }
+  level /= static_cast<double>(sector.size());
+  cv::Vec4d fit;
+  if (!cv::solve(ata, atb, fit, cv::DECOMP_CHOLESKY)) return 0.0;
+  return std::max(0.0, btb - fit.dot(atb)) / std::max(1e-30, level * level);
+}
+
+// The sectors' costs under a Cauchy loss, log(1 + cost / scale): a sector that a reflected
+// panel's edge crosses near the rim pulls less the worse it fits.
+class RimStepCost final : public cv::MinProblemSolver::Function {
+ public:
+  RimStepCost(std::vector<RimSector> sectors, double scale)
+      : sectors_(std::move(sectors)), scale_(scale) {}
+  int getDims() const override { return 3; }
+  double calc(const double* p) const override {
+    double cost = 0.0;
+    for (const RimSector& sector : sectors_)
+      cost += std::log1p(sector_cost(sector, p) / scale_);
+    return cost;
+  }
+
+ private:
+  std::vector<RimSector> sectors_;
+  double scale_;
+};
+
+// Drops the sectors that fit the step worst at the start (a lamp's or a panel's edge right at
+// the rim): trimmed least squares, the rest under the Cauchy loss scaled by the median cost.
+cv::Ptr<RimStepCost> rim_cost(const cv::Mat& lum, const PixelCircle& c) {
+  std::vector<RimSector> sectors = rim_sectors(lum, c);
+  const double p[3] = {c.cx, c.cy, c.r};
+  std::vector<double> cost;
+  for (const RimSector& s : sectors)
+    cost.push_back(sector_cost(s, p));
+  std::vector<double> sorted = cost;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  const double limit =
+      sorted[static_cast<std::size_t>(kRimKeep * static_cast<double>(sorted.size()))];
+  std::vector<RimSector> kept;
+  for (std::size_t i = 0; i < sectors.size(); ++i)
+    if (cost[i] < limit) kept.push_back(std::move(sectors[i]));
+  return cv::makePtr<RimStepCost>(std::move(kept), std::max(1e-12, median));
+}
+
+// Nelder-Mead (OpenCV's DownhillSolver) on the rim-step cost.
+PixelCircle minimise_rim_cost(const cv::Mat& lum, const PixelCircle& start) {
+  const cv::Ptr<cv::DownhillSolver> solver = cv::DownhillSolver::create(
+      rim_cost(lum, start), cv::Mat(cv::Vec3d(0.5, 0.5, 0.5)),
+      cv::TermCriteria(cv::TermCriteria::MAX_ITER + cv::TermCriteria::EPS, 400, 1e-7));
+  cv::Mat x = (cv::Mat_<double>(1, 3) << start.cx, start.cy, start.r);
+  solver->minimize(x);
+  return {static_cast<float>(x.at<double>(0)), static_cast<float>(x.at<double>(1)),
+          static_cast<float>(x.at<double>(2))};
+}
+
+// The band is cut around the circle it starts from, and the narrow inner side sees the true rim
+// only when that circle is within about a pixel: re-cut and minimise again until it settles.
+PixelCircle refine_by_rim_model(const cv::Mat& lum, const PixelCircle& start) {
+  PixelCircle c = start;
+  for (int pass = 0; pass < 5; ++pass) {
+    const PixelCircle next = minimise_rim_cost(lum, c);
+    const double moved = std::hypot(next.cx - c.cx, next.cy - c.cy) + std::abs(next.r - c.r);
+    // A circle that ran off (no contrast anywhere) is no refinement.
+    if (std::hypot(next.cx - start.cx, next.cy - start.cy) > kEdgeSearch * start.r ||
+        std::abs(next.r - start.r) > kEdgeSearch * start.r)
+      return start;
+    c = next;
+    if (moved < 0.02) break;
+  }
+  return c;
+}
+
 void check_spec(const UnwrapSpec& s, const std::string& name) {
   if (s.height <= 0 || s.width != 2 * s.height)
     throw std::invalid_argument(name + ": --res must be W x H with W = 2 H (got " +
@@ -199,6 +345,39 @@ std::optional<Vec2> photo_point(const UnwrapSpec& s, const ViewFrame& v, const P
   return Vec2(c.cx + c.r * q->x, c.cy + c.r * q->y);
 }
 
+// The calibrated fisheye: every sample's direction within the field, in camera axes, projected
+// in one cv::fisheye::projectPoints call; samples landing outside the photograph are invalid.
+void project_fisheye(const FisheyeIntrinsics& in, const ViewFrame& v, float fov, const Image& photo,
+                     cv::Mat& map_x, cv::Mat& map_y, std::vector<std::uint8_t>& ok) {
+  const int W = map_x.cols, H = map_x.rows;
+  std::vector<cv::Point3d> rays;
+  std::vector<int> index;
+  const float cos_limit = std::cos(0.5f * fov);
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const Vec3 d = latlong_direction(Vec2((x + 0.5f) / W, (y + 0.5f) / H));
+      if (fov < 2.0f * kPi && glm::dot(d, v.forward) < cos_limit) continue;
+      rays.emplace_back(glm::dot(d, v.right), -glm::dot(d, v.up), glm::dot(d, v.forward));
+      index.push_back(y * W + x);
+    }
+  }
+  if (rays.empty()) return;
+  const cv::Matx33d k(in.fx, 0.0, in.cx, 0.0, in.fy, in.cy, 0.0, 0.0, 1.0);
+  const cv::Vec4d d(in.d[0], in.d[1], in.d[2], in.d[3]);
+  std::vector<cv::Point2d> px;
+  cv::fisheye::projectPoints(rays, px, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d);
+  for (std::size_t i = 0; i < px.size(); ++i) {
+    // OpenCV's pixel centres are at integers, as remap's.
+    if (!(px[i].x >= -0.5 && px[i].y >= -0.5 && px[i].x <= photo.width - 0.5 &&
+          px[i].y <= photo.height - 0.5))
+      continue;
+    const int j = index[i];
+    map_x.at<float>(j / W, j % W) = static_cast<float>(px[i].x);
+    map_y.at<float>(j / W, j % W) = static_cast<float>(px[i].y);
+    ok[static_cast<std::size_t>(j)] = 1;
+  }
+}
+
 }  // namespace
 
 ProbeMapping parse_probe_mapping(const std::string& text) {
@@ -223,10 +402,45 @@ PixelCircle detect_ball(const Image& photo, const std::string& name) {
   const PixelCircle rough{(*h)[0] + 0.5f, (*h)[1] + 0.5f, (*h)[2]};
   const std::optional<PixelCircle> fine = robust_fit(edge_points(lum, rough));
   // The fit refines the Hough circle; one that wandered off (too few clean edges) does not.
-  if (fine && std::abs(fine->r - rough.r) < kEdgeSearch * rough.r &&
-      std::hypot(fine->cx - rough.cx, fine->cy - rough.cy) < kEdgeSearch * rough.r)
-    return *fine;
-  return rough;
+  const bool fine_ok = fine && std::abs(fine->r - rough.r) < kEdgeSearch * rough.r &&
+                       std::hypot(fine->cx - rough.cx, fine->cy - rough.cy) < kEdgeSearch * rough.r;
+  return refine_by_rim_model(lum, fine_ok ? *fine : rough);
+}
+
+FisheyeIntrinsics read_fisheye_intrinsics(const std::filesystem::path& path) {
+  const auto fail = [&](const std::string& what) {
+    throw std::invalid_argument(path.string() + ": " + what);
+  };
+  std::ifstream file(path);
+  if (!file) fail("cannot open the intrinsics");
+  nlohmann::json j;
+  try {
+    j = parse_json(std::string(std::istreambuf_iterator<char>(file), {}));
+  } catch (const JsonError& e) {
+    fail(std::string("not valid JSON: ") + e.what());
+  }
+  const auto number = [&](const nlohmann::json& v, const std::string& field) {
+    if (!v.is_number() || !std::isfinite(v.get<double>())) fail(field + ": expected a number");
+    return v.get<double>();
+  };
+  if (!j.is_object() || !j.contains("K") || !j["K"].is_array() || j["K"].size() != 3)
+    fail("K: expected a 3x3 camera matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]");
+  double k[3][3];
+  for (int r = 0; r < 3; ++r) {
+    const nlohmann::json& row = j["K"][static_cast<std::size_t>(r)];
+    if (!row.is_array() || row.size() != 3)
+      fail("K[" + std::to_string(r) + "]: expected 3 numbers");
+    for (int c = 0; c < 3; ++c)
+      k[r][c] = number(row[static_cast<std::size_t>(c)],
+                       "K[" + std::to_string(r) + "][" + std::to_string(c) + "]");
+  }
+  FisheyeIntrinsics in{k[0][0], k[1][1], k[0][2], k[1][2], {}};
+  if (!(in.fx > 0.0) || !(in.fy > 0.0)) fail("K: fx and fy must be > 0");
+  if (!j.contains("D") || !j["D"].is_array() || j["D"].size() != 4)
+    fail("D: expected the 4 fisheye coefficients [k1, k2, k3, k4]");
+  for (std::size_t i = 0; i < 4; ++i)
+    in.d[i] = number(j["D"][i], "D[" + std::to_string(i) + "]");
+  return in;
 }
 
 UnwrappedProbe unwrap_probe(const Image& photo, const UnwrapSpec& s, const std::string& name) {
@@ -234,20 +448,27 @@ UnwrappedProbe unwrap_probe(const Image& photo, const UnwrapSpec& s, const std::
   if (photo.width <= 0 || photo.height <= 0) throw std::invalid_argument(name + ": empty image");
   const ViewFrame view = ViewFrame::from(s.view_dir, s.up, "--view-dir/--up");
   UnwrappedProbe out;
-  out.circle = resolve_circle(photo, s, name);
+  if (!(s.mapping == ProbeMapping::Fisheye && s.intrinsics))
+    out.circle = resolve_circle(photo, s, name);
   const int k = s.supersample, W = s.width * k, H = s.height * k;
   cv::Mat map_x(H, W, CV_32F), map_y(H, W, CV_32F);
   std::vector<std::uint8_t> sample_ok(static_cast<std::size_t>(W) * H, 0);
   for (int y = 0; y < H; ++y) {
     for (int x = 0; x < W; ++x) {
       const Vec3 d = latlong_direction(Vec2((x + 0.5f) / W, (y + 0.5f) / H));
-      const std::optional<Vec2> p = photo_point(s, view, out.circle, d);
+      const std::optional<Vec2> p =
+          s.intrinsics && s.mapping == ProbeMapping::Fisheye
+              ? std::optional<Vec2>()  // project_fisheye fills these in, all at once
+              : photo_point(s, view, out.circle, d);
       // OpenCV's remap puts pixel i's centre at i.
       map_x.at<float>(y, x) = p ? p->x - 0.5f : -1.0f;
       map_y.at<float>(y, x) = p ? p->y - 0.5f : -1.0f;
       sample_ok[static_cast<std::size_t>(y) * W + x] = p ? 1 : 0;
     }
   }
+  if (s.mapping == ProbeMapping::Fisheye && s.intrinsics)
+    project_fisheye(*s.intrinsics, view, glm::radians(s.fisheye_fov_deg), photo, map_x, map_y,
+                    sample_ok);
   Image fine(W, H);
   cv::Mat fine_mat = image_mat(fine);
   cv::remap(image_mat(photo), fine_mat, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);

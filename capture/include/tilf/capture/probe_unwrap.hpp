@@ -7,6 +7,7 @@
 #include <tilf/capture/probe_mapping.hpp>
 #include <tilf/render/image.hpp>
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -18,6 +19,18 @@ namespace tilf::capture {
 enum class ProbeMapping { MirrorBall, Fisheye };
 ProbeMapping parse_probe_mapping(const std::string& text);  // "mirror-ball" | "fisheye"
 
+// A calibrated fisheye (OpenCV's cv::fisheye model, as cv::fisheye::calibrate gives it): camera
+// matrix K = [fx 0 cx; 0 fy cy; 0 0 1] in pixels (OpenCV's convention: pixel centres at
+// integers) and distortion D = k1..k4 of theta_d = theta (1 + k1 theta^2 + ... + k4 theta^8).
+// Camera axes: x right, y down, z along the view direction.
+struct FisheyeIntrinsics {
+  double fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0;
+  std::array<double, 4> d{0.0, 0.0, 0.0, 0.0};
+};
+// Reads {"K": [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], "D": [k1, k2, k3, k4]}; throws
+// std::invalid_argument naming the file and the field.
+FisheyeIntrinsics read_fisheye_intrinsics(const std::filesystem::path& path);
+
 struct UnwrapSpec {
   ProbeMapping mapping = ProbeMapping::MirrorBall;
   Vec3 view_dir{0.0f, 0.0f, -1.0f};  // room frame: camera -> ball (fisheye: its optical axis)
@@ -27,13 +40,19 @@ struct UnwrapSpec {
   // circle inscribed in the frame (fisheye).
   std::optional<PixelCircle> circle;
   float fisheye_fov_deg = 180.0f;
+  // Fisheye: the calibrated model instead of the equidistant image circle (`circle` unused);
+  // fisheye_fov_deg still bounds the valid field.
+  std::optional<FisheyeIntrinsics> intrinsics;
   float blind_spot_deg = 30.0f;   // mirror ball: half-angle of the masked cone behind the ball
   float camera_cone_deg = 10.0f;  // mirror ball: half-angle of the masked cone towards the camera
   float reflectance = 1.0f;       // mirror ball: the coating's, divided out
   // Mirror ball: camera to ball centre in ball radii for the perspective model; 0: orthographic
   // (a distant camera or a long lens).
   float ball_distance = 0.0f;
-  int supersample = 2;  // samples per probe pixel along each axis
+  // Samples per probe pixel along each axis, box-filtered: a probe pixel near the ball's rim spans
+  // many photo pixels, and 2x2 samples aliased the panels' edges (bench_probe_capture: the atlas
+  // ILF from recovered probes 1.70x the ideal-probe one at 2, 1.48x at 6, 1.47x at 8).
+  int supersample = 6;
 };
 
 struct UnwrappedProbe {
@@ -43,8 +62,9 @@ struct UnwrappedProbe {
   double valid_fraction = 0.0;      // of the sphere's solid angle
 };
 
-// The mirror ball's circle in a photograph: a Hough circle on the log-luminance image refined
-// to sub-pixel precision by a least-squares fit to the strongest edge along radial lines.
+// The mirror ball's circle in a photograph: a Hough circle on the log-luminance image, a
+// robust least-squares fit to edge points along radial lines, then a sub-pixel fit of the rim
+// as a step of pixel area between a smooth background and the ball (probe_unwrap.cpp).
 // Throws std::runtime_error naming `name` when no ball is found.
 PixelCircle detect_ball(const Image& photo, const std::string& name);
 
