@@ -14,6 +14,9 @@ option(TILF_BUILD_TESTS "Build the unit tests" ON)
 option(TILF_BUILD_BENCHMARKS "Build the benchmarks under tests/bench" ON)
 option(TILF_BUILD_ACCURACY_TESTS "Build the slow accuracy tests (CTest label accuracy)" ON)
 option(TILF_FUZZ "Build the libFuzzer targets of tests/fuzz (clang, with TILF_SANITIZE)" OFF)
+# deploy/build.sh turns it on: project code compiles without a warning under Debian 12's GCC 12
+# and clang 14, and stays so.
+option(TILF_WERROR "Treat warnings in project code as errors" OFF)
 # Unity builds (16 sources per compiler run): the heavy headers (JSON, CLI11, GoogleTest,
 # OpenCV) are parsed once per batch, which roughly halves the build; file-local names must be
 # distinct within a target. A hand build compiles as CI does; OFF builds file by file.

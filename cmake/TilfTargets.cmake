@@ -4,6 +4,9 @@ add_library(tilf_options INTERFACE)
 target_compile_options(tilf_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                                               -Wnon-virtual-dtor -Wno-missing-field-initializers)
 target_compile_definitions(tilf_options INTERFACE GLM_ENABLE_EXPERIMENTAL)
+if(TILF_WERROR)
+  target_compile_options(tilf_options INTERFACE -Werror)
+endif()
 # The heaviest headers almost every file includes, precompiled: the test command builds
 # everything twice on two cores. Each library has its own (the fuzz build instruments them
 # with other flags); every executable reuses one (tilf_reuse_pch), which saves compiling it

@@ -2,7 +2,8 @@
 # The README's test command: installs what is missing, checks every C++ file's formatting,
 # builds, runs the whole CTest suite in Release (GCC), then builds again with clang-14 under
 # AddressSanitizer + UndefinedBehaviorSanitizer and runs the unit tests there, with every
-# libFuzzer target for a few seconds (label fuzz, tests/fuzz). Exits non-zero on any failure.
+# libFuzzer target for a few seconds (label fuzz, tests/fuzz). Exits non-zero on any failure,
+# a compiler warning in project code included (deploy/build.sh builds with TILF_WERROR).
 # Prints each step's duration.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
