@@ -621,10 +621,6 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   }
   s.radiance = s.sum_responses(s.lights);
   s.base->captured = *s.radiance;
-  s.base->captured_model.resize(ilf->sample_count());
-  tbb::parallel_for(std::size_t{0}, ilf->sample_count(), [&](std::size_t e) {
-    s.base->captured_model[e] = s.base->model(s.base->captured, e);
-  });
   for (const Light& l : s.lights.lights)
     s.captured_scale.emplace(l.id, state_scale(l));
   s.report.view_pixels = views->pixel_count();

@@ -25,7 +25,6 @@ struct SnapshotBase {
   EntryLinks links;
   std::shared_ptr<const CaptureViews> views;
   SnapshotFields captured;
-  std::vector<Rgb> captured_model;  // per entry: model(e) under the captured state
 
   // The model for entry e, as the capture would have seen it: through the capture's views of
   // the entry's wall point (from the UPoints where no view is recorded).
