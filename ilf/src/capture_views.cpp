@@ -250,13 +250,16 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
     }
   });
   viewed_ = viewed.combine(std::plus<>());
-  std::vector<std::uint64_t> without;
+  std::vector<std::uint64_t> without, with;
   for (std::uint64_t t = 0; t < atlas.texel_count(); ++t)
-    if ((atlas.flags[t] & kTexelRead) && views_[t * k].weight == 0) without.push_back(t);
-  own_views(atlas, without);
+    if (atlas.flags[t] & kTexelRead) (views_[t * k].weight == 0 ? without : with).push_back(t);
+  own_views(atlas, without, true);
+  own_pixel_.assign(atlas.texel_count(), kNoPixel);
+  own_views(atlas, with, false);
 }
 
-void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uint64_t> texels) {
+void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uint64_t> texels,
+                             bool as_view) {
   // The texels' charts, found by their first texel (charts are in texel order).
   std::vector<std::uint64_t> firsts;
   for (const AtlasChart& c : atlas.charts)
@@ -284,6 +287,13 @@ void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uin
       // the capture region, which is its inside for an object's far side.
       const Vec3 modelled = glm::normalize(glm::cross(c.e1, c.e2));
       points_.push_back(UPoint{c.texel_point(i, j), modelled, 0.0f, c.surface});
+      if (!as_view) {
+        if (pixel_count_ + x < kNoPixel) {
+          own_pixel_[t] = static_cast<std::uint32_t>(pixel_count_ + x);
+          ++own_points_;
+        }
+        continue;
+      }
       View& v = views_[t * stride_];
       v.probe = index;
       v.x0 = static_cast<std::uint16_t>(x);

@@ -22,6 +22,36 @@ int first_light(const std::vector<Light>& lights, const Vec3& x, const Vec3& dir
   return best;
 }
 
+// An entry's captured value and the model then (under the captured state) and now.
+struct Sharpened {
+  Rgb captured, then, now;
+};
+
+// An atlas texel fused from probe views holds the wall blurred over their footprints
+// (decimetres where the probes see it at a grazing angle), and the model through the same
+// views blurs it alike. Where that blurred model explains the captured value (luminance within
+// kAgreement of each other), the texel is read at its own point: the captured value times the
+// model's ratio there (own point over views, at most kMaxRatio either way), and the model at
+// the own point then and now. The capture keeps its calibration and texture; the model gives
+// only the shape of the light within the footprint. Elsewhere (near lamps, whose fitted shape
+// the model gets wrong; unexplained texture) the blurred capture stands.
+void sharpen(const SnapshotBase& base, const SnapshotFields& now, std::size_t e, Sharpened& m) {
+  constexpr float kAgreement = 0.3f, kMaxRatio = 4.0f;
+  if (base.views == nullptr) return;
+  const Rgb* then_own = base.views->own_point(base.captured.pixels, e);
+  const Rgb* now_own = base.views->own_point(now.pixels, e);
+  if (then_own == nullptr || now_own == nullptr) return;
+  const float model = luminance(m.then), captured = luminance(m.captured);
+  if (!(model > 0.0f) || !(std::abs(captured - model) <= kAgreement * std::max(model, captured)))
+    return;
+  for (int c = 0; c < 3; ++c) {
+    if (m.then[c] > 0.0f)
+      m.captured[c] *= std::clamp((*then_own)[c] / m.then[c], 1.0f / kMaxRatio, kMaxRatio);
+  }
+  m.then = *then_own;
+  m.now = *now_own;
+}
+
 }  // namespace
 
 Snapshot::Snapshot(std::shared_ptr<const SnapshotBase> base,
@@ -47,7 +77,8 @@ Rgb Snapshot::entry(std::size_t e) const {
   // A value the capture filled in over a lamp holds no texture to keep: the model alone (it
   // measured 5 % nearer a new capture than the fill corrected by the model's change).
   if (ilf.estimated_sample(e)) return is_finite(now) ? glm::max(now, Rgb(0.0f)) : Rgb(0.0f);
-  const Rgb then = base_->model(base_->captured, e);
+  Sharpened m{captured_entry, base_->model(base_->captured, e), now};
+  sharpen(*base_, *now_, e, m);
   // entry·a + (now - a·then): the captured entry scaled by the model's change a where the
   // model explains it (exact for any pure rescaling of the lights, and it keeps the captured
   // texture), plus the part of the change that scaling cannot give (light arriving where
@@ -56,8 +87,8 @@ Rgb Snapshot::entry(std::size_t e) const {
   // (blur of the old pool, noise) multiplied.
   Rgb out;
   for (int c = 0; c < 3; ++c) {
-    const float a = then[c] > 0.0f ? std::min(now[c] / then[c], max_gain_[c]) : 1.0f;
-    const float v = captured_entry[c] * a + (now[c] - a * then[c]);
+    const float a = m.then[c] > 0.0f ? std::min(m.now[c] / m.then[c], max_gain_[c]) : 1.0f;
+    const float v = m.captured[c] * a + (m.now[c] - a * m.then[c]);
     out[c] = std::isfinite(v) ? std::max(v, 0.0f) : 0.0f;
   }
   return out;

@@ -248,30 +248,42 @@ DcpOptions atlas_dcp_options() {
 }
 
 // DCP reads the atlas's texels as it reads table entries: the captured state gives the
-// capture back, an intensity change scales every texel exactly, a move stays finite.
-TEST(AtlasDcp, CapturedStateReproducesTheAtlasAndARescaleScalesIt) {
+// capture back, sharpened within bounds, an intensity change scales every texel exactly, a move
+// stays finite.
+TEST(AtlasDcp, CapturedStateSharpensTheAtlasWithinBoundsAndARescaleScalesIt) {
   const auto ilf = atlas_ilf();
   const Scene& room = atlas_room().room.scene;
   Dcp dcp(ilf, room, current_light_state(room), atlas_dcp_options());
   EXPECT_GT(dcp.precompute_report().linked_entries, ilf->atlas->texel_count() / 2);
-  const Ilf same = dcp.snapshot().materialize();
+  // At the captured state a texel is the capture's value, sharpened by at most the model's
+  // ratio cap (Snapshot::entry); most keep it as it is.
+  const Snapshot captured = dcp.snapshot();
+  const Ilf same = captured.materialize();
   ASSERT_NE(same.atlas, nullptr);
-  float worst = 0.0f, scale = 0.0f;
+  std::size_t measured = 0, kept = 0;
   for (std::size_t t = 0; t < ilf->atlas->texel_count(); ++t) {
     if (!ilf->measured_sample(t)) continue;
-    worst = std::max(worst, max_component(glm::abs(same.atlas->radiance[t] - ilf->sample(t))));
-    scale = std::max(scale, max_component(ilf->sample(t)));
+    ++measured;
+    const Rgb was = ilf->sample(t), now = same.atlas->radiance[t];
+    kept += max_component(glm::abs(now - was)) <= 1e-4f * max_component(was);
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_LE(now[c], 4.0f * was[c] + 1e-6f) << t;
+      EXPECT_GE(now[c], 0.25f * was[c] - 1e-6f) << t;
+    }
   }
-  EXPECT_LT(worst, 1e-4f * scale);
+  EXPECT_GT(kept, measured / 4);
+  EXPECT_LT(kept, measured);
 
+  // The room's only light at twice its intensity: every texel twice as bright.
   const float intensity = room.lights.front().intensity;
+  ASSERT_EQ(room.lights.size(), 1u);
   dcp.apply(atlas_state({{"lights", {{{"id", "spot"}, {"intensity", 2.0f * intensity}}}}}, dcp));
   const Snapshot doubled = dcp.snapshot();
   for (int k = 0; k < 32; ++k) {
     const Vec3 d =
         glm::normalize(Vec3(std::sin(k * 0.9f), -0.2f + std::cos(k * 1.7f), std::cos(k * 0.4f)));
     const Vec3 at(0.5f, 1.0f, -0.5f);
-    const Rgb before = ilf->lookup(at, d);
+    const Rgb before = captured.lookup(at, d);
     EXPECT_NEAR(luminance(doubled.lookup(at, d)), 2.0f * luminance(before),
                 2e-3f * luminance(before) + 1e-6f)
         << k;

@@ -5,7 +5,9 @@
 #include <filesystem>
 #include <tilf/ilf/build.hpp>
 #include <tilf/ilf/dcp.hpp>
+#include <tilf/ilf/snapshot.hpp>
 #include <tilf/ilf/static_ilf.hpp>
+#include <tilf/ilf/surface_atlas.hpp>
 
 #include <memory>
 
@@ -139,6 +141,63 @@ TEST(DcpAccuracy, MoveNearAWallWithFittedLamps) {
   const Outcome move = judge(room, dcp, spot(start + Vec3(5, 0, 0), {}), kHalfNoisy, true, kFull);
   EXPECT_LE(move.dcp.nrmse_luma, 1.1f * move.floor.nrmse_luma);
   EXPECT_LE(move.dcp.rmse_max, 1.1f * move.floor.rmse_max);
+}
+
+// The studio's atlas from 3×1×3 probes, which see much of the floor and the table's sides only
+// at grazing angles: there a texel holds the wall blurred over a footprint of decimetres. At the
+// captured state DCP's snapshot sharpens such a texel by the model's ratio at its own point
+// (Snapshot::entry). Over the texels it changes by more than 10 %, both values against a path
+// trace of the radiance leaving the texel's point (two traces: the noise floor).
+TEST(DcpAccuracy, SharpenedAtlasTexelsAreNearerAPathTraceThanTheCapture) {
+  const test::RoomProbes room("studio", capture::ProbeSettings{64, 32, 128, 1});
+  ilf::BuildOptions o;
+  o.representation = ilf::Representation::Atlas;
+  const auto ilf = std::make_shared<const ilf::Ilf>(
+      ilf::build_ilf(room.grid({3, 1, 3}), room.scene, room.scene.lights, o));
+  ASSERT_NE(ilf->atlas, nullptr);
+  const ilf::Dcp dcp(ilf, room.scene, current_light_state(room.scene));
+  const ilf::Snapshot snapshot = dcp.snapshot();
+  const ilf::SurfaceAtlas& atlas = *ilf->atlas;
+  std::vector<Rgb> traced, traced2, sharpened, captured;
+  std::size_t changed = 0;
+  for (const ilf::AtlasChart& chart : atlas.charts) {
+    for (std::uint32_t j = 0; j < chart.nv; ++j) {
+      for (std::uint32_t i = 0; i < chart.nu; ++i) {
+        const std::uint64_t t = chart.first + static_cast<std::uint64_t>(j) * chart.nu + i;
+        if (!ilf->measured_sample(t)) continue;
+        const Rgb was = ilf->sample(t), now = snapshot.entry(t);
+        if (!(std::abs(luminance(now) - luminance(was)) > 0.1f * luminance(was))) continue;
+        if (changed++ % 10 != 0) continue;  // ~460 path traces
+        const Vec3 y = chart.texel_point(i, j);
+        const Vec3 n = glm::normalize(glm::cross(chart.e1, chart.e2));
+        const Ray ray{y + 0.01f * n, -n, 0.0f, INFINITY};
+        const auto hit = room.render.intersect(ray);
+        if (!hit || std::abs(hit->t - 0.01f) > 1e-3f) continue;  // the point lies in a corner
+        Rng rng(t, 1);
+        const auto trace = [&] {
+          constexpr int kSpp = 256;
+          Rgb sum(0.0f);
+          for (int s = 0; s < kSpp; ++s)
+            sum += room.tracer.radiance(ray, rng);
+          return sum / static_cast<float>(kSpp);
+        };
+        traced.push_back(trace());
+        traced2.push_back(trace());
+        sharpened.push_back(now);
+        captured.push_back(was);
+      }
+    }
+  }
+  ASSERT_GT(traced.size(), 100u);
+  const ilf::ErrorMetrics s = ilf::compare(sharpened, traced), c = ilf::compare(captured, traced),
+                          floor = ilf::compare(traced2, traced);
+  std::printf(
+      "%zu texels sharpened by more than 10 %%, %zu traced: NRMSE sharpened %.3f, captured "
+      "%.3f (two traces %.3f)\n",
+      changed, traced.size(), s.nrmse_luma, c.nrmse_luma, floor.nrmse_luma);
+  // Measured (every fifth texel): 0.101 against the captured value's 0.330 and a floor of 0.101.
+  EXPECT_LT(s.nrmse_luma, 0.5f * c.nrmse_luma);
+  EXPECT_LT(s.nrmse_luma, 1.25f * floor.nrmse_luma);
 }
 
 }  // namespace

@@ -487,7 +487,8 @@ TEST(CaptureViews, AtlasTexelsNoProbeSeesReplayTheirOwnWallPoint) {
   const ilf::SurfaceAtlas& atlas = *c.ilf.atlas;
   ilf::CaptureViews views(c.ilf, c.rs, c.links, 4);
   ASSERT_GT(views.own_view_entries(), 200u);
-  EXPECT_EQ(views.pixel_count(), c.probes.size() * 32 * 16 + views.own_view_entries());
+  EXPECT_EQ(views.pixel_count(),
+            c.probes.size() * 32 * 16 + views.own_view_entries() + views.own_point_entries());
   const std::vector<Rgb> replay = c.replay(views, 16);
   const std::vector<Rgb> albedo = c.albedo();
   std::vector<Rgb> upoint_direct(c.upoints.size(), Rgb(0.0f));

@@ -12,6 +12,8 @@
 // An atlas texel no probe view reaches (a hole the build filled) is replayed at its own wall
 // point, as if a probe sat on it: DCP then lights it as sharply as the light's closed form and
 // one shadow test allow, where the UPoints' interpolation would blur a shadow over decimetres.
+// A texel the probes do see gets its own wall point too, beside its views (own_point()): the
+// snapshot compares the model there with the model through the views to sharpen the capture.
 #include <tilf/ilf/ilf.hpp>
 #include <tilf/ilf/transport.hpp>
 #include <tilf/ilf/upoints.hpp>
@@ -43,6 +45,7 @@ class CaptureViews {
   std::size_t wall_points() const { return points_.size(); }  // incl. samples meeting nothing
   std::size_t viewed_entries() const { return viewed_; }      // through probes' views
   std::size_t own_view_entries() const { return own_.size(); }
+  std::size_t own_point_entries() const { return own_points_; }  // with views and own_point()
   bool own_view(std::size_t e) const { return std::binary_search(own_.begin(), own_.end(), e); }
 
   // The wall points' albedo, from the UPoints' (1 until this is called); also links each
@@ -71,6 +74,13 @@ class CaptureViews {
   std::span<const std::uint8_t> parallel_entries() const { return parallel_; }  // 1: parallel
   // Entry e's blend of per-pixel values (probe-major), as ilf::build blended the probes.
   Rgb blend(std::span<const Rgb> pixels, std::size_t e) const;
+  // An atlas texel fused from probe views also has its own wall point, replayed as one more
+  // "pixel": the model there as sharp as the closed form allows, beside the model as the
+  // capture's views blurred it. The pixel's value, or nullptr for other entries.
+  const Rgb* own_point(std::span<const Rgb> pixels, std::size_t e) const {
+    if (e >= own_pixel_.size() || own_pixel_[e] == kNoPixel) return nullptr;
+    return pixels.data() + own_pixel_[e];
+  }
 
  private:
   // A probe of the capture, or a row of texels' own wall points (one point per "pixel").
@@ -101,8 +111,9 @@ class CaptureViews {
   void atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
                    const RenderScene& room, std::span<const Vec3> positions,
                    std::span<const std::vector<std::uint8_t>> filled);
-  // Texels (sorted, each without views) replayed at their own wall points.
-  void own_views(const SurfaceAtlas& atlas, std::span<const std::uint64_t> texels);
+  // Texels (sorted) replayed at their own wall points: as their only view (texels without
+  // views), or as own_point() beside their views.
+  void own_views(const SurfaceAtlas& atlas, std::span<const std::uint64_t> texels, bool as_view);
   // Tiles of tile_w × tile_h pixels over probe pi, bounded by its wall points.
   void add_tiles(std::uint32_t pi, int tile_w, int tile_h);
   // views_[slot]: the bilinear taps of probe's lookup in direction d, with its weight.
@@ -122,6 +133,9 @@ class CaptureViews {
   std::vector<View> views_;             // stride_ per entry
   std::vector<std::uint8_t> parallel_;  // per entry, 1: parallel()
   std::vector<std::uint64_t> own_;      // the entries replayed at their own wall point, sorted
+  static constexpr std::uint32_t kNoPixel = UINT32_MAX;
+  std::vector<std::uint32_t> own_pixel_;  // per texel with views: its own point's pixel
+  std::size_t own_points_ = 0;
   int stride_ = 0;
   std::size_t viewed_ = 0;
 };

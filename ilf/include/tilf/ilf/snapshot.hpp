@@ -54,7 +54,8 @@ class Snapshot final : public IncidentLight {
 
   // The predicted radiance of sample e (a table entry or atlas texel, Ilf::sample): what a new
   // capture would store there, the wall behind a lamp for entries that saw one (direct light
-  // comes from lights()).
+  // comes from lights()); an atlas texel as sharp as its own wall point, where the capture's
+  // views blurred it and the model explains the blur.
   Rgb entry(std::size_t e) const;
   // The model alone for entry e, as the capture would have seen it (no captured texture):
   // what entry() compares with the capture's model to scale the table.
