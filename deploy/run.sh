@@ -22,11 +22,18 @@ port=${TILF_PORT:-8080}
 url="http://127.0.0.1:$port"
 mkdir -p "$cache"
 
-# A service left running by an earlier run holds the port and the timeline: stop it first.
-if [[ -f "$out/serve.pid" ]] && kill -0 "$(cat "$out/serve.pid")" 2>/dev/null; then
-  echo "== stopping the service of an earlier run (pid $(cat "$out/serve.pid"))"
-  kill "$(cat "$out/serve.pid")"
-  while kill -0 "$(cat "$out/serve.pid")" 2>/dev/null; do sleep 0.2; done
+# A service left running by an earlier run holds the port and the timeline: stop it first. The
+# pid file may outlive its process (a reboot, a kill -9) and its number be another process's
+# now: only a `tilf serve` is stopped, and given 10 s before it is killed.
+if [[ -f "$out/serve.pid" ]]; then
+  old_pid=$(cat "$out/serve.pid")
+  if [[ $old_pid =~ ^[0-9]+$ ]] && tr '\0' ' ' < "/proc/$old_pid/cmdline" 2>/dev/null |
+       grep -q 'tilf serve'; then
+    echo "== stopping the service of an earlier run (pid $old_pid)"
+    kill "$old_pid" 2>/dev/null || true
+    for _ in $(seq 50); do kill -0 "$old_pid" 2>/dev/null || break; sleep 0.2; done
+    kill -9 "$old_pid" 2>/dev/null || true
+  fi
 fi
 rm -f "$out/serve.pid"
 
