@@ -56,20 +56,30 @@ std::vector<std::string> LightTracker::lost_lights() const {
   return out;
 }
 
-FrameResult LightTracker::process(const capture::Frame& frame, std::optional<double> exposure) {
-  if (frame.format == capture::PixelFormat::Gray8) {
-    return process(GrayView{frame.width, frame.height, frame.width, frame.pixels.data()},
-                   frame.timestamp_ns, exposure);
-  }
+GrayView gray_view(const capture::Frame& frame, std::vector<std::uint8_t>& buffer) {
+  if (frame.format == capture::PixelFormat::Gray8)
+    return GrayView{frame.width, frame.height, frame.width, frame.pixels.data()};
   // BGR → luma with Rec. 601 weights in fixed point (what a mono tracker camera would see).
   const std::size_t n = static_cast<std::size_t>(frame.width) * frame.height;
-  gray_.resize(n);
+  buffer.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t* p = &frame.pixels[3 * i];
-    gray_[i] = static_cast<std::uint8_t>((29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8);
+    buffer[i] = static_cast<std::uint8_t>((29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8);
   }
-  return process(GrayView{frame.width, frame.height, frame.width, gray_.data()}, frame.timestamp_ns,
-                 exposure);
+  return GrayView{frame.width, frame.height, frame.width, buffer.data()};
+}
+
+std::array<glm::dvec2, 4> pose_corners(const TagDetection& det) {
+  // AprilTag puts pixel centres at +0.5 (measured: lateral errors halve with the shift);
+  // the camera model puts them at integers, as OpenCV's calibration does.
+  std::array<glm::dvec2, 4> corners;
+  for (int c = 0; c < 4; ++c)
+    corners[c] = glm::dvec2(det.corners[c]) - glm::dvec2(kAprilTagPixelOffset);
+  return corners;
+}
+
+FrameResult LightTracker::process(const capture::Frame& frame, std::optional<double> exposure) {
+  return process(gray_view(frame, gray_), frame.timestamp_ns, exposure);
 }
 
 FrameResult LightTracker::process(const GrayView& image, std::int64_t t_ns,
@@ -91,12 +101,7 @@ FrameResult LightTracker::process(const GrayView& image, std::int64_t t_ns,
     }
     const auto mi = static_cast<std::size_t>(marker - config_.markers.data());
     if (observations[mi]) continue;  // a second copy of one id: keep the first
-    std::array<glm::dvec2, 4> corners;
-    // AprilTag puts pixel centres at +0.5 (measured: lateral errors halve with the shift);
-    // the camera model puts them at integers, as OpenCV's calibration does.
-    for (int c = 0; c < 4; ++c)
-      corners[c] = glm::dvec2(det.corners[c]) - glm::dvec2(kAprilTagPixelOffset);
-    auto candidates = estimate_tag_poses(corners, k, marker->size);
+    auto candidates = estimate_tag_poses(pose_corners(det), k, marker->size);
     if (candidates.empty()) continue;
     MarkerState& state = markers_[mi];
     const CameraPose& cam = config_.camera.pose;

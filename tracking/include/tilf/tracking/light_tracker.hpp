@@ -80,4 +80,10 @@ class LightTracker {
 
 std::vector<std::string> light_ids(const TrackingConfig& config);
 
+// A frame as 8-bit gray: Gray8 frames in place, BGR converted into buffer (Rec. 601 luma).
+GrayView gray_view(const capture::Frame& frame, std::vector<std::uint8_t>& buffer);
+
+// A detection's corners in the camera model's pixel convention, for estimate_tag_poses.
+std::array<glm::dvec2, 4> pose_corners(const TagDetection& det);
+
 }  // namespace tilf::tracking
