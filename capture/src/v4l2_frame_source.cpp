@@ -1,6 +1,7 @@
 // v4l2:// — memory-mapped streaming from a V4L2 capture device (through libv4l2, which the
 // V4l2Device wrapper opens). Buffers are dequeued with poll() and a timeout, converted into a
 // Frame and queued again at once, so the driver never runs dry while the caller works.
+#include <tilf/capture/exposure_lock.hpp>
 #include <tilf/capture/pixel_convert.hpp>
 #include <tilf/capture/v4l2_device.hpp>
 
@@ -19,6 +20,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <numeric>
 #include <optional>
 #include <span>
@@ -194,11 +196,21 @@ class V4l2FrameSource final : public FrameSource {
   }
 
   void close() override {
-    // Order matters: stop streaming, unmap, then close the descriptor.
+    // Order matters: stop streaming, unmap, then close the descriptor (the controls use it).
+    controls_.reset();
     streaming_.reset();
     buffers_.clear();
     device_.reset();
   }
+
+  CameraControls* controls() override {
+    if (!device_) return nullptr;
+    if (!controls_) controls_ = v4l2_controls(*device_);
+    return controls_.get();
+  }
+  // Every driver buffer may hold a frame exposed before the change, and the sensor's current
+  // frame too.
+  int frames_in_flight() const override { return static_cast<int>(buffers_.size()) + 1; }
 
   void cancel() override {
     cancelled_ = true;
@@ -384,6 +396,7 @@ class V4l2FrameSource final : public FrameSource {
   std::optional<V4l2Device> device_;
   std::vector<MappedBuffer> buffers_;
   std::optional<StreamingGuard> streaming_;
+  std::unique_ptr<CameraControls> controls_;  // refers to *device_: reset before it
 };
 
 }  // namespace

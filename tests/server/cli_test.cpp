@@ -288,4 +288,25 @@ TEST(Cli, ProbeResponseMergeUnwrapFromSimulatedPhotographs) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/b.mask.png"));
 }
 
+// tilf capture probes: how a session's positions and exposures are asked for, and the errors a
+// user meets before any frame is taken (no camera on this machine).
+TEST(Cli, CaptureProbesPoseAndExposureOptionsAreChecked) {
+  const std::string dir = temp_dir("capture-probes");
+  const std::string common = "capture probes --view-dir 0,0,-1 --out " + dir + "/out ";
+  const auto fails_with = [&](const std::string& args, const std::string& what) {
+    const Output o = run(common + args);
+    EXPECT_NE(o.status, 0) << args;
+    EXPECT_NE(o.text.find(what), std::string::npos) << args << "\n" << o.text;
+  };
+  fails_with("--source replay://" + dir, "--at or --pose tag:ID is needed");
+  fails_with("--source replay://" + dir + " --at 0,1,0 --pose tag:3", "exclude each other");
+  fails_with("--source replay://" + dir + " --pose marker:3", "--pose must be tag:ID");
+  fails_with("--source replay://" + dir + " --pose tag:x3", "'x3' is not a tag id");
+  fails_with("--source replay://" + dir + " --pose tag:3", "needs --tracking");
+  fails_with("--source v4l2:///dev/video_tilf_none --exposure 1/60 --at 0,1,0",
+             "V4L2 device /dev/video_tilf_none: cannot open");
+  fails_with("--source v4l2:///dev/video_tilf_none --exposure 1/0 --at 0,1,0", "--exposure");
+  EXPECT_FALSE(std::filesystem::exists(dir + "/out/probes.json"));
+}
+
 }  // namespace

@@ -8,8 +8,10 @@
 #include <tilf/capture/synthetic_capture.hpp>
 #include <tilf/render/image_io.hpp>
 #include <tilf/render/light_state.hpp>
+#include <tilf/tracking/tag_locator.hpp>
 
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <fstream>
 #include <sstream>
@@ -152,7 +154,14 @@ void run_synth(const SynthOptions& o) {
 // ---- tilf capture probes ----
 
 struct SessionOptions {
-  std::string source, at, bracket = "-4,-2,0,2,4", response, scene, out;
+  std::string source, at, bracket = "-4,-2,0,2,4", response, scene, out, exposure;
+  std::optional<std::int64_t> gain;
+  // --pose tag:ID: the tracker camera's frames and config, the tag's size and the ball's
+  // centre in the tag's frame.
+  std::string pose, tracking, tracker, tag_offset = "0,0,0";
+  double tag_size = 0.0;
+  int tracker_frames = 5;
+  std::size_t probe_count = 1;
   std::string mapping = "mirror-ball", view_dir, up = "0,1,0", ball = "auto", res = "128x64";
   bool align = false;
   float ball_distance = 0.0f, reflectance = 1.0f, fisheye_fov = 180.0f;
@@ -169,8 +178,53 @@ std::vector<Vec3> parse_positions(const std::string& text) {
 
 void run_session(const SessionOptions& o) {
   capture::ProbeSessionSpec spec;
-  spec.positions = parse_positions(o.at);
-  spec.bracket_size = static_cast<int>(parse_evs(o.bracket).size());
+  std::unique_ptr<capture::FrameSource> tracker;
+  tracking::TrackingConfig tracking_config;
+  if (o.pose.empty()) {
+    if (o.at.empty())
+      throw std::invalid_argument("capture probes: --at or --pose tag:ID is needed");
+    spec.positions = parse_positions(o.at);
+  } else {
+    if (!o.at.empty())
+      throw std::invalid_argument("capture probes: --at and --pose exclude each other");
+    if (o.pose.rfind("tag:", 0) != 0)
+      throw std::invalid_argument("--pose must be tag:ID (an AprilTag on the probe stand)");
+    const std::string id_text = o.pose.substr(4);
+    int id = -1;
+    const auto [end, ec] = std::from_chars(id_text.data(), id_text.data() + id_text.size(), id);
+    if (ec != std::errc() || end != id_text.data() + id_text.size() || id < 0 || id > 65535)
+      throw std::invalid_argument("--pose tag:ID: '" + id_text + "' is not a tag id (0-65535)");
+    if (o.tracking.empty() || o.tracker.empty())
+      throw std::invalid_argument(
+          "--pose tag:ID needs --tracking (the tracker camera's config) "
+          "and --tracker (its frame source)");
+    tracking_config = tracking::load_tracking_config(o.tracking);
+    tracker = capture::open_frame_source(o.tracker);
+    const Vec3 offset = parse_point(o.tag_offset, "--tag-offset");
+    spec.probe_count = o.probe_count;
+    spec.position_of = [&, id, offset](std::size_t) {
+      std::vector<capture::Frame> frames;
+      while (static_cast<int>(frames.size()) < o.tracker_frames) {
+        std::optional<capture::Frame> f = tracker->next();
+        if (!f) break;
+        frames.push_back(std::move(*f));
+      }
+      if (frames.empty()) throw std::runtime_error(o.tracker + ": the tracker source ended");
+      const tracking::TagLocation loc =
+          tracking::locate_tag(tracking_config, frames, id, o.tag_size, offset);
+      spdlog::info(
+          "tag {} in {} of {} tracker frames at {:.2f} m: ({:.3f}, {:.3f}, {:.3f}), "
+          "spread {:.1f} mm, {:.2f} px reprojection",
+          id, loc.frames, frames.size(), loc.distance, loc.position.x, loc.position.y,
+          loc.position.z, 1e3 * loc.spread, loc.reprojection);
+      return loc.position;
+    };
+  }
+  spec.bracket_ev = parse_evs(o.bracket);
+  spec.bracket_size = static_cast<int>(spec.bracket_ev.size());
+  if (!o.exposure.empty())
+    spec.exposure_0ev = capture::parse_exposure_time(o.exposure, "--exposure");
+  spec.gain = o.gain;
   if (!o.response.empty()) spec.response = capture::read_camera_response(o.response);
   spec.merge.align = o.align;
   const auto dims = parse_dims(o.res, 2, "--res");
@@ -194,9 +248,7 @@ void run_session(const SessionOptions& o) {
     spec.manifest.capture_region = scene.capture_region;
     spec.manifest.light_state = to_json(current_light_state(scene));
   } else {
-    spec.manifest.light_state = nlohmann::json::object();
-    for (const Vec3& p : spec.positions)
-      spec.manifest.capture_region.extend(p);
+    spec.manifest.light_state = nlohmann::json::object();  // the session bounds the probes
   }
   const std::unique_ptr<capture::FrameSource> source = capture::open_frame_source(o.source);
   const auto manifest = capture::run_probe_session(
@@ -255,13 +307,39 @@ void add_capture_command(CLI::App& app) {
       "appended to probes.json");
   probes
       ->add_option("--source", so->source,
-                   "Frame source whose frames carry exposure times (replay://DIR with "
-                   "exposure_s in its timestamp sidecar)")
+                   "Frame source: replay://DIR whose timestamp sidecar has exposure_s, or "
+                   "v4l2:///dev/videoN with --exposure")
       ->required();
-  probes->add_option("--at", so->at, "Probe positions x,y,z;x,y,z;... in capture order")
-      ->required();
+  probes->add_option("--at", so->at, "Probe positions x,y,z;x,y,z;... in capture order");
+  probes->add_option("--pose", so->pose,
+                     "tag:ID: each probe's position from the stand's AprilTag, seen by the "
+                     "tracker camera (--tracking, --tracker), instead of --at");
+  probes->add_option("--tracking", so->tracking, "--pose: tracking config (the tracker camera)")
+      ->check(CLI::ExistingFile);
+  probes->add_option("--tracker", so->tracker, "--pose: the tracker camera's frame source");
+  probes
+      ->add_option("--tracker-frames", so->tracker_frames,
+                   "--pose: tracker frames averaged per probe")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  probes
+      ->add_option("--tag-size", so->tag_size,
+                   "--pose: the tag's black square (m); default the tracking config's")
+      ->check(CLI::NonNegativeNumber);
+  probes
+      ->add_option("--tag-offset", so->tag_offset,
+                   "--pose: the ball's centre in the tag's frame (m; x right, y down, z into "
+                   "the tag)")
+      ->capture_default_str();
+  probes->add_option("--probes", so->probe_count, "--pose: how many probes")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
   probes->add_option("--bracket", so->bracket, "The bracket's exposures in stops (its size counts)")
       ->capture_default_str();
+  probes->add_option("--exposure", so->exposure,
+                     "0 EV exposure time (s, 1/60): each frame's is set through the camera's "
+                     "controls (v4l2://: manual exposure, exposure absolute)");
+  probes->add_option("--gain", so->gain, "With --exposure: the camera's gain (its units)");
   probes->add_option("--response", so->response, "Camera response JSON (tilf probe response)")
       ->check(CLI::ExistingFile);
   probes->add_flag("--align", so->align, "Align each bracket (AlignMTB)");

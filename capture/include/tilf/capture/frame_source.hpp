@@ -15,6 +15,8 @@
 
 namespace tilf::capture {
 
+class CameraControls;  // exposure_lock.hpp
+
 enum class PixelFormat { Gray8, Bgr8 };
 
 // One captured frame: tightly packed rows (stride = width * channels), 8 bits per channel.
@@ -53,6 +55,12 @@ class FrameSource {
   // member that may be called while another thread is in next(); close() still releases.
   virtual void cancel() = 0;
   virtual const FrameSourceInfo& info() const = 0;
+  // The camera's controls when the source can change them between frames (v4l2://: exposure
+  // and gain for a bracket), else nullptr. Owned by the source, valid until close().
+  virtual CameraControls* controls() { return nullptr; }
+  // How many frames already queued or being exposed when controls change: the next ones
+  // still carry the old setting and are dropped after a change.
+  virtual int frames_in_flight() const { return 0; }
 };
 
 // Parses the URI and opens the source; throws FrameSourceError naming the bad part. Opens any
