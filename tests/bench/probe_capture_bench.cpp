@@ -8,8 +8,9 @@
 //                       [--truth-spp 512] [--points 4] [--recovered-response]
 // Measured (2 cores, about 60 s): true response: table 0.091 ideal / 0.106 recovered (1.16x),
 // atlas 0.053 / 0.079 (1.48x; 1.70x with the unwrap's former 2x2 samples per pixel), noise floor
-// 0.045; --recovered-response (tilf's Debevec, one scale fitted over the walls): table 0.115
-// (1.26x), atlas 0.087 (1.63x).
+// 0.045; --recovered-response (tilf's Debevec, one scale fitted over the walls): table 0.111
+// (1.22x), atlas 0.083 (1.56x); 0.115 (1.26x) and 0.087 (1.63x) before the noise-weighted
+// degree-4 fit (docs/capture.md).
 #include <tilf/capture/camera_response.hpp>
 #include <tilf/capture/camera_simulator.hpp>
 #include <tilf/capture/hdr_merge.hpp>

@@ -63,17 +63,24 @@ TEST(CommittedBracket, DebevecRecoversTheSimulatedResponse) {
   ASSERT_EQ(got.levels(), 256);
   // Known up to a scale: both normalised at mid grey (level 128), green channel's.
   const float k = truth.inverse[128].g / got.inverse[128].g;
-  double worst = 0.0;
-  for (int z = 32; z <= 240; ++z)  // the unclipped range, past the toe where noise rules
-    for (int c = 0; c < 3; ++c)
-      worst = std::max(worst, std::abs(k * got.inverse[z][c] / truth.inverse[z][c] - 1.0));
+  const auto worst_over = [&](int lo, int hi) {
+    double worst = 0.0;
+    for (int z = lo; z <= hi; ++z)
+      for (int c = 0; c < 3; ++c)
+        worst = std::max(worst, std::abs(k * got.inverse[z][c] / truth.inverse[z][c] - 1.0));
+    return worst;
+  };
+  const double worst = worst_over(32, 240);  // the unclipped range, past the toe
+  const double toe = worst_over(8, 31);      // where photon and read noise rule
   std::printf(
-      "response: max relative error over levels 32..240 = %.3f; fit spread median "
-      "%.3f, p95 %.3f\n",
-      worst, got.fit.median_spread, got.fit.p95_spread);
-  // Measured 0.064, at the toe (level 32); within 3 % over 40..248.
-  // OpenCV's Debevec (120 samples, lambda 50) gave 0.18.
-  EXPECT_LT(worst, 0.10);
+      "response: max relative error over levels 32..240 = %.3f, over 8..31 = %.3f; fit spread "
+      "median %.3f, p95 %.3f\n",
+      worst, toe, got.fit.median_spread, got.fit.p95_spread);
+  // Measured 0.038 (0.064 with equal-noise weights, degree 5 and no toe); OpenCV's Debevec
+  // (120 samples, lambda 50) gave 0.18. The toe: 0.33 (9.5, a level 10 at 5x its exposure,
+  // when the noise-ruled levels set it).
+  EXPECT_LT(worst, 0.06);
+  EXPECT_LT(toe, 0.5);
   EXPECT_GT(got.fit.pixels, 100);
 }
 
