@@ -316,7 +316,7 @@ float remove_lobe(const SurfaceAtlas& first, std::uint32_t chart, const Vec3& y,
 void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const RenderScene& scene,
                  std::span<const Light> light_models, const AtlasOptions& o,
                  const SurfaceAtlas* first, std::atomic<std::uint64_t>& rays,
-                 std::atomic<std::uint64_t>& outliers_out) {
+                 std::atomic<std::uint64_t>& outliers_out, std::atomic<std::uint64_t>& masked_out) {
   if (first == nullptr) {
     const AtlasChart& last = atlas.charts.back();
     const std::size_t n = last.first + std::size_t{last.nu} * last.nv;
@@ -341,7 +341,7 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
     const auto chart = static_cast<std::uint32_t>(ci);
     if (first != nullptr && !first->glossy_chart(chart)) return;
     const AtlasChart& c = atlas.charts[ci];
-    std::uint64_t cast = 0, outliers = 0;
+    std::uint64_t cast = 0, outliers = 0, masked = 0;
     std::array<detail::ProbeView, detail::kMaxViews> chosen;
     for (std::uint32_t j = 0; j < c.nv; ++j) {
       for (std::uint32_t i = 0; i < c.nu; ++i) {
@@ -357,12 +357,15 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
         std::array<Rgb, detail::kMaxViews> values;
         std::array<float, detail::kMaxViews> weights;
         std::array<Vec3, detail::kMaxViews> to_probe;
+        bool only_masked = !measured && m > 0;  // every view reads unmeasured pixels
         for (int q = 0; q < m; ++q) {
           const LightProbe& p = probes[chosen[q].probe].probe;
           to_probe[q] = glm::normalize(p.position - y);
           values[q] = p.radiance(-to_probe[q]);
           weights[q] = chosen[q].weight;
+          only_masked = only_masked && detail::reads_masked(p, -to_probe[q]);
         }
+        masked += only_masked;
         if (first != nullptr && m > 0)
           atlas.gloss[t] = remove_lobe(*first, chart, y, std::span(to_probe).first(m), light_models,
                                        std::span(values).first(m), std::span(weights).first(m));
@@ -377,6 +380,7 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
     }
     rays += cast;
     outliers_out += outliers;
+    masked_out += masked;
   });
 }
 
@@ -481,6 +485,10 @@ SurfaceAtlas build_surface_atlas(std::span<const LightProbe> probes, const Scene
     if (p.image.width <= 0 || p.image.width != 2 * p.image.height)
       throw std::invalid_argument("probe " + std::to_string(p.id) +
                                   ": image must be lat-long with width = 2 x height");
+    if (!p.valid.empty() && p.valid.size() != p.image.size())
+      throw std::invalid_argument("probe " + std::to_string(p.id) + ": mask has " +
+                                  std::to_string(p.valid.size()) + " pixels, its image " +
+                                  std::to_string(p.image.size()));
   }
   const auto t0 = std::chrono::steady_clock::now();
   Scene geometry = room;  // the room's surfaces with the light models as emitters
@@ -491,7 +499,7 @@ SurfaceAtlas build_surface_atlas(std::span<const LightProbe> probes, const Scene
   tbb::parallel_for(std::size_t{0}, probes.size(), [&](std::size_t i) {
     filled[i] = detail::without_lights(probes[i], light_models, options.light_margin_pixels);
   });
-  std::atomic<std::uint64_t> rays{0}, outliers{0};
+  std::atomic<std::uint64_t> rays{0}, outliers{0}, masked{0};
 
   SurfaceAtlas atlas;
   atlas.charts = make_charts(room, std::max(options.max_chart_edge, 1e-3f));
@@ -501,14 +509,14 @@ SurfaceAtlas build_surface_atlas(std::span<const LightProbe> probes, const Scene
   assign_texels(atlas.charts, texel, std::max<std::size_t>(options.max_texels, 1));
   if (!atlas.charts.empty()) {
     if (options.glossy_lobes) atlas.glossy = glossy_surfaces(room);
-    fuse_texels(atlas, filled, scene, light_models, options, nullptr, rays, outliers);
+    fuse_texels(atlas, filled, scene, light_models, options, nullptr, rays, outliers, masked);
   }
   fill_holes(atlas);
   atlas.distant = distant_map(filled, scene, options.distant_height, rays);
   if (!atlas.glossy.empty()) {  // 3c: the glossy charts again, against the first pass
     const SurfaceAtlas first = atlas.with_radiance(atlas.radiance);
-    std::atomic<std::uint64_t> again{0};
-    fuse_texels(atlas, filled, scene, light_models, options, &first, rays, again);
+    std::atomic<std::uint64_t> again{0}, masked_again{0};  // the first pass counted them
+    fuse_texels(atlas, filled, scene, light_models, options, &first, rays, again, masked_again);
     fill_holes(atlas);
   }
   // A hole on a glossy surface reflects as the material and the light models predict.
@@ -541,6 +549,7 @@ SurfaceAtlas build_surface_atlas(std::span<const LightProbe> probes, const Scene
     r.bytes = atlas.memory_bytes();
     r.rays = rays.load();
     r.outlier_views = outliers.load();
+    r.masked_only = masked.load();
     *report = r;
   }
   return atlas;

@@ -19,7 +19,7 @@ using detail::ViewCandidate;
 using detail::without_lights;
 
 struct Counters {
-  std::size_t wall = 0, light = 0, empty = 0, unseen = 0, filled = 0;
+  std::size_t wall = 0, light = 0, empty = 0, unseen = 0, filled = 0, masked = 0;
   std::uint64_t rays = 0;
 };
 
@@ -32,8 +32,9 @@ class EntryGather {
   }
 
   // Radiance of the line ending at y, seen along dir, from the probes that see y, preferring
-  // those whose lookup blends no filled-in pixel; filled: no such probe sees y.
-  bool at_point(const Vec3& y, const Vec3& dir, Rgb& out, bool& filled,
+  // those whose lookup blends no filled-in pixel; filled: no such probe sees y; masked: and
+  // every view used reads pixels a probe's mask marks unmeasured (only those see y).
+  bool at_point(const Vec3& y, const Vec3& dir, Rgb& out, bool& filled, bool& masked,
                 std::vector<ViewCandidate>& cand, Counters& c) const {
     std::array<detail::ProbeView, detail::kMaxViews> views;
     const auto clean = [&](int i) {
@@ -45,9 +46,12 @@ class EntryGather {
                                        clean, &filled);
     if (n == 0) return false;
     out = Rgb(0.0f);
+    masked = filled;
     for (int t = 0; t < n; ++t) {
       const LightProbe& p = probes_[views[t].probe].probe;
-      out += views[t].weight * p.radiance(glm::normalize(y - p.position));
+      const Vec3 d = glm::normalize(y - p.position);
+      out += views[t].weight * p.radiance(d);
+      masked = masked && detail::reads_masked(p, d);
     }
     return true;
   }
@@ -70,7 +74,26 @@ class EntryGather {
   float delta_;
 };
 
-// The probes' geometry, so that DCP can replay the capture's views (capture_views.hpp).
+// A probe's masked pixels (valid == 0) as runs [first, count, first, count, ...] of row-major
+// pixel indices: a mirror ball's mask is a few runs per row, where a bitmap would not be.
+nlohmann::json masked_runs(std::span<const std::uint8_t> valid) {
+  nlohmann::json runs = nlohmann::json::array();
+  for (std::size_t i = 0; i < valid.size();) {
+    if (valid[i] != 0) {
+      ++i;
+      continue;
+    }
+    const std::size_t first = i;
+    while (i < valid.size() && valid[i] == 0)
+      ++i;
+    runs.push_back(first);
+    runs.push_back(i - first);
+  }
+  return runs;
+}
+
+// The probes' geometry and masks, so that DCP can replay the capture's views
+// (capture_views.hpp).
 nlohmann::json probe_views_json(std::span<const LightProbe> probes) {
   nlohmann::json views = nlohmann::json::array();
   for (const LightProbe& p : probes) {
@@ -78,10 +101,12 @@ nlohmann::json probe_views_json(std::span<const LightProbe> probes) {
     for (int c = 0; c < 3; ++c)
       for (int r = 0; r < 3; ++r)
         m.push_back(p.orientation[c][r]);
-    views.push_back({{"position", {p.position.x, p.position.y, p.position.z}},
-                     {"orientation", std::move(m)},
-                     {"width", p.image.width},
-                     {"height", p.image.height}});
+    nlohmann::json v = {{"position", {p.position.x, p.position.y, p.position.z}},
+                        {"orientation", std::move(m)},
+                        {"width", p.image.width},
+                        {"height", p.image.height}};
+    if (nlohmann::json runs = masked_runs(p.valid); !runs.empty()) v["masked"] = std::move(runs);
+    views.push_back(std::move(v));
   }
   return views;
 }
@@ -95,6 +120,9 @@ void validate(std::span<const LightProbe> probes, const Scene& room) {
     }
     if (!room.capture_region.contains(p.position))
       throw std::invalid_argument(name + ": outside the capture region");
+    if (!p.valid.empty() && p.valid.size() != p.image.size())
+      throw std::invalid_argument(name + ": mask has " + std::to_string(p.valid.size()) +
+                                  " pixels, its image " + std::to_string(p.image.size()));
   }
 }
 
@@ -123,6 +151,7 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
                         {"read", ar.read_texels},
                         {"measured", ar.measured},
                         {"lamp_only", ar.lamp_only},
+                        {"masked_only", ar.masked_only},
                         {"filled", ar.filled},
                         {"outlier_views", ar.outlier_views},
                         {"texel_m", {ar.texel_min, ar.texel_median, ar.texel_max}},
@@ -182,9 +211,10 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
           h.surface = hit->surface;
           h.light = static_cast<std::int16_t>(hit->light);
           (h.kind == HitKind::Light ? c.light : c.wall) += 1;
-          bool filled = false;
-          if (gather.at_point(hit->p, dir, value, filled, cand, c)) {
+          bool filled = false, masked = false;
+          if (gather.at_point(hit->p, dir, value, filled, masked, cand, c)) {
             if (filled) h.flags |= kHitFilled, ++c.filled;
+            if (masked) ++c.masked;
           } else {
             ++c.unseen;
             value = gather.parallel(x, dir, cand);
@@ -204,6 +234,7 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
     total.empty += c.empty;
     total.unseen += c.unseen;
     total.filled += c.filled;
+    total.masked += c.masked;
     total.rays += c.rays;
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -220,10 +251,20 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
                       {"light", total.light},
                       {"empty", total.empty},
                       {"unseen", total.unseen},
-                      {"filled", total.filled}}}};
+                      {"filled", total.filled},
+                      {"masked", total.masked}}}};
   ilf.provenance["probe_views"] = probe_views_json(probes);
-  if (report != nullptr)
-    *report = {secs, total.wall, total.light, total.empty, total.unseen, total.filled, total.rays};
+  if (report != nullptr) {
+    *report = {};
+    report->seconds = secs;
+    report->wall_entries = total.wall;
+    report->light_entries = total.light;
+    report->empty_entries = total.empty;
+    report->unseen_entries = total.unseen;
+    report->filled_entries = total.filled;
+    report->masked_entries = total.masked;
+    report->rays = total.rays;
+  }
   return ilf;
 }
 

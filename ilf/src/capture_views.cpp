@@ -6,6 +6,7 @@
 #include <tbb/parallel_for.h>
 #include <algorithm>
 #include <array>
+#include <functional>
 #include <stdexcept>
 
 #include "probe_views.hpp"
@@ -41,6 +42,47 @@ int small_int(const nlohmann::json& j, const char* key, int fallback) {
   return v >= 0 && v <= 65535 ? static_cast<int>(v) : fallback;
 }
 
+// p["masked"]: the probe's masked pixels as runs [first, count, ...] (build.cpp), as a per-pixel
+// map (1: masked), or empty if there are none.
+std::vector<std::uint8_t> masked_pixels(const nlohmann::json& p, std::size_t pixels,
+                                        const std::string& field) {
+  const auto it = p.find("masked");
+  if (it == p.end()) return {};
+  if (!it->is_array() || it->size() % 2 != 0 || it->size() > pixels)
+    throw std::invalid_argument("ILF provenance: " + field +
+                                " must be an array of [first, count] pixel runs");
+  std::vector<std::uint8_t> out(pixels, 0);
+  for (std::size_t r = 0; r < it->size(); r += 2) {
+    const nlohmann::json &first = (*it)[r], &count = (*it)[r + 1];
+    if (!first.is_number_unsigned() || !count.is_number_unsigned() ||
+        first.get<std::uint64_t>() >= pixels || count.get<std::uint64_t>() == 0 ||
+        count.get<std::uint64_t>() > pixels - first.get<std::uint64_t>())
+      throw std::invalid_argument("ILF provenance: " + field + "[" + std::to_string(r) +
+                                  "] must be a run of the probe's pixels");
+    const auto begin = out.begin() + static_cast<std::ptrdiff_t>(first.get<std::uint64_t>());
+    std::fill(begin, begin + static_cast<std::ptrdiff_t>(count.get<std::uint64_t>()), 1);
+  }
+  return out;
+}
+
+// Drops the views that read a pixel the probe's mask marks unmeasured (masked(probe) true) and
+// renormalises the others: the capture measured nothing there, so DCP must not replay it.
+// Returns how many remain.
+template <class Masked>
+int without_masked(std::array<detail::ProbeView, detail::kMaxViews>& views, int m,
+                   const Masked& masked) {
+  int kept = 0;
+  float wsum = 0.0f;
+  for (int t = 0; t < m; ++t) {
+    if (masked(views[t].probe)) continue;
+    wsum += views[t].weight;
+    views[kept++] = views[t];
+  }
+  for (int t = 0; t < kept; ++t)
+    views[t].weight /= wsum;
+  return kept;
+}
+
 }  // namespace
 
 CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links,
@@ -50,6 +92,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   const std::string field = "probe_views";
   if (!it->is_array() || it->size() > 65535)
     throw std::invalid_argument("ILF provenance: " + field + " must be an array of probes");
+  std::vector<std::vector<std::uint8_t>> masked;  // per probe: 1 where its mask marks a pixel
   for (std::size_t i = 0; i < it->size(); ++i) {
     const nlohmann::json& p = (*it)[i];
     const std::string f = field + "[" + std::to_string(i) + "]";
@@ -69,6 +112,8 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     probe.offset = pixel_count_;
     pixel_count_ += static_cast<std::size_t>(probe.width) * probe.height;
     probes_.push_back(probe);
+    masked.push_back(
+        masked_pixels(p, static_cast<std::size_t>(probe.width) * probe.height, f + ".masked"));
   }
   if (probes_.empty()) return;
   const int k = std::clamp(small_int(ilf.provenance, "probes_per_entry", 4), 1, detail::kMaxViews);
@@ -83,6 +128,18 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
                                            margin);
     });
   }
+  // Views avoid masked pixels as ilf::build's did (without_lights fills them in as a lamp's).
+  for (std::size_t i = 0; i < probes_.size(); ++i) {
+    if (masked[i].empty()) continue;
+    if (filled[i].empty()) filled[i].assign(masked[i].size(), 0);
+    for (std::size_t q = 0; q < masked[i].size(); ++q)
+      filled[i][q] |= masked[i][q];
+  }
+  const auto reads_masked = [&](int probe, const Vec3& d) {
+    const Probe& p = probes_[probe];
+    return !masked[probe].empty() &&
+           detail::touches(masked[probe], p.orientation, p.width, p.height, d);
+  };
   const float delta = detail::view_delta(ilf.layout.dir_res);
 
   // Wall points: a subsamples² grid over each pixel, as the capture's jittered samples cover it
@@ -124,7 +181,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   for (const Probe& p : probes_)
     positions.push_back(p.position);
   if (ilf.atlas != nullptr) {
-    atlas_views(*ilf.atlas, ilf.provenance, room, positions, filled);
+    atlas_views(*ilf.atlas, ilf.provenance, room, positions, filled, reads_masked);
     albedo_.assign(points_.size(), Rgb(1.0f));
     return;
   }
@@ -135,6 +192,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   parallel_.assign(layout.entry_count, 0);
   tbb::enumerable_thread_specific<std::vector<detail::ViewCandidate>> scratch;
   tbb::combinable<std::size_t> viewed;
+  tbb::enumerable_thread_specific<std::vector<OwnPoint>> masked_only;
   tbb::parallel_for(std::size_t{0}, layout.cell_count(), [&](std::size_t cell) {
     const auto [face, ci, cj] = layout.cell(cell);
     const Vec3 x = layout.cell_center(face, ci, cj);
@@ -151,13 +209,27 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
           return filled[i].empty() || !detail::touches(filled[i], p.orientation, p.width, p.height,
                                                        glm::normalize(y - p.position));
         };
+        bool fallback = false;
         int m = detail::select_views(positions, room, y, dir, k, delta, scratch.local(), chosen,
-                                     rays, clean);
+                                     rays, clean, &fallback);
         // No probe sees y: the capture recorded the nearest probes' view along the line.
         const bool parallel = m == 0;
         if (parallel) {
           m = detail::select_parallel_views(positions, x, dir, k, scratch.local(), chosen);
           parallel_[e] = 1;
+        }
+        if (fallback || parallel) {
+          m = without_masked(chosen, m, [&](int p) {
+            return reads_masked(p, parallel ? dir : glm::normalize(y - probes_[p].position));
+          });
+          // Only masked pixels see y: unmeasured, replayed at its own wall point below. (No
+          // probe sees y and those along the line are masked: no views, the UPoints there.)
+          if (m == 0 && !parallel) {
+            if (const auto hit = room.intersect(Ray{x, dir, 0.0f, INFINITY}); hit) {
+              const Vec3 n = glm::dot(hit->ng, dir) > 0.0f ? -hit->ng : hit->ng;
+              masked_only.local().push_back({e, hit->p, n, hit->surface});
+            }
+          }
         }
         for (int t = 0; t < m; ++t) {
           const Vec3 d = parallel ? dir : glm::normalize(y - probes_[chosen[t].probe].position);
@@ -168,6 +240,14 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     }
   });
   viewed_ = viewed.combine(std::plus<>());
+  std::vector<OwnPoint> own;
+  for (const std::vector<OwnPoint>& v : masked_only)
+    own.insert(own.end(), v.begin(), v.end());
+  std::sort(own.begin(), own.end(),
+            [](const OwnPoint& a, const OwnPoint& b) { return a.entry < b.entry; });
+  masked_ = own.size();
+  own_views(own);
+  albedo_.assign(points_.size(), Rgb(1.0f));
 }
 
 void CaptureViews::add_tiles(std::uint32_t pi, int tile_w, int tile_h) {
@@ -212,7 +292,8 @@ void CaptureViews::set_view(std::size_t slot, int probe, const Vec3& d, float we
 
 void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
                                const RenderScene& room, std::span<const Vec3> positions,
-                               std::span<const std::vector<std::uint8_t>> filled) {
+                               std::span<const std::vector<std::uint8_t>> filled,
+                               const std::function<bool(int, const Vec3&)>& reads_masked) {
   const nlohmann::json options = provenance.value("atlas", nlohmann::json::object());
   const int k = std::clamp(small_int(options, "views_per_texel", 4), 1, detail::kMaxViews);
   const float exponent = options.contains("footprint_exponent")
@@ -228,7 +309,7 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
   stride_ = k;
   views_.assign(atlas.texel_count() * static_cast<std::size_t>(k), View{});
   tbb::enumerable_thread_specific<std::vector<detail::TexelCandidate>> scratch;
-  tbb::combinable<std::size_t> viewed;
+  tbb::combinable<std::size_t> viewed, masked_only;
   tbb::parallel_for(std::size_t{0}, atlas.charts.size(), [&](std::size_t ci) {
     const AtlasChart& c = atlas.charts[ci];
     std::array<detail::ProbeView, detail::kMaxViews> chosen;
@@ -239,9 +320,14 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
         if (atlas.views[t] == 0) continue;  // unread, or a hole the build filled
         const Vec3 y = c.texel_point(i, j);
         bool clean_views = false;
-        const int m =
-            detail::select_texel_views(positions, heights, room, y, c.normal, k, exponent,
-                                       scratch.local(), chosen, rays, clean, &clean_views);
+        int m = detail::select_texel_views(positions, heights, room, y, c.normal, k, exponent,
+                                           scratch.local(), chosen, rays, clean, &clean_views);
+        if (!clean_views && m > 0) {
+          m = without_masked(
+              chosen, m, [&](int p) { return reads_masked(p, glm::normalize(y - positions[p])); });
+          // Only masked pixels see y: unmeasured, replayed at its own wall point below.
+          if (m == 0) ++masked_only.local();
+        }
         for (int q = 0; q < m; ++q)
           set_view(t * k + q, chosen[q].probe, glm::normalize(y - positions[chosen[q].probe]),
                    chosen[q].weight);
@@ -250,21 +336,33 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
     }
   });
   viewed_ = viewed.combine(std::plus<>());
-  std::vector<std::uint64_t> without;
-  for (std::uint64_t t = 0; t < atlas.texel_count(); ++t)
-    if ((atlas.flags[t] & kTexelRead) && views_[t * k].weight == 0) without.push_back(t);
-  own_views(atlas, without);
-}
-
-void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uint64_t> texels) {
+  masked_ = masked_only.combine(std::plus<>());
   // The texels' charts, found by their first texel (charts are in texel order).
   std::vector<std::uint64_t> firsts;
   for (const AtlasChart& c : atlas.charts)
     firsts.push_back(c.first);
+  std::vector<OwnPoint> own;
+  for (std::uint64_t t = 0; t < atlas.texel_count(); ++t) {
+    if (!(atlas.flags[t] & kTexelRead) || views_[t * k].weight != 0) continue;
+    const auto chart = static_cast<std::size_t>(std::upper_bound(firsts.begin(), firsts.end(), t) -
+                                                firsts.begin() - 1);
+    const AtlasChart& c = atlas.charts[chart];
+    const std::uint64_t local = t - c.first;
+    const auto i = static_cast<std::uint32_t>(local % c.nu);
+    const auto j = static_cast<std::uint32_t>(local / c.nu);
+    // Facing as modelled, as the UPoints do: the build turns a chart no probe sees towards
+    // the capture region, which is its inside for an object's far side.
+    const Vec3 modelled = glm::normalize(glm::cross(c.e1, c.e2));
+    own.push_back({t, c.texel_point(i, j), modelled, c.surface});
+  }
+  own_views(own);
+}
+
+void CaptureViews::own_views(std::span<const OwnPoint> points) {
   // Rows of at most 65534 "pixels" (a view's x is 16 bits), one wall point each.
   constexpr std::size_t kRow = 65534;
-  for (std::size_t begin = 0; begin < texels.size(); begin += kRow) {
-    const std::size_t count = std::min(kRow, texels.size() - begin);
+  for (std::size_t begin = 0; begin < points.size(); begin += kRow) {
+    const std::size_t count = std::min(kRow, points.size() - begin);
     Probe row;
     row.width = static_cast<int>(count);
     row.height = 1;
@@ -273,17 +371,9 @@ void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uin
     row.first_point = points_.size();
     const auto index = static_cast<std::uint16_t>(probes_.size());
     for (std::size_t x = 0; x < count; ++x) {
-      const std::uint64_t t = texels[begin + x];
-      const auto chart = static_cast<std::size_t>(
-          std::upper_bound(firsts.begin(), firsts.end(), t) - firsts.begin() - 1);
-      const AtlasChart& c = atlas.charts[chart];
-      const std::uint64_t local = t - c.first;
-      const auto i = static_cast<std::uint32_t>(local % c.nu);
-      const auto j = static_cast<std::uint32_t>(local / c.nu);
-      // Facing as modelled, as the UPoints do: the build turns a chart no probe sees towards
-      // the capture region, which is its inside for an object's far side.
-      const Vec3 modelled = glm::normalize(glm::cross(c.e1, c.e2));
-      points_.push_back(UPoint{c.texel_point(i, j), modelled, 0.0f, c.surface});
+      const OwnPoint& o = points[begin + x];
+      const std::uint64_t t = o.entry;
+      points_.push_back(UPoint{o.position, o.normal, 0.0f, o.surface});
       View& v = views_[t * stride_];
       v.probe = index;
       v.x0 = static_cast<std::uint16_t>(x);

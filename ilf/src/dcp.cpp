@@ -628,6 +628,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   s.report.view_subsamples = views->empty() ? 0 : views->subsamples();
   s.report.viewed_entries = views->viewed_entries();
   s.report.own_view_entries = views->own_view_entries();
+  s.report.masked_entries = views->masked_entries();
   s.report.parallel_entries = static_cast<std::size_t>(
       std::count(views->parallel_entries().begin(), views->parallel_entries().end(), 1));
   s.report.upoints = n;

@@ -62,6 +62,17 @@ inline bool touches(std::span<const std::uint8_t> mask, const Mat3& orientation,
   return false;
 }
 
+// Whether a probe's lookup in direction d (unit) blends a pixel its mask marks unmeasured
+// (LightProbe::valid == 0).
+inline bool reads_masked(const LightProbe& p, const Vec3& d) {
+  if (p.valid.empty()) return false;
+  const LatLongTaps taps = p.taps(d);
+  for (int i = 0; i < 4; ++i)
+    if (taps.weight[i] > 0.0f && taps.pixel[i] < p.valid.size() && p.valid[taps.pixel[i]] == 0)
+      return true;
+  return false;
+}
+
 // Up to k (≤ kMaxViews) probes that see the wall point y unoccluded, nearest in angle to the
 // entry's direction dir, with normalised weights, among those usable(probe) accepts; if it
 // accepts none that sees y, among all (and *fallback is set). Returns how many; rays counts

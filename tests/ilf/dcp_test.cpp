@@ -545,6 +545,230 @@ TEST(CaptureViews, AtlasTexelsNoProbeSeesReplayTheirOwnWallPoint) {
   EXPECT_LT(m.nrmse_luma, 0.5 * upoints.nrmse_luma);  // 0.284
 }
 
+// A floor patch of simple-room inside the spot's pool (its cone meets the floor 1.5 m from the
+// axis), seen by every probe, that every probe's mask covers, as a
+// photographer standing there would be masked out of every ball: the probe pixels whose
+// footprint (a 9 × 9 grid of directions, edges included) meets the patch are unmeasured.
+struct MaskedPatch {
+  Vec3 lo{-0.9f, -0.1f, -0.9f}, hi{0.9f, 0.1f, 0.9f};
+
+  // Whether wall point y lies inside the patch shrunk by margin (m).
+  bool inside(const Vec3& y, float margin = 0.0f) const {
+    return y.x > lo.x + margin && y.x < hi.x - margin && y.y > lo.y && y.y < hi.y &&
+           y.z > lo.z + margin && y.z < hi.z - margin;
+  }
+  // Every probe's pixels that see the patch marked unmeasured; their values garbage, a
+  // thousand times brighter than any wall.
+  std::vector<LightProbe> mask(std::vector<LightProbe> probes, const RenderScene& rs) const {
+    for (LightProbe& p : probes) {
+      const int w = p.image.width, h = p.image.height;
+      p.valid.assign(p.image.size(), 1);
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          bool sees = false;
+          for (int j = 0; j < 9 && !sees; ++j) {
+            for (int i = 0; i < 9 && !sees; ++i) {
+              const Vec3 d =
+                  p.orientation * latlong_direction(Vec2((x + i / 8.0f) / w, (y + j / 8.0f) / h));
+              const auto hit = rs.intersect(Ray{p.position, d, 0.0f, INFINITY});
+              sees = hit && inside(hit->p);
+            }
+          }
+          if (!sees) continue;
+          p.valid[static_cast<std::size_t>(y) * w + x] = 0;
+          p.image.at(x, y) = Rgb(1e4f);
+        }
+      }
+    }
+    return probes;
+  }
+  // A field over the views' pixels (probe-major, own views after the probes): 1 where a pixel
+  // measured, 1e6 where it is masked.
+  static std::vector<Rgb> marked(const ilf::CaptureViews& views,
+                                 std::span<const LightProbe> probes) {
+    std::vector<Rgb> out(views.pixel_count(), Rgb(1.0f));
+    std::size_t offset = 0;
+    for (const LightProbe& p : probes) {
+      for (std::size_t q = 0; q < p.valid.size(); ++q)
+        if (p.valid[q] == 0) out[offset + q] = Rgb(1e6f);
+      offset += p.image.size();
+    }
+    return out;
+  }
+};
+
+// Where table entry e's line meets the room.
+Vec3 wall_point(const ilf::Layout& layout, const ilf::EntryLinks& links, std::size_t e) {
+  const auto [face, i, j] = layout.cell(e / layout.entries_per_cell());
+  const auto in_cell = static_cast<int>(e % layout.entries_per_cell());
+  return layout.cell_center(face, i, j) +
+         links.distance[e] *
+             layout.bin_direction(face, in_cell % layout.dir_res, in_cell / layout.dir_res);
+}
+
+// The lights' first bounce at floor point y (albedo 0.5, facing up; the patch is unshadowed),
+// by their closed form.
+Rgb first_bounce_on_floor(const Scene& room, const Vec3& y) {
+  Rgb e(0.0f);
+  for (const Light& l : room.lights)
+    e += l.scaled_emission() * ilf::irradiance_factor(l, y, Vec3(0, 1, 0));
+  return Rgb(0.5f) * e * (1.0f / kPi);
+}
+
+ilf::BuildOptions coarse_build(ilf::Representation representation) {
+  ilf::BuildOptions opts;
+  opts.representation = representation;
+  opts.face_res = 8;
+  opts.dir_res = 8;
+  return opts;
+}
+
+// Wall points only masked pixels see are unmeasured, never black: ilf::build counts them and
+// flags them (kHitFilled / no kTexelMeasured), the capture's views never replay a masked pixel,
+// and such an entry or texel is replayed at its own wall point, lit as the light's closed form
+// says.
+TEST(CaptureViews, WallPointsOnlyMaskedPixelsSeeAreUnmeasuredNotBlack) {
+  const DirectCapture c("simple-room", 8);
+  const MaskedPatch patch;
+  const std::vector<LightProbe> masked = patch.mask(c.probes, c.rs);
+  std::size_t masked_pixels = 0;
+  for (const LightProbe& p : masked)
+    masked_pixels += static_cast<std::size_t>(std::count(p.valid.begin(), p.valid.end(), 0));
+  ASSERT_GT(masked_pixels, 4u * 4u);
+  const Scene& room = c.room.scene;
+
+  // The table: the entries whose line ends inside the patch.
+  ilf::BuildReport report;
+  const ilf::Ilf table =
+      ilf::build_ilf(masked, room, room.lights, coarse_build(ilf::Representation::Table), &report);
+  ilf::CaptureViews tv(table, c.rs, c.links, 4);
+  const std::vector<Rgb> treplay = c.replay(tv, 16);
+  std::vector<Rgb> town, texpected;
+  std::size_t inside = 0;
+  for (std::size_t e = 0; e < table.table.size(); ++e) {
+    if (table.hits[e].kind != ilf::HitKind::Wall || !std::isfinite(c.links.distance[e])) continue;
+    if (!patch.inside(wall_point(table.layout, c.links, e), 0.25f)) continue;
+    ++inside;
+    EXPECT_FALSE(table.measured_sample(e)) << e;
+    EXPECT_TRUE(table.estimated_sample(e)) << e;  // DCP takes its model there
+    EXPECT_TRUE(tv.own_view(e)) << e;             // replayed at its wall point, not the garbage
+    EXPECT_LT(max_component(table.table[e]), 1e3f) << e;  // filled from measured neighbours
+    town.push_back(tv.blend(treplay, e));
+    texpected.push_back(first_bounce_on_floor(room, wall_point(table.layout, c.links, e)));
+  }
+  ASSERT_GT(inside, 20u);
+  EXPECT_GE(report.masked_entries, inside);
+  EXPECT_LE(report.masked_entries, report.filled_entries);
+  EXPECT_EQ(table.provenance["entries"]["masked"], report.masked_entries);
+  EXPECT_EQ(tv.masked_entries(), report.masked_entries);  // the build's views, replayed
+  const std::vector<Rgb> field = MaskedPatch::marked(tv, masked);
+  for (std::size_t e = 0; e < table.table.size(); ++e)
+    if (tv.viewed(e)) {
+      ASSERT_LE(max_component(tv.blend(field, e)), 1.0f + 1e-3f) << e;
+    }
+
+  // The atlas: the texels inside the patch.
+  ilf::BuildReport areport;
+  const ilf::Ilf atlas_ilf =
+      ilf::build_ilf(masked, room, room.lights, coarse_build(ilf::Representation::Atlas), &areport);
+  const ilf::SurfaceAtlas& atlas = *atlas_ilf.atlas;
+  const ilf::EntryLinks alinks = ilf::link_texels(atlas, c.upoints);
+  ilf::CaptureViews av(atlas_ilf, c.rs, alinks, 4);
+  const std::vector<Rgb> replay = c.replay(av, 16);
+  std::vector<Rgb> own, expected;
+  for (const ilf::AtlasChart& chart : atlas.charts) {
+    for (std::uint32_t j = 0; j < chart.nv; ++j) {
+      for (std::uint32_t i = 0; i < chart.nu; ++i) {
+        const std::uint64_t t = chart.first + static_cast<std::uint64_t>(j) * chart.nu + i;
+        const Vec3 y = chart.texel_point(i, j);
+        if (!(atlas.flags[t] & ilf::kTexelRead) || !patch.inside(y, 0.25f)) continue;
+        EXPECT_FALSE(atlas_ilf.measured_sample(t)) << t;
+        EXPECT_TRUE(av.own_view(t)) << t;
+        EXPECT_LT(max_component(atlas.radiance[t]), 1e3f) << t;
+        own.push_back(av.blend(replay, t));
+        expected.push_back(first_bounce_on_floor(room, y));
+      }
+    }
+  }
+  ASSERT_GT(own.size(), 10u);
+  EXPECT_GE(areport.atlas.masked_only, own.size());
+  EXPECT_GE(av.masked_entries(), own.size());
+  EXPECT_LE(av.masked_entries(), areport.atlas.masked_only);
+  const ilf::ErrorMetrics m = ilf::compare(own, expected);
+  const ilf::ErrorMetrics tm = ilf::compare(town, texpected);
+  std::printf(
+      "%zu masked table entries (%zu in the patch), %zu masked texels (%zu in the patch): "
+      "replayed at their own point, NRMSE %.3f (table) and %.3f (atlas) against the closed "
+      "form\n",
+      report.masked_entries, inside, areport.atlas.masked_only, own.size(), tm.nrmse_luma,
+      m.nrmse_luma);
+  EXPECT_LT(tm.nrmse_luma, 0.05);
+  EXPECT_LT(m.nrmse_luma, 0.05);
+  const std::vector<Rgb> afield = MaskedPatch::marked(av, masked);
+  for (std::uint64_t t = 0; t < atlas.texel_count(); ++t)
+    if (av.viewed(t)) {
+      ASSERT_LE(max_component(av.blend(afield, t)), 1.0f + 1e-3f) << t;
+    }
+}
+
+// DCP on a capture whose probes all mask a floor patch: at the captured state the entries only
+// masked pixels see take DCP's model, their own wall point replayed, not black and not the
+// masked garbage: the floor's radiance there as a path trace finds it, within DCP's own error
+// (its emission calibrated against the capture's blurred pool), where the capture's blurred
+// entries read the pool's centre darker.
+TEST(Dcp, EntriesOnlyMaskedPixelsSeeFollowTheModelNotBlack) {
+  const test::RoomProbes probes("simple-room", {32, 16, 8, 1});
+  const Scene& room = probes.scene;
+  const std::vector<LightProbe> clean = probes.grid({2, 1, 2});
+  Scene surfaces = room;
+  surfaces.lights.clear();
+  const RenderScene rs(probes.device, surfaces);
+  const MaskedPatch patch;
+  const ilf::BuildOptions opts = coarse_build(ilf::Representation::Table);
+  const ilf::Ilf unmasked = ilf::build_ilf(clean, room, room.lights, opts);
+  const auto masked = std::make_shared<const ilf::Ilf>(
+      ilf::build_ilf(patch.mask(clean, rs), room, room.lights, opts));
+  const ilf::Dcp dcp(masked, room, current_light_state(room), small_options());
+  EXPECT_GT(dcp.precompute_report().masked_entries, 0u);
+  const ilf::Snapshot snapshot = dcp.snapshot();
+  const ilf::EntryLinks links =
+      ilf::link_entries(masked->layout, rs, ilf::sample_upoints(surfaces, 256, 1));
+  std::vector<Rgb> got, traced, captured;
+  for (std::size_t e = 0; e < masked->table.size(); ++e) {
+    if (masked->hits[e].kind != ilf::HitKind::Wall || !std::isfinite(links.distance[e])) continue;
+    const Vec3 y = wall_point(masked->layout, links, e);
+    if (!patch.inside(y, 0.25f)) continue;
+    EXPECT_TRUE(masked->estimated_sample(e)) << e;
+    got.push_back(snapshot.entry(e));
+    captured.push_back(unmasked.table[e]);
+    Rng rng(e, 3);
+    Rgb sum(0.0f);
+    constexpr int kSpp = 256;
+    for (int k = 0; k < kSpp; ++k)
+      sum +=
+          probes.tracer.radiance(Ray{y + Vec3(0, 0.01f, 0), Vec3(0, -1, 0), 0.0f, INFINITY}, rng);
+    traced.push_back(sum / static_cast<float>(kSpp));
+  }
+  ASSERT_GT(got.size(), 20u);
+  const auto ratio = [](const std::vector<Rgb>& a, const std::vector<Rgb>& b) {
+    double sa = 0.0, sb = 0.0;
+    for (std::size_t k = 0; k < a.size(); ++k)
+      sa += luminance(a[k]), sb += luminance(b[k]);
+    return sa / sb;
+  };
+  const ilf::ErrorMetrics m = ilf::compare(got, traced);
+  const ilf::ErrorMetrics c = ilf::compare(captured, traced);
+  std::printf(
+      "%zu entries only masked pixels see, against a path trace of the floor: DCP's model %.3f "
+      "(NRMSE %.3f), the unmasked capture %.3f (NRMSE %.3f)\n",
+      got.size(), ratio(got, traced), m.nrmse_luma, ratio(captured, traced), c.nrmse_luma);
+  // Measured 1.08 (NRMSE 0.08); the unmasked capture 0.69 (0.32), its pixels' footprints
+  // spreading the pool.
+  EXPECT_NEAR(ratio(got, traced), 1.0, 0.2);
+  EXPECT_LT(m.nrmse_luma, 0.2);
+  EXPECT_LT(m.nrmse_luma, c.nrmse_luma);
+}
+
 TEST(CaptureViews, MalformedProvenanceIsRejectedNamingTheField) {
   const CapturedRoom& c = captured_room();
   Scene surfaces = c.room;

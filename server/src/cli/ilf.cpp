@@ -88,19 +88,22 @@ void run_build(const BuildArgs& a) {
     const ilf::AtlasReport& ar = report.atlas;
     spdlog::info(
         "built an atlas of {} texels on {} charts ({} read: {} measured, {} seen only near "
-        "lamps, {} filled; texels {:.3f}/{:.3f}/{:.3f} m min/median/max) from {} probes in "
-        "{:.2f} s; {} rays; {:.1f} MiB in memory, {:.1f} MiB file; peak RSS {:.0f} MiB -> {}",
-        ar.texels, ar.charts, ar.read_texels, ar.measured, ar.lamp_only, ar.filled, ar.texel_min,
-        ar.texel_median, ar.texel_max, set.probes.size(), ar.seconds, ar.rays, ar.bytes / 1048576.0,
-        std::filesystem::file_size(a.out) / 1048576.0, peak_rss_mib(), a.out);
+        "lamps or through masked pixels ({} masked only), {} filled; texels "
+        "{:.3f}/{:.3f}/{:.3f} m min/median/max) from {} probes in {:.2f} s; {} rays; {:.1f} MiB "
+        "in memory, {:.1f} MiB file; peak RSS {:.0f} MiB -> {}",
+        ar.texels, ar.charts, ar.read_texels, ar.measured, ar.lamp_only, ar.masked_only, ar.filled,
+        ar.texel_min, ar.texel_median, ar.texel_max, set.probes.size(), ar.seconds, ar.rays,
+        ar.bytes / 1048576.0, std::filesystem::file_size(a.out) / 1048576.0, peak_rss_mib(), a.out);
     return;
   }
   spdlog::info(
-      "built {} entries ({} wall, {} light, {} empty, {} unseen, {} filled in near lights) from "
-      "{} probes in {:.2f} s; {} rays; {:.1f} MiB file; peak RSS {:.0f} MiB -> {}",
+      "built {} entries ({} wall, {} light, {} empty, {} unseen, {} filled in near lights or "
+      "masked pixels, {} seen only through masked pixels) from {} probes in {:.2f} s; {} rays; "
+      "{:.1f} MiB file; peak RSS {:.0f} MiB -> {}",
       ilf.layout.entry_count, report.wall_entries, report.light_entries, report.empty_entries,
-      report.unseen_entries, report.filled_entries, set.probes.size(), report.seconds, report.rays,
-      std::filesystem::file_size(a.out) / 1048576.0, peak_rss_mib(), a.out);
+      report.unseen_entries, report.filled_entries, report.masked_entries, set.probes.size(),
+      report.seconds, report.rays, std::filesystem::file_size(a.out) / 1048576.0, peak_rss_mib(),
+      a.out);
 }
 
 void run_info(const std::string& path) {

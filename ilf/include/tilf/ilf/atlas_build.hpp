@@ -46,8 +46,11 @@ struct AtlasOptions {
 struct AtlasReport {
   double seconds = 0.0;
   std::size_t charts = 0, texels = 0, read_texels = 0;
-  std::size_t measured = 0;         // texels fused from clean views
-  std::size_t lamp_only = 0;        // texels seen only through pixels a lamp covered
+  std::size_t measured = 0;   // texels fused from clean views
+  std::size_t lamp_only = 0;  // texels seen only through pixels a lamp covered
+  // Of those, texels seen only through pixels a probe's mask marks unmeasured (LightProbe::
+  // valid): unmeasured, their value a fill from measured neighbours, which DCP replaces.
+  std::size_t masked_only = 0;
   std::size_t filled = 0;           // texels no probe sees
   std::uint64_t outlier_views = 0;  // views left out as far brighter than the others
   float texel_min = 0, texel_median = 0, texel_max = 0;  // m, over charts

@@ -38,6 +38,9 @@ struct BuildReport {
   std::size_t wall_entries = 0, light_entries = 0, empty_entries = 0;
   std::size_t unseen_entries = 0;  // wall entries no probe sees (parallel fallback used)
   std::size_t filled_entries = 0;  // entries that blend filled-in pixels (kHitFilled)
+  // Of those, the entries only masked probe pixels (LightProbe::valid) see: unmeasured, their
+  // value a fill from measured neighbours, which DCP replaces by its model.
+  std::size_t masked_entries = 0;
   std::uint64_t rays = 0;
   AtlasReport atlas;  // for Representation::Atlas (the entry counts stay 0)
 };

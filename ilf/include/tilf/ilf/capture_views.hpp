@@ -12,12 +12,16 @@
 // An atlas texel no probe view reaches (a hole the build filled) is replayed at its own wall
 // point, as if a probe sat on it: DCP then lights it as sharply as the light's closed form and
 // one shadow test allow, where the UPoints' interpolation would blur a shadow over decimetres.
+// Pixels a probe's mask marks unmeasured (provenance probe_views[i].masked) are never replayed:
+// views avoid them as ilf::build's did, and an entry (texel) only they see is replayed at its
+// own wall point too.
 #include <tilf/ilf/ilf.hpp>
 #include <tilf/ilf/transport.hpp>
 #include <tilf/ilf/upoints.hpp>
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -32,7 +36,8 @@ class CaptureViews {
   // would make more than max_points in all, but at least one), and the views of every wall
   // entry whose line meets the room at links.distance; for an atlas, of every texel the build
   // fused from probe views, chosen as it chose them ("entries" are then texels), and of every
-  // other read texel its own wall point (own_view()). Throws
+  // other read texel, and every entry only masked probe pixels see, its own wall point
+  // (own_view()). Throws
   // std::invalid_argument naming the provenance field when it is malformed.
   CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links, int subsamples,
                std::size_t max_points = SIZE_MAX);
@@ -43,6 +48,9 @@ class CaptureViews {
   std::size_t wall_points() const { return points_.size(); }  // incl. samples meeting nothing
   std::size_t viewed_entries() const { return viewed_; }      // through probes' views
   std::size_t own_view_entries() const { return own_.size(); }
+  // Entries (texels) whose wall point only pixels a probe's mask marks unmeasured see: they
+  // get no probe views, never those pixels, and are replayed at their own wall point.
+  std::size_t masked_entries() const { return masked_; }
   bool own_view(std::size_t e) const { return std::binary_search(own_.begin(), own_.end(), e); }
 
   // The wall points' albedo, from the UPoints' (1 until this is called); also links each
@@ -98,11 +106,19 @@ class CaptureViews {
   };
   static constexpr int kTile = 8;
 
+  // reads_masked(probe, d): the probe's lookup in direction d reads a masked pixel.
   void atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
                    const RenderScene& room, std::span<const Vec3> positions,
-                   std::span<const std::vector<std::uint8_t>> filled);
-  // Texels (sorted, each without views) replayed at their own wall points.
-  void own_views(const SurfaceAtlas& atlas, std::span<const std::uint64_t> texels);
+                   std::span<const std::vector<std::uint8_t>> filled,
+                   const std::function<bool(int, const Vec3&)>& reads_masked);
+  // An entry (texel) replayed at its own wall point, as if a probe sat on it.
+  struct OwnPoint {
+    std::uint64_t entry = 0;
+    Vec3 position{0.0f}, normal{0.0f};
+    int surface = -1;
+  };
+  // Entries (sorted, each without views) replayed at their own wall points.
+  void own_views(std::span<const OwnPoint> points);
   // Tiles of tile_w × tile_h pixels over probe pi, bounded by its wall points.
   void add_tiles(std::uint32_t pi, int tile_w, int tile_h);
   // views_[slot]: the bilinear taps of probe's lookup in direction d, with its weight.
@@ -123,7 +139,7 @@ class CaptureViews {
   std::vector<std::uint8_t> parallel_;  // per entry, 1: parallel()
   std::vector<std::uint64_t> own_;      // the entries replayed at their own wall point, sorted
   int stride_ = 0;
-  std::size_t viewed_ = 0;
+  std::size_t viewed_ = 0, masked_ = 0;
 };
 
 }  // namespace tilf::ilf

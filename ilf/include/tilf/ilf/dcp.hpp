@@ -78,7 +78,8 @@ struct DcpPrecomputeReport {
   int view_subsamples = 0;                       // wall points per pixel side used
   std::size_t viewed_entries = 0;                // entries read through the capture's views
   std::size_t parallel_entries = 0;   // of those, whose wall point no probe saw (along the line)
-  std::size_t own_view_entries = 0;   // atlas texels no probe saw, replayed at their own point
+  std::size_t own_view_entries = 0;   // texels no probe saw, masked_entries: at their own point
+  std::size_t masked_entries = 0;     // seen only through masked pixels
   std::vector<float> emission_scale;  // per light: the calibration of its emission
 };
 
