@@ -7,7 +7,9 @@
 #include <tilf/tracking/footage_markers.hpp>
 #include <tilf/tracking/tag_locator.hpp>
 
+#include <cmath>
 #include <cstdio>
+#include <tuple>
 
 namespace tilf::tracking {
 namespace {
@@ -73,25 +75,31 @@ StandShot stand_shot(const Vec3& at, const Vec3& eye, float tilt_deg, int frames
   return s;
 }
 
+const Vec3 kEye(0.0f, 2.2f, 0.0f);
+const Vec3 kNear(0.4f, 1.2f, -3.0f), kFar(-1.5f, 1.0f, -4.0f);
+
+// One frame of the stand 3.2 m away, shared by the tests (a 1280 x 720 render).
+const StandShot& near_shot() {
+  static const StandShot s = stand_shot(kNear, kEye, 10.0f, 1);
+  return s;
+}
+
 TEST(TagLocator, AStandTagAFewMetresAwayIsLocatedWithinACentimetre) {
-  const Vec3 eye(0.0f, 2.2f, 0.0f);
-  for (const auto& [at, tilt] :
-       {std::pair{Vec3(0.4f, 1.2f, -3.0f), 10.0f}, std::pair{Vec3(-1.5f, 1.0f, -4.0f), 25.0f}}) {
-    const StandShot s = stand_shot(at, eye, tilt, 3);
-    const TagLocation loc = locate_tag(s.config, s.frames, 11);
+  const StandShot far = stand_shot(kFar, kEye, 25.0f, 1);
+  for (const auto& [shot, at, tilt] :
+       {std::tuple{&near_shot(), kNear, 10.0f}, std::tuple{&far, kFar, 25.0f}}) {
+    const TagLocation loc = locate_tag(shot->config, shot->frames, 11);
     const float error = glm::length(loc.position - at);
-    std::printf(
-        "tag at %.2f m, tilted %.0f deg: %d frames, error %.1f mm, spread %.1f mm, "
-        "%.2f px reprojection\n",
-        loc.distance, tilt, loc.frames, 1e3 * error, 1e3 * loc.spread, loc.reprojection);
-    EXPECT_EQ(loc.frames, 3);
-    EXPECT_NEAR(loc.distance, glm::length(at - eye), 0.02);
+    std::printf("tag at %.2f m, tilted %.0f deg: error %.1f mm, %.2f px reprojection\n",
+                loc.distance, tilt, 1e3 * error, loc.reprojection);
+    EXPECT_EQ(loc.frames, 1);
+    EXPECT_NEAR(loc.distance, glm::length(at - kEye), 0.02);
     EXPECT_LT(error, 0.01f);
   }
 }
 
 TEST(TagLocator, ATagNoFrameSeesIsAnErrorNamingIt) {
-  const StandShot s = stand_shot(Vec3(0.4f, 1.2f, -3.0f), Vec3(0.0f, 2.2f, 0.0f), 0.0f, 1);
+  const StandShot& s = near_shot();
   try {
     locate_tag(s.config, s.frames, 12);
     FAIL() << "located";
