@@ -9,6 +9,7 @@
 // (ids of the scene's lights, and its declared values for what could not be observed).
 #include <tilf/render/light.hpp>
 #include <tilf/render/light_probe.hpp>
+#include <tilf/render/scene.hpp>
 
 #include <optional>
 #include <span>
