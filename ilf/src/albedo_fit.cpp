@@ -1,0 +1,220 @@
+#include "albedo_fit.hpp"
+
+#include <tilf/render/rng.hpp>
+
+#include <map>
+
+#include "dcp_lights.hpp"
+
+namespace tilf::ilf::dcp {
+namespace {
+
+void add(std::vector<Rgb>& sum, const std::vector<Rgb>& term) {
+  for (std::size_t k = 0; k < sum.size(); ++k)
+    sum[k] += term[k];
+}
+
+}  // namespace
+
+// The second and later bounces: the radiance total less the first bounce ρ·E/π of the
+// direct irradiance E.
+std::vector<Rgb> later_bounces(std::span<const Rgb> total, std::span<const Rgb> albedo,
+                               std::span<const Rgb> direct) {
+  std::vector<Rgb> out(total.size());
+  for (std::size_t k = 0; k < total.size(); ++k)
+    out[k] = glm::max(total[k] - albedo[k] * direct[k] * (1.0f / kPi), Rgb(0.0f));
+  return out;
+}
+
+Smoothed smooth(std::span<const UPoint> upoints,
+                const std::vector<std::vector<std::uint32_t>>& neighbours, float radius,
+                std::span<const Rgb> value, std::span<const float> weight) {
+  Smoothed out{std::vector<Rgb>(upoints.size(), Rgb(0.0f)), std::vector<char>(upoints.size(), 0)};
+  for (std::size_t j = 0; j < upoints.size(); ++j) {
+    Rgb sum(0.0f);
+    float wsum = 0.0f;
+    for (const std::uint32_t k : neighbours[j]) {
+      const Vec3 d = upoints[k].position - upoints[j].position;
+      const float q = 1.0f - glm::dot(d, d) / (radius * radius);
+      const float w = weight[k] * q * q;
+      sum += w * value[k];
+      wsum += w;
+    }
+    if (wsum > 0.0f) {
+      out.value[j] = sum / wsum;
+      out.reliable[j] = 1;
+    }
+  }
+  return out;
+}
+
+AlbedoFit::AlbedoFit(const AlbedoInputs& inputs, Scene& fitted_lights,
+                     DcpPrecomputeReport& precompute_report)
+    : in(inputs),
+      lights(fitted_lights),
+      report(precompute_report),
+      links(inputs.base.links),
+      n(inputs.upoints.size()) {
+  const DcpOptions& options = in.options;
+  // Direct irradiance of each light under the captured state.
+  for (std::size_t l = 0; l < lights.lights.size(); ++l) {
+    DirectStats st;
+    direct.push_back(direct_irradiance(lights.lights[l], in.upoints, in.room, options.light_samples,
+                                       Rng::mix(options.seed ^ l), &st));
+    report.rays += st.rays;
+  }
+  e_direct.assign(n, Rgb(0.0f));
+  for (std::size_t l = 0; l < direct.size(); ++l) {
+    const Rgb sc = state_scale(lights.lights[l]);
+    for (std::size_t k = 0; k < n; ++k)
+      e_direct[k] += sc * direct[l][k];
+  }
+  seen.assign(n, 0);
+  for (std::size_t k = 0; k < n; ++k)
+    seen[k] = in.observation.weight[k] >= 1.0f ? 1 : 0;
+  fill = in.observation.radiance;
+  for (std::size_t k = 0; k < n; ++k)
+    if (!seen[k]) fill[k] = Rgb(0.0f);
+  radius = options.albedo_radius * std::sqrt(in.upoints.front().area);
+  neighbours = upoint_neighbours(in.upoints, radius);
+  first = first_bounces();
+  unit_pixels.assign(in.views.pixel_count(), Rgb(0.0f));
+  for (const std::vector<Rgb>& f : first)
+    add(unit_pixels, f);
+  report.emission_scale.assign(lights.lights.size(), 1.0f);
+  albedo.assign(n, Rgb(0.0f));
+  e_indirect = irradiance(fill);
+}
+
+std::vector<std::vector<Rgb>> AlbedoFit::first_bounces() {
+  std::vector<std::vector<Rgb>> out;
+  for (std::size_t l = 0; l < lights.lights.size(); ++l) {
+    DirectStats st;
+    out.push_back(in.views.first_bounce(lights.lights[l], in.room, in.options.light_samples,
+                                        Rng::mix(in.options.seed ^ l), &st));
+    report.rays += st.rays;
+    const Rgb sc = state_scale(lights.lights[l]);
+    for (Rgb& v : out.back())
+      v *= sc;
+  }
+  return out;
+}
+
+std::vector<Rgb> AlbedoFit::irradiance(const std::vector<Rgb>& from) const {
+  std::vector<Rgb> e_out(n, Rgb(0.0f));
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t j) {
+    const float* row = in.g.row(j);
+    Rgb e(0.0f);
+    for (std::size_t k = 0; k < n; ++k)
+      e += row[k] * from[k];
+    e_out[j] = e;
+  });
+  return e_out;
+}
+
+Smoothed AlbedoFit::smoothed_ratio(const std::vector<Rgb>& tx, const std::vector<Rgb>& xx,
+                                   std::vector<Rgb>* ratio, std::vector<float>* weight) const {
+  ratio->assign(n, Rgb(0.0f));
+  weight->assign(n, 0.0f);
+  for (std::size_t j = 0; j < n; ++j) {
+    if (!seen[j] || !(luminance(xx[j]) > 1e-24f) || !is_finite(xx[j])) continue;
+    for (int c = 0; c < 3; ++c)
+      (*ratio)[j][c] = xx[j][c] > 0.0f ? tx[j][c] / xx[j][c] : 0.0f;
+    (*weight)[j] = luminance(xx[j]);
+  }
+  Smoothed out = smooth(in.upoints, neighbours, radius, *ratio, *weight);
+  for (Rgb& v : out.value)
+    v = glm::clamp(v, Rgb(0.0f), Rgb(kMaxAlbedo));
+  return out;
+}
+
+// The capture is compared with the model as the capture saw it: each wall entry's value T is
+// fitted as ρ·X, with X the first bounce at unit albedo through the capture's views plus the
+// indirect irradiance (from the observed radiance of the other patches) over π, least squares
+// per UPoint over its linked entries. Reading X sharp instead would bias ρ low wherever the
+// capture's blur spreads a lit pool. The ratios are then smoothed over a neighbourhood,
+// weighted by ΣX²: brightly lit patches measure ρ well. Texture finer than the neighbourhood
+// stays in the table and is kept by the propagation (Snapshot::entry).
+void AlbedoFit::pass() {
+  const CaptureViews& views = in.views;
+  const SnapshotBase& base = in.base;
+  const auto captured_x = [&](std::size_t e, Rgb& x) {
+    if (views.parallel(e)) return false;
+    x = base.interpolate(e_indirect, e);
+    if (views.viewed(e)) {
+      x = x * (1.0f / kPi) + views.blend(unit_pixels, e);
+    } else {
+      x = (x + base.interpolate(e_direct, e)) * (1.0f / kPi);
+    }
+    return true;
+  };
+  std::vector<Rgb> ratio;
+  std::vector<float> weight;
+  const Smoothed fitted = fit(captured_x, &ratio, &weight);
+  albedo = fitted.value;
+  // Patches with no lit, observed neighbour borrow their surface's weighted mean.
+  std::map<int, std::pair<Rgb, float>> per_surface;
+  for (std::size_t j = 0; j < n; ++j) {
+    auto& [sum, w] = per_surface[in.upoints[j].surface];
+    sum += weight[j] * ratio[j];
+    w += weight[j];
+  }
+  report.borrowed = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    if (fitted.reliable[j]) continue;
+    ++report.borrowed;
+    const auto& [sum, w] = per_surface[in.upoints[j].surface];
+    albedo[j] = w > 0.0f ? glm::clamp(sum / w, Rgb(0.0f), Rgb(kMaxAlbedo)) : Rgb(0.5f);
+  }
+}
+
+// The second pass fills the unobserved patches' radiance in the indirect irradiance with the
+// first pass's model prediction.
+void AlbedoFit::fill_unobserved() {
+  report.bounces = solve_radiance(in.g, &in.clusters, albedo, e_direct, in.options.solve, model);
+  for (std::size_t k = 0; k < n; ++k)
+    if (!seen[k]) fill[k] = model[k];
+  e_indirect = irradiance(fill);
+}
+
+// The capture blurs every bounce, across surfaces too (a pixel at a dark wall's edge also sees
+// the bright ceiling), and that blur inflates the observed radiance gathered above, while the
+// fit reads the later bounces sharp. Each round reads the whole model, every bounce at the
+// current albedo, through the capture's views and scales the albedo by what the capture saw
+// over what the model predicts, per UPoint, smoothed as above.
+void AlbedoFit::refit_against_blur() {
+  CaptureViews& views = in.views;
+  const Ilf& table = in.table;
+  const SnapshotBase& base = in.base;
+  for (int round = 0; round < in.options.albedo_rounds && !views.empty(); ++round) {
+    views.set_albedo(in.upoints, albedo);
+    solve_radiance(in.g, &in.clusters, albedo, e_direct, in.options.solve, model);
+    std::vector<Rgb> pixels = views.gather(later_bounces(model, albedo, e_direct));
+    for (const std::vector<Rgb>& f : first_bounces())
+      add(pixels, f);
+    const auto [seen_sum, model_sum] =
+        sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
+          a = table.sample(e);
+          b = views.viewed(e) ? views.blend(pixels, e) : base.interpolate(model, e);
+          return is_finite(a) && is_finite(b) && !views.parallel(e);
+        });
+    std::vector<Rgb> scaled = albedo;
+    for (std::size_t j = 0; j < n; ++j) {
+      Rgb sum(0.0f), wsum(0.0f);
+      for (const std::uint32_t k : neighbours[j]) {
+        if (!seen[k]) continue;
+        const Vec3 d = in.upoints[k].position - in.upoints[j].position;
+        const float q = 1.0f - glm::dot(d, d) / (radius * radius);
+        sum += q * q * seen_sum[k];
+        wsum += q * q * model_sum[k];
+      }
+      for (int c = 0; c < 3; ++c) {
+        if (wsum[c] > 1e-20f && std::isfinite(sum[c] / wsum[c]))
+          scaled[j][c] = std::clamp(albedo[j][c] * sum[c] / wsum[c], 0.0f, kMaxAlbedo);
+      }
+    }
+    albedo = std::move(scaled);
+  }
+}
+
+}  // namespace tilf::ilf::dcp
