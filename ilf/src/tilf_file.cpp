@@ -287,6 +287,196 @@ ReadOnlyMapping::~ReadOnlyMapping() {
 // ---------------------------------------------------------------------------------------------
 // Reader
 
+namespace {
+
+// The checks TilfFile::validate runs on the mapped bytes, in order; each failure throws
+// std::runtime_error("<path>: <what>").
+class FileChecks {
+ public:
+  FileChecks(std::span<const std::byte> bytes, std::string path)
+      : bytes_(bytes), size_(bytes.size()), path_(std::move(path)) {}
+
+  // Where the preamble puts the header and the section table.
+  struct Parts {
+    std::uint64_t header_length = 0, header_end = 0;
+    std::uint64_t table_offset = 0, table_size = 0;
+    std::uint32_t count = 0;  // sections
+  };
+
+  // Magic first, on as much of it as there is, so that a short foreign file is called foreign
+  // rather than truncated; then the version, which decides the rest of the layout.
+  void magic_and_version() const {
+    const std::span<const std::byte> bytes = bytes_;
+    const std::uint64_t size = size_;
+    if (size == 0) fail("truncated: the file is empty");
+    const std::size_t magic_have = std::min<std::uint64_t>(size, kMagic.size());
+    if (std::memcmp(bytes.data(), kMagic.data(), magic_have) != 0) {
+      if (size >= 4 && std::memcmp(bytes.data(), kMagic.data(), 4) == 0) {
+        fail(
+            "damaged magic: it starts with TILF but bytes 4..7 differ (transferred in text "
+            "mode?)");
+      }
+      fail("not a .tilf file (wrong magic)");
+    }
+    if (size < kMagic.size()) {
+      fail("truncated: the file has " + std::to_string(size) + " bytes, less than the magic");
+    }
+    if (size >= kOffVersion + 4) {
+      const auto version = load<std::uint32_t>(bytes, kOffVersion);
+      if (version != kTilfFormatVersion) {
+        fail("format version " + std::to_string(version) + ", this build reads version " +
+             std::to_string(kTilfFormatVersion));
+      }
+    }
+  }
+
+  // The preamble, the header's and the table's placement and checksums. Each part's checksum
+  // is verified before its contents are interpreted, so that damage reads as damage; a short
+  // file still reads as truncated, as the parts before the cut are intact.
+  Parts preamble_and_table() const {
+    const std::span<const std::byte> bytes = bytes_;
+    require_in_file("preamble", 0, kPreambleSize);
+    check_crc("preamble", bytes.first(kOffPreambleCrc),
+              load<std::uint32_t>(bytes, kOffPreambleCrc));
+    if (const auto flags = load<std::uint32_t>(bytes, kOffFlags); flags != 0) {
+      fail("unsupported flags " + std::to_string(flags) + " (written by a newer build?)");
+    }
+    if (!all_zero(kOffReserved, kOffPreambleCrc)) fail("reserved preamble bytes are not zero");
+
+    Parts p;
+    p.header_length = load<std::uint64_t>(bytes, kOffHeaderLength);
+    p.table_offset = load<std::uint64_t>(bytes, kOffTableOffset);
+    p.count = load<std::uint32_t>(bytes, kOffSectionCount);
+    p.table_size = std::uint64_t{p.count} * kEntrySize;  // < 2^38: no overflow
+    require_in_file("header", kPreambleSize, p.header_length);
+    check_crc("header", bytes.subspan(kPreambleSize, p.header_length),
+              load<std::uint32_t>(bytes, kOffHeaderCrc));
+    p.header_end = kPreambleSize + p.header_length;
+    if (p.table_offset != align_up(p.header_end)) {
+      fail("section 'table' is at byte " + std::to_string(p.table_offset) + ", expected byte " +
+           std::to_string(align_up(p.header_end)) + " (file corrupted)");
+    }
+    require_in_file("table", p.table_offset, p.table_size);
+    check_crc("table", table(p), load<std::uint32_t>(bytes, kOffTableCrc));
+    return p;
+  }
+
+  // Entries: names, types and every placement, before any section is read.
+  std::vector<TilfSection> section_entries(const Parts& p) const {
+    std::vector<TilfSection> sections;
+    sections.reserve(p.count);
+    std::uint64_t end = p.table_offset + p.table_size;
+    for (std::uint32_t i = 0; i < p.count; ++i) {
+      TilfSection s = entry(table(p).subspan(std::size_t{i} * kEntrySize, kEntrySize), i);
+      if (std::ranges::any_of(sections, [&](const TilfSection& o) { return o.name == s.name; })) {
+        fail("duplicate section '" + s.name + "'");
+      }
+      require_in_file(s.name, s.offset, s.size);
+      if (s.offset != align_up(end)) {
+        fail("section '" + s.name + "' is at byte " + std::to_string(s.offset) +
+             ", expected byte " + std::to_string(align_up(end)) + " (file corrupted)");
+      }
+      end = s.offset + s.size;
+      sections.push_back(std::move(s));
+    }
+    if (end != size_) {
+      fail(std::to_string(size_ - end) + " unexpected bytes after the last section, which ends " +
+           "at byte " + std::to_string(end) + " (file corrupted or appended to)");
+    }
+    return sections;
+  }
+
+  // Contents: padding, section checksums.
+  void contents(const Parts& p, std::span<const TilfSection> sections) const {
+    require_zero_padding("header", p.header_end, p.table_offset);
+    std::string_view previous = "table";
+    std::uint64_t previous_end = p.table_offset + p.table_size;
+    for (const TilfSection& s : sections) {
+      require_zero_padding(previous, previous_end, s.offset);
+      check_crc(s.name, bytes_.subspan(s.offset, s.size), s.crc32);
+      previous = s.name;
+      previous_end = s.offset + s.size;
+    }
+  }
+
+  nlohmann::json header_json(const Parts& p) const {
+    const auto* json_begin = reinterpret_cast<const char*>(bytes_.data() + kPreambleSize);
+    nlohmann::json header;
+    try {
+      header = parse_json(std::string_view(json_begin, p.header_length));
+    } catch (const JsonError& e) {
+      fail(std::string("header is not valid JSON: ") + e.what());
+    }
+    if (!header.is_object()) fail("header is not a JSON object");
+    return header;
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw std::runtime_error(path_ + ": " + what);
+  }
+
+  std::span<const std::byte> table(const Parts& p) const {
+    return bytes_.subspan(p.table_offset, p.table_size);
+  }
+
+  // Table entry i, its name and type checked.
+  TilfSection entry(std::span<const std::byte> entry, std::uint32_t i) const {
+    const auto* raw_name = reinterpret_cast<const char*>(entry.data());
+    const auto name_length =
+        static_cast<std::size_t>(std::find(raw_name, raw_name + kNameField, '\0') - raw_name);
+    TilfSection s;
+    s.name.assign(raw_name, std::min(name_length, kTilfMaxNameLength));
+    s.offset = load<std::uint64_t>(entry, kEntryOffOffset);
+    s.size = load<std::uint64_t>(entry, kEntryOffSize);
+    s.crc32 = load<std::uint32_t>(entry, kEntryOffCrc);
+    const auto type = load<std::uint32_t>(entry, kEntryOffType);
+    s.type = static_cast<ElementType>(type);
+    const std::string label = "section " + std::to_string(i) + " ('" + s.name + "')";
+    if (name_length == 0 || name_length == kNameField ||
+        !std::ranges::all_of(s.name, is_valid_name_char) || is_reserved_name(s.name) ||
+        std::any_of(raw_name + name_length, raw_name + kNameField, [](char c) { return c != 0; })) {
+      fail(label + " has an invalid name (file corrupted)");
+    }
+    if (type > static_cast<std::uint32_t>(kLastElementType)) {
+      fail(label + " has unknown element type " + std::to_string(type));
+    }
+    return s;
+  }
+
+  // Every part is checked with this before a byte of it is read. Written as two comparisons
+  // instead of offset + length <= size so that nothing can overflow.
+  void require_in_file(std::string_view part, std::uint64_t offset, std::uint64_t length) const {
+    if (offset <= size_ && length <= size_ - offset) return;
+    const std::string end_text = length > std::numeric_limits<std::uint64_t>::max() - offset
+                                     ? "past byte 2^64"
+                                     : "at byte " + std::to_string(offset + length);
+    fail("truncated: section '" + std::string(part) + "' ends " + end_text + " but the file has " +
+         std::to_string(size_) + " bytes");
+  }
+  bool all_zero(std::uint64_t from, std::uint64_t to) const {
+    return std::ranges::all_of(bytes_.subspan(from, to - from),
+                               [](std::byte b) { return b == std::byte{0}; });
+  }
+  void require_zero_padding(std::string_view after, std::uint64_t from, std::uint64_t to) const {
+    if (!all_zero(from, to)) {
+      fail("padding after section '" + std::string(after) + "' is not zero (file corrupted)");
+    }
+  }
+  void check_crc(std::string_view part, std::span<const std::byte> data,
+                 std::uint32_t expected) const {
+    if (crc32_of(data) != expected) {
+      fail("section '" + std::string(part) + "' checksum mismatch (file corrupted)");
+    }
+  }
+
+  std::span<const std::byte> bytes_;
+  std::uint64_t size_;
+  std::string path_;
+};
+
+}  // namespace
+
 TilfFile::TilfFile(std::filesystem::path path, detail::ReadOnlyMapping mapping)
     : path_(std::move(path)), mapping_(std::move(mapping)) {}
 
@@ -320,144 +510,12 @@ TilfFile TilfFile::open(const std::filesystem::path& path) {
 }
 
 void TilfFile::validate() {
-  const std::span<const std::byte> bytes = mapping_.bytes();
-  const std::uint64_t size = bytes.size();
-
-  // Every part is checked with this before a byte of it is read. Written as two comparisons
-  // instead of offset + length <= size so that nothing can overflow.
-  const auto require_in_file = [&](std::string_view part, std::uint64_t offset,
-                                   std::uint64_t length) {
-    if (offset <= size && length <= size - offset) return;
-    const std::string end_text = length > std::numeric_limits<std::uint64_t>::max() - offset
-                                     ? "past byte 2^64"
-                                     : "at byte " + std::to_string(offset + length);
-    fail("truncated: section '" + std::string(part) + "' ends " + end_text + " but the file has " +
-         std::to_string(size) + " bytes");
-  };
-  const auto all_zero = [&](std::uint64_t from, std::uint64_t to) {
-    return std::ranges::all_of(bytes.subspan(from, to - from),
-                               [](std::byte b) { return b == std::byte{0}; });
-  };
-  const auto require_zero_padding = [&](std::string_view after, std::uint64_t from,
-                                        std::uint64_t to) {
-    if (!all_zero(from, to)) {
-      fail("padding after section '" + std::string(after) + "' is not zero (file corrupted)");
-    }
-  };
-  const auto check_crc = [&](std::string_view part, std::span<const std::byte> data,
-                             std::uint32_t expected) {
-    if (crc32_of(data) != expected) {
-      fail("section '" + std::string(part) + "' checksum mismatch (file corrupted)");
-    }
-  };
-
-  // Magic first, on as much of it as there is, so that a short foreign file is called foreign
-  // rather than truncated.
-  if (size == 0) fail("truncated: the file is empty");
-  const std::size_t magic_have = std::min<std::uint64_t>(size, kMagic.size());
-  if (std::memcmp(bytes.data(), kMagic.data(), magic_have) != 0) {
-    if (size >= 4 && std::memcmp(bytes.data(), kMagic.data(), 4) == 0) {
-      fail(
-          "damaged magic: it starts with TILF but bytes 4..7 differ (transferred in text "
-          "mode?)");
-    }
-    fail("not a .tilf file (wrong magic)");
-  }
-  if (size < kMagic.size()) {
-    fail("truncated: the file has " + std::to_string(size) + " bytes, less than the magic");
-  }
-  // The version decides the rest of the layout, so it is read before anything else is trusted.
-  if (size >= kOffVersion + 4) {
-    const auto version = load<std::uint32_t>(bytes, kOffVersion);
-    if (version != kTilfFormatVersion) {
-      fail("format version " + std::to_string(version) + ", this build reads version " +
-           std::to_string(kTilfFormatVersion));
-    }
-  }
-  require_in_file("preamble", 0, kPreambleSize);
-  check_crc("preamble", bytes.first(kOffPreambleCrc), load<std::uint32_t>(bytes, kOffPreambleCrc));
-  if (const auto flags = load<std::uint32_t>(bytes, kOffFlags); flags != 0) {
-    fail("unsupported flags " + std::to_string(flags) + " (written by a newer build?)");
-  }
-  if (!all_zero(kOffReserved, kOffPreambleCrc)) fail("reserved preamble bytes are not zero");
-
-  const auto header_length = load<std::uint64_t>(bytes, kOffHeaderLength);
-  const auto table_offset = load<std::uint64_t>(bytes, kOffTableOffset);
-  const auto count = load<std::uint32_t>(bytes, kOffSectionCount);
-  const std::uint64_t table_size = std::uint64_t{count} * kEntrySize;  // < 2^38: no overflow
-  // Each part's checksum is verified before its contents are interpreted, so that damage
-  // reads as damage; a short file still reads as truncated, as the parts before the cut are
-  // intact.
-  require_in_file("header", kPreambleSize, header_length);
-  check_crc("header", bytes.subspan(kPreambleSize, header_length),
-            load<std::uint32_t>(bytes, kOffHeaderCrc));
-  const std::uint64_t header_end = kPreambleSize + header_length;
-  if (table_offset != align_up(header_end)) {
-    fail("section 'table' is at byte " + std::to_string(table_offset) + ", expected byte " +
-         std::to_string(align_up(header_end)) + " (file corrupted)");
-  }
-  require_in_file("table", table_offset, table_size);
-  const auto table = bytes.subspan(table_offset, table_size);
-  check_crc("table", table, load<std::uint32_t>(bytes, kOffTableCrc));
-
-  // Entries: names, types and every placement, before any section is read.
-  sections_.clear();
-  sections_.reserve(count);
-  std::uint64_t end = table_offset + table_size;
-  for (std::uint32_t i = 0; i < count; ++i) {
-    const auto entry = table.subspan(std::size_t{i} * kEntrySize, kEntrySize);
-    const auto* raw_name = reinterpret_cast<const char*>(entry.data());
-    const auto name_length =
-        static_cast<std::size_t>(std::find(raw_name, raw_name + kNameField, '\0') - raw_name);
-    TilfSection s;
-    s.name.assign(raw_name, std::min(name_length, kTilfMaxNameLength));
-    s.offset = load<std::uint64_t>(entry, kEntryOffOffset);
-    s.size = load<std::uint64_t>(entry, kEntryOffSize);
-    s.crc32 = load<std::uint32_t>(entry, kEntryOffCrc);
-    const auto type = load<std::uint32_t>(entry, kEntryOffType);
-    s.type = static_cast<ElementType>(type);
-    const std::string label = "section " + std::to_string(i) + " ('" + s.name + "')";
-    if (name_length == 0 || name_length == kNameField ||
-        !std::ranges::all_of(s.name, is_valid_name_char) || is_reserved_name(s.name) ||
-        std::any_of(raw_name + name_length, raw_name + kNameField, [](char c) { return c != 0; })) {
-      fail(label + " has an invalid name (file corrupted)");
-    }
-    if (type > static_cast<std::uint32_t>(kLastElementType)) {
-      fail(label + " has unknown element type " + std::to_string(type));
-    }
-    if (std::ranges::any_of(sections_, [&](const TilfSection& o) { return o.name == s.name; })) {
-      fail("duplicate section '" + s.name + "'");
-    }
-    require_in_file(s.name, s.offset, s.size);
-    if (s.offset != align_up(end)) {
-      fail("section '" + s.name + "' is at byte " + std::to_string(s.offset) + ", expected byte " +
-           std::to_string(align_up(end)) + " (file corrupted)");
-    }
-    end = s.offset + s.size;
-    sections_.push_back(std::move(s));
-  }
-  if (end != size) {
-    fail(std::to_string(size - end) + " unexpected bytes after the last section, which ends at " +
-         "byte " + std::to_string(end) + " (file corrupted or appended to)");
-  }
-
-  // Contents: padding, section checksums, header JSON.
-  require_zero_padding("header", header_end, table_offset);
-  std::string_view previous = "table";
-  std::uint64_t previous_end = table_offset + table_size;
-  for (const TilfSection& s : sections_) {
-    require_zero_padding(previous, previous_end, s.offset);
-    check_crc(s.name, bytes.subspan(s.offset, s.size), s.crc32);
-    previous = s.name;
-    previous_end = s.offset + s.size;
-  }
-  const auto* json_begin = reinterpret_cast<const char*>(bytes.data() + kPreambleSize);
-  try {
-    header_ = parse_json(std::string_view(json_begin, header_length));
-  } catch (const JsonError& e) {
-    fail(std::string("header is not valid JSON: ") + e.what());
-  }
-  if (!header_.is_object()) fail("header is not a JSON object");
+  const FileChecks checks(mapping_.bytes(), path_.string());
+  checks.magic_and_version();
+  const FileChecks::Parts parts = checks.preamble_and_table();
+  sections_ = checks.section_entries(parts);
+  checks.contents(parts, sections_);
+  header_ = checks.header_json(parts);
 }
 
 bool TilfFile::has_section(std::string_view name) const {
