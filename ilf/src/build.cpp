@@ -98,6 +98,102 @@ void validate(std::span<const LightProbe> probes, const Scene& room) {
   }
 }
 
+// The atlas representation (surface_atlas.hpp): the probes fused on the room's surfaces.
+void build_atlas(std::span<const LightProbe> probes, const Scene& room, const BuildOptions& options,
+                 Ilf& ilf, BuildReport* report) {
+  AtlasReport ar;
+  ilf.atlas = std::make_shared<const SurfaceAtlas>(
+      build_surface_atlas(probes, room, ilf.lights, options.atlas, &ar));
+  ilf.provenance = {{"probes", probes.size()},
+                    {"representation", "atlas"},
+                    {"scene", room.name},
+                    {"build_seconds", ar.seconds},
+                    {"light_margin_pixels", options.atlas.light_margin_pixels},
+                    {"atlas",
+                     {{"charts", ar.charts},
+                      {"texels", ar.texels},
+                      {"read", ar.read_texels},
+                      {"measured", ar.measured},
+                      {"lamp_only", ar.lamp_only},
+                      {"filled", ar.filled},
+                      {"outlier_views", ar.outlier_views},
+                      {"texel_m", {ar.texel_min, ar.texel_median, ar.texel_max}},
+                      {"views_per_texel", options.atlas.views_per_texel},
+                      {"footprint_exponent", options.atlas.footprint_exponent}}}};
+  ilf.provenance["probe_views"] = probe_views_json(probes);
+  if (report != nullptr) {
+    *report = {};
+    report->seconds = ar.seconds;
+    report->rays = ar.rays;
+    report->atlas = ar;
+  }
+}
+
+struct Cell {
+  int face, i, j;
+};
+
+// Every entry of one cell: its line traced against the room (the hit map) and its value
+// gathered from the probes that saw its wall point, or along its line where none did.
+void trace_cell(Ilf& ilf, const Cell& cell, const RenderScene& scene, const EntryGather& gather,
+                std::vector<ViewCandidate>& cand, Counters& c) {
+  const Vec3 x = ilf.layout.cell_center(cell.face, cell.i, cell.j);
+  for (int b = 0; b < ilf.layout.dir_res; ++b) {
+    for (int a = 0; a < ilf.layout.dir_res; ++a) {
+      const std::size_t e = ilf.layout.index(cell.face, cell.i, cell.j, a, b);
+      const Vec3 dir = ilf.layout.bin_direction(cell.face, a, b);
+      ++c.rays;
+      const auto hit = scene.intersect(Ray{x, dir, 0.0f, INFINITY});
+      HitRecord& h = ilf.hits[e];
+      Rgb value;
+      if (hit) {
+        h.distance = hit->t;
+        h.kind = hit->light >= 0 ? HitKind::Light : HitKind::Wall;
+        h.surface = hit->surface;
+        h.light = static_cast<std::int16_t>(hit->light);
+        (h.kind == HitKind::Light ? c.light : c.wall) += 1;
+        bool filled = false;
+        if (gather.at_point(hit->p, dir, value, filled, cand, c)) {
+          if (filled) h.flags |= kHitFilled, ++c.filled;
+        } else {
+          ++c.unseen;
+          value = gather.parallel(x, dir, cand);
+        }
+      } else {
+        ++c.empty;
+        value = gather.parallel(x, dir, cand);
+      }
+      ilf.table[e] = is_finite(value) ? glm::max(value, Rgb(0.0f)) : Rgb(0.0f);
+    }
+  }
+}
+
+// Every cell traced in parallel; the per-thread counters summed.
+Counters trace_cells(Ilf& ilf, const RenderScene& scene, const EntryGather& gather) {
+  std::vector<Cell> cells;
+  for (int f = 0; f < kFaceCount; ++f) {
+    for (int j = 0; j < ilf.layout.cells[f].y; ++j) {
+      for (int i = 0; i < ilf.layout.cells[f].x; ++i)
+        cells.push_back({f, i, j});
+    }
+  }
+  tbb::enumerable_thread_specific<Counters> counters;
+  tbb::enumerable_thread_specific<std::vector<ViewCandidate>> scratch;
+  tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t ci) {
+    trace_cell(ilf, cells[ci], scene, gather, scratch.local(), counters.local());
+  });
+  Counters total;
+  for (const Counters& c : counters) {
+    total.wall += c.wall;
+    total.light += c.light;
+    total.empty += c.empty;
+    total.unseen += c.unseen;
+    total.filled += c.filled;
+    total.rays += c.rays;
+  }
+  return total;
+}
+
 }  // namespace
 
 Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
@@ -109,32 +205,7 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
   ilf.lights = std::move(light_models);
   ilf.scene_hash = room.source_hash;
   if (options.representation == Representation::Atlas) {
-    AtlasReport ar;
-    ilf.atlas = std::make_shared<const SurfaceAtlas>(
-        build_surface_atlas(probes, room, ilf.lights, options.atlas, &ar));
-    ilf.provenance = {{"probes", probes.size()},
-                      {"representation", "atlas"},
-                      {"scene", room.name},
-                      {"build_seconds", ar.seconds},
-                      {"light_margin_pixels", options.atlas.light_margin_pixels},
-                      {"atlas",
-                       {{"charts", ar.charts},
-                        {"texels", ar.texels},
-                        {"read", ar.read_texels},
-                        {"measured", ar.measured},
-                        {"lamp_only", ar.lamp_only},
-                        {"filled", ar.filled},
-                        {"outlier_views", ar.outlier_views},
-                        {"texel_m", {ar.texel_min, ar.texel_median, ar.texel_max}},
-                        {"views_per_texel", options.atlas.views_per_texel},
-                        {"footprint_exponent", options.atlas.footprint_exponent}}}};
-    ilf.provenance["probe_views"] = probe_views_json(probes);
-    if (report != nullptr) {
-      *report = {};
-      report->seconds = ar.seconds;
-      report->rays = ar.rays;
-      report->atlas = ar;
-    }
+    build_atlas(probes, room, options, ilf, report);
     return ilf;
   }
   ilf.table.assign(ilf.layout.entry_count, Rgb(0.0f));
@@ -150,62 +221,8 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
     indirect.push_back(without_lights(p, ilf.lights, options.light_margin_pixels));
   const int views_per_entry = std::clamp(options.probes_per_entry, 1, detail::kMaxViews);
   const EntryGather gather(indirect, scene, views_per_entry, detail::view_delta(options.dir_res));
+  const Counters total = trace_cells(ilf, scene, gather);
 
-  struct Cell {
-    int face, i, j;
-  };
-  std::vector<Cell> cells;
-  for (int f = 0; f < kFaceCount; ++f) {
-    for (int j = 0; j < ilf.layout.cells[f].y; ++j) {
-      for (int i = 0; i < ilf.layout.cells[f].x; ++i)
-        cells.push_back({f, i, j});
-    }
-  }
-  tbb::enumerable_thread_specific<Counters> counters;
-  tbb::enumerable_thread_specific<std::vector<ViewCandidate>> scratch;
-  tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t ci) {
-    const Cell& cell = cells[ci];
-    Counters& c = counters.local();
-    std::vector<ViewCandidate>& cand = scratch.local();
-    const Vec3 x = ilf.layout.cell_center(cell.face, cell.i, cell.j);
-    for (int b = 0; b < ilf.layout.dir_res; ++b) {
-      for (int a = 0; a < ilf.layout.dir_res; ++a) {
-        const std::size_t e = ilf.layout.index(cell.face, cell.i, cell.j, a, b);
-        const Vec3 dir = ilf.layout.bin_direction(cell.face, a, b);
-        ++c.rays;
-        const auto hit = scene.intersect(Ray{x, dir, 0.0f, INFINITY});
-        HitRecord& h = ilf.hits[e];
-        Rgb value;
-        if (hit) {
-          h.distance = hit->t;
-          h.kind = hit->light >= 0 ? HitKind::Light : HitKind::Wall;
-          h.surface = hit->surface;
-          h.light = static_cast<std::int16_t>(hit->light);
-          (h.kind == HitKind::Light ? c.light : c.wall) += 1;
-          bool filled = false;
-          if (gather.at_point(hit->p, dir, value, filled, cand, c)) {
-            if (filled) h.flags |= kHitFilled, ++c.filled;
-          } else {
-            ++c.unseen;
-            value = gather.parallel(x, dir, cand);
-          }
-        } else {
-          ++c.empty;
-          value = gather.parallel(x, dir, cand);
-        }
-        ilf.table[e] = is_finite(value) ? glm::max(value, Rgb(0.0f)) : Rgb(0.0f);
-      }
-    }
-  });
-  Counters total;
-  for (const Counters& c : counters) {
-    total.wall += c.wall;
-    total.light += c.light;
-    total.empty += c.empty;
-    total.unseen += c.unseen;
-    total.filled += c.filled;
-    total.rays += c.rays;
-  }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ilf.provenance = {{"probes", probes.size()},
                     {"representation", "table"},
