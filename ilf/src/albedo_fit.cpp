@@ -139,7 +139,7 @@ void AlbedoFit::pass() {
   const CaptureViews& views = in.views;
   const SnapshotBase& base = in.base;
   const auto captured_x = [&](std::size_t e, Rgb& x) {
-    if (views.parallel(e)) return false;
+    if (views.unseen(e)) return false;
     x = base.interpolate(e_indirect, e);
     if (views.viewed(e)) {
       x = x * (1.0f / kPi) + views.blend(unit_pixels, e);
@@ -196,7 +196,7 @@ void AlbedoFit::refit_against_blur() {
         sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
           a = table.sample(e);
           b = views.viewed(e) ? views.blend(pixels, e) : base.interpolate(model, e);
-          return is_finite(a) && is_finite(b) && !views.parallel(e);
+          return is_finite(a) && is_finite(b) && !views.unseen(e);
         });
     std::vector<Rgb> scaled = albedo;
     for (std::size_t j = 0; j < n; ++j) {

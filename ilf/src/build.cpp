@@ -53,7 +53,7 @@ class EntryGather {
   }
 
   // Nearest parallel probe rays to the line through x along dir.
-  Rgb parallel(const Vec3& x, const Vec3& dir, std::vector<ViewCandidate>& cand) const {
+  Rgb along_line(const Vec3& x, const Vec3& dir, std::vector<ViewCandidate>& cand) const {
     std::array<detail::ProbeView, detail::kMaxViews> views;
     const int n = detail::select_parallel_views(positions_, x, dir, k_, cand, views);
     Rgb sum(0.0f);
@@ -157,11 +157,11 @@ void trace_cell(Ilf& ilf, const Cell& cell, const RenderScene& scene, const Entr
           if (filled) h.flags |= kHitFilled, ++c.filled;
         } else {
           ++c.unseen;
-          value = gather.parallel(x, dir, cand);
+          value = gather.along_line(x, dir, cand);
         }
       } else {
         ++c.empty;
-        value = gather.parallel(x, dir, cand);
+        value = gather.along_line(x, dir, cand);
       }
       ilf.table[e] = is_finite(value) ? glm::max(value, Rgb(0.0f)) : Rgb(0.0f);
     }

@@ -132,7 +132,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   const Layout& layout = ilf.layout;
   stride_ = k;
   views_.assign(layout.entry_count * static_cast<std::size_t>(k), View{});
-  parallel_.assign(layout.entry_count, 0);
+  unseen_.assign(layout.entry_count, 0);
   tbb::enumerable_thread_specific<std::vector<detail::ViewCandidate>> scratch;
   tbb::combinable<std::size_t> viewed;
   tbb::parallel_for(std::size_t{0}, layout.cell_count(), [&](std::size_t cell) {
@@ -157,7 +157,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
         const bool parallel = m == 0;
         if (parallel) {
           m = detail::select_parallel_views(positions, x, dir, k, scratch.local(), chosen);
-          parallel_[e] = 1;
+          unseen_[e] = 1;
         }
         for (int t = 0; t < m; ++t) {
           const Vec3 d = parallel ? dir : glm::normalize(y - probes_[chosen[t].probe].position);

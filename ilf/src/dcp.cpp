@@ -124,8 +124,8 @@ struct Dcp::State {
     report.view_subsamples = views->empty() ? 0 : views->subsamples();
     report.viewed_entries = views->viewed_entries();
     report.own_view_entries = views->own_view_entries();
-    report.parallel_entries = static_cast<std::size_t>(
-        std::count(views->parallel_entries().begin(), views->parallel_entries().end(), 1));
+    report.unseen_entries = static_cast<std::size_t>(
+        std::count(views->unseen_entries().begin(), views->unseen_entries().end(), 1));
     report.upoints = upoints.size();
     report.linked_entries = base->links.linked;
   }
@@ -162,7 +162,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
                                                  options.view_subsamples, options.max_view_points)
                                            : std::make_shared<CaptureViews>();
   const UPointObservation obs =
-      observe_upoints(*ilf, s.base->links, s.upoints.size(), views->parallel_entries());
+      observe_upoints(*ilf, s.base->links, s.upoints.size(), views->unseen_entries());
   s.observed = obs.radiance;
   s.g = FormFactors(s.upoints, *s.room, options.form_factor_samples, options.seed);
   s.clusters = Clusters(s.upoints, s.g, options.cluster_size, options.seed);

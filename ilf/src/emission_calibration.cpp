@@ -75,7 +75,7 @@ void calibrate_emission(AlbedoFit& fit) {
   std::vector<Rgb> ratio;
   std::vector<float> weight;
   const auto unlit_x = [&](std::size_t e, Rgb& x) {
-    if (!views.viewed(e) || views.parallel(e)) return false;
+    if (!views.viewed(e) || views.unseen(e)) return false;
     for (std::size_t l = 0; l < first.size(); ++l)
       if (luminance(views.blend(first[l], e)) > dark[l]) return false;
     x = later_of(e);
@@ -85,7 +85,7 @@ void calibrate_emission(AlbedoFit& fit) {
   // Per UPoint over its viewed entries: Σ T and Σ X_later, then Σ X_l per light.
   const auto viewed_sum = [&](const auto& term_a, const auto& term_b) {
     return sum_per_upoint(table, fit.links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
-      if (!is_finite(table.sample(e)) || !views.viewed(e) || views.parallel(e)) return false;
+      if (!is_finite(table.sample(e)) || !views.viewed(e) || views.unseen(e)) return false;
       a = term_a(e);
       b = term_b(e);
       return true;

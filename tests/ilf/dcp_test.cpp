@@ -444,7 +444,7 @@ TEST(CaptureViews, WallPointsNoProbeSeesReplayTheViewAlongTheLine) {
   const std::vector<Rgb> replay = c.replay(views);
   const std::vector<Rgb> albedo = c.albedo();
   // The capture's value, the replay and the first bounce at the entry's own (hidden) wall
-  // point, over the parallel entries.
+  // point, over the unseen entries.
   std::vector<Rgb> captured, replayed, own;
   const std::vector<Rgb> own_pixels = [&] {
     std::vector<Rgb> e(c.upoints.size(), Rgb(0.0f));
@@ -455,10 +455,10 @@ TEST(CaptureViews, WallPointsNoProbeSeesReplayTheViewAlongTheLine) {
     }
     return e;
   }();
-  std::size_t parallel = 0;
+  std::size_t unseen = 0;
   for (std::size_t e = 0; e < ilf.table.size(); ++e) {
-    if (!views.parallel(e)) continue;
-    ++parallel;
+    if (!views.unseen(e)) continue;
+    ++unseen;
     ASSERT_TRUE(views.viewed(e));
     if (!ilf.hits[e].measured_wall()) continue;
     captured.push_back(ilf.table[e]);
@@ -468,12 +468,12 @@ TEST(CaptureViews, WallPointsNoProbeSeesReplayTheViewAlongTheLine) {
       if (links.weight[e][q] > 0.0f) at += links.weight[e][q] * own_pixels[links.upoint[e][q]];
     own.push_back(at);
   }
-  ASSERT_EQ(views.parallel_entries().size(), ilf.table.size());
+  ASSERT_EQ(views.unseen_entries().size(), ilf.table.size());
   ASSERT_GT(captured.size(), 30u);
   const ilf::ErrorMetrics m = ilf::compare(replayed, captured);
   const ilf::ErrorMetrics hidden = ilf::compare(own, captured);
-  std::printf("%zu parallel entries; NRMSE against the capture: replayed %.3f, own point %.3f\n",
-              parallel, m.nrmse_luma, hidden.nrmse_luma);
+  std::printf("%zu unseen entries; NRMSE against the capture: replayed %.3f, own point %.3f\n",
+              unseen, m.nrmse_luma, hidden.nrmse_luma);
   EXPECT_LT(m.nrmse_luma, 0.2);  // 0.13 measured, at 256 spp
   EXPECT_GT(hidden.nrmse_luma, 3.0 * m.nrmse_luma);
 }

@@ -35,7 +35,7 @@ void run_dcp(const DcpArgs& a) {
       "their own wall point) in {:.2f} s",
       pre.upoints, pre.observed, pre.borrowed, pre.linked_entries, pre.rays, pre.bounces,
       pre.view_pixels, pre.view_points, pre.view_subsamples, pre.viewed_entries,
-      pre.parallel_entries, pre.own_view_entries, pre.seconds);
+      pre.unseen_entries, pre.own_view_entries, pre.seconds);
   for (std::size_t l = 0; l < pre.emission_scale.size(); ++l)
     spdlog::info("light '{}': emission calibrated x{:.3f} against the walls it lights",
                  dcp.lights()[l].id, pre.emission_scale[l]);

@@ -36,7 +36,7 @@ struct BuildOptions {
 struct BuildReport {
   double seconds = 0.0;
   std::size_t wall_entries = 0, light_entries = 0, empty_entries = 0;
-  std::size_t unseen_entries = 0;  // wall entries no probe sees (parallel fallback used)
+  std::size_t unseen_entries = 0;  // wall entries no probe sees (read along their line)
   std::size_t filled_entries = 0;  // entries that blend filled-in pixels (kHitFilled)
   std::uint64_t rays = 0;
   AtlasReport atlas;  // for Representation::Atlas (the entry counts stay 0)

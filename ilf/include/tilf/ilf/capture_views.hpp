@@ -64,11 +64,11 @@ class CaptureViews {
 
   // Entry e has views to blend(): probes' or its own wall point's.
   bool viewed(std::size_t e) const { return !views_.empty() && views_[e * stride_].weight > 0; }
-  // No probe saw entry e's wall point: the capture recorded there (ilf::build's fallback), and
-  // e's views replay, the nearest probes' view along the entry's line. That shows other
-  // walls, so it is no measurement of the UPoints e links to.
-  bool parallel(std::size_t e) const { return !parallel_.empty() && parallel_[e] != 0; }
-  std::span<const std::uint8_t> parallel_entries() const { return parallel_; }  // 1: parallel
+  // Entry e is unseen: no probe saw its wall point, so the capture recorded there (and e's
+  // views replay) the nearest probes' view along the entry's line. That shows other walls, so
+  // it is no measurement of the UPoints e links to.
+  bool unseen(std::size_t e) const { return !unseen_.empty() && unseen_[e] != 0; }
+  std::span<const std::uint8_t> unseen_entries() const { return unseen_; }  // 1: unseen
   // Entry e's blend of per-pixel values (probe-major), as ilf::build blended the probes.
   Rgb blend(std::span<const Rgb> pixels, std::size_t e) const;
 
@@ -119,9 +119,9 @@ class CaptureViews {
   int n_ = 1;  // wall points per pixel side of the capture's probes
   // Corner samples within this fraction of each other: the pixel is smooth, four suffice.
   static constexpr float kSmooth = 0.1f;
-  std::vector<View> views_;             // stride_ per entry
-  std::vector<std::uint8_t> parallel_;  // per entry, 1: parallel()
-  std::vector<std::uint64_t> own_;      // the entries replayed at their own wall point, sorted
+  std::vector<View> views_;           // stride_ per entry
+  std::vector<std::uint8_t> unseen_;  // per entry, 1: unseen()
+  std::vector<std::uint64_t> own_;    // the entries replayed at their own wall point, sorted
   int stride_ = 0;
   std::size_t viewed_ = 0;
 };

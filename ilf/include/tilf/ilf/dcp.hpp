@@ -77,7 +77,7 @@ struct DcpPrecomputeReport {
   std::size_t view_pixels = 0, view_points = 0;  // probe pixels replayed, their wall points
   int view_subsamples = 0;                       // wall points per pixel side used
   std::size_t viewed_entries = 0;                // entries read through the capture's views
-  std::size_t parallel_entries = 0;   // of those, whose wall point no probe saw (along the line)
+  std::size_t unseen_entries = 0;     // of those, whose wall point no probe saw (along the line)
   std::size_t own_view_entries = 0;   // atlas texels no probe saw, replayed at their own point
   std::vector<float> emission_scale;  // per light: the calibration of its emission
 };
