@@ -95,7 +95,7 @@ struct AlbedoFit {
   void fill_unobserved();
   void refit_against_blur();
 
-  // Every light's first bounce under the captured state per probe pixel, at the views'
+  // Every light's first bounce under the capture state per probe pixel, at the views'
   // current albedo.
   std::vector<std::vector<Rgb>> first_bounces();
   // Irradiance from the radiance `from` of the other patches.

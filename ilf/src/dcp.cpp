@@ -40,7 +40,7 @@ struct Dcp::State {
   std::shared_ptr<SnapshotBase> base;
   std::shared_ptr<const SnapshotFields> radiance;
   DcpPrecomputeReport report;
-  std::map<std::string, Rgb> captured_scale;  // state at capture, per light id
+  std::map<std::string, Rgb> scale_at_capture;  // per light id, its scale under the capture state
 
   // The model radiance light alone produces at unit state: its direct irradiance at the
   // UPoints, solved for every bounce, and every bounce as the capture's pixels see it (the
@@ -113,9 +113,9 @@ struct Dcp::State {
       report.rays += r.rays;
     }
     radiance = sum_responses(lights);
-    base->captured = *radiance;
+    base->at_capture = *radiance;
     for (const Light& l : lights.lights)
-      captured_scale.emplace(l.id, dcp::state_scale(l));
+      scale_at_capture.emplace(l.id, dcp::state_scale(l));
   }
 
   void report_views() {
@@ -136,7 +136,7 @@ struct Dcp::State {
   }
 };
 
-Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& captured,
+Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& capture_state,
          const DcpOptions& options)
     : s_(std::make_unique<State>()) {
   const auto t0 = Clock::now();
@@ -150,7 +150,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   geometry.lights.clear();
   s.room_bounds = geometry.bounds();
   s.room = std::make_unique<RenderScene>(s.device, std::move(geometry));
-  s.lights = dcp::captured_models(ilf->lights, room, captured);
+  s.lights = dcp::models_at_capture(ilf->lights, room, capture_state);
 
   s.upoints = sample_upoints(s.room->scene(), options.upoints, options.seed);
   s.base = std::make_shared<SnapshotBase>();
@@ -299,8 +299,8 @@ Snapshot Dcp::snapshot_of(const Scene& lights,
                           std::shared_ptr<const SnapshotFields> radiance) const {
   Rgb gain(1.0f);
   for (const Light& l : lights.lights) {
-    const auto it = s_->captured_scale.find(l.id);
-    if (it == s_->captured_scale.end()) continue;
+    const auto it = s_->scale_at_capture.find(l.id);
+    if (it == s_->scale_at_capture.end()) continue;
     const Rgb now = dcp::state_scale(l);
     for (int c = 0; c < 3; ++c)
       if (it->second[c] > 0.0f) gain[c] = std::max(gain[c], now[c] / it->second[c]);

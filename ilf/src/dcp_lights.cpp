@@ -89,8 +89,8 @@ void check_light(const Light& l, const std::string& field, const RenderScene& ro
   }
 }
 
-Scene captured_models(const std::vector<Light>& fitted, const Scene& room,
-                      const LightState& captured) {
+Scene models_at_capture(const std::vector<Light>& fitted, const Scene& room,
+                        const LightState& capture_state) {
   Scene lights;
   lights.name = "dcp lights";
   lights.lights = fitted;
@@ -100,7 +100,7 @@ Scene captured_models(const std::vector<Light>& fitted, const Scene& room,
     l.on = true;
   }
   LightState known;
-  for (const LightChange& c : captured.lights) {
+  for (const LightChange& c : capture_state.lights) {
     if (lights.find_light(c.id) != nullptr) known.lights.push_back(c);
   }
   for (LightChange& c : known.lights)

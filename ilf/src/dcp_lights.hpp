@@ -1,5 +1,5 @@
 #pragma once
-// DCP's light models: the models under the captured state, how a change compares with the
+// DCP's light models: the models under the capture state, how a change compares with the
 // state before it, and the checks a light must pass before DCP computes with it.
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/render/light_state.hpp>
@@ -36,11 +36,11 @@ LightChecks changed_aspects(const Light& now, const Light& before);
 void check_light(const Light& l, const std::string& field, const RenderScene& room,
                  const Bounds3& room_bounds, DcpResult& result, LightChecks checks = {});
 
-// The fitted models read as the captured state's (intensity, colour, on) times a base
+// The fitted models read as the capture state's (intensity, colour, on) times a base
 // emission: intensity and colour 1 and on, the emission divided by the state's scale (a
 // channel the state turned off takes the room's declared value). The models' measured
 // geometry stands whatever the state says.
-Scene captured_models(const std::vector<Light>& fitted, const Scene& room,
-                      const LightState& captured);
+Scene models_at_capture(const std::vector<Light>& fitted, const Scene& room,
+                        const LightState& capture_state);
 
 }  // namespace tilf::ilf::dcp

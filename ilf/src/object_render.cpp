@@ -33,7 +33,7 @@ std::optional<std::filesystem::path> recorded_scene_path(const Ilf& ilf) {
   return std::filesystem::path(it->get<std::string>());
 }
 
-LightState captured_light_state(const Ilf& ilf, const Scene& room) {
+LightState capture_light_state(const Ilf& ilf, const Scene& room) {
   const auto it = ilf.provenance.find("probe_light_state");
   if (it != ilf.provenance.end() && it->is_object()) return parse_light_state(*it, room);
   return current_light_state(room);

@@ -47,7 +47,7 @@ Rgb Snapshot::entry(std::size_t e) const {
   // A value the capture filled in over a lamp holds no texture to keep: the model alone (it
   // measured 5 % nearer a new capture than the fill corrected by the model's change).
   if (ilf.estimated_sample(e)) return is_finite(now) ? glm::max(now, Rgb(0.0f)) : Rgb(0.0f);
-  const Rgb then = base_->model(base_->captured, e);
+  const Rgb then = base_->model(base_->at_capture, e);
   // entry·a + (now - a·then): the captured entry scaled by the model's change a where the
   // model explains it (exact for any pure rescaling of the lights, and it keeps the captured
   // texture), plus the part of the change that scaling cannot give (light arriving where

@@ -35,10 +35,11 @@ LightState accept_change(const LightState& change, const Scene& before, const Dc
   return completed;
 }
 
-LightTimeline::LightTimeline(Scene captured, std::size_t checkpoint_every, const EventStore& store)
-    : captured_(std::move(captured)),
-      lights_(captured_),
-      checkpoint_lights_(captured_),
+LightTimeline::LightTimeline(Scene at_capture, std::size_t checkpoint_every,
+                             const EventStore& store)
+    : at_capture_(std::move(at_capture)),
+      lights_(at_capture_),
+      checkpoint_lights_(at_capture_),
       every_(std::max<std::size_t>(checkpoint_every, 1)),
       store_(store) {}
 
@@ -46,7 +47,7 @@ std::vector<Checkpoint> LightTimeline::resume() {
   if (std::optional<Checkpoint> c = store_.checkpoint(store_.last().id)) {
     checkpoint_ = std::move(*c);
     composed_ = checkpoint_.lights;
-    checkpoint_lights_ = captured_;
+    checkpoint_lights_ = at_capture_;
     apply_light_state(checkpoint_lights_, checkpoint_.lights);
     lights_ = checkpoint_lights_;
     last_ = checkpoint_.version;
@@ -97,7 +98,7 @@ Version LightTimeline::at(std::int64_t t_ns) const {
 
 LightState LightTimeline::state_at(std::int64_t id) const {
   if (id >= last_.id) return current_light_state(lights_);
-  Scene s = captured_;
+  Scene s = at_capture_;
   if (id >= checkpoint_.version.id) {
     s = checkpoint_lights_;
     for (auto it = recent_.begin(); it != recent_.end() && it->id <= id; ++it)

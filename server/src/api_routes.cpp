@@ -267,7 +267,7 @@ void get_scene(const Request&, Response& res, Context& ctx) {
         {"observed", pre.observed},
         {"emission_scale", emission_scale},
         {"precompute_s", pre.seconds}}},
-      {"captured", to_json(ctx.temporal.captured_lights())}};
+      {"captured", to_json(ctx.temporal.lights_at_capture())}};
   const FrameRenderer& frames = *ctx.frames;
   nlohmann::json frame_cameras = nlohmann::json::array(), objects = nlohmann::json::array();
   for (const auto& [name, camera] : frames.cameras())
@@ -303,7 +303,7 @@ void get_light(const Request& req, Response& res, Context& ctx) {
   const std::string id = req.matches[1];
   const std::int64_t last = ctx.temporal.stats().events;
   const nlohmann::json now = to_json(ctx.temporal.lights());
-  const nlohmann::json captured = to_json(ctx.temporal.captured_lights());
+  const nlohmann::json captured = to_json(ctx.temporal.lights_at_capture());
   const nlohmann::json* light = find_light(now, id);
   if (light == nullptr) throw HttpError(404, "unknown_light", "id", "no light '" + id + "'");
   const nlohmann::json* at_capture = find_light(captured, id);

@@ -194,12 +194,12 @@ class DcpWorker {
 };
 
 struct TemporalIlf::State {
-  State(const Scene& room_, std::shared_ptr<const ilf::Ilf> ilf_, const LightState& captured,
+  State(const Scene& room_, std::shared_ptr<const ilf::Ilf> ilf_, const LightState& capture_state,
         Timeline& store_, const TemporalIlfOptions& options_)
       : options(options_),
         room(room_),
         ilf(std::move(ilf_)),
-        worker(std::make_unique<ilf::Dcp>(ilf, room, captured, options.dcp)),
+        worker(std::make_unique<ilf::Dcp>(ilf, room, capture_state, options.dcp)),
         store(store_),
         stored(store_, worker.dcp().lights_scene()),
         timeline(worker.dcp().lights_scene(), options.checkpoint_every, stored),
@@ -343,10 +343,10 @@ struct TemporalIlf::State {
 };
 
 TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
-                         const LightState& captured, Timeline& timeline,
+                         const LightState& capture_state, Timeline& timeline,
                          const TemporalIlfOptions& options)
     : timeline_(timeline),
-      s_(std::make_unique<State>(room, std::move(ilf), captured, timeline, options)) {
+      s_(std::make_unique<State>(room, std::move(ilf), capture_state, timeline, options)) {
   State& s = *s_;
   s.resume();
   s.worker.start([&s](std::int64_t applied) { return s.next_change(applied); },
@@ -444,8 +444,8 @@ LightState TemporalIlf::lights() const {
   return current_light_state(s_->timeline.lights());
 }
 
-LightState TemporalIlf::captured_lights() const {
-  return current_light_state(s_->timeline.captured());  // never changes
+LightState TemporalIlf::lights_at_capture() const {
+  return current_light_state(s_->timeline.at_capture());  // never changes
 }
 
 const ilf::Ilf& TemporalIlf::ilf() const {

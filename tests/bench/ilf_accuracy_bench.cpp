@@ -999,7 +999,7 @@ void run_frames(const std::string& name, const Scene& room, const std::vector<co
     // As the service renders it: through DCP's snapshot at the captured state, whose model
     // stands in for the samples the probes did not measure (holes, lamp-only texels).
     const auto capture = std::make_shared<const ilf::Ilf>(b->ilf.ilf);
-    const ilf::Dcp dcp(capture, room, ilf::captured_light_state(*capture, room), ilf::DcpOptions{});
+    const ilf::Dcp dcp(capture, room, ilf::capture_light_state(*capture, room), ilf::DcpOptions{});
     const ilf::IlfObjectRenderer served(device, room, objects, dcp.snapshot(), options);
     lit_frames.emplace_back(b->name + " DCP",
                             render_timed(served.renderer(), 3, "ILF-lit " + b->name + " DCP"));

@@ -115,11 +115,11 @@ TEST(IlfObjectRender, ProvenanceGivesTheRoomAndTheCapturedState) {
   ilf::Ilf ilf;
   EXPECT_FALSE(ilf::recorded_scene_path(ilf));
   const Scene room = load_scene(kStudio / "scene.json");
-  EXPECT_EQ(ilf::captured_light_state(ilf, room).lights.size(), room.lights.size());
+  EXPECT_EQ(ilf::capture_light_state(ilf, room).lights.size(), room.lights.size());
   ilf.provenance["scene_path"] = (kStudio / "scene.json").string();
   ilf.provenance["probe_light_state"] = {{"lights", {{{"id", "spot"}, {"intensity", 0.5}}}}};
   EXPECT_EQ(*ilf::recorded_scene_path(ilf), kStudio / "scene.json");
-  const LightState s = ilf::captured_light_state(ilf, room);
+  const LightState s = ilf::capture_light_state(ilf, room);
   ASSERT_EQ(s.lights.size(), 1u);
   EXPECT_EQ(*s.lights[0].intensity, 0.5f);
 }

@@ -26,7 +26,7 @@ void run_dcp(const DcpArgs& a) {
   const std::shared_ptr<const ilf::Ilf>& captured = loaded.ilf;
   const Scene& room = loaded.room;
   // The probes' own light state, recorded at capture; without it the scene's declared state.
-  ilf::Dcp dcp(captured, room, ilf::captured_light_state(*captured, room), a.options);
+  ilf::Dcp dcp(captured, room, ilf::capture_light_state(*captured, room), a.options);
   const ilf::DcpPrecomputeReport& pre = dcp.precompute_report();
   spdlog::info(
       "precomputed {} UPoints ({} observed, {} with borrowed albedo), {} linked entries, {} rays, "
@@ -34,8 +34,8 @@ void run_dcp(const DcpArgs& a) {
       "through them, {} of them along their line, their wall point unseen; {} texels replayed at "
       "their own wall point) in {:.2f} s",
       pre.upoints, pre.observed, pre.borrowed, pre.linked_entries, pre.rays, pre.bounces,
-      pre.view_pixels, pre.view_points, pre.view_subsamples, pre.viewed_entries,
-      pre.unseen_entries, pre.own_view_entries, pre.seconds);
+      pre.view_pixels, pre.view_points, pre.view_subsamples, pre.viewed_entries, pre.unseen_entries,
+      pre.own_view_entries, pre.seconds);
   for (std::size_t l = 0; l < pre.emission_scale.size(); ++l)
     spdlog::info("light '{}': emission calibrated x{:.3f} against the walls it lights",
                  dcp.lights()[l].id, pre.emission_scale[l]);

@@ -111,7 +111,7 @@ void run_ilf(const IlfRenderOptions& o) {
   } else {
     ilf::DcpOptions dcp_options;
     dcp_options.upoints = o.upoints;
-    ilf::Dcp dcp(capture, room, ilf::captured_light_state(*capture, room), dcp_options);
+    ilf::Dcp dcp(capture, room, ilf::capture_light_state(*capture, room), dcp_options);
     const ilf::DcpResult r = dcp.apply(load_light_state(o.state, dcp.lights_scene()));
     for (const std::string& w : r.warnings)
       spdlog::warn("{}", w);

@@ -97,7 +97,7 @@ void run_serve(ServeArgs a) {
   std::tie(a.api.http.host, a.api.http.port) = parse_bind(a.bind);
 
   server::Timeline timeline(a.db);
-  server::TemporalIlf temporal(room, captured, ilf::captured_light_state(*captured, room), timeline,
+  server::TemporalIlf temporal(room, captured, ilf::capture_light_state(*captured, room), timeline,
                                a.temporal);
   const auto& pre = temporal.precompute_report();
   spdlog::info("DCP: {} UPoints precomputed in {:.2f} s; timeline {}: {} events", pre.upoints,

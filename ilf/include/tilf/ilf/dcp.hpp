@@ -101,9 +101,9 @@ struct DcpResult {
 class Dcp {
  public:
   // ilf: the static capture with its light models; room: its surfaces (the scene's own lights
-  // are not used); captured: the light state the probes were taken under, so that the models'
+  // are not used); capture_state: the light state the probes were taken under, so that the models'
   // fitted emission is read as that state's (intensity, colour) times a base emission.
-  Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& captured,
+  Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& capture_state,
       const DcpOptions& options = {});
   ~Dcp();
   Dcp(const Dcp&) = delete;

@@ -35,6 +35,6 @@ class IlfObjectRenderer {
 std::optional<std::filesystem::path> recorded_scene_path(const Ilf& ilf);
 // The light state the probes were taken under (provenance "probe_light_state"); without it
 // the room's declared state.
-LightState captured_light_state(const Ilf& ilf, const Scene& room);
+LightState capture_light_state(const Ilf& ilf, const Scene& room);
 
 }  // namespace tilf::ilf

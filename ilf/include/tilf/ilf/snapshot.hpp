@@ -19,12 +19,12 @@ struct SnapshotFields {
 };
 
 // What every snapshot of one DCP shares: the capture, its links to the UPoints, the capture's
-// views, and the model under the captured state.
+// views, and the model at capture (under the capture state).
 struct SnapshotBase {
   std::shared_ptr<const Ilf> ilf;
   EntryLinks links;
   std::shared_ptr<const CaptureViews> views;
-  SnapshotFields captured;
+  SnapshotFields at_capture;
 
   // The model for entry e, as the capture would have seen it: through the capture's views of
   // the entry's wall point (from the UPoints where no view is recorded).

@@ -64,7 +64,7 @@ struct Version {
 LightState accept_change(const LightState& change, const Scene& before, const Dcp& dcp);
 
 // The lights after an event, as one change from the capture: every event up to it composed
-// (compose()), so that applying it to the captured lights, the DCP's included, gives exactly
+// (compose()), so that applying it to the lights at capture, the DCP's included, gives exactly
 // what applying the events one by one did. Id 0: the capture, no change.
 struct Checkpoint {
   Version version;
@@ -87,8 +87,8 @@ class EventStore {
 // The accepted events in timeline order and the lights' state at any of them.
 class LightTimeline {
  public:
-  // captured: a scene holding the lights as captured (Dcp::lights_scene()).
-  LightTimeline(Scene captured, std::size_t checkpoint_every, const EventStore& store);
+  // at_capture: a scene holding the lights under the capture state (Dcp::lights_scene()).
+  LightTimeline(Scene at_capture, std::size_t checkpoint_every, const EventStore& store);
 
   // Reads the store from its newest checkpoint on: start-up reads at most about
   // checkpoint_every events whatever the timeline's length. Returns the checkpoints taken on
@@ -100,7 +100,7 @@ class LightTimeline {
   // a checkpoint every checkpoint_every events, for the caller to store.
   std::optional<Checkpoint> append(LightEvent event);
 
-  const Scene& captured() const { return captured_; }
+  const Scene& at_capture() const { return at_capture_; }
   const Scene& lights() const { return lights_; }  // after every event
   Version last() const { return last_; }
 
@@ -113,7 +113,7 @@ class LightTimeline {
   LightState changes_since(std::int64_t id) const;
 
  private:
-  Scene captured_, lights_;
+  Scene at_capture_, lights_;
   LightState composed_;      // every event so far as one change
   Scene checkpoint_lights_;  // the lights at checkpoint_
   std::size_t every_;
@@ -124,7 +124,7 @@ class LightTimeline {
 };
 
 struct SnapshotAt {
-  std::int64_t version = 0;  // 0: the captured state
+  std::int64_t version = 0;  // 0: the capture state
   std::int64_t t_ns = 0;     // of that version's event (0 for the capture)
   Snapshot snapshot;
 };

@@ -76,11 +76,12 @@ struct TemporalStats {
 
 class TemporalIlf {
  public:
-  // captured: the light state the probes were taken under. Replays the timeline's stored
+  // capture_state: the light state the probes were taken under. Replays the timeline's stored
   // events (their snapshots recompute identically), then starts the worker. A stored event
   // that no longer fits the ILF's lights is a TimelineError: nothing is dropped.
-  TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf, const LightState& captured,
-              Timeline& timeline, const TemporalIlfOptions& options = {});
+  TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
+              const LightState& capture_state, Timeline& timeline,
+              const TemporalIlfOptions& options = {});
   ~TemporalIlf();  // stops and joins the worker
   TemporalIlf(const TemporalIlf&) = delete;
   TemporalIlf& operator=(const TemporalIlf&) = delete;
@@ -104,7 +105,7 @@ class TemporalIlf {
   // Every light's full state as accepted (the timeline's end, durable events only).
   LightState lights() const;
   // The same for the lights at version 0 (the capture).
-  LightState captured_lights() const;
+  LightState lights_at_capture() const;
 
   const Timeline& timeline() const { return timeline_; }
   bool timeline_failing() { return timeline_.failing(); }
