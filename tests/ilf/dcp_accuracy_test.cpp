@@ -104,9 +104,7 @@ TEST(DcpAccuracy, IntensityWithinTheNoiseFloorAndMoveWithinItsMeasuredBound) {
 }
 
 // With little noise (floor NRMSE 0.07 instead of 0.18) a move's own error shows. Measured:
-// NRMSE 0.0696, RMSE/max 0.0022 against a floor of 0.0689 / 0.0022. Before the fills around
-// the lamp were left out and the later bounces read through the views: 0.079 / 0.0025; with
-// 4 wall points per pixel side and no albedo rounds 0.115 / 0.0036 (1.7x the floor).
+// NRMSE 0.0696, RMSE/max 0.0022 against a floor of 0.0689 / 0.0022 (history: docs/dcp.md).
 TEST(DcpAccuracy, MoveWithinItsBoundWhenTheNoiseIsLow) {
   const Scene room =
       load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes/simple-room/scene.json");
@@ -121,9 +119,8 @@ TEST(DcpAccuracy, MoveWithinItsBoundWhenTheNoiseIsLow) {
 
 // The lamps as SLF fits them (72 probes, as the main job's capture, at half kNoisy's samples:
 // this judges a bias, not the noise) and the spot moved 5 m, 2 m from the green wall: the
-// fitted spot's flux error must not pass into the albedo (it did through the albedo rounds
-// before DCP calibrated the emission against the walls: NRMSE 0.50 against a floor of 0.18 at
-// 128 spp). Measured: NRMSE 0.239, RMSE/max 0.0051 against a floor of 0.257 / 0.0055 (at 128
+// fitted spot's flux error must not pass into the albedo (docs/dcp.md, emission calibration).
+// Measured: NRMSE 0.239, RMSE/max 0.0051 against a floor of 0.257 / 0.0055 (at 128
 // spp 0.182 / 0.0039 against 0.183 / 0.0039); the emission calibrated to within 2 % of the
 // scene's.
 TEST(DcpAccuracy, MoveNearAWallWithFittedLamps) {

@@ -1,5 +1,5 @@
 #pragma once
-// Dynamic Change Propagation (DESIGN.md §5): predicts the ILF a new capture would record after
+// Dynamic Change Propagation (docs/dcp.md): predicts the ILF a new capture would record after
 // the room's lights move, dim, change colour, switch, appear or disappear, from the static
 // capture alone.
 //
@@ -32,25 +32,18 @@ struct DcpOptions {
   float albedo_radius = 12.0f;  // albedo smoothing radius, in UPoint spacings
   // Rounds that refit the albedo with every bounce read through the capture's views (0: the
   // later bounces read sharp, gathered from the observed radiance, which the capture's blur
-  // inflates: the ceiling's albedo then fits 12 % low). simple-room, 3x1x3 32x16 at 16384 spp,
-  // the spot moved 1..5 m: MAPE 3.3 / 4.2 / 4.8 / 5.1 / 6.4 % without, 2.9 / 3.8 / 3.4 / 4.0 /
-  // 4.1 % with two (floor 2.5..3.5 %). Before the emission was calibrated they passed a fitted
-  // lamp's flux error into the albedo (SLF's spot moved 5 m: NRMSE 0.54 against a floor of
-  // 0.19); now 0.185 against 0.188.
+  // inflates). Measurements: docs/dcp.md.
   int albedo_rounds = 2;
   // Scale each light model's emission so that its first bounce matches the capture where it
   // lights the walls, at the albedo of the walls it does not light (the scale is in
-  // DcpPrecomputeReport::emission_scale and in lights()). simple-room, 6x2x6 64x32 at 128
-  // spp: SLF fits the spot at 81.7 for 100, calibrated 101.5; the floor's albedo +19 % before
-  // (the pool's), −1.9 % after; the spot moved 5 m, NRMSE 0.191 → 0.185 against a floor of
-  // 0.188. A light keeps its emission where no wall it lights lies near walls that no light
-  // reaches (the studio's panels light every wall but the ceiling).
+  // DcpPrecomputeReport::emission_scale and in lights()). A light keeps its emission where no
+  // wall it lights lies near walls that no light reaches (the studio's panels light every wall
+  // but the ceiling). Measurements: docs/dcp.md.
   bool calibrate_emission = true;
   // Wall points per probe pixel side for the capture's views (capture_views.hpp), fewer where
   // the capture has so many pixels that they would exceed max_view_points; 0: no views,
   // entries read the UPoints' model unblurred. More points follow a pool's edge through wide
-  // pixels better (simple-room, 3x1x3 32x16 probes: a move's NRMSE 0.13 at 4, 0.05 at 8) and
-  // cost time and memory (6x2x6 64x32 probes at 8: 12 ms per move, 1.2 GB).
+  // pixels better and cost time and memory (docs/dcp.md).
   int view_subsamples = 8;
   std::size_t max_view_points = std::size_t{5} << 19;  // 2.6 M: 4 per side at 6x2x6 64x32
   std::uint64_t seed = 1;
