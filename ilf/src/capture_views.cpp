@@ -189,7 +189,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   const Layout& layout = ilf.layout;
   stride_ = k;
   views_.assign(layout.entry_count * static_cast<std::size_t>(k), View{});
-  parallel_.assign(layout.entry_count, 0);
+  unseen_.assign(layout.entry_count, 0);
   tbb::enumerable_thread_specific<std::vector<detail::ViewCandidate>> scratch;
   tbb::combinable<std::size_t> viewed;
   tbb::enumerable_thread_specific<std::vector<OwnPoint>> masked_only;
@@ -216,7 +216,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
         const bool parallel = m == 0;
         if (parallel) {
           m = detail::select_parallel_views(positions, x, dir, k, scratch.local(), chosen);
-          parallel_[e] = 1;
+          unseen_[e] = 1;
         }
         if (fallback || parallel) {
           m = without_masked(chosen, m, [&](int p) {

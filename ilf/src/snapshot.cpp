@@ -22,7 +22,7 @@ int first_light(const std::vector<Light>& lights, const Vec3& x, const Vec3& dir
   return best;
 }
 
-// An entry's captured value and the model then (under the captured state) and now.
+// An entry's captured value and the model then (under the capture state) and now.
 struct Sharpened {
   Rgb captured, then, now;
 };
@@ -38,7 +38,7 @@ struct Sharpened {
 void sharpen(const SnapshotBase& base, const SnapshotFields& now, std::size_t e, Sharpened& m) {
   constexpr float kAgreement = 0.3f, kMaxRatio = 4.0f;
   if (base.views == nullptr) return;
-  const Rgb* then_own = base.views->own_point(base.captured.pixels, e);
+  const Rgb* then_own = base.views->own_point(base.at_capture.pixels, e);
   const Rgb* now_own = base.views->own_point(now.pixels, e);
   if (then_own == nullptr || now_own == nullptr) return;
   const float model = luminance(m.then), captured = luminance(m.captured);
@@ -77,7 +77,7 @@ Rgb Snapshot::entry(std::size_t e) const {
   // A value the capture filled in over a lamp holds no texture to keep: the model alone (it
   // measured 5 % nearer a new capture than the fill corrected by the model's change).
   if (ilf.estimated_sample(e)) return is_finite(now) ? glm::max(now, Rgb(0.0f)) : Rgb(0.0f);
-  Sharpened m{captured_entry, base_->model(base_->captured, e), now};
+  Sharpened m{captured_entry, base_->model(base_->at_capture, e), now};
   sharpen(*base_, *now_, e, m);
   // entry·a + (now - a·then): the captured entry scaled by the model's change a where the
   // model explains it (exact for any pure rescaling of the lights, and it keeps the captured
