@@ -9,7 +9,15 @@
 //   bench_http [--rates 100,250,500,1000,2000] [--seconds 3] [--clients 8] [--streams 100]
 //              [--db :memory:]   (no fsync: what the service costs without the disk)
 //              [--frames 5]      (fresh versions to time; 0: no frames)
+//              [--ilf room.tilf] (a built ILF and the scene it records instead, DCP at its
+//                                 default UPoints unless --upoints; RSS is printed beside the
+//                                 file's size at start and after the frames' versions)
+// Memory as `tilf serve` holds it (issue 22), without the POST and SSE phases:
+//   bench_http --ilf out/studio/room.tilf --rates '' --streams 0 --frames 5
 #include <httplib.h>
+#include <tilf/ilf/ilf_file.hpp>
+#include <tilf/ilf/object_render.hpp>
+#include <tilf/render/scene_loader.hpp>
 #include <tilf/server/api_service.hpp>
 
 #include <algorithm>
@@ -24,6 +32,7 @@
 #include <thread>
 
 #include "../server/studio_capture.hpp"
+#include "rss.hpp"
 
 namespace {
 
@@ -129,9 +138,10 @@ struct Args {
   double seconds = 3.0;
   int clients = 8;
   int streams = 100;
-  int upoints = 1024;
+  int upoints = 0;  // 0: 1024 on the test studio, the DCP's default on --ilf
   int frames = 5;
-  std::string db;  // default: a file in the temp dir
+  std::string db;   // default: a file in the temp dir
+  std::string ilf;  // default: the server tests' small studio
 };
 
 Args parse_args(int argc, char** argv) {
@@ -156,6 +166,8 @@ Args parse_args(int argc, char** argv) {
       a.upoints = std::stoi(value);
     } else if (key == "--frames") {
       a.frames = std::stoi(value);
+    } else if (key == "--ilf") {
+      a.ilf = value;
     } else {
       throw std::invalid_argument("unknown option " + key);
     }
@@ -205,11 +217,38 @@ void frame_latency(ApiService& api, TemporalIlf& temporal, int rounds,
       (after.render_seconds - before.render_seconds) / (after.frames - before.frames) * 1e3);
 }
 
+// The ILF served and its room: a built file with the scene it records, or the test studio.
+struct Served {
+  std::shared_ptr<const ilf::Ilf> ilf;
+  Scene room;
+  LightState captured;
+  std::uintmax_t file_bytes = 0;  // 0: built in memory
+};
+
+Served served(const Args& args) {
+  if (args.ilf.empty()) {
+    const test::StudioCapture& c = test::studio();
+    return {c.ilf, c.room, current_light_state(c.room), 0};
+  }
+  Served s;
+  s.ilf = std::make_shared<const ilf::Ilf>(ilf::load_ilf(args.ilf));
+  const auto scene = ilf::recorded_scene_path(*s.ilf);
+  if (!scene) throw std::invalid_argument(args.ilf + " does not record its scene");
+  s.room = load_scene(*scene);
+  s.captured = ilf::captured_light_state(*s.ilf, s.room);
+  s.file_bytes = std::filesystem::file_size(args.ilf);
+  return s;
+}
+
+std::string file_size(const Served& s) {
+  return s.file_bytes > 0 ? std::to_string(s.file_bytes >> 20) + " MB .tilf" : "test studio";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   const Args args = parse_args(argc, argv);
-  const test::StudioCapture& capture = test::studio();
+  const Served capture = served(args);
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "tilf-bench-http";
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
@@ -217,9 +256,9 @@ int main(int argc, char** argv) {
       args.db.empty() ? dir / "timeline.sqlite" : std::filesystem::path(args.db);
   Timeline timeline(db);
   TemporalIlfOptions topts;
-  topts.dcp.upoints = args.upoints;
-  TemporalIlf temporal(capture.room, capture.ilf, current_light_state(capture.room), timeline,
-                       topts);
+  if (args.upoints > 0 || args.ilf.empty())
+    topts.dcp.upoints = args.upoints > 0 ? args.upoints : 1024;
+  TemporalIlf temporal(capture.room, capture.ilf, capture.captured, timeline, topts);
   ApiOptions options;
   options.http.threads = 8;  // as `tilf serve`
   options.max_streams = static_cast<std::size_t>(std::max(args.streams, 1)) + 8;
@@ -228,6 +267,8 @@ int main(int argc, char** argv) {
   ApiService api(temporal, options);
   const int port = api.port();
   std::atomic<std::uint64_t> counter{0};
+  std::printf("RSS at start (%s, %d UPoints): %s\n", file_size(capture).c_str(), topts.dcp.upoints,
+              bench::memory().c_str());
   std::printf("POST /v1/changes on 127.0.0.1, %d clients, %.1f s per rate, SQLite %s\n",
               args.clients, args.seconds, db.c_str());
   std::printf("%10s %8s %8s %6s %10s %8s %8s %8s %8s\n", "rate", "sent", "ok", "lost", "achieved",
@@ -310,7 +351,11 @@ int main(int argc, char** argv) {
         delivery_ms.empty() ? 0.0 : *std::max_element(delivery_ms.begin(), delivery_ms.end()),
         percentile(posts.latency_ms, 0.99));
   }
-  if (args.frames > 0) frame_latency(api, temporal, args.frames, counter);
+  if (args.frames > 0) {
+    frame_latency(api, temporal, args.frames, counter);
+    std::printf("RSS after %d fresh versions rendered (%s, %zu versions cached): %s\n", args.frames,
+                file_size(capture).c_str(), options.frames.cache, bench::memory().c_str());
+  }
   const TemporalStats s = temporal.stats();
   std::printf("timeline %lld events; DCP runs %llu, coalesced %llu\n",
               static_cast<long long>(s.events), static_cast<unsigned long long>(s.dcp_runs),

@@ -16,18 +16,19 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <random>
 #include <sstream>
 #include <string>
 
 #include "../server/studio_capture.hpp"
+#include "rss.hpp"
 
 namespace {
 
 using namespace tilf;
 using namespace tilf::server;
 using Clock = std::chrono::steady_clock;
+using bench::memory;
 
 constexpr std::int64_t kStartNs = 1'700'000'000'000'000'000;  // the first event's time
 constexpr std::int64_t kStepNs = 100'000'000;                 // 10 changes a second
@@ -41,23 +42,6 @@ double percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1,
                     static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5))];
-}
-
-// "VmRSS 123 MB, VmHWM 130 MB" from /proc/self/status.
-std::string memory() {
-  std::ifstream status("/proc/self/status");
-  std::string line, out;
-  while (std::getline(status, line)) {
-    if (line.starts_with("VmRSS:") || line.starts_with("VmHWM:")) {
-      std::istringstream fields(line);
-      std::string name;
-      long kb = 0;
-      fields >> name >> kb;
-      out += (out.empty() ? "" : ", ") + name.substr(0, name.size() - 1) + " " +
-             std::to_string(kb / 1024) + " MB";
-    }
-  }
-  return out;
 }
 
 // Change k: one of the studio's lights to an intensity that differs from change k - 3's.
