@@ -436,7 +436,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   const auto irradiance = [&](const std::vector<Rgb>& from) {
     std::vector<Rgb> e_out(n, Rgb(0.0f));
     tbb::parallel_for(std::size_t{0}, n, [&](std::size_t j) {
-      const float* row = s.g.row(j);
+      const FormFactors::Row row = s.g.row(j);
       Rgb e(0.0f);
       for (std::size_t k = 0; k < n; ++k)
         e += row[k] * from[k];

@@ -239,7 +239,9 @@ std::vector<Rgb> direct_irradiance(const Light& light, std::span<const UPoint> u
 
 FormFactors::FormFactors(std::span<const UPoint> upoints, const RenderScene& room, int samples,
                          std::uint64_t seed)
-    : n_(upoints.size()), g_(n_ * n_, 0.0f) {
+    : n_(upoints.size()) {
+  // Built in floats, then stored in halves row by row.
+  std::vector<float> g(n_ * n_, 0.0f);
   const int count = std::max(1, samples);
   tbb::combinable<std::uint64_t> rays;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n_, 16), [&](const auto& r) {
@@ -277,8 +279,8 @@ FormFactors::FormFactors(std::span<const UPoint> upoints, const RenderScene& roo
         cast += static_cast<std::uint64_t>(count);
         if (open == 0) continue;
         const float v = static_cast<float>(open) / static_cast<float>(count) * cos_a * cos_b;
-        g_[j * n_ + k] = v * b.area / (r2 + b.area * kInvPi);
-        g_[k * n_ + j] = v * a.area / (r2 + a.area * kInvPi);
+        g[j * n_ + k] = v * b.area / (r2 + b.area * kInvPi);
+        g[k * n_ + j] = v * a.area / (r2 + a.area * kInvPi);
       }
     }
   });
@@ -289,7 +291,7 @@ FormFactors::FormFactors(std::span<const UPoint> upoints, const RenderScene& roo
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n_, 16), [&](const auto& r) {
     std::uint64_t& cast = rays.local();
     for (std::size_t j = r.begin(); j != r.end(); ++j) {
-      float* row = g_.data() + j * n_;
+      float* row = g.data() + j * n_;
       double sum = 0.0;
       for (std::size_t k = 0; k < n_; ++k)
         sum += row[k];
@@ -312,6 +314,18 @@ FormFactors::FormFactors(std::span<const UPoint> upoints, const RenderScene& roo
     }
   });
   rays.combine_each([&](std::uint64_t c) { rays_ += c; });
+  bits_.assign(n_ * n_, 0);
+  scale_.assign(n_, 0.0f);
+  tbb::parallel_for(std::size_t{0}, n_, [&](std::size_t j) {
+    const float* row = g.data() + j * n_;
+    const float largest = *std::max_element(row, row + n_);
+    if (!(largest > 0.0f)) return;
+    const float unit = largest * 0x1p-15f;  // the largest value maps to 2^15
+    scale_[j] = unit * kHalfShift;
+    std::uint16_t* out = bits_.data() + j * n_;
+    for (std::size_t k = 0; k < n_; ++k)
+      out[k] = to_half(row[k] / unit);
+  });
 }
 
 Clusters::Clusters(std::span<const UPoint> upoints, const FormFactors& g, int per_cluster,
@@ -357,7 +371,7 @@ Clusters::Clusters(std::span<const UPoint> upoints, const FormFactors& g, int pe
   const std::size_t m = members_.size();
   gc_.assign(n * m, 0.0f);
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t j) {
-    const float* row = g.row(j);
+    const FormFactors::Row row = g.row(j);
     for (std::size_t c = 0; c < m; ++c) {
       float sum = 0.0f;
       for (const std::uint32_t k : members_[c])
@@ -390,7 +404,7 @@ int solve_radiance(const FormFactors& g, const Clusters* clusters, std::span<con
       if (bounce[k] != Rgb(0.0f)) lit.push_back(static_cast<std::uint32_t>(k));
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 32), [&](const auto& r) {
       for (std::size_t j = r.begin(); j != r.end(); ++j) {
-        const float* row = g.row(j);
+        const FormFactors::Row row = g.row(j);
         Rgb sum(0.0f);
         for (const std::uint32_t k : lit)
           sum += row[k] * bounce[k];

@@ -4,6 +4,7 @@
 #include <tilf/ilf/build.hpp>
 #include <tilf/ilf/capture_views.hpp>
 #include <tilf/ilf/dcp.hpp>
+#include <tilf/ilf/half.hpp>
 #include <tilf/ilf/metrics.hpp>
 #include <tilf/render/onb.hpp>
 #include <tilf/render/sampling.hpp>
@@ -238,6 +239,30 @@ TEST(DcpFormFactors, ClosedRoomGathersTheWholeHemisphereAndAnOpenOneWhatItSees) 
   }
   ASSERT_GT(n, 5);
   EXPECT_NEAR(sum / n, 0.378, 0.03);
+}
+
+// The 16-bit store of the form factors and the views' albedo: IEEE half bits, each value
+// within 2^-11 of itself, 0 below 2^-14 and at NaN, the largest half at and beyond it.
+TEST(DcpHalf, KeepsEachValueWithinItsPrecision) {
+  EXPECT_EQ(ilf::to_half(0.0f), 0u);
+  EXPECT_EQ(ilf::to_half(0x1p-15f), 0u);
+  EXPECT_EQ(ilf::to_half(std::nanf("")), 0u);
+  EXPECT_EQ(ilf::to_half(1.0f), 0x3C00u);  // IEEE half 1.0
+  EXPECT_EQ(ilf::to_half(0x1p-14f), 0x0400u);
+  EXPECT_EQ(ilf::from_half(ilf::to_half(1e9f)), 65504.0f);
+  Rng rng(7, 0);
+  std::uint16_t previous = 0;
+  for (int i = 0; i < 100000; ++i) {
+    const float x = std::exp2(-14.0f + 29.0f * static_cast<float>(i) / 100000.0f) *
+                    (1.0f + 0.01f * rng.uniform());
+    const std::uint16_t h = ilf::to_half(x);
+    EXPECT_LE(std::abs(ilf::from_half(h) - x), 0x1p-11f * x) << x;
+    EXPECT_EQ(ilf::from_half_shifted(h) * ilf::kHalfShift, ilf::from_half(h));
+    if (i % 100 == 0) {  // increasing x (steps of 1 %): never a smaller half
+      EXPECT_GE(h, previous) << x;
+      previous = h;
+    }
+  }
 }
 
 // A captured simple-room at low resolution, built with the scene's own light as its model.

@@ -2,6 +2,7 @@
 // Light transport between UPoints (DESIGN.md §5.3): direct irradiance from the light models
 // in closed form with Embree visibility, regularised form factors between patches, and the
 // iterative multi-bounce solve L = ρ/π ⊙ (E + G L) for diffuse radiance L.
+#include <tilf/ilf/half.hpp>
 #include <tilf/ilf/upoints.hpp>
 #include <tilf/render/rng.hpp>
 
@@ -66,19 +67,36 @@ std::vector<Rgb> direct_irradiance(const Light& light, std::span<const UPoint> u
 // Each row is then scaled so that Σ_k G[j][k]/π is the fraction of j's hemisphere that
 // kCoverageSide² stratified cosine-distributed rays find covered by surfaces (1 in a closed
 // room).
+//
+// Stored in half precision (issue 22: the matrix is DCP's largest part, 67 MB of floats at 4096
+// UPoints, 34 MB so), each row relative to its largest value: every value is kept within 2^-11
+// of itself, and values below 2^-29 of the row's largest read 0.
 class FormFactors {
  public:
   static constexpr int kCoverageSide = 12;
+
+  // One row: G[j][k] = row[k].
+  class Row {
+   public:
+    Row(const std::uint16_t* bits, float scale) : bits_(bits), scale_(scale) {}
+    float operator[](std::size_t k) const { return from_half_shifted(bits_[k]) * scale_; }
+
+   private:
+    const std::uint16_t* bits_;
+    float scale_;  // the row's largest value / 2^15, times kHalfShift
+  };
+
   FormFactors() = default;
   FormFactors(std::span<const UPoint> upoints, const RenderScene& room, int samples,
               std::uint64_t seed);
   std::size_t size() const { return n_; }
-  const float* row(std::size_t j) const { return g_.data() + j * n_; }
+  Row row(std::size_t j) const { return {bits_.data() + j * n_, scale_[j]}; }
   std::uint64_t rays() const { return rays_; }
 
  private:
   std::size_t n_ = 0;
-  std::vector<float> g_;
+  std::vector<std::uint16_t> bits_;  // n_ × n_, to_half(G[j][k] / the row's largest · 2^15)
+  std::vector<float> scale_;         // per row
   std::uint64_t rays_ = 0;
 };
 
