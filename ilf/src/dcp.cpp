@@ -50,14 +50,14 @@ std::pair<std::vector<Rgb>, std::vector<Rgb>> sum_per_upoint(const Ilf& table,
     chunk_b[c].assign(n, Rgb(0.0f));
     const std::size_t end = std::min(table.sample_count(), (c + 1) * kChunk);
     for (std::size_t e = c * kChunk; e < end; ++e) {
-      if (!table.measured_sample(e) || !(links.weight[e][0] > 0.0f)) continue;
+      if (!table.measured_sample(e) || !links.has_links(e)) continue;
       Rgb a, b;
       if (!terms(e, a, b)) continue;
       for (int q = 0; q < kLinks; ++q) {
-        const float w = links.weight[e][q];
+        const float w = links.weight(e, q);
         if (!(w > 0.0f)) continue;
-        chunk_a[c][links.upoint[e][q]] += w * a;
-        chunk_b[c][links.upoint[e][q]] += w * b;
+        chunk_a[c][links.upoint(e, q)] += w * a;
+        chunk_b[c][links.upoint(e, q)] += w * b;
       }
     }
   });

@@ -40,8 +40,7 @@ Rgb Snapshot::entry(std::size_t e) const {
   const Ilf& ilf = *base_->ilf;
   const EntryLinks& links = base_->links;
   const Rgb captured_entry = ilf.sample(e);
-  const auto& w = links.weight[e];
-  if (!(w[0] > 0.0f)) return captured_entry;  // the line leaves the room: nothing changes
+  if (!links.has_links(e)) return captured_entry;  // the line leaves the room: nothing changes
   // The model then and now, as the capture saw it.
   const Rgb now = base_->model(*now_, e);
   // A value the capture filled in over a lamp holds no texture to keep: the model alone (it
@@ -113,7 +112,7 @@ Ilf Snapshot::materialize() const {
       for (int a = 0; a < src.layout.dir_res; ++a) {
         const std::size_t e = src.layout.index(face, i, j, a, b);
         out.table[e] = entry(e);
-        if (!(links.weight[e][0] > 0.0f)) continue;
+        if (!links.has_links(e)) continue;
         HitRecord& h = out.hits[e];
         float t = INFINITY;
         const int l =

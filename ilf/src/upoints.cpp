@@ -162,15 +162,38 @@ float link_radius(std::span<const UPoint> upoints) {
   return 1.5f * std::sqrt(upoints.front().area);
 }
 
+// EntryLinks' 16-bit ids and surfaces.
+void check_compact(std::span<const UPoint> upoints, std::size_t surfaces) {
+  if (upoints.size() > 65536) throw std::invalid_argument("UPoint links: more than 65536 UPoints");
+  if (surfaces > 32768) throw std::invalid_argument("UPoint links: more than 32768 surfaces");
+}
+
 }  // namespace
+
+EntryLinks::EntryLinks(std::size_t n) : slots(n), distance(n, INFINITY), surface(n, -1) {}
+
+void EntryLinks::set(std::size_t e, const PointLink& link) {
+  Slots& out = slots[e];
+  out = {};
+  std::uint32_t sum = 0;
+  for (int s = 0; s < kLinks; ++s) {
+    if (!(link.weight[s] > 0.0f)) continue;
+    out.upoint[s] = static_cast<std::uint16_t>(link.upoint[s]);
+    // A used slot stays used however small its weight.
+    out.weight[s] =
+        static_cast<std::uint16_t>(std::clamp(std::lround(65535.0f * link.weight[s]), 1L, 65535L));
+    sum += out.weight[s];
+  }
+  if (sum == 0) return;
+  // The largest weight takes the rounding, so that the weights sum to exactly 65535.
+  const auto largest = std::max_element(out.weight.begin(), out.weight.end());
+  *largest = static_cast<std::uint16_t>(static_cast<std::int64_t>(*largest) + 65535 - sum);
+}
 
 EntryLinks link_entries(const Layout& layout, const RenderScene& room,
                         std::span<const UPoint> upoints) {
-  EntryLinks links;
-  links.upoint.assign(layout.entry_count, {});
-  links.weight.assign(layout.entry_count, {});
-  links.distance.assign(layout.entry_count, INFINITY);
-  links.surface.assign(layout.entry_count, -1);
+  check_compact(upoints, room.scene().surfaces.size());
+  EntryLinks links(layout.entry_count);
   if (upoints.empty()) return links;
   const float h = link_radius(upoints);
   const UPointGrid grid(upoints, h);
@@ -185,11 +208,10 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
         const auto hit = room.intersect(Ray{x, layout.bin_direction(face, a, b), 0.0f, INFINITY});
         if (!hit || hit->surface < 0) continue;
         links.distance[e] = hit->t;
-        links.surface[e] = hit->surface;
+        links.surface[e] = static_cast<std::int16_t>(hit->surface);
         PointLink pl;
         if (!link_point(grid, upoints, h, hit->p, hit->ng, hit->surface, pl)) continue;
-        links.upoint[e] = pl.upoint;
-        links.weight[e] = pl.weight;
+        links.set(e, pl);
         ++linked[cell];
       }
     }
@@ -200,12 +222,11 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
 }
 
 EntryLinks link_texels(const SurfaceAtlas& atlas, std::span<const UPoint> upoints) {
-  const std::size_t n = atlas.texel_count();
-  EntryLinks links;
-  links.upoint.assign(n, {});
-  links.weight.assign(n, {});
-  links.distance.assign(n, INFINITY);
-  links.surface.assign(n, -1);
+  std::size_t surfaces = 0;
+  for (const AtlasChart& c : atlas.charts)
+    surfaces = std::max(surfaces, static_cast<std::size_t>(c.surface) + 1);
+  check_compact(upoints, surfaces);
+  EntryLinks links(atlas.texel_count());
   if (upoints.empty()) return links;
   const float h = link_radius(upoints);
   const UPointGrid grid(upoints, h);
@@ -217,11 +238,10 @@ EntryLinks link_texels(const SurfaceAtlas& atlas, std::span<const UPoint> upoint
       for (std::uint32_t i = 0; i < c.nu; ++i) {
         const std::uint64_t t = c.first + static_cast<std::uint64_t>(j) * c.nu + i;
         if ((atlas.flags[t] & kTexelRead) == 0) continue;
-        links.surface[t] = c.surface;
+        links.surface[t] = static_cast<std::int16_t>(c.surface);
         PointLink pl;
         if (!link_point(grid, upoints, h, c.texel_point(i, j), modelled, c.surface, pl)) continue;
-        links.upoint[t] = pl.upoint;
-        links.weight[t] = pl.weight;
+        links.set(t, pl);
         ++linked[ci];
       }
     }
@@ -266,16 +286,16 @@ UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::
   UPointObservation obs;
   obs.radiance.assign(count, Rgb(0.0f));
   obs.weight.assign(count, 0.0f);
-  for (std::size_t e = 0; e < links.weight.size(); ++e) {
+  for (std::size_t e = 0; e < links.size(); ++e) {
     if (!ilf.measured_sample(e)) continue;  // filled in over a lamp: not observed
     if (!unseen.empty() && unseen[e] != 0) continue;
     const Rgb v = ilf.sample(e);
     if (!is_finite(v)) continue;
     for (int s = 0; s < kLinks; ++s) {
-      const float w = links.weight[e][s];
+      const float w = links.weight(e, s);
       if (w <= 0.0f) continue;
-      obs.radiance[links.upoint[e][s]] += w * v;
-      obs.weight[links.upoint[e][s]] += w;
+      obs.radiance[links.upoint(e, s)] += w * v;
+      obs.weight[links.upoint(e, s)] += w;
     }
   }
   for (std::size_t k = 0; k < count; ++k) {

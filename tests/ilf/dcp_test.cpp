@@ -155,6 +155,31 @@ TEST(DcpUPoints, EqualPatchesOnTheSurfacesAndDegenerateTrianglesSkipped) {
 // The bounces in a closed room: with uniform albedo ρ and irradiance E every patch sends
 // ρE/π / (1 − ρ), exactly and through the clusters; a pool of light spreads the same energy
 // both ways, and the clustered patches stay near the exact ones.
+// An entry's links in 16 bits: the ids as given, each weight within 2^-17 of its float but the
+// largest, which takes the rounding (exactly 65535 in all), a tiny weight's slot still used, a
+// link without weight unused.
+TEST(DcpUPoints, EntryLinksQuantiseTheWeightsToSumToOne) {
+  ilf::EntryLinks links(3);
+  EXPECT_FALSE(links.has_links(0));
+  EXPECT_EQ(links.surface[0], -1);
+  EXPECT_TRUE(std::isinf(links.distance[0]));
+  links.set(1, {{7, 65535, 3, 9}, {0.5f, 0.3f, 0.2f - 1e-6f, 1e-6f}});
+  links.set(2, {{4, 5, 0, 0}, {0.0f, 1.0f, 0.0f, 0.0f}});
+  EXPECT_TRUE(links.has_links(1));
+  std::uint32_t sum = 0;
+  for (int s = 0; s < ilf::kLinks; ++s)
+    sum += links.slots[1].weight[s];
+  EXPECT_EQ(sum, 65535u);
+  EXPECT_EQ(links.upoint(1, 1), 65535u);
+  EXPECT_EQ(links.upoint(1, 3), 9u);
+  EXPECT_NEAR(links.weight(1, 0), 0.5f, 0x1p-14f);
+  EXPECT_NEAR(links.weight(1, 1), 0.3f, 0x1p-17f);
+  EXPECT_GT(links.weight(1, 3), 0.0f);
+  EXPECT_FALSE(links.has_links(2));  // slot 0 carries no weight: as the float links read
+  EXPECT_EQ(links.weight(2, 1), 1.0f);
+  EXPECT_EQ(links.weight(2, 2), 0.0f);
+}
+
 TEST(DcpSolve, ClusteredBouncesMatchTheClosedRoomAndTheExactSolve) {
   Scene room = load_scene(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/simple-room/scene.json");
   room.lights.clear();
@@ -490,7 +515,7 @@ TEST(CaptureViews, WallPointsNoProbeSeesReplayTheViewAlongTheLine) {
     replayed.push_back(views.blend(replay, e));
     Rgb at(0.0f);
     for (int q = 0; q < ilf::kLinks; ++q)
-      if (links.weight[e][q] > 0.0f) at += links.weight[e][q] * own_pixels[links.upoint[e][q]];
+      if (links.weight(e, q) > 0.0f) at += links.weight(e, q) * own_pixels[links.upoint(e, q)];
     own.push_back(at);
   }
   ASSERT_EQ(views.parallel_entries().size(), ilf.table.size());
@@ -551,8 +576,8 @@ TEST(CaptureViews, AtlasTexelsNoProbeSeesReplayTheirOwnWallPoint) {
         own.push_back(views.blend(replay, t));
         Rgb at(0.0f);
         for (int q = 0; q < ilf::kLinks; ++q)
-          if (c.links.weight[t][q] > 0.0f)
-            at += c.links.weight[t][q] * upoint_direct[c.links.upoint[t][q]];
+          if (c.links.weight(t, q) > 0.0f)
+            at += c.links.weight(t, q) * upoint_direct[c.links.upoint(t, q)];
         interpolated.push_back(at);
       }
     }

@@ -29,7 +29,7 @@ struct SnapshotBase {
   // The model for entry e, as the capture would have seen it: through the capture's views of
   // the entry's wall point (from the UPoints where no view is recorded).
   Rgb model(const SnapshotFields& f, std::size_t e) const {
-    if (!(links.weight[e][0] > 0.0f)) return Rgb(0.0f);
+    if (!links.has_links(e)) return Rgb(0.0f);
     if (views != nullptr && views->viewed(e)) return views->blend(f.pixels, e);
     return interpolate(f.total, e);
   }
@@ -38,8 +38,8 @@ struct SnapshotBase {
   Rgb interpolate(const std::vector<Rgb>& field, std::size_t e) const {
     Rgb out(0.0f);
     for (int s = 0; s < kLinks; ++s) {
-      const float w = links.weight[e][s];
-      if (w > 0.0f) out += w * field[links.upoint[e][s]];
+      const float w = links.weight(e, s);
+      if (w > 0.0f) out += w * field[links.upoint(e, s)];
     }
     return out;
   }

@@ -25,16 +25,41 @@ struct UPoint {
 // Degenerate (zero-area or non-finite) triangles get no points. seed rotates the pattern.
 std::vector<UPoint> sample_upoints(const Scene& room, int count, std::uint64_t seed);
 
-// Per ILF entry, up to kLinks UPoints around the wall point its line meets, with weights that
-// sum to 1 (weight 0: unused slot). An entry with no links (its line leaves the room) keeps
-// its captured radiance under every light state.
 inline constexpr int kLinks = 4;
+
+// Up to kLinks UPoints around a wall point, with weights that sum to 1 (weight 0: unused slot).
+struct PointLink {
+  std::array<std::uint32_t, kLinks> upoint{};
+  std::array<float, kLinks> weight{};
+};
+
+// Per ILF entry, its PointLink to the UPoints around the wall point its line meets. An entry
+// with no links (its line leaves the room) keeps its captured radiance under every light
+// state. 22 bytes an entry, where 32-bit ids and float weights took 40 (issue 22: 110 MB on
+// the studio's 2.8 M-entry table): UPoint ids in 16 bits (link_entries refuses more than 65536
+// UPoints; DCP allows 16384), weights in 16 bits summing to exactly 65535 (each within 2^-17
+// of the float it stands for, the largest, which takes the rounding, within 2^-14), the wall's
+// surface in 16 bits.
 struct EntryLinks {
-  std::vector<std::array<std::uint32_t, kLinks>> upoint;
-  std::vector<std::array<float, kLinks>> weight;
+  struct Slots {
+    std::array<std::uint16_t, kLinks> upoint{};
+    std::array<std::uint16_t, kLinks> weight{};  // / 65535; 0: unused
+  };
+  std::vector<Slots> slots;
   std::vector<float> distance;        // from the cell centre to the wall point, m
-  std::vector<std::int32_t> surface;  // the wall's Scene::surfaces index, -1 if none
+  std::vector<std::int16_t> surface;  // the wall's Scene::surfaces index, -1 if none
   std::size_t linked = 0;             // entries with at least one link
+
+  // n entries without links, at infinite distance on no surface.
+  explicit EntryLinks(std::size_t n = 0);
+  std::size_t size() const { return slots.size(); }
+  bool has_links(std::size_t e) const { return slots[e].weight[0] > 0; }
+  float weight(std::size_t e, int s) const {
+    return static_cast<float>(slots[e].weight[s]) * (1.0f / 65535.0f);
+  }
+  std::uint32_t upoint(std::size_t e, int s) const { return slots[e].upoint[s]; }
+  // Entry e links as `link` does (quantised).
+  void set(std::size_t e, const PointLink& link);
 };
 
 // Traces every entry's line against the room's surfaces only (lights ignored, so that the
@@ -49,10 +74,6 @@ EntryLinks link_texels(const SurfaceAtlas& atlas, std::span<const UPoint> upoint
 
 // The same links for arbitrary wall points (position, the normal facing the viewer, surface);
 // points with surface -1 or no UPoint of their surface nearby get weight 0 everywhere.
-struct PointLink {
-  std::array<std::uint32_t, kLinks> upoint{};
-  std::array<float, kLinks> weight{};
-};
 std::vector<PointLink> link_points(std::span<const UPoint> points, std::span<const UPoint> upoints);
 
 // For each UPoint, the UPoints within radius on the same surface facing the same way (itself
