@@ -1,4 +1,5 @@
 #include <tilf/ilf/capture_views.hpp>
+#include <tilf/ilf/half.hpp>
 #include <tilf/render/light_probe.hpp>
 
 #include <tbb/combinable.h>
@@ -41,7 +42,49 @@ int small_int(const nlohmann::json& j, const char* key, int fallback) {
   return v >= 0 && v <= 65535 ? static_cast<int>(v) : fallback;
 }
 
+// Octahedral: the unit sphere folded onto [-1, 1]², each coordinate in 16 bits (65535 steps,
+// so that the axes, the walls' usual normals, are exact).
+std::uint32_t encode_normal(const Vec3& n) {
+  Vec3 v = n / (std::abs(n.x) + std::abs(n.y) + std::abs(n.z));
+  Vec2 p(v.x, v.y);
+  if (v.z < 0.0f) {
+    p = (Vec2(1.0f) - glm::abs(Vec2(v.y, v.x))) *
+        Vec2(v.x >= 0.0f ? 1.0f : -1.0f, v.y >= 0.0f ? 1.0f : -1.0f);
+  }
+  const auto q = [](float c) {
+    return static_cast<std::uint32_t>(std::lround((std::clamp(c, -1.0f, 1.0f) + 1.0f) * 32767.0f));
+  };
+  return q(p.x) | (q(p.y) << 16u);
+}
+
+Vec3 decode_normal(std::uint32_t bits) {
+  const Vec2 p(static_cast<float>(bits & 0xFFFFu) / 32767.0f - 1.0f,
+               static_cast<float>(bits >> 16u) / 32767.0f - 1.0f);
+  Vec3 v(p.x, p.y, 1.0f - std::abs(p.x) - std::abs(p.y));
+  const float t = std::max(-v.z, 0.0f);
+  v.x += v.x >= 0.0f ? -t : t;
+  v.y += v.y >= 0.0f ? -t : t;
+  return glm::normalize(v);
+}
+
 }  // namespace
+
+CaptureViews::WallPoint::WallPoint(const Vec3& p, const Vec3& n, int s)
+    : position(p), normal(encode_normal(n)), surface(static_cast<std::int16_t>(s)) {
+  set_rho(Rgb(1.0f));
+}
+Vec3 CaptureViews::WallPoint::unit_normal() const {
+  return decode_normal(normal);
+}
+Rgb CaptureViews::WallPoint::rho() const {
+  return Rgb(from_half(albedo[0]), from_half(albedo[1]), from_half(albedo[2]));
+}
+void CaptureViews::WallPoint::set_rho(const Rgb& a) {
+  albedo = {to_half(a.r), to_half(a.g), to_half(a.b)};
+}
+UPoint CaptureViews::WallPoint::upoint() const {
+  return UPoint{position, surface >= 0 ? unit_normal() : Vec3(0.0f), 0.0f, surface};
+}
 
 CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links,
                            int subsamples, std::size_t max_points) {
@@ -93,12 +136,14 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   const std::size_t per_pixel = static_cast<std::size_t>(n_) * n_;
   for (Probe& p : probes_)
     p.subsamples = n_, p.first_point = p.offset * per_pixel;
-  points_.assign(pixel_count_ * per_pixel, UPoint{Vec3(0.0f), Vec3(0.0f), 0.0f, -1});
+  if (room.scene().surfaces.size() > 32768)
+    throw std::invalid_argument("capture views: more than 32768 surfaces");
+  points_.assign(pixel_count_ * per_pixel, WallPoint{});
   tbb::parallel_for(std::size_t{0}, probes_.size(), [&](std::size_t pi) {
     const Probe& probe = probes_[pi];
     for (int y = 0; y < probe.height; ++y) {
       for (int x = 0; x < probe.width; ++x) {
-        UPoint* out =
+        WallPoint* out =
             &points_[(probe.offset + static_cast<std::size_t>(y) * probe.width + x) * per_pixel];
         for (int j = 0; j < n_; ++j) {
           for (int i = 0; i < n_; ++i) {
@@ -107,10 +152,8 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
             const Vec3 dir = probe.orientation * latlong_direction(uv);
             const auto hit = room.intersect(Ray{probe.position, dir, 0.0f, INFINITY});
             if (!hit || hit->surface < 0) continue;
-            UPoint& u = out[j * n_ + i];
-            u.position = hit->p;
-            u.normal = glm::dot(hit->ng, dir) > 0.0f ? -hit->ng : hit->ng;  // towards the probe
-            u.surface = hit->surface;
+            out[j * n_ + i] = WallPoint(hit->p, glm::dot(hit->ng, dir) > 0.0f ? -hit->ng : hit->ng,
+                                        hit->surface);  // facing the probe
           }
         }
       }
@@ -125,10 +168,8 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     positions.push_back(p.position);
   if (ilf.atlas != nullptr) {
     atlas_views(*ilf.atlas, ilf.provenance, room, positions, filled);
-    albedo_.assign(points_.size(), Rgb(1.0f));
     return;
   }
-  albedo_.assign(points_.size(), Rgb(1.0f));
   const Layout& layout = ilf.layout;
   stride_ = k;
   views_.assign(layout.entry_count * static_cast<std::size_t>(k), View{});
@@ -263,6 +304,7 @@ void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uin
     firsts.push_back(c.first);
   // Rows of at most 65534 "pixels" (a view's x is 16 bits), one wall point each.
   constexpr std::size_t kRow = 65534;
+  points_.reserve(points_.size() + texels.size());  // exactly: growing would double the points
   for (std::size_t begin = 0; begin < texels.size(); begin += kRow) {
     const std::size_t count = std::min(kRow, texels.size() - begin);
     Probe row;
@@ -283,7 +325,7 @@ void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uin
       // Facing as modelled, as the UPoints do: the build turns a chart no probe sees towards
       // the capture region, which is its inside for an object's far side.
       const Vec3 modelled = glm::normalize(glm::cross(c.e1, c.e2));
-      points_.push_back(UPoint{c.texel_point(i, j), modelled, 0.0f, c.surface});
+      points_.emplace_back(c.texel_point(i, j), modelled, c.surface);
       View& v = views_[t * stride_];
       v.probe = index;
       v.x0 = static_cast<std::uint16_t>(x);
@@ -298,24 +340,30 @@ void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uin
 }
 
 void CaptureViews::set_albedo(std::span<const UPoint> upoints, std::span<const Rgb> albedo) {
-  const std::vector<PointLink> links = link_points(points_, upoints);
-  albedo_.assign(points_.size(), Rgb(0.0f));
-  for (std::size_t i = 0; i < points_.size(); ++i) {
-    for (int s = 0; s < kLinks; ++s) {
-      if (links[i].weight[s] > 0.0f) albedo_[i] += links[i].weight[s] * albedo[links[i].upoint[s]];
-    }
-  }
   pixel_begin_.assign(1, 0);
   pixel_upoint_.clear();
   pixel_weight_.clear();
+  // Probe by probe (a probe's pixels' points are contiguous), so that the links in flight stay
+  // one probe's, not every wall point's (80 MB at the studio's 2.5 M points).
+  std::vector<UPoint> chunk;
   for (const Probe& probe : probes_) {
     const std::size_t per_pixel = static_cast<std::size_t>(probe.subsamples) * probe.subsamples;
     const float share = 1.0f / static_cast<float>(per_pixel);
     const std::size_t pixels = static_cast<std::size_t>(probe.width) * probe.height;
+    chunk.clear();
+    for (std::size_t i = probe.first_point; i < probe.first_point + pixels * per_pixel; ++i)
+      chunk.push_back(points_[i].upoint());
+    const std::vector<PointLink> links = link_points(chunk, upoints);
+    for (std::size_t i = 0; i < links.size(); ++i) {
+      Rgb rho(0.0f);
+      for (int s = 0; s < kLinks; ++s) {
+        if (links[i].weight[s] > 0.0f) rho += links[i].weight[s] * albedo[links[i].upoint[s]];
+      }
+      points_[probe.first_point + i].set_rho(rho);
+    }
     for (std::size_t p = 0; p < pixels; ++p) {
       const std::size_t first = pixel_upoint_.size();
-      const std::size_t from = probe.first_point + p * per_pixel;
-      for (std::size_t i = from; i < from + per_pixel; ++i) {
+      for (std::size_t i = p * per_pixel; i < (p + 1) * per_pixel; ++i) {
         for (int s = 0; s < kLinks; ++s) {
           const float w = links[i].weight[s];
           if (!(w > 0.0f)) continue;
@@ -378,11 +426,11 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
         float best = 0.0f;
         std::size_t from = 0;
         const auto add = [&](std::size_t i) {
-          const UPoint& u = points_[i];
+          const WallPoint& u = points_[i];
           if (u.surface < 0) return 0.0f;
-          const float f = factor(u.position, u.normal);
+          const float f = factor(u.position, u.unit_normal());
           if (!(f > 0.0f) || !std::isfinite(f)) return 0.0f;
-          sum += f * albedo_[i];
+          sum += f * u.rho();
           if (f > best) best = f, from = i;
           return f;
         };
@@ -422,8 +470,8 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
         }
         ++st.lit;
         Rng rng(seed, Rng::mix(p));
-        const UPoint& u = points_[from];
-        const float v = visible_fraction(light, u.position + room.epsilon() * u.normal, room,
+        const WallPoint& u = points_[from];
+        const float v = visible_fraction(light, u.position + room.epsilon() * u.unit_normal(), room,
                                          light_samples, rng, st.rays);
         out[p] = (scale * weight * v) * emission * sum;
       }

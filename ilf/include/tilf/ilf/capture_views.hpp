@@ -17,6 +17,7 @@
 #include <tilf/ilf/upoints.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -108,11 +109,28 @@ class CaptureViews {
   // views_[slot]: the bilinear taps of probe's lookup in direction d, with its weight.
   void set_view(std::size_t slot, int probe, const Vec3& d, float weight);
 
+  // A wall point of a pixel, 24 bytes (issue 22: a UPoint and an Rgb albedo took 44, 108 MB
+  // at the studio's 2.5 M): the normal octahedral in 2 × 16 bits (within 1e-4 rad), the
+  // albedo in halves (within 2^-11).
+  struct WallPoint {
+    Vec3 position{0.0f};
+    std::uint32_t normal = 0;
+    std::array<std::uint16_t, 3> albedo{};
+    std::int16_t surface = -1;  // -1: the sample met nothing
+
+    WallPoint() = default;
+    WallPoint(const Vec3& p, const Vec3& n, int surface);
+    Vec3 unit_normal() const;
+    Rgb rho() const;
+    void set_rho(const Rgb& albedo);
+    UPoint upoint() const;
+  };
+  static_assert(sizeof(WallPoint) == 24);
+
   std::vector<Probe> probes_;
   std::vector<Tile> tiles_;
   std::size_t pixel_count_ = 0;
-  std::vector<UPoint> points_;  // a probe's subsamples² wall points per pixel, pixel by pixel
-  std::vector<Rgb> albedo_;     // per wall point
+  std::vector<WallPoint> points_;  // a probe's subsamples² wall points per pixel, pixel by pixel
   // Per pixel, the UPoints its wall points link to and their summed weights (CSR).
   std::vector<std::uint32_t> pixel_begin_, pixel_upoint_;
   std::vector<float> pixel_weight_;
