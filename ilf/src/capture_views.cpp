@@ -7,6 +7,8 @@
 #include <tbb/parallel_for.h>
 #include <algorithm>
 #include <array>
+#include <bit>
+#include <cstdio>
 #include <stdexcept>
 
 #include "probe_views.hpp"
@@ -114,6 +116,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     probes_.push_back(probe);
   }
   if (probes_.empty()) return;
+  size_views(ilf);
   const int k = std::clamp(small_int(ilf.provenance, "probes_per_entry", 4), 1, detail::kMaxViews);
   // The pixels build_ilf filled in over the lamps, which its views avoid where they can (an
   // ILF from before this was recorded blended every view).
@@ -172,7 +175,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   }
   const Layout& layout = ilf.layout;
   stride_ = k;
-  views_.assign(layout.entry_count * static_cast<std::size_t>(k), View{});
+  views_.assign(layout.entry_count * static_cast<std::size_t>(k), 0);
   parallel_.assign(layout.entry_count, 0);
   tbb::enumerable_thread_specific<std::vector<detail::ViewCandidate>> scratch;
   tbb::combinable<std::size_t> viewed;
@@ -238,17 +241,59 @@ void CaptureViews::add_tiles(std::uint32_t pi, int tile_w, int tile_h) {
   }
 }
 
+void CaptureViews::size_views(const Ilf& ilf) {
+  std::uint64_t width = 1, height = 1, count = probes_.size();
+  for (const Probe& p : probes_) {
+    width = std::max<std::uint64_t>(width, static_cast<std::uint64_t>(p.width));
+    height = std::max<std::uint64_t>(height, static_cast<std::uint64_t>(p.height));
+  }
+  if (ilf.atlas != nullptr) {  // rows of own views, one texel a pixel
+    width = std::max<std::uint64_t>(width, kOwnRow);
+    count += (ilf.atlas->texel_count() + kOwnRow - 1) / kOwnRow;
+  }
+  x_bits_ = std::bit_width(width - 1);
+  y_bits_ = std::bit_width(height - 1);
+  if (x_bits_ + y_bits_ + std::bit_width(count - 1) > 32) {
+    char message[160];
+    std::snprintf(message, sizeof message,
+                  "capture views: %llu probes of up to %llu x %llu pixels cannot be indexed in "
+                  "32 bits",
+                  static_cast<unsigned long long>(count), static_cast<unsigned long long>(width),
+                  static_cast<unsigned long long>(height));
+    throw std::invalid_argument(message);
+  }
+}
+
+std::uint64_t CaptureViews::pack(const View& v) const {
+  const std::uint64_t at =
+      v.x0 | (std::uint64_t{v.y0} << x_bits_) | (std::uint64_t{v.probe} << (x_bits_ + y_bits_));
+  return v.weight | (std::uint64_t{v.tx} << 16) | (std::uint64_t{v.ty} << 24) | (at << 32);
+}
+
+CaptureViews::View CaptureViews::unpack(std::uint64_t bits) const {
+  const std::uint64_t at = bits >> 32;
+  View v;
+  v.weight = static_cast<std::uint32_t>(bits & 0xFFFFu);
+  v.tx = static_cast<std::uint32_t>((bits >> 16) & 0xFFu);
+  v.ty = static_cast<std::uint32_t>((bits >> 24) & 0xFFu);
+  v.x0 = static_cast<std::uint32_t>(at & ((std::uint64_t{1} << x_bits_) - 1));
+  v.y0 = static_cast<std::uint32_t>((at >> x_bits_) & ((std::uint64_t{1} << y_bits_) - 1));
+  v.probe = static_cast<std::uint32_t>(at >> (x_bits_ + y_bits_));
+  return v;
+}
+
 void CaptureViews::set_view(std::size_t slot, int probe, const Vec3& d, float weight) {
   const Probe& p = probes_[probe];
   const LatLongCorner c = latlong_corner(p.orientation, p.width, p.height, d);
-  View& v = views_[slot];
-  v.probe = static_cast<std::uint16_t>(probe);
-  v.x0 = static_cast<std::uint16_t>(c.x0);
-  v.y0 = static_cast<std::uint16_t>(c.y0);
-  v.tx = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(c.tx, 0.0f, 1.0f)));
-  v.ty = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(c.ty, 0.0f, 1.0f)));
-  v.weight = static_cast<std::uint16_t>(
+  View v;
+  v.probe = static_cast<std::uint32_t>(probe);
+  v.x0 = static_cast<std::uint32_t>(c.x0);
+  v.y0 = static_cast<std::uint32_t>(c.y0);
+  v.tx = static_cast<std::uint32_t>(std::lround(255.0f * std::clamp(c.tx, 0.0f, 1.0f)));
+  v.ty = static_cast<std::uint32_t>(std::lround(255.0f * std::clamp(c.ty, 0.0f, 1.0f)));
+  v.weight = static_cast<std::uint32_t>(
       std::max(1L, std::lround(65535.0f * std::clamp(weight, 0.0f, 1.0f))));
+  views_[slot] = pack(v);
 }
 
 void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
@@ -267,7 +312,7 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
     return filled[i].empty() || !detail::touches(filled[i], p.orientation, p.width, p.height, d);
   };
   stride_ = k;
-  views_.assign(atlas.texel_count() * static_cast<std::size_t>(k), View{});
+  views_.assign(atlas.texel_count() * static_cast<std::size_t>(k), 0);
   tbb::enumerable_thread_specific<std::vector<detail::TexelCandidate>> scratch;
   tbb::combinable<std::size_t> viewed;
   tbb::parallel_for(std::size_t{0}, atlas.charts.size(), [&](std::size_t ci) {
@@ -293,7 +338,7 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
   viewed_ = viewed.combine(std::plus<>());
   std::vector<std::uint64_t> without;
   for (std::uint64_t t = 0; t < atlas.texel_count(); ++t)
-    if ((atlas.flags[t] & kTexelRead) && views_[t * k].weight == 0) without.push_back(t);
+    if ((atlas.flags[t] & kTexelRead) && !used(views_[t * k])) without.push_back(t);
   own_views(atlas, without);
 }
 
@@ -302,8 +347,8 @@ void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uin
   std::vector<std::uint64_t> firsts;
   for (const AtlasChart& c : atlas.charts)
     firsts.push_back(c.first);
-  // Rows of at most 65534 "pixels" (a view's x is 16 bits), one wall point each.
-  constexpr std::size_t kRow = 65534;
+  // Rows of at most kOwnRow "pixels", one wall point each.
+  constexpr std::size_t kRow = kOwnRow;
   points_.reserve(points_.size() + texels.size());  // exactly: growing would double the points
   for (std::size_t begin = 0; begin < texels.size(); begin += kRow) {
     const std::size_t count = std::min(kRow, texels.size() - begin);
@@ -313,7 +358,7 @@ void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uin
     row.subsamples = 1;
     row.offset = pixel_count_;
     row.first_point = points_.size();
-    const auto index = static_cast<std::uint16_t>(probes_.size());
+    const auto index = static_cast<std::uint32_t>(probes_.size());
     for (std::size_t x = 0; x < count; ++x) {
       const std::uint64_t t = texels[begin + x];
       const auto chart = static_cast<std::size_t>(
@@ -326,10 +371,11 @@ void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uin
       // the capture region, which is its inside for an object's far side.
       const Vec3 modelled = glm::normalize(glm::cross(c.e1, c.e2));
       points_.emplace_back(c.texel_point(i, j), modelled, c.surface);
-      View& v = views_[t * stride_];
+      View v;
       v.probe = index;
-      v.x0 = static_cast<std::uint16_t>(x);
+      v.x0 = static_cast<std::uint32_t>(x);
       v.weight = 65535;
+      views_[t * stride_] = pack(v);
       own_.push_back(t);
     }
     pixel_count_ += count;
@@ -492,16 +538,19 @@ Rgb CaptureViews::blend(std::span<const Rgb> pixels, std::size_t e) const {
   Rgb out(0.0f);
   float wsum = 0.0f;
   for (int t = 0; t < stride_; ++t) {
-    const View& v = views_[e * stride_ + t];
-    if (v.weight == 0) break;
+    const std::uint64_t bits = views_[e * stride_ + t];
+    if (!used(bits)) break;
+    const View v = unpack(bits);
     const Probe& probe = probes_[v.probe];
-    const int xb = v.x0 + 1 == probe.width ? 0 : v.x0 + 1;
-    const int y1 = std::min(v.y0 + 1, probe.height - 1);
-    const Rgb* r0 = pixels.data() + probe.offset + static_cast<std::size_t>(v.y0) * probe.width;
+    const int x0 = static_cast<int>(v.x0), y0 = static_cast<int>(v.y0);
+    const int xb = x0 + 1 == probe.width ? 0 : x0 + 1;
+    const int y1 = std::min(y0 + 1, probe.height - 1);
+    const Rgb* r0 = pixels.data() + probe.offset + static_cast<std::size_t>(y0) * probe.width;
     const Rgb* r1 = pixels.data() + probe.offset + static_cast<std::size_t>(y1) * probe.width;
-    const float tx = v.tx / 255.0f, ty = v.ty / 255.0f, w = static_cast<float>(v.weight);
-    out += w * ((1.0f - ty) * ((1.0f - tx) * r0[v.x0] + tx * r0[xb]) +
-                ty * ((1.0f - tx) * r1[v.x0] + tx * r1[xb]));
+    const float tx = static_cast<float>(v.tx) / 255.0f, ty = static_cast<float>(v.ty) / 255.0f;
+    const float w = static_cast<float>(v.weight);
+    out += w * ((1.0f - ty) * ((1.0f - tx) * r0[x0] + tx * r0[xb]) +
+                ty * ((1.0f - tx) * r1[x0] + tx * r1[xb]));
     wsum += w;
   }
   return wsum > 0.0f ? out / wsum : out;

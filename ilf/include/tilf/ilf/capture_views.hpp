@@ -64,7 +64,7 @@ class CaptureViews {
                                 std::uint64_t seed, DirectStats* stats = nullptr) const;
 
   // Entry e has views to blend(): probes' or its own wall point's.
-  bool viewed(std::size_t e) const { return !views_.empty() && views_[e * stride_].weight > 0; }
+  bool viewed(std::size_t e) const { return !views_.empty() && used(views_[e * stride_]); }
   // No probe saw entry e's wall point: the capture recorded there (ilf::build's fallback), and
   // e's views replay, the nearest probes' view along the entry's line. That shows other
   // walls, so it is no measurement of the UPoints e links to.
@@ -83,12 +83,23 @@ class CaptureViews {
     std::size_t offset = 0;       // of its first pixel in the probe-major pixel arrays
     std::size_t first_point = 0;  // of its first pixel's wall points in points_
   };
-  // One probe's bilinear lookup in direction (y − probe): 10 bytes, as LightProbe::radiance.
+  // One probe's bilinear lookup in direction (y − probe), as LightProbe::radiance. Stored
+  // packed in 8 bytes (pack()), where 16-bit fields took 10 (issue 22: 111 → 89 MB on the
+  // studio's 2.8 M-entry table).
   struct View {
-    std::uint16_t probe = 0, x0 = 0, y0 = 0;
-    std::uint8_t tx = 0, ty = 0;  // bilinear fractions, /255
-    std::uint16_t weight = 0;     // of the view in the entry, /65535; 0: unused
+    std::uint32_t probe = 0, x0 = 0, y0 = 0;
+    std::uint32_t tx = 0, ty = 0;  // bilinear fractions, /255
+    std::uint32_t weight = 0;      // of the view in the entry, /65535; 0: unused
   };
+  // weight in bits 0-15, tx 16-23, ty 24-31, then x0, y0 and the probe in as few bits as the
+  // capture's probe sizes and count need (32 in all, or the constructor throws).
+  std::uint64_t pack(const View& v) const;
+  View unpack(std::uint64_t bits) const;
+  static bool used(std::uint64_t bits) { return (bits & 0xFFFFu) != 0; }
+  // Sizes the packing for every probe and the rows of own views an atlas may add.
+  void size_views(const Ilf& ilf);
+  // A row of own views holds at most this many texels (x0 then fits 16 bits).
+  static constexpr std::size_t kOwnRow = 65534;
 
   // A block of pixels of one probe, bounded by a ball around their wall points.
   struct Tile {
@@ -137,7 +148,8 @@ class CaptureViews {
   int n_ = 1;  // wall points per pixel side of the capture's probes
   // Corner samples within this fraction of each other: the pixel is smooth, four suffice.
   static constexpr float kSmooth = 0.1f;
-  std::vector<View> views_;             // stride_ per entry
+  std::vector<std::uint64_t> views_;    // stride_ per entry, pack()ed
+  int x_bits_ = 16, y_bits_ = 16;       // of x0 and y0 in a packed view
   std::vector<std::uint8_t> parallel_;  // per entry, 1: parallel()
   std::vector<std::uint64_t> own_;      // the entries replayed at their own wall point, sorted
   int stride_ = 0;
