@@ -8,6 +8,7 @@
 #include <future>
 #include <sstream>
 
+#include "free_memory.hpp"
 #include "prometheus.hpp"
 
 namespace tilf::server {
@@ -182,6 +183,7 @@ std::shared_ptr<FrameRenderer::Prepared> FrameRenderer::prepare(const SnapshotAt
     const auto t0 = std::chrono::steady_clock::now();
     auto p = std::make_shared<Prepared>();
     p->table = std::make_shared<const ilf::Ilf>(at.snapshot.materialize());
+    release_free_memory();  // the DCP worker's garbage since the last version, too
     const double secs =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     spdlog::debug("snapshot version {} materialised in {:.3f} s", at.version, secs);

@@ -10,6 +10,8 @@
 #include <shared_mutex>
 #include <thread>
 
+#include "free_memory.hpp"
+
 namespace tilf::server {
 namespace {
 
@@ -349,6 +351,7 @@ TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
       s_(std::make_unique<State>(room, std::move(ilf), captured, timeline, options)) {
   State& s = *s_;
   s.resume();
+  release_free_memory();  // the DCP precompute's temporaries
   s.worker.start([&s](std::int64_t applied) { return s.next_change(applied); },
                  [&s](const ilf::Version& v, const ilf::Snapshot& snapshot, const ilf::DcpResult& r,
                       std::int64_t before) { s.publish(v, snapshot, r, before); });
