@@ -247,9 +247,9 @@ void CaptureViews::size_views(const Ilf& ilf) {
     width = std::max<std::uint64_t>(width, static_cast<std::uint64_t>(p.width));
     height = std::max<std::uint64_t>(height, static_cast<std::uint64_t>(p.height));
   }
-  if (ilf.atlas != nullptr) {  // rows of own views, one texel a pixel
+  if (ilf.atlas != nullptr) {  // rows of own points, one texel a pixel, in two runs (own_views)
     width = std::max<std::uint64_t>(width, kOwnRow);
-    count += (ilf.atlas->texel_count() + kOwnRow - 1) / kOwnRow;
+    count += ilf.atlas->texel_count() / kOwnRow + 2;
   }
   x_bits_ = std::bit_width(width - 1);
   y_bits_ = std::bit_width(height - 1);
@@ -336,13 +336,17 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
     }
   });
   viewed_ = viewed.combine(std::plus<>());
-  std::vector<std::uint64_t> without;
+  std::vector<std::uint64_t> without, with;
   for (std::uint64_t t = 0; t < atlas.texel_count(); ++t)
-    if ((atlas.flags[t] & kTexelRead) && !used(views_[t * k])) without.push_back(t);
-  own_views(atlas, without);
+    if (atlas.flags[t] & kTexelRead) (used(views_[t * k]) ? with : without).push_back(t);
+  points_.reserve(points_.size() + without.size() + with.size());  // exactly, as own_views
+  own_views(atlas, without, true);
+  own_pixel_.assign(atlas.texel_count(), kNoPixel);
+  own_views(atlas, with, false);
 }
 
-void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uint64_t> texels) {
+void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uint64_t> texels,
+                             bool as_view) {
   // The texels' charts, found by their first texel (charts are in texel order).
   std::vector<std::uint64_t> firsts;
   for (const AtlasChart& c : atlas.charts)
@@ -371,6 +375,13 @@ void CaptureViews::own_views(const SurfaceAtlas& atlas, std::span<const std::uin
       // the capture region, which is its inside for an object's far side.
       const Vec3 modelled = glm::normalize(glm::cross(c.e1, c.e2));
       points_.emplace_back(c.texel_point(i, j), modelled, c.surface);
+      if (!as_view) {
+        if (pixel_count_ + x < kNoPixel) {
+          own_pixel_[t] = static_cast<std::uint32_t>(pixel_count_ + x);
+          ++own_points_;
+        }
+        continue;
+      }
       View v;
       v.probe = index;
       v.x0 = static_cast<std::uint32_t>(x);
