@@ -103,7 +103,7 @@ std::vector<std::vector<Rgb>> AlbedoFit::first_bounces() {
 std::vector<Rgb> AlbedoFit::irradiance(const std::vector<Rgb>& from) const {
   std::vector<Rgb> e_out(n, Rgb(0.0f));
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t j) {
-    const float* row = in.g.row(j);
+    const FormFactors::Row row = in.g.row(j);
     Rgb e(0.0f);
     for (std::size_t k = 0; k < n; ++k)
       e += row[k] * from[k];

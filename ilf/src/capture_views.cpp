@@ -1,4 +1,5 @@
 #include <tilf/ilf/capture_views.hpp>
+#include <tilf/ilf/half.hpp>
 #include <tilf/render/light_probe.hpp>
 
 #include <tbb/combinable.h>
@@ -6,6 +7,8 @@
 #include <tbb/parallel_for.h>
 #include <algorithm>
 #include <array>
+#include <bit>
+#include <cstdio>
 #include <functional>
 #include <stdexcept>
 
@@ -83,7 +86,49 @@ int without_masked(std::array<detail::ProbeView, detail::kMaxViews>& views, int 
   return kept;
 }
 
+// Octahedral: the unit sphere folded onto [-1, 1]², each coordinate in 16 bits (65535 steps,
+// so that the axes, the walls' usual normals, are exact).
+std::uint32_t encode_normal(const Vec3& n) {
+  Vec3 v = n / (std::abs(n.x) + std::abs(n.y) + std::abs(n.z));
+  Vec2 p(v.x, v.y);
+  if (v.z < 0.0f) {
+    p = (Vec2(1.0f) - glm::abs(Vec2(v.y, v.x))) *
+        Vec2(v.x >= 0.0f ? 1.0f : -1.0f, v.y >= 0.0f ? 1.0f : -1.0f);
+  }
+  const auto q = [](float c) {
+    return static_cast<std::uint32_t>(std::lround((std::clamp(c, -1.0f, 1.0f) + 1.0f) * 32767.0f));
+  };
+  return q(p.x) | (q(p.y) << 16u);
+}
+
+Vec3 decode_normal(std::uint32_t bits) {
+  const Vec2 p(static_cast<float>(bits & 0xFFFFu) / 32767.0f - 1.0f,
+               static_cast<float>(bits >> 16u) / 32767.0f - 1.0f);
+  Vec3 v(p.x, p.y, 1.0f - std::abs(p.x) - std::abs(p.y));
+  const float t = std::max(-v.z, 0.0f);
+  v.x += v.x >= 0.0f ? -t : t;
+  v.y += v.y >= 0.0f ? -t : t;
+  return glm::normalize(v);
+}
+
 }  // namespace
+
+CaptureViews::WallPoint::WallPoint(const Vec3& p, const Vec3& n, int s)
+    : position(p), normal(encode_normal(n)), surface(static_cast<std::int16_t>(s)) {
+  set_rho(Rgb(1.0f));
+}
+Vec3 CaptureViews::WallPoint::unit_normal() const {
+  return decode_normal(normal);
+}
+Rgb CaptureViews::WallPoint::rho() const {
+  return Rgb(from_half(albedo[0]), from_half(albedo[1]), from_half(albedo[2]));
+}
+void CaptureViews::WallPoint::set_rho(const Rgb& a) {
+  albedo = {to_half(a.r), to_half(a.g), to_half(a.b)};
+}
+UPoint CaptureViews::WallPoint::upoint() const {
+  return UPoint{position, surface >= 0 ? unit_normal() : Vec3(0.0f), 0.0f, surface};
+}
 
 CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links,
                            int subsamples, std::size_t max_points) {
@@ -116,6 +161,7 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
         masked_pixels(p, static_cast<std::size_t>(probe.width) * probe.height, f + ".masked"));
   }
   if (probes_.empty()) return;
+  size_views(ilf);
   const int k = std::clamp(small_int(ilf.provenance, "probes_per_entry", 4), 1, detail::kMaxViews);
   // The pixels build_ilf filled in over the lamps, which its views avoid where they can (an
   // ILF from before this was recorded blended every view).
@@ -150,12 +196,14 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   const std::size_t per_pixel = static_cast<std::size_t>(n_) * n_;
   for (Probe& p : probes_)
     p.subsamples = n_, p.first_point = p.offset * per_pixel;
-  points_.assign(pixel_count_ * per_pixel, UPoint{Vec3(0.0f), Vec3(0.0f), 0.0f, -1});
+  if (room.scene().surfaces.size() > 32768)
+    throw std::invalid_argument("capture views: more than 32768 surfaces");
+  points_.assign(pixel_count_ * per_pixel, WallPoint{});
   tbb::parallel_for(std::size_t{0}, probes_.size(), [&](std::size_t pi) {
     const Probe& probe = probes_[pi];
     for (int y = 0; y < probe.height; ++y) {
       for (int x = 0; x < probe.width; ++x) {
-        UPoint* out =
+        WallPoint* out =
             &points_[(probe.offset + static_cast<std::size_t>(y) * probe.width + x) * per_pixel];
         for (int j = 0; j < n_; ++j) {
           for (int i = 0; i < n_; ++i) {
@@ -164,10 +212,8 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
             const Vec3 dir = probe.orientation * latlong_direction(uv);
             const auto hit = room.intersect(Ray{probe.position, dir, 0.0f, INFINITY});
             if (!hit || hit->surface < 0) continue;
-            UPoint& u = out[j * n_ + i];
-            u.position = hit->p;
-            u.normal = glm::dot(hit->ng, dir) > 0.0f ? -hit->ng : hit->ng;  // towards the probe
-            u.surface = hit->surface;
+            out[j * n_ + i] = WallPoint(hit->p, glm::dot(hit->ng, dir) > 0.0f ? -hit->ng : hit->ng,
+                                        hit->surface);  // facing the probe
           }
         }
       }
@@ -182,13 +228,11 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     positions.push_back(p.position);
   if (ilf.atlas != nullptr) {
     atlas_views(*ilf.atlas, ilf.provenance, room, positions, filled, reads_masked);
-    albedo_.assign(points_.size(), Rgb(1.0f));
     return;
   }
-  albedo_.assign(points_.size(), Rgb(1.0f));
   const Layout& layout = ilf.layout;
   stride_ = k;
-  views_.assign(layout.entry_count * static_cast<std::size_t>(k), View{});
+  views_.assign(layout.entry_count * static_cast<std::size_t>(k), 0);
   unseen_.assign(layout.entry_count, 0);
   tbb::enumerable_thread_specific<std::vector<detail::ViewCandidate>> scratch;
   tbb::combinable<std::size_t> viewed;
@@ -247,7 +291,6 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
             [](const OwnPoint& a, const OwnPoint& b) { return a.entry < b.entry; });
   masked_ = own.size();
   own_views(own, true);
-  albedo_.assign(points_.size(), Rgb(1.0f));
 }
 
 void CaptureViews::add_tiles(std::uint32_t pi, int tile_w, int tile_h) {
@@ -277,17 +320,59 @@ void CaptureViews::add_tiles(std::uint32_t pi, int tile_w, int tile_h) {
   }
 }
 
+void CaptureViews::size_views(const Ilf& ilf) {
+  std::uint64_t width = 1, height = 1, count = probes_.size();
+  for (const Probe& p : probes_) {
+    width = std::max<std::uint64_t>(width, static_cast<std::uint64_t>(p.width));
+    height = std::max<std::uint64_t>(height, static_cast<std::uint64_t>(p.height));
+  }
+  // Rows of own points, one entry (texel) a pixel, in up to two runs (own_views): an atlas's
+  // texels without views and beside their views, a table's entries only masked pixels see.
+  width = std::max<std::uint64_t>(width, kOwnRow);
+  count += ilf.sample_count() / kOwnRow + 2;
+  x_bits_ = std::bit_width(width - 1);
+  y_bits_ = std::bit_width(height - 1);
+  if (x_bits_ + y_bits_ + std::bit_width(count - 1) > 32) {
+    char message[160];
+    std::snprintf(message, sizeof message,
+                  "capture views: %llu probes of up to %llu x %llu pixels cannot be indexed in "
+                  "32 bits",
+                  static_cast<unsigned long long>(count), static_cast<unsigned long long>(width),
+                  static_cast<unsigned long long>(height));
+    throw std::invalid_argument(message);
+  }
+}
+
+std::uint64_t CaptureViews::pack(const View& v) const {
+  const std::uint64_t at =
+      v.x0 | (std::uint64_t{v.y0} << x_bits_) | (std::uint64_t{v.probe} << (x_bits_ + y_bits_));
+  return v.weight | (std::uint64_t{v.tx} << 16) | (std::uint64_t{v.ty} << 24) | (at << 32);
+}
+
+CaptureViews::View CaptureViews::unpack(std::uint64_t bits) const {
+  const std::uint64_t at = bits >> 32;
+  View v;
+  v.weight = static_cast<std::uint32_t>(bits & 0xFFFFu);
+  v.tx = static_cast<std::uint32_t>((bits >> 16) & 0xFFu);
+  v.ty = static_cast<std::uint32_t>((bits >> 24) & 0xFFu);
+  v.x0 = static_cast<std::uint32_t>(at & ((std::uint64_t{1} << x_bits_) - 1));
+  v.y0 = static_cast<std::uint32_t>((at >> x_bits_) & ((std::uint64_t{1} << y_bits_) - 1));
+  v.probe = static_cast<std::uint32_t>(at >> (x_bits_ + y_bits_));
+  return v;
+}
+
 void CaptureViews::set_view(std::size_t slot, int probe, const Vec3& d, float weight) {
   const Probe& p = probes_[probe];
   const LatLongCorner c = latlong_corner(p.orientation, p.width, p.height, d);
-  View& v = views_[slot];
-  v.probe = static_cast<std::uint16_t>(probe);
-  v.x0 = static_cast<std::uint16_t>(c.x0);
-  v.y0 = static_cast<std::uint16_t>(c.y0);
-  v.tx = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(c.tx, 0.0f, 1.0f)));
-  v.ty = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(c.ty, 0.0f, 1.0f)));
-  v.weight = static_cast<std::uint16_t>(
+  View v;
+  v.probe = static_cast<std::uint32_t>(probe);
+  v.x0 = static_cast<std::uint32_t>(c.x0);
+  v.y0 = static_cast<std::uint32_t>(c.y0);
+  v.tx = static_cast<std::uint32_t>(std::lround(255.0f * std::clamp(c.tx, 0.0f, 1.0f)));
+  v.ty = static_cast<std::uint32_t>(std::lround(255.0f * std::clamp(c.ty, 0.0f, 1.0f)));
+  v.weight = static_cast<std::uint32_t>(
       std::max(1L, std::lround(65535.0f * std::clamp(weight, 0.0f, 1.0f))));
+  views_[slot] = pack(v);
 }
 
 void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
@@ -307,7 +392,7 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
     return filled[i].empty() || !detail::touches(filled[i], p.orientation, p.width, p.height, d);
   };
   stride_ = k;
-  views_.assign(atlas.texel_count() * static_cast<std::size_t>(k), View{});
+  views_.assign(atlas.texel_count() * static_cast<std::size_t>(k), 0);
   tbb::enumerable_thread_specific<std::vector<detail::TexelCandidate>> scratch;
   tbb::combinable<std::size_t> viewed, masked_only;
   tbb::parallel_for(std::size_t{0}, atlas.charts.size(), [&](std::size_t ci) {
@@ -353,17 +438,18 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& 
     // Facing as modelled, as the UPoints do: the build turns a chart no probe sees towards
     // the capture region, which is its inside for an object's far side.
     const Vec3 modelled = glm::normalize(glm::cross(c.e1, c.e2));
-    (views_[t * k].weight == 0 ? own : beside)
-        .push_back({t, c.texel_point(i, j), modelled, c.surface});
+    (used(views_[t * k]) ? beside : own).push_back({t, c.texel_point(i, j), modelled, c.surface});
   }
+  points_.reserve(points_.size() + own.size() + beside.size());  // exactly, as own_views
   own_views(own, true);
   own_pixel_.assign(atlas.texel_count(), kNoPixel);
   own_views(beside, false);
 }
 
 void CaptureViews::own_views(std::span<const OwnPoint> points, bool as_view) {
-  // Rows of at most 65534 "pixels" (a view's x is 16 bits), one wall point each.
-  constexpr std::size_t kRow = 65534;
+  // Rows of at most kOwnRow "pixels", one wall point each.
+  constexpr std::size_t kRow = kOwnRow;
+  points_.reserve(points_.size() + points.size());  // exactly: growing would double the points
   for (std::size_t begin = 0; begin < points.size(); begin += kRow) {
     const std::size_t count = std::min(kRow, points.size() - begin);
     Probe row;
@@ -372,11 +458,11 @@ void CaptureViews::own_views(std::span<const OwnPoint> points, bool as_view) {
     row.subsamples = 1;
     row.offset = pixel_count_;
     row.first_point = points_.size();
-    const auto index = static_cast<std::uint16_t>(probes_.size());
+    const auto index = static_cast<std::uint32_t>(probes_.size());
     for (std::size_t x = 0; x < count; ++x) {
       const OwnPoint& o = points[begin + x];
       const std::uint64_t t = o.entry;
-      points_.push_back(UPoint{o.position, o.normal, 0.0f, o.surface});
+      points_.emplace_back(o.position, o.normal, o.surface);
       if (!as_view) {
         if (pixel_count_ + x < kNoPixel) {
           own_pixel_[t] = static_cast<std::uint32_t>(pixel_count_ + x);
@@ -384,10 +470,11 @@ void CaptureViews::own_views(std::span<const OwnPoint> points, bool as_view) {
         }
         continue;
       }
-      View& v = views_[t * stride_];
+      View v;
       v.probe = index;
-      v.x0 = static_cast<std::uint16_t>(x);
+      v.x0 = static_cast<std::uint32_t>(x);
       v.weight = 65535;
+      views_[t * stride_] = pack(v);
       own_.push_back(t);
     }
     pixel_count_ += count;
@@ -398,24 +485,30 @@ void CaptureViews::own_views(std::span<const OwnPoint> points, bool as_view) {
 }
 
 void CaptureViews::set_albedo(std::span<const UPoint> upoints, std::span<const Rgb> albedo) {
-  const std::vector<PointLink> links = link_points(points_, upoints);
-  albedo_.assign(points_.size(), Rgb(0.0f));
-  for (std::size_t i = 0; i < points_.size(); ++i) {
-    for (int s = 0; s < kLinks; ++s) {
-      if (links[i].weight[s] > 0.0f) albedo_[i] += links[i].weight[s] * albedo[links[i].upoint[s]];
-    }
-  }
   pixel_begin_.assign(1, 0);
   pixel_upoint_.clear();
   pixel_weight_.clear();
+  // Probe by probe (a probe's pixels' points are contiguous), so that the links in flight stay
+  // one probe's, not every wall point's (80 MB at the studio's 2.5 M points).
+  std::vector<UPoint> chunk;
   for (const Probe& probe : probes_) {
     const std::size_t per_pixel = static_cast<std::size_t>(probe.subsamples) * probe.subsamples;
     const float share = 1.0f / static_cast<float>(per_pixel);
     const std::size_t pixels = static_cast<std::size_t>(probe.width) * probe.height;
+    chunk.clear();
+    for (std::size_t i = probe.first_point; i < probe.first_point + pixels * per_pixel; ++i)
+      chunk.push_back(points_[i].upoint());
+    const std::vector<PointLink> links = link_points(chunk, upoints);
+    for (std::size_t i = 0; i < links.size(); ++i) {
+      Rgb rho(0.0f);
+      for (int s = 0; s < kLinks; ++s) {
+        if (links[i].weight[s] > 0.0f) rho += links[i].weight[s] * albedo[links[i].upoint[s]];
+      }
+      points_[probe.first_point + i].set_rho(rho);
+    }
     for (std::size_t p = 0; p < pixels; ++p) {
       const std::size_t first = pixel_upoint_.size();
-      const std::size_t from = probe.first_point + p * per_pixel;
-      for (std::size_t i = from; i < from + per_pixel; ++i) {
+      for (std::size_t i = p * per_pixel; i < (p + 1) * per_pixel; ++i) {
         for (int s = 0; s < kLinks; ++s) {
           const float w = links[i].weight[s];
           if (!(w > 0.0f)) continue;
@@ -478,11 +571,11 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
         float best = 0.0f;
         std::size_t from = 0;
         const auto add = [&](std::size_t i) {
-          const UPoint& u = points_[i];
+          const WallPoint& u = points_[i];
           if (u.surface < 0) return 0.0f;
-          const float f = factor(u.position, u.normal);
+          const float f = factor(u.position, u.unit_normal());
           if (!(f > 0.0f) || !std::isfinite(f)) return 0.0f;
-          sum += f * albedo_[i];
+          sum += f * u.rho();
           if (f > best) best = f, from = i;
           return f;
         };
@@ -522,8 +615,8 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
         }
         ++st.lit;
         Rng rng(seed, Rng::mix(p));
-        const UPoint& u = points_[from];
-        const float v = visible_fraction(light, u.position + room.epsilon() * u.normal, room,
+        const WallPoint& u = points_[from];
+        const float v = visible_fraction(light, u.position + room.epsilon() * u.unit_normal(), room,
                                          light_samples, rng, st.rays);
         out[p] = (scale * weight * v) * emission * sum;
       }
@@ -544,16 +637,19 @@ Rgb CaptureViews::blend(std::span<const Rgb> pixels, std::size_t e) const {
   Rgb out(0.0f);
   float wsum = 0.0f;
   for (int t = 0; t < stride_; ++t) {
-    const View& v = views_[e * stride_ + t];
-    if (v.weight == 0) break;
+    const std::uint64_t bits = views_[e * stride_ + t];
+    if (!used(bits)) break;
+    const View v = unpack(bits);
     const Probe& probe = probes_[v.probe];
-    const int xb = v.x0 + 1 == probe.width ? 0 : v.x0 + 1;
-    const int y1 = std::min(v.y0 + 1, probe.height - 1);
-    const Rgb* r0 = pixels.data() + probe.offset + static_cast<std::size_t>(v.y0) * probe.width;
+    const int x0 = static_cast<int>(v.x0), y0 = static_cast<int>(v.y0);
+    const int xb = x0 + 1 == probe.width ? 0 : x0 + 1;
+    const int y1 = std::min(y0 + 1, probe.height - 1);
+    const Rgb* r0 = pixels.data() + probe.offset + static_cast<std::size_t>(y0) * probe.width;
     const Rgb* r1 = pixels.data() + probe.offset + static_cast<std::size_t>(y1) * probe.width;
-    const float tx = v.tx / 255.0f, ty = v.ty / 255.0f, w = static_cast<float>(v.weight);
-    out += w * ((1.0f - ty) * ((1.0f - tx) * r0[v.x0] + tx * r0[xb]) +
-                ty * ((1.0f - tx) * r1[v.x0] + tx * r1[xb]));
+    const float tx = static_cast<float>(v.tx) / 255.0f, ty = static_cast<float>(v.ty) / 255.0f;
+    const float w = static_cast<float>(v.weight);
+    out += w * ((1.0f - ty) * ((1.0f - tx) * r0[x0] + tx * r0[xb]) +
+                ty * ((1.0f - tx) * r1[x0] + tx * r1[xb]));
     wsum += w;
   }
   return wsum > 0.0f ? out / wsum : out;

@@ -22,6 +22,7 @@
 #include <tilf/ilf/upoints.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <span>
@@ -74,7 +75,7 @@ class CaptureViews {
                                 std::uint64_t seed, DirectStats* stats = nullptr) const;
 
   // Entry e has views to blend(): probes' or its own wall point's.
-  bool viewed(std::size_t e) const { return !views_.empty() && views_[e * stride_].weight > 0; }
+  bool viewed(std::size_t e) const { return !views_.empty() && used(views_[e * stride_]); }
   // Entry e is unseen: no probe saw its wall point, so the capture recorded there (and e's
   // views replay) the nearest probes' view along the entry's line. That shows other walls, so
   // it is no measurement of the UPoints e links to.
@@ -100,12 +101,23 @@ class CaptureViews {
     std::size_t offset = 0;       // of its first pixel in the probe-major pixel arrays
     std::size_t first_point = 0;  // of its first pixel's wall points in points_
   };
-  // One probe's bilinear lookup in direction (y − probe): 10 bytes, as LightProbe::radiance.
+  // One probe's bilinear lookup in direction (y − probe), as LightProbe::radiance. Stored
+  // packed in 8 bytes (pack()), where 16-bit fields took 10 (issue 22: 111 → 89 MB on the
+  // studio's 2.8 M-entry table).
   struct View {
-    std::uint16_t probe = 0, x0 = 0, y0 = 0;
-    std::uint8_t tx = 0, ty = 0;  // bilinear fractions, /255
-    std::uint16_t weight = 0;     // of the view in the entry, /65535; 0: unused
+    std::uint32_t probe = 0, x0 = 0, y0 = 0;
+    std::uint32_t tx = 0, ty = 0;  // bilinear fractions, /255
+    std::uint32_t weight = 0;      // of the view in the entry, /65535; 0: unused
   };
+  // weight in bits 0-15, tx 16-23, ty 24-31, then x0, y0 and the probe in as few bits as the
+  // capture's probe sizes and count need (32 in all, or the constructor throws).
+  std::uint64_t pack(const View& v) const;
+  View unpack(std::uint64_t bits) const;
+  static bool used(std::uint64_t bits) { return (bits & 0xFFFFu) != 0; }
+  // Sizes the packing for every probe and the rows of own views an atlas may add.
+  void size_views(const Ilf& ilf);
+  // A row of own views holds at most this many texels (x0 then fits 16 bits).
+  static constexpr std::size_t kOwnRow = 65534;
 
   // A block of pixels of one probe, bounded by a ball around their wall points.
   struct Tile {
@@ -135,18 +147,36 @@ class CaptureViews {
   // views_[slot]: the bilinear taps of probe's lookup in direction d, with its weight.
   void set_view(std::size_t slot, int probe, const Vec3& d, float weight);
 
+  // A wall point of a pixel, 24 bytes (issue 22: a UPoint and an Rgb albedo took 44, 108 MB
+  // at the studio's 2.5 M): the normal octahedral in 2 × 16 bits (within 1e-4 rad), the
+  // albedo in halves (within 2^-11).
+  struct WallPoint {
+    Vec3 position{0.0f};
+    std::uint32_t normal = 0;
+    std::array<std::uint16_t, 3> albedo{};
+    std::int16_t surface = -1;  // -1: the sample met nothing
+
+    WallPoint() = default;
+    WallPoint(const Vec3& p, const Vec3& n, int surface);
+    Vec3 unit_normal() const;
+    Rgb rho() const;
+    void set_rho(const Rgb& albedo);
+    UPoint upoint() const;
+  };
+  static_assert(sizeof(WallPoint) == 24);
+
   std::vector<Probe> probes_;
   std::vector<Tile> tiles_;
   std::size_t pixel_count_ = 0;
-  std::vector<UPoint> points_;  // a probe's subsamples² wall points per pixel, pixel by pixel
-  std::vector<Rgb> albedo_;     // per wall point
+  std::vector<WallPoint> points_;  // a probe's subsamples² wall points per pixel, pixel by pixel
   // Per pixel, the UPoints its wall points link to and their summed weights (CSR).
   std::vector<std::uint32_t> pixel_begin_, pixel_upoint_;
   std::vector<float> pixel_weight_;
   int n_ = 1;  // wall points per pixel side of the capture's probes
   // Corner samples within this fraction of each other: the pixel is smooth, four suffice.
   static constexpr float kSmooth = 0.1f;
-  std::vector<View> views_;           // stride_ per entry
+  std::vector<std::uint64_t> views_;  // stride_ per entry, pack()ed
+  int x_bits_ = 16, y_bits_ = 16;     // of x0 and y0 in a packed view
   std::vector<std::uint8_t> unseen_;  // per entry, 1: unseen()
   std::vector<std::uint64_t> own_;    // the entries replayed at their own wall point, sorted
   static constexpr std::uint32_t kNoPixel = UINT32_MAX;
