@@ -134,12 +134,37 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
                            int subsamples, std::size_t max_points) {
   const auto it = ilf.provenance.find("probe_views");
   if (it == ilf.provenance.end()) return;  // an ILF from before views were recorded
+  const std::vector<std::vector<std::uint8_t>> masked = read_probes(*it);
+  if (probes_.empty()) return;
+  size_views(ilf);
+  const std::vector<std::vector<std::uint8_t>> avoided = avoided_pixels(ilf, masked);
+  const std::function<bool(int, const Vec3&)> reads_masked = [&](int probe, const Vec3& d) {
+    const Probe& p = probes_[probe];
+    return !masked[probe].empty() &&
+           detail::touches(masked[probe], p.orientation, p.width, p.height, d);
+  };
+  trace_wall_points(room, subsamples, max_points);
+  for (std::uint32_t pi = 0; pi < probes_.size(); ++pi)
+    add_tiles(pi, kTile, kTile);
+
+  // Each wall entry's views, chosen as ilf::build chose them, as bilinear taps.
+  std::vector<Vec3> positions;
+  for (const Probe& p : probes_)
+    positions.push_back(p.position);
+  if (ilf.atlas != nullptr) {
+    atlas_views(*ilf.atlas, ilf.provenance, room, positions, avoided, reads_masked);
+  } else {
+    table_views(ilf, room, links, positions, avoided, reads_masked);
+  }
+}
+
+std::vector<std::vector<std::uint8_t>> CaptureViews::read_probes(const nlohmann::json& views) {
   const std::string field = "probe_views";
-  if (!it->is_array() || it->size() > 65535)
+  if (!views.is_array() || views.size() > 65535)
     throw std::invalid_argument("ILF provenance: " + field + " must be an array of probes");
   std::vector<std::vector<std::uint8_t>> masked;  // per probe: 1 where its mask marks a pixel
-  for (std::size_t i = 0; i < it->size(); ++i) {
-    const nlohmann::json& p = (*it)[i];
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const nlohmann::json& p = views[i];
     const std::string f = field + "[" + std::to_string(i) + "]";
     if (!p.is_object()) throw std::invalid_argument("ILF provenance: " + f + " must be an object");
     Probe probe;
@@ -160,9 +185,11 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     masked.push_back(
         masked_pixels(p, static_cast<std::size_t>(probe.width) * probe.height, f + ".masked"));
   }
-  if (probes_.empty()) return;
-  size_views(ilf);
-  const int k = std::clamp(small_int(ilf.provenance, "probes_per_entry", 4), 1, detail::kMaxViews);
+  return masked;
+}
+
+std::vector<std::vector<std::uint8_t>> CaptureViews::avoided_pixels(
+    const Ilf& ilf, const std::vector<std::vector<std::uint8_t>>& masked) const {
   // The pixels build_ilf filled in over the lamps, which its views avoid where they can (an
   // ILF from before this was recorded blended every view).
   std::vector<std::vector<std::uint8_t>> filled(probes_.size());
@@ -181,13 +208,11 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     for (std::size_t q = 0; q < masked[i].size(); ++q)
       filled[i][q] |= masked[i][q];
   }
-  const auto reads_masked = [&](int probe, const Vec3& d) {
-    const Probe& p = probes_[probe];
-    return !masked[probe].empty() &&
-           detail::touches(masked[probe], p.orientation, p.width, p.height, d);
-  };
-  const float delta = detail::view_delta(ilf.layout.dir_res);
+  return filled;
+}
 
+void CaptureViews::trace_wall_points(const RenderScene& room, int subsamples,
+                                     std::size_t max_points) {
   // Wall points: a subsamples² grid over each pixel, as the capture's jittered samples cover it
   // (pixel p's are [p·n², (p+1)·n²), row-major; a sample that meets nothing has surface -1).
   n_ = std::max(1, subsamples);
@@ -219,17 +244,14 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
       }
     }
   });
-  for (std::uint32_t pi = 0; pi < probes_.size(); ++pi)
-    add_tiles(pi, kTile, kTile);
+}
 
-  // Each wall entry's views, chosen as ilf::build chose them, as bilinear taps.
-  std::vector<Vec3> positions;
-  for (const Probe& p : probes_)
-    positions.push_back(p.position);
-  if (ilf.atlas != nullptr) {
-    atlas_views(*ilf.atlas, ilf.provenance, room, positions, filled, reads_masked);
-    return;
-  }
+void CaptureViews::table_views(const Ilf& ilf, const RenderScene& room, const EntryLinks& links,
+                               std::span<const Vec3> positions,
+                               std::span<const std::vector<std::uint8_t>> filled,
+                               const std::function<bool(int, const Vec3&)>& reads_masked) {
+  const int k = std::clamp(small_int(ilf.provenance, "probes_per_entry", 4), 1, detail::kMaxViews);
+  const float delta = detail::view_delta(ilf.layout.dir_res);
   const Layout& layout = ilf.layout;
   stride_ = k;
   views_.assign(layout.entry_count * static_cast<std::size_t>(k), 0);

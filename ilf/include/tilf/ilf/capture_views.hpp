@@ -128,6 +128,20 @@ class CaptureViews {
   };
   static constexpr int kTile = 8;
 
+  // The constructor's stages. The probes of provenance["probe_views"] (probes_, pixel_count_),
+  // and per probe its masked pixels (1: masked; empty: none).
+  std::vector<std::vector<std::uint8_t>> read_probes(const nlohmann::json& views);
+  // Per probe the pixels views avoid where they can: filled in over a lamp, or masked.
+  std::vector<std::vector<std::uint8_t>> avoided_pixels(
+      const Ilf& ilf, const std::vector<std::vector<std::uint8_t>>& masked) const;
+  // Each probe pixel's subsamples² wall points (fewer if more than max_points in all).
+  void trace_wall_points(const RenderScene& room, int subsamples, std::size_t max_points);
+  // A table's wall entries' views, as ilf::build chose them; an entry only masked pixels see
+  // at its own wall point.
+  void table_views(const Ilf& ilf, const RenderScene& room, const EntryLinks& links,
+                   std::span<const Vec3> positions,
+                   std::span<const std::vector<std::uint8_t>> filled,
+                   const std::function<bool(int, const Vec3&)>& reads_masked);
   // reads_masked(probe, d): the probe's lookup in direction d reads a masked pixel.
   void atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
                    const RenderScene& room, std::span<const Vec3> positions,
