@@ -165,21 +165,11 @@ TEST(DcpAccuracy, SharpenedAtlasTexelsAreNearerAPathTraceThanTheCapture) {
         const Rgb was = ilf->sample(t), now = snapshot.entry(t);
         if (!(std::abs(luminance(now) - luminance(was)) > 0.1f * luminance(was))) continue;
         if (changed++ % 10 != 0) continue;  // ~460 path traces
-        const Vec3 y = chart.texel_point(i, j);
-        const Vec3 n = glm::normalize(glm::cross(chart.e1, chart.e2));
-        const Ray ray{y + 0.01f * n, -n, 0.0f, INFINITY};
-        const auto hit = room.render.intersect(ray);
-        if (!hit || std::abs(hit->t - 0.01f) > 1e-3f) continue;  // the point lies in a corner
+        const auto ray = test::texel_ray(room.render, chart, i, j);
+        if (!ray) continue;
         Rng rng(t, 1);
-        const auto trace = [&] {
-          constexpr int kSpp = 256;
-          Rgb sum(0.0f);
-          for (int s = 0; s < kSpp; ++s)
-            sum += room.tracer.radiance(ray, rng);
-          return sum / static_cast<float>(kSpp);
-        };
-        traced.push_back(trace());
-        traced2.push_back(trace());
+        traced.push_back(test::mean_radiance(room.tracer, *ray, 256, rng));
+        traced2.push_back(test::mean_radiance(room.tracer, *ray, 256, rng));
         sharpened.push_back(now);
         captured.push_back(was);
       }

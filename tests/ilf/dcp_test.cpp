@@ -558,22 +558,12 @@ TEST(CaptureViews, AtlasTexelsNoProbeSeesReplayTheirOwnWallPoint) {
         const std::uint64_t t = chart.first + static_cast<std::uint64_t>(j) * chart.nu + i;
         if (!views.own_view(t)) continue;
         ASSERT_TRUE(views.viewed(t));
-        if (own_texels++ % 7 != 0) continue;  // every seventh: ~220 path traces
-        const Vec3 y = chart.texel_point(i, j);
-        const Vec3 n = glm::normalize(glm::cross(chart.e1, chart.e2));  // as modelled
-        const Ray ray{y + 0.01f * n, -n, 0.0f, INFINITY};
-        const auto hit = c.rs.intersect(ray);
-        if (!hit || std::abs(hit->t - 0.01f) > 1e-3f) continue;  // the point lies in a corner
+        if (own_texels++ % 7 != 0) continue;                  // every seventh: ~220 path traces
+        const auto ray = test::texel_ray(c.rs, chart, i, j);  // facing as modelled
+        if (!ray) continue;
         Rng rng(t, 1);
-        const auto trace = [&] {
-          constexpr int kSpp = 1024;
-          Rgb sum(0.0f);
-          for (int s = 0; s < kSpp; ++s)
-            sum += truth.radiance(ray, rng);
-          return sum / static_cast<float>(kSpp);
-        };
-        traced.push_back(trace());
-        traced2.push_back(trace());
+        traced.push_back(test::mean_radiance(truth, *ray, 1024, rng));
+        traced2.push_back(test::mean_radiance(truth, *ray, 1024, rng));
         own.push_back(views.blend(replay, t));
         Rgb at(0.0f);
         for (int q = 0; q < ilf::kLinks; ++q)

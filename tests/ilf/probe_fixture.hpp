@@ -3,9 +3,11 @@
 #include <tilf/capture/synthetic_capture.hpp>
 #include <tilf/ilf/build.hpp>
 #include <tilf/ilf/metrics.hpp>
+#include <tilf/ilf/surface_atlas.hpp>
 #include <tilf/render/scene_loader.hpp>
 
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 namespace tilf::test {
@@ -43,6 +45,26 @@ struct RoomProbes {
     return out;
   }
 };
+
+// The ray that reads the radiance leaving texel (i, j) of chart along the chart's modelled
+// normal, from 1 cm above it; nothing where another surface lies within that centimetre (the
+// texel's point lies in a corner).
+inline std::optional<Ray> texel_ray(const RenderScene& rs, const ilf::AtlasChart& chart,
+                                    std::uint32_t i, std::uint32_t j) {
+  const Vec3 n = glm::normalize(glm::cross(chart.e1, chart.e2));
+  const Ray ray{chart.texel_point(i, j) + 0.01f * n, -n, 0.0f, INFINITY};
+  const auto hit = rs.intersect(ray);
+  if (!hit || std::abs(hit->t - 0.01f) > 1e-3f) return std::nullopt;
+  return ray;
+}
+
+// The mean of spp path-traced radiance samples along ray.
+inline Rgb mean_radiance(const PathTracer& tracer, const Ray& ray, int spp, Rng& rng) {
+  Rgb sum(0.0f);
+  for (int s = 0; s < spp; ++s)
+    sum += tracer.radiance(ray, rng);
+  return sum / static_cast<float>(spp);
+}
 
 // Pixels of a lat-long image that look at a light (with a margin of two pixels) are left out:
 // direct light comes from the light models, and one bright pixel would swamp every metric.
