@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 namespace tilf::capture {
@@ -28,6 +29,18 @@ std::optional<Vec2> mirror_ball_point(const ViewFrame& v, const Vec3& d) {
   if (len < 1e-6f) return std::nullopt;
   const Vec3 n = h / len;
   return Vec2(glm::dot(n, v.right), -glm::dot(n, v.up));
+}
+
+double mirror_ball_resolved_deg(double ball_radius_px, int probe_width) {
+  const double c =
+      2.0 * probe_width / (std::numbers::pi * ball_radius_px);  // cos(theta / 2) at the limit
+  if (!(c < 1.0)) return 0.0;
+  return 2.0 * std::acos(c) * 180.0 / std::numbers::pi;
+}
+
+double mirror_ball_radius_needed(double field_deg, int probe_width) {
+  return 2.0 * probe_width /
+         (std::numbers::pi * std::cos(0.5 * field_deg * std::numbers::pi / 180.0));
 }
 
 Vec3 mirror_ball_direction(const ViewFrame& v, const Vec2& q, float distance) {

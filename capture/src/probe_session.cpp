@@ -150,6 +150,9 @@ ProbeManifest run_probe_session(FrameSource& source, const ProbeSessionSpec& spe
                   hdr.report.dynamic_range_stops, 100.0 * hdr.report.clipped_everywhere,
                   100.0 * probe.valid_fraction, rec.image.c_str());
     progress(line);
+    // Once: every probe of a session is photographed alike.
+    if (i == 0)
+      if (const std::string w = resolution_warning(probe, what); !w.empty()) progress(w);
   }
   return manifest;
 }

@@ -488,7 +488,24 @@ UnwrappedProbe unwrap_probe(const Image& photo, const UnwrapSpec& s, const std::
     }
   }
   out.valid_fraction = valid_sa / (4.0 * kPi);
+  if (s.mapping == ProbeMapping::MirrorBall) {
+    out.resolved_deg = mirror_ball_resolved_deg(out.circle.r, s.width);
+    out.field_deg = 180.0 - s.blind_spot_deg;
+  }
   return out;
+}
+
+std::string resolution_warning(const UnwrappedProbe& probe, const std::string& name) {
+  if (probe.resolved_deg >= probe.field_deg) return "";
+  const int w = probe.image.width;
+  const auto whole = [](double v) { return std::to_string(static_cast<long>(std::lround(v))); };
+  return name + ": a ball of radius " + whole(probe.circle.r) + " px resolves a " +
+         std::to_string(w) + "x" + std::to_string(probe.image.height) + " probe only to " +
+         whole(probe.resolved_deg) + "° from the camera, its valid field reaches " +
+         whole(probe.field_deg) +
+         "°: beyond, the probe blurs; photograph the ball at a radius of at least " +
+         whole(std::ceil(mirror_ball_radius_needed(probe.field_deg, w))) +
+         " px, or unwrap to a smaller --res";
 }
 
 UnwrappedProbe merge_unwrapped(const std::vector<UnwrappedProbe>& views) {

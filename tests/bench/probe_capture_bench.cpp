@@ -4,13 +4,13 @@
 // probes path-traced there. Prints, per representation, the relative L1 of each beside the
 // truth's second-seed noise floor, and their ratio (the acceptance: within 1.5x).
 // Walls only: pixels of the room's emitters (luminance above 5) are left out of both sums.
-//   bench_probe_capture [--grid 3x2x2] [--photo-size 192] [--photo-spp 16] [--res 64x32]
-//                       [--truth-spp 512] [--points 4] [--recovered-response]
-// Measured (2 cores, about 60 s): true response: table 0.091 ideal / 0.106 recovered (1.16x),
-// atlas 0.053 / 0.079 (1.48x; 1.70x with the unwrap's former 2x2 samples per pixel), noise floor
-// 0.045; --recovered-response (tilf's Debevec, one scale fitted over the walls): table 0.111
-// (1.22x), atlas 0.083 (1.56x); 0.115 (1.26x) and 0.087 (1.63x) before the noise-weighted
-// degree-4 fit (docs/capture.md).
+//   bench_probe_capture [--grid 3x2x2] [--photo-size 384] [--photo-spp 16]
+//                       [--truth-spp 512] [--points 4] [--blind-spot 30] [--recovered-response]
+// Measured (2 cores, about 60 s), atlas / table ratios: --recovered-response (tilf's Debevec,
+// one scale fitted over the walls) 1.35x / 1.13x; the true response 1.37x / 1.14x; noise floor
+// 0.045. The photograph's size is what matters (docs/capture.md): 384 pixels is above the 350
+// that resolve a 64x32 probe over the ball's valid field (mirror_ball_radius_needed); at 192
+// (recovered response) 1.56x / 1.22x, 256 1.45x / 1.16x, 512 1.31x / 1.11x.
 #include <tilf/capture/camera_response.hpp>
 #include <tilf/capture/camera_simulator.hpp>
 #include <tilf/capture/hdr_merge.hpp>
@@ -35,8 +35,9 @@ namespace fs = std::filesystem;
 
 struct Settings {
   std::array<int, 3> grid{3, 2, 2};
-  int photo_size = 192, photo_spp = 16, width = 64, height = 32, truth_spp = 512, points = 4;
+  int photo_size = 384, photo_spp = 16, width = 64, height = 32, truth_spp = 512, points = 4;
   bool recovered_response = false;
+  float blind_spot = 30.0f;
 };
 
 constexpr float kEmitter = 5.0f;  // luminance above which a pixel sees a lamp, not a wall
@@ -73,6 +74,7 @@ LightProbe recovered_probe(const PathTracer& tracer, const Vec3& at, int index, 
   spec.height = s.height;
   spec.circle = capture::ball_circle(shot);
   spec.ball_distance = shot.distance / shot.radius;
+  spec.blind_spot_deg = s.blind_spot;
   const capture::UnwrappedProbe u = capture::unwrap_probe(hdr.image, spec, "probe");
   LightProbe p;
   p.id = index;
@@ -107,6 +109,7 @@ int main(int argc, char** argv) {
   app.add_option("--photo-size", s.photo_size)->capture_default_str();
   app.add_option("--photo-spp", s.photo_spp)->capture_default_str();
   app.add_option("--truth-spp", s.truth_spp)->capture_default_str();
+  app.add_option("--blind-spot", s.blind_spot)->capture_default_str();
   app.add_option("--points", s.points, "Held-out points")->capture_default_str();
   app.add_flag("--recovered-response", s.recovered_response,
                "Merge with the Debevec curve recovered from the first bracket (one global scale "

@@ -8,6 +8,7 @@
 #include <tilf/capture/exposure_bracket.hpp>
 #include <tilf/capture/hdr_file.hpp>
 #include <tilf/capture/hdr_merge.hpp>
+#include <tilf/capture/probe_mapping.hpp>
 #include <tilf/capture/probe_unwrap.hpp>
 #include <tilf/render/image_io.hpp>
 
@@ -17,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <numbers>
 
 namespace tilf::capture {
 namespace {
@@ -152,6 +154,57 @@ TEST(ProbeCaptureErrors, BallNotFoundAndAMappingThatDoesNotFit) {
   spec.width = 30;
   const std::string res = probe_error_of([&] { unwrap_probe(flat, spec, "flat.exr"); });
   EXPECT_NE(res.find("W = 2 H"), std::string::npos) << res;
+}
+
+// The resolved angle is where the ball's own mapping spaces photo pixels half a probe pixel
+// apart: measured here by differentiating mirror_ball_point, not from the closed form.
+TEST(MirrorBallResolution, IsWhereTheMappingSpacesPhotoPixelsHalfAProbePixelApart) {
+  const ViewFrame v = ViewFrame::from({0.0f, 0.0f, -1.0f}, {0.0f, 1.0f, 0.0f}, "test");
+  const int width = 64;
+  const double r = 86.4;  // a 192-pixel photograph of a ball filling 90 % of it
+  // Photo pixels per radian of room direction, radially, at theta from the way back to the
+  // camera.
+  const auto pixels_per_radian = [&](double theta) {
+    const auto dir = [&](double t) {
+      return Vec3(static_cast<float>(std::sin(t)), 0.0f, static_cast<float>(std::cos(t)));
+    };
+    const double h = 1e-3;
+    const Vec2 a = *mirror_ball_point(v, dir(theta - h)), b = *mirror_ball_point(v, dir(theta + h));
+    return r * glm::length(b - a) / (2.0 * h);
+  };
+  const double resolved = mirror_ball_resolved_deg(r, width);
+  EXPECT_NEAR(resolved, 123.7, 0.1);
+  const double half_probe_pixel = std::numbers::pi / width;
+  EXPECT_NEAR(1.0 / pixels_per_radian(resolved * std::numbers::pi / 180.0), half_probe_pixel,
+              1e-3 * half_probe_pixel);
+  EXPECT_LT(1.0 / pixels_per_radian((resolved - 20.0) * std::numbers::pi / 180.0),
+            half_probe_pixel);
+  EXPECT_GT(1.0 / pixels_per_radian((resolved + 20.0) * std::numbers::pi / 180.0),
+            half_probe_pixel);
+  EXPECT_NEAR(mirror_ball_resolved_deg(mirror_ball_radius_needed(150.0, width), width), 150.0,
+              1e-9);
+  EXPECT_EQ(mirror_ball_resolved_deg(10.0, width), 0.0);  // not even the centre
+}
+
+TEST(MirrorBallResolution, AnUndersampledBallIsReportedWithTheRadiusThatWouldDo) {
+  UnwrapSpec spec;
+  spec.width = 64;
+  spec.height = 32;
+  const Image small(192, 192, Rgb(0.5f));
+  spec.circle = PixelCircle{96, 96, 86.4f};
+  const std::string w = resolution_warning(unwrap_probe(small, spec, "small.exr"), "small.exr");
+  EXPECT_NE(w.find("small.exr: a ball of radius 86 px resolves a 64x32 probe only to 124°"),
+            std::string::npos)
+      << w;
+  EXPECT_NE(w.find("its valid field reaches 150°"), std::string::npos) << w;
+  EXPECT_NE(w.find("at least 158 px"), std::string::npos) << w;
+  const Image large(384, 384, Rgb(0.5f));
+  spec.circle = PixelCircle{192, 192, 172.8f};
+  EXPECT_EQ(resolution_warning(unwrap_probe(large, spec, "large.exr"), "large.exr"), "");
+  // A wider blind spot is a smaller field: the small ball does for it.
+  spec.circle = PixelCircle{96, 96, 86.4f};
+  spec.blind_spot_deg = 60.0f;
+  EXPECT_EQ(resolution_warning(unwrap_probe(small, spec, "small.exr"), "small.exr"), "");
 }
 
 TEST(ProbeCaptureErrors, UnreadableHdrNamesTheFile) {

@@ -34,7 +34,7 @@ struct SynthOptions {
   std::string view_dir = "0,0,-1", up = "0,1,0";
   std::string bracket = "-4,-2,0,2,4";
   std::string exposure = "auto";
-  int photo_size = 192;
+  int photo_size = 384;
   float ball_radius = 0.05f, distance = 1.5f, reflectance = 1.0f, fisheye_fov = 190.0f;
 };
 

@@ -173,6 +173,9 @@ void run_unwrap(const UnwrapOptions& o) {
     const Image photo = capture::read_hdr_file(o.images[i]);
     unwrapped.push_back(capture::unwrap_probe(photo, s, o.images[i]));
     const capture::PixelCircle& c = unwrapped.back().circle;
+    if (const std::string w = capture::resolution_warning(unwrapped.back(), o.images[i]);
+        !w.empty())
+      spdlog::warn("{}", w);
     if (s.intrinsics && s.mapping == capture::ProbeMapping::Fisheye) {
       spdlog::info("{}: fisheye through {}; {} of the sphere valid", o.images[i], o.intrinsics,
                    percent(unwrapped.back().valid_fraction));

@@ -41,6 +41,18 @@ std::optional<Vec2> mirror_ball_point(const ViewFrame& frame, const Vec3& d);
 Vec3 mirror_ball_direction(const ViewFrame& frame, const Vec2& q, float distance);
 std::optional<Vec2> mirror_ball_point(const ViewFrame& frame, const Vec3& d, float distance);
 
+// How sharp a mirror-ball photograph can make a lat-long probe of `probe_width` pixels. The
+// ball squeezes the room towards its rim: at angle theta from the direction back to the camera
+// (orthographic model) one photo pixel spans 2 / (r cos(theta / 2)) radians for a ball of
+// radius r pixels. The probe is resolved where that is at most half a probe pixel (pi / width):
+// beyond, a probe pixel is interpolated from fewer than two photo pixels across and blurs.
+// The angle (degrees, 0 when not even the centre is resolved) up to which a ball of
+// `ball_radius_px` resolves the probe:
+double mirror_ball_resolved_deg(double ball_radius_px, int probe_width);
+// The ball radius in photo pixels that resolves the probe up to `field_deg` (< 180) from the
+// direction back to the camera: 2.46 x the probe's width for a 30° blind spot (field 150°).
+double mirror_ball_radius_needed(double field_deg, int probe_width);
+
 // Room direction at normalised point q of an equidistant fisheye of full field fov (radians).
 Vec3 fisheye_direction(const ViewFrame& frame, const Vec2& q, float fov);
 // The normalised point that sees direction d (unit); nullopt outside the field of view.

@@ -60,7 +60,17 @@ struct UnwrappedProbe {
   std::vector<std::uint8_t> valid;  // per pixel: 1 measured, 0 masked
   PixelCircle circle;               // as used
   double valid_fraction = 0.0;      // of the sphere's solid angle
+  // Mirror ball: the angle from the direction back to the camera up to which the photograph
+  // resolves the probe (mirror_ball_resolved_deg), and the valid field's (180 - blind spot).
+  double resolved_deg = 180.0, field_deg = 180.0;
 };
+
+// Empty when the photograph resolves the probe over its valid field; otherwise a warning for
+// the user naming the ball radius that would (the photograph undersamples the ball's rim: the
+// probe blurs there, and an ILF built from 192-pixel photographs of a ball filling 90 % of the
+// frame held 1.56x the error of one from ideal probes, 1.35x from 384-pixel ones; see
+// docs/capture.md).
+std::string resolution_warning(const UnwrappedProbe& probe, const std::string& name);
 
 // The mirror ball's circle in a photograph: a Hough circle on the log-luminance image, a
 // robust least-squares fit to edge points along radial lines, then a sub-pixel fit of the rim
