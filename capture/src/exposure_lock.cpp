@@ -37,6 +37,13 @@ class V4l2Controls final : public CameraControls {
     return ControlRange{q.minimum, q.maximum, q.step > 0 ? q.step : 1};
   }
 
+  std::optional<std::int64_t> get(std::uint32_t id) override {
+    v4l2_control c{};
+    c.id = id;
+    if (v4l2_ioctl(device_.fd(), VIDIOC_G_CTRL, &c) < 0) return std::nullopt;
+    return c.value;
+  }
+
   void set(std::uint32_t id, std::int64_t value) override {
     v4l2_control c{};
     c.id = id;
@@ -101,6 +108,29 @@ double lock_exposure(CameraControls& c, const ExposureSetting& s) {
   c.set(V4L2_CID_EXPOSURE_ABSOLUTE, units);
   if (gain) c.set(V4L2_CID_GAIN, gain_value);
   return static_cast<double>(units) * 100e-6;
+}
+
+SavedExposure::SavedExposure(CameraControls& controls) : controls_(controls) {
+  for (const std::uint32_t id : {V4L2_CID_GAIN, V4L2_CID_EXPOSURE_ABSOLUTE, V4L2_CID_EXPOSURE_AUTO})
+    if (controls.query(id))
+      if (const std::optional<std::int64_t> v = controls.get(id)) saved_.emplace_back(id, *v);
+}
+
+SavedExposure::~SavedExposure() {
+  if (!restored_) restore();  // its failures have no one to tell, and must not throw
+}
+
+std::string SavedExposure::restore() {
+  restored_ = true;
+  std::string failures;
+  for (const auto& [id, value] : saved_) {
+    try {
+      if (controls_.get(id) != value) controls_.set(id, value);
+    } catch (const std::exception& e) {
+      failures += (failures.empty() ? "" : "; ") + std::string(e.what());
+    }
+  }
+  return failures;
 }
 
 }  // namespace tilf::capture

@@ -95,6 +95,9 @@ ProbeManifest run_probe_session(FrameSource& source, const ProbeSessionSpec& spe
     for (const double ev : spec.bracket_ev)
       set_times.push_back(spec.exposure_0ev * std::exp2(ev));
   }
+  // Set back when the session ends, however it ends.
+  std::optional<SavedExposure> saved;
+  if (controls != nullptr) saved.emplace(*controls);
   std::filesystem::create_directories(out_dir);
   ProbeManifest manifest = spec.manifest;
   manifest.probes.clear();
@@ -154,6 +157,9 @@ ProbeManifest run_probe_session(FrameSource& source, const ProbeSessionSpec& spe
     if (i == 0)
       if (const std::string w = resolution_warning(probe, what); !w.empty()) progress(w);
   }
+  if (saved)
+    if (const std::string failed = saved->restore(); !failed.empty())
+      progress("the camera's exposure controls could not all be set back: " + failed);
   return manifest;
 }
 

@@ -5,6 +5,8 @@
 #include <tilf/capture/exposure_lock.hpp>
 
 #include <map>
+#include <stdexcept>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -14,13 +16,25 @@ namespace {
 class FakeControls final : public CameraControls {
  public:
   std::map<std::uint32_t, ControlRange> ranges;
+  std::map<std::uint32_t, std::int64_t> values;
   std::vector<std::pair<std::uint32_t, std::int64_t>> sets;
+  std::uint32_t refused = 0;  // a control whose set fails
 
   std::optional<ControlRange> query(std::uint32_t id) override {
     const auto it = ranges.find(id);
     return it == ranges.end() ? std::nullopt : std::optional<ControlRange>(it->second);
   }
-  void set(std::uint32_t id, std::int64_t value) override { sets.emplace_back(id, value); }
+  std::optional<std::int64_t> get(std::uint32_t id) override {
+    const auto it = values.find(id);
+    return it == values.end() ? std::nullopt : std::optional<std::int64_t>(it->second);
+  }
+  void set(std::uint32_t id, std::int64_t value) override {
+    if (id == refused)
+      throw std::runtime_error("V4L2 device /dev/fake: setting control " + std::to_string(id) +
+                               " failed");
+    sets.emplace_back(id, value);
+    values[id] = value;
+  }
   std::string device() const override { return "V4L2 device /dev/fake"; }
 };
 
@@ -29,6 +43,9 @@ FakeControls webcam() {
   c.ranges[V4L2_CID_EXPOSURE_AUTO] = {0, 3, 1};
   c.ranges[V4L2_CID_EXPOSURE_ABSOLUTE] = {3, 2047, 1};  // 0.3 ms .. 0.2 s
   c.ranges[V4L2_CID_GAIN] = {0, 255, 1};
+  c.values = {{V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_APERTURE_PRIORITY},
+              {V4L2_CID_EXPOSURE_ABSOLUTE, 156},
+              {V4L2_CID_GAIN, 64}};
   return c;
 }
 
@@ -70,6 +87,44 @@ TEST(ExposureLock, MissingControlsAndRangesAreNamedAndNothingIsSet) {
   FakeControls auto_only = webcam();
   auto_only.ranges[V4L2_CID_EXPOSURE_AUTO] = {3, 3, 1};  // aperture priority only
   EXPECT_NE(lock_error(auto_only, {0.01, std::nullopt}).find("no manual mode"), std::string::npos);
+}
+
+TEST(SavedExposure, SetsBackGainExposureThenTheAutoMode) {
+  FakeControls c = webcam();
+  const auto before = c.values;
+  {
+    SavedExposure saved(c);
+    lock_exposure(c, {0.001, 8});
+    EXPECT_EQ(c.values.at(V4L2_CID_EXPOSURE_AUTO), V4L2_EXPOSURE_MANUAL);
+  }  // destroyed without restore(): the session ended on an error
+  EXPECT_EQ(c.values, before);
+  const std::vector<std::pair<std::uint32_t, std::int64_t>> back(c.sets.end() - 3, c.sets.end());
+  const std::vector<std::pair<std::uint32_t, std::int64_t>> expected = {
+      {V4L2_CID_GAIN, 64},
+      {V4L2_CID_EXPOSURE_ABSOLUTE, 156},
+      {V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_APERTURE_PRIORITY}};
+  EXPECT_EQ(back, expected);
+}
+
+TEST(SavedExposure, EachControlIsTriedAndTheFailuresAreNamed) {
+  FakeControls c = webcam();
+  c.ranges.erase(V4L2_CID_GAIN);  // a camera without gain: nothing saved for it
+  {
+    SavedExposure saved(c);
+    lock_exposure(c, {0.001, std::nullopt});
+    c.refused = V4L2_CID_EXPOSURE_ABSOLUTE;
+    c.sets.clear();
+    const std::string failed = saved.restore();
+    EXPECT_NE(
+        failed.find("/dev/fake: setting control " + std::to_string(V4L2_CID_EXPOSURE_ABSOLUTE)),
+        std::string::npos)
+        << failed;
+    const std::vector<std::pair<std::uint32_t, std::int64_t>> expected = {
+        {V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_APERTURE_PRIORITY}};
+    EXPECT_EQ(c.sets, expected);  // the mode is set back even though the exposure was refused
+    c.sets.clear();
+  }
+  EXPECT_TRUE(c.sets.empty());  // restored once: the destructor sets nothing more
 }
 
 TEST(ExposureLock, AMissingDeviceIsAClearError) {

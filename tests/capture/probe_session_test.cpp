@@ -80,8 +80,11 @@ TEST(ProbeSession, ReplayBracketsBecomeProbesWithMasks) {
   const ProbeManifest m = run_probe_session(*source, session_spec(), out,
                                             [&](const std::string& l) { lines.push_back(l); });
   ASSERT_EQ(m.probes.size(), 2u);
-  ASSERT_EQ(lines.size(), 2u);
-  EXPECT_NE(lines[1].find("probe 2/2"), std::string::npos) << lines[1];
+  // One line per probe, and once a warning: the 64-pixel photographs (ball radius 29 px)
+  // resolve a 32x16 probe only near its centre.
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_NE(lines[1].find("resolves a 32x16 probe only to"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find("probe 2/2"), std::string::npos) << lines[2];
   const ProbeSet set = load_probe_set(out / "probes.json");  // the ILF build's reader
   ASSERT_EQ(set.probes.size(), 2u);
   EXPECT_EQ(set.probes[1].position, kSessionPositions[1]);
@@ -180,16 +183,25 @@ class FakeCamera final : public FrameSource, public CameraControls {
     const auto it = ranges.find(id);
     return it == ranges.end() ? std::nullopt : std::optional<ControlRange>(it->second);
   }
+  std::optional<std::int64_t> get(std::uint32_t id) override {
+    if (id == V4L2_CID_EXPOSURE_ABSOLUTE) return units_;
+    if (id == V4L2_CID_EXPOSURE_AUTO) return mode_;
+    return std::nullopt;  // gain: unreadable, so not set back
+  }
   void set(std::uint32_t id, std::int64_t value) override {
     sets.emplace_back(id, value);
     if (id == V4L2_CID_EXPOSURE_ABSOLUTE) units_ = value;
+    if (id == V4L2_CID_EXPOSURE_AUTO) mode_ = value;
   }
+  std::int64_t mode() const { return mode_; }
+  std::int64_t units() const { return units_; }
   std::string device() const override { return "V4L2 device /dev/fake"; }
 
  private:
   Image radiance_;
   int in_flight_;
   std::int64_t units_ = 333;  // auto exposure's choice before the bracket
+  std::int64_t mode_ = V4L2_EXPOSURE_APERTURE_PRIORITY;
   std::deque<std::int64_t> pipeline_;
   std::int64_t sequence_ = 0;
   FrameSourceInfo info_;
@@ -257,6 +269,9 @@ TEST(ProbeSession, ASourceWithControlsHasEachExposureSet) {
       run_probe_session(cam, spec, out, [&](const std::string& l) { lines.push_back(l); });
   ASSERT_EQ(m.probes.size(), 2u);
   EXPECT_EQ(cam.exposed.size(), 2u * 3u * 3u);  // two dropped per frame kept
+  // The camera is left as the session found it: auto exposure at its own choice.
+  EXPECT_EQ(cam.mode(), V4L2_EXPOSURE_APERTURE_PRIORITY);
+  EXPECT_EQ(cam.units(), 333);
   const ProbeSet set = load_probe_set(out / "probes.json");
   ASSERT_EQ(set.probes.size(), 2u);
   ASSERT_EQ(set.probes[0].valid.size(), 32u * 16u);
@@ -312,6 +327,8 @@ TEST(ProbeSession, ExposureControlErrorsNameTheControlAndTheSource) {
   EXPECT_NE(error(ends).find("fake://camera: the source ended after 1 of a bracket's 3 frames"),
             std::string::npos)
       << error(ends);
+  EXPECT_EQ(ends.mode(), V4L2_EXPOSURE_APERTURE_PRIORITY);  // set back after the error too
+  EXPECT_EQ(ends.units(), 333);
   spec.bracket_ev = {0, 2};
   FakeCamera fine(Image(8, 8), 1);
   EXPECT_NE(error(fine).find("the bracket has 2 stops for 3 frames"), std::string::npos);

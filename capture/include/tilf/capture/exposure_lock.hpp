@@ -9,6 +9,8 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace tilf::capture {
 
@@ -23,6 +25,9 @@ class CameraControls {
   virtual ~CameraControls() = default;
   // The control's range, or nullopt when the camera has no such control (or it is disabled).
   virtual std::optional<ControlRange> query(std::uint32_t id) = 0;
+  // The control's current value, or nullopt when the camera has no such control or cannot
+  // read it.
+  virtual std::optional<std::int64_t> get(std::uint32_t id) = 0;
   // Throws std::runtime_error naming the device and control when the camera refuses the value.
   virtual void set(std::uint32_t id, std::int64_t value) = 0;
   virtual std::string device() const = 0;
@@ -40,5 +45,25 @@ struct ExposureSetting {
 // rounded to the control's units and step. Throws std::runtime_error naming the device and
 // the control: missing ("has no 'exposure, absolute' control"), or the value out of its range.
 double lock_exposure(CameraControls& controls, const ExposureSetting& setting);
+
+// The exposure controls as a camera had them before a bracket (its mode, exposure and gain,
+// those it has), set back by restore() or else on destruction: a webcam left in manual
+// exposure shows every later scene at the bracket's last stop.
+class SavedExposure {
+ public:
+  explicit SavedExposure(CameraControls& controls);
+  SavedExposure(const SavedExposure&) = delete;
+  SavedExposure& operator=(const SavedExposure&) = delete;
+  ~SavedExposure();
+  // The gain and exposure first, then the mode (a camera may refuse an exposure while in auto
+  // mode), each only if it changed; every control is tried. Returns "" or the failures, each
+  // naming its control.
+  std::string restore();
+
+ private:
+  CameraControls& controls_;
+  std::vector<std::pair<std::uint32_t, std::int64_t>> saved_;  // in the order to set back
+  bool restored_ = false;
+};
 
 }  // namespace tilf::capture

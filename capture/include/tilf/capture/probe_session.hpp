@@ -4,7 +4,9 @@
 // mask, and probes.json is rewritten with every probe so far, so a session interrupted at probe
 // 30 leaves probes 1-29 valid. With exposure_0ev set, the source must have controls
 // (FrameSource::controls(): v4l2://), and each frame of a bracket is taken after the camera's
-// exposure (and gain) is locked to it; otherwise each frame must carry its exposure time
+// exposure (and gain) is locked to it, and the controls are set back as the camera had them
+// when the session ends, finished or not (SavedExposure); otherwise each frame must carry its
+// exposure time
 // (Frame::exposure_time: replay:// reads it from its sidecar's exposure_s).
 #include <tilf/capture/camera_response.hpp>
 #include <tilf/capture/exposure_lock.hpp>
