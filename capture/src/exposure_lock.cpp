@@ -80,7 +80,35 @@ std::int64_t control_value(CameraControls& c, std::uint32_t id, const ControlRan
   return v;
 }
 
+std::string format_gain(double g) {
+  return g == std::round(g) ? std::to_string(std::llround(g)) : std::to_string(g);
+}
+
+class ControlsExposure final : public ExposureControl {
+ public:
+  explicit ControlsExposure(CameraControls& controls) : controls_(controls) {}
+  std::string device() const override { return controls_.device(); }
+  double lock(const ExposureSetting& setting) override {
+    if (!saved_) saved_.emplace(controls_);
+    return lock_exposure(controls_, setting);
+  }
+  std::string restore() override {
+    if (!saved_) return "";
+    std::string failed = saved_->restore();
+    saved_.reset();
+    return failed;
+  }
+
+ private:
+  CameraControls& controls_;
+  std::optional<SavedExposure> saved_;
+};
+
 }  // namespace
+
+std::unique_ptr<ExposureControl> exposure_through(CameraControls& controls) {
+  return std::make_unique<ControlsExposure>(controls);
+}
 
 std::unique_ptr<CameraControls> v4l2_controls(const V4l2Device& device) {
   return std::make_unique<V4l2Controls>(device);
@@ -102,8 +130,7 @@ double lock_exposure(CameraControls& c, const ExposureSetting& s) {
                     "exposure " + std::to_string(s.exposure_time) + " s");
   std::int64_t gain_value = 0;
   if (gain)
-    gain_value = control_value(c, V4L2_CID_GAIN, *gain, static_cast<double>(*s.gain),
-                               "gain " + std::to_string(*s.gain));
+    gain_value = control_value(c, V4L2_CID_GAIN, *gain, *s.gain, "gain " + format_gain(*s.gain));
   c.set(V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL);
   c.set(V4L2_CID_EXPOSURE_ABSOLUTE, units);
   if (gain) c.set(V4L2_CID_GAIN, gain_value);

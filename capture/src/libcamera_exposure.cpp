@@ -55,4 +55,31 @@ libcamera::ControlList libcamera_exposure_controls(const libcamera::ControlInfoM
   return list;
 }
 
+LibcameraBracketExposure::LibcameraBracketExposure(
+    const libcamera::ControlInfoMap& info, std::string camera,
+    std::optional<libcamera::ControlList> started_with)
+    : info_(info),
+      camera_(std::move(camera)),
+      started_with_(std::move(started_with)),
+      controls_(info) {}
+
+double LibcameraBracketExposure::lock(const ExposureSetting& s) {
+  LibcameraExposure e{s.exposure_time, std::nullopt};
+  if (s.gain) e.analogue_gain = static_cast<float>(*s.gain);
+  controls_ = libcamera_exposure_controls(info_, e, camera_);
+  return static_cast<double>(controls_.get(libcamera::controls::ExposureTime).value_or(0)) * 1e-6;
+}
+
+std::string LibcameraBracketExposure::restore() {
+  if (started_with_) {
+    controls_ = *started_with_;
+    return "";
+  }
+  libcamera::ControlList automatic(info_);
+  if (info_.find(&libcamera::controls::AeEnable) != info_.end())
+    automatic.set(libcamera::controls::AeEnable, true);
+  controls_ = std::move(automatic);
+  return "";
+}
+
 }  // namespace tilf::capture

@@ -138,6 +138,12 @@ class LibcameraFrameSource final : public FrameSource {
 
   const FrameSourceInfo& info() const override { return info_; }
 
+  ExposureControl* exposure_control() override { return exposure_ ? &*exposure_ : nullptr; }
+  // Every queued request was queued with the controls before the change, and libcamera applies
+  // a sensor control a couple of frames late (its DelayedControls); the frames' metadata says
+  // which exposure each had, and take_controlled_bracket waits for it past these.
+  int frames_in_flight() const override { return static_cast<int>(requests_.size()) + 2; }
+
  private:
   struct PlaneView {
     const std::uint8_t* data = nullptr;
@@ -189,6 +195,7 @@ class LibcameraFrameSource final : public FrameSource {
     if (const int rc = camera_->start(locked ? &*locked : nullptr); rc != 0)
       fail(std::string("cannot start the camera: ") + std::strerror(-rc));
     started_ = true;
+    exposure_.emplace(camera_->controls(), camera_->id(), std::move(locked));
     for (const auto& request : requests_) {
       if (const int rc = camera_->queueRequest(request.get()); rc != 0)
         fail(std::string("cannot queue a request: ") + std::strerror(-rc));
@@ -284,8 +291,10 @@ class LibcameraFrameSource final : public FrameSource {
     completed_cv_.notify_one();
   }
 
+  // A bracket's exposure (exposure_control()) rides on every request queued after it is set.
   void requeue(lc::Request* request) {
     request->reuse(lc::Request::ReuseBuffers);
+    if (exposure_) request->controls().merge(exposure_->controls());
     if (const int rc = camera_->queueRequest(request); rc != 0)
       fail(std::string("cannot queue a request again: ") + std::strerror(-rc));
   }
@@ -370,6 +379,7 @@ class LibcameraFrameSource final : public FrameSource {
   void shutdown() noexcept {
     if (started_) camera_->stop();
     started_ = false;
+    exposure_.reset();
     if (connected_) {
       camera_->requestCompleted.disconnect(this);
       camera_->disconnected.disconnect(this);
@@ -404,6 +414,7 @@ class LibcameraFrameSource final : public FrameSource {
   std::vector<MappedRegion> maps_;
   std::map<const lc::FrameBuffer*, std::vector<PlaneView>> planes_;
   std::vector<std::unique_ptr<lc::Request>> requests_;
+  std::optional<LibcameraBracketExposure> exposure_;  // refers to camera_'s controls
   bool acquired_ = false;
   bool connected_ = false;
   bool started_ = false;

@@ -50,22 +50,46 @@ Frame next_frame(FrameSource& source, std::size_t taken, std::size_t size) {
   return std::move(*f);
 }
 
+// Sets the camera back when a session ends on an error (restore() after a restore() changes
+// nothing: the session's own call reports its failures).
+struct ExposureRestore {
+  ExposureControl* exposure;
+  ~ExposureRestore() {
+    try {
+      if (exposure != nullptr) exposure->restore();
+    } catch (...) {  // a destructor must not throw; the session's error is the one to report
+    }
+  }
+};
+
 void write_manifest(const std::filesystem::path& path, const ProbeManifest& m) {
   write_atomically(path, [&](const std::filesystem::path& tmp) { write_probe_manifest(tmp, m); });
 }
 
 }  // namespace
 
-std::vector<Frame> take_controlled_bracket(FrameSource& source, CameraControls& controls,
+std::vector<Frame> take_controlled_bracket(FrameSource& source, ExposureControl& exposure,
                                            std::span<const double> times,
-                                           std::optional<std::int64_t> gain) {
+                                           std::optional<double> gain) {
   const int in_flight = std::max(source.frames_in_flight(), 0);
   std::vector<Frame> frames;
   for (const double t : times) {
-    const double set = lock_exposure(controls, {t, gain});
+    const double set = exposure.lock({t, gain});
     for (int k = 0; k < in_flight; ++k)
       next_frame(source, frames.size(), times.size());
     Frame f = next_frame(source, frames.size(), times.size());
+    // 0.5 %: a sensor rounds to its line time.
+    const auto reports_other = [&](const Frame& g) {
+      return g.exposure_time > 0.0 && std::abs(g.exposure_time - set) > 0.005 * set;
+    };
+    for (int late = 0; reports_other(f); ++late) {
+      if (late == kMaxLateFrames)
+        throw std::runtime_error(exposure.device() + ": " + std::to_string(in_flight + late + 1) +
+                                 " frames after setting the exposure to " + std::to_string(set) +
+                                 " s, the camera still reports " + std::to_string(f.exposure_time) +
+                                 " s");
+      f = next_frame(source, frames.size(), times.size());
+    }
     f.exposure_time = set;
     frames.push_back(std::move(f));
   }
@@ -79,15 +103,16 @@ ProbeManifest run_probe_session(FrameSource& source, const ProbeSessionSpec& spe
   if (count == 0) throw std::invalid_argument("capture probes: no probe positions");
   if (spec.bracket_size < 2)
     throw std::invalid_argument("capture probes: a bracket needs at least two exposures");
-  CameraControls* const controls = spec.exposure_0ev > 0.0 ? source.controls() : nullptr;
+  ExposureControl* const exposure = spec.exposure_0ev > 0.0 ? source.exposure_control() : nullptr;
   std::vector<double> set_times;  // the bracket's exposure times, when the session sets them
   if (spec.exposure_0ev > 0.0) {
     if (!std::isfinite(spec.exposure_0ev))
       throw std::invalid_argument("capture probes: the 0 EV exposure time must be finite");
-    if (controls == nullptr)
+    if (exposure == nullptr)
       throw std::runtime_error(source.info().uri +
                                ": --exposure needs a source whose camera's exposure can be set "
-                               "(v4l2://); this one reports each frame's (replay:// sidecar)");
+                               "(v4l2://, libcamera://); this one reports each frame's (replay:// "
+                               "sidecar)");
     if (static_cast<int>(spec.bracket_ev.size()) != spec.bracket_size)
       throw std::invalid_argument("capture probes: the bracket has " +
                                   std::to_string(spec.bracket_ev.size()) + " stops for " +
@@ -95,9 +120,8 @@ ProbeManifest run_probe_session(FrameSource& source, const ProbeSessionSpec& spe
     for (const double ev : spec.bracket_ev)
       set_times.push_back(spec.exposure_0ev * std::exp2(ev));
   }
-  // Set back when the session ends, however it ends.
-  std::optional<SavedExposure> saved;
-  if (controls != nullptr) saved.emplace(*controls);
+  // The camera set back when the session ends, however it ends.
+  const ExposureRestore restore_at_exit{exposure};
   std::filesystem::create_directories(out_dir);
   ProbeManifest manifest = spec.manifest;
   manifest.probes.clear();
@@ -113,9 +137,9 @@ ProbeManifest run_probe_session(FrameSource& source, const ProbeSessionSpec& spe
     }
     std::vector<double> times;
     std::vector<Frame> frames;
-    if (controls != nullptr) {
+    if (exposure != nullptr) {
       try {
-        frames = take_controlled_bracket(source, *controls, set_times, spec.gain);
+        frames = take_controlled_bracket(source, *exposure, set_times, spec.gain);
       } catch (const std::runtime_error& e) {
         throw std::runtime_error(what + ": " + e.what());
       }
@@ -157,9 +181,9 @@ ProbeManifest run_probe_session(FrameSource& source, const ProbeSessionSpec& spe
     if (i == 0)
       if (const std::string w = resolution_warning(probe, what); !w.empty()) progress(w);
   }
-  if (saved)
-    if (const std::string failed = saved->restore(); !failed.empty())
-      progress("the camera's exposure controls could not all be set back: " + failed);
+  if (exposure != nullptr)
+    if (const std::string failed = exposure->restore(); !failed.empty())
+      progress("the camera's exposure could not all be set back: " + failed);
   return manifest;
 }
 

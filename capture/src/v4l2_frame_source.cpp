@@ -197,16 +197,20 @@ class V4l2FrameSource final : public FrameSource {
 
   void close() override {
     // Order matters: stop streaming, unmap, then close the descriptor (the controls use it).
+    exposure_.reset();
     controls_.reset();
     streaming_.reset();
     buffers_.clear();
     device_.reset();
   }
 
-  CameraControls* controls() override {
+  ExposureControl* exposure_control() override {
     if (!device_) return nullptr;
-    if (!controls_) controls_ = v4l2_controls(*device_);
-    return controls_.get();
+    if (!controls_) {
+      controls_ = v4l2_controls(*device_);
+      exposure_ = exposure_through(*controls_);
+    }
+    return exposure_.get();
   }
   // Every driver buffer may hold a frame exposed before the change, and the sensor's current
   // frame too.
@@ -396,7 +400,8 @@ class V4l2FrameSource final : public FrameSource {
   std::optional<V4l2Device> device_;
   std::vector<MappedBuffer> buffers_;
   std::optional<StreamingGuard> streaming_;
-  std::unique_ptr<CameraControls> controls_;  // refers to *device_: reset before it
+  std::unique_ptr<CameraControls> controls_;   // refers to *device_: reset before it
+  std::unique_ptr<ExposureControl> exposure_;  // refers to *controls_: reset before it
 };
 
 }  // namespace

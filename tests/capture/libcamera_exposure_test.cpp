@@ -57,6 +57,37 @@ TEST(LibcameraExposure, MissingControlsAndRangesAreNamed) {
             std::string::npos);
 }
 
+// A session's bracket through libcamera: each lock() replaces what the requests queued next
+// carry; restore() hands them back what the stream started with.
+TEST(LibcameraBracketExposure, EachLockIsWhatTheNextRequestsCarryAndRestoreUndoesIt) {
+  const lc::ControlInfoMap info = camera_controls(true, true);
+  LibcameraBracketExposure automatic(info, "cam0", std::nullopt);
+  EXPECT_TRUE(automatic.controls().empty());  // before a bracket: the camera's own
+  EXPECT_DOUBLE_EQ(automatic.lock({1.0 / 3000.0, 4.0}), 333e-6);  // whole µs
+  EXPECT_EQ(automatic.controls().get(lc::controls::AeEnable), std::optional<bool>(false));
+  EXPECT_EQ(automatic.controls().get(lc::controls::ExposureTime), std::optional<std::int32_t>(333));
+  EXPECT_EQ(automatic.controls().get(lc::controls::AnalogueGain), std::optional<float>(4.0f));
+  automatic.lock({0.01, std::nullopt});
+  EXPECT_EQ(automatic.controls().get(lc::controls::ExposureTime),
+            std::optional<std::int32_t>(10000));
+  EXPECT_FALSE(automatic.controls().contains(lc::controls::AnalogueGain.id()));
+  // A refused setting leaves the last one in place.
+  EXPECT_THROW(automatic.lock({1.0, std::nullopt}), std::runtime_error);
+  EXPECT_EQ(automatic.controls().get(lc::controls::ExposureTime),
+            std::optional<std::int32_t>(10000));
+  EXPECT_EQ(automatic.restore(), "");
+  EXPECT_EQ(automatic.controls().get(lc::controls::AeEnable), std::optional<bool>(true));
+  EXPECT_FALSE(automatic.controls().contains(lc::controls::ExposureTime.id()));
+  // A stream started at a locked exposure (libcamera://…?exposure_s=) goes back to it.
+  LibcameraBracketExposure locked(info, "cam0",
+                                  libcamera_exposure_controls(info, {0.004, std::nullopt}, "cam0"));
+  locked.lock({0.001, std::nullopt});
+  locked.restore();
+  EXPECT_EQ(locked.controls().get(lc::controls::AeEnable), std::optional<bool>(false));
+  EXPECT_EQ(locked.controls().get(lc::controls::ExposureTime), std::optional<std::int32_t>(4000));
+  EXPECT_EQ(locked.device(), "camera 'cam0'");
+}
+
 }  // namespace
 }  // namespace tilf::capture
 

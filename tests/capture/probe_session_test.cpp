@@ -158,6 +158,9 @@ class FakeCamera final : public FrameSource, public CameraControls {
   std::vector<std::pair<std::uint32_t, std::int64_t>> sets;
   std::map<std::int64_t, double> exposed;  // frame sequence -> the exposure it really had (s)
   std::size_t frame_limit = SIZE_MAX;
+  // As libcamera's metadata does: each frame carries the exposure it really had.
+  bool reports_exposure = false;
+  int claimed_in_flight = -1;  // >= 0: what frames_in_flight() says, if not the truth
 
   // FrameSource
   std::optional<Frame> next() override {
@@ -166,7 +169,7 @@ class FakeCamera final : public FrameSource, public CameraControls {
     const double t = static_cast<double>(pipeline_.front()) * 100e-6;
     pipeline_.pop_front();
     Frame f = expose(radiance_, t, SensorModel{}, static_cast<std::uint64_t>(sequence_));
-    f.exposure_time = 0.0;  // a webcam does not report it
+    f.exposure_time = reports_exposure ? t : 0.0;  // a webcam does not report it
     f.sequence = sequence_++;
     f.timestamp_ns = f.sequence * 33'000'000;
     exposed[f.sequence] = t;
@@ -175,8 +178,13 @@ class FakeCamera final : public FrameSource, public CameraControls {
   void close() override {}
   void cancel() override {}
   const FrameSourceInfo& info() const override { return info_; }
-  CameraControls* controls() override { return this; }
-  int frames_in_flight() const override { return in_flight_; }
+  ExposureControl* exposure_control() override {
+    if (!exposure_) exposure_ = exposure_through(*this);
+    return exposure_.get();
+  }
+  int frames_in_flight() const override {
+    return claimed_in_flight >= 0 ? claimed_in_flight : in_flight_;
+  }
 
   // CameraControls
   std::optional<ControlRange> query(std::uint32_t id) override {
@@ -205,6 +213,7 @@ class FakeCamera final : public FrameSource, public CameraControls {
   std::deque<std::int64_t> pipeline_;
   std::int64_t sequence_ = 0;
   FrameSourceInfo info_;
+  std::unique_ptr<ExposureControl> exposure_;
 };
 
 Image ball_radiance() {
@@ -225,7 +234,7 @@ Image ball_radiance() {
 TEST(ControlledBracket, EachExposureIsSetThenTheFramesInFlightAreDropped) {
   FakeCamera cam(ball_radiance(), 3);
   const std::vector<double> times = {0.001, 0.004, 0.016};
-  const std::vector<Frame> frames = take_controlled_bracket(cam, *cam.controls(), times, 8);
+  const std::vector<Frame> frames = take_controlled_bracket(cam, *cam.exposure_control(), times, 8);
   ASSERT_EQ(frames.size(), 3u);
   for (std::size_t i = 0; i < frames.size(); ++i) {
     EXPECT_EQ(frames[i].sequence, static_cast<std::int64_t>(4 * i + 3));  // 3 dropped before each
@@ -252,6 +261,35 @@ TEST(ControlledBracket, EachExposureIsSetThenTheFramesInFlightAreDropped) {
       {V4L2_CID_EXPOSURE_ABSOLUTE, 160},
       {V4L2_CID_GAIN, 8}};
   EXPECT_EQ(cam.sets, expected);
+}
+
+// A camera that reports each frame's exposure (libcamera) but applies a change later than
+// frames_in_flight() says: frames are dropped until one reports the exposure set; one that
+// never applies it is an error naming the camera.
+TEST(ControlledBracket, FramesReportingAnotherExposureAreDropped) {
+  FakeCamera cam(Image(8, 8, Rgb(0.1f)), 4);
+  cam.reports_exposure = true;
+  cam.claimed_in_flight = 1;
+  const std::vector<double> times = {0.001, 0.004};
+  const std::vector<Frame> frames =
+      take_controlled_bracket(cam, *cam.exposure_control(), times, {});
+  ASSERT_EQ(frames.size(), 2u);
+  for (std::size_t i = 0; i < frames.size(); ++i)
+    EXPECT_NEAR(cam.exposed.at(frames[i].sequence), times[i], 1e-9) << i;
+  EXPECT_EQ(frames[0].sequence, 4);  // 1 dropped as claimed, 3 more that reported 0.0333 s
+  FakeCamera stuck(Image(8, 8, Rgb(0.1f)), 2 + kMaxLateFrames);
+  stuck.reports_exposure = true;
+  stuck.claimed_in_flight = 1;
+  try {
+    take_controlled_bracket(stuck, *stuck.exposure_control(), times, {});
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("V4L2 device /dev/fake: 10 frames after setting the "
+                                         "exposure to 0.001000 s, the camera still reports "
+                                         "0.033300 s"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 // tilf capture probes --exposure: the session sets each bracket frame's exposure through the

@@ -155,7 +155,7 @@ void run_synth(const SynthOptions& o) {
 
 struct SessionOptions {
   std::string source, at, bracket = "-4,-2,0,2,4", response, scene, out, exposure;
-  std::optional<std::int64_t> gain;
+  std::optional<double> gain;
   // --pose tag:ID: the tracker camera's frames and config, the tag's size and the ball's
   // centre in the tag's frame.
   std::string pose, tracking, tracker, tag_offset = "0,0,0";
@@ -339,7 +339,10 @@ void add_capture_command(CLI::App& app) {
   probes->add_option("--exposure", so->exposure,
                      "0 EV exposure time (s, 1/60): each frame's is set through the camera's "
                      "controls (v4l2://: manual exposure, exposure absolute)");
-  probes->add_option("--gain", so->gain, "With --exposure: the camera's gain (its units)");
+  probes->add_option(
+      "--gain", so->gain,
+      "With --exposure: the camera's gain (V4L2: its gain control's units; libcamera: "
+      "AnalogueGain, e.g. 2)");
   probes->add_option("--response", so->response, "Camera response JSON (tilf probe response)")
       ->check(CLI::ExistingFile);
   probes->add_flag("--align", so->align, "Align each bracket (AlignMTB)");

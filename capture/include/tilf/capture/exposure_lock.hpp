@@ -37,8 +37,23 @@ class CameraControls {
 std::unique_ptr<CameraControls> v4l2_controls(const V4l2Device& device);
 
 struct ExposureSetting {
-  double exposure_time = 0.0;        // seconds, > 0
-  std::optional<std::int64_t> gain;  // the camera's gain units; nullopt: left as it is
+  double exposure_time = 0.0;  // seconds, > 0
+  std::optional<double> gain;  // the camera's gain units; nullopt: left as it is
+};
+
+// A camera whose exposure a bracket sets frame by frame, whatever its API (v4l2://:
+// exposure_through below; libcamera://: LibcameraBracketExposure).
+class ExposureControl {
+ public:
+  virtual ~ExposureControl() = default;
+  virtual std::string device() const = 0;
+  // Auto exposure off, the exposure (and gain) set for the frames that follow; returns the
+  // exposure time set, rounded as the camera rounds it. Throws std::runtime_error naming the
+  // device and the control it lacks or refuses, having changed nothing.
+  virtual double lock(const ExposureSetting& setting) = 0;
+  // The camera as it was before the first lock(); returns "" or the failures, each naming its
+  // control.
+  virtual std::string restore() = 0;
 };
 
 // Switches auto exposure off and sets the exposure (and gain); returns the exposure time set,
@@ -65,5 +80,9 @@ class SavedExposure {
   std::vector<std::pair<std::uint32_t, std::int64_t>> saved_;  // in the order to set back
   bool restored_ = false;
 };
+
+// Exposure through a camera's V4L2 controls: lock() is lock_exposure, and the controls are
+// saved (SavedExposure) at the first lock() for restore().
+std::unique_ptr<ExposureControl> exposure_through(CameraControls& controls);
 
 }  // namespace tilf::capture

@@ -15,7 +15,7 @@
 
 namespace tilf::capture {
 
-class CameraControls;  // exposure_lock.hpp
+class ExposureControl;  // exposure_lock.hpp
 
 enum class PixelFormat { Gray8, Bgr8 };
 
@@ -55,10 +55,11 @@ class FrameSource {
   // member that may be called while another thread is in next(); close() still releases.
   virtual void cancel() = 0;
   virtual const FrameSourceInfo& info() const = 0;
-  // The camera's controls when the source can change them between frames (v4l2://: exposure
-  // and gain for a bracket), else nullptr. Owned by the source, valid until close().
-  virtual CameraControls* controls() { return nullptr; }
-  // How many frames already queued or being exposed when controls change: the next ones
+  // The camera's exposure when the source can change it between frames (v4l2://,
+  // libcamera://: exposure and gain for a bracket), else nullptr. Owned by the source, valid
+  // until close().
+  virtual ExposureControl* exposure_control() { return nullptr; }
+  // How many frames already queued or being exposed when the exposure changes: the next ones
   // still carry the old setting and are dropped after a change.
   virtual int frames_in_flight() const { return 0; }
 };

@@ -7,7 +7,9 @@
 
 #include <libcamera/controls.h>
 
+#include <optional>
 #include <string>
+#include <utility>
 
 namespace tilf::capture {
 
@@ -23,5 +25,29 @@ struct LibcameraExposure {
 libcamera::ControlList libcamera_exposure_controls(const libcamera::ControlInfoMap& info,
                                                    const LibcameraExposure& setting,
                                                    const std::string& camera);
+
+// A libcamera camera's exposure set frame by frame: lock() checks the setting against the
+// camera's controls (libcamera_exposure_controls) and holds it for every request queued from
+// then on; restore() holds the controls the stream started with instead (the URI's locked
+// exposure, else auto exposure: AeEnable on). The frame source applies
+// controls() to each request it queues; the frames' metadata then reports the exposure used.
+class LibcameraBracketExposure final : public ExposureControl {
+ public:
+  // info: the camera's controls, outliving this object; started_with: what Camera::start() was
+  // given (nullopt: nothing, so auto exposure).
+  LibcameraBracketExposure(const libcamera::ControlInfoMap& info, std::string camera,
+                           std::optional<libcamera::ControlList> started_with);
+  std::string device() const override { return "camera '" + camera_ + "'"; }
+  double lock(const ExposureSetting& setting) override;
+  std::string restore() override;
+  // What each request queued now carries (empty before the first lock()).
+  const libcamera::ControlList& controls() const { return controls_; }
+
+ private:
+  const libcamera::ControlInfoMap& info_;
+  std::string camera_;
+  std::optional<libcamera::ControlList> started_with_;
+  libcamera::ControlList controls_;
+};
 
 }  // namespace tilf::capture
