@@ -308,7 +308,7 @@ void add_capture_command(CLI::App& app) {
   probes
       ->add_option("--source", so->source,
                    "Frame source: replay://DIR whose timestamp sidecar has exposure_s, or "
-                   "v4l2:///dev/videoN with --exposure")
+                   "v4l2:///dev/videoN or libcamera://ID with --exposure")
       ->required();
   probes->add_option("--at", so->at, "Probe positions x,y,z;x,y,z;... in capture order");
   probes->add_option("--pose", so->pose,
@@ -338,7 +338,8 @@ void add_capture_command(CLI::App& app) {
       ->capture_default_str();
   probes->add_option("--exposure", so->exposure,
                      "0 EV exposure time (s, 1/60): each frame's is set through the camera's "
-                     "controls (v4l2://: manual exposure, exposure absolute)");
+                     "controls (v4l2://: manual exposure, exposure absolute; libcamera://: "
+                     "AeEnable off, ExposureTime)");
   probes->add_option(
       "--gain", so->gain,
       "With --exposure: the camera's gain (V4L2: its gain control's units; libcamera: "
