@@ -74,49 +74,29 @@ class EntryGather {
   float delta_;
 };
 
-// A probe's masked pixels (valid == 0) as runs [first, count, first, count, ...] of row-major
-// pixel indices: a mirror ball's mask is a few runs per row, where a bitmap would not be.
-nlohmann::json masked_runs(std::span<const std::uint8_t> valid) {
-  nlohmann::json runs = nlohmann::json::array();
-  for (std::size_t i = 0; i < valid.size();) {
-    if (valid[i] != 0) {
-      ++i;
-      continue;
-    }
-    const std::size_t first = i;
-    while (i < valid.size() && valid[i] == 0)
-      ++i;
-    runs.push_back(first);
-    runs.push_back(i - first);
-  }
-  return runs;
-}
-
-// The probes' geometry and masks, so that DCP can replay the capture's views
-// (capture_views.hpp).
-nlohmann::json probe_views_json(std::span<const LightProbe> probes) {
-  nlohmann::json views = nlohmann::json::array();
-  for (const LightProbe& p : probes) {
-    nlohmann::json m = nlohmann::json::array();
-    for (int c = 0; c < 3; ++c)
-      for (int r = 0; r < 3; ++r)
-        m.push_back(p.orientation[c][r]);
-    nlohmann::json v = {{"position", {p.position.x, p.position.y, p.position.z}},
-                        {"orientation", std::move(m)},
-                        {"width", p.image.width},
-                        {"height", p.image.height}};
-    if (nlohmann::json runs = masked_runs(p.valid); !runs.empty()) v["masked"] = std::move(runs);
-    views.push_back(std::move(v));
-  }
-  return views;
+// The probes' geometry and masks and the options their views were chosen with, so that DCP
+// can replay the capture's views (capture_views.hpp).
+CaptureRecord capture_record(std::span<const LightProbe> probes, int views_per_entry,
+                             float footprint_exponent, float light_margin_pixels) {
+  CaptureRecord r;
+  for (const LightProbe& p : probes)
+    r.probes.push_back(
+        {p.position, p.orientation, p.image.width, p.image.height, masked_runs(p.valid)});
+  r.views_per_entry = std::clamp(views_per_entry, 1, detail::kMaxViews);
+  r.footprint_exponent = footprint_exponent;
+  r.light_margin_pixels = light_margin_pixels;
+  check_capture_record(r);  // what a reader of the file will insist on
+  return r;
 }
 
 void validate(std::span<const LightProbe> probes, const Scene& room) {
   if (probes.empty()) throw std::invalid_argument("ILF build: no probes");
   for (const LightProbe& p : probes) {
     const std::string name = "probe " + std::to_string(p.id);
-    if (p.image.width <= 0 || p.image.width != 2 * p.image.height) {
-      throw std::invalid_argument(name + ": image must be lat-long with width = 2 x height");
+    if (p.image.height <= 0 || p.image.height > kMaxProbeHeight ||
+        p.image.width != 2 * p.image.height) {
+      throw std::invalid_argument(name + ": image must be lat-long with width = 2 x height ≤ " +
+                                  std::to_string(2 * kMaxProbeHeight));
     }
     if (!room.capture_region.contains(p.position))
       throw std::invalid_argument(name + ": outside the capture region");
@@ -136,7 +116,6 @@ void build_atlas(std::span<const LightProbe> probes, const Scene& room, const Bu
                     {"representation", "atlas"},
                     {"scene", room.name},
                     {"build_seconds", ar.seconds},
-                    {"light_margin_pixels", options.atlas.light_margin_pixels},
                     {"atlas",
                      {{"charts", ar.charts},
                       {"texels", ar.texels},
@@ -146,10 +125,7 @@ void build_atlas(std::span<const LightProbe> probes, const Scene& room, const Bu
                       {"masked_only", ar.masked_only},
                       {"filled", ar.filled},
                       {"outlier_views", ar.outlier_views},
-                      {"texel_m", {ar.texel_min, ar.texel_median, ar.texel_max}},
-                      {"views_per_texel", options.atlas.views_per_texel},
-                      {"footprint_exponent", options.atlas.footprint_exponent}}}};
-  ilf.provenance["probe_views"] = probe_views_json(probes);
+                      {"texel_m", {ar.texel_min, ar.texel_median, ar.texel_max}}}}};
   if (report != nullptr) {
     *report = {};
     report->seconds = ar.seconds;
@@ -236,9 +212,15 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
   ilf.lights = std::move(light_models);
   ilf.scene_hash = room.source_hash;
   if (options.representation == Representation::Atlas) {
+    const AtlasOptions& a = options.atlas;
+    ilf.capture =
+        capture_record(probes, a.views_per_texel, a.footprint_exponent, a.light_margin_pixels);
     build_atlas(probes, room, options, ilf, report);
     return ilf;
   }
+  const int views_per_entry = std::clamp(options.probes_per_entry, 1, detail::kMaxViews);
+  ilf.capture = capture_record(probes, views_per_entry, CaptureRecord{}.footprint_exponent,
+                               options.light_margin_pixels);  // an atlas's option, unused here
   ilf.table.assign(ilf.layout.entry_count, Rgb(0.0f));
   ilf.hits.assign(ilf.layout.entry_count, HitRecord{});
 
@@ -250,7 +232,6 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
   indirect.reserve(probes.size());
   for (const LightProbe& p : probes)
     indirect.push_back(without_lights(p, ilf.lights, options.light_margin_pixels));
-  const int views_per_entry = std::clamp(options.probes_per_entry, 1, detail::kMaxViews);
   const EntryGather gather(indirect, scene, views_per_entry, detail::view_delta(options.dir_res));
   const Counters total = trace_cells(ilf, scene, gather);
 
@@ -259,8 +240,6 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
                     {"representation", "table"},
                     {"face_res", options.face_res},
                     {"dir_res", options.dir_res},
-                    {"probes_per_entry", views_per_entry},
-                    {"light_margin_pixels", options.light_margin_pixels},
                     {"scene", room.name},
                     {"build_seconds", secs},
                     {"entries",
@@ -270,7 +249,6 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
                       {"unseen", total.unseen},
                       {"filled", total.filled},
                       {"masked", total.masked}}}};
-  ilf.provenance["probe_views"] = probe_views_json(probes);
   if (report != nullptr) {
     *report = {};
     report->seconds = secs;

@@ -17,57 +17,6 @@
 namespace tilf::ilf {
 namespace {
 
-float number(const nlohmann::json& j, const std::string& field) {
-  if (!j.is_number() || !std::isfinite(j.get<double>()))
-    throw std::invalid_argument("ILF provenance: " + field + " must be a finite number");
-  return j.get<float>();
-}
-
-// j[key], which must be an array of size numbers.
-std::vector<float> numbers(const nlohmann::json& j, const char* key, std::size_t size,
-                           const std::string& field) {
-  const auto it = j.find(key);
-  if (it == j.end() || !it->is_array() || it->size() != size)
-    throw std::invalid_argument("ILF provenance: " + field + " must be an array of " +
-                                std::to_string(size) + " numbers");
-  std::vector<float> out;
-  for (const nlohmann::json& v : *it)
-    out.push_back(number(v, field));
-  return out;
-}
-
-// j[key] if it is an integer within [0, 65535], else fallback (checked before converting: a
-// provenance value of 1e10 would not fit an int).
-int small_int(const nlohmann::json& j, const char* key, int fallback) {
-  const auto it = j.find(key);
-  if (it == j.end() || !it->is_number_integer()) return fallback;
-  const auto v = it->get<std::int64_t>();
-  return v >= 0 && v <= 65535 ? static_cast<int>(v) : fallback;
-}
-
-// p["masked"]: the probe's masked pixels as runs [first, count, ...] (build.cpp), as a per-pixel
-// map (1: masked), or empty if there are none.
-std::vector<std::uint8_t> masked_pixels(const nlohmann::json& p, std::size_t pixels,
-                                        const std::string& field) {
-  const auto it = p.find("masked");
-  if (it == p.end()) return {};
-  if (!it->is_array() || it->size() % 2 != 0 || it->size() > pixels)
-    throw std::invalid_argument("ILF provenance: " + field +
-                                " must be an array of [first, count] pixel runs");
-  std::vector<std::uint8_t> out(pixels, 0);
-  for (std::size_t r = 0; r < it->size(); r += 2) {
-    const nlohmann::json &first = (*it)[r], &count = (*it)[r + 1];
-    if (!first.is_number_unsigned() || !count.is_number_unsigned() ||
-        first.get<std::uint64_t>() >= pixels || count.get<std::uint64_t>() == 0 ||
-        count.get<std::uint64_t>() > pixels - first.get<std::uint64_t>())
-      throw std::invalid_argument("ILF provenance: " + field + "[" + std::to_string(r) +
-                                  "] must be a run of the probe's pixels");
-    const auto begin = out.begin() + static_cast<std::ptrdiff_t>(first.get<std::uint64_t>());
-    std::fill(begin, begin + static_cast<std::ptrdiff_t>(count.get<std::uint64_t>()), 1);
-  }
-  return out;
-}
-
 // Drops the views that read a pixel the probe's mask marks unmeasured (masked(probe) true) and
 // renormalises the others: the capture measured nothing there, so DCP must not replay it.
 // Returns how many remain.
@@ -132,10 +81,10 @@ UPoint CaptureViews::WallPoint::upoint() const {
 
 CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links,
                            int subsamples, std::size_t max_points) {
-  const auto it = ilf.provenance.find("probe_views");
-  if (it == ilf.provenance.end()) return;  // an ILF from before views were recorded
-  const std::vector<std::vector<std::uint8_t>> masked = read_probes(*it);
-  if (probes_.empty()) return;
+  const CaptureRecord& record = ilf.capture;
+  check_capture_record(record);  // an Ilf made in code is held to what load_ilf checks
+  const std::vector<std::vector<std::uint8_t>> masked = read_probes(record);
+  if (probes_.empty()) return;  // nothing to replay: every entry reads the UPoints
   size_views(ilf);
   const std::vector<std::vector<std::uint8_t>> avoided = avoided_pixels(ilf, masked);
   const std::function<bool(int, const Vec3&)> reads_masked = [&](int probe, const Vec3& d) {
@@ -152,55 +101,37 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
   for (const Probe& p : probes_)
     positions.push_back(p.position);
   if (ilf.atlas != nullptr) {
-    atlas_views(*ilf.atlas, ilf.provenance, room, positions, avoided, reads_masked);
+    atlas_views(*ilf.atlas, record, room, positions, avoided, reads_masked);
   } else {
     table_views(ilf, room, links, positions, avoided, reads_masked);
   }
 }
 
-std::vector<std::vector<std::uint8_t>> CaptureViews::read_probes(const nlohmann::json& views) {
-  const std::string field = "probe_views";
-  if (!views.is_array() || views.size() > 65535)
-    throw std::invalid_argument("ILF provenance: " + field + " must be an array of probes");
+std::vector<std::vector<std::uint8_t>> CaptureViews::read_probes(const CaptureRecord& record) {
   std::vector<std::vector<std::uint8_t>> masked;  // per probe: 1 where its mask marks a pixel
-  for (std::size_t i = 0; i < views.size(); ++i) {
-    const nlohmann::json& p = views[i];
-    const std::string f = field + "[" + std::to_string(i) + "]";
-    if (!p.is_object()) throw std::invalid_argument("ILF provenance: " + f + " must be an object");
+  for (const CapturedProbe& p : record.probes) {
     Probe probe;
-    const std::vector<float> pos = numbers(p, "position", 3, f + ".position");
-    probe.position = Vec3(pos[0], pos[1], pos[2]);
-    const std::vector<float> m = numbers(p, "orientation", 9, f + ".orientation");
-    for (int c = 0; c < 3; ++c)
-      for (int r = 0; r < 3; ++r)
-        probe.orientation[c][r] = m[3 * c + r];
-    probe.width = small_int(p, "width", -1);
-    probe.height = small_int(p, "height", -1);
-    if (probe.height < 1 || probe.width != 2 * probe.height || probe.width > 65535)
-      throw std::invalid_argument("ILF provenance: " + f +
-                                  ".width/height must be a lat-long size (width = 2 · height)");
+    probe.position = p.position;
+    probe.orientation = p.orientation;
+    probe.width = p.width;
+    probe.height = p.height;
     probe.offset = pixel_count_;
-    pixel_count_ += static_cast<std::size_t>(probe.width) * probe.height;
+    pixel_count_ += p.pixel_count();
     probes_.push_back(probe);
-    masked.push_back(
-        masked_pixels(p, static_cast<std::size_t>(probe.width) * probe.height, f + ".masked"));
+    masked.push_back(masked_pixels(p.masked, p.pixel_count()));
   }
   return masked;
 }
 
 std::vector<std::vector<std::uint8_t>> CaptureViews::avoided_pixels(
     const Ilf& ilf, const std::vector<std::vector<std::uint8_t>>& masked) const {
-  // The pixels build_ilf filled in over the lamps, which its views avoid where they can (an
-  // ILF from before this was recorded blended every view).
+  // The pixels build_ilf filled in over the lamps, which its views avoid where they can.
   std::vector<std::vector<std::uint8_t>> filled(probes_.size());
-  if (const auto m = ilf.provenance.find("light_margin_pixels"); m != ilf.provenance.end()) {
-    const float margin = number(*m, "light_margin_pixels");
-    tbb::parallel_for(std::size_t{0}, probes_.size(), [&](std::size_t i) {
-      const Probe& p = probes_[i];
-      filled[i] = detail::light_footprints(p.position, p.orientation, p.width, p.height, ilf.lights,
-                                           margin);
-    });
-  }
+  tbb::parallel_for(std::size_t{0}, probes_.size(), [&](std::size_t i) {
+    const Probe& p = probes_[i];
+    filled[i] = detail::light_footprints(p.position, p.orientation, p.width, p.height, ilf.lights,
+                                         ilf.capture.light_margin_pixels);
+  });
   // Views avoid masked pixels as ilf::build's did (without_lights fills them in as a lamp's).
   for (std::size_t i = 0; i < probes_.size(); ++i) {
     if (masked[i].empty()) continue;
@@ -250,7 +181,7 @@ void CaptureViews::table_views(const Ilf& ilf, const RenderScene& room, const En
                                std::span<const Vec3> positions,
                                std::span<const std::vector<std::uint8_t>> filled,
                                const std::function<bool(int, const Vec3&)>& reads_masked) {
-  const int k = std::clamp(small_int(ilf.provenance, "probes_per_entry", 4), 1, detail::kMaxViews);
+  const int k = ilf.capture.views_per_entry;
   const float delta = detail::view_delta(ilf.layout.dir_res);
   const Layout& layout = ilf.layout;
   stride_ = k;
@@ -397,15 +328,12 @@ void CaptureViews::set_view(std::size_t slot, int probe, const Vec3& d, float we
   views_[slot] = pack(v);
 }
 
-void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
+void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const CaptureRecord& record,
                                const RenderScene& room, std::span<const Vec3> positions,
                                std::span<const std::vector<std::uint8_t>> filled,
                                const std::function<bool(int, const Vec3&)>& reads_masked) {
-  const nlohmann::json options = provenance.value("atlas", nlohmann::json::object());
-  const int k = std::clamp(small_int(options, "views_per_texel", 4), 1, detail::kMaxViews);
-  const float exponent = options.contains("footprint_exponent")
-                             ? number(options["footprint_exponent"], "atlas.footprint_exponent")
-                             : 8.0f;
+  const int k = record.views_per_entry;
+  const float exponent = record.footprint_exponent;
   std::vector<int> heights;
   for (const Probe& p : probes_)
     heights.push_back(p.height);

@@ -2,6 +2,9 @@
 #include <tilf/ilf/tilf_file.hpp>
 #include <tilf/render/json_parse.hpp>
 
+#include <algorithm>
+#include <array>
+#include <climits>
 #include <cstdint>
 #include <cstring>
 #include <stdexcept>
@@ -86,6 +89,125 @@ SurfaceAtlas load_atlas(const TilfFile& file, const Fail& fail) {
   return a;
 }
 
+// The capture record in binary (docs/ilf-format.md, "The capture record"): its options, one
+// row per probe, and the probes' mask runs one after the other.
+struct CaptureOptionsRow {
+  std::uint32_t views_per_entry = 0;
+  float footprint_exponent = 0.0f;
+  float light_margin_pixels = 0.0f;
+  std::uint32_t reserved = 0;
+};
+static_assert(sizeof(CaptureOptionsRow) == 16);
+struct CaptureProbeRow {
+  std::array<float, 3> position{};
+  std::array<float, 9> orientation{};  // column-major, probe frame → scene frame
+  std::uint32_t width = 0, height = 0;
+  std::uint64_t runs = 0;  // its runs in "capture_masks", after the previous probes'
+};
+static_assert(sizeof(CaptureProbeRow) == 64);
+
+void add_capture(TilfWriter& w, const CaptureRecord& r) {
+  check_capture_record(r);  // never write what load_ilf would refuse
+  const CaptureOptionsRow options{static_cast<std::uint32_t>(r.views_per_entry),
+                                  r.footprint_exponent, r.light_margin_pixels, 0};
+  std::vector<CaptureProbeRow> rows;
+  std::vector<std::uint32_t> runs;  // first, count, first, count, ...
+  for (const CapturedProbe& p : r.probes) {
+    CaptureProbeRow row;
+    row.position = {p.position.x, p.position.y, p.position.z};
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 3; ++k)
+        row.orientation[3 * c + k] = p.orientation[c][k];
+    row.width = static_cast<std::uint32_t>(p.width);
+    row.height = static_cast<std::uint32_t>(p.height);
+    row.runs = p.masked.size();
+    rows.push_back(row);
+    for (const PixelRun& run : p.masked)
+      runs.insert(runs.end(), {run.first, run.count});
+  }
+  w.add_section("capture_options", std::as_bytes(std::span(&options, 1)));
+  w.add_section("capture_probes", std::as_bytes(std::span(rows)));
+  w.add_section("capture_masks", runs);
+  if (r.light_state) {
+    const std::string text = to_json(*r.light_state).dump();
+    w.add_section("capture_light_state", std::as_bytes(std::span(text.data(), text.size())));
+  }
+}
+
+// A u32 as an int, sizes past INT_MAX as INT_MAX (which check_capture_record refuses).
+int clamped_int(std::uint32_t v) {
+  return static_cast<int>(std::min<std::uint32_t>(v, INT_MAX));
+}
+
+// The probes' rows and their mask runs; the run counts checked against the runs the file holds
+// before any is copied.
+template <class Fail>
+std::vector<CapturedProbe> load_captured_probes(const TilfFile& file, const Fail& fail) {
+  const auto bytes = file.section("capture_probes");
+  if (bytes.size() % sizeof(CaptureProbeRow) != 0)
+    throw fail("section 'capture_probes' is not a whole number of 64-byte probe rows");
+  const auto masks = file.typed<std::uint32_t>("capture_masks", ElementType::kU32);
+  if (masks.size() % 2 != 0)
+    throw fail("section 'capture_masks' holds an odd number of values, not (first, count) runs");
+  const std::size_t runs = masks.size() / 2;
+  const std::size_t count = bytes.size() / sizeof(CaptureProbeRow);
+  if (count > kMaxCaptureProbes)
+    throw fail("capture record: probes holds " + std::to_string(count) + ", at most " +
+               std::to_string(kMaxCaptureProbes));
+  std::vector<CapturedProbe> probes(count);
+  std::size_t next = 0;  // the next probe's first run
+  for (std::size_t i = 0; i < probes.size(); ++i) {
+    CaptureProbeRow row;
+    std::memcpy(&row, bytes.data() + i * sizeof row, sizeof row);
+    CapturedProbe& p = probes[i];
+    p.position = Vec3(row.position[0], row.position[1], row.position[2]);
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 3; ++k)
+        p.orientation[c][k] = row.orientation[3 * c + k];
+    p.width = clamped_int(row.width);
+    p.height = clamped_int(row.height);
+    if (row.runs > runs - next)
+      throw fail("capture record: probes[" + std::to_string(i) + "].masked has " +
+                 std::to_string(row.runs) + " runs, section 'capture_masks' only " +
+                 std::to_string(runs - next) + " more");
+    for (std::uint64_t r = 0; r < row.runs; ++r, ++next)
+      p.masked.push_back({masks[2 * next], masks[2 * next + 1]});
+  }
+  if (next != runs)
+    throw fail("section 'capture_masks' holds " + std::to_string(runs - next) +
+               " runs no probe claims");
+  return probes;
+}
+
+// The capture record's sections, every field checked (check_capture_record).
+template <class Fail>
+CaptureRecord load_capture(const TilfFile& file, const Fail& fail) {
+  CaptureRecord r;
+  const auto options = file.section("capture_options");
+  if (options.size() != sizeof(CaptureOptionsRow))
+    throw fail("section 'capture_options' must be 16 bytes, is " + std::to_string(options.size()));
+  CaptureOptionsRow o;
+  std::memcpy(&o, options.data(), sizeof o);
+  if (o.reserved != 0) throw fail("section 'capture_options': reserved field is not zero");
+  r.views_per_entry = clamped_int(o.views_per_entry);
+  r.footprint_exponent = o.footprint_exponent;
+  r.light_margin_pixels = o.light_margin_pixels;
+  r.probes = load_captured_probes(file, fail);
+  if (file.has_section("capture_light_state")) {
+    try {
+      r.light_state = read_light_state(parse_json(text_of(file.section("capture_light_state"))));
+    } catch (const SceneError& e) {
+      throw fail(std::string("section 'capture_light_state': ") + e.what());
+    }
+  }
+  try {
+    check_capture_record(r);
+  } catch (const std::invalid_argument& e) {
+    throw fail(e.what());
+  }
+  return r;
+}
+
 }  // namespace
 
 nlohmann::json light_to_json(const Light& l) {
@@ -151,6 +273,7 @@ void save_ilf(const std::filesystem::path& path, const Ilf& ilf) {
                            {"units", {{"length", "m"}, {"radiance", "W sr^-1 m^-2"}}},
                            {"radiance_type", "f32 rgb"},
                            {"scene_hash", ilf.scene_hash}};
+  if (!ilf.scene_path.empty()) header["scene_path"] = ilf.scene_path;
   TilfWriter w;
   static_assert(sizeof(Rgb) == 3 * sizeof(float));
   const auto floats = [](std::span<const Rgb> v) {
@@ -194,6 +317,7 @@ void save_ilf(const std::filesystem::path& path, const Ilf& ilf) {
   const std::string prov_text = ilf.provenance.dump();
   w.add_section("lights", std::as_bytes(std::span(lights_text.data(), lights_text.size())));
   w.add_section("provenance", std::as_bytes(std::span(prov_text.data(), prov_text.size())));
+  add_capture(w, ilf.capture);
   w.write(path);
 }
 
@@ -207,11 +331,13 @@ Ilf load_ilf(const std::filesystem::path& path) {
   if (!h.contains("format") || h["format"] != kIlfFormat)
     throw fail("not an ILF database (header format is not \"tilf-ilf\")");
   const nlohmann::json version = h.value("layout_version", nlohmann::json(0));
-  if (version != 1 && version != kIlfLayoutVersion) {
-    throw fail("ILF layout version " + version.dump() + ", this build reads versions 1 to " +
-               std::to_string(kIlfLayoutVersion));
+  if (version != kIlfLayoutVersion) {
+    throw fail("ILF layout version " + version.dump() + ", this build reads version " +
+               std::to_string(kIlfLayoutVersion) +
+               " only (version 3 keeps the capture record in typed sections, where earlier ones "
+               "kept it in the provenance JSON): rebuild the ILF with `tilf ilf build`");
   }
-  const nlohmann::json representation = h.value("representation", nlohmann::json("table"));
+  const nlohmann::json representation = h.value("representation", nlohmann::json());
   if (representation != "table" && representation != "atlas")
     throw fail("header representation " + representation.dump() +
                " is neither \"table\" nor \"atlas\"");
@@ -222,6 +348,9 @@ Ilf load_ilf(const std::filesystem::path& path) {
     region.hi = vec(h.at("region").at("max"));
     ilf.layout = Layout::make(region, header_int(h, "face_res"), header_int(h, "dir_res"));
     ilf.scene_hash = h.value("scene_hash", "");
+    if (h.contains("scene_path") && !h["scene_path"].is_string())
+      throw fail("header field 'scene_path' must be a string");
+    ilf.scene_path = h.value("scene_path", "");
     for (const auto& lj : parse_json(text_of(file.section("lights"))))
       ilf.lights.push_back(light_from_json(lj));
     ilf.provenance = parse_json(text_of(file.section("provenance")));
@@ -232,6 +361,7 @@ Ilf load_ilf(const std::filesystem::path& path) {
   } catch (const std::invalid_argument& e) {
     throw fail(e.what());
   }
+  ilf.capture = load_capture(file, fail);
   if (representation == "atlas") {
     ilf.atlas = std::make_shared<const SurfaceAtlas>(load_atlas(file, fail));
     return ilf;

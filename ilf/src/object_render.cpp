@@ -28,15 +28,13 @@ IlfObjectRenderer::IlfObjectRenderer(const EmbreeDevice& device, const Scene& ro
                         options) {}
 
 std::optional<std::filesystem::path> recorded_scene_path(const Ilf& ilf) {
-  const auto it = ilf.provenance.find("scene_path");
-  if (it == ilf.provenance.end() || !it->is_string()) return std::nullopt;
-  return std::filesystem::path(it->get<std::string>());
+  if (ilf.scene_path.empty()) return std::nullopt;
+  return std::filesystem::path(ilf.scene_path);
 }
 
 LightState capture_light_state(const Ilf& ilf, const Scene& room) {
-  const auto it = ilf.provenance.find("probe_light_state");
-  if (it != ilf.provenance.end() && it->is_object()) return parse_light_state(*it, room);
-  return current_light_state(room);
+  const std::optional<LightState>& recorded = ilf.capture.light_state;
+  return recorded ? validate_light_state(*recorded, room) : current_light_state(room);
 }
 
 }  // namespace tilf::ilf

@@ -125,6 +125,8 @@ Ilf Snapshot::materialize() const {
   out.layout = src.layout;
   out.lights = lights_;
   out.scene_hash = src.scene_hash;
+  out.scene_path = src.scene_path;
+  out.capture = src.capture;
   out.provenance = src.provenance;
   if (src.atlas != nullptr) {
     std::vector<Rgb> radiance(src.atlas->texel_count());

@@ -171,7 +171,7 @@ TEST(AtlasBuild, TexelsNoProbeSeesAreFilledAndFlagged) {
   EXPECT_EQ(filled, under);
 }
 
-TEST(AtlasFile, RoundTripIsBitIdenticalAndTablesOfLayoutOneStillLoad) {
+TEST(AtlasFile, RoundTripIsBitIdenticalAndTheShippedTableLoads) {
   const Ilf& ilf = *atlas_ilf();
   const auto path = atlas_temp("atlas.tilf");
   save_ilf(path, ilf);
@@ -191,11 +191,11 @@ TEST(AtlasFile, RoundTripIsBitIdenticalAndTablesOfLayoutOneStillLoad) {
     const Vec3 d = glm::normalize(Vec3(std::sin(k * 0.7f), std::cos(k * 1.3f), std::sin(k * 2.1f)));
     EXPECT_EQ(ilf.lookup(Vec3(0.3f, 1.2f, -0.4f), d), back.lookup(Vec3(0.3f, 1.2f, -0.4f), d));
   }
-  // A version-1 file (a table, from before the atlas) reads as before.
-  const Ilf v1 =
+  // The shipped table (the fuzz corpus's studio) reads as a table.
+  const Ilf table =
       load_ilf(std::filesystem::path(TILF_SOURCE_DIR) / "tests/fuzz/corpus/tilf/studio-2x2x2.tilf");
-  EXPECT_EQ(v1.atlas, nullptr);
-  EXPECT_EQ(v1.table.size(), v1.layout.entry_count);
+  EXPECT_EQ(table.atlas, nullptr);
+  EXPECT_EQ(table.table.size(), table.layout.entry_count);
 }
 
 TEST(AtlasFile, InconsistentChartsAreRejectedNamingThem) {

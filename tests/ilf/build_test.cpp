@@ -82,7 +82,10 @@ TEST(IlfBuild, LampPixelsAreFilledInAndOnlyWallsSeenPastALampEverywhereAreFlagge
   EXPECT_GT(f.filled, 0u);
   EXPECT_LT(f.filled, f.walls / 100);
   EXPECT_EQ(ilf.provenance["entries"]["filled"].get<std::size_t>(), f.flagged);
-  EXPECT_EQ(ilf.provenance["light_margin_pixels"].get<float>(), options.light_margin_pixels);
+  EXPECT_EQ(ilf.capture.light_margin_pixels, options.light_margin_pixels);
+  EXPECT_EQ(ilf.capture.views_per_entry, options.probes_per_entry);
+  ASSERT_EQ(ilf.capture.probes.size(), probes.size());
+  EXPECT_EQ(ilf.capture.probes[1].position, probes[1].position);
 }
 
 // The same with the lamps SLF fits to the probes (panels and a spot), as for a real capture.

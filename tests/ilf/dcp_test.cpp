@@ -11,6 +11,7 @@
 #include <tilf/render/scene_loader.hpp>
 
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -810,7 +811,9 @@ TEST(Dcp, EntriesOnlyMaskedPixelsSeeFollowTheModelNotBlack) {
   EXPECT_LT(m.nrmse_luma, c.nrmse_luma);
 }
 
-TEST(CaptureViews, MalformedProvenanceIsRejectedNamingTheField) {
+// An Ilf's capture record made in code is held to what load_ilf holds a file's to
+// (tests/ilf/ilf_file_test.cpp): CaptureViews refuses it naming the field, and builds nothing.
+TEST(CaptureViews, MalformedCaptureRecordIsRejectedNamingTheField) {
   const CapturedRoom& c = captured_room();
   Scene surfaces = c.room;
   surfaces.lights.clear();
@@ -818,36 +821,58 @@ TEST(CaptureViews, MalformedProvenanceIsRejectedNamingTheField) {
   const RenderScene rs(device, surfaces);
   const ilf::EntryLinks links =
       ilf::link_entries(c.ilf->layout, rs, ilf::sample_upoints(surfaces, 256, 1));
-  ilf::Ilf bad = *c.ilf;
-  ASSERT_TRUE(bad.provenance.contains("probe_views"));
-  bad.provenance["probe_views"][1]["position"] = {0.0, "up", 0.0};
-  try {
-    ilf::CaptureViews(bad, rs, links, 2);
-    ADD_FAILURE() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("probe_views[1].position"), std::string::npos) << e.what();
-  }
-  bad = *c.ilf;
-  bad.provenance["probe_views"][0]["width"] = 33;
-  EXPECT_THROW(ilf::CaptureViews(bad, rs, links, 2), std::invalid_argument);
-  bad.provenance["probe_views"][0]["position"] = {0.0, NAN, 0.0};
-  EXPECT_THROW(ilf::CaptureViews(bad, rs, links, 2), std::invalid_argument);
-  // Sizes beyond int are refused before they are converted (UBSan's float-cast-overflow).
-  bad = *c.ilf;
-  bad.provenance["probe_views"][0]["width"] = 1e10;
-  bad.provenance["probe_views"][0]["height"] = 5e9;
-  EXPECT_THROW(ilf::CaptureViews(bad, rs, links, 2), std::invalid_argument);
-  bad = *c.ilf;
-  bad.provenance["probes_per_entry"] = 1e12;
-  EXPECT_NO_THROW(ilf::CaptureViews(bad, rs, links, 2));  // a bad option falls back to 4
+  ASSERT_GE(c.ilf->capture.probes.size(), 2u);
+  const auto error = [&](const std::function<void(ilf::CaptureRecord&)>& edit) {
+    ilf::Ilf bad = *c.ilf;
+    edit(bad.capture);
+    try {
+      const ilf::CaptureViews views(bad, rs, links, 2);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const auto expect = [](const std::string& e, const char* field) {
+    EXPECT_NE(e.find(field), std::string::npos) << "'" << field << "' not in: " << e;
+  };
+  expect(error([](auto& r) { r.probes[1].position.y = NAN; }), "probes[1].position");
+  expect(error([](auto& r) { r.probes[0].orientation = Mat3(0.0f); }), "probes[0].orientation");
+  expect(error([](auto& r) { r.probes[0].orientation[0] *= 2.0f; }), "probes[0].orientation");
+  expect(error([](auto& r) { r.probes[0].width = 33; }), "probes[0].width/height");
+  expect(
+      error([](auto& r) { r.probes[0].height = 1'000'000'000, r.probes[0].width = 2'000'000'000; }),
+      "probes[0].width/height");
+  expect(error([](auto& r) { r.views_per_entry = 0; }), "views_per_entry");
+  expect(error([](auto& r) { r.views_per_entry = 9; }), "views_per_entry");
+  expect(error([](auto& r) { r.light_margin_pixels = -1.0f; }), "light_margin_pixels");
+  expect(error([](auto& r) { r.footprint_exponent = NAN; }), "footprint_exponent");
+  // Hostile mask runs: empty, past the image, overlapping, unsorted.
+  const auto pixels = static_cast<std::uint32_t>(c.ilf->capture.probes[1].pixel_count());
+  using Runs = std::vector<ilf::PixelRun>;
+  expect(error([](auto& r) { r.probes[1].masked = Runs{{4, 0}}; }), "probes[1].masked[0]");
+  expect(error([&](auto& r) {
+           r.probes[1].masked = Runs{{pixels - 2, 3}};
+         }),
+         "probes[1].masked[0]");
+  expect(error([](auto& r) {
+           r.probes[1].masked = Runs{{4294967295u, 4294967295u}};
+         }),
+         "probes[1].masked[0]");
+  expect(error([](auto& r) { r.probes[1].masked = Runs{{4, 6}, {9, 2}}; }), "probes[1].masked[1]");
+  expect(error([](auto& r) { r.probes[1].masked = Runs{{40, 6}, {9, 2}}; }), "probes[1].masked[1]");
+  EXPECT_EQ(error([&](auto& r) {
+              r.probes[1].masked = Runs{{4, 6}, {10, 2}, {pixels - 1, 1}};
+            }),
+            "accepted");  // touching runs and the last pixel are fine
 }
 
-// An ILF built before the views were recorded still propagates, from the UPoints alone.
-TEST(Dcp, WithoutRecordedViewsReadsTheUPoints) {
+// A record without probes (an Ilf made in code) gives no views: DCP propagates from the
+// UPoints alone.
+TEST(Dcp, WithoutRecordedProbesReadsTheUPoints) {
   const CapturedRoom& c = captured_room();
-  auto old = std::make_shared<ilf::Ilf>(*c.ilf);
-  old->provenance.erase("probe_views");
-  ilf::Dcp dcp(old, c.room, current_light_state(c.room), small_options());
+  auto none = std::make_shared<ilf::Ilf>(*c.ilf);
+  none->capture.probes.clear();
+  ilf::Dcp dcp(none, c.room, current_light_state(c.room), small_options());
   EXPECT_EQ(dcp.precompute_report().viewed_entries, 0u);
   EXPECT_LT(
       max_relative_difference(measured(materialized(dcp), *c.ilf), measured(c.ilf->table, *c.ilf)),

@@ -3,9 +3,12 @@
 #include <tilf/ilf/tilf_file.hpp>
 #include <tilf/render/rng.hpp>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <span>
 
 namespace tilf::ilf {
 namespace {
@@ -32,7 +35,24 @@ Ilf random_ilf() {
   l.color = Rgb(1, 0.5f, 0.25f);
   ilf.lights.push_back(l);
   ilf.scene_hash = "0123456789abcdef";
+  ilf.scene_path = "/rooms/studio/scene.json";
   ilf.provenance = {{"probes", 3}};
+  // Two probes (8 x 4 and 16 x 8 pixels, the second turned a quarter about y), masked in
+  // three runs, and the light state they were taken under.
+  ilf.capture.probes = {{Vec3(0.25f, 0.5f, -1.0f), Mat3(1.0f), 8, 4, {{0, 3}, {10, 2}}},
+                        {Vec3(-0.5f, 0.75f, 1.5f),
+                         Mat3(Vec3(0, 0, -1), Vec3(0, 1, 0), Vec3(1, 0, 0)),
+                         16,
+                         8,
+                         {{120, 8}}}};
+  ilf.capture.views_per_entry = 3;
+  ilf.capture.footprint_exponent = 6.5f;
+  ilf.capture.light_margin_pixels = 0.375f;
+  LightChange spot;
+  spot.id = "spot";
+  spot.intensity = 0.5f;
+  spot.position = Vec3(0.1f, 5.4f, -0.3f);
+  ilf.capture.light_state = LightState{{spot}};
   return ilf;
 }
 
@@ -54,7 +74,16 @@ TEST(IlfFile, RoundTripIsBitIdentical) {
   EXPECT_EQ(b.lights[0].color, a.lights[0].color);
   EXPECT_EQ(b.lights[0].cone_angle, a.lights[0].cone_angle);
   EXPECT_EQ(b.scene_hash, a.scene_hash);
+  EXPECT_EQ(b.scene_path, a.scene_path);
   EXPECT_EQ(b.provenance, a.provenance);
+  ASSERT_EQ(b.capture.probes.size(), a.capture.probes.size());
+  for (std::size_t i = 0; i < a.capture.probes.size(); ++i)
+    EXPECT_TRUE(b.capture.probes[i] == a.capture.probes[i]) << i;
+  EXPECT_EQ(b.capture.views_per_entry, a.capture.views_per_entry);
+  EXPECT_EQ(b.capture.footprint_exponent, a.capture.footprint_exponent);
+  EXPECT_EQ(b.capture.light_margin_pixels, a.capture.light_margin_pixels);
+  ASSERT_TRUE(b.capture.light_state);
+  EXPECT_EQ(to_json(*b.capture.light_state), to_json(*a.capture.light_state));
   // Saving what was loaded gives the same bytes.
   save_ilf(temp("b.tilf"), b);
   std::ifstream fa(temp("a.tilf"), std::ios::binary), fb(temp("b.tilf"), std::ios::binary);
@@ -83,7 +112,7 @@ TEST(IlfFile, TruncatedCorruptedAndForeignFilesFailClearly) {
   EXPECT_NE(load_error(write("t.tilf", bytes.substr(0, bytes.size() / 2))).find("truncated"),
             std::string::npos);
   std::string flipped = bytes;
-  flipped[bytes.size() - 100] ^= 0x40;  // inside the last sections
+  flipped[bytes.size() - 10] ^= 0x40;  // inside the last section
   EXPECT_NE(load_error(write("f.tilf", flipped)).find("checksum"), std::string::npos);
   EXPECT_NE(load_error(temp("missing.tilf")).find("missing.tilf"), std::string::npos);
   EXPECT_FALSE(load_error(write("x.tilf", "hello")).empty());
@@ -133,6 +162,50 @@ TEST(IlfFile, HeaderNumbersBeyondIntAreRejected) {
   EXPECT_NE(with("format", 7).find("not an ILF database"), std::string::npos);
   EXPECT_NE(with("entries", 1e30).find("entry count"), std::string::npos);
   EXPECT_EQ(with("face_res", 6), "");  // the same file rewritten: still loads
+}
+
+// The good file with section `name` replaced by data (of element type `type`), or dropped when
+// data is empty and type is kRaw; the error load_ilf gives, "" if it loads.
+template <class Data>
+std::string with_section(const std::string& name, const Data& data,
+                         ElementType type = element_type_v<std::ranges::range_value_t<Data>>,
+                         const nlohmann::json& header_patch = nlohmann::json::object()) {
+  save_ilf(temp("capture-good.tilf"), random_ilf());
+  const TilfFile good = TilfFile::open(temp("capture-good.tilf"));
+  nlohmann::json header = good.header();
+  header.update(header_patch);
+  TilfWriter w;
+  w.set_header(header);
+  bool replaced = false;
+  for (const TilfSection& s : good.sections()) {
+    if (s.name != name) {
+      w.add_section(s.name, good.section(s.name), s.type);
+    } else if (!std::ranges::empty(data) || type != ElementType::kRaw) {
+      w.add_section(s.name, data, type);
+      replaced = true;
+    }
+  }
+  if (!replaced && !std::ranges::empty(data)) w.add_section(name, data, type);
+  const auto path = temp("capture-bad.tilf");
+  w.write(path);
+  return load_error(path);
+}
+
+void expect_error(const std::string& error, const std::vector<std::string>& words) {
+  EXPECT_FALSE(error.empty()) << "accepted";
+  for (const std::string& w : words)
+    EXPECT_NE(error.find(w), std::string::npos) << "'" << w << "' not in: " << error;
+}
+
+// A file of an earlier layout (its capture record in the provenance JSON) is refused, saying
+// what to do; there is no reading of it "as before".
+TEST(IlfFile, EarlierLayoutsAreRefusedWithAClearMessage) {
+  for (const int version : {1, 2}) {
+    const std::string error = with_section("capture_options", std::vector<std::byte>{},
+                                           ElementType::kRaw, {{"layout_version", version}});
+    expect_error(error,
+                 {"layout version " + std::to_string(version), "reads version 3 only", "rebuild"});
+  }
 }
 
 }  // namespace

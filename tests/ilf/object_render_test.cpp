@@ -111,17 +111,20 @@ TEST(IlfObjectRender, SnapshotsBringTheirLightModels) {
     ASSERT_TRUE(is_finite(p));
 }
 
-TEST(IlfObjectRender, ProvenanceGivesTheRoomAndTheCapturedState) {
+TEST(IlfObjectRender, TheIlfGivesTheRoomAndTheCapturedState) {
   ilf::Ilf ilf;
   EXPECT_FALSE(ilf::recorded_scene_path(ilf));
   const Scene room = load_scene(kStudio / "scene.json");
   EXPECT_EQ(ilf::capture_light_state(ilf, room).lights.size(), room.lights.size());
-  ilf.provenance["scene_path"] = (kStudio / "scene.json").string();
-  ilf.provenance["probe_light_state"] = {{"lights", {{{"id", "spot"}, {"intensity", 0.5}}}}};
+  ilf.scene_path = (kStudio / "scene.json").string();
+  ilf.capture.light_state = read_light_state({{"lights", {{{"id", "spot"}, {"intensity", 0.5}}}}});
   EXPECT_EQ(*ilf::recorded_scene_path(ilf), kStudio / "scene.json");
   const LightState s = ilf::capture_light_state(ilf, room);
   ASSERT_EQ(s.lights.size(), 1u);
   EXPECT_EQ(*s.lights[0].intensity, 0.5f);
+  // Checked against the room when read: a light the room lacks is named.
+  ilf.capture.light_state = read_light_state({{"lights", {{{"id", "nope"}}}}});
+  EXPECT_THROW((void)ilf::capture_light_state(ilf, room), UnknownLightError);
 }
 
 }  // namespace

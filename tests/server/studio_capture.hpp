@@ -1,7 +1,7 @@
 #pragma once
 // A small studio ILF for the service's tests and benchmarks: 2x1x2 probes of 32x16 at 8 spp,
-// face and direction resolution 8 (built in about a second), with the provenance `tilf serve`
-// reads (scene path, probe light state).
+// face and direction resolution 8 (built in about a second), with the scene path and capture
+// light state `tilf serve` reads.
 #include <tilf/capture/synthetic_capture.hpp>
 #include <tilf/ilf/build.hpp>
 #include <tilf/render/light_state.hpp>
@@ -27,8 +27,8 @@ struct StudioCapture {
     const auto positions = capture::probe_grid(room.capture_region, {2, 1, 2});
     const auto probes = capture::render_probes(tracer, positions, {32, 16, 8, 1});
     ilf::Ilf built = ilf::build_ilf(probes, room, room.lights, ilf::BuildOptions{});
-    built.provenance["scene_path"] = kStudio.string();
-    built.provenance["probe_light_state"] = to_json(current_light_state(room));
+    built.scene_path = kStudio.string();
+    built.capture.light_state = current_light_state(room);
     ilf = std::make_shared<const ilf::Ilf>(std::move(built));
   }
 };

@@ -80,9 +80,12 @@ void run_build(const BuildArgs& a) {
   const ilf::BuildReport& report = built.build;
   ilf::Ilf& ilf = built.ilf;
   ilf.provenance["probe_manifest"] = std::filesystem::absolute(a.probes).string();
-  ilf.provenance["scene_path"] = std::filesystem::absolute(a.scene).string();
-  ilf.provenance["probe_light_state"] = set.manifest.light_state;
   ilf.provenance["slf"] = slf;
+  ilf.scene_path = std::filesystem::absolute(a.scene).string();
+  // The manifest's light state (fields and bounds; its ids are checked against the room when
+  // DCP reads it); a manifest without one leaves the room's declared state.
+  if (!set.manifest.light_state.empty())
+    ilf.capture.light_state = read_light_state(set.manifest.light_state);
   ilf::save_ilf(a.out, ilf);
   if (ilf.atlas != nullptr) {
     const ilf::AtlasReport& ar = report.atlas;
@@ -132,11 +135,20 @@ void run_info(const std::string& path) {
   std::cout << "lights    " << ilf.lights.size() << "\n";
   for (const Light& l : ilf.lights)
     std::cout << "  " << ilf::light_to_json(l).dump() << "\n";
-  // The probes' geometry is long (DCP reads it); its size is enough here.
-  nlohmann::json provenance = ilf.provenance;
-  if (const auto it = provenance.find("probe_views"); it != provenance.end() && it->is_array())
-    *it = std::to_string(it->size()) + " probes recorded";
-  std::cout << "provenance " << provenance.dump() << "\n";
+  const ilf::CaptureRecord& capture = ilf.capture;
+  std::size_t runs = 0;
+  for (const ilf::CapturedProbe& p : capture.probes)
+    runs += p.masked.size();
+  std::cout << "capture   " << capture.probes.size() << " probes";
+  if (!capture.probes.empty())
+    std::cout << " (first " << capture.probes[0].width << "x" << capture.probes[0].height << ")";
+  std::cout << ", " << runs << " mask runs, " << capture.views_per_entry
+            << " views per entry, footprint exponent " << capture.footprint_exponent
+            << ", light margin " << capture.light_margin_pixels << " px, light state "
+            << (capture.light_state ? to_json(*capture.light_state).dump() : "not recorded")
+            << "\n";
+  if (!ilf.scene_path.empty()) std::cout << "scene     " << ilf.scene_path << "\n";
+  std::cout << "provenance " << ilf.provenance.dump() << "\n";
 }
 
 struct SliceArgs {

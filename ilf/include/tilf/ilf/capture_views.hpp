@@ -14,7 +14,7 @@
 // one shadow test allow, where the UPoints' interpolation would blur a shadow over decimetres.
 // A texel the probes do see gets its own wall point too, beside its views (own_point()): the
 // snapshot compares the model there with the model through the views to sharpen the capture.
-// Pixels a probe's mask marks unmeasured (provenance probe_views[i].masked) are never replayed:
+// Pixels a probe's mask marks unmeasured (CapturedProbe::masked) are never replayed:
 // views avoid them as ilf::build's did, and an entry (texel) only they see is replayed at its
 // own wall point too.
 #include <tilf/ilf/ilf.hpp>
@@ -34,14 +34,15 @@ class CaptureViews {
  public:
   CaptureViews() = default;  // no views: empty(), every entry reads the UPoints
 
-  // The probes recorded in ilf.provenance["probe_views"] by build_ilf, traced through room (its
+  // The probes of the capture record (Ilf::capture, filled by build_ilf), traced through room (its
   // surfaces; lights ignored) at subsamples × subsamples wall points per pixel (fewer if that
   // would make more than max_points in all, but at least one), and the views of every wall
   // entry whose line meets the room at links.distance; for an atlas, of every texel the build
   // fused from probe views, chosen as it chose them ("entries" are then texels), and of every
   // other read texel, and every entry only masked probe pixels see, its own wall point
-  // (own_view()). Throws
-  // std::invalid_argument naming the provenance field when it is malformed.
+  // (own_view()), with the record's view options. Throws std::invalid_argument naming the
+  // field when the record fails check_capture_record (an Ilf made in code; load_ilf checks
+  // files), and builds nothing; a record without probes gives no views.
   CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links, int subsamples,
                std::size_t max_points = SIZE_MAX);
   int subsamples() const { return n_; }  // wall points per pixel side
@@ -128,9 +129,9 @@ class CaptureViews {
   };
   static constexpr int kTile = 8;
 
-  // The constructor's stages. The probes of provenance["probe_views"] (probes_, pixel_count_),
-  // and per probe its masked pixels (1: masked; empty: none).
-  std::vector<std::vector<std::uint8_t>> read_probes(const nlohmann::json& views);
+  // The constructor's stages. The record's probes (probes_, pixel_count_), and per probe its
+  // masked pixels (1: masked; empty: none).
+  std::vector<std::vector<std::uint8_t>> read_probes(const CaptureRecord& record);
   // Per probe the pixels views avoid where they can: filled in over a lamp, or masked.
   std::vector<std::vector<std::uint8_t>> avoided_pixels(
       const Ilf& ilf, const std::vector<std::vector<std::uint8_t>>& masked) const;
@@ -143,8 +144,8 @@ class CaptureViews {
                    std::span<const std::vector<std::uint8_t>> filled,
                    const std::function<bool(int, const Vec3&)>& reads_masked);
   // reads_masked(probe, d): the probe's lookup in direction d reads a masked pixel.
-  void atlas_views(const SurfaceAtlas& atlas, const nlohmann::json& provenance,
-                   const RenderScene& room, std::span<const Vec3> positions,
+  void atlas_views(const SurfaceAtlas& atlas, const CaptureRecord& record, const RenderScene& room,
+                   std::span<const Vec3> positions,
                    std::span<const std::vector<std::uint8_t>> filled,
                    const std::function<bool(int, const Vec3&)>& reads_masked);
   // An entry (texel) replayed at its own wall point, as if a probe sat on it.

@@ -2,8 +2,10 @@
 // The incident light field: the radiance the room sends into the capture region, in one of two
 // representations: the surface atlas (radiance on the room's walls, surface_atlas.hpp), or
 // the 4D table on the region's boundary with its hit map (what each entry's line sees outside
-// the region); and the direct lights extracted from the probes (SLF). It is render's
+// the region); the direct lights extracted from the probes (SLF); and what the capture recorded
+// for DCP to replay (capture_record.hpp). It is render's
 // IncidentLight for synthetic objects inside the region.
+#include <tilf/ilf/capture_record.hpp>
 #include <tilf/ilf/layout.hpp>
 #include <tilf/ilf/surface_atlas.hpp>
 #include <tilf/render/incident_light.hpp>
@@ -44,7 +46,10 @@ struct Ilf final : public IncidentLight {
   std::shared_ptr<const SurfaceAtlas> atlas;  // prepared; null for a table
   std::vector<Light> lights;                  // fitted light models, ids matched to the scene's
   std::string scene_hash;
-  nlohmann::json provenance = nlohmann::json::object();  // build inputs and reports
+  std::string scene_path;  // the room's scene file the build traced, if known (for the CLI)
+  CaptureRecord capture;   // the probes' poses and masks, the build's view options
+  // Build inputs and reports for people (`tilf ilf info`): nothing reads it back.
+  nlohmann::json provenance = nlohmann::json::object();
 
   // Radiance arriving at origin from direction dir (unit). From the atlas: the texels where
   // the ray meets a wall, or the light model it meets first when include_lights. From the

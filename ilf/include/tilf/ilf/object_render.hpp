@@ -31,10 +31,10 @@ class IlfObjectRenderer {
   std::unique_ptr<const ObjectRenderer> renderer_;
 };
 
-// The room scene file an ILF's provenance records ("scene_path"), if any.
+// The room scene file an ILF records (Ilf::scene_path), if any.
 std::optional<std::filesystem::path> recorded_scene_path(const Ilf& ilf);
-// The light state the probes were taken under (provenance "probe_light_state"); without it
-// the room's declared state.
+// The light state the probes were taken under (CaptureRecord::light_state), validated against
+// room (SceneError naming the field if it does not fit); without one the room's declared state.
 LightState capture_light_state(const Ilf& ilf, const Scene& room);
 
 }  // namespace tilf::ilf
