@@ -191,10 +191,103 @@ std::string with_section(const std::string& name, const Data& data,
   return load_error(path);
 }
 
+// The probe rows of random_ilf() as written (64 bytes each: position, orientation, width,
+// height, run count), for editing one field.
+std::vector<std::byte> probe_rows() {
+  save_ilf(temp("rows.tilf"), random_ilf());
+  const TilfFile file = TilfFile::open(temp("rows.tilf"));
+  const auto bytes = file.section("capture_probes");
+  return {bytes.begin(), bytes.end()};
+}
+template <class T>
+void put(std::vector<std::byte>& rows, std::size_t probe, std::size_t offset, T value) {
+  std::memcpy(rows.data() + 64 * probe + offset, &value, sizeof value);
+}
+
 void expect_error(const std::string& error, const std::vector<std::string>& words) {
   EXPECT_FALSE(error.empty()) << "accepted";
   for (const std::string& w : words)
     EXPECT_NE(error.find(w), std::string::npos) << "'" << w << "' not in: " << error;
+}
+
+// Mask runs are (first, count) u32 pairs, probe after probe (random_ilf: probe 0 of 32 pixels
+// has runs (0, 3) and (10, 2), probe 1 of 128 pixels (120, 8)). Each hostile form is refused
+// naming the field, and nothing is returned.
+TEST(IlfFile, HostileMaskRunsAreRejectedNamingTheField) {
+  using Runs = std::vector<std::uint32_t>;
+  EXPECT_EQ(with_section("capture_masks", Runs{0, 3, 10, 2, 120, 8}), "");  // as written
+  expect_error(with_section("capture_masks", Runs{0, 3, 10, 2, 120}), {"capture_masks", "odd"});
+  expect_error(with_section("capture_masks", Runs{0, 3, 30, 5, 120, 8}),
+               {"probes[0].masked[1]", "past the probe's 32"});
+  expect_error(with_section("capture_masks", Runs{0, 4294967295u, 10, 2, 120, 8}),
+               {"probes[0].masked[0]", "past"});  // first + count beyond u32: no wrap-around
+  expect_error(with_section("capture_masks", Runs{0, 3, 10, 0, 120, 8}),
+               {"probes[0].masked[1]", "count 0"});
+  expect_error(with_section("capture_masks", Runs{0, 3, 2, 2, 120, 8}),
+               {"probes[0].masked[1]", "sorted and disjoint"});  // overlapping
+  expect_error(with_section("capture_masks", Runs{10, 2, 0, 3, 120, 8}),
+               {"probes[0].masked[1]", "sorted and disjoint"});  // unsorted
+  expect_error(with_section("capture_masks", Runs{0, 3, 10, 2, 120, 8, 200, 1}),
+               {"capture_masks", "no probe claims"});
+  // Not integers: the container refuses to read f32 elements as u32.
+  expect_error(with_section("capture_masks", std::vector<float>{0, 3.5f, 10, 2, 120, 8}),
+               {"capture_masks", "f32"});
+  expect_error(with_section("capture_masks", Runs{}, ElementType::kRaw), {"capture_masks"});
+  // A probe claiming 10^12 runs: refused before anything is allocated for them.
+  std::vector<std::byte> rows = probe_rows();
+  put(rows, 0, 56, std::uint64_t{1'000'000'000'000});
+  expect_error(with_section("capture_probes", rows, ElementType::kRaw),
+               {"probes[0].masked", "1000000000000 runs"});
+  // Probe 0 claiming none: probe 1 takes (0, 3), and two runs are left that no probe claims.
+  rows = probe_rows();
+  put(rows, 0, 56, std::uint64_t{0});
+  expect_error(with_section("capture_probes", rows, ElementType::kRaw),
+               {"capture_masks", "2 runs no probe claims"});
+}
+
+TEST(IlfFile, HostileProbeRowsAndOptionsAreRejectedNamingTheField) {
+  std::vector<std::byte> rows = probe_rows();
+  put(rows, 1, 4, std::numeric_limits<float>::quiet_NaN());  // position.y
+  expect_error(with_section("capture_probes", rows, ElementType::kRaw), {"probes[1].position"});
+  rows = probe_rows();
+  put(rows, 0, 12, 0.0f);  // orientation column 0 zero: no rotation
+  expect_error(with_section("capture_probes", rows, ElementType::kRaw), {"probes[0].orientation"});
+  rows = probe_rows();
+  put(rows, 0, 48, std::uint32_t{9});  // width 9 of height 4
+  expect_error(with_section("capture_probes", rows, ElementType::kRaw), {"probes[0].width/height"});
+  rows = probe_rows();
+  put(rows, 1, 48, std::uint32_t{4'000'000'000u});  // beyond int
+  put(rows, 1, 52, std::uint32_t{2'000'000'000u});
+  expect_error(with_section("capture_probes", rows, ElementType::kRaw), {"probes[1].width/height"});
+  rows.resize(rows.size() - 1);
+  expect_error(with_section("capture_probes", rows, ElementType::kRaw), {"capture_probes"});
+
+  const auto options = [](std::uint32_t views, float exponent, float margin,
+                          std::uint32_t reserved = 0) {
+    std::vector<std::byte> b(16);
+    std::memcpy(b.data(), &views, 4);
+    std::memcpy(b.data() + 4, &exponent, 4);
+    std::memcpy(b.data() + 8, &margin, 4);
+    std::memcpy(b.data() + 12, &reserved, 4);
+    return b;
+  };
+  EXPECT_EQ(with_section("capture_options", options(3, 6.5f, 0.375f), ElementType::kRaw), "");
+  expect_error(with_section("capture_options", options(0, 6.5f, 0.375f), ElementType::kRaw),
+               {"views_per_entry"});
+  expect_error(
+      with_section("capture_options", options(4'000'000'000u, 6.5f, 0.375f), ElementType::kRaw),
+      {"views_per_entry"});
+  expect_error(with_section("capture_options", options(3, INFINITY, 0.375f), ElementType::kRaw),
+               {"footprint_exponent"});
+  expect_error(with_section("capture_options", options(3, 6.5f, NAN), ElementType::kRaw),
+               {"light_margin_pixels"});
+  expect_error(with_section("capture_options", options(3, 6.5f, 0.375f, 1), ElementType::kRaw),
+               {"capture_options", "reserved"});
+  const std::string state = R"({"lights": [{"id": "spot", "intensity": -1}]})";
+  expect_error(with_section("capture_light_state", std::span(state.data(), state.size())),
+               {"capture_light_state", "lights[0].intensity"});
+  expect_error(with_section("capture_options", std::vector<std::byte>{}, ElementType::kRaw),
+               {"no section 'capture_options'"});
 }
 
 // A file of an earlier layout (its capture record in the provenance JSON) is refused, saying
