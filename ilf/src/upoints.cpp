@@ -49,7 +49,18 @@ class UPointGrid {
   }
 
  private:
-  glm::ivec3 coord(const Vec3& p) const { return glm::ivec3(glm::floor(p / cell_)); }
+  // Cells beyond ±2^20 alias in key() anyway; clamped there, a point kilometres outside any
+  // room (a hostile .tilf's chart, found by tests/fuzz capture_views) converts without
+  // undefined behaviour (NaN to the last cell).
+  glm::ivec3 coord(const Vec3& p) const {
+    constexpr float kLimit = 0x1p20f;
+    glm::ivec3 c;
+    for (int k = 0; k < 3; ++k) {
+      const float v = std::floor(p[k] / cell_);
+      c[k] = static_cast<int>(v < kLimit ? (v > -kLimit ? v : -kLimit) : kLimit);
+    }
+    return c;
+  }
   static std::uint64_t key(const glm::ivec3& c) {
     const auto u = [](int v) { return static_cast<std::uint64_t>(v + (1 << 20)) & 0x1FFFFFu; };
     return (u(c.x) << 42u) | (u(c.y) << 21u) | u(c.z);

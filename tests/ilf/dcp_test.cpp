@@ -153,6 +153,20 @@ TEST(DcpUPoints, EqualPatchesOnTheSurfacesAndDegenerateTrianglesSkipped) {
   EXPECT_NEAR(static_cast<double>(on_floor), 1000.0 * 196.0 / 728.0, 2.0);
 }
 
+// Found by tests/fuzz (capture_views): an atlas chart 10^21 m away was linked by converting its
+// grid cell to int, undefined behaviour (UBSan); far or non-finite points now link to nothing.
+TEST(DcpUPoints, PointsFarOutsideTheRoomLinkToNothing) {
+  const Scene room =
+      load_scene(std::string(TILF_SOURCE_DIR) + "/deploy/scenes/simple-room/scene.json");
+  const auto up = ilf::sample_upoints(room, 256, 1);
+  const std::vector<ilf::UPoint> far = {{Vec3(3.6e21f, 1.0f, -2e30f), Vec3(0, 1, 0), 0.0f, 0},
+                                        {Vec3(NAN, 1.0f, 0.0f), Vec3(0, 1, 0), 0.0f, 0},
+                                        {Vec3(0.0f, -INFINITY, 0.0f), Vec3(0, 1, 0), 0.0f, 0}};
+  for (const ilf::PointLink& l : ilf::link_points(far, up))
+    for (const float w : l.weight)
+      EXPECT_FALSE(w > 0.0f);
+}
+
 // The bounces in a closed room: with uniform albedo ρ and irradiance E every patch sends
 // ρE/π / (1 − ρ), exactly and through the clusters; a pool of light spreads the same energy
 // both ways, and the clustered patches stay near the exact ones.
