@@ -3,7 +3,8 @@
 # the clang ASan+UBSan build, build/asan) and runs each for SECONDS (default 60) from its seeds
 # in tests/fuzz/corpus/<target>/, as many at once as there are cores (TILF_FUZZ_JOBS).
 # TARGETs (default: all): light_state scene objects tracking_config probe_manifest
-# frame_source_uri tilf http. TILF_FUZZ_RUNS=N: stop each after N inputs instead.
+# frame_source_uri tilf capture_views http. TILF_FUZZ_RUNS=N: stop each after N inputs
+# instead.
 # Inputs the fuzzer adds go to <dir>/corpus/<target>/ (kept across runs, never into the seeds),
 # a crash to <dir>/crash/<target>/, where <dir> is TILF_FUZZ_DIR (default build/asan/tests/fuzz);
 # reproduce one with <dir>/fuzz_<target> FILE. Prints per target the inputs run and the crash;
@@ -17,7 +18,8 @@ seconds=60
 if [[ ${1:-} =~ ^[0-9]+$ ]]; then seconds=$1; shift; fi
 targets=("$@")
 [[ ${#targets[@]} -gt 0 ]] ||
-  targets=(light_state scene objects tracking_config probe_manifest frame_source_uri tilf http)
+  targets=(light_state scene objects tracking_config probe_manifest frame_source_uri tilf
+    capture_views http)
 dir=${TILF_FUZZ_DIR:-$root/build/asan/tests/fuzz}
 if [[ $build -eq 1 ]]; then "$root/deploy/build.sh" asan "${targets[@]/#/fuzz_}" || exit; fi
 
@@ -26,7 +28,10 @@ limit=(-max_total_time="$seconds")
 export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1} UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1}
 run() {
   local t=$1 dict=()
-  case $t in frame_source_uri | tilf) ;; *) dict=(-dict="$root/tests/fuzz/json.dict") ;; esac
+  case $t in
+    frame_source_uri | tilf | capture_views) ;;  # not JSON
+    *) dict=(-dict="$root/tests/fuzz/json.dict") ;;
+  esac
   mkdir -p "$dir/corpus/$t" "$dir/crash/$t"
   # -timeout: an input taking 10 s is a hang; -rss_limit_mb: one needing 2 GB is a bug too.
   "$dir/fuzz_$t" "${limit[@]}" "${dict[@]}" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \

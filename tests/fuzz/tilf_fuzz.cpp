@@ -1,58 +1,17 @@
 // libFuzzer target: the .tilf reader (TilfFile::open) and the ILF database on it (load_ilf),
 // as `tilf serve --ilf` and `tilf ilf info` open them.
-// Every part of a .tilf is CRC-checked, so random bytes would almost never get past the CRCs:
-// the input's CRC fields are set to the CRCs of the bytes they cover (where the sizes and
-// offsets fall inside the input) before the file is written, and the fuzzer explores the
-// layout, the header JSON and the sections behind them. See ilf/include/tilf/ilf/tilf_file.hpp.
+// The input's CRCs are fixed up first (tilf_crcs.hpp), so that the fuzzer gets past them.
 #include <tilf/ilf/ilf_file.hpp>
 
-#include <cstring>
 #include <vector>
 
-#include <zlib.h>
-
 #include "fuzz_input.hpp"
-
-namespace {
-
-template <typename T>
-T load(const std::vector<std::uint8_t>& b, std::size_t at) {
-  T v{};
-  std::memcpy(&v, b.data() + at, sizeof v);
-  return v;
-}
-
-void store_crc(std::vector<std::uint8_t>& b, std::size_t at, std::uint64_t from,
-               std::uint64_t size) {
-  if (from > b.size() || size > b.size() - from) return;  // left as the input has it
-  const auto crc = static_cast<std::uint32_t>(crc32(0, b.data() + from, static_cast<uInt>(size)));
-  std::memcpy(b.data() + at, &crc, sizeof crc);
-}
-
-void fix_crcs(std::vector<std::uint8_t>& b) {
-  constexpr std::size_t kPreamble = 64, kEntry = 56;
-  if (b.size() < kPreamble) return;
-  const auto header_length = load<std::uint64_t>(b, 16);
-  const auto table = load<std::uint64_t>(b, 24);
-  const auto count = load<std::uint32_t>(b, 32);
-  store_crc(b, 36, kPreamble, header_length);
-  if (table <= b.size() && count <= (b.size() - table) / kEntry) {
-    for (std::uint64_t i = 0; i < count; ++i) {
-      const std::size_t entry = table + i * kEntry;
-      store_crc(b, entry + 48, load<std::uint64_t>(b, entry + 32),
-                load<std::uint64_t>(b, entry + 40));
-    }
-    store_crc(b, 40, table, std::uint64_t{count} * kEntry);
-  }
-  store_crc(b, 60, 0, 60);
-}
-
-}  // namespace
+#include "tilf_crcs.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const tilf::fuzz::InputFile file("ilf.tilf");
   std::vector<std::uint8_t> bytes(data, data + size);
-  fix_crcs(bytes);
+  tilf::fuzz::fix_crcs(bytes);
   try {
     const tilf::ilf::Ilf ilf = tilf::ilf::load_ilf(file.write(bytes.data(), bytes.size()));
   } catch (const std::exception&) {
