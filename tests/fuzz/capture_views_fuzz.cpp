@@ -19,8 +19,8 @@
 
 namespace {
 
-constexpr std::size_t kMaxPixels = std::size_t{1} << 14;
-constexpr std::size_t kMaxSamples = std::size_t{1} << 14;
+constexpr std::size_t kMaxPixels = std::size_t{1} << 12;   // the seeds: 1024
+constexpr std::size_t kMaxSamples = std::size_t{1} << 12;  // the seeds: up to 384
 
 // The room's surfaces (DCP traces the views without the lights) and its UPoints.
 struct Room {
