@@ -37,7 +37,7 @@ if [[ -f "$out/serve.pid" ]]; then
 fi
 rm -f "$out/serve.pid"
 
-"$tilf" version | head -n 1
+"$tilf" version | sed -n 1p
 "$tilf" scene check "$scene"
 
 # 1. Inputs, made once: the key is the commands and the files they read (not the binary, so a
@@ -61,7 +61,12 @@ else
   echo "$key" >"$cache/key"
   echo "   made in $((SECONDS - start)) s"
 fi
-"$tilf" ilf info "$cache/room.tilf" | head -n 8
+# An ILF of an older layout than this binary reads is rebuilt from the cached probes.
+if ! "$tilf" ilf info "$cache/room.tilf" >/dev/null 2>&1; then
+  echo "   $cache/room.tilf: not readable by this build (an older layout?): rebuilt from the probes"
+  "$tilf" "${build[@]}" --probes "$cache/probes/probes.json" --out "$cache/room.tilf"
+fi
+"$tilf" ilf info "$cache/room.tilf" | sed -n 1,8p  # sed reads it all: no SIGPIPE under pipefail
 
 # 2. The service, on a fresh timeline, in the background; its log is out/studio/serve.log.
 echo "== 2. tilf serve on $url"

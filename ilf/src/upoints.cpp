@@ -6,7 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
-#include <unordered_map>
+#include <utility>
+#include <vector>
 
 namespace tilf::ilf {
 namespace {
@@ -26,12 +27,30 @@ struct Piece {
   double area;
 };
 
-// Uniform grid over the UPoints for neighbour queries.
+// Uniform grid over the UPoints for neighbour queries: the occupied cells in an
+// open-addressing table (a node-based map's lookups were most of a DCP precompute's linking),
+// each cell's points in index order.
 class UPointGrid {
  public:
-  UPointGrid(std::span<const UPoint> points, float cell) : points_(points), cell_(cell) {
+  UPointGrid(std::span<const UPoint> points, float cell) : cell_(cell) {
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(points.size());
     for (std::uint32_t i = 0; i < points.size(); ++i)
-      cells_[key(coord(points[i].position))].push_back(i);
+      keyed[i] = {key(coord(points[i].position)), i};
+    std::sort(keyed.begin(), keyed.end());
+    std::size_t size = 16;
+    while (size < 2 * keyed.size())
+      size *= 2;
+    mask_ = size - 1;
+    slots_.assign(size, Slot{});
+    order_.reserve(keyed.size());
+    for (std::size_t i = 0; i < keyed.size();) {
+      Slot& slot = slots_[free_slot(keyed[i].first)];
+      slot.key = keyed[i].first;
+      slot.begin = static_cast<std::uint32_t>(order_.size());
+      for (; i < keyed.size() && keyed[i].first == slot.key; ++i)
+        order_.push_back(keyed[i].second);
+      slot.end = static_cast<std::uint32_t>(order_.size());
+    }
   }
 
   // Calls f(index) for the points in the 3×3×3 cells around p.
@@ -41,14 +60,19 @@ class UPointGrid {
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
-          const auto it = cells_.find(key(c + glm::ivec3(dx, dy, dz)));
-          if (it == cells_.end()) continue;
-          for (const std::uint32_t i : it->second)
-            f(i);
+          const Slot& slot = find(key(c + glm::ivec3(dx, dy, dz)));
+          for (std::uint32_t i = slot.begin; i < slot.end; ++i)
+            f(order_[i]);
         }
   }
 
  private:
+  struct Slot {
+    std::uint64_t key = kEmpty;
+    std::uint32_t begin = 0, end = 0;
+  };
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};  // keys use 63 bits
+
   // Cells beyond ±2^20 alias in key() anyway; clamped there, a point kilometres outside any
   // room (a hostile .tilf's chart, found by tests/fuzz capture_views) converts without
   // undefined behaviour (NaN to the last cell).
@@ -65,9 +89,27 @@ class UPointGrid {
     const auto u = [](int v) { return static_cast<std::uint64_t>(v + (1 << 20)) & 0x1FFFFFu; };
     return (u(c.x) << 42u) | (u(c.y) << 21u) | u(c.z);
   }
-  std::span<const UPoint> points_;
+  std::size_t home(std::uint64_t k) const {
+    return static_cast<std::size_t>((k * 0x9E3779B97F4A7C15ull) >> 32u) & mask_;
+  }
+  std::size_t free_slot(std::uint64_t k) const {
+    std::size_t i = home(k);
+    while (slots_[i].key != kEmpty)
+      i = (i + 1) & mask_;
+    return i;
+  }
+  // The cell's slot, or an empty one (begin == end) when no point lies in it.
+  const Slot& find(std::uint64_t k) const {
+    std::size_t i = home(k);
+    while (slots_[i].key != k && slots_[i].key != kEmpty)
+      i = (i + 1) & mask_;
+    return slots_[i];
+  }
+
   float cell_;
-  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells_;
+  std::size_t mask_ = 0;
+  std::vector<Slot> slots_;  // at most half full, so every probe ends
+  std::vector<std::uint32_t> order_;
 };
 
 }  // namespace
