@@ -187,7 +187,7 @@ void AlbedoFit::refit_against_blur() {
   const Ilf& table = in.table;
   const SnapshotBase& base = in.base;
   for (int round = 0; round < in.options.albedo_rounds && !views.empty(); ++round) {
-    views.set_albedo(in.upoints, albedo);
+    views.set_albedo(albedo);
     solve_radiance(in.g, &in.clusters, albedo, e_direct, in.options.solve, model);
     std::vector<Rgb> pixels = views.gather(later_bounces(model, albedo, e_direct));
     for (const std::vector<Rgb>& f : first_bounces())

@@ -434,12 +434,15 @@ void CaptureViews::own_views(std::span<const OwnPoint> points, bool as_view) {
   }
 }
 
-void CaptureViews::set_albedo(std::span<const UPoint> upoints, std::span<const Rgb> albedo) {
+void CaptureViews::link_upoints(std::span<const UPoint> upoints) {
+  if (upoints.size() > 65536)
+    throw std::invalid_argument("CaptureViews: more than 65536 UPoints to link to");
   pixel_begin_.assign(1, 0);
   pixel_upoint_.clear();
   pixel_weight_.clear();
-  // Probe by probe (a probe's pixels' points are contiguous), so that the links in flight stay
-  // one probe's, not every wall point's (80 MB at the studio's 2.5 M points).
+  point_links_.assign(points_.size(), PointLinks{});
+  // Probe by probe (a probe's pixels' points are contiguous), so that the full-size links in
+  // flight stay one probe's, not every wall point's (80 MB at the studio's 2.5 M points).
   std::vector<UPoint> chunk;
   for (const Probe& probe : probes_) {
     const std::size_t per_pixel = static_cast<std::size_t>(probe.subsamples) * probe.subsamples;
@@ -450,11 +453,11 @@ void CaptureViews::set_albedo(std::span<const UPoint> upoints, std::span<const R
       chunk.push_back(points_[i].upoint());
     const std::vector<PointLink> links = link_points(chunk, upoints);
     for (std::size_t i = 0; i < links.size(); ++i) {
-      Rgb rho(0.0f);
+      PointLinks& kept = point_links_[probe.first_point + i];
       for (int s = 0; s < kLinks; ++s) {
-        if (links[i].weight[s] > 0.0f) rho += links[i].weight[s] * albedo[links[i].upoint[s]];
+        kept.upoint[s] = static_cast<std::uint16_t>(links[i].upoint[s]);
+        kept.weight[s] = links[i].weight[s];
       }
-      points_[probe.first_point + i].set_rho(rho);
     }
     for (std::size_t p = 0; p < pixels; ++p) {
       const std::size_t first = pixel_upoint_.size();
@@ -476,6 +479,28 @@ void CaptureViews::set_albedo(std::span<const UPoint> upoints, std::span<const R
       pixel_begin_.push_back(static_cast<std::uint32_t>(pixel_upoint_.size()));
     }
   }
+}
+
+void CaptureViews::set_albedo(std::span<const Rgb> albedo) {
+  if (point_links_.size() != points_.size())
+    throw std::logic_error("CaptureViews::set_albedo: the wall points are not linked");
+  for (const Probe& probe : probes_) {
+    const std::size_t per_pixel = static_cast<std::size_t>(probe.subsamples) * probe.subsamples;
+    const std::size_t end =
+        probe.first_point + static_cast<std::size_t>(probe.width) * probe.height * per_pixel;
+    for (std::size_t i = probe.first_point; i < end; ++i) {
+      Rgb rho(0.0f);
+      for (int s = 0; s < kLinks; ++s) {
+        const PointLinks& l = point_links_[i];
+        if (l.weight[s] > 0.0f) rho += l.weight[s] * albedo[l.upoint[s]];
+      }
+      points_[i].set_rho(rho);
+    }
+  }
+}
+
+void CaptureViews::drop_point_links() {
+  point_links_ = {};
 }
 
 std::vector<Rgb> CaptureViews::gather(std::span<const Rgb> field) const {

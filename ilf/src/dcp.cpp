@@ -170,8 +170,10 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   s.report.clusters = s.clusters.size();
   s.report.rays = s.g.rays() + ilf->sample_count();
 
+  views->link_upoints(s.upoints);
   s.albedo = s.fit_albedo(*ilf, *views, obs);
-  views->set_albedo(s.upoints, s.albedo);
+  views->set_albedo(s.albedo);
+  views->drop_point_links();
   s.views = views;
   s.base->views = views;
   s.add_responses();

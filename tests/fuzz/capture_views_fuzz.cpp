@@ -47,7 +47,8 @@ void replay(const tilf::ilf::Ilf& ilf, const Room& room) {
       ilf.atlas != nullptr ? tilf::ilf::link_texels(*ilf.atlas, room.upoints)
                            : tilf::ilf::link_entries(ilf.layout, room.rs, room.upoints);
   tilf::ilf::CaptureViews views(ilf, room.rs, links, 2, kMaxPixels * 4);
-  views.set_albedo(room.upoints, std::vector<tilf::Rgb>(room.upoints.size(), tilf::Rgb(0.5f)));
+  views.link_upoints(room.upoints);
+  views.set_albedo(std::vector<tilf::Rgb>(room.upoints.size(), tilf::Rgb(0.5f)));
   const std::vector<tilf::Rgb> pixels =
       views.gather(std::vector<tilf::Rgb>(room.upoints.size(), tilf::Rgb(1.0f)));
   for (std::size_t e = 0; e < ilf.sample_count(); ++e) {

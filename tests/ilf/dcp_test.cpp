@@ -407,7 +407,8 @@ struct DirectCapture {
   }
   // The scene's lights' first bounce per probe pixel, through views at the scene's albedo.
   std::vector<Rgb> replay(ilf::CaptureViews& views, int light_samples = 1) const {
-    views.set_albedo(upoints, albedo());
+    views.link_upoints(upoints);
+    views.set_albedo(albedo());
     std::vector<Rgb> out(views.pixel_count(), Rgb(0.0f));
     for (const Light& l : room.scene.lights) {
       const std::vector<Rgb> f = views.first_bounce(l, rs, light_samples, 1);
@@ -506,8 +507,12 @@ TEST(CaptureViews, WallPointsNoProbeSeesReplayTheViewAlongTheLine) {
   const ilf::Ilf& ilf = c.ilf;
   const ilf::EntryLinks& links = c.links;
   ilf::CaptureViews views(ilf, c.rs, links, 4);
+  EXPECT_THROW(views.set_albedo(c.albedo()), std::logic_error);  // before link_upoints
   const std::vector<Rgb> replay = c.replay(views);
   const std::vector<Rgb> albedo = c.albedo();
+  views.drop_point_links();
+  EXPECT_THROW(views.set_albedo(albedo), std::logic_error);
+  EXPECT_EQ(views.gather(albedo).size(), views.pixel_count());  // the pixels' links stay
   // The capture's value, the replay and the first bounce at the entry's own (hidden) wall
   // point, over the unseen entries.
   std::vector<Rgb> captured, replayed, own;

@@ -58,13 +58,19 @@ class CaptureViews {
   std::size_t masked_entries() const { return masked_; }
   bool own_view(std::size_t e) const { return std::binary_search(own_.begin(), own_.end(), e); }
 
-  // The wall points' albedo, from the UPoints' (1 until this is called); also links each
-  // pixel to the UPoints around its wall points, for gather().
-  void set_albedo(std::span<const UPoint> upoints, std::span<const Rgb> albedo);
+  // Links every wall point to the UPoints around it (at most 65536 of them), and so each pixel,
+  // for gather(). The wall points' links are kept for set_albedo until drop_point_links: an
+  // albedo fit sets the albedo a few times over the same links, which cost a third of the
+  // precompute to find.
+  void link_upoints(std::span<const UPoint> upoints);
+  // The wall points' albedo, from the UPoints' (1 until this is called) through the links;
+  // std::logic_error before link_upoints or after drop_point_links.
+  void set_albedo(std::span<const Rgb> albedo);
+  void drop_point_links();
 
   // A smooth field over the UPoints (e.g. the radiance of the later bounces) as each probe
   // pixel records it: averaged over the pixel's wall points, probe-major. Zero before
-  // set_albedo.
+  // link_upoints.
   std::vector<Rgb> gather(std::span<const Rgb> field) const;
 
   // The first bounce of light (at its base emission) per probe pixel: the radiance ρ/π·E the
@@ -187,6 +193,12 @@ class CaptureViews {
   // Per pixel, the UPoints its wall points link to and their summed weights (CSR).
   std::vector<std::uint32_t> pixel_begin_, pixel_upoint_;
   std::vector<float> pixel_weight_;
+  // Per wall point, link_upoints's links, 16-bit ids (24 bytes a point, until dropped).
+  struct PointLinks {
+    std::array<std::uint16_t, kLinks> upoint{};
+    std::array<float, kLinks> weight{};
+  };
+  std::vector<PointLinks> point_links_;
   int n_ = 1;  // wall points per pixel side of the capture's probes
   // Corner samples within this fraction of each other: the pixel is smooth, four suffice.
   static constexpr float kSmooth = 0.1f;
