@@ -6,19 +6,20 @@
 #include <limits>
 #include <string>
 
-#include "json_fields.hpp"
+#include "file_bytes.hpp"
 
+#include <tilf/render/json_reader.hpp>
 #include <tilf/render/light_state.hpp>
 
 namespace tilf {
 
 namespace {
 
-using detail::fail;
-using detail::field_index;
-using detail::field_key;
-using detail::json;
-using detail::JsonObject;
+using json_reader::fail;
+using json_reader::field_index;
+using json_reader::field_key;
+using json_reader::json;
+using json_reader::JsonObject;
 
 // The double nearest to the shortest decimal that reads back as f, so that 0.1f is written
 // as 0.1 rather than 0.10000000149011612 and still parses back to exactly f.
@@ -54,8 +55,8 @@ Vec3 rotate_between(const Vec3& a, const Vec3& b, const Vec3& v) {
 
 // Upper bounds of a light state's numbers (docs/scene-format.md, "Light states"): far beyond
 // any real use, yet their product with a scene's emission stays finite in float.
-constexpr detail::Range kStateIntensity{0.0, false, kMaxLightIntensity, false};
-constexpr detail::Range kStateColor{0.0, false, kMaxLightColor, false};
+constexpr json_reader::Range kStateIntensity{0.0, false, kMaxLightIntensity, false};
+constexpr json_reader::Range kStateColor{0.0, false, kMaxLightColor, false};
 
 // The unit part of t perpendicular to unit d, if t has one.
 std::optional<Vec3> perpendicular(const Vec3& t, const Vec3& d) {
@@ -85,30 +86,31 @@ LightChange read_change(const JsonObject& l) {
   }
   if (l.has("intensity")) change.intensity = l.number("intensity", kStateIntensity);
   if (l.has("color")) change.color = l.rgb("color", kStateColor);
-  if (l.has("on")) change.on = detail::read_bool(l.at("on"), l.field("on"));
+  if (l.has("on")) change.on = json_reader::read_bool(l.at("on"), l.field("on"));
   return change;
 }
 
-void check_vec3(const Vec3& v, const std::string& field, const detail::Range& range) {
+void check_vec3(const Vec3& v, const std::string& field, const json_reader::Range& range) {
   for (std::size_t k = 0; k < 3; ++k)
-    detail::check_number(static_cast<double>(v[static_cast<int>(k)]), field_index(field, k), range);
+    json_reader::check_number(static_cast<double>(v[static_cast<int>(k)]), field_index(field, k),
+                              range);
 }
 
 // The values of a change however it was built (JSON read or code): finite and bounded,
 // directions normalised and a tangent made perpendicular to its direction.
 void validate_change(LightChange& c, const std::string& field) {
-  if (c.position) check_vec3(*c.position, field_key(field, "position"), detail::kAnyNumber);
+  if (c.position) check_vec3(*c.position, field_key(field, "position"), json_reader::kAnyNumber);
   if (c.direction)
-    c.direction = detail::unit_direction(*c.direction, field_key(field, "direction"));
+    c.direction = json_reader::unit_direction(*c.direction, field_key(field, "direction"));
   if (c.tangent) {
     const std::string tangent = field_key(field, "tangent");
     if (!c.direction) fail(tangent, "a tangent needs a direction beside it");
-    c.tangent = perpendicular(detail::unit_direction(*c.tangent, tangent), *c.direction);
+    c.tangent = perpendicular(json_reader::unit_direction(*c.tangent, tangent), *c.direction);
     if (!c.tangent) fail(tangent, "tangent is parallel to the direction");
   }
   if (c.intensity) {
-    detail::check_number(static_cast<double>(*c.intensity), field_key(field, "intensity"),
-                         kStateIntensity);
+    json_reader::check_number(static_cast<double>(*c.intensity), field_key(field, "intensity"),
+                              kStateIntensity);
   }
   if (c.color) check_vec3(*c.color, field_key(field, "color"), kStateColor);
 }
@@ -131,8 +133,8 @@ void check_emission(const Light& declared, const LightChange& change, const std:
   }
   const std::string key = change.intensity ? "intensity" : "color";
   fail(field_key(field, key), "intensity x color x the scene's emission " +
-                                  detail::format_vec(declared.emission) + " is too large (" +
-                                  detail::format_number(largest) + ")");
+                                  json_reader::format_vec(declared.emission) + " is too large (" +
+                                  json_reader::format_number(largest) + ")");
 }
 
 // Every change names a light of the scene (UnknownLightError otherwise).
@@ -161,8 +163,7 @@ void for_light(const std::string& id, Check&& check) {
 LightState read_light_state(const nlohmann::json& json) {
   const JsonObject root(json, "");
   root.allow({"lights"}, "a light state");
-  const auto& list = root.at("lights");
-  if (!list.is_array()) fail("lights", "must be an array");
+  const auto& list = root.array("lights");
   LightState state;
   for (std::size_t i = 0; i < list.size(); ++i) {
     const JsonObject l(list[i], field_index("lights", i));

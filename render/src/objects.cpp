@@ -4,7 +4,7 @@
 
 #include <algorithm>
 
-#include "json_fields.hpp"
+#include <tilf/render/json_reader.hpp>
 
 namespace tilf {
 
@@ -35,11 +35,12 @@ void check_objects_inside(const ObjectSet& objects, const Bounds3& region) {
     // it would take light that no probe saw from where it is.
     if (b.empty() || !is_finite(b.lo) || !is_finite(b.hi) || !region.contains(b.lo) ||
         !region.contains(b.hi)) {
-      detail::fail(
-          detail::field_index("objects", i),
-          detail::cat("object '", s.name, "' (bounds [", detail::format_vec(b.lo), ", ",
-                      detail::format_vec(b.hi), "]) is not inside the capture region [",
-                      detail::format_vec(region.lo), ", ", detail::format_vec(region.hi), "]"));
+      json_reader::fail(
+          json_reader::field_index("objects", i),
+          json_reader::cat("object '", s.name, "' (bounds [", json_reader::format_vec(b.lo), ", ",
+                           json_reader::format_vec(b.hi), "]) is not inside the capture region [",
+                           json_reader::format_vec(region.lo), ", ",
+                           json_reader::format_vec(region.hi), "]"));
     }
   }
 }
@@ -56,8 +57,9 @@ std::vector<int> catcher_surfaces(const ObjectSet& objects, const Scene& room) {
       std::string known;
       for (const Surface& s : room.surfaces)
         known += (known.empty() ? "" : ", ") + s.name;
-      detail::fail(detail::field_index("catcher", i),
-                   "room '" + room.name + "' has no surface '" + name + "' (has: " + known + ")");
+      json_reader::fail(
+          json_reader::field_index("catcher", i),
+          "room '" + room.name + "' has no surface '" + name + "' (has: " + known + ")");
     }
     if (std::find(out.begin(), out.end(), found) == out.end()) out.push_back(found);
   }

@@ -11,9 +11,10 @@
 #include <vector>
 
 #include <glm/gtc/matrix_transform.hpp>
-#include "json_fields.hpp"
+#include "file_bytes.hpp"
 
 #include <tilf/render/image_io.hpp>
+#include <tilf/render/json_reader.hpp>
 #include <tilf/render/objects.hpp>
 #include <tilf/render/scene_loader.hpp>
 
@@ -21,19 +22,19 @@ namespace tilf {
 
 namespace {
 
-using detail::fail;
-using detail::field_index;
-using detail::field_key;
-using detail::format_number;
-using detail::format_vec;
-using detail::json;
-using detail::JsonObject;
-using detail::kAlbedo;
-using detail::kNonNegative;
-using detail::kPositive;
-using detail::kUnit;
-using detail::Range;
+using json_reader::fail;
+using json_reader::field_index;
+using json_reader::field_key;
+using json_reader::format_number;
+using json_reader::format_vec;
+using json_reader::json;
+using json_reader::JsonObject;
+using json_reader::kNonNegative;
+using json_reader::kPositive;
+using json_reader::kUnit;
+using json_reader::Range;
 
+constexpr Range kAlbedo{0.0, false, 1.0, true};  // [0, 1): energy must be lost
 constexpr Range kRoughness{0.0, true, 1.0, false};
 constexpr Range kConeAngleDeg{0.0, true, 180.0, false};
 constexpr Range kFovDeg{0.0, true, 180.0, true};
@@ -90,7 +91,7 @@ Vec3 read_tangent(const JsonObject& obj, const Vec3& normal, std::string_view no
 // [x, y, z] Euler degrees (about X, then Y, then Z, fixed axes) or {"axis", "angle"}.
 Mat3 read_rotation(const json& v, const std::string& field) {
   if (v.is_array()) {
-    const Vec3 deg = detail::read_vec3(v, field);
+    const Vec3 deg = json_reader::read_vec3(v, field);
     Mat4 r(1.0f);
     r = glm::rotate(r, glm::radians(deg.z), Vec3(0, 0, 1));
     r = glm::rotate(r, glm::radians(deg.y), Vec3(0, 1, 0));
@@ -124,7 +125,7 @@ Transform read_transform(const JsonObject& surface) {
                           ? read_rotation(obj.at("rotate_deg"), obj.field("rotate_deg"))
                           : Mat3(1.0f);
   if (obj.has("scale")) {
-    t.scale = detail::read_rgb(obj.at("scale"), obj.field("scale"), kPositive);
+    t.scale = json_reader::read_rgb(obj.at("scale"), obj.field("scale"), kPositive);
     t.uniform_scale = t.scale.x == t.scale.y && t.scale.y == t.scale.z;
   }
   t.matrix = glm::translate(Mat4(1.0f), translate) * Mat4(rotate) * glm::scale(Mat4(1.0f), t.scale);
@@ -230,8 +231,10 @@ TriangleMesh read_quad(const JsonObject& s) {
   const Vec3 center = quad.vec3_or("center", Vec3(0.0f));
   const json& size = quad.at("size");
   if (!size.is_array() || size.size() != 2) fail(quad.field("size"), "must be [width, depth]");
-  const float width = detail::read_number(size[0], field_index(quad.field("size"), 0), kPositive);
-  const float depth = detail::read_number(size[1], field_index(quad.field("size"), 1), kPositive);
+  const float width =
+      json_reader::read_number(size[0], field_index(quad.field("size"), 0), kPositive);
+  const float depth =
+      json_reader::read_number(size[1], field_index(quad.field("size"), 1), kPositive);
   const Vec3 n = quad.direction_or("normal", kUp);
   const Vec3 t = read_tangent(quad, n, "normal");
   // make_quad spans x (width) and z (depth) with normal +Y; map x→t, y→n, z→t×n (a rotation).
@@ -298,8 +301,7 @@ Surface read_surface(Context& ctx, const JsonObject& s, const Scene& scene) {
 // key: "surfaces" in a scene, "objects" in an objects file (the same entries).
 void read_surfaces(Context& ctx, const JsonObject& root, Scene& scene,
                    const std::string& key = "surfaces") {
-  const json& list = root.at(key);
-  if (!list.is_array()) fail(key, "must be an array");
+  const json& list = root.array(key);
   for (std::size_t i = 0; i < list.size(); ++i) {
     const JsonObject s(list[i], field_index(key, i));
     Surface surface = read_surface(ctx, s, scene);
@@ -360,8 +362,7 @@ Light read_light(const JsonObject& l) {
 
 void read_lights(const JsonObject& root, Scene& scene) {
   if (!root.has("lights")) return;
-  const json& list = root.at("lights");
-  if (!list.is_array()) fail("lights", "must be an array");
+  const json& list = root.array("lights");
   for (std::size_t i = 0; i < list.size(); ++i) {
     const JsonObject l(list[i], field_index("lights", i));
     Light light = read_light(l);
@@ -453,8 +454,9 @@ void read_capture_region(const JsonObject& root, Scene& scene) {
   const Bounds3 bounds = scene.bounds();
   if (bounds.empty() || !bounds.contains(lo) || !bounds.contains(hi)) {
     fail("capture_region",
-         detail::cat("[", format_vec(lo), ", ", format_vec(hi), "] is not inside the room bounds [",
-                     format_vec(bounds.lo), ", ", format_vec(bounds.hi), "]"));
+         json_reader::cat("[", format_vec(lo), ", ", format_vec(hi),
+                          "] is not inside the room bounds [", format_vec(bounds.lo), ", ",
+                          format_vec(bounds.hi), "]"));
   }
   scene.capture_region.lo = lo;
   scene.capture_region.hi = hi;
@@ -511,7 +513,7 @@ Scene parse(const json& j, Context& ctx) {
   Scene scene;
   scene.name = root.string("name");
   if (scene.name.empty()) fail("name", "must not be empty");
-  if (root.has("description")) detail::read_string(root.at("description"), "description");
+  if (root.has("description")) json_reader::read_string(root.at("description"), "description");
   read_materials(ctx, root, scene);
   read_surfaces(ctx, root, scene);
   read_lights(root, scene);
@@ -528,7 +530,7 @@ ObjectSet parse_objects_root(const json& j, Context& ctx) {
   ObjectSet set;
   set.scene.name = root.has("name") ? root.string("name") : std::string("objects");
   if (set.scene.name.empty()) fail("name", "must not be empty");
-  if (root.has("description")) detail::read_string(root.at("description"), "description");
+  if (root.has("description")) json_reader::read_string(root.at("description"), "description");
   read_materials(ctx, root, set.scene);
   read_surfaces(ctx, root, set.scene, "objects");
   if (set.scene.surfaces.empty()) fail("objects", "must hold at least one object");
@@ -536,7 +538,7 @@ ObjectSet parse_objects_root(const json& j, Context& ctx) {
     const json& list = root.at("catcher");
     if (!list.is_array()) fail("catcher", "must be an array of room surface names");
     for (std::size_t i = 0; i < list.size(); ++i) {
-      std::string name = detail::read_string(list[i], field_index("catcher", i));
+      std::string name = json_reader::read_string(list[i], field_index("catcher", i));
       if (name.empty()) fail(field_index("catcher", i), "must not be empty");
       set.catcher.push_back(std::move(name));
     }

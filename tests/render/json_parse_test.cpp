@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <tilf/render/json_parse.hpp>
+#include <tilf/render/scene_loader.hpp>
 
 namespace tilf {
 namespace {

@@ -1,17 +1,15 @@
-// Validated reads from JSON, each error naming its JSON path (see json_fields.hpp).
-#include "json_fields.hpp"
+// Validated reads from JSON, each error naming its JSON path (see json_reader.hpp), and
+// parse_json (json_parse.hpp), whose errors use the same paths.
+#include <tilf/render/json_reader.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
-#include <iterator>
 #include <set>
 #include <sstream>
-#include <stdexcept>
 #include <utility>
 #include <vector>
 
-namespace tilf::detail {
+namespace tilf::json_reader {
 
 std::string field_key(const std::string& parent, std::string_view key) {
   return parent.empty() ? std::string(key) : parent + "." + std::string(key);
@@ -22,7 +20,7 @@ std::string field_index(const std::string& parent, std::size_t i) {
 }
 
 void fail(const std::string& field, const std::string& message) {
-  throw SceneError(field, message);
+  throw FieldError(field, message);
 }
 
 std::string format_number(double v) {
@@ -53,14 +51,15 @@ std::string Range::describe() const {
   return "must be a number";
 }
 
-namespace {
-
-// What a JSON value is, for "expected X (got Y)" messages.
 std::string describe_value(const json& v) {
+  if (v.is_number_unsigned()) return std::to_string(v.get<std::uint64_t>());
+  if (v.is_number_integer()) return std::to_string(v.get<std::int64_t>());
   if (v.is_number()) return format_number(v.get<double>());
   if (v.is_string()) return "\"" + v.get<std::string>() + "\"";
   return v.type_name();
 }
+
+namespace {
 
 std::size_t edit_distance(std::string_view a, std::string_view b) {
   std::vector<std::size_t> row(b.size() + 1);
@@ -80,15 +79,54 @@ std::size_t edit_distance(std::string_view a, std::string_view b) {
 
 }  // namespace
 
-float read_number(const json& v, const std::string& field, const Range& range) {
+namespace {
+
+// v as parsed (a double), when it is a finite number.
+double finite_number(const json& v, const std::string& field) {
   if (!v.is_number()) fail(field, "must be a number (got " + describe_value(v) + ")");
   const double d = v.get<double>();
   if (!std::isfinite(d)) fail(field, "must be finite (got " + format_number(d) + ")");
+  return d;
+}
+
+}  // namespace
+
+float read_number(const json& v, const std::string& field, const Range& range) {
+  const double d = finite_number(v, field);
   if (std::fabs(d) > static_cast<double>(std::numeric_limits<float>::max())) {
     fail(field, "is out of single-precision range (got " + format_number(d) + ")");
   }
   check_number(d, field, range);
   return static_cast<float>(d);
+}
+
+double read_double(const json& v, const std::string& field, const Range& range) {
+  const double d = finite_number(v, field);
+  check_number(d, field, range);
+  return d;
+}
+
+JsonInteger exact_integer(const json& v, const std::string& field) {
+  if (v.is_number_unsigned()) return {false, 0, v.get<std::uint64_t>()};
+  if (v.is_number_integer()) {
+    const std::int64_t i = v.get<std::int64_t>();
+    return i < 0 ? JsonInteger{true, i, 0} : JsonInteger{false, 0, static_cast<std::uint64_t>(i)};
+  }
+  if (v.is_number_float()) {
+    // Every integer up to 2^53 is a double; past it a double may have lost digits on parsing.
+    constexpr double kExact = 9007199254740992.0;  // 2^53
+    const double d = v.get<double>();
+    if (d == std::floor(d) && std::fabs(d) <= kExact) {
+      return d < 0.0 ? JsonInteger{true, static_cast<std::int64_t>(d), 0}
+                     : JsonInteger{false, 0, static_cast<std::uint64_t>(d)};
+    }
+  }
+  fail(field, "must be an integer (got " + describe_value(v) + ")");
+}
+
+void fail_integer_range(const std::string& field, const std::string& lo, const std::string& hi,
+                        const json& v) {
+  fail(field, cat("must be an integer in [", lo, ", ", hi, "] (got ", describe_value(v), ")"));
 }
 
 void check_number(double v, const std::string& field, const Range& range) {
@@ -141,6 +179,11 @@ bool read_bool(const json& v, const std::string& field) {
   return v.get<bool>();
 }
 
+const json& read_array(const json& v, const std::string& field) {
+  if (!v.is_array()) fail(field, "must be an array (got " + describe_value(v) + ")");
+  return v;
+}
+
 JsonObject::JsonObject(const json& value, std::string field)
     : value_(value), field_(std::move(field)) {
   if (!value_.is_object()) fail(field_, "must be an object (got " + describe_value(value_) + ")");
@@ -177,7 +220,7 @@ bool JsonObject::has(std::string_view key) const {
 
 const json& JsonObject::at(std::string_view key) const {
   const auto it = value_.find(key);
-  if (it == value_.end()) fail(field(key), "is required");
+  if (it == value_.end()) fail(field(key), "missing (it is required)");
   return *it;
 }
 
@@ -187,6 +230,15 @@ float JsonObject::number(std::string_view key, const Range& range) const {
 
 float JsonObject::number_or(std::string_view key, float fallback, const Range& range) const {
   return has(key) ? number(key, range) : fallback;
+}
+
+double JsonObject::number_double(std::string_view key, const Range& range) const {
+  return read_double(at(key), field(key), range);
+}
+
+double JsonObject::number_double_or(std::string_view key, double fallback,
+                                    const Range& range) const {
+  return has(key) ? number_double(key, range) : fallback;
 }
 
 Vec3 JsonObject::vec3(std::string_view key, const Range& range) const {
@@ -217,11 +269,27 @@ std::string JsonObject::string(std::string_view key) const {
   return read_string(at(key), field(key));
 }
 
-bool JsonObject::boolean_or(std::string_view key, bool fallback) const {
-  return has(key) ? read_bool(at(key), field(key)) : fallback;
+std::string JsonObject::string_or(std::string_view key, const std::string& fallback) const {
+  return has(key) ? string(key) : fallback;
 }
 
-}  // namespace tilf::detail
+bool JsonObject::boolean(std::string_view key) const {
+  return read_bool(at(key), field(key));
+}
+
+bool JsonObject::boolean_or(std::string_view key, bool fallback) const {
+  return has(key) ? boolean(key) : fallback;
+}
+
+const json& JsonObject::array(std::string_view key) const {
+  return read_array(at(key), field(key));
+}
+
+JsonObject JsonObject::object(std::string_view key) const {
+  return JsonObject(at(key), field(key));
+}
+
+}  // namespace tilf::json_reader
 
 namespace tilf {
 
@@ -240,9 +308,9 @@ nlohmann::json parse_json(std::string_view text, const JsonLimits& limits) {
     std::string path;
     for (const Open& o : open) {
       if (o.is_array) {
-        path = detail::field_index(path, o.index);
+        path = json_reader::field_index(path, o.index);
       } else if (o.key != nullptr) {
-        path = detail::field_key(path, *o.key);
+        path = json_reader::field_key(path, *o.key);
       }
     }
     return path;
@@ -298,31 +366,3 @@ nlohmann::json parse_json(std::string_view text, const JsonLimits& limits) {
 }
 
 }  // namespace tilf
-
-namespace tilf::detail {
-
-std::string read_file_bytes(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path.string() + ": cannot open file");
-  std::string bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  if (in.bad()) throw std::runtime_error(path.string() + ": read error");
-  return bytes;
-}
-
-void Fnv1a64::add(std::string_view bytes) {
-  for (const char c : bytes) {
-    hash_ ^= static_cast<unsigned char>(c);
-    hash_ *= 0x100000001b3ull;
-  }
-}
-
-std::string Fnv1a64::hex() const {
-  static constexpr char kDigits[] = "0123456789abcdef";
-  std::string out(16, '0');
-  for (int i = 15, shift = 0; i >= 0; --i, shift += 4) {
-    out[static_cast<std::size_t>(i)] = kDigits[(hash_ >> shift) & 0xf];
-  }
-  return out;
-}
-
-}  // namespace tilf::detail
