@@ -1,7 +1,7 @@
 // Tracking config JSON → TrackingConfig (format: docs/tracking.md). Strict like the scene
 // loader: unknown keys and out-of-range values are errors at their JSON path, because a typo
 // in a calibration silently moves every light the tracker reports.
-#include <tilf/render/json_parse.hpp>
+#include <tilf/render/json_reader.hpp>
 #include <tilf/tracking/tag_detector.hpp>
 #include <tilf/tracking/tracking_config.hpp>
 
@@ -12,38 +12,45 @@
 #include <set>
 #include <sstream>
 
-#include "config_json.hpp"
-
 namespace tilf::tracking {
 namespace {
 
-using detail::fail;
-using detail::json;
-using detail::kNonNegative;
-using detail::kPositive;
-using detail::Range;
-using detail::Reader;
+using json_reader::fail;
+using json_reader::field_index;
+using json_reader::json;
+using json_reader::JsonObject;
+using json_reader::kNonNegative;
+using json_reader::kPositive;
+using json_reader::Range;
 
 constexpr Range kFraction{0.0, true, 1.0, true};
 
-TrackerCamera read_camera(const Reader& c) {
+// Normalised in float, with a 1e-6 floor on the length, as tracking configs always were: the
+// scene reader's double normalisation could round a marker's light direction an ulp apart.
+Vec3 marker_direction(const JsonObject& m, std::string_view key) {
+  const Vec3 v = m.vec3(key);
+  const float len = glm::length(v);
+  if (!(len > 1e-6f)) fail(m.field(key), "has zero length");
+  return v / len;
+}
+
+TrackerCamera read_camera(const JsonObject& c) {
   c.allow({"width", "height", "fx", "fy", "cx", "cy", "distortion", "position", "look_at", "up",
            "rotation", "exposure", "gamma"});
   TrackerCamera cam;
   auto& k = cam.intrinsics;
   k.width = c.integer("width", kPositive);
   k.height = c.integer("height", kPositive);
-  k.fx = c.number("fx", kPositive);
-  k.fy = c.number("fy", kPositive);
-  k.cx = c.number("cx", {-0.5, false, k.width - 0.5, false});
-  k.cy = c.number("cy", {-0.5, false, k.height - 0.5, false});
+  k.fx = c.number_double("fx", kPositive);
+  k.fy = c.number_double("fy", kPositive);
+  k.cx = c.number_double("cx", {-0.5, false, k.width - 0.5, false});
+  k.cy = c.number_double("cy", {-0.5, false, k.height - 0.5, false});
   if (c.has("distortion")) {
-    const json& d = c.at("distortion");
+    const json& d = c.array("distortion");
     const std::string f = c.field("distortion");
-    if (!d.is_array() || d.size() > 5)
-      fail(f, "must be an array of up to 5 numbers (k1, k2, p1, p2, k3)");
+    if (d.size() > 5) fail(f, "must be an array of up to 5 numbers (k1, k2, p1, p2, k3)");
     for (std::size_t i = 0; i < d.size(); ++i)
-      k.distortion[i] = detail::read_number(d[i], f + "[" + std::to_string(i) + "]");
+      k.distortion[i] = json_reader::read_double(d[i], field_index(f, i));
   }
   const Vec3 position = c.vec3("position");
   if (c.has("rotation") == c.has("look_at")) {
@@ -61,12 +68,12 @@ TrackerCamera read_camera(const Reader& c) {
   } else {
     if (c.has("up")) fail(c.field("up"), "only goes with look_at");
     // Rows of world_from_camera, so the columns are the camera's right, down, forward.
-    const json& r = c.at("rotation");
+    const json& r = c.array("rotation");
     const std::string f = c.field("rotation");
-    if (!r.is_array() || r.size() != 3) fail(f, "must be 3 rows of 3 numbers");
+    if (r.size() != 3) fail(f, "must be 3 rows of 3 numbers");
     glm::dmat3 m{1.0};
     for (int i = 0; i < 3; ++i) {
-      const Vec3 row = detail::read_vec3(r[i], f + "[" + std::to_string(i) + "]");
+      const Vec3 row = json_reader::read_vec3(r[i], field_index(f, static_cast<std::size_t>(i)));
       for (int j = 0; j < 3; ++j)
         m[j][i] = row[j];
     }
@@ -81,12 +88,12 @@ TrackerCamera read_camera(const Reader& c) {
     cam.pose.position = glm::dvec3(position);
     cam.pose.world_from_camera = m;
   }
-  cam.exposure = c.number_or("exposure", 1.0, kPositive);
-  cam.gamma = c.number_or("gamma", 1.0, kPositive);
+  cam.exposure = c.number_double_or("exposure", 1.0, kPositive);
+  cam.gamma = c.number_double_or("gamma", 1.0, kPositive);
   return cam;
 }
 
-DetectorConfig read_detector(const Reader& d) {
+DetectorConfig read_detector(const JsonObject& d) {
   d.allow({"family", "quad_decimate", "quad_sigma", "refine_edges", "max_hamming",
            "min_decision_margin", "threads"});
   DetectorConfig out;
@@ -98,66 +105,60 @@ DetectorConfig read_detector(const Reader& d) {
       list += (list.empty() ? "" : ", ") + f;
     fail(d.field("family"), "unknown tag family '" + out.family + "' (supported: " + list + ")");
   }
-  out.quad_decimate = static_cast<float>(d.number_or("quad_decimate", 1.0, {1.0, false, 8.0}));
-  out.quad_sigma = static_cast<float>(d.number_or("quad_sigma", 0.0, kNonNegative));
+  out.quad_decimate = d.number_or("quad_decimate", 1.0f, {1.0, false, 8.0});
+  out.quad_sigma = d.number_or("quad_sigma", 0.0f, kNonNegative);
   out.refine_edges = d.boolean_or("refine_edges", true);
   out.max_hamming = d.integer_or("max_hamming", out.max_hamming, {0.0, false, 2.0});
   out.min_decision_margin =
-      static_cast<float>(d.number_or("min_decision_margin", out.min_decision_margin, kNonNegative));
+      d.number_or("min_decision_margin", out.min_decision_margin, kNonNegative);
   out.threads = d.integer_or("threads", 1, {1.0, false, 64.0});
   return out;
 }
 
-MarkerConfig read_marker(const Reader& m, float default_size) {
+MarkerConfig read_marker(const JsonObject& m, float default_size) {
   m.allow({"id", "light", "size", "light_offset", "light_direction", "brightness",
            "reference_intensity", "reference_brightness"});
   MarkerConfig out;
   out.id = m.integer("id", kNonNegative);
   out.light = m.string("light");
   if (out.light.empty()) fail(m.field("light"), "must name a light");
-  out.size = static_cast<float>(m.number_or("size", default_size, kPositive));
+  out.size = m.number_or("size", default_size, kPositive);
   out.light_offset = m.vec3_or("light_offset", Vec3(0.0f));
-  if (m.has("light_direction")) out.light_direction = m.direction("light_direction");
+  if (m.has("light_direction")) out.light_direction = marker_direction(m, "light_direction");
   if (m.has("brightness")) {
-    const Reader b = m.object("brightness");
+    const JsonObject b = m.object("brightness");
     b.allow({"offset", "radius"});
     out.patch.offset = b.vec3("offset");
-    out.patch.radius = static_cast<float>(b.number("radius", kPositive));
+    out.patch.radius = b.number("radius", kPositive);
   }
-  out.reference_intensity = static_cast<float>(m.number_or("reference_intensity", 1.0, kPositive));
+  out.reference_intensity = m.number_or("reference_intensity", 1.0f, kPositive);
   if (m.has("reference_brightness"))
-    out.reference_brightness = m.number("reference_brightness", kPositive);
+    out.reference_brightness = m.number_double("reference_brightness", kPositive);
   return out;
 }
 
-ChangeThresholds read_thresholds(const Reader& t) {
+ChangeThresholds read_thresholds(const JsonObject& t) {
   t.allow({"position", "direction_deg", "intensity", "confirm_frames", "settle_frames",
            "settle_fraction", "lost_frames", "off_fraction", "noise_factor"});
   ChangeThresholds out;
-  out.position = static_cast<float>(t.number_or("position", out.position, kPositive));
-  out.direction_deg =
-      static_cast<float>(t.number_or("direction_deg", out.direction_deg, {0.0, true, 180.0}));
-  out.intensity = static_cast<float>(t.number_or("intensity", out.intensity, kPositive));
+  out.position = t.number_or("position", out.position, kPositive);
+  out.direction_deg = t.number_or("direction_deg", out.direction_deg, {0.0, true, 180.0});
+  out.intensity = t.number_or("intensity", out.intensity, kPositive);
   out.confirm_frames = t.integer_or("confirm_frames", out.confirm_frames, {1.0, false, 100.0});
   out.settle_frames = t.integer_or("settle_frames", out.settle_frames, {1.0, false, 1000.0});
-  out.settle_fraction =
-      static_cast<float>(t.number_or("settle_fraction", out.settle_fraction, kFraction));
+  out.settle_fraction = t.number_or("settle_fraction", out.settle_fraction, kFraction);
   out.lost_frames = t.integer_or("lost_frames", out.lost_frames, {1.0, false, 1000.0});
-  out.off_fraction = static_cast<float>(t.number_or("off_fraction", out.off_fraction, kFraction));
-  out.noise_factor =
-      static_cast<float>(t.number_or("noise_factor", out.noise_factor, kNonNegative));
+  out.off_fraction = t.number_or("off_fraction", out.off_fraction, kFraction);
+  out.noise_factor = t.number_or("noise_factor", out.noise_factor, kNonNegative);
   return out;
 }
 
-PoseConfig read_pose(const Reader& p) {
+PoseConfig read_pose(const JsonObject& p) {
   p.allow({"ambiguity_ratio", "ambiguity_px", "switch_evidence"});
   PoseConfig out;
-  out.ambiguity_ratio =
-      static_cast<float>(p.number_or("ambiguity_ratio", out.ambiguity_ratio, {1.0, false}));
-  out.ambiguity_px =
-      static_cast<float>(p.number_or("ambiguity_px", out.ambiguity_px, kNonNegative));
-  out.switch_evidence =
-      static_cast<float>(p.number_or("switch_evidence", out.switch_evidence, kPositive));
+  out.ambiguity_ratio = p.number_or("ambiguity_ratio", out.ambiguity_ratio, {1.0, false});
+  out.ambiguity_px = p.number_or("ambiguity_px", out.ambiguity_px, kNonNegative);
+  out.switch_evidence = p.number_or("switch_evidence", out.switch_evidence, kPositive);
   return out;
 }
 
@@ -171,19 +172,19 @@ const MarkerConfig* TrackingConfig::find_marker(int id) const {
 }
 
 TrackingConfig parse_tracking_config(const json& j) {
-  const Reader root(j, "");
+  const JsonObject root(j, "");
   root.allow({"camera", "detector", "marker_size", "markers", "thresholds", "pose", "description"});
   TrackingConfig cfg;
   cfg.camera = read_camera(root.object("camera"));
   if (root.has("detector")) cfg.detector = read_detector(root.object("detector"));
-  cfg.marker_size = static_cast<float>(root.number_or("marker_size", cfg.marker_size, kPositive));
-  const json& markers = root.at("markers");
-  if (!markers.is_array() || markers.empty()) fail("markers", "must be a non-empty array");
+  cfg.marker_size = root.number_or("marker_size", cfg.marker_size, kPositive);
+  const json& markers = root.array("markers");
+  if (markers.empty()) fail("markers", "must be a non-empty array");
   std::set<int> ids;
   std::set<std::string> lights;
   for (std::size_t i = 0; i < markers.size(); ++i) {
-    const std::string f = "markers[" + std::to_string(i) + "]";
-    MarkerConfig m = read_marker(Reader(markers[i], f), cfg.marker_size);
+    const std::string f = field_index("markers", i);
+    MarkerConfig m = read_marker(JsonObject(markers[i], f), cfg.marker_size);
     if (!ids.insert(m.id).second)
       fail(f + ".id", "marker id " + std::to_string(m.id) + " is listed twice");
     if (!lights.insert(m.light).second)
@@ -210,13 +211,7 @@ TrackingConfig load_tracking_config(const std::filesystem::path& path) {
   std::stringstream text;
   text << in.rdbuf();
   try {
-    json j;
-    try {
-      j = parse_json(text.str());
-    } catch (const JsonError& e) {
-      throw TrackingConfigError(e.field(), e.message());
-    }
-    return parse_tracking_config(j);
+    return parse_tracking_config(parse_json(text.str()));  // a JsonError is a FieldError too
   } catch (const TrackingConfigError& e) {
     throw TrackingConfigError(path.string(), e.field(), e.message());
   }

@@ -3,35 +3,20 @@
 // pose in the scene frame, exposure), the detector, the markers (id → light, the marker →
 // light transform, the brightness patch) and the change thresholds. Validation is strict;
 // every error is a TrackingConfigError whose field() is the JSON path.
+#include <tilf/render/field_error.hpp>
 #include <tilf/tracking/camera_model.hpp>
 
 #include <nlohmann/json_fwd.hpp>
 
 #include <filesystem>
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace tilf::tracking {
 
-class TrackingConfigError : public std::runtime_error {
- public:
-  TrackingConfigError(const std::string& field, const std::string& message)
-      : std::runtime_error(field.empty() ? message : field + ": " + message),
-        field_(field),
-        message_(message) {}
-  TrackingConfigError(const std::string& file, const std::string& field, const std::string& message)
-      : std::runtime_error(file + ": " + TrackingConfigError(field, message).what()),
-        field_(field),
-        message_(message) {}
-  const std::string& field() const { return field_; }
-  const std::string& message() const { return message_; }
-
- private:
-  std::string field_;
-  std::string message_;
-};
+// Config errors name the JSON path of the offending field (FieldError, field_error.hpp).
+using TrackingConfigError = FieldError;
 
 // Exposure model: a frame pixel v (0..255) reads radiance L through
 //   v = 255 · (exposure · L)^(1/gamma), clipped,
