@@ -1,5 +1,5 @@
 #include <tilf/capture/camera_response.hpp>
-#include <tilf/render/json_parse.hpp>
+#include <tilf/render/json_reader.hpp>
 
 #include <opencv2/photo.hpp>
 
@@ -13,6 +13,7 @@
 
 #include <tilf/capture/atomic_file.hpp>
 #include "bracket_images.hpp"
+#include "sidecar_json.hpp"
 
 namespace tilf::capture {
 namespace {
@@ -397,44 +398,23 @@ void write_camera_response(const std::filesystem::path& path, const CameraRespon
 }
 
 CameraResponse read_camera_response(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) response_fail(path, "cannot open the camera response");
-  nlohmann::json j;
-  try {
-    j = parse_json(std::string(std::istreambuf_iterator<char>(in), {}));
-  } catch (const JsonError& e) {
-    response_fail(path, std::string("not valid JSON: ") + e.what());
-  }
-  const auto text = [&](const char* key) {
-    const auto it = j.find(key);
-    return it != j.end() && it->is_string() ? it->get<std::string>() : std::string();
-  };
-  if (!j.is_object() || text("format") != kResponseFormat)
-    response_fail(path, std::string("format: expected \"") + kResponseFormat + "\"");
-  const auto version = j.find("version");
-  if (version == j.end() || !version->is_number_integer() ||
-      version->get<int>() != kResponseVersion)
-    response_fail(path, "version: unsupported (expected 1)");
-  CameraResponse r;
-  r.method = text("method");
-  const auto inverse = j.find("inverse");
-  if (inverse == j.end() || !inverse->is_array() ||
-      (inverse->size() != 256 && inverse->size() != 65536))
-    response_fail(path, "inverse: expected 256 (8-bit) or 65536 (16-bit) entries");
-  for (std::size_t z = 0; z < inverse->size(); ++z) {
-    const nlohmann::json& e = (*inverse)[z];
-    const std::string field = "inverse[" + std::to_string(z) + "]";
-    if (!e.is_array() || e.size() != 3) response_fail(path, field + ": expected [r, g, b]");
-    Rgb v;
-    for (int c = 0; c < 3; ++c) {
-      if (!e[c].is_number()) response_fail(path, field + ": expected numbers");
-      v[c] = e[c].get<float>();
-      if (!std::isfinite(v[c]) || v[c] < 0.0f)
-        response_fail(path, field + ": not a finite value >= 0");
+  const nlohmann::json j = detail::read_sidecar_json(path, "camera response");
+  return detail::naming_file(path, [&] {
+    using json_reader::fail;
+    const json_reader::JsonObject root(j, "");
+    detail::check_sidecar_format(root, kResponseFormat, kResponseVersion);
+    CameraResponse r;
+    r.method = root.string_or("method", "");
+    const nlohmann::json& inverse = root.array("inverse");
+    if (inverse.size() != 256 && inverse.size() != 65536)
+      fail("inverse", "expected 256 (8-bit) or 65536 (16-bit) entries");
+    r.inverse.reserve(inverse.size());
+    for (std::size_t z = 0; z < inverse.size(); ++z) {
+      r.inverse.push_back(json_reader::read_vec3(inverse[z], json_reader::field_index("inverse", z),
+                                                 json_reader::kNonNegative));
     }
-    r.inverse.push_back(v);
-  }
-  return r;
+    return r;
+  });
 }
 
 }  // namespace tilf::capture

@@ -1,5 +1,5 @@
 #include <tilf/capture/exposure_bracket.hpp>
-#include <tilf/render/json_parse.hpp>
+#include <tilf/render/json_reader.hpp>
 
 #include <charconv>
 #include <cmath>
@@ -9,6 +9,8 @@
 #include <stdexcept>
 
 #include <tilf/capture/atomic_file.hpp>
+
+#include "sidecar_json.hpp"
 
 namespace tilf::capture {
 namespace {
@@ -23,11 +25,6 @@ double parse_positive(std::string_view text, const std::string& field) {
     throw std::invalid_argument(field + ": '" + std::string(text) +
                                 "' is not a positive exposure time (seconds, e.g. 1/250 or 0.004)");
   return v;
-}
-
-[[noreturn]] void bracket_fail(const std::filesystem::path& path, const std::string& field,
-                               const std::string& what) {
-  throw std::runtime_error(path.string() + ": " + field + ": " + what);
 }
 
 }  // namespace
@@ -54,39 +51,22 @@ Bracket bracket_from_lists(const std::vector<std::string>& images,
 }
 
 Bracket read_bracket_sidecar(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path.string() + ": cannot open the bracket sidecar");
-  nlohmann::json j;
-  try {
-    j = parse_json(std::string(std::istreambuf_iterator<char>(in), {}));
-  } catch (const JsonError& e) {
-    throw std::runtime_error(path.string() + ": not valid JSON: " + e.what());
-  }
-  if (!j.is_object()) bracket_fail(path, "(the document)", "expected an object");
-  const auto format = j.find("format");
-  if (format == j.end() || !format->is_string() || format->get<std::string>() != kBracketFormat)
-    bracket_fail(path, "format", std::string("expected \"") + kBracketFormat + "\"");
-  const auto version = j.find("version");
-  if (version == j.end() || !version->is_number_integer() ||
-      version->get<std::int64_t>() != kBracketVersion)
-    bracket_fail(path, "version", "unsupported (expected 1)");
-  const auto frames = j.find("frames");
-  if (frames == j.end() || !frames->is_array()) bracket_fail(path, "frames", "expected an array");
-  Bracket b;
-  for (std::size_t i = 0; i < frames->size(); ++i) {
-    const std::string f = "frames[" + std::to_string(i) + "]";
-    const nlohmann::json& fj = (*frames)[i];
-    if (!fj.is_object()) bracket_fail(path, f, "expected an object");
-    const auto file = fj.find("file");
-    if (file == fj.end() || !file->is_string() || file->get<std::string>().empty())
-      bracket_fail(path, f + ".file", "expected a file name");
-    const auto t = fj.find("exposure_time");
-    if (t == fj.end()) bracket_fail(path, f + ".exposure_time", "missing");
-    if (!t->is_number() || !std::isfinite(t->get<double>()) || t->get<double>() <= 0.0)
-      bracket_fail(path, f + ".exposure_time", "expected a positive number of seconds");
-    b.frames.push_back({path.parent_path() / file->get<std::string>(), t->get<double>()});
-  }
-  return b;
+  const nlohmann::json j = detail::read_sidecar_json(path, "bracket sidecar");
+  return detail::naming_file(path, [&] {
+    using json_reader::fail;
+    const json_reader::JsonObject root(j, "");
+    detail::check_sidecar_format(root, kBracketFormat, kBracketVersion);
+    const nlohmann::json& frames = root.array("frames");
+    Bracket b;
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const json_reader::JsonObject f(frames[i], json_reader::field_index("frames", i));
+      const std::string file = f.string("file");
+      if (file.empty()) fail(f.field("file"), "expected a file name");
+      b.frames.push_back(
+          {path.parent_path() / file, f.number_double("exposure_time", json_reader::kPositive)});
+    }
+    return b;
+  });
 }
 
 void write_bracket_sidecar(const std::filesystem::path& path, const Bracket& bracket) {

@@ -1,5 +1,5 @@
 #include <tilf/capture/frame_timestamps.hpp>
-#include <tilf/render/json_parse.hpp>
+#include <tilf/render/json_reader.hpp>
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -12,6 +12,8 @@
 #include <fstream>
 #include <stdexcept>
 #include <string>
+
+#include "sidecar_json.hpp"
 
 namespace tilf::capture {
 namespace {
@@ -89,29 +91,25 @@ FrameTimestamps read_frame_timestamps(const std::filesystem::path& path) {
                                    : "not valid JSON (" + e.message() + ")");
   }
   if (!j.is_object()) fail(path, "expected a JSON object");
-  if (j.value("format", "") != kTimestampsFormat)
-    fail(path, std::string("format: expected \"") + kTimestampsFormat + "\"");
-  if (j.value("version", 0) != kTimestampsVersion) fail(path, "version: unsupported (expected 1)");
-  const auto it = j.find("t_ns");
-  if (it == j.end()) fail(path, "t_ns: missing");
-  if (!it->is_array()) fail(path, "t_ns: expected an array of integers");
-  FrameTimestamps ts;
-  ts.t_ns.reserve(it->size());
-  for (std::size_t i = 0; i < it->size(); ++i) {
-    const nlohmann::json& v = (*it)[i];
-    // Integers only: a float would silently lose nanoseconds beyond 2^53.
-    if (!v.is_number_integer())
-      fail(path, "t_ns[" + std::to_string(i) + "]: expected an integer (nanoseconds)");
-    ts.t_ns.push_back(v.get<std::int64_t>());
-  }
-  if (const auto e = j.find("exposure_s"); e != j.end()) {
-    if (!e->is_array()) fail(path, "exposure_s: expected an array of seconds");
-    for (std::size_t i = 0; i < e->size(); ++i) {
-      if (!(*e)[i].is_number())
-        fail(path, "exposure_s[" + std::to_string(i) + "]: expected a number (seconds)");
-      ts.exposure_s.push_back((*e)[i].get<double>());
+  const FrameTimestamps ts = detail::naming_file(path, [&] {
+    const json_reader::JsonObject root(j, "");
+    detail::check_sidecar_format(root, kTimestampsFormat, kTimestampsVersion);
+    const nlohmann::json& t_ns = root.at("t_ns");
+    if (!t_ns.is_array()) json_reader::fail("t_ns", "expected an array of integers");
+    FrameTimestamps out;
+    out.t_ns.reserve(t_ns.size());
+    // Exact integers: a float past 2^53 would silently lose nanoseconds.
+    for (std::size_t i = 0; i < t_ns.size(); ++i)
+      out.t_ns.push_back(
+          json_reader::read_integer<std::int64_t>(t_ns[i], json_reader::field_index("t_ns", i)));
+    if (root.has("exposure_s")) {
+      const nlohmann::json& e = root.array("exposure_s");
+      for (std::size_t i = 0; i < e.size(); ++i)
+        out.exposure_s.push_back(
+            json_reader::read_double(e[i], json_reader::field_index("exposure_s", i)));
     }
-  }
+    return out;
+  });
   if (const std::string why = validate_frame_timestamps(ts); !why.empty()) fail(path, why);
   return ts;
 }

@@ -1,6 +1,6 @@
 #include <tilf/capture/frame_timestamps.hpp>
 #include <tilf/capture/synthetic_footage.hpp>
-#include <tilf/render/json_parse.hpp>
+#include <tilf/render/json_reader.hpp>
 #include <tilf/render/path_tracer.hpp>
 #include <tilf/render/render_scene.hpp>
 #include <tilf/render/renderer.hpp>
@@ -19,29 +19,17 @@
 #include <random>
 #include <sstream>
 
+#include "sidecar_json.hpp"
+
 namespace tilf::capture {
 namespace {
 
 using nlohmann::json;
 
-[[noreturn]] void footage_error(const std::string& field, const std::string& message) {
-  throw SceneError(field, message);
-}
+using json_reader::JsonObject;
 
-double read_number(const json& obj, const std::string& key, const std::string& field, double lo,
-                   bool lo_open) {
-  const auto it = obj.find(key);
-  if (it == obj.end()) footage_error(field, "is required");
-  if (!it->is_number() || !std::isfinite(it->get<double>()))
-    footage_error(field, "must be a finite number");
-  const double v = it->get<double>();
-  if (lo_open ? !(v > lo) : !(v >= lo)) {
-    std::ostringstream s;
-    s << "must be " << (lo_open ? "> " : ">= ") << lo << " (got " << v << ")";
-    footage_error(field, s.str());
-  }
-  return v;
-}
+constexpr const char* kTruthFormat = "tilf-footage-truth";
+constexpr int kTruthVersion = 1;
 
 // Rotates v by the shortest rotation taking unit a to unit b; for b = -a, by a half turn about
 // an axis perpendicular to a.
@@ -76,44 +64,38 @@ int Trajectory::frame_count() const {
 }
 
 Trajectory parse_trajectory(const json& j, const Scene& scene) {
-  if (!j.is_object()) footage_error("", "a trajectory must be a JSON object");
-  for (const auto& [key, v] : j.items()) {
-    if (key != "fps" && key != "duration" && key != "start" && key != "events" &&
-        key != "description")
-      footage_error(key, "unknown field (allowed: fps, duration, start, events, description)");
-  }
+  using json_reader::fail;
+  const JsonObject root(j, "");
+  root.allow({"fps", "duration", "start", "events", "description"}, "a trajectory");
   Trajectory tr;
-  tr.fps = j.contains("fps") ? read_number(j, "fps", "fps", 0.0, true) : 30.0;
-  tr.duration = read_number(j, "duration", "duration", 0.0, true);
-  if (j.contains("start")) {
+  tr.fps = root.number_double_or("fps", 30.0, json_reader::kPositive);
+  tr.duration = root.number_double("duration", json_reader::kPositive);
+  if (root.has("start")) {
     try {
       tr.start = parse_light_state(j.at("start"), scene);
     } catch (const SceneError& e) {
       throw SceneError(e.field().empty() ? "start" : "start." + e.field(), e.message());
     }
   }
-  if (j.contains("events")) {
-    const json& events = j.at("events");
-    if (!events.is_array()) footage_error("events", "must be an array");
+  if (root.has("events")) {
+    const json& events = root.array("events");
     for (std::size_t i = 0; i < events.size(); ++i) {
-      const std::string f = "events[" + std::to_string(i) + "]";
-      const json& e = events[i];
-      if (!e.is_object()) footage_error(f, "must be an object");
+      const std::string f = json_reader::field_index("events", i);
+      const JsonObject e(events[i], f);
       TrajectoryEvent ev;
-      ev.t = read_number(e, "t", f + ".t", 0.0, false);
-      ev.duration =
-          e.contains("duration") ? read_number(e, "duration", f + ".duration", 0.0, false) : 0.0;
+      ev.t = e.number_double("t", json_reader::kNonNegative);
+      ev.duration = e.number_double_or("duration", 0.0, json_reader::kNonNegative);
       if (ev.t + ev.duration > tr.duration)
-        footage_error(f + ".t", "the event ends after the clip's duration");
-      if (!e.contains("light") || !e.at("light").is_string())
-        footage_error(f + ".light", "must name a light");
+        fail(e.field("t"), "the event ends after the clip's duration");
+      if (!e.has("light") || !e.at("light").is_string())
+        fail(e.field("light"), "must name a light");
       json change = json::object();
-      for (const auto& [key, v] : e.items()) {
+      for (const auto& [key, v] : e.value().items()) {
         if (key == "t" || key == "duration") continue;
         change[key == "light" ? "id" : key] = v;
       }
       if (change.size() < 2)
-        footage_error(f, "changes nothing (give position, direction, intensity, color or on)");
+        fail(f, "changes nothing (give position, direction, intensity, color or on)");
       try {
         ev.target = parse_light_state(json{{"lights", json::array({change})}}, scene).lights.at(0);
       } catch (const SceneError& err) {
@@ -135,9 +117,8 @@ Trajectory parse_trajectory(const json& j, const Scene& scene) {
       const auto& ea = tr.events[a];
       const auto& eb = tr.events[b];
       if (ea.target.id == eb.target.id && eb.t < ea.t + ea.duration) {
-        footage_error("events", "events of light '" + ea.target.id +
-                                    "' at t=" + std::to_string(ea.t) +
-                                    " and t=" + std::to_string(eb.t) + " overlap");
+        fail("events", "events of light '" + ea.target.id + "' at t=" + std::to_string(ea.t) +
+                           " and t=" + std::to_string(eb.t) + " overlap");
       }
     }
   }
@@ -529,7 +510,7 @@ int write_footage(FootageRenderer& renderer, const FootageFiles& files, double f
   writer.release();
   write_frame_timestamps(files.timestamps, ts);
   const json truth = {
-      {"format", "tilf-footage-truth"}, {"version", 1}, {"fps", fps}, {"frames", frames}};
+      {"format", kTruthFormat}, {"version", kTruthVersion}, {"fps", fps}, {"frames", frames}};
   std::ofstream out(files.truth);
   out << truth.dump() << "\n";
   if (!out) throw std::runtime_error("cannot write " + files.truth.string());
@@ -537,37 +518,32 @@ int write_footage(FootageRenderer& renderer, const FootageFiles& files, double f
 }
 
 FootageTruth read_footage_truth(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read " + path.string());
-  json j;
-  try {
-    j = parse_json(std::string(std::istreambuf_iterator<char>(in), {}));
-  } catch (const JsonError& e) {
-    throw std::runtime_error(path.string() + ": not valid JSON: " + e.what());
-  }
-  if (j.value("format", "") != "tilf-footage-truth")
-    throw std::runtime_error(path.string() + ": not a tilf footage truth file");
-  FootageTruth t;
-  for (const auto& f : j.at("frames")) {
-    t.t_ns.push_back(f.at("t_ns").get<std::int64_t>());
-    LightState st;
-    for (const auto& l : f.at("lights")) {
-      LightChange c;
-      c.id = l.at("id").get<std::string>();
-      const auto vec = [&](const char* k) {
-        const auto& a = l.at(k);
-        return Vec3(a[0].get<float>(), a[1].get<float>(), a[2].get<float>());
-      };
-      c.position = vec("position");
-      c.direction = vec("direction");
-      c.intensity = l.at("intensity").get<float>();
-      c.color = vec("color");
-      c.on = l.at("on").get<bool>();
-      st.lights.push_back(c);
+  const json j = detail::read_sidecar_json(path, "footage truth");
+  return detail::naming_file(path, [&] {
+    const JsonObject root(j, "");
+    detail::check_sidecar_format(root, kTruthFormat, kTruthVersion);
+    FootageTruth t;
+    const json& frames = root.array("frames");
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const JsonObject f(frames[i], json_reader::field_index("frames", i));
+      t.t_ns.push_back(f.integer<std::int64_t>("t_ns"));
+      LightState st;
+      const json& lights = f.array("lights");
+      for (std::size_t k = 0; k < lights.size(); ++k) {
+        const JsonObject l(lights[k], json_reader::field_index(f.field("lights"), k));
+        LightChange c;
+        c.id = l.string("id");
+        c.position = l.vec3("position");
+        c.direction = l.vec3("direction");
+        c.intensity = l.number("intensity");
+        c.color = l.vec3("color");
+        c.on = l.boolean("on");
+        st.lights.push_back(c);
+      }
+      t.frames.push_back(std::move(st));
     }
-    t.frames.push_back(std::move(st));
-  }
-  return t;
+    return t;
+  });
 }
 
 }  // namespace tilf::capture
