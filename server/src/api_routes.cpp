@@ -5,7 +5,7 @@
 #include <tilf/ilf/layout.hpp>
 #include <tilf/ilf/slice.hpp>
 #include <tilf/render/image_io.hpp>
-#include <tilf/render/json_parse.hpp>
+#include <tilf/render/json_reader.hpp>
 
 #include <charconv>
 #include <cmath>
@@ -315,11 +315,7 @@ void get_light(const Request& req, Response& res, Context& ctx) {
 // ---- changes and the timeline ------------------------------------------------------------
 
 void post_change(const Request& req, Response& res, Context& ctx) {
-  const nlohmann::json body = parse_body(req);
-  if (!body.is_object()) {
-    throw HttpError(400, "invalid", "",
-                    "a change is a light-state object {\"lights\": [...], \"t\": seconds}");
-  }
+  const nlohmann::json body = parse_body(req);  // not an object: parse_change says so
   // A change that names no light is malformed (a change to the lights' own values is not).
   if (const auto it = body.find("lights"); it != body.end() && it->is_array() && it->empty())
     throw HttpError(400, "invalid", "lights", "lights: a change needs at least one light");
@@ -657,33 +653,18 @@ void get_frame(const Request& req, Response& res, Context& ctx) {
 
 void post_session(const Request& req, Response& res, Context& ctx) {
   const nlohmann::json body = parse_body(req);
-  if (!body.is_object())
-    throw HttpError(400, "invalid", "", "expected {\"source\": URI, \"config\": {...}}");
-  for (const auto& [key, value] : body.items()) {
-    if (key != "source" && key != "config" && key != "max_frames" && key != "exposure")
-      throw HttpError(400, "invalid", key, key + ": unknown field");
-  }
   SessionRequest r;
-  const auto source = body.find("source");
-  if (source == body.end() || !source->is_string())
-    throw HttpError(400, "invalid", "source", "source: expected a frame-source URI string");
-  r.source = source->get<std::string>();
-  const auto config = body.find("config");
-  if (config == body.end() || !config->is_object())
-    throw HttpError(400, "invalid", "config", "config: expected a tracking config object");
-  r.config = *config;
-  if (const auto it = body.find("max_frames"); it != body.end()) {
-    if (!it->is_number_integer() || it->get<std::int64_t>() < 0)
-      throw HttpError(400, "invalid", "max_frames", "max_frames: expected an integer >= 0");
-    r.max_frames = it->get<std::int64_t>();
-  }
-  if (const auto it = body.find("exposure"); it != body.end()) {
+  try {
+    const json_reader::JsonObject b(body, "");
+    b.allow({"source", "config", "max_frames", "exposure"}, "a session");
+    r.source = b.string("source");
+    r.config = b.object("config").value();
+    r.max_frames = b.integer_or("max_frames", r.max_frames, json_reader::kNonNegative);
     // The frames' relative exposure (docs/tracking.md): the tracker divides pixel values by
     // it, so its range bounds the intensities a session can post, at both ends.
-    if (!it->is_number() || !(it->get<double>() >= 1e-6 && it->get<double>() <= 1e6)) {
-      throw HttpError(400, "invalid", "exposure", "exposure: expected a number in [1e-6, 1e6]");
-    }
-    r.exposure = it->get<double>();
+    if (b.has("exposure")) r.exposure = b.number_double("exposure", {1e-6, false, 1e6, false});
+  } catch (const FieldError& e) {
+    throw HttpError(400, "invalid", e.field(), e.what());
   }
   std::string id;
   try {

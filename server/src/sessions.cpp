@@ -109,8 +109,6 @@ Sessions::~Sessions() {
 std::string Sessions::start(const SessionRequest& request) {
   if (request.source.empty())
     throw SessionError("invalid", "source", "source: give a frame-source URI");
-  if (!request.config.is_object())
-    throw SessionError("invalid", "config", "config: expected a tracking config object");
   if (request.max_frames < 0)
     throw SessionError("invalid", "max_frames", "max_frames: must be >= 0");
   if (request.exposure && !(*request.exposure > 0.0 && std::isfinite(*request.exposure)))

@@ -1,4 +1,5 @@
 #include <spdlog/spdlog.h>
+#include <tilf/render/json_reader.hpp>
 #include <tilf/server/temporal_ilf.hpp>
 
 #include <algorithm>
@@ -123,18 +124,14 @@ Change parse_change(const nlohmann::json& body) {
   }
   Change change;
   change.posted = body;
-  if (const auto it = change.posted.find("t"); it != change.posted.end()) {
-    const double t = it->is_number() ? it->get<double>() : NAN;
-    if (!std::isfinite(t) || t < 0.0 || t > kMaxTimeSeconds) {
-      throw ChangeError(ChangeErrorCode::Invalid, "t",
-                        "t must be a time in seconds since the Unix epoch, in [0, 9.2e9]");
-    }
-    change.t_ns = static_cast<std::int64_t>(std::llround(t * 1e9));
-    change.posted.erase(it);
-  }
   try {
+    if (const auto it = change.posted.find("t"); it != change.posted.end()) {
+      const double t = json_reader::read_double(*it, "t", {0.0, false, kMaxTimeSeconds, false});
+      change.t_ns = static_cast<std::int64_t>(std::llround(t * 1e9));
+      change.posted.erase(it);
+    }
     change.lights = read_light_state(change.posted);
-  } catch (const SceneError& e) {
+  } catch (const FieldError& e) {
     throw ChangeError(ChangeErrorCode::Invalid, e.field(), e.what());
   }
   return change;
