@@ -2,7 +2,6 @@
 #include <tilf/render/json_reader.hpp>
 
 #include <fstream>
-#include <iterator>
 #include <stdexcept>
 #include <utility>
 
