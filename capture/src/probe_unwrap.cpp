@@ -1,5 +1,5 @@
 #include <tilf/capture/probe_unwrap.hpp>
-#include <tilf/render/json_parse.hpp>
+#include <tilf/render/json_reader.hpp>
 #include <tilf/render/latlong.hpp>
 
 #include <opencv2/calib3d.hpp>
@@ -16,6 +16,8 @@
 #include <stdexcept>
 
 #include <tilf/capture/atomic_file.hpp>
+
+#include "sidecar_json.hpp"
 
 namespace tilf::capture {
 namespace {
@@ -408,39 +410,31 @@ PixelCircle detect_ball(const Image& photo, const std::string& name) {
 }
 
 FisheyeIntrinsics read_fisheye_intrinsics(const std::filesystem::path& path) {
-  const auto fail = [&](const std::string& what) {
-    throw std::invalid_argument(path.string() + ": " + what);
-  };
-  std::ifstream file(path);
-  if (!file) fail("cannot open the intrinsics");
-  nlohmann::json j;
-  try {
-    j = parse_json(std::string(std::istreambuf_iterator<char>(file), {}));
-  } catch (const JsonError& e) {
-    fail(std::string("not valid JSON: ") + e.what());
-  }
-  const auto number = [&](const nlohmann::json& v, const std::string& field) {
-    if (!v.is_number() || !std::isfinite(v.get<double>())) fail(field + ": expected a number");
-    return v.get<double>();
-  };
-  if (!j.is_object() || !j.contains("K") || !j["K"].is_array() || j["K"].size() != 3)
-    fail("K: expected a 3x3 camera matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]");
-  double k[3][3];
-  for (int r = 0; r < 3; ++r) {
-    const nlohmann::json& row = j["K"][static_cast<std::size_t>(r)];
-    if (!row.is_array() || row.size() != 3)
-      fail("K[" + std::to_string(r) + "]: expected 3 numbers");
-    for (int c = 0; c < 3; ++c)
-      k[r][c] = number(row[static_cast<std::size_t>(c)],
-                       "K[" + std::to_string(r) + "][" + std::to_string(c) + "]");
-  }
-  FisheyeIntrinsics in{k[0][0], k[1][1], k[0][2], k[1][2], {}};
-  if (!(in.fx > 0.0) || !(in.fy > 0.0)) fail("K: fx and fy must be > 0");
-  if (!j.contains("D") || !j["D"].is_array() || j["D"].size() != 4)
-    fail("D: expected the 4 fisheye coefficients [k1, k2, k3, k4]");
-  for (std::size_t i = 0; i < 4; ++i)
-    in.d[i] = number(j["D"][i], "D[" + std::to_string(i) + "]");
-  return in;
+  namespace jr = json_reader;
+  const nlohmann::json doc = detail::read_sidecar_json(path, "intrinsics");
+  return detail::naming_file(path, [&] {
+    const jr::JsonObject root(doc, "");
+    root.allow({"K", "D"}, "fisheye intrinsics");
+    const auto numbers = [](const nlohmann::json& v, const std::string& field, std::size_t n,
+                            const std::string& what) {
+      if (jr::read_array(v, field).size() != n) jr::fail(field, "expected " + what);
+      std::vector<double> out;
+      for (std::size_t i = 0; i < n; ++i)
+        out.push_back(jr::read_double(v[i], jr::field_index(field, i)));
+      return out;
+    };
+    const std::string k_shape = "a 3x3 camera matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]";
+    if (jr::read_array(root.at("K"), "K").size() != 3) jr::fail("K", "expected " + k_shape);
+    std::vector<std::vector<double>> k;
+    for (std::size_t r = 0; r < 3; ++r)
+      k.push_back(numbers(root.at("K")[r], jr::field_index("K", r), 3, "3 numbers"));
+    FisheyeIntrinsics in{k[0][0], k[1][1], k[0][2], k[1][2], {}};
+    if (!(in.fx > 0.0) || !(in.fy > 0.0)) jr::fail("K", "fx and fy must be > 0");
+    const std::vector<double> d =
+        numbers(root.at("D"), "D", 4, "the 4 fisheye coefficients [k1, k2, k3, k4]");
+    std::copy(d.begin(), d.end(), in.d.begin());
+    return in;
+  });
 }
 
 UnwrappedProbe unwrap_probe(const Image& photo, const UnwrapSpec& s, const std::string& name) {

@@ -329,10 +329,9 @@ TEST(FisheyeIntrinsics, BadFilesNameTheField) {
   const std::string good = error_for(R"({"K": [[300, 0, 320], [0, 300, 240], [0, 0, 1]],
                                         "D": [0.01, -0.002, 0, 0]})");
   EXPECT_EQ(good, "(no error)");
-  EXPECT_NE(error_for(R"({"D": [0, 0, 0, 0]})").find("camera.json: K: expected"),
-            std::string::npos);
+  EXPECT_NE(error_for(R"({"D": [0, 0, 0, 0]})").find("camera.json: K: missing"), std::string::npos);
   EXPECT_NE(error_for(R"({"K": [[300, 0, 320], [0, "a", 240], [0, 0, 1]], "D": [0, 0, 0, 0]})")
-                .find("K[1][1]: expected a number"),
+                .find("camera.json: K[1][1]: must be a number"),
             std::string::npos);
   EXPECT_NE(error_for(R"({"K": [[300, 0, 320], [0, 300, 240], [0, 0, 1]], "D": [0, 0]})")
                 .find("D: expected the 4 fisheye coefficients"),

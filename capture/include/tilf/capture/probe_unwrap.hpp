@@ -28,7 +28,7 @@ struct FisheyeIntrinsics {
   std::array<double, 4> d{0.0, 0.0, 0.0, 0.0};
 };
 // Reads {"K": [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], "D": [k1, k2, k3, k4]}; throws
-// std::invalid_argument naming the file and the field.
+// std::runtime_error naming the file and the field ("camera.json: K[1][1]: must be a number").
 FisheyeIntrinsics read_fisheye_intrinsics(const std::filesystem::path& path);
 
 struct UnwrapSpec {
