@@ -500,7 +500,7 @@ void CaptureViews::set_albedo(std::span<const Rgb> albedo) {
 }
 
 void CaptureViews::drop_point_links() {
-  point_links_ = {};
+  std::vector<PointLinks>().swap(point_links_);  // `= {}` would keep the capacity
 }
 
 std::vector<Rgb> CaptureViews::gather(std::span<const Rgb> field) const {
