@@ -1,6 +1,6 @@
 #include <tilf/ilf/ilf_file.hpp>
 #include <tilf/ilf/tilf_file.hpp>
-#include <tilf/render/json_parse.hpp>
+#include <tilf/render/json_reader.hpp>
 
 #include <algorithm>
 #include <array>
@@ -15,9 +15,6 @@ namespace {
 
 nlohmann::json vec(const Vec3& v) {
   return {v.x, v.y, v.z};
-}
-Vec3 vec(const nlohmann::json& j) {
-  return {j.at(0).get<float>(), j.at(1).get<float>(), j.at(2).get<float>()};
 }
 
 std::string text_of(std::span<const std::byte> bytes) {
@@ -228,26 +225,29 @@ nlohmann::json light_to_json(const Light& l) {
           {"on", l.on}};
 }
 
-Light light_from_json(const nlohmann::json& j) {
+// A light model as save_ilf writes it, every number finite and fitting a float: a hostile
+// file's 1e300 or NaN is refused naming its field ("lights[0].radius"), never converted.
+Light light_from_json(const nlohmann::json& j, const std::string& field) {
+  const json_reader::JsonObject o(j, field);
   Light l;
-  l.id = j.at("id").get<std::string>();
-  const auto type = light_type_from_name(j.at("type").get<std::string>());
-  if (!type)
-    throw std::runtime_error("unknown light type '" + j.at("type").get<std::string>() + "'");
-  l.type = *type;
-  l.position = vec(j.at("position"));
-  l.direction = vec(j.at("direction"));
-  l.tangent = vec(j.at("tangent"));
-  l.emission = vec(j.at("emission"));
-  l.radius = j.at("radius").get<float>();
-  l.cone_angle = j.at("cone_angle").get<float>();
-  l.falloff = j.at("falloff").get<float>();
-  l.width = j.at("width").get<float>();
-  l.height = j.at("height").get<float>();
-  l.two_sided = j.at("two_sided").get<bool>();
-  l.intensity = j.at("intensity").get<float>();
-  l.color = vec(j.at("color"));
-  l.on = j.at("on").get<bool>();
+  l.id = o.string("id");
+  const std::string type = o.string("type");
+  const auto known = light_type_from_name(type);
+  if (!known) json_reader::fail(o.field("type"), "unknown light type '" + type + "'");
+  l.type = *known;
+  l.position = o.vec3("position");
+  l.direction = o.vec3("direction");
+  l.tangent = o.vec3("tangent");
+  l.emission = o.vec3("emission");
+  l.radius = o.number("radius");
+  l.cone_angle = o.number("cone_angle");
+  l.falloff = o.number("falloff");
+  l.width = o.number("width");
+  l.height = o.number("height");
+  l.two_sided = o.boolean("two_sided");
+  l.intensity = o.number("intensity");
+  l.color = o.vec3("color");
+  l.on = o.boolean("on");
   return l;
 }
 
@@ -344,20 +344,24 @@ Ilf load_ilf(const std::filesystem::path& path) {
   Ilf ilf;
   try {
     Bounds3 region;
-    region.lo = vec(h.at("region").at("min"));
-    region.hi = vec(h.at("region").at("max"));
+    const json_reader::JsonObject region_json(h.at("region"), "region");
+    region.lo = region_json.vec3("min");
+    region.hi = region_json.vec3("max");
     ilf.layout = Layout::make(region, header_int(h, "face_res"), header_int(h, "dir_res"));
     ilf.scene_hash = h.value("scene_hash", "");
     if (h.contains("scene_path") && !h["scene_path"].is_string())
       throw fail("header field 'scene_path' must be a string");
     ilf.scene_path = h.value("scene_path", "");
-    for (const auto& lj : parse_json(text_of(file.section("lights"))))
-      ilf.lights.push_back(light_from_json(lj));
+    const nlohmann::json lights = parse_json(text_of(file.section("lights")));
+    for (std::size_t i = 0; i < json_reader::read_array(lights, "lights").size(); ++i)
+      ilf.lights.push_back(light_from_json(lights[i], json_reader::field_index("lights", i)));
     ilf.provenance = parse_json(text_of(file.section("provenance")));
   } catch (const nlohmann::json::exception& e) {
     throw fail(std::string("malformed header or light section: ") + e.what());
   } catch (const JsonError& e) {
     throw fail(std::string("malformed light or provenance section: ") + e.what());
+  } catch (const FieldError& e) {
+    throw fail(std::string("malformed header or light section: ") + e.what());
   } catch (const std::invalid_argument& e) {
     throw fail(e.what());
   }

@@ -210,6 +210,27 @@ void expect_error(const std::string& error, const std::vector<std::string>& word
     EXPECT_NE(error.find(w), std::string::npos) << "'" << w << "' not in: " << error;
 }
 
+// A light model out of reach of a float, not a number, or of an unknown type is refused
+// naming its field; the saved one loads (nlohmann's get<float> of 1e300 was undefined).
+TEST(IlfFile, HostileLightModelsAreRejectedNamingTheField) {
+  const auto with_light = [](const std::string& key, const nlohmann::json& value) {
+    nlohmann::json light = light_to_json(random_ilf().lights.at(0));
+    light[key] = value;
+    const std::string text = nlohmann::json::array({light}).dump();
+    return with_section("lights", std::as_bytes(std::span(text.data(), text.size())),
+                        ElementType::kRaw);
+  };
+  expect_error(with_light("radius", 1e300), {"lights[0].radius", "single-precision range"});
+  expect_error(with_light("emission", nlohmann::json::array({1, "a", 2})),
+               {"lights[0].emission[1]", "must be a number"});
+  expect_error(with_light("type", "laser"), {"lights[0].type", "unknown light type 'laser'"});
+  expect_error(with_light("on", 1), {"lights[0].on"});
+  EXPECT_EQ(with_light("radius", 0.25), "");
+  expect_error(with_section("capture_probes", probe_rows(), ElementType::kRaw,
+                            {{"region", {{"min", {0, 0, 0}}, {"max", {1e300, 1, 1}}}}}),
+               {"region.max[0]"});
+}
+
 // Mask runs are (first, count) u32 pairs, probe after probe (random_ilf: probe 0 of 32 pixels
 // has runs (0, 3) and (10, 2), probe 1 of 128 pixels (120, 8)). Each hostile form is refused
 // naming the field, and nothing is returned.

@@ -27,6 +27,7 @@
 #include <tilf/ilf/ilf.hpp>
 
 #include <filesystem>
+#include <string>
 
 namespace tilf::ilf {
 
@@ -40,6 +41,8 @@ void save_ilf(const std::filesystem::path& path, const Ilf& ilf);
 Ilf load_ilf(const std::filesystem::path& path);
 
 nlohmann::json light_to_json(const Light& light);
-Light light_from_json(const nlohmann::json& j);
+// A light model as light_to_json writes it, every number finite and fitting a float;
+// otherwise a FieldError naming the field under `field` ("lights[0].radius").
+Light light_from_json(const nlohmann::json& j, const std::string& field = "light");
 
 }  // namespace tilf::ilf
