@@ -21,15 +21,6 @@ std::string text_of(std::span<const std::byte> bytes) {
   return {reinterpret_cast<const char*>(bytes.data()), bytes.size()};
 }
 
-// An integer header field that int holds: nlohmann's get<int>() of 1e10 is undefined
-// behaviour (found by tests/fuzz, tilf). Throws std::invalid_argument naming the field.
-int header_int(const nlohmann::json& header, const char* key) {
-  const auto it = header.find(key);
-  if (it != header.end() && it->is_number_integer() && std::in_range<int>(it->get<std::int64_t>()))
-    return static_cast<int>(it->get<std::int64_t>());
-  throw std::invalid_argument(std::string("header field '") + key + "' must be an integer");
-}
-
 // The atlas sections, copied out of the mapping and checked (SurfaceAtlas::prepare).
 template <class Fail>
 SurfaceAtlas load_atlas(const TilfFile& file, const Fail& fail) {
@@ -53,13 +44,15 @@ SurfaceAtlas load_atlas(const TilfFile& file, const Fail& fail) {
   a.views.assign(views.begin(), views.end());
   const auto flags = file.typed<std::uint8_t>("atlas_flags", ElementType::kU8);
   a.flags.assign(flags.begin(), flags.end());
-  const nlohmann::json& d = file.header().value("distant", nlohmann::json::array());
-  if (!d.is_array() || d.size() != 2 || !d[0].is_number_integer() || !d[1].is_number_integer() ||
-      !std::in_range<int>(d[0].get<std::int64_t>()) ||
-      !std::in_range<int>(d[1].get<std::int64_t>()))
-    throw fail("header field 'distant' must be [width, height]");
-  a.distant.width = static_cast<int>(d[0].get<std::int64_t>());
-  a.distant.height = static_cast<int>(d[1].get<std::int64_t>());
+  try {
+    const nlohmann::json& d = json_reader::JsonObject(file.header(), "").array("distant");
+    if (d.size() != 2) json_reader::fail("distant", "must be [width, height]");
+    a.distant.width = json_reader::read_integer<int>(d[0], "distant[0]", json_reader::kNonNegative);
+    a.distant.height =
+        json_reader::read_integer<int>(d[1], "distant[1]", json_reader::kNonNegative);
+  } catch (const FieldError& e) {
+    throw fail(std::string("header field ") + e.what());
+  }
   a.distant.pixels = rgb("atlas_distant");
   if (a.distant.width < 0 || a.distant.height < 0 ||
       a.distant.pixels.size() != static_cast<std::size_t>(a.distant.width) * a.distant.height)
@@ -347,7 +340,8 @@ Ilf load_ilf(const std::filesystem::path& path) {
     const json_reader::JsonObject region_json(h.at("region"), "region");
     region.lo = region_json.vec3("min");
     region.hi = region_json.vec3("max");
-    ilf.layout = Layout::make(region, header_int(h, "face_res"), header_int(h, "dir_res"));
+    const json_reader::JsonObject header(h, "");
+    ilf.layout = Layout::make(region, header.integer("face_res"), header.integer("dir_res"));
     ilf.scene_hash = h.value("scene_hash", "");
     if (h.contains("scene_path") && !h["scene_path"].is_string())
       throw fail("header field 'scene_path' must be a string");
