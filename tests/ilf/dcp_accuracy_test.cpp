@@ -157,24 +157,20 @@ TEST(DcpAccuracy, SharpenedAtlasTexelsAreNearerAPathTraceThanTheCapture) {
   const ilf::SurfaceAtlas& atlas = *ilf->atlas;
   std::vector<Rgb> traced, traced2, sharpened, captured;
   std::size_t changed = 0;
-  for (const ilf::AtlasChart& chart : atlas.charts) {
-    for (std::uint32_t j = 0; j < chart.nv; ++j) {
-      for (std::uint32_t i = 0; i < chart.nu; ++i) {
-        const std::uint64_t t = chart.first + static_cast<std::uint64_t>(j) * chart.nu + i;
-        if (!ilf->measured_sample(t)) continue;
+  test::for_each_texel(
+      atlas, [&](const ilf::AtlasChart& chart, std::uint32_t i, std::uint32_t j, std::uint64_t t) {
+        if (!ilf->measured_sample(t)) return;
         const Rgb was = ilf->sample(t), now = snapshot.entry(t);
-        if (!(std::abs(luminance(now) - luminance(was)) > 0.1f * luminance(was))) continue;
-        if (changed++ % 10 != 0) continue;  // ~460 path traces
+        if (!(std::abs(luminance(now) - luminance(was)) > 0.1f * luminance(was))) return;
+        if (changed++ % 10 != 0) return;  // ~460 path traces
         const auto ray = test::texel_ray(room.render, chart, i, j);
-        if (!ray) continue;
+        if (!ray) return;
         Rng rng(t, 1);
         traced.push_back(test::mean_radiance(room.tracer, *ray, 256, rng));
         traced2.push_back(test::mean_radiance(room.tracer, *ray, 256, rng));
         sharpened.push_back(now);
         captured.push_back(was);
-      }
-    }
-  }
+      });
   ASSERT_GT(traced.size(), 100u);
   const ilf::ErrorMetrics s = ilf::compare(sharpened, traced), c = ilf::compare(captured, traced),
                           floor = ilf::compare(traced2, traced);

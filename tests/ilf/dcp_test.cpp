@@ -572,15 +572,13 @@ TEST(CaptureViews, AtlasTexelsNoProbeSeesReplayTheirOwnWallPoint) {
   const PathTracer truth(c.room.render, c.room.black, first_bounce);
   std::vector<Rgb> traced, own, interpolated, traced2;
   std::size_t own_texels = 0;
-  for (const ilf::AtlasChart& chart : atlas.charts) {
-    for (std::uint32_t j = 0; j < chart.nv; ++j) {
-      for (std::uint32_t i = 0; i < chart.nu; ++i) {
-        const std::uint64_t t = chart.first + static_cast<std::uint64_t>(j) * chart.nu + i;
-        if (!views.own_view(t)) continue;
+  test::for_each_texel(
+      atlas, [&](const ilf::AtlasChart& chart, std::uint32_t i, std::uint32_t j, std::uint64_t t) {
+        if (!views.own_view(t)) return;
         ASSERT_TRUE(views.viewed(t));
-        if (own_texels++ % 7 != 0) continue;                  // every seventh: ~220 path traces
+        if (own_texels++ % 7 != 0) return;                    // every seventh: ~220 path traces
         const auto ray = test::texel_ray(c.rs, chart, i, j);  // facing as modelled
-        if (!ray) continue;
+        if (!ray) return;
         Rng rng(t, 1);
         traced.push_back(test::mean_radiance(truth, *ray, 1024, rng));
         traced2.push_back(test::mean_radiance(truth, *ray, 1024, rng));
@@ -590,9 +588,7 @@ TEST(CaptureViews, AtlasTexelsNoProbeSeesReplayTheirOwnWallPoint) {
           if (c.links.weight(t, q) > 0.0f)
             at += c.links.weight(t, q) * upoint_direct[c.links.upoint(t, q)];
         interpolated.push_back(at);
-      }
-    }
-  }
+      });
   EXPECT_EQ(own_texels, views.own_view_entries());
   ASSERT_GT(traced.size(), 100u);
   const ilf::ErrorMetrics m = ilf::compare(own, traced);
@@ -737,20 +733,16 @@ TEST(CaptureViews, WallPointsOnlyMaskedPixelsSeeAreUnmeasuredNotBlack) {
   ilf::CaptureViews av(atlas_ilf, c.rs, alinks, 4);
   const std::vector<Rgb> replay = c.replay(av, 16);
   std::vector<Rgb> own, expected;
-  for (const ilf::AtlasChart& chart : atlas.charts) {
-    for (std::uint32_t j = 0; j < chart.nv; ++j) {
-      for (std::uint32_t i = 0; i < chart.nu; ++i) {
-        const std::uint64_t t = chart.first + static_cast<std::uint64_t>(j) * chart.nu + i;
+  test::for_each_texel(
+      atlas, [&](const ilf::AtlasChart& chart, std::uint32_t i, std::uint32_t j, std::uint64_t t) {
         const Vec3 y = chart.texel_point(i, j);
-        if (!(atlas.flags[t] & ilf::kTexelRead) || !patch.inside(y, 0.25f)) continue;
+        if (!(atlas.flags[t] & ilf::kTexelRead) || !patch.inside(y, 0.25f)) return;
         EXPECT_FALSE(atlas_ilf.measured_sample(t)) << t;
         EXPECT_TRUE(av.own_view(t)) << t;
         EXPECT_LT(max_component(atlas.radiance[t]), 1e3f) << t;
         own.push_back(av.blend(replay, t));
         expected.push_back(first_bounce_on_floor(room, y));
-      }
-    }
-  }
+      });
   ASSERT_GT(own.size(), 10u);
   EXPECT_GE(areport.atlas.masked_only, own.size());
   EXPECT_GE(av.masked_entries(), own.size());

@@ -46,6 +46,15 @@ struct RoomProbes {
   }
 };
 
+// f(chart, i, j, t) for every texel t of the atlas, chart by chart, row by row.
+template <class F>
+void for_each_texel(const ilf::SurfaceAtlas& atlas, F&& f) {
+  for (const ilf::AtlasChart& chart : atlas.charts)
+    for (std::uint32_t j = 0; j < chart.nv; ++j)
+      for (std::uint32_t i = 0; i < chart.nu; ++i)
+        f(chart, i, j, chart.first + static_cast<std::uint64_t>(j) * chart.nu + i);
+}
+
 // The ray that reads the radiance leaving texel (i, j) of chart along the chart's modelled
 // normal, from 1 cm above it; nothing where another surface lies within that centimetre (the
 // texel's point lies in a corner).
