@@ -142,7 +142,7 @@ void AlbedoFit::pass() {
     if (views.unseen(e)) return false;
     x = base.interpolate(e_indirect, e);
     if (views.viewed(e)) {
-      x = x * (1.0f / kPi) + views.blend(unit_pixels, e);
+      x = x * (1.0f / kPi) + views.blend(unit_pixels, e, base.line(e));
     } else {
       x = (x + base.interpolate(e_direct, e)) * (1.0f / kPi);
     }
@@ -195,7 +195,7 @@ void AlbedoFit::refit_against_blur() {
     const auto [seen_sum, model_sum] =
         sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
           a = table.sample(e);
-          b = views.viewed(e) ? views.blend(pixels, e) : base.interpolate(model, e);
+          b = views.viewed(e) ? views.blend(pixels, e, base.line(e)) : base.interpolate(model, e);
           return is_finite(a) && is_finite(b) && !views.unseen(e);
         });
     std::vector<Rgb> scaled = albedo;

@@ -7,7 +7,6 @@
 #include <tbb/parallel_for.h>
 #include <algorithm>
 #include <array>
-#include <bit>
 #include <cstdio>
 #include <functional>
 #include <stdexcept>
@@ -37,7 +36,7 @@ int without_masked(std::array<detail::ProbeView, detail::kMaxViews>& views, int 
 
 // Octahedral: the unit sphere folded onto [-1, 1]², each coordinate in 16 bits (65535 steps,
 // so that the axes, the walls' usual normals, are exact).
-std::uint32_t encode_normal(const Vec3& n) {
+std::array<std::uint16_t, 2> encode_normal(const Vec3& n) {
   Vec3 v = n / (std::abs(n.x) + std::abs(n.y) + std::abs(n.z));
   Vec2 p(v.x, v.y);
   if (v.z < 0.0f) {
@@ -45,14 +44,14 @@ std::uint32_t encode_normal(const Vec3& n) {
         Vec2(v.x >= 0.0f ? 1.0f : -1.0f, v.y >= 0.0f ? 1.0f : -1.0f);
   }
   const auto q = [](float c) {
-    return static_cast<std::uint32_t>(std::lround((std::clamp(c, -1.0f, 1.0f) + 1.0f) * 32767.0f));
+    return static_cast<std::uint16_t>(std::lround((std::clamp(c, -1.0f, 1.0f) + 1.0f) * 32767.0f));
   };
-  return q(p.x) | (q(p.y) << 16u);
+  return {q(p.x), q(p.y)};
 }
 
-Vec3 decode_normal(std::uint32_t bits) {
-  const Vec2 p(static_cast<float>(bits & 0xFFFFu) / 32767.0f - 1.0f,
-               static_cast<float>(bits >> 16u) / 32767.0f - 1.0f);
+Vec3 decode_normal(const std::array<std::uint16_t, 2>& q) {
+  const Vec2 p(static_cast<float>(q[0]) / 32767.0f - 1.0f,
+               static_cast<float>(q[1]) / 32767.0f - 1.0f);
   Vec3 v(p.x, p.y, 1.0f - std::abs(p.x) - std::abs(p.y));
   const float t = std::max(-v.z, 0.0f);
   v.x += v.x >= 0.0f ? -t : t;
@@ -62,21 +61,49 @@ Vec3 decode_normal(std::uint32_t bits) {
 
 }  // namespace
 
-CaptureViews::WallPoint::WallPoint(const Vec3& p, const Vec3& n, int s)
-    : position(p), normal(encode_normal(n)), surface(static_cast<std::int16_t>(s)) {
+EntryLine entry_line(const Ilf& ilf, std::size_t e, float distance) {
+  if (ilf.atlas != nullptr) return {ilf.atlas->texel_point(e), Vec3(0.0f, 0.0f, 1.0f)};
+  const Layout& layout = ilf.layout;
+  const auto [face, i, j] = layout.cell(e / layout.entries_per_cell());
+  const auto in_cell = static_cast<int>(e % layout.entries_per_cell());
+  const Vec3 dir = layout.bin_direction(face, in_cell % layout.dir_res, in_cell / layout.dir_res);
+  return {layout.cell_center(face, i, j) + distance * dir, dir};
+}
+
+CaptureViews::PointFrame::PointFrame(const Bounds3& room) {
+  if (room.empty()) return;
+  origin = room.lo;
+  step = glm::max(room.hi - room.lo, Vec3(1e-6f)) / 65535.0f;
+}
+std::array<std::uint16_t, 3> CaptureViews::PointFrame::encode(const Vec3& p) const {
+  std::array<std::uint16_t, 3> q;
+  for (int k = 0; k < 3; ++k)
+    q[k] = static_cast<std::uint16_t>(
+        std::lround(std::clamp((p[k] - origin[k]) / step[k], 0.0f, 65535.0f)));
+  return q;
+}
+Vec3 CaptureViews::PointFrame::decode(const std::array<std::uint16_t, 3>& q) const {
+  return origin + step * Vec3(q[0], q[1], q[2]);
+}
+
+CaptureViews::WallPoint::WallPoint(const PointFrame& frame, const Vec3& p, const Vec3& n)
+    : at(frame.encode(p)), normal(encode_normal(n)) {
   set_rho(Rgb(1.0f));
 }
 Vec3 CaptureViews::WallPoint::unit_normal() const {
   return decode_normal(normal);
 }
 Rgb CaptureViews::WallPoint::rho() const {
-  return Rgb(from_half(albedo[0]), from_half(albedo[1]), from_half(albedo[2]));
+  const std::array<float, 3> c = from_rgb9e5(albedo);
+  return Rgb(c[0], c[1], c[2]);
 }
 void CaptureViews::WallPoint::set_rho(const Rgb& a) {
-  albedo = {to_half(a.r), to_half(a.g), to_half(a.b)};
+  albedo = to_rgb9e5(a.r, a.g, a.b);
 }
-UPoint CaptureViews::WallPoint::upoint() const {
-  return UPoint{position, surface >= 0 ? unit_normal() : Vec3(0.0f), 0.0f, surface};
+UPoint CaptureViews::upoint(std::size_t i) const {
+  const WallPoint& w = points_[i];
+  return UPoint{w.position(frame_), w.hit() ? w.unit_normal() : Vec3(0.0f), 0.0f,
+                w.hit() ? point_surface_[i] : -1};
 }
 
 CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryLinks& links,
@@ -92,6 +119,8 @@ CaptureViews::CaptureViews(const Ilf& ilf, const RenderScene& room, const EntryL
     return !masked[probe].empty() &&
            detail::touches(masked[probe], p.orientation, p.width, p.height, d);
   };
+  frame_ = PointFrame(room.scene().bounds());
+  shadow_offset_ = room.epsilon() + glm::length(frame_.step);  // in front of the wall it lies on
   trace_wall_points(room, subsamples, max_points);
   for (std::uint32_t pi = 0; pi < probes_.size(); ++pi)
     add_tiles(pi, kTile, kTile);
@@ -155,12 +184,14 @@ void CaptureViews::trace_wall_points(const RenderScene& room, int subsamples,
   if (room.scene().surfaces.size() > 32768)
     throw std::invalid_argument("capture views: more than 32768 surfaces");
   points_.assign(pixel_count_ * per_pixel, WallPoint{});
+  point_surface_.assign(points_.size(), -1);
   tbb::parallel_for(std::size_t{0}, probes_.size(), [&](std::size_t pi) {
     const Probe& probe = probes_[pi];
     for (int y = 0; y < probe.height; ++y) {
       for (int x = 0; x < probe.width; ++x) {
-        WallPoint* out =
-            &points_[(probe.offset + static_cast<std::size_t>(y) * probe.width + x) * per_pixel];
+        const std::size_t first =
+            (probe.offset + static_cast<std::size_t>(y) * probe.width + x) * per_pixel;
+        WallPoint* out = &points_[first];
         for (int j = 0; j < n_; ++j) {
           for (int i = 0; i < n_; ++i) {
             const Vec2 uv((x + (i + 0.5f) / n_) / probe.width,
@@ -168,8 +199,10 @@ void CaptureViews::trace_wall_points(const RenderScene& room, int subsamples,
             const Vec3 dir = probe.orientation * latlong_direction(uv);
             const auto hit = room.intersect(Ray{probe.position, dir, 0.0f, INFINITY});
             if (!hit || hit->surface < 0) continue;
-            out[j * n_ + i] = WallPoint(hit->p, glm::dot(hit->ng, dir) > 0.0f ? -hit->ng : hit->ng,
-                                        hit->surface);  // facing the probe
+            out[j * n_ + i] =
+                WallPoint(frame_, hit->p, glm::dot(hit->ng, dir) > 0.0f ? -hit->ng : hit->ng);
+            point_surface_[first + static_cast<std::size_t>(j * n_ + i)] =
+                static_cast<std::int16_t>(hit->surface);  // facing the probe
           }
         }
       }
@@ -185,8 +218,8 @@ void CaptureViews::table_views(const Ilf& ilf, const RenderScene& room, const En
   const float delta = detail::view_delta(ilf.layout.dir_res);
   const Layout& layout = ilf.layout;
   stride_ = k;
-  views_.assign(layout.entry_count * static_cast<std::size_t>(k), 0);
-  unseen_.assign(layout.entry_count, 0);
+  views_.assign(3 * layout.entry_count * static_cast<std::size_t>(k), 0);
+  std::vector<std::uint8_t> unseen(layout.entry_count, 0);  // written in parallel: bytes
   tbb::enumerable_thread_specific<std::vector<detail::ViewCandidate>> scratch;
   tbb::combinable<std::size_t> viewed;
   tbb::enumerable_thread_specific<std::vector<OwnPoint>> masked_only;
@@ -198,9 +231,9 @@ void CaptureViews::table_views(const Ilf& ilf, const RenderScene& room, const En
     for (int b = 0; b < layout.dir_res; ++b) {
       for (int a = 0; a < layout.dir_res; ++a) {
         const std::size_t e = layout.index(face, ci, cj, a, b);
-        if (ilf.hits[e].kind != HitKind::Wall || !std::isfinite(links.distance[e])) continue;
+        if (ilf.hits[e].kind != HitKind::Wall || !std::isfinite(links.distance(e))) continue;
         const Vec3 dir = layout.bin_direction(face, a, b);
-        const Vec3 y = x + links.distance[e] * dir;
+        const Vec3 y = x + links.distance(e) * dir;
         const auto clean = [&](int i) {
           const Probe& p = probes_[i];
           return filled[i].empty() || !detail::touches(filled[i], p.orientation, p.width, p.height,
@@ -213,7 +246,7 @@ void CaptureViews::table_views(const Ilf& ilf, const RenderScene& room, const En
         const bool parallel = m == 0;
         if (parallel) {
           m = detail::select_parallel_views(positions, x, dir, k, scratch.local(), chosen);
-          unseen_[e] = 1;
+          unseen[e] = 1;
         }
         if (fallback || parallel) {
           m = without_masked(chosen, m, [&](int p) {
@@ -228,15 +261,19 @@ void CaptureViews::table_views(const Ilf& ilf, const RenderScene& room, const En
             }
           }
         }
-        for (int t = 0; t < m; ++t) {
-          const Vec3 d = parallel ? dir : glm::normalize(y - probes_[chosen[t].probe].position);
-          set_view(e * k + t, chosen[t].probe, d, chosen[t].weight);
-        }
+        for (int t = 0; t < m; ++t)
+          set_view(e * k + t, chosen[t].probe, chosen[t].weight);
         if (m > 0) ++viewed.local();
       }
     }
   });
   viewed_ = viewed.combine(std::plus<>());
+  unseen_.assign((unseen.size() + 63) / 64, 0);
+  for (std::size_t e = 0; e < unseen.size(); ++e) {
+    if (unseen[e] == 0) continue;
+    unseen_[e >> 6] |= std::uint64_t{1} << (e & 63);
+    ++unseen_count_;
+  }
   std::vector<OwnPoint> own;
   for (const std::vector<OwnPoint>& v : masked_only)
     own.insert(own.end(), v.begin(), v.end());
@@ -262,7 +299,7 @@ void CaptureViews::add_tiles(std::uint32_t pi, int tile_w, int tile_h) {
         const std::size_t row = static_cast<std::size_t>(y) * probe.width;
         for (std::size_t i = probe.first_point + (row + t.x0) * per_pixel;
              i < probe.first_point + (row + t.x1) * per_pixel; ++i)
-          if (points_[i].surface >= 0) box.extend(points_[i].position);
+          if (points_[i].hit()) box.extend(points_[i].position(frame_));
       }
       if (!box.empty()) {
         t.center = 0.5f * (box.lo + box.hi);
@@ -274,58 +311,22 @@ void CaptureViews::add_tiles(std::uint32_t pi, int tile_w, int tile_h) {
 }
 
 void CaptureViews::size_views(const Ilf& ilf) {
-  std::uint64_t width = 1, height = 1, count = probes_.size();
-  for (const Probe& p : probes_) {
-    width = std::max<std::uint64_t>(width, static_cast<std::uint64_t>(p.width));
-    height = std::max<std::uint64_t>(height, static_cast<std::uint64_t>(p.height));
-  }
   // Rows of own points, one entry (texel) a pixel, in up to two runs (own_views): an atlas's
   // texels without views and beside their views, a table's entries only masked pixels see.
-  width = std::max<std::uint64_t>(width, kOwnRow);
-  count += ilf.sample_count() / kOwnRow + 2;
-  x_bits_ = std::bit_width(width - 1);
-  y_bits_ = std::bit_width(height - 1);
-  if (x_bits_ + y_bits_ + std::bit_width(count - 1) > 32) {
-    char message[160];
+  const std::uint64_t count = probes_.size() + ilf.sample_count() / kOwnRow + 2;
+  if (count >= kOwnProbe) {
+    char message[120];
     std::snprintf(message, sizeof message,
-                  "capture views: %llu probes of up to %llu x %llu pixels cannot be indexed in "
-                  "32 bits",
-                  static_cast<unsigned long long>(count), static_cast<unsigned long long>(width),
-                  static_cast<unsigned long long>(height));
+                  "capture views: %llu probes and rows of own points cannot be indexed in 12 bits",
+                  static_cast<unsigned long long>(count));
     throw std::invalid_argument(message);
   }
 }
 
-std::uint64_t CaptureViews::pack(const View& v) const {
-  const std::uint64_t at =
-      v.x0 | (std::uint64_t{v.y0} << x_bits_) | (std::uint64_t{v.probe} << (x_bits_ + y_bits_));
-  return v.weight | (std::uint64_t{v.tx} << 16) | (std::uint64_t{v.ty} << 24) | (at << 32);
-}
-
-CaptureViews::View CaptureViews::unpack(std::uint64_t bits) const {
-  const std::uint64_t at = bits >> 32;
-  View v;
-  v.weight = static_cast<std::uint32_t>(bits & 0xFFFFu);
-  v.tx = static_cast<std::uint32_t>((bits >> 16) & 0xFFu);
-  v.ty = static_cast<std::uint32_t>((bits >> 24) & 0xFFu);
-  v.x0 = static_cast<std::uint32_t>(at & ((std::uint64_t{1} << x_bits_) - 1));
-  v.y0 = static_cast<std::uint32_t>((at >> x_bits_) & ((std::uint64_t{1} << y_bits_) - 1));
-  v.probe = static_cast<std::uint32_t>(at >> (x_bits_ + y_bits_));
-  return v;
-}
-
-void CaptureViews::set_view(std::size_t slot, int probe, const Vec3& d, float weight) {
-  const Probe& p = probes_[probe];
-  const LatLongCorner c = latlong_corner(p.orientation, p.width, p.height, d);
-  View v;
-  v.probe = static_cast<std::uint32_t>(probe);
-  v.x0 = static_cast<std::uint32_t>(c.x0);
-  v.y0 = static_cast<std::uint32_t>(c.y0);
-  v.tx = static_cast<std::uint32_t>(std::lround(255.0f * std::clamp(c.tx, 0.0f, 1.0f)));
-  v.ty = static_cast<std::uint32_t>(std::lround(255.0f * std::clamp(c.ty, 0.0f, 1.0f)));
-  v.weight = static_cast<std::uint32_t>(
-      std::max(1L, std::lround(65535.0f * std::clamp(weight, 0.0f, 1.0f))));
-  views_[slot] = pack(v);
+void CaptureViews::set_view(std::size_t slot, int probe, float weight) {
+  const auto w = static_cast<std::uint32_t>(
+      std::max(1L, std::lround(static_cast<float>(kWeightOne) * std::clamp(weight, 0.0f, 1.0f))));
+  set_view_bits(slot, pack({static_cast<std::uint32_t>(probe), w}));
 }
 
 void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const CaptureRecord& record,
@@ -342,7 +343,7 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const CaptureRecord& r
     return filled[i].empty() || !detail::touches(filled[i], p.orientation, p.width, p.height, d);
   };
   stride_ = k;
-  views_.assign(atlas.texel_count() * static_cast<std::size_t>(k), 0);
+  views_.assign(3 * atlas.texel_count() * static_cast<std::size_t>(k), 0);
   tbb::enumerable_thread_specific<std::vector<detail::TexelCandidate>> scratch;
   tbb::combinable<std::size_t> viewed, masked_only;
   tbb::parallel_for(std::size_t{0}, atlas.charts.size(), [&](std::size_t ci) {
@@ -364,31 +365,22 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const CaptureRecord& r
           if (m == 0) ++masked_only.local();
         }
         for (int q = 0; q < m; ++q)
-          set_view(t * k + q, chosen[q].probe, glm::normalize(y - positions[chosen[q].probe]),
-                   chosen[q].weight);
+          set_view(t * k + q, chosen[q].probe, chosen[q].weight);
         if (m > 0) ++viewed.local();
       }
     }
   });
   viewed_ = viewed.combine(std::plus<>());
   masked_ = masked_only.combine(std::plus<>());
-  // The texels' charts, found by their first texel (charts are in texel order).
-  std::vector<std::uint64_t> firsts;
-  for (const AtlasChart& c : atlas.charts)
-    firsts.push_back(c.first);
   std::vector<OwnPoint> own, beside;  // texels without views; with views
   for (std::uint64_t t = 0; t < atlas.texel_count(); ++t) {
     if (!(atlas.flags[t] & kTexelRead)) continue;
-    const auto chart = static_cast<std::size_t>(std::upper_bound(firsts.begin(), firsts.end(), t) -
-                                                firsts.begin() - 1);
-    const AtlasChart& c = atlas.charts[chart];
-    const std::uint64_t local = t - c.first;
-    const auto i = static_cast<std::uint32_t>(local % c.nu);
-    const auto j = static_cast<std::uint32_t>(local / c.nu);
+    const AtlasChart& c = atlas.charts[atlas.chart_of(t)];
     // Facing as modelled, as the UPoints do: the build turns a chart no probe sees towards
     // the capture region, which is its inside for an object's far side.
     const Vec3 modelled = glm::normalize(glm::cross(c.e1, c.e2));
-    (used(views_[t * k]) ? beside : own).push_back({t, c.texel_point(i, j), modelled, c.surface});
+    (used(view_bits(t * k)) ? beside : own)
+        .push_back({t, atlas.texel_point(t), modelled, c.surface});
   }
   points_.reserve(points_.size() + own.size() + beside.size());  // exactly, as own_views
   own_views(own, true);
@@ -399,7 +391,9 @@ void CaptureViews::atlas_views(const SurfaceAtlas& atlas, const CaptureRecord& r
 void CaptureViews::own_views(std::span<const OwnPoint> points, bool as_view) {
   // Rows of at most kOwnRow "pixels", one wall point each.
   constexpr std::size_t kRow = kOwnRow;
+  if (as_view) own_first_pixel_ = pixel_count_;     // own_'s rows follow each other
   points_.reserve(points_.size() + points.size());  // exactly: growing would double the points
+  point_surface_.reserve(point_surface_.size() + points.size());
   for (std::size_t begin = 0; begin < points.size(); begin += kRow) {
     const std::size_t count = std::min(kRow, points.size() - begin);
     Probe row;
@@ -412,7 +406,8 @@ void CaptureViews::own_views(std::span<const OwnPoint> points, bool as_view) {
     for (std::size_t x = 0; x < count; ++x) {
       const OwnPoint& o = points[begin + x];
       const std::uint64_t t = o.entry;
-      points_.emplace_back(o.position, o.normal, o.surface);
+      points_.emplace_back(frame_, o.position, o.normal);
+      point_surface_.push_back(static_cast<std::int16_t>(o.surface));
       if (!as_view) {
         if (pixel_count_ + x < kNoPixel) {
           own_pixel_[t] = static_cast<std::uint32_t>(pixel_count_ + x);
@@ -420,11 +415,7 @@ void CaptureViews::own_views(std::span<const OwnPoint> points, bool as_view) {
         }
         continue;
       }
-      View v;
-      v.probe = index;
-      v.x0 = static_cast<std::uint32_t>(x);
-      v.weight = 65535;
-      views_[t * stride_] = pack(v);
+      set_view_bits(t * stride_, pack({kOwnProbe, kWeightOne}));
       own_.push_back(t);
     }
     pixel_count_ += count;
@@ -437,6 +428,8 @@ void CaptureViews::own_views(std::span<const OwnPoint> points, bool as_view) {
 void CaptureViews::link_upoints(std::span<const UPoint> upoints) {
   if (upoints.size() > 65536)
     throw std::invalid_argument("CaptureViews: more than 65536 UPoints to link to");
+  if (point_surface_.size() != points_.size())
+    throw std::logic_error("CaptureViews::link_upoints after drop_point_links");
   pixel_begin_.assign(1, 0);
   pixel_upoint_.clear();
   pixel_weight_.clear();
@@ -450,7 +443,7 @@ void CaptureViews::link_upoints(std::span<const UPoint> upoints) {
     const std::size_t pixels = static_cast<std::size_t>(probe.width) * probe.height;
     chunk.clear();
     for (std::size_t i = probe.first_point; i < probe.first_point + pixels * per_pixel; ++i)
-      chunk.push_back(points_[i].upoint());
+      chunk.push_back(upoint(i));
     const std::vector<PointLink> links = link_points(chunk, upoints);
     for (std::size_t i = 0; i < links.size(); ++i) {
       PointLinks& kept = point_links_[probe.first_point + i];
@@ -501,6 +494,7 @@ void CaptureViews::set_albedo(std::span<const Rgb> albedo) {
 
 void CaptureViews::drop_point_links() {
   std::vector<PointLinks>().swap(point_links_);  // `= {}` would keep the capacity
+  std::vector<std::int16_t>().swap(point_surface_);
 }
 
 std::vector<Rgb> CaptureViews::gather(std::span<const Rgb> field) const {
@@ -547,8 +541,8 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
         std::size_t from = 0;
         const auto add = [&](std::size_t i) {
           const WallPoint& u = points_[i];
-          if (u.surface < 0) return 0.0f;
-          const float f = factor(u.position, u.unit_normal());
+          if (!u.hit()) return 0.0f;
+          const float f = factor(u.position(frame_), u.unit_normal());
           if (!(f > 0.0f) || !std::isfinite(f)) return 0.0f;
           sum += f * u.rho();
           if (f > best) best = f, from = i;
@@ -569,7 +563,7 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
           const auto dark = [&] {
             Bounds3 box;
             for (const std::size_t i : corners)
-              if (points_[i].surface >= 0) box.extend(points_[i].position);
+              if (points_[i].hit()) box.extend(points_[i].position(frame_));
             return !box.empty() &&
                    !may_reach(light, 0.5f * (box.lo + box.hi), 0.5f * glm::length(box.hi - box.lo));
           };
@@ -591,8 +585,9 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
         ++st.lit;
         Rng rng(seed, Rng::mix(p));
         const WallPoint& u = points_[from];
-        const float v = visible_fraction(light, u.position + room.epsilon() * u.unit_normal(), room,
-                                         light_samples, rng, st.rays);
+        const float v =
+            visible_fraction(light, u.position(frame_) + shadow_offset_ * u.unit_normal(), room,
+                             light_samples, rng, st.rays);
         out[p] = (scale * weight * v) * emission * sum;
       }
     }
@@ -608,26 +603,48 @@ std::vector<Rgb> CaptureViews::first_bounce(const Light& light, const RenderScen
   return out;
 }
 
-Rgb CaptureViews::blend(std::span<const Rgb> pixels, std::size_t e) const {
-  Rgb out(0.0f);
+template <std::size_t N>
+std::array<Rgb, N> CaptureViews::blend_fields(const std::array<std::span<const Rgb>, N>& fields,
+                                              std::size_t e, const EntryLine& line) const {
+  std::array<Rgb, N> out;
+  out.fill(Rgb(0.0f));
   float wsum = 0.0f;
   for (int t = 0; t < stride_; ++t) {
-    const std::uint64_t bits = views_[e * stride_ + t];
+    const std::uint32_t bits = view_bits(e * stride_ + t);
     if (!used(bits)) break;
     const View v = unpack(bits);
+    if (v.probe == kOwnProbe) {  // the entry's only view
+      const auto k =
+          static_cast<std::size_t>(std::lower_bound(own_.begin(), own_.end(), e) - own_.begin());
+      for (std::size_t f = 0; f < N; ++f)
+        out[f] = fields[f][own_first_pixel_ + k];
+      return out;
+    }
     const Probe& probe = probes_[v.probe];
-    const int x0 = static_cast<int>(v.x0), y0 = static_cast<int>(v.y0);
-    const int xb = x0 + 1 == probe.width ? 0 : x0 + 1;
-    const int y1 = std::min(y0 + 1, probe.height - 1);
-    const Rgb* r0 = pixels.data() + probe.offset + static_cast<std::size_t>(y0) * probe.width;
-    const Rgb* r1 = pixels.data() + probe.offset + static_cast<std::size_t>(y1) * probe.width;
-    const float tx = static_cast<float>(v.tx) / 255.0f, ty = static_cast<float>(v.ty) / 255.0f;
+    // As ilf::build looked: along the line where no probe saw the wall (unseen()).
+    const Vec3 d = unseen(e) ? line.dir : glm::normalize(line.wall - probe.position);
+    const LatLongTaps taps = latlong_taps(probe.orientation, probe.width, probe.height, d);
     const float w = static_cast<float>(v.weight);
-    out += w * ((1.0f - ty) * ((1.0f - tx) * r0[x0] + tx * r0[xb]) +
-                ty * ((1.0f - tx) * r1[x0] + tx * r1[xb]));
+    for (std::size_t f = 0; f < N; ++f) {
+      const Rgb* p = fields[f].data() + probe.offset;
+      out[f] += w * (taps.weight[0] * p[taps.pixel[0]] + taps.weight[1] * p[taps.pixel[1]] +
+                     taps.weight[2] * p[taps.pixel[2]] + taps.weight[3] * p[taps.pixel[3]]);
+    }
     wsum += w;
   }
-  return wsum > 0.0f ? out / wsum : out;
+  if (wsum > 0.0f)
+    for (Rgb& o : out)
+      o /= wsum;
+  return out;
+}
+
+Rgb CaptureViews::blend(std::span<const Rgb> pixels, std::size_t e, const EntryLine& line) const {
+  return blend_fields<1>({pixels}, e, line)[0];
+}
+
+std::array<Rgb, 2> CaptureViews::blend(std::span<const Rgb> a, std::span<const Rgb> b,
+                                       std::size_t e, const EntryLine& line) const {
+  return blend_fields<2>({a, b}, e, line);
 }
 
 }  // namespace tilf::ilf

@@ -118,6 +118,21 @@ struct Dcp::State {
       scale_at_capture.emplace(l.id, dcp::state_scale(l));
   }
 
+  // After the albedo fit, an entry the capture's views read needs its UPoint links no more,
+  // and a table entry's wall is its hit record's where that names the same one: the links
+  // keep the others only (the entries that saw a lamp; issue 22: 60 MB of the studio's table).
+  void keep_needed_links(const Ilf& ilf, const CaptureViews& capture_views) {
+    EntryLinks& links = base->links;
+    links.keep_only([&](std::size_t e) {
+      if (!links.has_links(e)) return false;  // read as captured: nothing to keep
+      if (!capture_views.viewed(e)) return true;
+      if (ilf.atlas != nullptr) return false;  // texels are read at their own centres
+      const HitRecord& h = ilf.hits[e];
+      return h.kind != HitKind::Wall || h.distance != links.distance(e) ||
+             h.surface != links.surface(e);
+    });
+  }
+
   void report_views() {
     report.view_pixels = views->pixel_count();
     report.view_points = views->wall_points();
@@ -125,8 +140,7 @@ struct Dcp::State {
     report.viewed_entries = views->viewed_entries();
     report.own_view_entries = views->own_view_entries();
     report.masked_entries = views->masked_entries();
-    report.unseen_entries = static_cast<std::size_t>(
-        std::count(views->unseen_entries().begin(), views->unseen_entries().end(), 1));
+    report.unseen_entries = views->unseen_entries();
     report.upoints = upoints.size();
     report.linked_entries = base->links.linked;
   }
@@ -162,8 +176,8 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
                                                  *ilf, *s.room, s.base->links,
                                                  options.view_subsamples, options.max_view_points)
                                            : std::make_shared<CaptureViews>();
-  const UPointObservation obs =
-      observe_upoints(*ilf, s.base->links, s.upoints.size(), views->unseen_entries());
+  const UPointObservation obs = observe_upoints(*ilf, s.base->links, s.upoints.size(),
+                                                [&](std::size_t e) { return views->unseen(e); });
   s.observed = obs.radiance;
   s.g = FormFactors(s.upoints, *s.room, options.form_factor_samples, options.seed);
   s.clusters = Clusters(s.upoints, s.g, options.cluster_size, options.seed);
@@ -174,6 +188,7 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   s.albedo = s.fit_albedo(*ilf, *views, obs);
   views->set_albedo(s.albedo);
   views->drop_point_links();
+  s.keep_needed_links(*ilf, *views);
   s.views = views;
   s.base->views = views;
   s.add_responses();

@@ -77,7 +77,7 @@ void calibrate_emission(AlbedoFit& fit) {
   const auto unlit_x = [&](std::size_t e, Rgb& x) {
     if (!views.viewed(e) || views.unseen(e)) return false;
     for (std::size_t l = 0; l < first.size(); ++l)
-      if (luminance(views.blend(first[l], e)) > dark[l]) return false;
+      if (luminance(views.blend(first[l], e, fit.in.base.line(e))) > dark[l]) return false;
     x = later_of(e);
     return true;
   };
@@ -95,9 +95,10 @@ void calibrate_emission(AlbedoFit& fit) {
       viewed_sum([&](std::size_t e) { return table.sample(e); }, later_of);
   std::vector<std::vector<Rgb>> first_sum;
   for (const std::vector<Rgb>& f : first)
-    first_sum.push_back(viewed_sum([&](std::size_t e) { return views.blend(f, e); },
-                                   [](std::size_t) { return Rgb(0.0f); })
-                            .first);
+    first_sum.push_back(
+        viewed_sum([&](std::size_t e) { return views.blend(f, e, fit.in.base.line(e)); },
+                   [](std::size_t) { return Rgb(0.0f); })
+            .first);
   fit.report.emission_scale = emission_scales(seen_sum, later_sum, first_sum, rho);
   std::fill(fit.unit_pixels.begin(), fit.unit_pixels.end(), Rgb(0.0f));
   std::fill(fit.e_direct.begin(), fit.e_direct.end(), Rgb(0.0f));

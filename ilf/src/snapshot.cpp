@@ -66,17 +66,17 @@ Rgb Snapshot::model(std::size_t e) const {
   return base_->model(*now_, e);
 }
 
-Rgb Snapshot::entry(std::size_t e) const {
+Rgb Snapshot::entry(std::size_t e, const EntryLine* line) const {
   const Ilf& ilf = *base_->ilf;
   const EntryLinks& links = base_->links;
   const Rgb captured_entry = ilf.sample(e);
   if (!links.has_links(e)) return captured_entry;  // the line leaves the room: nothing changes
   // The model then and now, as the capture saw it.
-  const Rgb now = base_->model(*now_, e);
+  const auto [then, now] = base_->models(base_->at_capture, *now_, e, line);
   // A value the capture filled in over a lamp holds no texture to keep: the model alone (it
   // measured 5 % nearer a new capture than the fill corrected by the model's change).
   if (ilf.estimated_sample(e)) return is_finite(now) ? glm::max(now, Rgb(0.0f)) : Rgb(0.0f);
-  Sharpened m{captured_entry, base_->model(base_->at_capture, e), now};
+  Sharpened m{captured_entry, then, now};
   sharpen(*base_, *now_, e, m);
   // entry·a + (now - a·then): the captured entry scaled by the model's change a where the
   // model explains it (exact for any pure rescaling of the lights, and it keeps the captured
@@ -144,17 +144,15 @@ Ilf Snapshot::materialize() const {
     for (int b = 0; b < src.layout.dir_res; ++b) {
       for (int a = 0; a < src.layout.dir_res; ++a) {
         const std::size_t e = src.layout.index(face, i, j, a, b);
-        out.table[e] = entry(e);
+        const HitRecord wall = base_->wall(e);
+        const Vec3 dir = src.layout.bin_direction(face, a, b);
+        const EntryLine line{x + wall.distance * dir, dir};
+        out.table[e] = entry(e, &line);
         if (!links.has_links(e)) continue;
         HitRecord& h = out.hits[e];
         float t = INFINITY;
-        const int l =
-            first_light(lights_, x, src.layout.bin_direction(face, a, b), links.distance[e], &t);
-        if (l >= 0) {
-          h = {t, -1, static_cast<std::int16_t>(l), HitKind::Light, 0};
-        } else {
-          h = {links.distance[e], links.surface[e], -1, HitKind::Wall, 0};
-        }
+        const int l = first_light(lights_, x, line.dir, wall.distance, &t);
+        h = l >= 0 ? HitRecord{t, -1, static_cast<std::int16_t>(l), HitKind::Light, 0} : wall;
       }
     }
   });

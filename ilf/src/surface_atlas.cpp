@@ -28,6 +28,21 @@ std::size_t SurfaceAtlas::memory_bytes() const {
          distant.pixels.size() * sizeof(Rgb);
 }
 
+std::size_t SurfaceAtlas::chart_of(std::uint64_t t) const {
+  // Charts are in texel order: the last one starting at or before t.
+  const auto after =
+      std::upper_bound(charts.begin(), charts.end(), t,
+                       [](std::uint64_t x, const AtlasChart& c) { return x < c.first; });
+  return static_cast<std::size_t>(std::max<std::ptrdiff_t>(after - charts.begin() - 1, 0));
+}
+
+Vec3 SurfaceAtlas::texel_point(std::uint64_t t) const {
+  const AtlasChart& c = charts[chart_of(t)];
+  const std::uint64_t local = t - c.first;
+  return c.texel_point(static_cast<std::uint32_t>(local % c.nu),
+                       static_cast<std::uint32_t>(local / c.nu));
+}
+
 SurfaceAtlas SurfaceAtlas::with_radiance(std::vector<Rgb> values) const {
   SurfaceAtlas out;
   out.charts = charts;

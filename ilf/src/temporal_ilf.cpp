@@ -137,6 +137,13 @@ std::optional<SnapshotAt> SnapshotCache::find(std::int64_t version) const {
   return it->second;
 }
 
+std::size_t SnapshotCache::bytes() const {
+  std::size_t sum = 0;
+  for (const auto& [version, at] : by_version_)
+    sum += at.snapshot.memory_bytes();
+  return sum;
+}
+
 void SnapshotCache::put(const SnapshotAt& snapshot) {
   if (!by_version_.emplace(snapshot.version, snapshot).second || snapshot.version == 0) return;
   order_.push_back(snapshot.version);

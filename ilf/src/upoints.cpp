@@ -223,10 +223,51 @@ void check_compact(std::span<const UPoint> upoints, std::size_t surfaces) {
 
 }  // namespace
 
-EntryLinks::EntryLinks(std::size_t n) : slots(n), distance(n, INFINITY), surface(n, -1) {}
+EntryLinks::EntryLinks(std::size_t n)
+    : size_(n), slots_(n), distance_(n, INFINITY), surface_(n, -1) {}
+
+std::size_t EntryLinks::index(std::size_t e) const {
+  if (!compact_) return e;
+  if (!bit(kept_bits_, e)) return kNone;
+  const auto it = std::lower_bound(kept_.begin(), kept_.end(), e);
+  return it != kept_.end() && *it == e ? static_cast<std::size_t>(it - kept_.begin()) : kNone;
+}
+
+void EntryLinks::set_wall(std::size_t e, float distance, int surface) {
+  if (compact_) throw std::logic_error("EntryLinks::set_wall after keep_only");
+  distance_[e] = distance;
+  surface_[e] = static_cast<std::int16_t>(surface);
+}
+
+void EntryLinks::keep_only(const std::function<bool(std::size_t)>& keep) {
+  if (compact_) throw std::logic_error("EntryLinks::keep_only twice");
+  std::vector<std::uint64_t> bits((size_ + 63) / 64, 0), kept_bits(bits.size(), 0);
+  std::vector<std::uint64_t> kept;
+  std::vector<Slots> slots;
+  std::vector<float> distance;
+  std::vector<std::int16_t> surface;
+  for (std::size_t e = 0; e < size_; ++e) {
+    if (slots_[e].weight[0] > 0) bits[e >> 6] |= std::uint64_t{1} << (e & 63);
+    if (!keep(e)) continue;
+    kept_bits[e >> 6] |= std::uint64_t{1} << (e & 63);
+    kept.push_back(e);
+    slots.push_back(slots_[e]);
+    distance.push_back(distance_[e]);
+    surface.push_back(surface_[e]);
+  }
+  // Swapped in, so that the full arrays' memory is freed, not kept as capacity.
+  slots_.swap(slots);
+  distance_.swap(distance);
+  surface_.swap(surface);
+  kept_.swap(kept);
+  linked_bits_.swap(bits);
+  kept_bits_.swap(kept_bits);
+  compact_ = true;
+}
 
 void EntryLinks::set(std::size_t e, const PointLink& link) {
-  Slots& out = slots[e];
+  if (compact_) throw std::logic_error("EntryLinks::set after keep_only");
+  Slots& out = slots_[e];
   out = {};
   std::uint32_t sum = 0;
   for (int s = 0; s < kLinks; ++s) {
@@ -260,8 +301,7 @@ EntryLinks link_entries(const Layout& layout, const RenderScene& room,
         const std::size_t e = layout.index(face, i, j, a, b);
         const auto hit = room.intersect(Ray{x, layout.bin_direction(face, a, b), 0.0f, INFINITY});
         if (!hit || hit->surface < 0) continue;
-        links.distance[e] = hit->t;
-        links.surface[e] = static_cast<std::int16_t>(hit->surface);
+        links.set_wall(e, hit->t, hit->surface);
         PointLink pl;
         if (!link_point(grid, upoints, h, hit->p, hit->ng, hit->surface, pl)) continue;
         links.set(e, pl);
@@ -291,7 +331,7 @@ EntryLinks link_texels(const SurfaceAtlas& atlas, std::span<const UPoint> upoint
       for (std::uint32_t i = 0; i < c.nu; ++i) {
         const std::uint64_t t = c.first + static_cast<std::uint64_t>(j) * c.nu + i;
         if ((atlas.flags[t] & kTexelRead) == 0) continue;
-        links.surface[t] = static_cast<std::int16_t>(c.surface);
+        links.set_wall(t, INFINITY, c.surface);
         PointLink pl;
         if (!link_point(grid, upoints, h, c.texel_point(i, j), modelled, c.surface, pl)) continue;
         links.set(t, pl);
@@ -335,13 +375,13 @@ std::vector<std::vector<std::uint32_t>> upoint_neighbours(std::span<const UPoint
 }
 
 UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::size_t count,
-                                  std::span<const std::uint8_t> unseen) {
+                                  const std::function<bool(std::size_t)>& unseen) {
   UPointObservation obs;
   obs.radiance.assign(count, Rgb(0.0f));
   obs.weight.assign(count, 0.0f);
   for (std::size_t e = 0; e < links.size(); ++e) {
     if (!ilf.measured_sample(e)) continue;  // filled in over a lamp: not observed
-    if (!unseen.empty() && unseen[e] != 0) continue;
+    if (unseen && unseen(e)) continue;
     const Rgb v = ilf.sample(e);
     if (!is_finite(v)) continue;
     for (int s = 0; s < kLinks; ++s) {

@@ -209,6 +209,9 @@ void get_metrics(const Request&, Response& res, Context& ctx) {
              s.recomputed);
   out.single("tilf_dcp_last_run_seconds", "gauge", "Duration of the last DCP run.",
              s.last_dcp_seconds);
+  out.single("tilf_snapshot_cache_bytes", "gauge",
+             "Memory the cached snapshots hold (their model fields; --snapshot-cache).",
+             s.snapshot_cache_bytes);
   std::size_t running = 0, ended = 0;
   for (const SessionInfo& i : ctx.sessions->list())
     (i.state == SessionState::Running ? running : ended) += 1;

@@ -101,6 +101,8 @@ void FrameStats::write(PrometheusText& out) const {
   out.single("tilf_snapshot_materialization_seconds_total", "counter",
              "Time spent materialising snapshots.", materialize_seconds);
   out.single("tilf_snapshot_tables_cached", "gauge", "Materialised versions in the cache.", cached);
+  out.single("tilf_snapshot_tables_cached_bytes", "gauge",
+             "Memory the materialised versions in the cache hold.", cached_bytes);
 }
 
 // ---- the renderer ------------------------------------------------------------------------
@@ -264,6 +266,13 @@ FrameStats FrameRenderer::stats() const {
     const std::lock_guard lock(mutex_);
     s = counts_;
     s.cached = lru_.size();
+    for (const Entry& e : lru_) {
+      if (e.ready.wait_for(std::chrono::seconds(0)) != std::future_status::ready) continue;
+      try {
+        s.cached_bytes += e.ready.get()->table->memory_bytes();
+      } catch (const std::exception&) {  // a failed build, about to be retried
+      }
+    }
   }
   s.running = pool_.running();
   s.queued = pool_.queued();

@@ -456,7 +456,9 @@ const Scene& TemporalIlf::room() const {
 }
 TemporalStats TemporalIlf::stats() const {
   const std::shared_lock lock(s_->mutex);
-  return s_->stats;
+  TemporalStats out = s_->stats;
+  out.snapshot_cache_bytes = s_->cache.bytes();
+  return out;
 }
 const ilf::DcpPrecomputeReport& TemporalIlf::precompute_report() const {
   return s_->worker.dcp().precompute_report();

@@ -248,6 +248,7 @@ std::string file_size(const Served& s) {
 
 int main(int argc, char** argv) {
   const Args args = parse_args(argc, argv);
+  const double before_mb = bench::resident_mb();  // the process without a light field
   const Served capture = served(args);
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "tilf-bench-http";
   std::filesystem::remove_all(dir);
@@ -267,8 +268,16 @@ int main(int argc, char** argv) {
   ApiService api(temporal, options);
   const int port = api.port();
   std::atomic<std::uint64_t> counter{0};
-  std::printf("RSS at start (%s, %d UPoints): %s\n", file_size(capture).c_str(), topts.dcp.upoints,
-              bench::memory().c_str());
+  const double file_mb = static_cast<double>(capture.file_bytes) / (1 << 20);
+  const auto added = [&](double caches_mb) {  // what the light field added, over the file
+    const double mb = bench::resident_mb() - before_mb - caches_mb;
+    return file_mb > 0.0 ? " = " + std::to_string(mb / file_mb).substr(0, 4) + "x the .tilf" : "";
+  };
+  std::printf(
+      "RSS at start (%s, %d UPoints): %s; %.0f MB before loading, the ILF and DCP added "
+      "%.0f MB%s\n",
+      file_size(capture).c_str(), topts.dcp.upoints, bench::memory().c_str(), before_mb,
+      bench::resident_mb() - before_mb, added(0.0).c_str());
   std::printf("POST /v1/changes on 127.0.0.1, %d clients, %.1f s per rate, SQLite %s\n",
               args.clients, args.seconds, db.c_str());
   std::printf("%10s %8s %8s %6s %10s %8s %8s %8s %8s\n", "rate", "sent", "ok", "lost", "achieved",
@@ -353,8 +362,17 @@ int main(int argc, char** argv) {
   }
   if (args.frames > 0) {
     frame_latency(api, temporal, args.frames, counter);
-    std::printf("RSS after %d fresh versions rendered (%s, %zu versions cached): %s\n", args.frames,
-                file_size(capture).c_str(), options.frames.cache, bench::memory().c_str());
+    const double tables_mb = static_cast<double>(api.frames().stats().cached_bytes) / (1 << 20);
+    const double snapshots_mb =
+        static_cast<double>(temporal.stats().snapshot_cache_bytes) / (1 << 20);
+    std::printf(
+        "RSS after %d fresh versions rendered (%s, %zu versions cached): %s; the caches "
+        "hold %.0f MB (tables %.0f, snapshots %.0f of --snapshot-cache %zu); without "
+        "them the ILF and DCP hold %.0f MB%s\n",
+        args.frames, file_size(capture).c_str(), options.frames.cache, bench::memory().c_str(),
+        tables_mb + snapshots_mb, tables_mb, snapshots_mb, topts.snapshot_cache,
+        bench::resident_mb() - before_mb - tables_mb - snapshots_mb,
+        added(tables_mb + snapshots_mb).c_str());
   }
   const TemporalStats s = temporal.stats();
   std::printf("timeline %lld events; DCP runs %llu, coalesced %llu\n",

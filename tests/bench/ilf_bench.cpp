@@ -59,12 +59,6 @@ const ilf::Ilf& default_ilf(std::int64_t representation) {
   return representation == 0 ? table : atlas;
 }
 
-std::size_t memory_bytes(const ilf::Ilf& ilf) {
-  return ilf.atlas != nullptr
-             ? ilf.atlas->memory_bytes()
-             : ilf.table.size() * sizeof(Rgb) + ilf.hits.size() * sizeof(ilf::HitRecord);
-}
-
 std::vector<Ray> query_rays(std::size_t n) {
   const Bounds3 r = room().scene.capture_region;
   Rng rng(1, 1);
@@ -108,7 +102,7 @@ void BM_IlfBuild(benchmark::State& state) {
   for (auto _ : state) {
     const ilf::Ilf ilf =
         ilf::build_ilf(probes, room().scene, room().scene.lights, options(state.range(1)), &report);
-    memory = memory_bytes(ilf);
+    memory = ilf.memory_bytes();
     const auto path = std::filesystem::temp_directory_path() / "bench_ilf.tilf";
     ilf::save_ilf(path, ilf);
     file_bytes = std::filesystem::file_size(path);

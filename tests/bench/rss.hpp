@@ -23,4 +23,14 @@ inline std::string memory() {
   return out;
 }
 
+// VmRSS in MB.
+inline double resident_mb() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.starts_with("VmRSS:")) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return 0.0;
+}
+
 }  // namespace tilf::bench

@@ -52,7 +52,8 @@ void replay(const tilf::ilf::Ilf& ilf, const Room& room) {
   const std::vector<tilf::Rgb> pixels =
       views.gather(std::vector<tilf::Rgb>(room.upoints.size(), tilf::Rgb(1.0f)));
   for (std::size_t e = 0; e < ilf.sample_count(); ++e) {
-    if (views.viewed(e)) (void)views.blend(pixels, e);
+    if (views.viewed(e))
+      (void)views.blend(pixels, e, tilf::ilf::entry_line(ilf, e, links.distance(e)));
     (void)views.own_point(pixels, e);
   }
 }

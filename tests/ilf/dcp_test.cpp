@@ -176,14 +176,14 @@ TEST(DcpUPoints, PointsFarOutsideTheRoomLinkToNothing) {
 TEST(DcpUPoints, EntryLinksQuantiseTheWeightsToSumToOne) {
   ilf::EntryLinks links(3);
   EXPECT_FALSE(links.has_links(0));
-  EXPECT_EQ(links.surface[0], -1);
-  EXPECT_TRUE(std::isinf(links.distance[0]));
+  EXPECT_EQ(links.surface(0), -1);
+  EXPECT_TRUE(std::isinf(links.distance(0)));
   links.set(1, {{7, 65535, 3, 9}, {0.5f, 0.3f, 0.2f - 1e-6f, 1e-6f}});
   links.set(2, {{4, 5, 0, 0}, {0.0f, 1.0f, 0.0f, 0.0f}});
   EXPECT_TRUE(links.has_links(1));
   std::uint32_t sum = 0;
   for (int s = 0; s < ilf::kLinks; ++s)
-    sum += links.slots[1].weight[s];
+    sum += static_cast<std::uint32_t>(std::lround(65535.0f * links.weight(1, s)));
   EXPECT_EQ(sum, 65535u);
   EXPECT_EQ(links.upoint(1, 1), 65535u);
   EXPECT_EQ(links.upoint(1, 3), 9u);
@@ -193,6 +193,33 @@ TEST(DcpUPoints, EntryLinksQuantiseTheWeightsToSumToOne) {
   EXPECT_FALSE(links.has_links(2));  // slot 0 carries no weight: as the float links read
   EXPECT_EQ(links.weight(2, 1), 1.0f);
   EXPECT_EQ(links.weight(2, 2), 0.0f);
+}
+
+// keep_only: the kept entries answer as before, the others keep has_links() alone (no slots,
+// no wall), and nothing more can be set.
+TEST(DcpUPoints, EntryLinksKeepOnlyDropsTheOthersSlotsButNotTheirLinkedFlag) {
+  ilf::EntryLinks links(200);
+  for (std::size_t e = 0; e < 200; e += 2) {
+    links.set(e, {{static_cast<std::uint32_t>(e), 1, 0, 0}, {0.75f, 0.25f, 0.0f, 0.0f}});
+    links.set_wall(e, 1.0f + static_cast<float>(e), static_cast<int>(e % 7));
+  }
+  links.keep_only([](std::size_t e) { return e % 10 == 0; });
+  for (std::size_t e = 0; e < 200; ++e) {
+    EXPECT_EQ(links.has_links(e), e % 2 == 0) << e;
+    EXPECT_EQ(links.kept(e), e % 10 == 0) << e;
+    if (e % 10 == 0) {
+      EXPECT_EQ(links.upoint(e, 0), e);
+      EXPECT_NEAR(links.weight(e, 0), 0.75f, 0x1p-14f);
+      EXPECT_EQ(links.distance(e), 1.0f + static_cast<float>(e));
+      EXPECT_EQ(links.surface(e), static_cast<int>(e % 7));
+    } else {
+      EXPECT_EQ(links.weight(e, 0), 0.0f) << e;
+      EXPECT_TRUE(std::isinf(links.distance(e))) << e;
+      EXPECT_EQ(links.surface(e), -1) << e;
+    }
+  }
+  EXPECT_THROW(links.set(1, {}), std::logic_error);
+  EXPECT_THROW(links.keep_only([](std::size_t) { return true; }), std::logic_error);
 }
 
 TEST(DcpSolve, ClusteredBouncesMatchTheClosedRoomAndTheExactSolve) {
@@ -302,6 +329,27 @@ TEST(DcpHalf, KeepsEachValueWithinItsPrecision) {
       EXPECT_GE(h, previous) << x;
       previous = h;
     }
+  }
+}
+
+// The views' albedo in RGB9E5: every channel within 2^-9 of the largest (half a mantissa step
+// of the shared exponent) where that is at least 2^-15, 0 at 0, NaN and negatives, the largest
+// value at and beyond it.
+TEST(DcpHalf, Rgb9e5KeepsEachChannelWithinTheLargestsPrecision) {
+  EXPECT_EQ(ilf::from_rgb9e5(ilf::to_rgb9e5(0.0f, 0.0f, 0.0f))[0], 0.0f);
+  const std::array<float, 3> bad = ilf::from_rgb9e5(ilf::to_rgb9e5(std::nanf(""), -1.0f, 0.5f));
+  EXPECT_EQ(bad[0], 0.0f);
+  EXPECT_EQ(bad[1], 0.0f);
+  EXPECT_EQ(bad[2], 0.5f);
+  EXPECT_EQ(ilf::from_rgb9e5(ilf::to_rgb9e5(1e9f, 0.0f, 0.0f))[0], 65408.0f);
+  EXPECT_EQ(ilf::from_rgb9e5(ilf::to_rgb9e5(1.0f, 0.25f, 0.75f))[2], 0.75f);  // exact
+  Rng rng(11, 0);
+  for (int i = 0; i < 100000; ++i) {
+    const float top = std::exp2(-15.0f + 30.0f * rng.uniform());  // the exponent's normal range
+    const std::array<float, 3> c = {top * rng.uniform(), top, top * rng.uniform()};
+    const std::array<float, 3> back = ilf::from_rgb9e5(ilf::to_rgb9e5(c[0], c[1], c[2]));
+    for (int k = 0; k < 3; ++k)
+      ASSERT_LE(std::abs(back[k] - c[k]), 0x1p-9f * top) << c[k] << " of " << top;
   }
 }
 
@@ -532,13 +580,13 @@ TEST(CaptureViews, WallPointsNoProbeSeesReplayTheViewAlongTheLine) {
     ASSERT_TRUE(views.viewed(e));
     if (!ilf.hits[e].measured_wall()) continue;
     captured.push_back(ilf.table[e]);
-    replayed.push_back(views.blend(replay, e));
+    replayed.push_back(views.blend(replay, e, ilf::entry_line(ilf, e, links.distance(e))));
     Rgb at(0.0f);
     for (int q = 0; q < ilf::kLinks; ++q)
       if (links.weight(e, q) > 0.0f) at += links.weight(e, q) * own_pixels[links.upoint(e, q)];
     own.push_back(at);
   }
-  ASSERT_EQ(views.unseen_entries().size(), ilf.table.size());
+  EXPECT_EQ(views.unseen_entries(), unseen);
   ASSERT_GT(captured.size(), 30u);
   const ilf::ErrorMetrics m = ilf::compare(replayed, captured);
   const ilf::ErrorMetrics hidden = ilf::compare(own, captured);
@@ -582,7 +630,7 @@ TEST(CaptureViews, AtlasTexelsNoProbeSeesReplayTheirOwnWallPoint) {
         Rng rng(t, 1);
         traced.push_back(test::mean_radiance(truth, *ray, 1024, rng));
         traced2.push_back(test::mean_radiance(truth, *ray, 1024, rng));
-        own.push_back(views.blend(replay, t));
+        own.push_back(views.blend(replay, t, ilf::entry_line(c.ilf, t, INFINITY)));
         Rgb at(0.0f);
         for (int q = 0; q < ilf::kLinks; ++q)
           if (c.links.weight(t, q) > 0.0f)
@@ -654,15 +702,6 @@ struct MaskedPatch {
   }
 };
 
-// Where table entry e's line meets the room.
-Vec3 wall_point(const ilf::Layout& layout, const ilf::EntryLinks& links, std::size_t e) {
-  const auto [face, i, j] = layout.cell(e / layout.entries_per_cell());
-  const auto in_cell = static_cast<int>(e % layout.entries_per_cell());
-  return layout.cell_center(face, i, j) +
-         links.distance[e] *
-             layout.bin_direction(face, in_cell % layout.dir_res, in_cell / layout.dir_res);
-}
-
 // The lights' first bounce at floor point y (albedo 0.5, facing up; the patch is unshadowed),
 // by their closed form.
 Rgb first_bounce_on_floor(const Scene& room, const Vec3& y) {
@@ -703,15 +742,16 @@ TEST(CaptureViews, WallPointsOnlyMaskedPixelsSeeAreUnmeasuredNotBlack) {
   std::vector<Rgb> town, texpected;
   std::size_t inside = 0;
   for (std::size_t e = 0; e < table.table.size(); ++e) {
-    if (table.hits[e].kind != ilf::HitKind::Wall || !std::isfinite(c.links.distance[e])) continue;
-    if (!patch.inside(wall_point(table.layout, c.links, e), 0.25f)) continue;
+    if (table.hits[e].kind != ilf::HitKind::Wall || !std::isfinite(c.links.distance(e))) continue;
+    if (!patch.inside(ilf::entry_line(table, e, c.links.distance(e)).wall, 0.25f)) continue;
     ++inside;
     EXPECT_FALSE(table.measured_sample(e)) << e;
     EXPECT_TRUE(table.estimated_sample(e)) << e;  // DCP takes its model there
     EXPECT_TRUE(tv.own_view(e)) << e;             // replayed at its wall point, not the garbage
     EXPECT_LT(max_component(table.table[e]), 1e3f) << e;  // filled from measured neighbours
-    town.push_back(tv.blend(treplay, e));
-    texpected.push_back(first_bounce_on_floor(room, wall_point(table.layout, c.links, e)));
+    town.push_back(tv.blend(treplay, e, ilf::entry_line(table, e, c.links.distance(e))));
+    texpected.push_back(
+        first_bounce_on_floor(room, ilf::entry_line(table, e, c.links.distance(e)).wall));
   }
   ASSERT_GT(inside, 20u);
   EXPECT_GE(report.masked_entries, inside);
@@ -721,7 +761,9 @@ TEST(CaptureViews, WallPointsOnlyMaskedPixelsSeeAreUnmeasuredNotBlack) {
   const std::vector<Rgb> field = MaskedPatch::marked(tv, masked);
   for (std::size_t e = 0; e < table.table.size(); ++e)
     if (tv.viewed(e)) {
-      ASSERT_LE(max_component(tv.blend(field, e)), 1.0f + 1e-3f) << e;
+      ASSERT_LE(max_component(tv.blend(field, e, ilf::entry_line(table, e, c.links.distance(e)))),
+                1.0f + 1e-3f)
+          << e;
     }
 
   // The atlas: the texels inside the patch.
@@ -740,7 +782,7 @@ TEST(CaptureViews, WallPointsOnlyMaskedPixelsSeeAreUnmeasuredNotBlack) {
         EXPECT_FALSE(atlas_ilf.measured_sample(t)) << t;
         EXPECT_TRUE(av.own_view(t)) << t;
         EXPECT_LT(max_component(atlas.radiance[t]), 1e3f) << t;
-        own.push_back(av.blend(replay, t));
+        own.push_back(av.blend(replay, t, ilf::entry_line(atlas_ilf, t, INFINITY)));
         expected.push_back(first_bounce_on_floor(room, y));
       });
   ASSERT_GT(own.size(), 10u);
@@ -760,7 +802,9 @@ TEST(CaptureViews, WallPointsOnlyMaskedPixelsSeeAreUnmeasuredNotBlack) {
   const std::vector<Rgb> afield = MaskedPatch::marked(av, masked);
   for (std::uint64_t t = 0; t < atlas.texel_count(); ++t)
     if (av.viewed(t)) {
-      ASSERT_LE(max_component(av.blend(afield, t)), 1.0f + 1e-3f) << t;
+      ASSERT_LE(max_component(av.blend(afield, t, ilf::entry_line(atlas_ilf, t, INFINITY))),
+                1.0f + 1e-3f)
+          << t;
     }
 }
 
@@ -788,8 +832,8 @@ TEST(Dcp, EntriesOnlyMaskedPixelsSeeFollowTheModelNotBlack) {
       ilf::link_entries(masked->layout, rs, ilf::sample_upoints(surfaces, 256, 1));
   std::vector<Rgb> got, traced, captured;
   for (std::size_t e = 0; e < masked->table.size(); ++e) {
-    if (masked->hits[e].kind != ilf::HitKind::Wall || !std::isfinite(links.distance[e])) continue;
-    const Vec3 y = wall_point(masked->layout, links, e);
+    if (masked->hits[e].kind != ilf::HitKind::Wall || !std::isfinite(links.distance(e))) continue;
+    const Vec3 y = ilf::entry_line(*masked, e, links.distance(e)).wall;
     if (!patch.inside(y, 0.25f)) continue;
     EXPECT_TRUE(masked->estimated_sample(e)) << e;
     got.push_back(snapshot.entry(e));

@@ -695,6 +695,10 @@ TEST(Frames, OnlyTheNewestVersionsStayMaterialised) {
   frame(2);  // evicts version 2
   EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 3.0);
   EXPECT_EQ(metric(c, "tilf_snapshot_tables_cached"), 2.0);
+  // Each a table of the capture's size (what the cache's memory is, for a budget).
+  EXPECT_EQ(metric(c, "tilf_snapshot_tables_cached_bytes"),
+            2.0 * static_cast<double>(test::studio().ilf->memory_bytes()));
+  EXPECT_GT(metric(c, "tilf_snapshot_cache_bytes"), 0.0);
   EXPECT_EQ(frame(0), first);  // still cached
   EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 3.0);
   EXPECT_EQ(frame(1), second);  // rebuilt: the same table, the same frame

@@ -30,6 +30,17 @@
 
 namespace tilf::ilf {
 
+// Where an entry's line meets its wall and the line's direction (a texel: its own point, the
+// direction unused): what an entry's views look at.
+struct EntryLine {
+  Vec3 wall{0.0f};
+  Vec3 dir{0.0f, 0.0f, 1.0f};
+};
+
+// Entry e's line in ilf: a table entry's from its cell centre along its direction, the wall at
+// distance (its links' wall); an atlas texel's own point.
+EntryLine entry_line(const Ilf& ilf, std::size_t e, float distance);
+
 class CaptureViews {
  public:
   CaptureViews() = default;  // no views: empty(), every entry reads the UPoints
@@ -82,14 +93,20 @@ class CaptureViews {
                                 std::uint64_t seed, DirectStats* stats = nullptr) const;
 
   // Entry e has views to blend(): probes' or its own wall point's.
-  bool viewed(std::size_t e) const { return !views_.empty() && used(views_[e * stride_]); }
+  bool viewed(std::size_t e) const { return !views_.empty() && used(view_bits(e * stride_)); }
   // Entry e is unseen: no probe saw its wall point, so the capture recorded there (and e's
   // views replay) the nearest probes' view along the entry's line. That shows other walls, so
   // it is no measurement of the UPoints e links to.
-  bool unseen(std::size_t e) const { return !unseen_.empty() && unseen_[e] != 0; }
-  std::span<const std::uint8_t> unseen_entries() const { return unseen_; }  // 1: unseen
-  // Entry e's blend of per-pixel values (probe-major), as ilf::build blended the probes.
-  Rgb blend(std::span<const Rgb> pixels, std::size_t e) const;
+  bool unseen(std::size_t e) const {
+    return !unseen_.empty() && ((unseen_[e >> 6] >> (e & 63)) & 1u) != 0;
+  }
+  std::size_t unseen_entries() const { return unseen_count_; }
+  // Entry e's blend of per-pixel values (probe-major), as ilf::build blended the probes, e's
+  // line as SnapshotBase::line gives it: each view's bilinear taps are found again from it.
+  Rgb blend(std::span<const Rgb> pixels, std::size_t e, const EntryLine& line) const;
+  // Two fields' blends at once, the taps found once (a snapshot's model then and now).
+  std::array<Rgb, 2> blend(std::span<const Rgb> a, std::span<const Rgb> b, std::size_t e,
+                           const EntryLine& line) const;
   // An atlas texel fused from probe views also has its own wall point, replayed as one more
   // "pixel": the model there as sharp as the closed form allows, beside the model as the
   // capture's views blurred it. The pixel's value, or nullptr for other entries.
@@ -108,20 +125,31 @@ class CaptureViews {
     std::size_t offset = 0;       // of its first pixel in the probe-major pixel arrays
     std::size_t first_point = 0;  // of its first pixel's wall points in points_
   };
-  // One probe's bilinear lookup in direction (y − probe), as LightProbe::radiance. Stored
-  // packed in 8 bytes (pack()), where 16-bit fields took 10 (issue 22: 111 → 89 MB on the
-  // studio's 2.8 M-entry table).
+  // One probe's bilinear lookup in direction (y − probe), as LightProbe::radiance, y the
+  // entry's wall point: the probe and the view's weight in the entry (/4095; 0: unused) in
+  // 12 bits each, 3 bytes, the taps found again from the entry's line when read (issue 22:
+  // storing them took 8 bytes a view, 89 MB on the studio's 2.8 M-entry table; now 33).
   struct View {
-    std::uint32_t probe = 0, x0 = 0, y0 = 0;
-    std::uint32_t tx = 0, ty = 0;  // bilinear fractions, /255
-    std::uint32_t weight = 0;      // of the view in the entry, /65535; 0: unused
+    std::uint32_t probe = 0, weight = 0;
   };
-  // weight in bits 0-15, tx 16-23, ty 24-31, then x0, y0 and the probe in as few bits as the
-  // capture's probe sizes and count need (32 in all, or the constructor throws).
-  std::uint64_t pack(const View& v) const;
-  View unpack(std::uint64_t bits) const;
-  static bool used(std::uint64_t bits) { return (bits & 0xFFFFu) != 0; }
-  // Sizes the packing for every probe and the rows of own views an atlas may add.
+  static constexpr std::uint32_t kWeightOne = 4095;
+  static std::uint32_t pack(const View& v) { return v.weight | (v.probe << 12); }
+  static View unpack(std::uint32_t bits) { return {bits >> 12, bits & 0xFFFu}; }
+  static bool used(std::uint32_t bits) { return (bits & 0xFFFu) != 0; }
+  std::uint32_t view_bits(std::size_t slot) const {
+    const std::uint8_t* b = views_.data() + 3 * slot;
+    return b[0] | (std::uint32_t{b[1]} << 8) | (std::uint32_t{b[2]} << 16);
+  }
+  void set_view_bits(std::size_t slot, std::uint32_t bits) {
+    std::uint8_t* b = views_.data() + 3 * slot;
+    b[0] = bits & 0xFFu, b[1] = (bits >> 8) & 0xFFu, b[2] = (bits >> 16) & 0xFFu;
+  }
+  // The probe of an own view (own_view()): the pixel is found from the entry's rank in own_.
+  static constexpr std::uint32_t kOwnProbe = 0xFFF;
+  template <std::size_t N>
+  std::array<Rgb, N> blend_fields(const std::array<std::span<const Rgb>, N>& fields, std::size_t e,
+                                  const EntryLine& line) const;
+  // Checks that every probe and the rows of own points an atlas may add have 12-bit indices.
   void size_views(const Ilf& ilf);
   // A row of own views holds at most this many texels (x0 then fits 16 bits).
   static constexpr std::size_t kOwnRow = 65534;
@@ -165,31 +193,46 @@ class CaptureViews {
   void own_views(std::span<const OwnPoint> points, bool as_view);
   // Tiles of tile_w × tile_h pixels over probe pi, bounded by its wall points.
   void add_tiles(std::uint32_t pi, int tile_w, int tile_h);
-  // views_[slot]: the bilinear taps of probe's lookup in direction d, with its weight.
-  void set_view(std::size_t slot, int probe, const Vec3& d, float weight);
+  // views_[slot]: probe's lookup, with its weight.
+  void set_view(std::size_t slot, int probe, float weight);
 
-  // A wall point of a pixel, 24 bytes (issue 22: a UPoint and an Rgb albedo took 44, 108 MB
-  // at the studio's 2.5 M): the normal octahedral in 2 × 16 bits (within 1e-4 rad), the
-  // albedo in halves (within 2^-11).
+  // Wall point positions in 16 bits an axis over the room's bounds: steps of 0.15 mm in a
+  // 10 m room, 0.8 mm in a 50 m hall.
+  struct PointFrame {
+    Vec3 origin{0.0f}, step{1.0f};
+    explicit PointFrame(const Bounds3& room = {});
+    std::array<std::uint16_t, 3> encode(const Vec3& p) const;
+    Vec3 decode(const std::array<std::uint16_t, 3>& q) const;
+  };
+  // A wall point of a pixel, 14 bytes (issue 22: a UPoint and an Rgb albedo took 44, 108 MB
+  // at the studio's 2.5 M; floats, halves and a surface 24): the position in the room's
+  // PointFrame, the normal octahedral in 2 × 16 bits (within 1e-4 rad), the albedo in RGB9E5
+  // (half.hpp; within 2^-9 of its largest channel). The wall points' surfaces are kept for
+  // linking only (point_surface_).
   struct WallPoint {
-    Vec3 position{0.0f};
-    std::uint32_t normal = 0;
-    std::array<std::uint16_t, 3> albedo{};
-    std::int16_t surface = -1;  // -1: the sample met nothing
+    std::array<std::uint16_t, 3> at{};
+    std::array<std::uint16_t, 2> normal{kMiss, kMiss};  // kMiss: the sample met nothing
+    std::array<std::uint16_t, 2> albedo{};
+    static constexpr std::uint16_t kMiss = 0xFFFF;  // never an octahedral coordinate
 
     WallPoint() = default;
-    WallPoint(const Vec3& p, const Vec3& n, int surface);
+    WallPoint(const PointFrame& frame, const Vec3& p, const Vec3& n);
+    bool hit() const { return normal[0] != kMiss; }
+    Vec3 position(const PointFrame& frame) const { return frame.decode(at); }
     Vec3 unit_normal() const;
     Rgb rho() const;
     void set_rho(const Rgb& albedo);
-    UPoint upoint() const;
   };
-  static_assert(sizeof(WallPoint) == 24);
+  static_assert(sizeof(WallPoint) == 14);
+  UPoint upoint(std::size_t point) const;  // for linking: point_surface_ must be kept
 
   std::vector<Probe> probes_;
   std::vector<Tile> tiles_;
   std::size_t pixel_count_ = 0;
+  PointFrame frame_;
+  float shadow_offset_ = 0.0f;     // from a wall point along its normal: epsilon and a step
   std::vector<WallPoint> points_;  // a probe's subsamples² wall points per pixel, pixel by pixel
+  std::vector<std::int16_t> point_surface_;  // per wall point, until drop_point_links
   // Per pixel, the UPoints its wall points link to and their summed weights (CSR).
   std::vector<std::uint32_t> pixel_begin_, pixel_upoint_;
   std::vector<float> pixel_weight_;
@@ -202,10 +245,11 @@ class CaptureViews {
   int n_ = 1;  // wall points per pixel side of the capture's probes
   // Corner samples within this fraction of each other: the pixel is smooth, four suffice.
   static constexpr float kSmooth = 0.1f;
-  std::vector<std::uint64_t> views_;  // stride_ per entry, pack()ed
-  int x_bits_ = 16, y_bits_ = 16;     // of x0 and y0 in a packed view
-  std::vector<std::uint8_t> unseen_;  // per entry, 1: unseen()
-  std::vector<std::uint64_t> own_;    // the entries replayed at their own wall point, sorted
+  std::vector<std::uint8_t> views_;    // stride_ per entry, 3 bytes each (view_bits)
+  std::vector<std::uint64_t> unseen_;  // unseen() of every entry, a bit each
+  std::size_t unseen_count_ = 0;
+  std::vector<std::uint64_t> own_;   // the entries replayed at their own wall point, sorted
+  std::size_t own_first_pixel_ = 0;  // own_[k]'s pixel is own_first_pixel_ + k
   static constexpr std::uint32_t kNoPixel = UINT32_MAX;
   std::vector<std::uint32_t> own_pixel_;  // per texel with views: its own point's pixel
   std::size_t own_points_ = 0;

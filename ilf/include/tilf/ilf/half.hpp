@@ -4,7 +4,9 @@
 // the form factors, the capture views' albedo). Values below a half's smallest normal (2^-14)
 // are stored as 0, so that no decode meets a denormal.
 #include <algorithm>
+#include <array>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 
 namespace tilf::ilf {
@@ -26,6 +28,33 @@ inline float from_half_shifted(std::uint16_t h) {
 }
 inline float from_half(std::uint16_t h) {
   return from_half_shifted(h) * kHalfShift;
+}
+
+// Non-negative RGB in 32 bits, a 9-bit mantissa per channel and a shared 5-bit exponent (the
+// RGB9E5 of OpenGL's EXT_texture_shared_exponent): each channel within 2^-9 of the largest
+// (where that is at least 2^-15; below, the exponent runs out), for the capture views' albedo.
+// Stored as two 16-bit halves, so that it packs with them.
+inline std::array<std::uint16_t, 2> to_rgb9e5(float r, float g, float b) {
+  // Into [0, 511/512 · 2^16], the largest value; NaN gives 0.
+  const auto clamp = [](float x) { return x > 0.0f ? std::min(x, 65408.0f) : 0.0f; };
+  const float rc = clamp(r), gc = clamp(g), bc = clamp(b);
+  const float top = std::max({rc, gc, bc});
+  if (!(top >= 0x1p-24f)) return {0, 0};
+  int e = std::max(-16, std::ilogb(top)) + 16;  // biased by 15, plus one
+  if (std::lround(std::ldexp(top, 24 - e)) == 512) ++e;
+  const auto m = [&](float x) {
+    return static_cast<std::uint32_t>(std::min(511L, std::lround(std::ldexp(x, 24 - e))));
+  };
+  const std::uint32_t bits =
+      m(rc) | (m(gc) << 9) | (m(bc) << 18) | (static_cast<std::uint32_t>(e) << 27);
+  return {static_cast<std::uint16_t>(bits & 0xFFFFu), static_cast<std::uint16_t>(bits >> 16)};
+}
+inline std::array<float, 3> from_rgb9e5(const std::array<std::uint16_t, 2>& q) {
+  const std::uint32_t bits = q[0] | (std::uint32_t{q[1]} << 16);
+  const float scale = std::ldexp(1.0f, static_cast<int>(bits >> 27) - 24);
+  return {static_cast<float>(bits & 0x1FFu) * scale,
+          static_cast<float>((bits >> 9) & 0x1FFu) * scale,
+          static_cast<float>((bits >> 18) & 0x1FFu) * scale};
 }
 
 }  // namespace tilf::ilf

@@ -59,6 +59,12 @@ struct Ilf final : public IncidentLight {
   // neighbourhoods give black.
   Rgb lookup(const Vec3& origin, const Vec3& dir, bool include_lights = true) const;
 
+  // The table and hit records, or the atlas, as held in memory.
+  std::size_t memory_bytes() const {
+    return atlas != nullptr ? atlas->memory_bytes()
+                            : table.size() * sizeof(Rgb) + hits.size() * sizeof(HitRecord);
+  }
+
   // The samples of wall radiance DCP propagates: the table's entries, or the atlas's texels.
   std::size_t sample_count() const { return atlas ? atlas->texel_count() : table.size(); }
   const Rgb& sample(std::size_t e) const { return atlas ? atlas->radiance[e] : table[e]; }

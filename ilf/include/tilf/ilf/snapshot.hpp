@@ -30,8 +30,32 @@ struct SnapshotBase {
   // the entry's wall point (from the UPoints where no view is recorded).
   Rgb model(const SnapshotFields& f, std::size_t e) const {
     if (!links.has_links(e)) return Rgb(0.0f);
-    if (views != nullptr && views->viewed(e)) return views->blend(f.pixels, e);
+    if (views != nullptr && views->viewed(e)) return views->blend(f.pixels, e, line(e));
     return interpolate(f.total, e);
+  }
+
+  // model(then, e) and model(now, e), the views' taps found once; known: e's line(e), if the
+  // caller has it at hand.
+  std::array<Rgb, 2> models(const SnapshotFields& then, const SnapshotFields& now, std::size_t e,
+                            const EntryLine* known = nullptr) const {
+    if (!links.has_links(e)) return {Rgb(0.0f), Rgb(0.0f)};
+    if (views != nullptr && views->viewed(e))
+      return views->blend(then.pixels, now.pixels, e, known != nullptr ? *known : line(e));
+    return {interpolate(then.total, e), interpolate(now.total, e)};
+  }
+
+  // The wall table entry e's line meets through the room's surfaces alone (behind the lamp
+  // the capture saw there, if any): the links' where they hold it, else the ILF's hit record,
+  // which names the same wall (Dcp keeps the links' wall wherever it does not).
+  HitRecord wall(std::size_t e) const {
+    if (links.kept(e))
+      return {links.distance(e), static_cast<std::int32_t>(links.surface(e)), -1, HitKind::Wall, 0};
+    return ilf->hits[e];
+  }
+
+  // Entry e's line, as its views look along it.
+  EntryLine line(std::size_t e) const {
+    return entry_line(*ilf, e, ilf->atlas != nullptr ? INFINITY : wall(e).distance);
   }
 
   // A UPoint field read for entry e.
@@ -56,7 +80,7 @@ class Snapshot final : public IncidentLight {
   // capture would store there, the wall behind a lamp for entries that saw one (direct light
   // comes from lights()); an atlas texel as sharp as its own wall point, where the capture's
   // views blurred it and the model explains the blur.
-  Rgb entry(std::size_t e) const;
+  Rgb entry(std::size_t e) const { return entry(e, nullptr); }
   // The model alone for entry e, as the capture would have seen it (no captured texture):
   // what entry() compares with the capture's model to scale the table.
   Rgb model(std::size_t e) const;
@@ -69,12 +93,17 @@ class Snapshot final : public IncidentLight {
   const Layout& layout() const { return base_->ilf->layout; }
   // Model radiance per UPoint, every bounce.
   std::span<const Rgb> upoint_radiance() const { return now_->total; }
+  // What this snapshot holds beside what every snapshot of its DCP shares: its model fields.
+  std::size_t memory_bytes() const {
+    return (now_->total.size() + now_->pixels.size()) * sizeof(Rgb);
+  }
 
   // The whole table at this state, as an ILF a new capture would give: entries whose lines
   // meet a light model now are flagged as lights, the others as walls.
   Ilf materialize() const;
 
  private:
+  Rgb entry(std::size_t e, const EntryLine* line) const;  // line: SnapshotBase::line(e), or null
   std::shared_ptr<const SnapshotBase> base_;
   std::shared_ptr<const SnapshotFields> now_;
   std::vector<Light> lights_;

@@ -113,6 +113,9 @@ class SurfaceAtlas {
   ~SurfaceAtlas();
 
   std::size_t texel_count() const { return radiance.size(); }
+  // The chart texel t belongs to, and the wall point it samples (AtlasChart::texel_point).
+  std::size_t chart_of(std::uint64_t t) const;
+  Vec3 texel_point(std::uint64_t t) const;
   std::size_t memory_bytes() const;
 
   // The same charts and texel flags with other radiance (one per texel), prepared.

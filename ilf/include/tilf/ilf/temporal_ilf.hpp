@@ -136,6 +136,7 @@ class SnapshotCache {
   explicit SnapshotCache(std::size_t capacity) : capacity_(capacity) {}
   std::optional<SnapshotAt> find(std::int64_t version) const;
   void put(const SnapshotAt& snapshot);
+  std::size_t bytes() const;  // the cached snapshots' own fields (Snapshot::memory_bytes)
 
  private:
   std::size_t capacity_;

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -33,33 +34,71 @@ struct PointLink {
   std::array<float, kLinks> weight{};
 };
 
-// Per ILF entry, its PointLink to the UPoints around the wall point its line meets. An entry
-// with no links (its line leaves the room) keeps its captured radiance under every light
-// state. 22 bytes an entry, where 32-bit ids and float weights took 40 (issue 22: 110 MB on
-// the studio's 2.8 M-entry table): UPoint ids in 16 bits (link_entries refuses more than 65536
+// Per ILF entry, its PointLink to the UPoints around the wall point its line meets, and that
+// wall (traced through the room's surfaces alone). An entry with no links (its line leaves the
+// room) keeps its captured radiance under every light state. 22 bytes an entry, where 32-bit
+// ids and float weights took 40: UPoint ids in 16 bits (link_entries refuses more than 65536
 // UPoints; DCP allows 16384), weights in 16 bits summing to exactly 65535 (each within 2^-17
 // of the float it stands for, the largest, which takes the rounding, within 2^-14), the wall's
-// surface in 16 bits.
-struct EntryLinks {
+// surface in 16 bits. keep_only() then drops what other data answers: DCP keeps them for 1.5 %
+// of the studio's 2.8 M-entry table (issue 22: 60 MB less).
+class EntryLinks {
+ public:
   struct Slots {
     std::array<std::uint16_t, kLinks> upoint{};
     std::array<std::uint16_t, kLinks> weight{};  // / 65535; 0: unused
   };
-  std::vector<Slots> slots;
-  std::vector<float> distance;        // from the cell centre to the wall point, m
-  std::vector<std::int16_t> surface;  // the wall's Scene::surfaces index, -1 if none
-  std::size_t linked = 0;             // entries with at least one link
 
   // n entries without links, at infinite distance on no surface.
   explicit EntryLinks(std::size_t n = 0);
-  std::size_t size() const { return slots.size(); }
-  bool has_links(std::size_t e) const { return slots[e].weight[0] > 0; }
-  float weight(std::size_t e, int s) const {
-    return static_cast<float>(slots[e].weight[s]) * (1.0f / 65535.0f);
+  std::size_t size() const { return size_; }
+  std::size_t linked = 0;  // entries with at least one link
+
+  bool has_links(std::size_t e) const {
+    return compact_ ? bit(linked_bits_, e) : slots_[e].weight[0] > 0;
   }
-  std::uint32_t upoint(std::size_t e, int s) const { return slots[e].upoint[s]; }
-  // Entry e links as `link` does (quantised).
+  // Whether entry e's slots and wall are held (every entry's until keep_only()).
+  bool kept(std::size_t e) const { return !compact_ || bit(kept_bits_, e); }
+  // Link s of entry e (weight 0 where e has none, or it was not kept).
+  float weight(std::size_t e, int s) const {
+    const std::size_t i = index(e);
+    return i == kNone ? 0.0f : static_cast<float>(slots_[i].weight[s]) * (1.0f / 65535.0f);
+  }
+  std::uint32_t upoint(std::size_t e, int s) const {
+    const std::size_t i = index(e);
+    return i == kNone ? 0u : slots_[i].upoint[s];
+  }
+  // The wall entry e's line meets: infinitely far on surface -1 where none (or not kept).
+  float distance(std::size_t e) const {
+    const std::size_t i = index(e);
+    return i == kNone ? INFINITY : distance_[i];
+  }
+  int surface(std::size_t e) const {
+    const std::size_t i = index(e);
+    return i == kNone ? -1 : surface_[i];
+  }
+
+  // Entry e links as `link` does (quantised); its line meets the wall at distance on surface.
+  // Only before keep_only().
   void set(std::size_t e, const PointLink& link);
+  void set_wall(std::size_t e, float distance, int surface);
+  // Keeps the slots and wall of the entries keep(e) names; the others answer has_links() only.
+  void keep_only(const std::function<bool(std::size_t)>& keep);
+
+ private:
+  static constexpr std::size_t kNone = SIZE_MAX;
+  std::size_t index(std::size_t e) const;  // of e's slots and wall, kNone if not held
+
+  std::size_t size_ = 0;
+  std::vector<Slots> slots_;  // per entry, or per kept entry
+  std::vector<float> distance_;
+  std::vector<std::int16_t> surface_;
+  bool compact_ = false;                                // after keep_only():
+  std::vector<std::uint64_t> kept_;                     // the entries held, sorted
+  std::vector<std::uint64_t> linked_bits_, kept_bits_;  // has_links(), kept() of every entry
+  static bool bit(const std::vector<std::uint64_t>& bits, std::size_t e) {
+    return (bits[e >> 6] >> (e & 63)) & 1u;
+  }
 };
 
 // Traces every entry's line against the room's surfaces only (lights ignored, so that the
@@ -87,9 +126,9 @@ struct UPointObservation {
   std::vector<Rgb> radiance;  // weighted mean of the linked entries' table values
   std::vector<float> weight;  // sum of link weights: how well the capture saw the patch
 };
-// Entries marked in `unseen` (1; per entry, or empty) recorded other walls than their own
-// (CaptureViews::parallel) and are left out.
+// Entries unseen(e) names (if given) recorded other walls than their own (CaptureViews::unseen)
+// and are left out.
 UPointObservation observe_upoints(const Ilf& ilf, const EntryLinks& links, std::size_t count,
-                                  std::span<const std::uint8_t> unseen = {});
+                                  const std::function<bool(std::size_t)>& unseen = {});
 
 }  // namespace tilf::ilf

@@ -117,7 +117,8 @@ struct FrameStats {
   std::uint64_t materializations = 0;                    // snapshot tables built (version ≥ 1)
   std::uint64_t cache_hits = 0;  // lookups of a version ≥ 1 that found it built or being built
   double materialize_seconds = 0.0;
-  std::size_t cached = 0;  // versions in the cache
+  std::size_t cached = 0;        // versions in the cache
+  std::size_t cached_bytes = 0;  // their tables' (Ilf::memory_bytes), once built
   std::size_t running = 0, queued = 0;
   std::uint64_t rejected = 0;   // refused for want of a slot
   std::uint64_t cancelled = 0;  // stopped because the client went away

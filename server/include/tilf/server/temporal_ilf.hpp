@@ -68,9 +68,10 @@ struct TemporalStats {
   std::int64_t events = 0;           // on the timeline
   std::int64_t applied_version = 0;  // the worker's latest snapshot
   std::uint64_t dcp_runs = 0;
-  std::uint64_t coalesced = 0;   // events folded into another event's DCP run
-  std::uint64_t rays = 0;        // cast by DCP runs
-  std::uint64_t recomputed = 0;  // snapshots computed on demand (cache misses)
+  std::uint64_t coalesced = 0;           // events folded into another event's DCP run
+  std::uint64_t rays = 0;                // cast by DCP runs
+  std::uint64_t recomputed = 0;          // snapshots computed on demand (cache misses)
+  std::size_t snapshot_cache_bytes = 0;  // the cached snapshots' fields
   double last_dcp_seconds = 0.0;
 };
 
