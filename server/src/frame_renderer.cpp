@@ -3,12 +3,12 @@
 #include <spdlog/spdlog.h>
 #include <tilf/ilf/object_render.hpp>
 #include <tilf/render/renderer.hpp>
+#include <tilf/server/heap.hpp>
 
 #include <chrono>
 #include <future>
 #include <sstream>
 
-#include "free_memory.hpp"
 #include "prometheus.hpp"
 
 namespace tilf::server {

@@ -1,5 +1,6 @@
 #include <spdlog/spdlog.h>
 #include <tilf/render/json_reader.hpp>
+#include <tilf/server/heap.hpp>
 #include <tilf/server/temporal_ilf.hpp>
 
 #include <algorithm>
@@ -10,8 +11,6 @@
 #include <map>
 #include <shared_mutex>
 #include <thread>
-
-#include "free_memory.hpp"
 
 namespace tilf::server {
 namespace {

@@ -19,6 +19,7 @@
 #include <tilf/ilf/object_render.hpp>
 #include <tilf/render/scene_loader.hpp>
 #include <tilf/server/api_service.hpp>
+#include <tilf/server/heap.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -248,6 +249,7 @@ std::string file_size(const Served& s) {
 
 int main(int argc, char** argv) {
   const Args args = parse_args(argc, argv);
+  map_large_blocks();                             // as tilf serve
   const double before_mb = bench::resident_mb();  // the process without a light field
   const Served capture = served(args);
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "tilf-bench-http";

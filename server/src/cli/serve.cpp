@@ -7,6 +7,7 @@
 #include <tilf/ilf/object_render.hpp>
 #include <tilf/render/scene_loader.hpp>
 #include <tilf/server/api_service.hpp>
+#include <tilf/server/heap.hpp>
 #include <tilf/server/temporal_ilf.hpp>
 #include <tilf/server/timeline.hpp>
 
@@ -88,6 +89,7 @@ void run_serve(ServeArgs a) {
   std::signal(SIGPIPE, SIG_IGN);  // a client gone mid-answer is an error return, not an exit
 
   raise_file_limit();
+  server::map_large_blocks();
   if (!a.token_file.empty()) a.api.token = read_token(a.token_file);  // before the slow load
   const CapturedRoom loaded = load_captured_room(a.ilf, a.scene);
   const std::shared_ptr<const ilf::Ilf>& captured = loaded.ilf;

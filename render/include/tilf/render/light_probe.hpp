@@ -22,10 +22,11 @@ inline LatLongCorner latlong_corner(const Mat3& orientation, int width, int heig
   const Vec2 uv = latlong_uv(glm::transpose(orientation) * d);
   const float fx = uv.x * width - 0.5f;
   const float fy = std::clamp(uv.y * height - 0.5f, 0.0f, static_cast<float>(height - 1));
-  const int x0 = static_cast<int>(std::floor(fx));
+  const int x0 = static_cast<int>(std::floor(fx));  // in [-1, width): u is in [0, 1)
   const int y0 = static_cast<int>(fy);
-  return {(x0 % width + width) % width, y0, fx - static_cast<float>(x0),
-          fy - static_cast<float>(y0)};
+  // Wrapped without a division: DCP's capture views call this for every view they read.
+  const int wrapped = x0 < 0 ? x0 + width : (x0 >= width ? x0 - width : x0);
+  return {wrapped, y0, fx - static_cast<float>(x0), fy - static_cast<float>(y0)};
 }
 
 // The four pixels (row-major indices) that lookup blends, with their weights.
@@ -37,7 +38,7 @@ inline LatLongTaps latlong_taps(const Mat3& orientation, int width, int height, 
   const auto [x0, y0, tx, ty] = latlong_corner(orientation, width, height, d);
   const auto w = static_cast<std::size_t>(width);
   const auto xa = static_cast<std::size_t>(x0);
-  const std::size_t xb = (xa + 1) % w;
+  const std::size_t xb = xa + 1 == w ? 0 : xa + 1;
   const std::size_t r0 = static_cast<std::size_t>(y0) * w;
   const std::size_t r1 = static_cast<std::size_t>(std::min(y0 + 1, height - 1)) * w;
   return {{r0 + xa, r0 + xb, r1 + xa, r1 + xb},
