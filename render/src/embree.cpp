@@ -63,11 +63,20 @@ Hit from_rtc(const RTCRayHit& rh) {
 }  // namespace
 
 EmbreeDevice::EmbreeDevice(const std::string& config)
-    : device_(rtcNewDevice(config.empty() ? nullptr : config.c_str())) {
+    : bytes_(std::make_unique<std::atomic<std::int64_t>>(0)),
+      device_(rtcNewDevice(config.empty() ? nullptr : config.c_str())) {
   if (!device_) {
     throw std::runtime_error("Embree: rtcNewDevice(\"" + config + "\") failed with error " +
                              std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))));
   }
+  rtcSetDeviceMemoryMonitorFunction(
+      device_.get(),
+      [](void* counter, ssize_t bytes, bool) {
+        static_cast<std::atomic<std::int64_t>*>(counter)->fetch_add(bytes,
+                                                                    std::memory_order_relaxed);
+        return true;  // never refuse an allocation
+      },
+      bytes_.get());
 }
 
 RayScene::RayScene(const EmbreeDevice& device)

@@ -103,6 +103,8 @@ void FrameStats::write(PrometheusText& out) const {
   out.single("tilf_snapshot_tables_cached", "gauge", "Materialised versions in the cache.", cached);
   out.single("tilf_snapshot_tables_cached_bytes", "gauge",
              "Memory the materialised versions in the cache hold.", cached_bytes);
+  out.single("tilf_frame_scenes_bytes", "gauge",
+             "Memory the ray-tracing scenes of the versions' object renderers hold.", scene_bytes);
 }
 
 // ---- the renderer ------------------------------------------------------------------------
@@ -274,6 +276,7 @@ FrameStats FrameRenderer::stats() const {
       }
     }
   }
+  s.scene_bytes = device_.memory_bytes();
   s.running = pool_.running();
   s.queued = pool_.queued();
   s.rejected = pool_.rejected();

@@ -364,12 +364,16 @@ int main(int argc, char** argv) {
   }
   if (args.frames > 0) {
     frame_latency(api, temporal, args.frames, counter);
-    const double tables_mb = static_cast<double>(api.frames().stats().cached_bytes) / (1 << 20);
+    const FrameStats frames = api.frames().stats();
+    const double tables_mb =
+        static_cast<double>(frames.cached_bytes + static_cast<std::size_t>(frames.scene_bytes)) /
+        (1 << 20);
     const double snapshots_mb =
         static_cast<double>(temporal.stats().snapshot_cache_bytes) / (1 << 20);
     std::printf(
         "RSS after %d fresh versions rendered (%s, %zu versions cached): %s; the caches "
-        "hold %.0f MB (tables %.0f, snapshots %.0f of --snapshot-cache %zu); without "
+        "hold %.0f MB (tables and their object scenes %.0f, snapshots %.0f of --snapshot-cache "
+        "%zu); without "
         "them the ILF and DCP hold %.0f MB%s\n",
         args.frames, file_size(capture).c_str(), options.frames.cache, bench::memory().c_str(),
         tables_mb + snapshots_mb, tables_mb, snapshots_mb, topts.snapshot_cache,

@@ -699,7 +699,8 @@ TEST(Frames, OnlyTheNewestVersionsStayMaterialised) {
   EXPECT_EQ(metric(c, "tilf_snapshot_tables_cached_bytes"),
             2.0 * static_cast<double>(test::studio().ilf->memory_bytes()));
   EXPECT_GT(metric(c, "tilf_snapshot_cache_bytes"), 0.0);
-  EXPECT_EQ(frame(0), first);  // still cached
+  EXPECT_GT(metric(c, "tilf_frame_scenes_bytes"), 0.0);  // the object renderers' BVHs
+  EXPECT_EQ(frame(0), first);                            // still cached
   EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 3.0);
   EXPECT_EQ(frame(1), second);  // rebuilt: the same table, the same frame
   EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 4.0);

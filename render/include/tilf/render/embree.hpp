@@ -7,6 +7,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -20,8 +21,12 @@ class EmbreeDevice {
   // config is Embree's device string, e.g. "threads=2" or "isa=avx2"; errors throw.
   explicit EmbreeDevice(const std::string& config = "");
   RTCDevice get() const { return device_.get(); }
+  // What the device's scenes hold now (Embree's memory monitor): their BVHs and buffers.
+  std::int64_t memory_bytes() const { return bytes_->load(std::memory_order_relaxed); }
 
  private:
+  // Before device_: released after it, as the monitor may report the device's last frees.
+  std::unique_ptr<std::atomic<std::int64_t>> bytes_;
   struct Release {
     void operator()(RTCDevice d) const { rtcReleaseDevice(d); }
   };

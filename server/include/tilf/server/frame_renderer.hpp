@@ -119,6 +119,8 @@ struct FrameStats {
   double materialize_seconds = 0.0;
   std::size_t cached = 0;        // versions in the cache
   std::size_t cached_bytes = 0;  // their tables' (Ilf::memory_bytes), once built
+  std::int64_t scene_bytes =
+      0;  // the object renderers' ray-tracing scenes (Embree), the capture's too
   std::size_t running = 0, queued = 0;
   std::uint64_t rejected = 0;   // refused for want of a slot
   std::uint64_t cancelled = 0;  // stopped because the client went away
