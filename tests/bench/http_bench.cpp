@@ -306,6 +306,11 @@ int main(int argc, char** argv) {
   }
   std::printf("budget (DESIGN.md §8) p99 <= 5 ms at 500 req/s, nothing lost: %s\n",
               budget_met ? "met" : "NOT met");
+  temporal.wait_applied(temporal.stats().events, std::chrono::seconds(30));
+  std::printf("RSS after the posts (%lld events, snapshots cached %.0f MB): %s\n",
+              static_cast<long long>(temporal.stats().events),
+              static_cast<double>(temporal.stats().snapshot_cache_bytes) / (1 << 20),
+              bench::memory().c_str());
 
   // SSE fan-out: streams open, then changes at 100/s; delivery latency = arrival at each
   // client - the server's acceptance time of the event (same machine clock).
