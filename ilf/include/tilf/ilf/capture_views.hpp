@@ -151,7 +151,7 @@ class CaptureViews {
                                   const EntryLine& line) const;
   // Checks that every probe and the rows of own points an atlas may add have 12-bit indices.
   void size_views(const Ilf& ilf);
-  // A row of own views holds at most this many texels (x0 then fits 16 bits).
+  // A row of own views holds at most this many texels (its tiles' x then fits 16 bits).
   static constexpr std::size_t kOwnRow = 65534;
 
   // A block of pixels of one probe, bounded by a ball around their wall points.
