@@ -7,6 +7,17 @@
 #include <stdexcept>
 
 namespace tilf::capture {
+namespace {
+
+// The samples `probes` probes take, for settings.progress.
+void expect_samples(const ProbeSettings& settings, std::size_t probes) {
+  if (settings.progress == nullptr) return;
+  settings.progress->expect(probes * static_cast<std::uint64_t>(settings.width) *
+                            static_cast<std::uint64_t>(settings.height) *
+                            static_cast<std::uint64_t>(settings.spp));
+}
+
+}  // namespace
 
 Image render_probe(const PathTracer& tracer, const Vec3& position, const ProbeSettings& s,
                    std::uint64_t probe_index) {
@@ -19,6 +30,7 @@ Image render_probe(const PathTracer& tracer, const Vec3& position, const ProbeSe
   rs.width = s.width;
   rs.height = s.height;
   rs.seed = Rng::mix(s.seed) ^ Rng::mix(probe_index + 1);
+  rs.progress = s.progress;
   return render_image(tracer, Camera::probe(position), rs, s.spp);
 }
 
@@ -26,6 +38,7 @@ std::vector<LightProbe> render_probes(const PathTracer& tracer, std::span<const 
                                       const ProbeSettings& settings) {
   std::vector<LightProbe> out;
   out.reserve(positions.size());
+  expect_samples(settings, positions.size());
   for (std::size_t i = 0; i < positions.size(); ++i) {
     LightProbe p;
     p.id = static_cast<int>(i);
@@ -62,6 +75,7 @@ ProbeManifest capture_probes(const PathTracer& tracer, const std::vector<Vec3>& 
                              const std::filesystem::path& out_dir) {
   std::filesystem::create_directories(out_dir);
   manifest.probes.clear();
+  expect_samples(s, positions.size());
   for (std::size_t i = 0; i < positions.size(); ++i) {
     char name[32];
     std::snprintf(name, sizeof name, "probe_%04zu.exr", i);

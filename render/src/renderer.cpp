@@ -40,6 +40,9 @@ void ProgressiveRender::add_samples(int spp) {
             }
             sum_[pixel] += acc;
           }
+          if (settings_.progress != nullptr)
+            settings_.progress->advance(static_cast<std::uint64_t>(r.cols().size()) *
+                                        static_cast<std::uint64_t>(spp));
         }
       });
   for (const RayCounts& c : counts)

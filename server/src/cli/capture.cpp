@@ -143,7 +143,12 @@ void run_synth(const SynthOptions& o) {
   const PathTracer tracer(rs, black);
   if (!o.photos.empty()) return run_photos(o, tracer);
   const auto t0 = std::chrono::steady_clock::now();
-  capture::capture_probes(tracer, positions, settings, std::move(manifest), o.out);
+  Progress progress;
+  settings.progress = &progress;
+  {
+    const ProgressLine line("capture synth", "samples", progress);
+    capture::capture_probes(tracer, positions, settings, std::move(manifest), o.out);
+  }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   spdlog::info(
       "captured {} probes of {}x{} at {} spp in {:.2f} s ({:.3f} s/probe) -> {}/probes.json",

@@ -54,8 +54,11 @@ Camera resolve_camera(const std::string& spec, std::initializer_list<const Scene
                               "; or give a camera .json file)");
 }
 
-RenderSettings settings_of(const ImageOptions& o) {
+RenderSettings settings_of(const ImageOptions& o, Progress& progress) {
+  progress.expect(static_cast<std::uint64_t>(o.width) * static_cast<std::uint64_t>(o.height) *
+                  static_cast<std::uint64_t>(std::max(o.spp, 0)));
   RenderSettings s;
+  s.progress = &progress;
   s.width = o.width;
   s.height = o.height;
   s.seed = o.seed;
@@ -87,7 +90,11 @@ void run_ref(const RefOptions& o) {
   const PathTracer tracer(rs, black, pt);
   RayCounts counts;
   const auto t0 = std::chrono::steady_clock::now();
-  const Image image = render_image(tracer, camera, settings_of(o.image), o.image.spp, &counts);
+  Progress progress;
+  const Image image = [&] {
+    const ProgressLine line("render ref", "samples", progress);
+    return render_image(tracer, camera, settings_of(o.image, progress), o.image.spp, &counts);
+  }();
   const double secs = seconds_since(t0);
   write_image(o.image.out, image, o.image.exposure);
   log_render(o.image, o.image.spp, secs, counts);
@@ -122,9 +129,11 @@ void run_ilf(const IlfRenderOptions& o) {
   spdlog::info("loaded and set up in {:.2f} s", seconds_since(t_load));
 
   // Progressive: each pass adds samples and rewrites the image, so a viewer sees it refine.
-  ProgressiveRender render(lit->renderer(), camera, settings_of(o.image));
+  Progress progress;
+  ProgressiveRender render(lit->renderer(), camera, settings_of(o.image, progress));
   const auto t0 = std::chrono::steady_clock::now();
   const int passes = std::min(o.passes, o.image.spp);
+  const ProgressLine line("render ilf", "samples", progress);
   for (int p = 0; p < passes; ++p) {
     const int target = static_cast<int>(static_cast<long long>(o.image.spp) * (p + 1) / passes);
     render.add_samples(target - render.samples());

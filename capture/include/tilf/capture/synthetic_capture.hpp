@@ -5,6 +5,7 @@
 #include <tilf/render/image.hpp>
 #include <tilf/render/light_probe.hpp>
 #include <tilf/render/path_tracer.hpp>
+#include <tilf/render/progress.hpp>
 
 #include <array>
 #include <cstdint>
@@ -19,6 +20,7 @@ struct ProbeSettings {
   int height = 32;
   int spp = 64;
   std::uint64_t seed = 1;
+  Progress* progress = nullptr;  // if set: advanced by the samples taken (render_probes expects)
 };
 
 // The lat-long probe at position (scene-frame orientation). probe_index decorrelates the

@@ -5,6 +5,7 @@
 #include <tilf/render/camera.hpp>
 #include <tilf/render/image.hpp>
 #include <tilf/render/path_tracer.hpp>
+#include <tilf/render/progress.hpp>
 #include <tilf/render/radiance_estimator.hpp>
 
 #include <atomic>
@@ -18,6 +19,7 @@ struct RenderSettings {
   int height = 360;
   std::uint64_t seed = 1;
   int tile = 16;
+  Progress* progress = nullptr;  // if set: advanced by the samples taken (the caller expects)
 };
 
 class ProgressiveRender {
