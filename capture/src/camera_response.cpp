@@ -11,8 +11,8 @@
 #include <stdexcept>
 
 #include <tilf/capture/atomic_file.hpp>
+#include <tilf/capture/sidecar_json.hpp>
 #include "bracket_images.hpp"
-#include "sidecar_json.hpp"
 
 namespace tilf::capture {
 namespace {

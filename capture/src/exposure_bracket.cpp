@@ -9,7 +9,7 @@
 
 #include <tilf/capture/atomic_file.hpp>
 
-#include "sidecar_json.hpp"
+#include <tilf/capture/sidecar_json.hpp>
 
 namespace tilf::capture {
 namespace {

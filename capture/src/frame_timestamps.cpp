@@ -13,7 +13,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "sidecar_json.hpp"
+#include <tilf/capture/sidecar_json.hpp>
 
 namespace tilf::capture {
 namespace {

@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <utility>
 
-#include "sidecar_json.hpp"
+#include <tilf/capture/sidecar_json.hpp>
 
 namespace tilf::capture {
 namespace {

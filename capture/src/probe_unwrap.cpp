@@ -17,7 +17,7 @@
 
 #include <tilf/capture/atomic_file.hpp>
 
-#include "sidecar_json.hpp"
+#include <tilf/capture/sidecar_json.hpp>
 
 namespace tilf::capture {
 namespace {

@@ -1,5 +1,5 @@
 // Reading capture's JSON sidecars (see sidecar_json.hpp).
-#include "sidecar_json.hpp"
+#include <tilf/capture/sidecar_json.hpp>
 
 #include <fstream>
 #include <iterator>

@@ -18,7 +18,7 @@
 #include <random>
 #include <sstream>
 
-#include "sidecar_json.hpp"
+#include <tilf/capture/sidecar_json.hpp>
 
 namespace tilf::capture {
 namespace {

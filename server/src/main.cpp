@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   tilf::cli::add_serve_command(app);
   tilf::cli::add_api_command(app);
   tilf::cli::add_probe_command(app);
+  tilf::cli::add_calibrate_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -98,4 +98,12 @@ CameraIntrinsics intrinsics_from_fov(float fov_y, int width, int height) {
   return k;
 }
 
+CameraPose pose_of(const Camera& camera) {
+  CameraPose pose;
+  pose.position = glm::dvec3(camera.position);
+  const glm::dmat3 o(camera.orientation);
+  pose.world_from_camera = glm::dmat3(o[0], -o[1], -o[2]);
+  return pose;
+}
+
 }  // namespace tilf::tracking

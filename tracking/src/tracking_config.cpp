@@ -2,6 +2,7 @@
 // loader: unknown keys and out-of-range values are errors at their JSON path, because a typo
 // in a calibration silently moves every light the tracker reports.
 #include <tilf/render/json_reader.hpp>
+#include <tilf/tracking/camera_files.hpp>
 #include <tilf/tracking/tag_detector.hpp>
 #include <tilf/tracking/tracking_config.hpp>
 
@@ -25,6 +26,16 @@ using json_reader::Range;
 
 constexpr Range kFraction{0.0, true, 1.0, true};
 
+std::filesystem::path referenced_file(const JsonObject& c, std::string_view key,
+                                      const ConfigFiles* files) {
+  const std::string name = c.string(key);
+  if (files == nullptr)
+    fail(c.field(key), "a file reference is allowed only in a config file (inline the values)");
+  if (name.empty()) fail(c.field(key), "must name a file");
+  const std::filesystem::path p(name);
+  return p.is_absolute() ? p : files->folder / p;
+}
+
 // Normalised in float, with a 1e-6 floor on the length, as tracking configs always were: the
 // scene reader's double normalisation could round a marker's light direction an ulp apart.
 Vec3 marker_direction(const JsonObject& m, std::string_view key) {
@@ -34,60 +45,59 @@ Vec3 marker_direction(const JsonObject& m, std::string_view key) {
   return v / len;
 }
 
-TrackerCamera read_camera(const JsonObject& c) {
-  c.allow({"width", "height", "fx", "fy", "cx", "cy", "distortion", "position", "look_at", "up",
-           "rotation", "exposure", "gamma"});
-  TrackerCamera cam;
-  auto& k = cam.intrinsics;
-  k.width = c.integer("width", kPositive);
-  k.height = c.integer("height", kPositive);
-  k.fx = c.number_double("fx", kPositive);
-  k.fy = c.number_double("fy", kPositive);
-  k.cx = c.number_double("cx", {-0.5, false, k.width - 0.5, false});
-  k.cy = c.number_double("cy", {-0.5, false, k.height - 0.5, false});
-  if (c.has("distortion")) {
-    const json& d = c.array("distortion");
-    const std::string f = c.field("distortion");
-    if (d.size() > 5) fail(f, "must be an array of up to 5 numbers (k1, k2, p1, p2, k3)");
-    for (std::size_t i = 0; i < d.size(); ++i)
-      k.distortion[i] = json_reader::read_double(d[i], field_index(f, i));
+// The intrinsics inline, or from the camera.json that "intrinsics" names (relative to the
+// config's folder; only a config read from a file may reference files).
+CameraIntrinsics camera_intrinsics(const JsonObject& c, const ConfigFiles* files,
+                                   std::vector<ConfigSource>& sources) {
+  if (!c.has("intrinsics")) return read_intrinsics(c);
+  for (const char* key : {"width", "height", "fx", "fy", "cx", "cy", "distortion"}) {
+    if (c.has(key))
+      fail(c.field(key), "give either intrinsics (a camera.json) or the inline fields");
+  }
+  const std::filesystem::path file = referenced_file(c, "intrinsics", files);
+  const CameraFile cam = read_camera_file(file);
+  if (cam.model != LensModel::Pinhole)
+    fail(c.field("intrinsics"), file.string() + " is a " + lens_model_name(cam.model) +
+                                    " calibration; the tracker models pinhole lenses only");
+  sources.push_back({"camera.intrinsics", file.string()});
+  return cam.intrinsics;
+}
+
+CameraPose camera_pose(const JsonObject& c, const ConfigFiles* files,
+                       std::vector<ConfigSource>& sources) {
+  const int given = int{c.has("pose")} + int{c.has("rotation")} + int{c.has("look_at")};
+  if (given != 1) fail(c.field("rotation"), "give exactly one of pose, rotation and look_at");
+  if (c.has("up") && !c.has("look_at")) fail(c.field("up"), "only goes with look_at");
+  if (c.has("pose")) {
+    if (c.has("position")) fail(c.field("position"), "comes from the pose file");
+    const std::filesystem::path file = referenced_file(c, "pose", files);
+    sources.push_back({"camera.pose", file.string()});
+    return read_pose_file(file);
   }
   const Vec3 position = c.vec3("position");
-  if (c.has("rotation") == c.has("look_at")) {
-    fail(c.field("rotation"), "give exactly one of rotation and look_at");
-  }
   if (c.has("look_at")) {
     const Vec3 target = c.vec3("look_at");
     const Vec3 up = c.vec3_or("up", Vec3(0.0f, 1.0f, 0.0f));
     if (glm::length(target - position) < 1e-6f) fail(c.field("look_at"), "equals position");
     try {
-      cam.pose = CameraPose::look_at(position, target, up);
+      return CameraPose::look_at(position, target, up);
     } catch (const std::invalid_argument&) {
       fail(c.field("up"), "is parallel to the viewing direction");
     }
-  } else {
-    if (c.has("up")) fail(c.field("up"), "only goes with look_at");
-    // Rows of world_from_camera, so the columns are the camera's right, down, forward.
-    const json& r = c.array("rotation");
-    const std::string f = c.field("rotation");
-    if (r.size() != 3) fail(f, "must be 3 rows of 3 numbers");
-    glm::dmat3 m{1.0};
-    for (int i = 0; i < 3; ++i) {
-      const Vec3 row = json_reader::read_vec3(r[i], field_index(f, static_cast<std::size_t>(i)));
-      for (int j = 0; j < 3; ++j)
-        m[j][i] = row[j];
-    }
-    const glm::dmat3 should_be_identity = glm::transpose(m) * m;
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        if (std::abs(should_be_identity[i][j] - (i == j ? 1.0 : 0.0)) > 1e-3)
-          fail(f, "is not a rotation (rows must be orthonormal)");
-      }
-    }
-    if (glm::determinant(m) < 0.0) fail(f, "is a reflection (determinant -1)");
-    cam.pose.position = glm::dvec3(position);
-    cam.pose.world_from_camera = m;
   }
+  CameraPose pose;
+  pose.position = glm::dvec3(position);
+  pose.world_from_camera = read_rotation_rows(c.at("rotation"), c.field("rotation"));
+  return pose;
+}
+
+TrackerCamera read_camera(const JsonObject& c, const ConfigFiles* files,
+                          std::vector<ConfigSource>& sources) {
+  c.allow({"width", "height", "fx", "fy", "cx", "cy", "distortion", "intrinsics", "position",
+           "look_at", "up", "rotation", "pose", "exposure", "gamma"});
+  TrackerCamera cam;
+  cam.intrinsics = camera_intrinsics(c, files, sources);
+  cam.pose = camera_pose(c, files, sources);
   cam.exposure = c.number_double_or("exposure", 1.0, kPositive);
   cam.gamma = c.number_double_or("gamma", 1.0, kPositive);
   return cam;
@@ -171,11 +181,11 @@ const MarkerConfig* TrackingConfig::find_marker(int id) const {
   return nullptr;
 }
 
-TrackingConfig parse_tracking_config(const json& j) {
+TrackingConfig parse_tracking_config(const json& j, const ConfigFiles* files) {
   const JsonObject root(j, "");
   root.allow({"camera", "detector", "marker_size", "markers", "thresholds", "pose", "description"});
   TrackingConfig cfg;
-  cfg.camera = read_camera(root.object("camera"));
+  cfg.camera = read_camera(root.object("camera"), files, cfg.sources);
   if (root.has("detector")) cfg.detector = read_detector(root.object("detector"));
   cfg.marker_size = root.number_or("marker_size", cfg.marker_size, kPositive);
   const json& markers = root.array("markers");
@@ -211,7 +221,9 @@ TrackingConfig load_tracking_config(const std::filesystem::path& path) {
   std::stringstream text;
   text << in.rdbuf();
   try {
-    return parse_tracking_config(parse_json(text.str()));  // a JsonError is a FieldError too
+    const ConfigFiles files{path.parent_path()};
+    return parse_tracking_config(parse_json(text.str()),
+                                 &files);  // a JsonError is a FieldError too
   } catch (const TrackingConfigError& e) {
     throw TrackingConfigError(path.string(), e.field(), e.message());
   }

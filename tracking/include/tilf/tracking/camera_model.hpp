@@ -4,6 +4,7 @@
 // AprilTag: the centre of pixel (i, j) is at (i, j), so a W-wide image has cx = (W - 1) / 2
 // when the optical axis passes through its middle. Camera axes follow OpenCV too: x right,
 // y down, z forward (the scene frame is +Y up, DESIGN.md §3).
+#include <tilf/render/camera.hpp>
 #include <tilf/render/math.hpp>
 
 #include <glm/mat3x3.hpp>
@@ -43,5 +44,7 @@ struct CameraPose {
 // Intrinsics of a render camera (render/camera.hpp: pinhole, vertical field of view) at
 // width × height, so synthetic footage and its tracking config agree exactly.
 CameraIntrinsics intrinsics_from_fov(float fov_y, int width, int height);
+// The pose of a render camera in the tracker's axes (its right, -up, -backward).
+CameraPose pose_of(const Camera& camera);
 
 }  // namespace tilf::tracking

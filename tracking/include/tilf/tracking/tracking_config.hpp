@@ -83,6 +83,18 @@ struct PoseConfig {
   float switch_evidence = 0.5f;
 };
 
+// A part of the config that came from a calibration file rather than from the config itself
+// (camera.intrinsics: camera.json, camera.pose: pose.json), for `tilf track` to report.
+struct ConfigSource {
+  std::string part;  // "camera.intrinsics", "camera.pose"
+  std::string file;
+};
+
+// Where the files a config references are resolved: relative to its folder.
+struct ConfigFiles {
+  std::filesystem::path folder;
+};
+
 struct TrackingConfig {
   TrackerCamera camera;
   DetectorConfig detector;
@@ -90,11 +102,15 @@ struct TrackingConfig {
   std::vector<MarkerConfig> markers;
   ChangeThresholds thresholds;
   PoseConfig pose;
+  std::vector<ConfigSource> sources;  // empty: every number typed in the config
 
   const MarkerConfig* find_marker(int id) const;
 };
 
-TrackingConfig parse_tracking_config(const nlohmann::json& json);
+// files: where references to calibration files resolve; nullptr (a config from the network)
+// refuses them, so that a request cannot make the service read local files.
+TrackingConfig parse_tracking_config(const nlohmann::json& json,
+                                     const ConfigFiles* files = nullptr);
 TrackingConfig load_tracking_config(const std::filesystem::path& path);
 
 }  // namespace tilf::tracking

@@ -1,7 +1,7 @@
 #pragma once
-// Private to capture/src: the JSON sidecars (probe manifest, bracket, camera response, footage
-// truth) read whole through parse_json, their "format" and "version" checked, and each field
-// error rethrown naming the file: "probes.json: probes[2].position[1]: must be a number".
+// The JSON sidecars (probe manifest, bracket, camera response, footage truth; tracking's
+// calibration files) read whole through parse_json, their "format" and "version" checked, and each
+// field error rethrown naming the file: "probes.json: probes[2].position[1]: must be a number".
 #include <tilf/render/json_reader.hpp>
 
 #include <filesystem>
