@@ -1,5 +1,7 @@
 #include <tilf/tracking/tag_pose.hpp>
 
+#include "opencv_camera.hpp"
+
 #include <apriltag/apriltag.h>
 #include <apriltag/apriltag_pose.h>
 
@@ -24,18 +26,8 @@ std::vector<cv::Point3d> object_corners(double size) {
   return {{-h, h, 0.0}, {h, h, 0.0}, {h, -h, 0.0}, {-h, -h, 0.0}};
 }
 
-cv::Mat camera_matrix(const CameraIntrinsics& k) {
-  return (cv::Mat_<double>(3, 3) << k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0);
-}
-
-glm::dmat3 to_glm(const cv::Mat& r) {
-  glm::dmat3 m;
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j)
-      m[j][i] = r.at<double>(i, j);  // glm is column-major
-  }
-  return m;
-}
+using detail::camera_matrix;
+using detail::to_glm;
 
 double rms_reprojection(const TagPose& pose, const std::array<glm::dvec2, 4>& corners,
                         const CameraIntrinsics& k, double size) {

@@ -1,13 +1,16 @@
-// `tilf calibrate intrinsics|synth`: the tracker camera's numbers measured, not typed
-// (docs/tracking.md, "Calibration"): its intrinsics from views of a chessboard, and synthetic
-// calibration clips rendered through a scene's camera to exercise it.
+// `tilf calibrate intrinsics|pose|synth`: the tracker camera's numbers measured, not typed
+// (docs/tracking.md, "Calibration"): its intrinsics from views of a chessboard, its pose from
+// AprilTags at known places in the room, and synthetic calibration clips rendered through a
+// scene's camera to exercise both.
 #include <spdlog/spdlog.h>
 #include <tilf/capture/frame_source.hpp>
 #include <tilf/render/scene_loader.hpp>
 #include <tilf/tracking/calibration_frames.hpp>
 #include <tilf/tracking/camera_files.hpp>
 #include <tilf/tracking/intrinsics_calibration.hpp>
+#include <tilf/tracking/pose_calibration.hpp>
 #include <tilf/tracking/synthetic_targets.hpp>
+#include <tilf/tracking/tag_detector.hpp>
 
 #include <filesystem>
 
@@ -109,22 +112,100 @@ void add_intrinsics(CLI::App* calibrate) {
   cmd->callback([o] { run_intrinsics(*o); });
 }
 
+// ---- pose ----
+
+struct PoseCli {
+  std::string source, camera, tags, out;
+  std::int64_t max_frames = 30;
+  tracking::DetectorConfig detector;
+  tracking::PoseCalibrationOptions fit;
+};
+
+json pose_report(const tracking::PoseCalibration& cal, const PoseCli& o, std::int64_t frames) {
+  json tags = json::array();
+  for (const auto& t : cal.tags) {
+    tags.push_back(
+        {{"id", t.id}, {"sightings", t.sightings}, {"rms_px", t.rms_px}, {"used", t.used}});
+  }
+  const glm::dvec3& s = cal.position_sigma;
+  return {{"source", o.source},
+          {"camera", o.camera},
+          {"tags_file", o.tags},
+          {"frames", frames},
+          {"corners_used", cal.corners_used},
+          {"rms_px", cal.rms_px},
+          {"position_sigma_m", {s.x, s.y, s.z}},
+          {"rotation_sigma_deg", cal.rotation_sigma_deg},
+          {"tags", tags},
+          {"unknown_tags", cal.unknown_ids}};
+}
+
+void run_pose(const PoseCli& o) {
+  const tracking::CameraFile cam = tracking::read_camera_file(o.camera);
+  if (cam.model != tracking::LensModel::Pinhole)
+    throw std::invalid_argument("--camera: " + o.camera +
+                                " is a fisheye calibration; the pose "
+                                "is solved for pinhole lenses only");
+  const tracking::RoomTags room = tracking::load_room_tags(o.tags);
+  const auto source = capture::open_frame_source(o.source);
+  const tracking::TagCollection seen =
+      tracking::collect_tag_sightings(*source, room.family, o.detector, o.max_frames);
+  const tracking::CameraIntrinsics k = cam.intrinsics.scaled_to(seen.width, seen.height);
+  const tracking::PoseCalibration cal = tracking::calibrate_pose(k, room, seen.sightings, o.fit);
+  for (const auto& t : cal.tags) {
+    spdlog::info("  tag {:3}: {} sightings, {:.3f} px{}", t.id, t.sightings, t.rms_px,
+                 t.used ? "" : "  (left out: disagrees with the others; moved?)");
+  }
+  for (int id : cal.unknown_ids)
+    spdlog::warn("tag {} is not in {}: ignored", id, o.tags);
+  const glm::dvec3& p = cal.pose.position;
+  const glm::dvec3& s = cal.position_sigma;
+  spdlog::info(
+      "camera at ({:.4f}, {:.4f}, {:.4f}) m ± ({:.1f}, {:.1f}, {:.1f}) mm, rotation ± "
+      "{:.3f}°, RMS {:.3f} px over {} corners of {} frames",
+      p.x, p.y, p.z, 1e3 * s.x, 1e3 * s.y, 1e3 * s.z, cal.rotation_sigma_deg, cal.rms_px,
+      cal.corners_used, seen.frames);
+  tracking::write_pose_file(o.out, cal.pose, pose_report(cal, o, seen.frames));
+  spdlog::info("wrote {}", o.out);
+}
+
+void add_pose(CLI::App* calibrate) {
+  auto o = std::make_shared<PoseCli>();
+  auto* cmd = calibrate->add_subcommand(
+      "pose", "The camera's position and orientation in the room from AprilTags at known places");
+  cmd->add_option("--source", o->source, "Frame source of the still camera")->required();
+  cmd->add_option("--camera", o->camera, "camera.json (tilf calibrate intrinsics)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--tags", o->tags, "tags.json: the room's tags (docs/tracking.md)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--out", o->out, "pose.json to write")->required();
+  cmd->add_option("--max-frames", o->max_frames, "Frames read at most (0: all)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--min-decision-margin", o->detector.min_decision_margin,
+                  "Detections below it are ignored")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--tag-px", o->fit.tag_px, "A tag this far off the pose (RMS px) is left out")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->callback([o] { run_pose(*o); });
+}
+
 // ---- synth ----
 
 struct SynthCli {
-  std::string scene, camera = "tracker", res = "1280x720", board, out;
+  std::string scene, camera = "tracker", res = "1280x720", board, tags, out;
   double noise = 1.0;
   int supersample = 2;
+  int frames = 3;  // of the tags
 };
 
-void run_synth(const SynthCli& o) {
-  const Scene scene = load_scene(o.scene);
-  const auto cam = scene.cameras.find(o.camera);
-  if (cam == scene.cameras.end())
-    throw std::invalid_argument("--camera: scene has no camera '" + o.camera + "'");
-  const auto dims = parse_dims(o.res, 2, "--res");
-  const tracking::CameraIntrinsics k =
-      tracking::intrinsics_from_fov(cam->second.fov_y, dims[0], dims[1]);
+// The board before the camera in the poses of a calibration clip.
+std::vector<std::vector<std::uint8_t>> board_clip(const SynthCli& o,
+                                                  const tracking::CameraIntrinsics& k) {
   const tracking::BoardSpec board = tracking::parse_board_spec(o.board);
   tracking::PlanarTarget target = tracking::chessboard_target(board);
   target.origin = -tracking::board_origin_offset(board);
@@ -136,19 +217,64 @@ void run_synth(const SynthCli& o) {
     s.seed = frames.size() + 1;
     frames.push_back(tracking::render_targets(k, pose, {&target, 1}, s));
   }
+  return frames;
+}
+
+// The room's tags seen from the camera's place (frames differ only in their noise).
+std::vector<std::vector<std::uint8_t>> tags_clip(const SynthCli& o,
+                                                 const tracking::CameraIntrinsics& k,
+                                                 const tracking::CameraPose& pose) {
+  const tracking::RoomTags room = tracking::load_room_tags(o.tags);
+  const tracking::TagDetector family(tracking::TagDetectorOptions{.family = room.family});
+  std::vector<tracking::PlanarTarget> targets;
+  for (const tracking::RoomTag& t : room.tags) {
+    tracking::PlanarTarget p = tracking::apriltag_target(family, t.id, t.size);
+    p.origin = t.position;
+    p.world_from_target = t.world_from_tag;
+    targets.push_back(std::move(p));
+  }
+  std::vector<std::vector<std::uint8_t>> frames;
+  for (int f = 0; f < o.frames; ++f) {
+    tracking::SyntheticViewSettings s;
+    s.noise = o.noise;
+    s.supersample = o.supersample;
+    s.seed = static_cast<std::uint64_t>(f + 1);
+    frames.push_back(tracking::render_targets(k, pose, targets, s));
+  }
+  return frames;
+}
+
+void run_synth(const SynthCli& o) {
+  if (o.board.empty() == o.tags.empty())
+    throw std::invalid_argument("--board: give exactly one of --board and --tags");
+  const Scene scene = load_scene(o.scene);
+  const auto cam = scene.cameras.find(o.camera);
+  if (cam == scene.cameras.end() || cam->second.type != CameraType::Perspective)
+    throw std::invalid_argument("--camera: scene has no perspective camera '" + o.camera + "'");
+  const auto dims = parse_dims(o.res, 2, "--res");
+  const tracking::CameraIntrinsics k =
+      tracking::intrinsics_from_fov(cam->second.fov_y, dims[0], dims[1]);
+  const auto frames =
+      o.board.empty() ? tags_clip(o, k, tracking::pose_of(cam->second)) : board_clip(o, k);
   tracking::write_gray_clip(o.out, frames, k.width, k.height, 2.0);
-  spdlog::info("{} board views of {}x{} through '{}' -> replay://{}", frames.size(), k.width,
-               k.height, o.camera, o.out);
+  spdlog::info("{} frames of {}x{} ({}) through '{}' -> replay://{}", frames.size(), k.width,
+               k.height, o.board.empty() ? "the room's tags" : "a board", o.camera, o.out);
 }
 
 void add_synth(CLI::App* calibrate) {
   auto o = std::make_shared<SynthCli>();
   auto* cmd = calibrate->add_subcommand(
-      "synth", "Render a calibration clip: a chessboard held before a scene's camera");
+      "synth",
+      "Render a calibration clip through a scene's camera: a chessboard held before "
+      "it (--board), or the room's tags seen from its place (--tags)");
   cmd->add_option("--scene", o->scene, "Scene JSON")->required()->check(CLI::ExistingFile);
   cmd->add_option("--camera", o->camera, "Its perspective camera")->capture_default_str();
   cmd->add_option("--res", o->res, "WxH")->capture_default_str();
-  cmd->add_option("--board", o->board, "chessboard:COLSxROWS:SQUARE")->required();
+  cmd->add_option("--board", o->board, "chessboard:COLSxROWS:SQUARE");
+  cmd->add_option("--tags", o->tags, "tags.json: the room's tags")->check(CLI::ExistingFile);
+  cmd->add_option("--frames", o->frames, "Frames of the tags")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
   cmd->add_option("--noise", o->noise, "Read noise, 8-bit levels")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 64.0));
@@ -167,6 +293,7 @@ void add_calibrate_command(CLI::App& app) {
       "calibrate", "Calibrate the tracker camera from footage (docs/tracking.md)");
   calibrate->require_subcommand(1);
   add_intrinsics(calibrate);
+  add_pose(calibrate);
   add_synth(calibrate);
 }
 
