@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The README's run command: installs what is missing, builds, and runs the main job on the
 # bundled studio room (README.md, "The main job"):
-#   1. the studio's probe capture, its ILF and a recorded tracking clip (reused from
+#   1. the studio's probe capture, its ILF, the tracker camera calibrated from rendered
+#      calibration clips (a chessboard before it, the room's tags from its place) into the
+#      tracking config's camera block, and a recorded tracking clip (reused from
 #      out/studio/cache/ while the inputs that made them are unchanged);
 #   2. `tilf serve` on them, with a fresh timeline;
 #   3. a replay session of the clip through the service, waited for;
@@ -44,23 +46,48 @@ rm -f "$out/serve.pid"
 # rebuild that does not touch them reuses the cache; delete out/studio/cache to redo them).
 capture=(capture synth --scene "$scene" --grid 6x2x4 --res 64x32 --spp 64 --seed 1)
 build=(ilf build --scene "$scene" --representation atlas)
+# The tracker camera's numbers come from calibration, not from typing: a chessboard clip and a
+# clip of the room's tags rendered through the scene's tracker camera, calibrated into
+# camera.json and pose.json, which the cache's tracking.json references (docs/tracking.md).
+board=chessboard:9x6:0.1
+calib_board=(calibrate synth --scene "$scene" --camera tracker --res 1280x720 --board "$board")
+calib_tags=(calibrate synth --scene "$scene" --camera tracker --res 1280x720 --tags "$scenes/tags.json")
 footage=(footage synth --scene "$scene" --trajectory "$scenes/trajectory.json"
-         --config "$scenes/tracking.json" --codec h264 --spp 8 --max-depth 3 --static-background
+         --config "$cache/tracking.json" --codec h264 --spp 8 --max-depth 3 --static-background
          --bloom 0.3 --blur 2 --noise 1)
-key=$( { echo "${capture[*]} | ${build[*]} | ${footage[*]}"
-         cat "$scene" "$scenes/trajectory.json" "$scenes/tracking.json"; } | sha256sum | cut -c1-16)
+key=$( { echo "${capture[*]} | ${build[*]} | ${calib_board[*]} | ${calib_tags[*]} | ${footage[*]}"
+         cat "$scene" "$scenes/trajectory.json" "$scenes/tracking.json" "$scenes/tags.json"; } |
+       sha256sum | cut -c1-16)
 if [[ "$(cat "$cache/key" 2>/dev/null)" == "$key" && -f "$cache/room.tilf" && -f "$cache/clip.mkv" ]]; then
-  echo "== 1. capture, ILF and clip: reused from $cache (key $key)"
+  echo "== 1. capture, ILF, calibration and clip: reused from $cache (key $key)"
 else
-  echo "== 1. capture, ILF and clip: made into $cache"
+  echo "== 1. capture, ILF, calibration and clip: made into $cache"
   rm -rf "$cache" && mkdir -p "$cache"
   start=$SECONDS
   "$tilf" "${capture[@]}" --out "$cache/probes"
   "$tilf" "${build[@]}" --probes "$cache/probes/probes.json" --out "$cache/room.tilf"
+  "$tilf" "${calib_board[@]}" --out "$cache/calib-board"
+  "$tilf" "${calib_tags[@]}" --out "$cache/calib-tags"
+  "$tilf" calibrate intrinsics --source "replay://$cache/calib-board?pace=asap" --board "$board" \
+    --out "$cache/camera.json" 2>&1 | grep -v '  frame '
+  "$tilf" calibrate pose --source "replay://$cache/calib-tags?pace=asap" --camera "$cache/camera.json" \
+    --tags "$scenes/tags.json" --out "$cache/pose.json" 2>&1 | grep -v '  tag '
+  # The studio's markers, detector and thresholds, with the calibrated camera.
+  python3 -c "import json,sys; c=json.load(open(sys.argv[1]))
+c['camera'] = {'intrinsics': 'camera.json', 'pose': 'pose.json',
+               'exposure': c['camera'].get('exposure', 1.0), 'gamma': c['camera'].get('gamma', 1.0)}
+c['description'] += ' Camera block: tilf calibrate (camera.json, pose.json).'
+json.dump(c, open(sys.argv[2], 'w'), indent=1)" "$scenes/tracking.json" "$cache/tracking.json"
   "$tilf" "${footage[@]}" --out "$cache/clip.mkv"
   echo "$key" >"$cache/key"
   echo "   made in $((SECONDS - start)) s"
 fi
+python3 -c "import json,sys; k=json.load(open(sys.argv[1])); p=json.load(open(sys.argv[2]))
+c=k['calibration']; f=p['fit']; s=f['position_sigma_m']
+print(f\"   tracker camera (calibrated): fx {k['fx']:.2f} fy {k['fy']:.2f} cx {k['cx']:.2f} cy {k['cy']:.2f},\"
+      f\" RMS {c['rms_px']:.3f} px over {c['views_used']} views; at ({p['position'][0]:.3f},\"
+      f\" {p['position'][1]:.3f}, {p['position'][2]:.3f}) m +- {1e3*max(s):.1f} mm, RMS {f['rms_px']:.3f} px\")" \
+  "$cache/camera.json" "$cache/pose.json"
 # An ILF of an older layout than this binary reads is rebuilt from the cached probes.
 if ! "$tilf" ilf info "$cache/room.tilf" >/dev/null 2>&1; then
   echo "   $cache/room.tilf: not readable by this build (an older layout?): rebuilt from the probes"
@@ -88,8 +115,15 @@ field() { python3 -c "import json,sys; print(json.load(sys.stdin)$1)"; }
 
 # 3. A replay session of the clip: the tracker's changes enter the timeline as they happen.
 echo "== 3. replay session of $cache/clip.mkv"
-body=$(python3 -c "import json,sys; print(json.dumps({'source': 'replay://' + sys.argv[1],
-  'config': json.load(open(sys.argv[2]))}))" "$cache/clip.mkv" "$scenes/tracking.json")
+# A session's config comes over HTTP, where file references are refused: the calibration
+# files' values are inlined into it.
+body=$(python3 -c "import json,sys; c=json.load(open(sys.argv[2])); cam=c['camera']
+k=json.load(open(sys.argv[3])); p=json.load(open(sys.argv[4]))
+cam.update({f: k[f] for f in ('width', 'height', 'fx', 'fy', 'cx', 'cy', 'distortion')})
+cam.update(position=p['position'], rotation=p['rotation'])
+del cam['intrinsics'], cam['pose']
+print(json.dumps({'source': 'replay://' + sys.argv[1], 'config': c}))" \
+  "$cache/clip.mkv" "$cache/tracking.json" "$cache/camera.json" "$cache/pose.json")
 session=$(api -X POST -H 'Content-Type: application/json' -d "$body" "$url/v1/sessions" | field "['id']")
 while [[ "$(api "$url/v1/sessions/$session" | field "['state']")" == running ]]; do sleep 0.5; done
 api "$url/v1/sessions/$session" | python3 -c "import json,sys; s=json.load(sys.stdin)

@@ -1,6 +1,7 @@
 // `tilf track`: runs the marker tracker over a frame source and prints JSON lines: one per
 // emitted change (and lost/found marker), plus periodic stats.
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 #include <tilf/capture/frame_source.hpp>
 #include <tilf/render/light_state.hpp>
 #include <tilf/render/scene_loader.hpp>
@@ -27,8 +28,22 @@ void print_line(const nlohmann::json& j) {
   std::fflush(stdout);  // consumers read the stream live
 }
 
+// Which parts of the config were measured (calibration files) and which typed, on stderr.
+void report_sources(const tracking::TrackingConfig& config, const std::string& path) {
+  bool intrinsics = false, pose = false;
+  for (const auto& s : config.sources) {
+    spdlog::info("config: {} from {}", s.part, s.file);
+    intrinsics = intrinsics || s.part == "camera.intrinsics";
+    pose = pose || s.part == "camera.pose";
+  }
+  if (!intrinsics) spdlog::info("config: camera.intrinsics typed in {}", path);
+  if (!pose) spdlog::info("config: camera.pose typed in {}", path);
+}
+
 void run_track(const TrackOptions& o) {
-  tracking::LightTracker tracker(tracking::load_tracking_config(o.config));
+  const tracking::TrackingConfig config = tracking::load_tracking_config(o.config);
+  report_sources(config, o.config);
+  tracking::LightTracker tracker(config);
   if (!o.scene.empty()) tracker.set_prior(current_light_state(load_scene(o.scene)));
   const auto source = capture::open_frame_source(o.source);
   const auto t0 = std::chrono::steady_clock::now();
