@@ -87,9 +87,9 @@ std::optional<std::vector<glm::dvec2>> detect_board(const BoardSpec& board, cons
   // The flags of OpenCV's calibration sample (the sample images' reference calibration).
   const int flags =
       cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK;
-  // The search's cost grows steeply with the image (seconds per 1280x720 frame): search a
-  // half-size copy first, then refine at full size; the full image only when that fails (a
-  // small or steep board).
+  // The search's cost grows steeply with the image (seconds per failed 1280x720 frame):
+  // search a half-size copy first, then refine at full size; the full image only when that
+  // fails (a small or steep board) and the image is small enough for it to be quick.
   bool found = false;
   if (image.width >= 640) {
     cv::Mat half;
@@ -98,7 +98,8 @@ std::optional<std::vector<glm::dvec2>> detect_board(const BoardSpec& board, cons
     for (cv::Point2f& c : corners)  // pixel centres at integers at both sizes
       c = (c + cv::Point2f(0.5f, 0.5f)) * 2.0f - cv::Point2f(0.5f, 0.5f);
   }
-  if (!found && !cv::findChessboardCorners(gray, pattern, corners, flags)) return std::nullopt;
+  if (!found && (image.width >= 1000 || !cv::findChessboardCorners(gray, pattern, corners, flags)))
+    return std::nullopt;
   const int win = refine_half_window > 0 ? refine_half_window : refine_window(corners, board.cols);
   cv::cornerSubPix(gray, corners, cv::Size(win, win), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 1e-4));
