@@ -362,8 +362,9 @@ ResponseMethod parse_response_method(const std::string& text) {
   throw std::invalid_argument("--method: '" + text + "' (expected debevec or robertson)");
 }
 
-CameraResponse calibrate_response(const Bracket& bracket, ResponseMethod method) {
-  const BracketImages b = load_bracket_images(bracket);
+namespace {
+
+CameraResponse calibrate_response(const BracketImages& b, ResponseMethod method) {
   if (b.frames.front().depth() != CV_8U)
     throw std::invalid_argument(b.names.front() +
                                 ": response recovery needs 8-bit frames (16-bit frames are "
@@ -373,6 +374,17 @@ CameraResponse calibrate_response(const Bracket& bracket, ResponseMethod method)
   r.inverse = recover_inverse_response(b, method);
   r.fit = measure_fit(b, r.inverse);
   return r;
+}
+
+}  // namespace
+
+CameraResponse calibrate_response(const Bracket& bracket, ResponseMethod method) {
+  return calibrate_response(load_bracket_images(bracket), method);
+}
+
+CameraResponse calibrate_response(const std::vector<Frame>& frames,
+                                  const std::vector<double>& times, ResponseMethod method) {
+  return calibrate_response(bracket_from_frames(frames, times), method);
 }
 
 void write_camera_response(const std::filesystem::path& path, const CameraResponse& r) {

@@ -7,6 +7,8 @@
 namespace tilf::tracking {
 
 double ExposureModel::radiance(int v) const {
+  if (inverse_response != nullptr)
+    return (*inverse_response)[static_cast<std::size_t>(v)] / exposure;
   const double x = static_cast<double>(v) / 255.0;
   return (gamma == 1.0 ? x : std::pow(x, gamma)) / exposure;
 }

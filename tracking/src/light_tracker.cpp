@@ -86,7 +86,9 @@ FrameResult LightTracker::process(const GrayView& image, std::int64_t t_ns,
                                   std::optional<double> exposure) {
   const auto t0 = std::chrono::steady_clock::now();
   const CameraIntrinsics k = config_.camera.intrinsics.scaled_to(image.width, image.height);
-  const ExposureModel response{exposure.value_or(config_.camera.exposure), config_.camera.gamma};
+  const ExposureModel response{
+      exposure.value_or(config_.camera.exposure), config_.camera.gamma,
+      config_.camera.inverse_response.empty() ? nullptr : &config_.camera.inverse_response};
   FrameResult result;
   std::vector<std::optional<LightObservation>> observations(config_.markers.size());
   for (const TagDetection& det : detector_.detect(image)) {

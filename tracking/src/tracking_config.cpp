@@ -1,6 +1,7 @@
 // Tracking config JSON → TrackingConfig (format: docs/tracking.md). Strict like the scene
 // loader: unknown keys and out-of-range values are errors at their JSON path, because a typo
 // in a calibration silently moves every light the tracker reports.
+#include <tilf/capture/camera_response.hpp>
 #include <tilf/render/json_reader.hpp>
 #include <tilf/tracking/camera_files.hpp>
 #include <tilf/tracking/tag_detector.hpp>
@@ -91,15 +92,43 @@ CameraPose camera_pose(const JsonObject& c, const ConfigFiles* files,
   return pose;
 }
 
+// The gray response of a camera.response file: Rec. 601 luma of the channels' inverse
+// response, as the tracker reads BGR frames as luma (gray_view).
+std::vector<double> camera_response(const JsonObject& c, const ConfigFiles* files,
+                                    std::vector<ConfigSource>& sources) {
+  const std::filesystem::path file = referenced_file(c, "response", files);
+  const capture::CameraResponse r = capture::read_camera_response(file);
+  if (r.levels() != 256)
+    fail(c.field("response"), file.string() + " has " + std::to_string(r.levels()) +
+                                  " levels; the tracker reads 8-bit frames (256)");
+  std::vector<double> out;
+  for (const Rgb& v : r.inverse)
+    out.push_back(0.299 * v.r + 0.587 * v.g + 0.114 * v.b);
+  sources.push_back({"camera.response", file.string()});
+  return out;
+}
+
 TrackerCamera read_camera(const JsonObject& c, const ConfigFiles* files,
                           std::vector<ConfigSource>& sources) {
   c.allow({"width", "height", "fx", "fy", "cx", "cy", "distortion", "intrinsics", "position",
-           "look_at", "up", "rotation", "pose", "exposure", "gamma"});
+           "look_at", "up", "rotation", "pose", "exposure", "gamma", "response", "lock"});
   TrackerCamera cam;
   cam.intrinsics = camera_intrinsics(c, files, sources);
   cam.pose = camera_pose(c, files, sources);
   cam.exposure = c.number_double_or("exposure", 1.0, kPositive);
   cam.gamma = c.number_double_or("gamma", 1.0, kPositive);
+  if (c.has("response")) {
+    if (c.has("gamma")) fail(c.field("gamma"), "give either gamma or response");
+    cam.inverse_response = camera_response(c, files, sources);
+  }
+  if (c.has("lock")) {
+    const JsonObject l = c.object("lock");
+    l.allow({"exposure_time", "gain"});
+    ExposureLock lock;
+    lock.exposure_time = l.number_double("exposure_time", kPositive);
+    if (l.has("gain")) lock.gain = l.number_double("gain", kPositive);
+    cam.lock = lock;
+  }
   return cam;
 }
 

@@ -1,9 +1,13 @@
-// `tilf calibrate intrinsics|pose|synth`: the tracker camera's numbers measured, not typed
-// (docs/tracking.md, "Calibration"): its intrinsics from views of a chessboard, its pose from
-// AprilTags at known places in the room, and synthetic calibration clips rendered through a
-// scene's camera to exercise both.
+// `tilf calibrate intrinsics|pose|response|synth`: the tracker camera's numbers measured, not
+// typed (docs/tracking.md, "Calibration"): its intrinsics from views of a chessboard, its pose
+// from AprilTags at known places in the room, its response from frames at known exposure
+// times, and synthetic calibration clips rendered through a scene's camera.
 #include <spdlog/spdlog.h>
+#include <tilf/capture/camera_response.hpp>
+#include <tilf/capture/exposure_bracket.hpp>
+#include <tilf/capture/exposure_lock.hpp>
 #include <tilf/capture/frame_source.hpp>
+#include <tilf/capture/probe_session.hpp>
 #include <tilf/render/scene_loader.hpp>
 #include <tilf/tracking/calibration_frames.hpp>
 #include <tilf/tracking/camera_files.hpp>
@@ -194,6 +198,99 @@ void add_pose(CLI::App* calibrate) {
   cmd->callback([o] { run_pose(*o); });
 }
 
+// ---- response ----
+
+struct ResponseCli {
+  std::string source, method = "debevec", out;
+  std::vector<std::string> times;
+  std::optional<double> gain;
+  std::int64_t max_frames = 64;
+};
+
+// A live camera's bracket, its exposure set frame by frame (capture's probe bracket), and the
+// camera set back as it was.
+std::vector<capture::Frame> controlled_bracket(capture::FrameSource& source,
+                                               capture::ExposureControl& control,
+                                               const ResponseCli& o) {
+  if (o.times.size() < 2)
+    throw std::invalid_argument(
+        "--exposure-times: a live camera needs two or more, e.g. "
+        "1/500,1/250,1/125,1/60");
+  std::vector<double> times;
+  for (std::size_t i = 0; i < o.times.size(); ++i)
+    times.push_back(
+        capture::parse_exposure_time(o.times[i], "--exposure-times[" + std::to_string(i) + "]"));
+  std::vector<capture::Frame> frames;
+  try {
+    frames = capture::take_controlled_bracket(source, control, times, o.gain);
+  } catch (...) {
+    control.restore();
+    throw;
+  }
+  const std::string failed = control.restore();
+  if (!failed.empty()) spdlog::warn("{}: not set back: {}", control.device(), failed);
+  return frames;
+}
+
+// A recorded bracket: every frame carries its exposure time (replay:// exposure_s).
+std::vector<capture::Frame> recorded_bracket(capture::FrameSource& source, const ResponseCli& o) {
+  if (!o.times.empty())
+    throw std::invalid_argument("--exposure-times: " + o.source +
+                                " cannot set its exposure; its frames carry their own times");
+  std::vector<capture::Frame> frames;
+  while (static_cast<std::int64_t>(frames.size()) < o.max_frames) {
+    std::optional<capture::Frame> f = source.next();
+    if (!f) break;
+    if (!(f->exposure_time > 0.0))
+      throw std::runtime_error(o.source + ": frame " + std::to_string(f->sequence) +
+                               " carries no exposure time (a replay needs exposure_s in its "
+                               "timestamp sidecar)");
+    frames.push_back(std::move(*f));
+  }
+  return frames;
+}
+
+void run_response(const ResponseCli& o) {
+  const auto source = capture::open_frame_source(o.source);
+  capture::ExposureControl* control = source->exposure_control();
+  const std::vector<capture::Frame> frames =
+      control != nullptr ? controlled_bracket(*source, *control, o) : recorded_bracket(*source, o);
+  std::vector<double> times;
+  for (const capture::Frame& f : frames) {
+    times.push_back(f.exposure_time);
+    spdlog::info("  frame {}: exposure {:.6g} s (as the camera reports it)", f.sequence,
+                 f.exposure_time);
+  }
+  const capture::CameraResponse r =
+      capture::calibrate_response(frames, times, capture::parse_response_method(o.method));
+  capture::write_camera_response(o.out, r);
+  spdlog::info(
+      "response ({}, {} levels) from {} frames -> {}; exposure estimates agree within "
+      "{:.2f} % (median), {:.2f} % (95th percentile); curve {}",
+      r.method, r.levels(), frames.size(), o.out, 100.0 * r.fit.median_spread,
+      100.0 * r.fit.p95_spread, r.fit.monotonic ? "monotonic" : "NOT monotonic");
+}
+
+void add_response(CLI::App* calibrate) {
+  auto o = std::make_shared<ResponseCli>();
+  auto* cmd = calibrate->add_subcommand(
+      "response",
+      "The tracker camera's response from frames at known exposure times (the "
+      "method of tilf probe response), for camera.response");
+  cmd->add_option("--source", o->source,
+                  "A live camera (its exposure set in turn) or a replay whose sidecar has "
+                  "exposure_s")
+      ->required();
+  cmd->add_option("--exposure-times", o->times, "Live camera: 1/500,1/250,... (s)")->delimiter(',');
+  cmd->add_option("--gain", o->gain, "Live camera: gain held through the bracket");
+  cmd->add_option("--method", o->method, "debevec|robertson")->capture_default_str();
+  cmd->add_option("--max-frames", o->max_frames, "Replay: frames read at most")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 1000));
+  cmd->add_option("--out", o->out, "Response JSON (tilf-camera-response)")->required();
+  cmd->callback([o] { run_response(*o); });
+}
+
 // ---- synth ----
 
 struct SynthCli {
@@ -294,6 +391,7 @@ void add_calibrate_command(CLI::App& app) {
   calibrate->require_subcommand(1);
   add_intrinsics(calibrate);
   add_pose(calibrate);
+  add_response(calibrate);
   add_synth(calibrate);
 }
 

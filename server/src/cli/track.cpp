@@ -1,12 +1,14 @@
 // `tilf track`: runs the marker tracker over a frame source and prints JSON lines: one per
 // emitted change (and lost/found marker), plus periodic stats.
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+#include <tilf/capture/exposure_lock.hpp>
 #include <tilf/capture/frame_source.hpp>
 #include <tilf/render/light_state.hpp>
 #include <tilf/render/scene_loader.hpp>
 #include <tilf/server/tracking_run.hpp>
 #include <tilf/tracking/light_tracker.hpp>
+#include <tilf/tracking/tracker_exposure.hpp>
 
 #include <chrono>
 #include <cstdio>
@@ -21,6 +23,7 @@ struct TrackOptions {
   int stats_every = 30;  // frames
   std::int64_t max_frames = 0;
   double exposure = 0.0;
+  bool auto_exposure = false;
 };
 
 void print_line(const nlohmann::json& j) {
@@ -46,12 +49,20 @@ void run_track(const TrackOptions& o) {
   tracking::LightTracker tracker(config);
   if (!o.scene.empty()) tracker.set_prior(current_light_state(load_scene(o.scene)));
   const auto source = capture::open_frame_source(o.source);
+  const tracking::TrackerExposure exposure =
+      tracking::settle_exposure(*source, config.camera, o.auto_exposure);
+  if (exposure.estimating) {
+    spdlog::warn("{}", exposure.message);
+  } else {
+    spdlog::info("{}", exposure.message);
+  }
   const auto t0 = std::chrono::steady_clock::now();
   const auto wall = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   server::TrackingRunOptions run;
   run.max_frames = o.max_frames;
+  run.exposure = exposure.exposure;
   if (o.exposure > 0.0) run.exposure = o.exposure;
   server::TrackingCallbacks callbacks;
   callbacks.on_event = [](const tracking::TrackerEvent& ev) {
@@ -62,6 +73,10 @@ void run_track(const TrackOptions& o) {
       print_line(server::tracker_stats_json(t, wall()));
   };
   server::run_tracking(*source, tracker, run, callbacks);
+  if (exposure.locked) {
+    const std::string failed = source->exposure_control()->restore();
+    if (!failed.empty()) spdlog::warn("exposure not set back: {}", failed);
+  }
   nlohmann::json last = server::tracker_stats_json(tracker, wall());
   last["final"] = true;
   print_line(last);
@@ -96,6 +111,8 @@ void add_track_command(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   track->add_option("--exposure", o->exposure, "Exposure of the frames (default: the config's)")
       ->check(CLI::PositiveNumber);
+  track->add_flag("--auto-exposure", o->auto_exposure,
+                  "Track a live camera without camera.lock (brightness is then an estimate)");
   track->callback([o] { run_track(*o); });
 }
 

@@ -7,6 +7,7 @@
 // `inverse` maps a pixel level to the relative exposure (radiance x time) that produced it, per
 // channel, up to one scale shared by all channels.
 #include <tilf/capture/exposure_bracket.hpp>
+#include <tilf/capture/frame_source.hpp>
 #include <tilf/render/math.hpp>
 
 #include <filesystem>
@@ -37,6 +38,10 @@ struct CameraResponse {
 
 // Recovers the response from an 8-bit bracket (at least two exposures, as load rules).
 CameraResponse calibrate_response(const Bracket& bracket, ResponseMethod method);
+// The same from frames in memory with their exposure times (s): a camera's bracket
+// (take_controlled_bracket) or a recorded one (replay:// with exposure_s).
+CameraResponse calibrate_response(const std::vector<Frame>& frames,
+                                  const std::vector<double>& times, ResponseMethod method);
 
 // Writes through a temp file and a rename; reading validates size, finiteness, positivity.
 void write_camera_response(const std::filesystem::path& path, const CameraResponse& response);

@@ -6,11 +6,16 @@
 
 #include <glm/vec2.hpp>
 
+#include <vector>
+
 namespace tilf::tracking {
 
 struct ExposureModel {
   double exposure = 1.0;
   double gamma = 1.0;
+  // A measured response (tilf calibrate response): the relative exposure of each pixel level,
+  // used instead of the gamma curve when set. Not owned.
+  const std::vector<double>* inverse_response = nullptr;
 
   double radiance(int pixel_value) const;
 };

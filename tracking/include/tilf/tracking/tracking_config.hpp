@@ -22,11 +22,22 @@ using TrackingConfigError = FieldError;
 //   v = 255 · (exposure · L)^(1/gamma), clipped,
 // so L = (v/255)^gamma / exposure. Brightness is compared in these units, which makes an
 // exposure change between frames cancel out (DESIGN.md §7, tracking config).
+// A live camera's exposure fixed for tracking (v4l2://, libcamera://): auto exposure off,
+// this exposure time and gain, so that the camera's own adjustments cannot read as dimming.
+struct ExposureLock {
+  double exposure_time = 0.0;  // s
+  std::optional<double> gain;  // the camera's units; unset: left as it is
+};
+
 struct TrackerCamera {
   CameraIntrinsics intrinsics;
   CameraPose pose;
   double exposure = 1.0;  // of the frames, relative units (e.g. ms); > 0
   double gamma = 1.0;     // sensor response exponent; 1 = linear
+  // From camera.response (a tilf-camera-response file): pixel level → relative exposure,
+  // 256 entries, replacing the gamma curve. Empty: the gamma curve.
+  std::vector<double> inverse_response;
+  std::optional<ExposureLock> lock;  // camera.lock
 };
 
 struct DetectorConfig {
@@ -86,7 +97,7 @@ struct PoseConfig {
 // A part of the config that came from a calibration file rather than from the config itself
 // (camera.intrinsics: camera.json, camera.pose: pose.json), for `tilf track` to report.
 struct ConfigSource {
-  std::string part;  // "camera.intrinsics", "camera.pose"
+  std::string part;  // "camera.intrinsics", "camera.pose", "camera.response"
   std::string file;
 };
 
