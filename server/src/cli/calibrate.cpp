@@ -3,6 +3,7 @@
 // from AprilTags at known places in the room, its response from frames at known exposure
 // times, and synthetic calibration clips rendered through a scene's camera.
 #include <spdlog/spdlog.h>
+#include <tilf/capture/atomic_file.hpp>
 #include <tilf/capture/camera_response.hpp>
 #include <tilf/capture/exposure_bracket.hpp>
 #include <tilf/capture/exposure_lock.hpp>
@@ -12,11 +13,13 @@
 #include <tilf/tracking/calibration_frames.hpp>
 #include <tilf/tracking/camera_files.hpp>
 #include <tilf/tracking/intrinsics_calibration.hpp>
+#include <tilf/tracking/light_offsets.hpp>
 #include <tilf/tracking/pose_calibration.hpp>
 #include <tilf/tracking/synthetic_targets.hpp>
 #include <tilf/tracking/tag_detector.hpp>
 
 #include <filesystem>
+#include <fstream>
 
 #include "commands.hpp"
 #include "scene_setup.hpp"
@@ -291,6 +294,70 @@ void add_response(CLI::App* calibrate) {
   cmd->callback([o] { run_response(*o); });
 }
 
+// ---- lights ----
+
+struct LightsCli {
+  std::string source, config, scene, out;
+  std::int64_t max_frames = 30;
+};
+
+void run_lights(const LightsCli& o) {
+  const tracking::TrackingConfig config = tracking::load_tracking_config(o.config);
+  const Scene scene = load_scene(o.scene);
+  const auto source = capture::open_frame_source(o.source);
+  std::vector<capture::Frame> frames;
+  while (static_cast<std::int64_t>(frames.size()) < o.max_frames) {
+    std::optional<capture::Frame> f = source->next();
+    if (!f) break;
+    frames.push_back(std::move(*f));
+  }
+  if (frames.empty()) throw std::runtime_error(o.source + ": no frames");
+  const auto measured = tracking::measure_light_offsets(config, frames, scene.lights);
+  json doc = read_json_file(o.config);
+  for (std::size_t i = 0; i < measured.size(); ++i) {
+    const tracking::MeasuredOffset& m = measured[i];
+    json& marker = doc.at("markers").at(i);
+    marker["light_offset"] = {m.light_offset.x, m.light_offset.y, m.light_offset.z};
+    marker["light_direction"] = {m.light_direction.x, m.light_direction.y, m.light_direction.z};
+    spdlog::info(
+        "marker {} ({}): light_offset [{:.4f}, {:.4f}, {:.4f}], light_direction [{:.4f}, "
+        "{:.4f}, {:.4f}] from {} frames, {:.3f} px, ambiguity {:.2f}",
+        m.id, m.light, m.light_offset.x, m.light_offset.y, m.light_offset.z, m.light_direction.x,
+        m.light_direction.y, m.light_direction.z, m.frames, m.rms_px, m.ambiguity);
+    if (m.ambiguity < 1.5)
+      spdlog::warn(
+          "marker {}: its two pose solutions fit almost equally well; turn it further "
+          "from facing the camera or bring it closer, and measure again",
+          m.id);
+  }
+  capture::write_atomically(o.out, [&](const fs::path& tmp) {
+    std::ofstream f(tmp);
+    f << doc.dump(2) << "\n";
+    if (!f.flush()) throw std::runtime_error("cannot write " + tmp.string());
+  });
+  spdlog::info("wrote {} (the config with the measured offsets)", o.out);
+}
+
+void add_lights(CLI::App* calibrate) {
+  auto o = std::make_shared<LightsCli>();
+  auto* cmd = calibrate->add_subcommand(
+      "lights",
+      "Each marker's light offset and direction, with the lamps where the scene has "
+      "them");
+  cmd->add_option("--source", o->source, "Frame source of the tracker camera")->required();
+  cmd->add_option("--config", o->config, "Tracking config (its camera calibrated)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--scene", o->scene, "Scene JSON: the lights' poses")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--max-frames", o->max_frames, "Frames read at most")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000));
+  cmd->add_option("--out", o->out, "The config with the measured offsets")->required();
+  cmd->callback([o] { run_lights(*o); });
+}
+
 // ---- synth ----
 
 struct SynthCli {
@@ -392,6 +459,7 @@ void add_calibrate_command(CLI::App& app) {
   add_intrinsics(calibrate);
   add_pose(calibrate);
   add_response(calibrate);
+  add_lights(calibrate);
   add_synth(calibrate);
 }
 

@@ -15,6 +15,6 @@ void add_track_command(CLI::App& app);      // tilf track
 void add_serve_command(CLI::App& app);      // tilf serve
 void add_api_command(CLI::App& app);        // tilf api openapi
 void add_probe_command(CLI::App& app);      // tilf probe response|merge|unwrap
-void add_calibrate_command(CLI::App& app);  // tilf calibrate intrinsics|pose|synth
+void add_calibrate_command(CLI::App& app);  // tilf calibrate intrinsics|pose|response|lights|synth
 
 }  // namespace tilf::cli
