@@ -75,12 +75,8 @@ std::array<SolutionTrack, 2> follow_marker(const TrackingConfig& config, const M
 std::vector<MeasuredOffset> measure_light_offsets(const TrackingConfig& config,
                                                   std::span<const capture::Frame> frames,
                                                   std::span<const Light> lights) {
-  TagDetectorOptions o;
-  o.family = config.detector.family;
-  o.quad_sigma = config.detector.quad_sigma;
-  o.refine_edges = config.detector.refine_edges;
-  o.max_hamming = config.detector.max_hamming;
-  o.threads = config.detector.threads;  // decimation 1: calibration is not in a hurry
+  TagDetectorOptions o = detector_options(config.detector);
+  o.quad_decimate = 1.0f;  // calibration is not in a hurry
   const TagDetector detector(o);
   const CameraPose& cam = config.camera.pose;
   std::vector<MeasuredOffset> out;

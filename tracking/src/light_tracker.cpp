@@ -24,12 +24,7 @@ std::vector<std::string> light_ids(const TrackingConfig& config) {
 
 LightTracker::LightTracker(TrackingConfig config)
     : config_(std::move(config)),
-      detector_(TagDetectorOptions{.family = config_.detector.family,
-                                   .quad_decimate = config_.detector.quad_decimate,
-                                   .quad_sigma = config_.detector.quad_sigma,
-                                   .threads = config_.detector.threads,
-                                   .refine_edges = config_.detector.refine_edges,
-                                   .max_hamming = config_.detector.max_hamming}),
+      detector_(detector_options(config_.detector)),
       changes_(light_ids(config_), config_.thresholds) {
   for (const auto& m : config_.markers) {
     markers_.push_back(

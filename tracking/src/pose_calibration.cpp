@@ -206,13 +206,8 @@ PoseCalibration calibrate_pose(const CameraIntrinsics& k, const RoomTags& room,
 
 TagCollection collect_tag_sightings(capture::FrameSource& source, const std::string& family,
                                     const DetectorConfig& d, std::int64_t max_frames) {
-  TagDetectorOptions o;
+  TagDetectorOptions o = detector_options(d);
   o.family = family;
-  o.quad_decimate = d.quad_decimate;
-  o.quad_sigma = d.quad_sigma;
-  o.refine_edges = d.refine_edges;
-  o.max_hamming = d.max_hamming;
-  o.threads = d.threads;
   const TagDetector detector(o);
   TagCollection c;
   std::vector<std::uint8_t> gray;

@@ -18,14 +18,7 @@ TagLocation locate_tag(const TrackingConfig& config, std::span<const capture::Fr
     const MarkerConfig* m = config.find_marker(id);
     size = m != nullptr ? m->size : config.marker_size;
   }
-  TagDetectorOptions o;
-  o.family = config.detector.family;
-  o.quad_decimate = config.detector.quad_decimate;
-  o.quad_sigma = config.detector.quad_sigma;
-  o.refine_edges = config.detector.refine_edges;
-  o.max_hamming = config.detector.max_hamming;
-  o.threads = config.detector.threads;
-  const TagDetector detector(o);
+  const TagDetector detector(detector_options(config.detector));
   const CameraPose& cam = config.camera.pose;
   std::vector<glm::dvec3> seen;
   double distance = 0.0, reprojection = 0.0;

@@ -203,6 +203,17 @@ PoseConfig read_pose(const JsonObject& p) {
 
 }  // namespace
 
+TagDetectorOptions detector_options(const DetectorConfig& d) {
+  TagDetectorOptions o;
+  o.family = d.family;
+  o.quad_decimate = d.quad_decimate;
+  o.quad_sigma = d.quad_sigma;
+  o.refine_edges = d.refine_edges;
+  o.max_hamming = d.max_hamming;
+  o.threads = d.threads;
+  return o;
+}
+
 const MarkerConfig* TrackingConfig::find_marker(int id) const {
   for (const auto& m : markers) {
     if (m.id == id) return &m;

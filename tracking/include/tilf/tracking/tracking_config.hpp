@@ -40,6 +40,8 @@ struct TrackerCamera {
   std::optional<ExposureLock> lock;  // camera.lock
 };
 
+struct TagDetectorOptions;  // tag_detector.hpp
+
 struct DetectorConfig {
   std::string family = "tag36h11";
   float quad_decimate = 1.0f;
@@ -120,6 +122,9 @@ struct TrackingConfig {
 
 // files: where references to calibration files resolve; nullptr (a config from the network)
 // refuses them, so that a request cannot make the service read local files.
+// The detector options of a config's detector block (the gate is the caller's).
+TagDetectorOptions detector_options(const DetectorConfig& detector);
+
 TrackingConfig parse_tracking_config(const nlohmann::json& json,
                                      const ConfigFiles* files = nullptr);
 TrackingConfig load_tracking_config(const std::filesystem::path& path);
