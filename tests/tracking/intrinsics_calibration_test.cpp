@@ -119,7 +119,9 @@ TEST(IntrinsicsCalibration, OpenCvSamplePhotographsMatchTheirReferenceCalibratio
 
 TEST(IntrinsicsCalibration, SyntheticBoardRecoversTheKnownCamera) {
   const BoardSpec board = parse_board_spec("chessboard:9x6:0.04");
-  const CameraIntrinsics truth = test::synthetic_camera();
+  // 480x360: a quarter of the rays and the corner search of 640x480 saved (the sanitizer
+  // build runs this too).
+  const CameraIntrinsics truth = test::synthetic_camera().scaled_to(480, 360);
   const std::vector<BoardView> views = test::synthetic_board_views(board, truth, 1.0);
   ASSERT_GE(views.size(), 25u);
   const IntrinsicsCalibration cal = calibrate_intrinsics(board, views, truth.width, truth.height);
@@ -145,7 +147,8 @@ TEST(IntrinsicsCalibration, SyntheticBoardRecoversTheKnownCamera) {
   std::vector<BoardView> spoiled = views;
   for (int c = 0; c < board.cols; ++c)
     spoiled[3].corners[static_cast<std::size_t>(2 * board.cols + c)].y += 3.0;
-  const IntrinsicsCalibration robust = calibrate_intrinsics(board, spoiled, 640, 480);
+  const IntrinsicsCalibration robust =
+      calibrate_intrinsics(board, spoiled, truth.width, truth.height);
   for (const ViewResidual& v : robust.views)
     EXPECT_EQ(v.rejected, v.frame == spoiled[3].frame) << "frame " << v.frame << " " << v.rms;
   EXPECT_NEAR(robust.intrinsics.fx / truth.fx, 1.0, 0.005);

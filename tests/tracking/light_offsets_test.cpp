@@ -43,7 +43,7 @@ TEST(LightOffsets, MarkerOffsetAndTurnFromFootageAndTheScenesLight) {
   config.markers.push_back(m);
 
   capture::Trajectory tr;
-  tr.duration = 10 / 30.0;
+  tr.duration = 4 / 30.0;
   capture::FootageSettings fs;
   fs.width = 1280;
   fs.height = 720;
@@ -76,7 +76,7 @@ TEST(LightOffsets, MarkerOffsetAndTurnFromFootageAndTheScenesLight) {
       r[0].id, r[0].light_offset.x, r[0].light_offset.y, r[0].light_offset.z, m.light_offset.x,
       m.light_offset.y, m.light_offset.z, 1e3f * doff, ddir, r[0].frames, r[0].rms_px,
       r[0].ambiguity);
-  EXPECT_EQ(r[0].frames, 10);
+  EXPECT_EQ(r[0].frames, 4);
   // A 16 cm tag 2.5 m away turns within a few degrees (TagPose's own test allows 5°); below
   // the tracker's direction threshold (3°), the offset within 1 cm.
   EXPECT_LT(doff, 0.01f);

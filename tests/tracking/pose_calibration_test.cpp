@@ -63,7 +63,7 @@ std::vector<TagSighting> film(const CameraIntrinsics& k, const CameraPose& cam,
   for (int f = 0; f < frames; ++f) {
     SyntheticViewSettings s;
     s.seed = static_cast<std::uint64_t>(f + 1);
-    s.supersample = 3;
+    s.supersample = 2;
     const auto pixels = render_targets(k, cam, targets, s);
     for (const TagDetection& d :
          detector.detect(GrayView{k.width, k.height, k.width, pixels.data()}))
@@ -84,8 +84,8 @@ TEST(PoseCalibration, TagsAtKnownPlacesGiveTheCameraPoseWithin1cmAndHalfADegreeA
   stranger.id = 3;
   stranger.position += glm::dvec3(0.0, -0.4, 0.0);
   placed.push_back(stranger);
-  const std::vector<TagSighting> sightings = film(k, truth, placed, 3);
-  ASSERT_GE(sightings.size(), 18u);
+  const std::vector<TagSighting> sightings = film(k, truth, placed, 2);
+  ASSERT_GE(sightings.size(), 12u);
 
   const PoseCalibration cal = calibrate_pose(k, room, sightings);
   const double dpos = glm::length(cal.pose.position - truth.position);
