@@ -153,6 +153,20 @@ TEST(IntrinsicsCalibration, SyntheticBoardRecoversTheKnownCamera) {
     EXPECT_EQ(v.rejected, v.frame == spoiled[3].frame) << "frame " << v.frame << " " << v.rms;
   EXPECT_NEAR(robust.intrinsics.fx / truth.fx, 1.0, 0.005);
   EXPECT_NEAR(robust.intrinsics.cx, truth.cx, 1.0);
+
+  // The fisheye model on request (cv::fisheye): it cannot match this lens exactly, but its fit
+  // is close and its centre the same.
+  IntrinsicsOptions fisheye;
+  fisheye.model = LensModel::Fisheye;
+  const IntrinsicsCalibration fish =
+      calibrate_intrinsics(board, views, truth.width, truth.height, fisheye);
+  std::printf("fisheye model: fx %.2f fy %.2f cx %.2f cy %.2f rms %.3f px\n", fish.intrinsics.fx,
+              fish.intrinsics.fy, fish.intrinsics.cx, fish.intrinsics.cy, fish.rms);
+  EXPECT_EQ(fish.model, LensModel::Fisheye);
+  EXPECT_LT(fish.rms, 1.0);
+  EXPECT_NEAR(fish.intrinsics.cx, truth.cx, 2.0);
+  EXPECT_NEAR(fish.intrinsics.cy, truth.cy, 2.0);
+  EXPECT_EQ(fish.intrinsics.distortion[4], 0.0);
 }
 
 TEST(IntrinsicsCalibration, TooFewViewsSaysHowManyAreMissing) {
