@@ -1,8 +1,10 @@
+#include <spdlog/spdlog.h>
 #include <tilf/capture/frame_source.hpp>
 #include <tilf/capture/source_policy.hpp>
 #include <tilf/server/sessions.hpp>
 #include <tilf/server/tracking_run.hpp>
 #include <tilf/tracking/light_tracker.hpp>
+#include <tilf/tracking/tracker_exposure.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -135,6 +137,21 @@ std::string Sessions::start(const SessionRequest& request) {
   } catch (const std::exception& e) {  // FrameSourceError, or a device library's own
     throw SessionError("invalid", "source", std::string("source: ") + e.what());
   }
+  // A live camera is locked as camera.lock asks (the time it took scales the exposure); one
+  // without camera.lock is tracked, but the log says its brightness is an estimate.
+  SessionRequest settled = request;
+  try {
+    const tracking::TrackerExposure e = tracking::settle_exposure(*source, config.camera, true);
+    if (!settled.exposure) settled.exposure = e.exposure;
+    if (e.estimating) {
+      spdlog::warn("session source {}: {}", request.source, e.message);
+    } else {
+      spdlog::info("session source {}: {}", request.source, e.message);
+    }
+  } catch (const std::exception& e) {
+    throw SessionError("invalid", "config.camera.lock",
+                       std::string("config.camera.lock: ") + e.what());
+  }
   auto tracker = std::make_unique<tracking::LightTracker>(std::move(config));
   if (prior_) {
     if (const std::optional<LightState> prior = prior_()) tracker->set_prior(*prior);
@@ -157,7 +174,7 @@ std::string Sessions::start(const SessionRequest& request) {
   session->info.source = request.source;
   session->info.started_ns = wall_ns();
   session->thread = std::jthread([session = session.get(), source = std::move(source),
-                                  tracker = std::move(tracker), request,
+                                  tracker = std::move(tracker), request = std::move(settled),
                                   sink = sink_](std::stop_token stop) mutable {
     session->run(std::move(stop), std::move(source), std::move(tracker), request, sink);
   });
