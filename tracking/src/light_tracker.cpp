@@ -24,12 +24,7 @@ std::vector<std::string> light_ids(const TrackingConfig& config) {
 
 LightTracker::LightTracker(TrackingConfig config)
     : config_(std::move(config)),
-      detector_(TagDetectorOptions{.family = config_.detector.family,
-                                   .quad_decimate = config_.detector.quad_decimate,
-                                   .quad_sigma = config_.detector.quad_sigma,
-                                   .threads = config_.detector.threads,
-                                   .refine_edges = config_.detector.refine_edges,
-                                   .max_hamming = config_.detector.max_hamming}),
+      detector_(detector_options(config_.detector)),
       changes_(light_ids(config_), config_.thresholds) {
   for (const auto& m : config_.markers) {
     markers_.push_back(
@@ -86,7 +81,9 @@ FrameResult LightTracker::process(const GrayView& image, std::int64_t t_ns,
                                   std::optional<double> exposure) {
   const auto t0 = std::chrono::steady_clock::now();
   const CameraIntrinsics k = config_.camera.intrinsics.scaled_to(image.width, image.height);
-  const ExposureModel response{exposure.value_or(config_.camera.exposure), config_.camera.gamma};
+  const ExposureModel response{
+      exposure.value_or(config_.camera.exposure), config_.camera.gamma,
+      config_.camera.inverse_response.empty() ? nullptr : &config_.camera.inverse_response};
   FrameResult result;
   std::vector<std::optional<LightObservation>> observations(config_.markers.size());
   for (const TagDetection& det : detector_.detect(image)) {

@@ -22,12 +22,25 @@ using TrackingConfigError = FieldError;
 //   v = 255 · (exposure · L)^(1/gamma), clipped,
 // so L = (v/255)^gamma / exposure. Brightness is compared in these units, which makes an
 // exposure change between frames cancel out (DESIGN.md §7, tracking config).
+// A live camera's exposure fixed for tracking (v4l2://, libcamera://): auto exposure off,
+// this exposure time and gain, so that the camera's own adjustments cannot read as dimming.
+struct ExposureLock {
+  double exposure_time = 0.0;  // s
+  std::optional<double> gain;  // the camera's units; unset: left as it is
+};
+
 struct TrackerCamera {
   CameraIntrinsics intrinsics;
   CameraPose pose;
   double exposure = 1.0;  // of the frames, relative units (e.g. ms); > 0
   double gamma = 1.0;     // sensor response exponent; 1 = linear
+  // From camera.response (a tilf-camera-response file): pixel level → relative exposure,
+  // 256 entries, replacing the gamma curve. Empty: the gamma curve.
+  std::vector<double> inverse_response;
+  std::optional<ExposureLock> lock;  // camera.lock
 };
+
+struct TagDetectorOptions;  // tag_detector.hpp
 
 struct DetectorConfig {
   std::string family = "tag36h11";
@@ -83,6 +96,18 @@ struct PoseConfig {
   float switch_evidence = 0.5f;
 };
 
+// A part of the config that came from a calibration file rather than from the config itself
+// (camera.intrinsics: camera.json, camera.pose: pose.json), for `tilf track` to report.
+struct ConfigSource {
+  std::string part;  // "camera.intrinsics", "camera.pose", "camera.response"
+  std::string file;
+};
+
+// Where the files a config references are resolved: relative to its folder.
+struct ConfigFiles {
+  std::filesystem::path folder;
+};
+
 struct TrackingConfig {
   TrackerCamera camera;
   DetectorConfig detector;
@@ -90,11 +115,18 @@ struct TrackingConfig {
   std::vector<MarkerConfig> markers;
   ChangeThresholds thresholds;
   PoseConfig pose;
+  std::vector<ConfigSource> sources;  // empty: every number typed in the config
 
   const MarkerConfig* find_marker(int id) const;
 };
 
-TrackingConfig parse_tracking_config(const nlohmann::json& json);
+// files: where references to calibration files resolve; nullptr (a config from the network)
+// refuses them, so that a request cannot make the service read local files.
+// The detector options of a config's detector block (the gate is the caller's).
+TagDetectorOptions detector_options(const DetectorConfig& detector);
+
+TrackingConfig parse_tracking_config(const nlohmann::json& json,
+                                     const ConfigFiles* files = nullptr);
 TrackingConfig load_tracking_config(const std::filesystem::path& path);
 
 }  // namespace tilf::tracking
