@@ -479,7 +479,7 @@ FootageFiles footage_files(const std::filesystem::path& video) {
 }
 
 int write_footage(FootageRenderer& renderer, const FootageFiles& files, double fps,
-                  const std::string& codec) {
+                  const std::string& codec, Progress* progress) {
   int fourcc = 0;
   if (codec == "ffv1") {
     fourcc = cv::VideoWriter::fourcc('F', 'F', 'V', '1');
@@ -496,8 +496,10 @@ int write_footage(FootageRenderer& renderer, const FootageFiles& files, double f
   FrameTimestamps ts;
   json frames = json::array();
   const int n = renderer.frame_count();
+  if (progress != nullptr) progress->expect(static_cast<std::uint64_t>(n));
   for (int i = 0; i < n; ++i) {
     std::vector<std::uint8_t> gray = renderer.render_frame(i);
+    if (progress != nullptr) progress->advance();
     const cv::Mat g(size, CV_8UC1, gray.data());
     cv::Mat bgr;
     cv::cvtColor(g, bgr, cv::COLOR_GRAY2BGR);

@@ -337,6 +337,13 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
     return !detail::touches(probes[p].filled, lp.orientation, lp.image.width, lp.image.height, d);
   };
   tbb::enumerable_thread_specific<std::vector<detail::TexelCandidate>> scratch;
+  if (o.progress != nullptr) {
+    std::uint64_t texels = 0;
+    for (std::uint32_t ci = 0; ci < atlas.charts.size(); ++ci)
+      if (first == nullptr || first->glossy_chart(ci))
+        texels += std::uint64_t{atlas.charts[ci].nu} * atlas.charts[ci].nv;
+    o.progress->expect(texels);
+  }
   tbb::parallel_for(std::size_t{0}, atlas.charts.size(), [&](std::size_t ci) {
     const auto chart = static_cast<std::uint32_t>(ci);
     if (first != nullptr && !first->glossy_chart(chart)) return;
@@ -381,6 +388,7 @@ void fuse_texels(SurfaceAtlas& atlas, std::span<const FilledProbe> probes, const
     rays += cast;
     outliers_out += outliers;
     masked_out += masked;
+    if (o.progress != nullptr) o.progress->advance(std::uint64_t{c.nu} * c.nv);
   });
 }
 

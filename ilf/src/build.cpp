@@ -110,8 +110,10 @@ void validate(std::span<const LightProbe> probes, const Scene& room) {
 void build_atlas(std::span<const LightProbe> probes, const Scene& room, const BuildOptions& options,
                  Ilf& ilf, BuildReport* report) {
   AtlasReport ar;
+  AtlasOptions atlas = options.atlas;
+  if (atlas.progress == nullptr) atlas.progress = options.progress;
   ilf.atlas = std::make_shared<const SurfaceAtlas>(
-      build_surface_atlas(probes, room, ilf.lights, options.atlas, &ar));
+      build_surface_atlas(probes, room, ilf.lights, atlas, &ar));
   ilf.provenance = {{"probes", probes.size()},
                     {"representation", "atlas"},
                     {"scene", room.name},
@@ -175,7 +177,8 @@ void trace_cell(Ilf& ilf, const Cell& cell, const RenderScene& scene, const Entr
 }
 
 // Every cell traced in parallel; the per-thread counters summed.
-Counters trace_cells(Ilf& ilf, const RenderScene& scene, const EntryGather& gather) {
+Counters trace_cells(Ilf& ilf, const RenderScene& scene, const EntryGather& gather,
+                     Progress* progress) {
   std::vector<Cell> cells;
   for (int f = 0; f < kFaceCount; ++f) {
     for (int j = 0; j < ilf.layout.cells[f].y; ++j) {
@@ -185,8 +188,10 @@ Counters trace_cells(Ilf& ilf, const RenderScene& scene, const EntryGather& gath
   }
   tbb::enumerable_thread_specific<Counters> counters;
   tbb::enumerable_thread_specific<std::vector<ViewCandidate>> scratch;
+  if (progress != nullptr) progress->expect(cells.size());
   tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t ci) {
     trace_cell(ilf, cells[ci], scene, gather, scratch.local(), counters.local());
+    if (progress != nullptr) progress->advance();
   });
   Counters total;
   for (const Counters& c : counters) {
@@ -233,7 +238,7 @@ Ilf build_ilf(std::span<const LightProbe> probes, const Scene& room,
   for (const LightProbe& p : probes)
     indirect.push_back(without_lights(p, ilf.lights, options.light_margin_pixels));
   const EntryGather gather(indirect, scene, views_per_entry, detail::view_delta(options.dir_res));
-  const Counters total = trace_cells(ilf, scene, gather);
+  const Counters total = trace_cells(ilf, scene, gather, options.progress);
 
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ilf.provenance = {{"probes", probes.size()},

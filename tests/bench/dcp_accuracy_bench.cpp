@@ -22,6 +22,7 @@
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/ilf/metrics.hpp>
 #include <tilf/ilf/static_ilf.hpp>
+#include <tilf/render/progress.hpp>
 #include <tilf/render/scene_loader.hpp>
 
 #include <CLI/CLI.hpp>
@@ -301,9 +302,16 @@ int main(int argc, char** argv) {
       sweep = sweep && cases.size() > 3 && cases[3].value == "x=3";  // the sweep's case
     }
     std::vector<std::shared_ptr<const ilf::Ilf>> truth, second;
-    for (const Case& c : cases) {
-      truth.push_back(capture_ilf(room, c.state, s, 2));
-      second.push_back(capture_ilf(room, c.state, s, 3));
+    {  // the new captures are most of the run: shown as they go
+      Progress progress;
+      progress.expect(2 * cases.size());
+      const ProgressLine line(name + ": new captures", "captures", progress);
+      for (const Case& c : cases) {
+        truth.push_back(capture_ilf(room, c.state, s, 2));
+        progress.advance();
+        second.push_back(capture_ilf(room, c.state, s, 3));
+        progress.advance();
+      }
     }
     for (const auto& [suffix, geometry] : geometries) {
       ilf::Dcp dcp(s0, geometry, initial, dcp_options);

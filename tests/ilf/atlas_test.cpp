@@ -60,10 +60,16 @@ std::string saved_and_loaded(const Ilf& ilf, const std::string& name) {
 TEST(AtlasBuild, TexelsFollowTheProbesFootprintAndCoverTheRoom) {
   AtlasReport report;
   const AtlasRoom& r = atlas_room();
+  Progress progress;
+  AtlasOptions options;
+  options.progress = &progress;
   const SurfaceAtlas atlas =
-      build_surface_atlas(r.probes, r.room.scene, r.room.scene.lights, AtlasOptions{}, &report);
+      build_surface_atlas(r.probes, r.room.scene, r.room.scene.lights, options, &report);
   EXPECT_EQ(report.charts, atlas.charts.size());
   EXPECT_EQ(report.texels, atlas.texel_count());
+  // The fusing pass counts every texel, once (no glossy surface here: one pass).
+  EXPECT_EQ(progress.total(), atlas.texel_count());
+  EXPECT_EQ(progress.done(), progress.total());
   // 32x16 probes see a wall 1 m away through 20 cm pixels, so texels near the probes are
   // about 10 cm, the far walls' coarser, capped at max_texel.
   EXPECT_LT(report.texel_min, 0.15f);

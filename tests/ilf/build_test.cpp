@@ -92,7 +92,13 @@ TEST(IlfBuild, LampPixelsAreFilledInAndOnlyWallsSeenPastALampEverywhereAreFlagge
 TEST(IlfBuild, FittedLampsLeaveNoLampLightInTheTable) {
   const test::RoomProbes room("studio", {64, 32, 32, 1});
   const std::vector<LightProbe> probes = room.grid({3, 1, 3});
-  const StaticIlf s = build_static_ilf(probes, room.scene, coarse(), SlfOptions{});
+  Progress progress;
+  BuildOptions options = coarse();
+  options.progress = &progress;
+  const StaticIlf s = build_static_ilf(probes, room.scene, options, SlfOptions{});
+  // Every cell traced is counted, once (what `tilf ilf build` shows).
+  EXPECT_EQ(progress.total(), s.ilf.layout.cell_count());
+  EXPECT_EQ(progress.done(), progress.total());
   ASSERT_EQ(s.ilf.lights.size(), room.scene.lights.size());
   const Filled f = check_around_the_lamps(s.ilf, probes, s.ilf.lights, 2.5f);
   // Measured 2.2 %: the ceiling right around the flush panels, which every probe sees past

@@ -53,7 +53,11 @@ void run_synth(FootageOptions o) {
                                     std::move(trajectory), o.settings);
   const auto files = capture::footage_files(o.out);
   const auto t0 = std::chrono::steady_clock::now();
-  const int n = capture::write_footage(renderer, files, fps, o.codec);
+  Progress progress;
+  const int n = [&] {
+    const ProgressLine line("footage synth", "frames", progress);
+    return capture::write_footage(renderer, files, fps, o.codec, &progress);
+  }();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   spdlog::info("rendered {} frames of {}x{} in {:.2f} s -> {} (+ {}, {})", n, o.settings.width,
                o.settings.height, secs, files.video.string(), files.timestamps.filename().string(),

@@ -44,7 +44,15 @@ void run_build(const BuildArgs& a) {
     spdlog::warn("the probes were captured from a scene with hash {}, {} has hash {}",
                  set.manifest.scene_hash, a.scene, room.source_hash);
   }
-  ilf::StaticIlf built = ilf::build_static_ilf(set.probes, room, a.options);
+  Progress progress;
+  ilf::BuildOptions options = a.options;
+  options.progress = &progress;
+  ilf::StaticIlf built = [&] {
+    const ProgressLine line(
+        "ilf build", options.representation == ilf::Representation::Table ? "cells" : "texels",
+        progress);
+    return ilf::build_static_ilf(set.probes, room, options);
+  }();
   const std::vector<ilf::FittedLight>& fits = built.fits;
   nlohmann::json slf = nlohmann::json::array();
   for (const ilf::FittedLight& f : fits) {

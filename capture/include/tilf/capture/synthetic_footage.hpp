@@ -8,6 +8,7 @@
 // quantisation. Trajectory format: docs/tracking.md.
 #include <tilf/render/camera.hpp>
 #include <tilf/render/light_state.hpp>
+#include <tilf/render/progress.hpp>
 #include <tilf/render/ray.hpp>
 #include <tilf/render/scene.hpp>
 
@@ -120,9 +121,10 @@ struct FootageFiles {
 // The sidecar paths next to video: clip.mkv → clip.json (timestamps), clip.truth.json.
 FootageFiles footage_files(const std::filesystem::path& video);
 
-// codec "ffv1" (lossless) or "h264". Returns the number of frames written.
+// codec "ffv1" (lossless) or "h264". Returns the number of frames written; progress, if
+// given, expects and counts the frames.
 int write_footage(FootageRenderer& renderer, const FootageFiles& files, double fps,
-                  const std::string& codec = "ffv1");
+                  const std::string& codec = "ffv1", Progress* progress = nullptr);
 
 // {"format": "tilf-footage-truth", "version": 1, "frames": [{"t_ns", "lights": [...]}]}
 // with the DESIGN light-state form per light; read back by tests.

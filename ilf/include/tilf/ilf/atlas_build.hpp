@@ -17,6 +17,7 @@
 // 5. The distant map: what the probes see in directions that leave the room.
 #include <tilf/ilf/surface_atlas.hpp>
 #include <tilf/render/light_probe.hpp>
+#include <tilf/render/progress.hpp>
 #include <tilf/render/scene.hpp>
 
 #include <cstdint>
@@ -41,6 +42,7 @@ struct AtlasOptions {
   // false: every surface fused as if it were Lambertian (the reference that shows what the
   // glossy lobes add).
   bool glossy_lobes = true;
+  Progress* progress = nullptr;  // if set: the texels each fusing pass reads, expected and counted
 };
 
 struct AtlasReport {

@@ -31,6 +31,9 @@ struct BuildOptions {
   // Probe pixels whose footprint a light model covers are filled in from their neighbours;
   // the model's angular radius is widened by this many pixels, for its fitted position's error.
   float light_margin_pixels = 0.25f;
+  // If set: the table's cells expected and counted, or the atlas's texels (atlas.progress
+  // where that is not set).
+  Progress* progress = nullptr;
 };
 
 struct BuildReport {
