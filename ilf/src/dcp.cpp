@@ -166,12 +166,17 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   s.room_bounds = geometry.bounds();
   s.room = std::make_unique<RenderScene>(s.device, std::move(geometry));
   s.lights = dcp::models_at_capture(ilf->lights, room, capture_state);
+  const auto stage_done = [&options] {
+    if (options.progress != nullptr) options.progress->advance();
+  };
+  if (options.progress != nullptr) options.progress->expect(6);
 
   s.upoints = sample_upoints(s.room->scene(), options.upoints, options.seed);
   s.base = std::make_shared<SnapshotBase>();
   s.base->ilf = ilf;
   s.base->links = ilf->atlas != nullptr ? link_texels(*ilf->atlas, s.upoints)
                                         : link_entries(ilf->layout, *s.room, s.upoints);
+  stage_done();
   auto views = options.view_subsamples > 0 ? std::make_shared<CaptureViews>(
                                                  *ilf, *s.room, s.base->links,
                                                  options.view_subsamples, options.max_view_points)
@@ -179,19 +184,24 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
   const UPointObservation obs = observe_upoints(*ilf, s.base->links, s.upoints.size(),
                                                 [&](std::size_t e) { return views->unseen(e); });
   s.observed = obs.radiance;
+  stage_done();
   s.g = FormFactors(s.upoints, *s.room, options.form_factor_samples, options.seed);
+  stage_done();
   s.clusters = Clusters(s.upoints, s.g, options.cluster_size, options.seed);
   s.report.clusters = s.clusters.size();
   s.report.rays = s.g.rays() + ilf->sample_count();
 
   views->link_upoints(s.upoints);
+  stage_done();
   s.albedo = s.fit_albedo(*ilf, *views, obs);
   views->set_albedo(s.albedo);
   views->drop_point_links();
   s.keep_needed_links(*ilf, *views);
   s.views = views;
   s.base->views = views;
+  stage_done();
   s.add_responses();
+  stage_done();
   s.report_views();
   s.report.seconds = seconds_since(t0);
 }

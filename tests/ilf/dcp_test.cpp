@@ -398,7 +398,12 @@ std::vector<Rgb> measured(std::vector<Rgb> table, const ilf::Ilf& capture) {
 
 TEST(Dcp, CapturedStateReproducesTheTable) {
   const CapturedRoom& c = captured_room();
-  const ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());
+  Progress progress;
+  ilf::DcpOptions options = small_options();
+  options.progress = &progress;
+  const ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), options);
+  EXPECT_EQ(progress.done(), progress.total());  // every stage of the precompute counted
+  EXPECT_GT(progress.total(), 0u);
   const auto& report = dcp.precompute_report();
   EXPECT_EQ(report.upoints, 512u);
   EXPECT_GT(report.observed, 256u);

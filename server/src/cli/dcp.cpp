@@ -26,7 +26,13 @@ void run_dcp(const DcpArgs& a) {
   const std::shared_ptr<const ilf::Ilf>& captured = loaded.ilf;
   const Scene& room = loaded.room;
   // The probes' own light state, recorded at capture; without it the scene's declared state.
-  ilf::Dcp dcp(captured, room, ilf::capture_light_state(*captured, room), a.options);
+  Progress progress;
+  ilf::DcpOptions options = a.options;
+  options.progress = &progress;
+  ilf::Dcp dcp = [&] {  // guaranteed elision: a Dcp neither copies nor moves
+    const ProgressLine line("dcp precompute", "stages", progress);
+    return ilf::Dcp(captured, room, ilf::capture_light_state(*captured, room), options);
+  }();
   const ilf::DcpPrecomputeReport& pre = dcp.precompute_report();
   spdlog::info(
       "precomputed {} UPoints ({} observed, {} with borrowed albedo), {} linked entries, {} rays, "

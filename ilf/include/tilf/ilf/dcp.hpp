@@ -15,6 +15,7 @@
 #include <tilf/ilf/snapshot.hpp>
 #include <tilf/ilf/transport.hpp>
 #include <tilf/render/light_state.hpp>
+#include <tilf/render/progress.hpp>
 
 #include <memory>
 #include <stdexcept>
@@ -47,6 +48,7 @@ struct DcpOptions {
   int view_subsamples = 8;
   std::size_t max_view_points = std::size_t{5} << 19;  // 2.6 M: 4 per side at 6x2x6 64x32
   std::uint64_t seed = 1;
+  Progress* progress = nullptr;  // if set: the precompute's stages expected and counted
 };
 
 // A rejected light or state; field() is the JSON path of the offending value.
