@@ -273,7 +273,9 @@ int main(int argc, char** argv) {
   const double file_mb = static_cast<double>(capture.file_bytes) / (1 << 20);
   const auto added = [&](double caches_mb) {  // what the light field added, over the file
     const double mb = bench::resident_mb() - before_mb - caches_mb;
-    return file_mb > 0.0 ? " = " + std::to_string(mb / file_mb).substr(0, 4) + "x the .tilf" : "";
+    char ratio[48] = "";
+    if (file_mb > 0.0) std::snprintf(ratio, sizeof ratio, " = %.2fx the .tilf", mb / file_mb);
+    return std::string(ratio);
   };
   std::printf(
       "RSS at start (%s, %d UPoints): %s; %.0f MB before loading, the ILF and DCP added "

@@ -6,31 +6,25 @@
 
 namespace tilf::bench {
 
-// "VmRSS 123 MB, VmHWM 130 MB" from /proc/self/status.
-inline std::string memory() {
+// A /proc/self/status field in MB ("VmRSS", "VmHWM"); 0 if absent.
+inline double status_mb(const std::string& field) {
   std::ifstream status("/proc/self/status");
-  std::string line, out;
-  while (std::getline(status, line)) {
-    if (line.starts_with("VmRSS:") || line.starts_with("VmHWM:")) {
-      std::istringstream fields(line);
-      std::string name;
-      long kb = 0;
-      fields >> name >> kb;
-      out += (out.empty() ? "" : ", ") + name.substr(0, name.size() - 1) + " " +
-             std::to_string(kb / 1024) + " MB";
-    }
-  }
-  return out;
-}
-
-// VmRSS in MB.
-inline double resident_mb() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.starts_with("VmRSS:")) return std::stod(line.substr(6)) / 1024.0;
+  for (std::string line; std::getline(status, line);) {
+    if (line.starts_with(field + ":")) return std::stod(line.substr(field.size() + 1)) / 1024.0;
   }
   return 0.0;
+}
+
+inline double resident_mb() {
+  return status_mb("VmRSS");
+}
+
+// "VmHWM 130 MB, VmRSS 123 MB".
+inline std::string memory() {
+  std::ostringstream out;
+  out << "VmHWM " << static_cast<long>(status_mb("VmHWM")) << " MB, VmRSS "
+      << static_cast<long>(resident_mb()) << " MB";
+  return out.str();
 }
 
 }  // namespace tilf::bench
