@@ -19,6 +19,26 @@ target_precompile_headers(tilf_executable_pch PRIVATE ${TILF_PCH_HEADERS})
 function(tilf_reuse_pch target)
   target_precompile_headers(${target} REUSE_FROM tilf_executable_pch)
 endfunction()
+# Unit tests spend their time in the libraries, not in their own code: in Release they compile
+# at -O1 (about half the compile time of -O3), with a header of their own because GCC takes a
+# precompiled header only at the -O level it was made with. GCC 12 at -O1 warns falsely that
+# std::optional<std::string> members may be used uninitialised; the libraries, at -O3, keep
+# the warning.
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  add_library(tilf_unit_test_pch OBJECT ${PROJECT_SOURCE_DIR}/cmake/pch.cpp)
+  target_link_libraries(tilf_unit_test_pch PRIVATE tilf_options nlohmann_json::nlohmann_json
+                                                   glm::glm)
+  target_compile_options(tilf_unit_test_pch PRIVATE -O1)
+  target_precompile_headers(tilf_unit_test_pch PRIVATE ${TILF_PCH_HEADERS})
+endif()
+function(tilf_unit_test_options target)
+  if(TARGET tilf_unit_test_pch)
+    target_compile_options(${target} PRIVATE -O1 -Wno-maybe-uninitialized)
+    target_precompile_headers(${target} REUSE_FROM tilf_unit_test_pch)
+  else()
+    tilf_reuse_pch(${target})
+  endif()
+endfunction()
 if(TILF_SANITIZE)
   target_compile_options(tilf_options INTERFACE -fsanitize=address,undefined
                                                 -fno-omit-frame-pointer -fno-sanitize-recover=all)

@@ -8,10 +8,14 @@ function(tilf_test name)
   endif()
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main tilf_options)
-  tilf_reuse_pch(${name})
   target_compile_definitions(${name} PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(NOT ARG_LABELS)
     set(ARG_LABELS unit)
+  endif()
+  if("unit" IN_LIST ARG_LABELS)
+    tilf_unit_test_options(${name})  # accuracy tests keep -O3: their own loops are heavy
+  else()
+    tilf_reuse_pch(${name})
   endif()
   # One CTest test per suite, listed after each build (cmake/TilfGTestSuites.cmake).
   # libcamera's LTTng tracer reads the ELF headers of every loaded library at start-up, about
