@@ -82,6 +82,7 @@
 #include <tilf/render/latlong.hpp>
 #include <tilf/render/light_state.hpp>
 #include <tilf/render/objects.hpp>
+#include <tilf/render/progress.hpp>
 #include <tilf/render/renderer.hpp>
 #include <tilf/render/rng.hpp>
 #include <tilf/render/scene_loader.hpp>
@@ -1114,6 +1115,15 @@ void run_frames(const std::string& name, const Scene& room, const std::vector<co
   }
 }
 
+// A capture's probes, with its progress on stderr.
+std::vector<LightProbe> probes_shown(const PathTracer& tracer, const Bounds3& region,
+                                     const Grid& grid, const Settings& s, const std::string& room) {
+  Progress progress;
+  const ProgressLine line(room + ": " + grid_name(grid) + " probes", "samples", progress);
+  return capture::render_probes(tracer, capture::probe_grid(region, grid),
+                                {s.width, s.height, s.spp, 1, &progress});
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -1248,8 +1258,7 @@ int main(int argc, char** argv) {
       const bool in_sweep = probe_counts && name == sweep_room;
       if (frames_only) {
         const auto t0 = std::chrono::steady_clock::now();
-        const auto probes = capture::render_probes(tracer, capture::probe_grid(region, s.grid),
-                                                   {s.width, s.height, s.spp, 1});
+        const auto probes = probes_shown(tracer, region, s.grid, s, name);
         std::fprintf(stderr, "%s: %s probes in %.1f s\n", name.c_str(), grid_name(s.grid).c_str(),
                      seconds_since(t0));
         std::vector<Built> built;
@@ -1284,16 +1293,22 @@ int main(int argc, char** argv) {
         points.push_back(std::move(h));
       }
       const auto t_truth = std::chrono::steady_clock::now();
-      for (std::size_t i = 0; i < points.size(); ++i) {
-        HeldOut& h = points[i];
-        const std::uint64_t index = 1000 + i;
-        h.truth = capture::render_probe(tracer, h.at, {s.width, s.height, s.truth_spp, 2}, index);
-        h.second = capture::render_probe(tracer, h.at, {s.width, s.height, s.truth_spp, 3}, index);
-        h.probe = capture::render_probe(tracer, h.at, {s.width, s.height, s.spp, 4}, index);
-        h.truth_c = box_downsample(h.truth, s.compare_width, s.compare_height);
-        h.second_c = box_downsample(h.second, s.compare_width, s.compare_height);
-        h.probe_c = box_downsample(h.probe, s.compare_width, s.compare_height);
-        h.emitters = emitter_pixels(render, h.at, s.compare_width, s.compare_height);
+      {
+        Progress truths;
+        truths.expect(points.size());
+        const ProgressLine truths_line(name + ": held-out truths", "points", truths);
+        for (std::size_t i = 0; i < points.size(); ++i, truths.advance()) {
+          HeldOut& h = points[i];
+          const std::uint64_t index = 1000 + i;
+          h.truth = capture::render_probe(tracer, h.at, {s.width, s.height, s.truth_spp, 2}, index);
+          h.second =
+              capture::render_probe(tracer, h.at, {s.width, s.height, s.truth_spp, 3}, index);
+          h.probe = capture::render_probe(tracer, h.at, {s.width, s.height, s.spp, 4}, index);
+          h.truth_c = box_downsample(h.truth, s.compare_width, s.compare_height);
+          h.second_c = box_downsample(h.second, s.compare_width, s.compare_height);
+          h.probe_c = box_downsample(h.probe, s.compare_width, s.compare_height);
+          h.emitters = emitter_pixels(render, h.at, s.compare_width, s.compare_height);
+        }
       }
       const double n = static_cast<double>(points.size());
       float nearest = INFINITY;
@@ -1309,8 +1324,7 @@ int main(int argc, char** argv) {
 
       const auto capture_grid = [&](const Grid& g) {
         const auto t0 = std::chrono::steady_clock::now();
-        const auto probes = capture::render_probes(tracer, capture::probe_grid(region, g),
-                                                   {s.width, s.height, s.spp, 1});
+        const auto probes = probes_shown(tracer, region, g, s, name);
         std::fprintf(stderr, "%s: %s probes in %.1f s\n", name.c_str(), grid_name(g).c_str(),
                      seconds_since(t0));
         return probes;

@@ -18,6 +18,7 @@
 #include <tilf/capture/synthetic_capture.hpp>
 #include <tilf/ilf/slice.hpp>
 #include <tilf/ilf/static_ilf.hpp>
+#include <tilf/render/progress.hpp>
 #include <tilf/render/scene_loader.hpp>
 
 #include <CLI/CLI.hpp>
@@ -127,20 +128,28 @@ int main(int argc, char** argv) {
   fs::remove_all(dir);
 
   auto t0 = std::chrono::steady_clock::now();
-  const std::vector<LightProbe> ideal =
-      capture::render_probes(tracer, positions, {s.width, s.height, 256, 1});
+  Progress progress;
+  const std::vector<LightProbe> ideal = [&] {
+    const ProgressLine line("ideal probes", "samples", progress);
+    return capture::render_probes(tracer, positions, {s.width, s.height, 256, 1, &progress});
+  }();
   std::printf("ideal probes: %zu at %dx%d, 256 spp, %.1f s\n", ideal.size(), s.width, s.height,
               seconds_since(t0));
   t0 = std::chrono::steady_clock::now();
   std::vector<LightProbe> recovered;
   std::optional<capture::CameraResponse> response;
   double valid = 0.0;
-  for (std::size_t i = 0; i < positions.size(); ++i) {
-    recovered.push_back(
-        recovered_probe(tracer, positions[i], static_cast<int>(i), s, dir, response));
-    valid += static_cast<double>(
-                 std::count(recovered.back().valid.begin(), recovered.back().valid.end(), 1)) /
-             static_cast<double>(recovered.back().valid.size());
+  Progress photographed;
+  photographed.expect(positions.size());
+  {
+    const ProgressLine line("photographed probes", "probes", photographed);
+    for (std::size_t i = 0; i < positions.size(); ++i, photographed.advance()) {
+      recovered.push_back(
+          recovered_probe(tracer, positions[i], static_cast<int>(i), s, dir, response));
+      valid += static_cast<double>(
+                   std::count(recovered.back().valid.begin(), recovered.back().valid.end(), 1)) /
+               static_cast<double>(recovered.back().valid.size());
+    }
   }
   if (s.recovered_response) {
     // A recovered response knows radiance up to one factor: the one that matches the ideal
