@@ -157,4 +157,5 @@ the service is still running at $url/v1 (pid $(cat "$out/serve.pid")), e.g.
   curl $url/v1/lights
   curl -o frame.png '$url/v1/frames?camera=main&width=640&height=360&spp=4'
 stop it with: kill \$(cat $out/serve.pid)
+open the viewer (frames refined live, the timeline, the lights' editor): $url/
 EOF

@@ -1,5 +1,16 @@
 configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.hpp @ONLY)
 
+# The viewer (server/web/) compiled in: GET / needs no data folder.
+set(web_files web/index.html web/viewer.js web/viewer.css)
+set(web_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/web_assets.cpp)
+add_custom_command(
+  OUTPUT ${web_cpp}
+  COMMAND ${CMAKE_COMMAND} -D OUT=${web_cpp} -D DIR=${CMAKE_CURRENT_SOURCE_DIR}/web
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_web.cmake
+  DEPENDS ${web_files} ${PROJECT_SOURCE_DIR}/cmake/embed_web.cmake
+  COMMENT "Embedding the viewer's files"
+  VERBATIM)
+
 tilf_module(server
   SOURCES
     src/api_access.cpp
@@ -15,10 +26,15 @@ tilf_module(server
     src/temporal_ilf.cpp
     src/timeline.cpp
     src/tracking_run.cpp
+    ${web_cpp}
   PUBLIC_DEPS tilf::ilf tilf::tracking
   PRIVATE_DEPS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog SQLite::SQLite3
                Threads::Threads)
-target_include_directories(tilf_server PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_include_directories(tilf_server PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated
+                                               ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# Long string literals: not worth a unity chunk's recompile when a page changes.
+set_source_files_properties(${web_cpp} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON
+                                                  SKIP_PRECOMPILE_HEADERS ON)
 
 file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)  # one file per subcommand
 add_executable(tilf src/main.cpp ${cli_sources})

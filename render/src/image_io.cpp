@@ -150,6 +150,15 @@ std::vector<unsigned char> encode_png(const Image& image, float exposure) {
   return bytes;
 }
 
+std::vector<unsigned char> encode_jpeg(const Image& image, float exposure, int quality) {
+  std::vector<unsigned char> bytes;
+  const std::vector<int> params = {cv::IMWRITE_JPEG_QUALITY, std::clamp(quality, 1, 100)};
+  if (!cv::imencode(".jpg", to_bgr8(image, exposure), bytes, params)) {
+    throw std::runtime_error("encode_jpeg: OpenCV could not encode the image");
+  }
+  return bytes;
+}
+
 void write_png(const std::filesystem::path& path, const Image& image, float exposure) {
   if (!cv::imwrite(path.string(), to_bgr8(image, exposure))) {
     throw std::runtime_error("write_png " + path.string() + ": OpenCV could not write the file");

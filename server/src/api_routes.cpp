@@ -14,10 +14,12 @@
 #include <limits>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include "api_internal.hpp"
 #include "idempotency.hpp"
 #include "version.hpp"  // generated
+#include "web_assets.hpp"
 
 namespace tilf::server {
 namespace {
@@ -220,7 +222,8 @@ void get_metrics(const Request&, Response& res, Context& ctx) {
   out.sample("tilf_sessions", {{"state", "ended"}}, ended);
   out.single("tilf_session_changes_total", "counter", "Changes sessions put on the timeline.",
              ctx.session_changes.load());
-  out.single("tilf_sse_clients", "gauge", "Open timeline streams.", ctx.streams.load());
+  out.single("tilf_sse_clients", "gauge",
+             "Open streams: the timeline's events and progressive frames.", ctx.streams.load());
   if (ctx.http != nullptr) {
     const TransportStats t = ctx.http->stats();
     out.single("tilf_http_connections_total", "counter", "Connections accepted.", t.connections);
@@ -233,6 +236,34 @@ void get_metrics(const Request&, Response& res, Context& ctx) {
   ctx.frames->stats().write(out);
   res.status = 200;
   res.set_content(out.str(), "text/plain; version=0.0.4");
+}
+
+// What frames render: the cameras, each as a view the viewer can orbit (its eye, a point it
+// looks at level with the orbit centre, its field of view), the objects and the limits.
+nlohmann::json frames_json(const FrameRenderer& frames, const Scene& room) {
+  Bounds3 around = frames.objects().scene.bounds();
+  if (around.empty()) around = room.capture_region;
+  const Vec3 centre = 0.5f * (around.lo + around.hi);
+  nlohmann::json names = nlohmann::json::array(), views = nlohmann::json::object(),
+                 objects = nlohmann::json::array();
+  for (const auto& [name, camera] : frames.cameras()) {
+    names.push_back(name);
+    const Vec3 forward = -camera.orientation[2];
+    const float depth = std::max(0.1f, glm::dot(centre - camera.position, forward));
+    views[name] = {{"eye", vec_json(camera.position)},
+                   {"target", vec_json(camera.position + depth * forward)},
+                   {"fov", glm::degrees(camera.fov_y)},
+                   {"type", camera.type == CameraType::Perspective ? "perspective" : "equirect"}};
+  }
+  for (const Surface& o : frames.objects().scene.surfaces)
+    objects.push_back(o.name);
+  return {{"cameras", names},
+          {"views", views},
+          {"orbit_centre", vec_json(centre)},
+          {"default_camera", frames.default_camera()},
+          {"objects", objects},
+          {"max_pixels", frames.options().max_pixels},
+          {"max_spp", frames.options().max_spp}};
 }
 
 void get_scene(const Request&, Response& res, Context& ctx) {
@@ -271,17 +302,8 @@ void get_scene(const Request&, Response& res, Context& ctx) {
         {"emission_scale", emission_scale},
         {"precompute_s", pre.seconds}}},
       {"captured", to_json(ctx.temporal.lights_at_capture())}};
-  const FrameRenderer& frames = *ctx.frames;
-  nlohmann::json frame_cameras = nlohmann::json::array(), objects = nlohmann::json::array();
-  for (const auto& [name, camera] : frames.cameras())
-    frame_cameras.push_back(name);
-  for (const Surface& o : frames.objects().scene.surfaces)
-    objects.push_back(o.name);
-  body["frames"] = {{"cameras", frame_cameras},
-                    {"default_camera", frames.default_camera()},
-                    {"objects", objects},
-                    {"max_pixels", frames.options().max_pixels},
-                    {"max_spp", frames.options().max_spp}};
+  body["room_bounds"] = {{"min", vec_json(room.bounds().lo)}, {"max", vec_json(room.bounds().hi)}};
+  body["frames"] = frames_json(*ctx.frames, room);
   if (!ctx.options.scene_document.is_null()) body["document"] = ctx.options.scene_document;
   send_json(res, body);
 }
@@ -611,11 +633,36 @@ void get_slice(const Request& req, Response& res, Context& ctx) {
 
 // ---- frames ------------------------------------------------------------------------------
 
-void get_frame(const Request& req, Response& res, Context& ctx) {
-  FrameRenderer& frames = *ctx.frames;
+// ?eye=x,y,z&target=x,y,z[&fov=degrees]: the named camera moved (both points, in metres).
+std::optional<CameraPose> pose_param(const Request& req) {
+  const auto eye = param(req, "eye"), target = param(req, "target");
+  if (!eye && !target) {
+    if (req.has_param("fov"))
+      throw HttpError(400, "invalid", "fov", "fov: only with eye and target");
+    return std::nullopt;
+  }
+  if (!eye || !target) {
+    throw HttpError(400, "invalid", eye ? "target" : "eye",
+                    "eye and target: a moved camera needs both");
+  }
+  const auto point = [](const std::string& text, const std::string& field) {
+    const std::vector<double> p = number_list(text, 3, field, 1e6);
+    return Vec3(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
+  };
+  CameraPose pose{point(*eye, "eye"), point(*target, "target"), std::nullopt};
+  if (glm::length(pose.target - pose.eye) < 1e-3f)
+    throw HttpError(400, "invalid", "target", "target: must be at least 1 mm from eye");
+  if (const auto fov = number_param(req, "fov")) {
+    if (!(*fov >= 1.0 && *fov <= 170.0))
+      throw HttpError(400, "invalid", "fov", "fov: the vertical field of view, 1 to 170 degrees");
+    pose.fov_y = glm::radians(static_cast<float>(*fov));
+  }
+  return pose;
+}
+
+// The camera, size and samples of a frame request, within the service's limits.
+FrameRequest frame_request(const Request& req, const FrameRenderer& frames) {
   const FrameOptions& limits = frames.options();
-  const ImageFormat format = format_param(req);
-  const float exposure = exposure_param(req);
   FrameRequest f;
   f.camera = param(req, "camera").value_or(frames.default_camera());
   if (!frames.cameras().contains(f.camera)) {
@@ -637,6 +684,15 @@ void get_frame(const Request& req, Response& res, Context& ctx) {
   }
   f.spp = static_cast<int>(
       integer_param(req, "spp", std::min(limits.spp, limits.max_spp), 1, limits.max_spp));
+  f.pose = pose_param(req);
+  return f;
+}
+
+void get_frame(const Request& req, Response& res, Context& ctx) {
+  FrameRenderer& frames = *ctx.frames;
+  const ImageFormat format = format_param(req);
+  const float exposure = exposure_param(req);
+  const FrameRequest f = frame_request(req, frames);
   const RenderPool::Slot slot = render_slot(res, ctx);
   const SnapshotAt snap = snapshot_param(req, ctx);
   const auto client_gone = [&req, &ctx] {
@@ -650,6 +706,120 @@ void get_frame(const Request& req, Response& res, Context& ctx) {
   }
   res.set_header("X-Tilf-Camera", f.camera);
   send_image(res, snap, img, format, exposure);
+}
+
+// ---- progressive frames ------------------------------------------------------------------
+
+constexpr const char* kFrameBoundary = "tilf-frame";
+
+// One client of GET /v1/frames/stream: what it asked for and the frame being refined.
+struct FrameStream {
+  FrameRequest request;              // spp: the samples per pixel to refine to
+  std::optional<std::int64_t> t_ns;  // unset: follow the DCP worker's newest snapshot
+  bool jpeg = true;
+  float exposure = 0.0f;
+  std::optional<FrameRefinement> frame;
+  double seconds_per_sample = 0.0;  // of the last pass, per sample per pixel
+};
+
+// The snapshot the stream shows now, and whether a later event could still change it.
+std::pair<SnapshotAt, bool> stream_snapshot(Context& ctx, const FrameStream& st) {
+  if (!st.t_ns) return {ctx.temporal.latest(), true};
+  const SnapshotAt snap = ctx.temporal.at(*st.t_ns);
+  return {snap, *st.t_ns >= ctx.temporal.timeline().last().t_ns};
+}
+
+// Samples for the next pass: doubling (1, 1, 2, 4 …, so every refinement halves the noise's
+// variance) but about a quarter second at most, so a gone client or a new version is noticed
+// within a pass.
+int next_pass(const FrameStream& st) {
+  const int done = st.frame->samples(), left = st.request.spp - done;
+  int n = std::max(1, done);
+  if (st.seconds_per_sample > 0.0)
+    n = std::min(n, std::max(1, static_cast<int>(0.25 / st.seconds_per_sample)));
+  return std::min(n, left);
+}
+
+std::string frame_part(const FrameStream& st, const SnapshotAt& snap) {
+  const Image img = st.frame->image();
+  const std::vector<unsigned char> bytes =
+      st.jpeg ? encode_jpeg(img, st.exposure) : encode_png(img, st.exposure);
+  char head[320];
+  std::snprintf(head, sizeof head,
+                "--%s\r\nContent-Type: %s\r\nContent-Length: %zu\r\nX-Tilf-Version: %lld\r\n"
+                "X-Tilf-Time: %.9f\r\nX-Tilf-Samples: %d\r\n\r\n",
+                kFrameBoundary, st.jpeg ? "image/jpeg" : "image/png", bytes.size(),
+                static_cast<long long>(snap.version), seconds(snap.t_ns), st.frame->samples());
+  std::string part(head);
+  part.append(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  part += "\r\n";
+  return part;
+}
+
+// One step of the stream: a pass and its image, or a short wait once the frame is refined.
+bool frame_stream_step(const Request& req, Context& ctx, FrameStream& st, httplib::DataSink& sink) {
+  using namespace std::chrono_literals;
+  if (ctx.stopping) {
+    sink.done();
+    return true;
+  }
+  if (ctx.http != nullptr && !ctx.http->client_connected(req)) return false;
+  const auto [snap, may_change] = stream_snapshot(ctx, st);
+  const bool restart = !st.frame || st.frame->version() != snap.version;
+  if (!restart && st.frame->samples() >= st.request.spp) {
+    if (!may_change) {
+      sink.done();
+      return true;
+    }
+    ctx.temporal.wait_applied(snap.version + 1, 200ms);  // then look again
+    return true;
+  }
+  try {
+    const RenderPool::Slot slot = ctx.frames->pool().acquire();
+    if (restart) {
+      st.frame.emplace(ctx.frames->refine(slot, snap, st.request));
+      st.seconds_per_sample = 0.0;
+    }
+    const int n = next_pass(st);
+    const auto t0 = std::chrono::steady_clock::now();
+    st.frame->add_samples(slot, n);
+    st.seconds_per_sample =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / n;
+  } catch (const FrameUnavailable&) {
+    std::this_thread::sleep_for(100ms);  // every slot busy: try again, the client keeps waiting
+    return true;
+  }
+  const std::string part = frame_part(st, snap);
+  return sink.write(part.data(), part.size());  // false: the client has gone
+}
+
+void get_frame_stream(const Request& req, Response& res, Context& ctx) {
+  auto st = std::make_shared<FrameStream>();
+  st->request = frame_request(req, *ctx.frames);
+  st->request.spp = static_cast<int>(
+      integer_param(req, "spp", ctx.frames->options().max_spp, 1, ctx.frames->options().max_spp));
+  const std::string format = param(req, "format").value_or("jpeg");
+  if (format != "jpeg" && format != "png")
+    throw HttpError(400, "invalid", "format", "format: 'jpeg' or 'png'");
+  st->jpeg = format == "jpeg";
+  st->exposure = exposure_param(req);
+  st->t_ns = time_param(req, "t");
+  if (ctx.stopping) throw HttpError(503, "unavailable", "", "the service is stopping");
+  // A stream holds a stream thread for its life, as the timeline's do: one limit for both.
+  if (++ctx.streams > ctx.options.max_streams) {
+    --ctx.streams;
+    throw HttpError(503, "unavailable", "",
+                    "too many open streams (" + std::to_string(ctx.options.max_streams) + ")");
+  }
+  res.status = 200;
+  res.set_header("Cache-Control", "no-cache");
+  res.set_header("X-Tilf-Camera", st->request.camera);
+  res.set_chunked_content_provider(
+      std::string("multipart/x-mixed-replace; boundary=") + kFrameBoundary,
+      [&req, &ctx, st](std::size_t, httplib::DataSink& sink) {
+        return frame_stream_step(req, ctx, *st, sink);
+      },
+      [&ctx](bool) { --ctx.streams; });
 }
 
 // ---- sessions ----------------------------------------------------------------------------
@@ -705,11 +875,26 @@ void get_openapi(const Request&, Response& res, Context&) {
   send_json(res, openapi_document());
 }
 
+// ---- the viewer --------------------------------------------------------------------------
+
+RouteHandler web_asset(const WebAsset& asset) {
+  return [&asset](const Request&, Response& res, Context&) {
+    // The page talks to this service only, and runs only its own script.
+    res.set_header("Content-Security-Policy",
+                   "default-src 'self'; img-src 'self' blob: data:; connect-src 'self'; "
+                   "frame-ancestors 'none'");
+    res.set_header("X-Content-Type-Options", "nosniff");
+    res.set_header("Cache-Control", "no-cache");
+    res.status = 200;
+    res.set_content(asset.body.data(), asset.body.size(), std::string(asset.content_type));
+  };
+}
+
 }  // namespace
 
 std::vector<Route> api_routes() {
   using enum Access;
-  return {
+  std::vector<Route> routes = {
       {"GET", "/v1/health", Open, false, get_health},
       {"GET", "/v1/metrics", Open, false, get_metrics},
       {"GET", "/v1/openapi.json", Open, false, get_openapi},
@@ -720,12 +905,16 @@ std::vector<Route> api_routes() {
       {"GET", "/v1/timeline", Open, false, get_timeline},
       {"GET", "/v1/timeline/stream", Open, true, get_stream},
       {"GET", "/v1/frames", Read, false, get_frame},
+      {"GET", "/v1/frames/stream", Read, true, get_frame_stream},
       {"GET", "/v1/ilf/slice", Read, false, get_slice},
       {"POST", "/v1/sessions", Write, false, post_session},
       {"GET", "/v1/sessions", Open, false, get_sessions},
       {"GET", "/v1/sessions/{id}", Open, false, get_session},
       {"DELETE", "/v1/sessions/{id}", Write, false, delete_session},
   };
+  for (const WebAsset& asset : web_assets())
+    routes.push_back({"GET", std::string(asset.path), Open, false, web_asset(asset)});
+  return routes;
 }
 
 }  // namespace tilf::server

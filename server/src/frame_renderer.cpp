@@ -6,7 +6,9 @@
 #include <tilf/server/heap.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <future>
+#include <numbers>
 #include <sstream>
 
 #include "prometheus.hpp"
@@ -93,6 +95,8 @@ void FrameStats::write(PrometheusText& out) const {
              "Frames refused for want of a slot (503).", rejected);
   out.single("tilf_frame_renders_cancelled_total", "counter",
              "Frames stopped because their client went away.", cancelled);
+  out.single("tilf_frame_refinement_passes_total", "counter",
+             "Passes of progressive frames (GET /v1/frames/stream).", refinement_passes);
   out.single("tilf_snapshot_materializations_total", "counter",
              "Snapshot versions materialised into a table (frames and slices).", materializations);
   out.single("tilf_snapshot_materialization_cache_hits_total", "counter",
@@ -220,36 +224,38 @@ const ObjectRenderer& FrameRenderer::renderer(Prepared& p) {
   return p.lit->renderer();
 }
 
-Image FrameRenderer::render(const RenderPool::Slot&, const SnapshotAt& at,
-                            const FrameRequest& request, const std::function<bool()>& cancelled) {
-  const auto camera = cameras_.find(request.camera);
-  if (camera == cameras_.end())
+void FrameRenderer::check(const FrameRequest& request, bool with_spp) const {
+  if (!cameras_.contains(request.camera))
     throw std::invalid_argument("frames: no camera '" + request.camera + "'");
-  if (request.width < 1 || request.height < 1 || request.spp < 1 ||
-      request.spp > options_.max_spp ||
+  if (request.width < 1 || request.height < 1 ||
+      (with_spp && (request.spp < 1 || request.spp > options_.max_spp)) ||
       static_cast<std::uint64_t>(request.width) * static_cast<std::uint64_t>(request.height) >
           options_.max_pixels) {
     throw std::invalid_argument("frames: size or samples beyond the limits");
   }
-  const std::shared_ptr<Prepared> p = prepare(at);
-  const ObjectRenderer& lit = renderer(*p);
-  RenderSettings settings;
-  settings.width = request.width;
-  settings.height = request.height;
-  settings.seed = 1;  // deterministic: one version, one frame
-  const auto t0 = std::chrono::steady_clock::now();
-  // Pass by pass: the same samples, numbered alike, as one render of request.spp.
-  ProgressiveRender progressive(lit, camera->second, settings);
-  for (int pass = 0; pass < request.spp; ++pass) {
-    if (cancelled && cancelled()) {
-      const std::lock_guard lock(mutex_);
-      ++counts_.cancelled;
-      throw FrameCancelled("frames: the client went away");
-    }
-    progressive.add_samples(1);
+  if (const auto& p = request.pose) {
+    const bool finite = std::isfinite(p->eye.x) && std::isfinite(p->eye.y) &&
+                        std::isfinite(p->eye.z) && std::isfinite(p->target.x) &&
+                        std::isfinite(p->target.y) && std::isfinite(p->target.z);
+    if (!finite || glm::length(p->target - p->eye) < 1e-6f ||
+        (p->fov_y && !(*p->fov_y > 0.0f && *p->fov_y < std::numbers::pi_v<float>)))
+      throw std::invalid_argument("frames: a camera pose needs finite eye != target, 0 < fov < pi");
   }
-  Image image = progressive.image();
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+Camera FrameRenderer::camera(const FrameRequest& request) const {
+  const Camera& named = cameras_.at(request.camera);
+  if (!request.pose) return named;
+  const CameraPose& p = *request.pose;
+  // Up is the scene's +y unless the view looks straight along it.
+  const Vec3 forward = glm::normalize(p.target - p.eye);
+  const Vec3 up = std::abs(forward.y) > 0.999f ? Vec3(0.0f, 0.0f, -1.0f) : Vec3(0.0f, 1.0f, 0.0f);
+  Camera moved = Camera::look_at(p.eye, p.target, up, p.fov_y.value_or(named.fov_y));
+  moved.type = named.type;
+  return moved;
+}
+
+void FrameRenderer::count_render(double secs) {
   const std::lock_guard lock(mutex_);
   ++counts_.frames;
   counts_.render_seconds += secs;
@@ -259,6 +265,64 @@ Image FrameRenderer::render(const RenderPool::Slot&, const SnapshotAt& at,
       break;
     }
   }
+}
+
+struct FrameRefinement::Work {
+  Work(FrameRenderer& owner_, std::shared_ptr<FrameRenderer::Prepared> p, const Camera& camera,
+       const RenderSettings& settings)
+      : owner(owner_),
+        prepared(std::move(p)),
+        progressive(owner.renderer(*prepared), camera, settings) {}
+  FrameRenderer& owner;
+  std::shared_ptr<FrameRenderer::Prepared> prepared;  // keeps the table and renderer alive
+  ProgressiveRender progressive;
+};
+
+FrameRefinement::FrameRefinement(std::unique_ptr<Work> work, std::int64_t version)
+    : work_(std::move(work)), version_(version) {}
+FrameRefinement::FrameRefinement(FrameRefinement&&) noexcept = default;
+FrameRefinement::~FrameRefinement() = default;
+
+void FrameRefinement::add_samples(const RenderPool::Slot&, int spp) {
+  work_->progressive.add_samples(spp);
+  const std::lock_guard lock(work_->owner.mutex_);
+  ++work_->owner.counts_.refinement_passes;
+}
+int FrameRefinement::samples() const {
+  return work_->progressive.samples();
+}
+Image FrameRefinement::image() const {
+  return work_->progressive.image();
+}
+
+FrameRefinement FrameRenderer::refine(const RenderPool::Slot&, const SnapshotAt& at,
+                                      const FrameRequest& request) {
+  check(request, false);
+  RenderSettings settings;
+  settings.width = request.width;
+  settings.height = request.height;
+  settings.seed = 1;  // deterministic: one version, one frame
+  return FrameRefinement(
+      std::make_unique<FrameRefinement::Work>(*this, prepare(at), camera(request), settings),
+      at.version);
+}
+
+Image FrameRenderer::render(const RenderPool::Slot& held, const SnapshotAt& at,
+                            const FrameRequest& request, const std::function<bool()>& cancelled) {
+  check(request, true);
+  FrameRefinement frame = refine(held, at, request);
+  const auto t0 = std::chrono::steady_clock::now();
+  // Pass by pass: the same samples, numbered alike, as one render of request.spp.
+  for (int pass = 0; pass < request.spp; ++pass) {
+    if (cancelled && cancelled()) {
+      const std::lock_guard lock(mutex_);
+      ++counts_.cancelled;
+      throw FrameCancelled("frames: the client went away");
+    }
+    frame.work_->progressive.add_samples(1);
+  }
+  Image image = frame.image();
+  count_render(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   return image;
 }
 

@@ -1,11 +1,12 @@
-// The OpenAPI 3 description of /v1 (served at /v1/openapi.json). tests/server/api_test.cpp
-// checks that its paths and methods are exactly the server's routes; the openapi_lint CTest
-// test runs `redocly lint` (recommended rules) on it.
+// The OpenAPI 3 description of /v1 and the viewer's files (served at /v1/openapi.json).
+// tests/server/api_test.cpp checks that its paths and methods are exactly the server's routes; the
+// openapi_lint CTest test runs `redocly lint` (recommended rules) on it.
 #include <tilf/server/api_service.hpp>
 
 #include <string>
 
 #include "version.hpp"  // generated
+#include "web_assets.hpp"
 
 namespace tilf::server {
 namespace {
@@ -31,7 +32,14 @@ constexpr const char* kDocument = R"json({
     "parameters": {
       "t": {"name": "t", "in": "query", "schema": {"type": "number", "minimum": 0, "maximum": 9.2e9},
             "description": "Time in seconds since the Unix epoch (finite, 0 <= t <= 9.2e9, what int64 nanoseconds hold); default: the latest snapshot."},
-      "id": {"name": "id", "in": "path", "required": true, "schema": {"type": "string"}}
+      "id": {"name": "id", "in": "path", "required": true, "schema": {"type": "string"}},
+      "camera": {"name": "camera", "in": "query", "schema": {"type": "string"}, "description": "A camera of the objects file or the room (GET /v1/scene: frames.cameras); default 'main', else the first"},
+      "eye": {"name": "eye", "in": "query", "schema": {"type": "string"}, "description": "x,y,z in metres: the camera moved here (with target; a viewer's orbit or pan)"},
+      "target": {"name": "target", "in": "query", "schema": {"type": "string"}, "description": "x,y,z in metres the moved camera looks at, at least 1 mm from eye"},
+      "fov": {"name": "fov", "in": "query", "schema": {"type": "number", "minimum": 1, "maximum": 170}, "description": "The moved camera's vertical field of view in degrees; default the named camera's"},
+      "width": {"name": "width", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 640}},
+      "height": {"name": "height", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 360}, "description": "width x height at most --max-frame-pixels (default 1920x1080)"},
+      "exposure": {"name": "exposure", "in": "query", "schema": {"type": "number", "default": 0, "minimum": -64, "maximum": 64}, "description": "PNG or JPEG exposure in stops"}
     },
     "headers": {
       "Retry-After": {"description": "Seconds to wait before retrying.", "schema": {"type": "integer", "minimum": 0}}
@@ -206,15 +214,36 @@ constexpr const char* kDocument = R"json({
               "security": [{}, {"bearerAuth": []}],
               "parameters": [
                 {"$ref": "#/components/parameters/t"},
-                {"name": "camera", "in": "query", "schema": {"type": "string"}, "description": "A camera of the objects file or the room (GET /v1/scene: frames.cameras); default 'main', else the first"},
-                {"name": "width", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 640}},
-                {"name": "height", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 360}, "description": "width x height at most --max-frame-pixels (default 1920x1080)"},
+                {"$ref": "#/components/parameters/camera"},
+                {"$ref": "#/components/parameters/eye"},
+                {"$ref": "#/components/parameters/target"},
+                {"$ref": "#/components/parameters/fov"},
+                {"$ref": "#/components/parameters/width"},
+                {"$ref": "#/components/parameters/height"},
                 {"name": "spp", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 1}, "description": "Samples per pixel, at most --max-spp (default 64)"},
                 {"name": "format", "in": "query", "schema": {"type": "string", "enum": ["png", "exr"], "default": "png"}, "description": "png: 8-bit sRGB, tone-mapped; exr: linear float RGB"},
-                {"name": "exposure", "in": "query", "schema": {"type": "number", "default": 0, "minimum": -64, "maximum": 64}, "description": "PNG exposure in stops"}],
+                {"$ref": "#/components/parameters/exposure"}],
               "responses": {"200": {"description": "The frame; X-Tilf-Version and X-Tilf-Time name the snapshot, X-Tilf-Camera the camera.",
                                     "content": {"image/png": {"schema": {"type": "string", "format": "binary"}},
                                                 "image/x-exr": {"schema": {"type": "string", "format": "binary"}}}}}}
+    },
+    "/v1/frames/stream": {
+      "get": {"operationId": "streamFrame", "summary": "One frame refined while the client watches: multipart/x-mixed-replace, one image per pass (samples 1, 2, 4 … up to spp), each part with X-Tilf-Version, X-Tilf-Time and X-Tilf-Samples. Restarts from one sample when the snapshot it shows changes; ends once refined when t is given and no later event can change it, else stays open until the client leaves.",
+              "description": "Needs the token with --protect-reads. Each pass holds one render slot; a stream counts against --max-streams. A new view is a new request.",
+              "security": [{}, {"bearerAuth": []}],
+              "parameters": [
+                {"$ref": "#/components/parameters/t"},
+                {"$ref": "#/components/parameters/camera"},
+                {"$ref": "#/components/parameters/eye"},
+                {"$ref": "#/components/parameters/target"},
+                {"$ref": "#/components/parameters/fov"},
+                {"$ref": "#/components/parameters/width"},
+                {"$ref": "#/components/parameters/height"},
+                {"name": "spp", "in": "query", "schema": {"type": "integer", "minimum": 1}, "description": "Samples per pixel to refine to, at most --max-spp (the default)"},
+                {"name": "format", "in": "query", "schema": {"type": "string", "enum": ["jpeg", "png"], "default": "jpeg"}},
+                {"$ref": "#/components/parameters/exposure"}],
+              "responses": {"200": {"description": "The refinements, each part an image.",
+                                    "content": {"multipart/x-mixed-replace": {"schema": {"type": "string", "format": "binary"}}}}}}
     },
     "/v1/ilf/slice": {
       "get": {"operationId": "getSlice", "summary": "An ILF slice at time t: a lat-long probe at a point, or one face's cells for one direction.",
@@ -259,6 +288,26 @@ constexpr const char* kDocument = R"json({
   }
 })json";
 
+// The viewer's files (web_assets.hpp), as served.
+void add_web_paths(nlohmann::json& doc) {
+  int n = 0;
+  for (const WebAsset& asset : web_assets()) {
+    const std::string type(asset.content_type.substr(0, asset.content_type.find(';')));
+    const bool page = asset.path == "/";
+    doc["paths"][std::string(asset.path)]["get"] = {
+        {"operationId", page ? "getViewer" : "getViewerFile" + std::to_string(++n)},
+        {"summary", page ? "The viewer: a web page showing the current frame refined "
+                           "progressively, a timeline scrubber, the lights' editor, tracking "
+                           "sessions and ILF slices (docs/api.md, The viewer). It reads this API."
+                         : "A file the viewer's page loads (server/web/)."},
+        {"security", nlohmann::json::array({nlohmann::json::object()})},
+        {"responses",
+         {{"200",
+           {{"description", "The file"},
+            {"content", {{type, {{"schema", {{"type", "string"}}}}}}}}}}}};
+  }
+}
+
 // The answers of the checks in front of every handler (docs/api.md, "Security"), by status.
 void add_gate_responses(nlohmann::json& doc) {
   for (auto& [path, ops] : doc.at("paths").items()) {
@@ -293,6 +342,7 @@ const nlohmann::json& openapi_document() {
   static const nlohmann::json doc = [] {
     nlohmann::json d = nlohmann::json::parse(kDocument);
     d["info"]["version"] = kTilfVersion;
+    add_web_paths(d);
     add_gate_responses(d);
     return d;
   }();

@@ -1,6 +1,7 @@
 tilf_test(server_tests SOURCES http_service_test.cpp cli_test.cpp timeline_test.cpp
                           temporal_ilf_test.cpp api_test.cpp api_input_test.cpp sessions_test.cpp
                           serve_test.cpp api_timeline_test.cpp http_hardening_test.cpp
+                          frame_stream_test.cpp
   DEPS tilf::server tilf::capture PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(server_tests PRIVATE TILF_EXE="$<TARGET_FILE:tilf>")
 add_dependencies(server_tests tilf)
@@ -15,3 +16,12 @@ add_test(NAME openapi_lint
                  -D "OUT=${CMAKE_CURRENT_BINARY_DIR}/openapi.json"
                  -P "${CMAKE_CURRENT_SOURCE_DIR}/openapi_lint.cmake")
 set_tests_properties(openapi_lint PROPERTIES LABELS lint TIMEOUT 120)
+
+# The viewer in headless Chromium (Debian's chromium, chromium-driver, python3-selenium; label
+# browser: Release ctest only). Debian's python3, whatever python3 comes first on PATH.
+find_program(TILF_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+add_test(NAME viewer_browser
+         COMMAND ${TILF_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_browser_test.py
+                 --tilf $<TARGET_FILE:tilf> --root ${PROJECT_SOURCE_DIR}
+                 --out ${CMAKE_CURRENT_BINARY_DIR}/viewer-browser)
+set_tests_properties(viewer_browser PROPERTIES LABELS browser TIMEOUT 300)

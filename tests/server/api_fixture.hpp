@@ -126,6 +126,21 @@ inline void expect_error(const httplib::Result& r, int status, const std::string
   }
 }
 
+// One value of the Prometheus text ("name value" on its own line).
+inline double metric(const std::string& text, const std::string& name) {
+  const std::string needle = "\n" + name + " ";
+  const auto at = text.find(needle);
+  if (at == std::string::npos) {
+    ADD_FAILURE() << "no metric " << name;
+    return -1.0;
+  }
+  return std::stod(text.substr(at + needle.size()));
+}
+
+inline double metric(httplib::Client& c, const std::string& name) {
+  return metric(c.Get("/v1/metrics")->body, name);
+}
+
 inline std::string intensity_change(const std::string& light, double intensity) {
   return nlohmann::json{{"lights", {{{"id", light}, {"intensity", intensity}}}}}.dump();
 }

@@ -38,8 +38,9 @@ TEST(Api, OpenApiDocumentsExactlyTheServedRoutes) {
 
   // And each of them is really answered by a handler (not the "no route" fallback).
   for (const auto& [method, path] : served) {
-    if (path == "/v1/timeline/stream") continue;  // endless: covered by the SSE tests
-    std::string concrete = path;                  // "{id}" → "spot"
+    // Endless: covered by the SSE and frame stream tests.
+    if (path == "/v1/timeline/stream" || path == "/v1/frames/stream") continue;
+    std::string concrete = path;  // "{id}" → "spot"
     if (const auto open = concrete.find('{'); open != std::string::npos)
       concrete.replace(open, concrete.find('}') - open + 1, "spot");
     httplib::Result res = method == "GET"    ? c.Get(concrete.c_str())
@@ -456,21 +457,6 @@ TEST(Api, MetricsCountRequestsAndTheWorker) {
 }
 
 // ---- frames ------------------------------------------------------------------------------
-
-// One value of the Prometheus text ("name value" on its own line).
-double metric(const std::string& text, const std::string& name) {
-  const std::string needle = "\n" + name + " ";
-  const auto at = text.find(needle);
-  if (at == std::string::npos) {
-    ADD_FAILURE() << "no metric " << name;
-    return -1.0;
-  }
-  return std::stod(text.substr(at + needle.size()));
-}
-
-double metric(httplib::Client& c, const std::string& name) {
-  return metric(c.Get("/v1/metrics")->body, name);
-}
 
 // Which pixels of the studio's "closeup" camera see an object (pixel centres).
 std::vector<bool> object_pixels(int width, int height) {

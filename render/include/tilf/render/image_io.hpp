@@ -19,6 +19,9 @@ Image read_exr(const std::filesystem::path& path);
 // 8-bit sRGB after scaling by 2^exposure and clamping; NaN/Inf pixels are written black.
 std::vector<unsigned char> encode_png(const Image& image, float exposure = 0.0f);
 void write_png(const std::filesystem::path& path, const Image& image, float exposure = 0.0f);
+// The same 8-bit sRGB as baseline JPEG (quality 1..100): a fifth of a PNG's bytes for a
+// progressive preview.
+std::vector<unsigned char> encode_jpeg(const Image& image, float exposure = 0.0f, int quality = 90);
 // Decodes an 8-bit PNG back to linear RGB in [0, 1] (inverse sRGB curve).
 Image decode_png(const std::vector<unsigned char>& bytes);
 

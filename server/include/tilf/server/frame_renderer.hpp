@@ -55,6 +55,12 @@ struct FrameOptions {
   int max_depth = 16;                      // path bounces (as `tilf render ilf`)
 };
 
+// Where a moved camera stands and what it looks at (finite, eye != target).
+struct CameraPose {
+  Vec3 eye{0.0f}, target{0.0f, 0.0f, -1.0f};
+  std::optional<float> fov_y;  // radians; unset: the named camera's
+};
+
 // No render slot (the pool and its queue are full), or the service is stopping.
 class FrameUnavailable : public std::runtime_error {
  public:
@@ -106,6 +112,8 @@ class RenderPool {
 struct FrameRequest {
   std::string camera;                  // a name cameras() lists
   int width = 0, height = 0, spp = 0;  // within the FrameOptions' limits
+  // The named camera moved (a viewer's orbit or pan): its type and field of view are kept.
+  std::optional<CameraPose> pose;
 };
 
 struct FrameStats {
@@ -122,10 +130,34 @@ struct FrameStats {
   std::int64_t scene_bytes =
       0;  // the object renderers' ray-tracing scenes (Embree), the capture's too
   std::size_t running = 0, queued = 0;
-  std::uint64_t rejected = 0;   // refused for want of a slot
-  std::uint64_t cancelled = 0;  // stopped because the client went away
+  std::uint64_t rejected = 0;           // refused for want of a slot
+  std::uint64_t cancelled = 0;          // stopped because the client went away
+  std::uint64_t refinement_passes = 0;  // passes of progressive frames (the stream)
 
   void write(PrometheusText& out) const;  // the tilf_frame* and tilf_snapshot_* families
+};
+
+class FrameRenderer;
+
+// One frame refined pass by pass (GET /v1/frames/stream): holds its version's table and object
+// renderer, so that the version's cache entry may be evicted meanwhile. Samples are numbered
+// as in one render of the same total, so after n samples the image equals a frame of spp n.
+class FrameRefinement {
+ public:
+  FrameRefinement(FrameRefinement&&) noexcept;
+  ~FrameRefinement();
+  // Adds spp samples per pixel under a slot of the pool (held for this pass only).
+  void add_samples(const RenderPool::Slot& held, int spp);
+  int samples() const;
+  Image image() const;  // the mean so far
+  std::int64_t version() const { return version_; }
+
+ private:
+  friend class FrameRenderer;
+  struct Work;
+  FrameRefinement(std::unique_ptr<Work> work, std::int64_t version);
+  std::unique_ptr<Work> work_;
+  std::int64_t version_ = 0;
 };
 
 class FrameRenderer {
@@ -147,6 +179,12 @@ class FrameRenderer {
   // a known camera (std::invalid_argument otherwise).
   Image render(const RenderPool::Slot& held, const SnapshotAt& at, const FrameRequest& request,
                const std::function<bool()>& cancelled = {});
+  // A frame of the snapshot with no samples yet, to refine pass by pass (request.spp is not
+  // used). Validates as render() does; the slot covers the table's materialisation.
+  FrameRefinement refine(const RenderPool::Slot& held, const SnapshotAt& at,
+                         const FrameRequest& request);
+  // The camera a request renders from: the named one, moved to request.pose if set.
+  Camera camera(const FrameRequest& request) const;
 
   // Cameras by name: the objects file's, then the room's (the objects' win on a clash).
   const std::map<std::string, Camera>& cameras() const { return cameras_; }
@@ -161,8 +199,11 @@ class FrameRenderer {
 
  private:
   struct Prepared;
+  friend class FrameRefinement;
   std::shared_ptr<Prepared> prepare(const SnapshotAt& at);
   const ObjectRenderer& renderer(Prepared& p);
+  void check(const FrameRequest& request, bool with_spp) const;
+  void count_render(double seconds);
 
   const TemporalIlf& temporal_;
   const FrameOptions options_;
