@@ -2,8 +2,8 @@
 # deploy/fuzz.sh [--no-build] [SECONDS] [TARGET...]: builds the libFuzzer targets (they live in
 # the clang ASan+UBSan build, build/asan) and runs each for SECONDS (default 60) from its seeds
 # in tests/fuzz/corpus/<target>/, as many at once as there are cores (TILF_FUZZ_JOBS).
-# TARGETs (default: all): light_state scene objects tracking_config probe_manifest
-# frame_source_uri tilf capture_views http. TILF_FUZZ_RUNS=N: stop each after N inputs
+# TARGETs (default: all): light_state scene objects tracking_config calibration_files
+# probe_manifest frame_source_uri tilf capture_views http. TILF_FUZZ_RUNS=N: stop each after N inputs
 # instead.
 # Inputs the fuzzer adds go to <dir>/corpus/<target>/ (kept across runs, never into the seeds),
 # a crash to <dir>/crash/<target>/, where <dir> is TILF_FUZZ_DIR (default build/asan/tests/fuzz);
@@ -18,8 +18,8 @@ seconds=60
 if [[ ${1:-} =~ ^[0-9]+$ ]]; then seconds=$1; shift; fi
 targets=("$@")
 [[ ${#targets[@]} -gt 0 ]] ||
-  targets=(light_state scene objects tracking_config probe_manifest frame_source_uri tilf
-    capture_views http)
+  targets=(light_state scene objects tracking_config calibration_files probe_manifest
+    frame_source_uri tilf capture_views http)
 dir=${TILF_FUZZ_DIR:-$root/build/asan/tests/fuzz}
 if [[ $build -eq 1 ]]; then "$root/deploy/build.sh" asan "${targets[@]/#/fuzz_}" || exit; fi
 
