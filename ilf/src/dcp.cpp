@@ -34,13 +34,32 @@ struct Dcp::State {
   Clusters clusters;
   std::vector<Rgb> albedo;
   std::vector<Rgb> observed;
-  Scene lights;  // current models, with their state
+  Scene lights;  // the lights present, with their state
+  // Every light the DCP has a response for, as last applied: the present ones and those removed
+  // since (kept, so that a version before a removal costs no rays). Parallel to responses.
+  std::vector<Light> models;
   std::shared_ptr<const CaptureViews> views;
-  std::vector<SnapshotFields> responses;  // per light, at unit state
+  std::vector<SnapshotFields> responses;  // per model, at unit state
   std::shared_ptr<SnapshotBase> base;
   std::shared_ptr<const SnapshotFields> radiance;
   DcpPrecomputeReport report;
   std::map<std::string, Rgb> scale_at_capture;  // per light id, its scale under the capture state
+  std::map<std::string, std::uint64_t> capture_index;  // per light id, its place at capture
+
+  const Light* model(const std::string& id) const {
+    const auto it =
+        std::find_if(models.begin(), models.end(), [&](const Light& l) { return l.id == id; });
+    return it == models.end() ? nullptr : &*it;
+  }
+  std::size_t model_index(const std::string& id) const {
+    return static_cast<std::size_t>(model(id) - models.data());
+  }
+  // A light's response is seeded by its id alone, so that it is the same whatever the lights
+  // beside it: a capture light by its place at capture, an added one by a hash of its id.
+  std::uint64_t seed_index(const std::string& id) const {
+    const auto it = capture_index.find(id);
+    return it != capture_index.end() ? it->second : std::hash<std::string>{}(id);
+  }
 
   // The model radiance light alone produces at unit state: its direct irradiance at the
   // UPoints, solved for every bounce, and every bounce as the capture's pixels see it (the
@@ -68,18 +87,19 @@ struct Dcp::State {
     return out;
   }
 
-  // Σ state × response, over the lights of `at` (the current ones, or a prediction's),
-  // `replaced` standing in for the responses of the lights it names.
+  // Σ state × response, over the lights of `at` (the present ones, or a prediction's) in their
+  // order, `replaced` standing in for the responses of the lights it names.
   std::shared_ptr<const SnapshotFields> sum_responses(
-      const Scene& at, const std::map<std::size_t, const SnapshotFields*>& replaced = {}) const {
+      const Scene& at, const std::map<std::string, SnapshotFields>& replaced = {}) const {
     auto out = std::make_shared<SnapshotFields>();
     out->total.assign(upoints.size(), Rgb(0.0f));
     out->pixels.assign(views->pixel_count(), Rgb(0.0f));
-    for (std::size_t l = 0; l < responses.size(); ++l) {
-      const Rgb sc = dcp::state_scale(at.lights[l]);
+    for (const Light& light : at.lights) {
+      const Rgb sc = dcp::state_scale(light);
       if (sc == Rgb(0.0f)) continue;
-      const auto it = replaced.find(l);
-      const SnapshotFields& r = it != replaced.end() ? *it->second : responses[l];
+      const auto it = replaced.find(light.id);
+      const SnapshotFields& r =
+          it != replaced.end() ? it->second : responses[model_index(light.id)];
       for (std::size_t k = 0; k < r.total.size(); ++k)
         out->total[k] += sc * r.total[k];
       for (std::size_t p = 0; p < r.pixels.size(); ++p)
@@ -112,10 +132,13 @@ struct Dcp::State {
       report.bounces = std::max(report.bounces, r.bounces);
       report.rays += r.rays;
     }
+    models = lights.lights;
     radiance = sum_responses(lights);
     base->at_capture = *radiance;
-    for (const Light& l : lights.lights)
-      scale_at_capture.emplace(l.id, dcp::state_scale(l));
+    for (std::size_t l = 0; l < lights.lights.size(); ++l) {
+      scale_at_capture.emplace(lights.lights[l].id, dcp::state_scale(lights.lights[l]));
+      capture_index.emplace(lights.lights[l].id, l);
+    }
   }
 
   // After the albedo fit, an entry the capture's views read needs its UPoint links no more,
@@ -148,6 +171,18 @@ struct Dcp::State {
   void check_light(const Light& l, const std::string& field, DcpResult& result,
                    dcp::LightChecks checks = {}) const {
     dcp::check_light(l, field, *room, room_bounds, result, checks);
+  }
+
+  // A new light is checked whole, and may not be larger than the room (its closed forms
+  // would not be finite).
+  void check_added(const Light& l, const std::string& field, DcpResult& result) const {
+    const bool rect = l.type == LightType::Rect;
+    const float size = rect ? std::max(l.width, l.height) : l.radius;
+    if (!(size > 0.0f && size <= glm::length(room_bounds.hi - room_bounds.lo))) {
+      throw DcpError(field + (rect ? ".width" : ".radius"),
+                     "light '" + l.id + "': its size must be > 0 and within the room's");
+    }
+    check_light(l, field, result);
   }
 };
 
@@ -208,115 +243,143 @@ Dcp::Dcp(std::shared_ptr<const Ilf> ilf, const Scene& room, const LightState& ca
 
 Dcp::~Dcp() = default;
 
-// What applying `state` gives, without changing anything: the validated lights after it, and
-// the responses of the lights it moves (rescaled lights keep theirs).
+// What making the lights `next` gives, without changing anything: the validated lights, and
+// the responses of the lights that are new or moved (the others keep theirs).
 struct Dcp::Prediction {
   Scene next;
-  std::map<std::size_t, SnapshotFields> moved;
+  std::map<std::string, SnapshotFields> computed;  // by light id
+  bool changed = false;  // the radiance differs: a response, a scale or the set of lights
   DcpResult result;
 };
 
-Dcp::Prediction Dcp::predict_state(const LightState& state) const {
+Dcp::Prediction Dcp::predict_state(Scene next, const LightState* state) const {
   const State& s = *s_;
   Prediction p;
-  p.next = s.lights;
-  apply_light_state(p.next, state);  // unknown ids and zero directions: SceneError, no change
-  std::map<std::string, std::size_t> field_of;
-  for (std::size_t i = 0; i < state.lights.size(); ++i)
-    field_of.emplace(state.lights[i].id, i);
-  std::vector<std::size_t> moved;
+  p.next = std::move(next);
+  std::map<std::string, std::size_t> field_of;  // errors name the change's index, if any
+  for (std::size_t i = 0; state != nullptr && i < state->lights.size(); ++i)
+    field_of.emplace(state->lights[i].id, i);
+  std::vector<std::size_t> compute;
   for (std::size_t l = 0; l < p.next.lights.size(); ++l) {
     const Light& now = p.next.lights[l];
-    const Light& before = s.lights.lights[l];
+    const Light* before = s.model(now.id);
     const auto f = field_of.find(now.id);
     const std::string field = "lights[" + std::to_string(f != field_of.end() ? f->second : l) + "]";
-    if (!dcp::same_geometry(now, before)) {
-      s.check_light(now, field, p.result, dcp::changed_aspects(now, before));
-      moved.push_back(l);
-    } else if (!dcp::same_scale(now, before)) {
-      s.check_light(now, field, p.result, dcp::changed_aspects(now, before));
-      ++p.result.lights_rescaled;
+    const bool present = s.lights.find_light(now.id) != nullptr;
+    if (before == nullptr) {
+      s.check_added(now, field, p.result);
+      compute.push_back(l);
+      ++p.result.lights_added;
+    } else if (!dcp::same_geometry(now, *before)) {
+      s.check_light(now, field, p.result, dcp::changed_aspects(now, *before));
+      compute.push_back(l);
+      ++(present ? p.result.lights_moved : p.result.lights_added);
+    } else if (!present || !dcp::same_scale(now, *before)) {
+      s.check_light(now, field, p.result, dcp::changed_aspects(now, *before));
+      ++(present ? p.result.lights_rescaled : p.result.lights_added);
     } else {
       ++p.result.lights_unchanged;
     }
   }
-  for (const std::size_t l : moved)  // everything is valid: compute
-    p.moved.emplace(l, s.response(p.next.lights[l], l, &p.result));
-  p.result.lights_moved = moved.size();
+  for (const Light& l : s.lights.lights)
+    if (p.next.find_light(l.id) == nullptr) ++p.result.lights_removed;
+  for (const std::size_t l : compute) {  // everything is valid: compute
+    const Light& light = p.next.lights[l];
+    p.computed.emplace(light.id, s.response(light, s.seed_index(light.id), &p.result));
+  }
+  // The same lights in another order sum in another order.
+  const bool reordered = !std::equal(p.next.lights.begin(), p.next.lights.end(),
+                                     s.lights.lights.begin(), s.lights.lights.end(),
+                                     [](const Light& a, const Light& b) { return a.id == b.id; });
+  p.changed = reordered || !compute.empty() || p.result.lights_rescaled > 0 ||
+              p.result.lights_added > 0 || p.result.lights_removed > 0;
   return p;
+}
+
+Dcp::Prediction Dcp::predict_change(const LightState& state) const {
+  Scene next = s_->lights;
+  apply_light_state(next, state);  // unknown ids and zero directions: SceneError, no change
+  return predict_state(std::move(next), &state);
+}
+
+DcpResult Dcp::commit(Prediction p) {
+  State& s = *s_;
+  for (auto& [id, response] : p.computed) {
+    if (s.model(id) == nullptr) {
+      s.models.push_back(*p.next.find_light(id));
+      s.responses.push_back(std::move(response));
+    } else {
+      s.responses[s.model_index(id)] = std::move(response);
+    }
+  }
+  for (const Light& l : p.next.lights)
+    s.models[s.model_index(l.id)] = l;
+  s.lights = std::move(p.next);
+  if (p.changed) s.radiance = s.sum_responses(s.lights);
+  return p.result;
 }
 
 DcpResult Dcp::apply(const LightState& state) {
   const auto t0 = Clock::now();
-  State& s = *s_;
-  Prediction p = predict_state(state);
-  for (auto& [l, response] : p.moved)  // commit
-    s.responses[l] = std::move(response);
-  const bool changed = !p.moved.empty() || p.result.lights_rescaled > 0;
-  s.lights = std::move(p.next);
-  if (changed) s.radiance = s.sum_responses(s.lights);
-  p.result.seconds = seconds_since(t0);
-  return p.result;
+  DcpResult r = commit(predict_change(state));
+  r.seconds = seconds_since(t0);
+  return r;
+}
+
+DcpResult Dcp::apply_lights(const Scene& lights) {
+  const auto t0 = Clock::now();
+  DcpResult r = commit(predict_state(lights, nullptr));
+  r.seconds = seconds_since(t0);
+  return r;
+}
+
+Snapshot Dcp::snapshot_of(const Prediction& p) const {
+  return snapshot_of(p.next, p.changed ? s_->sum_responses(p.next, p.computed) : s_->radiance);
 }
 
 Snapshot Dcp::predict(const LightState& state) const {
-  const Prediction p = predict_state(state);
-  std::map<std::size_t, const SnapshotFields*> replaced;
-  for (const auto& [l, response] : p.moved)
-    replaced.emplace(l, &response);
-  const bool changed = !p.moved.empty() || p.result.lights_rescaled > 0;
-  return snapshot_of(p.next, changed ? s_->sum_responses(p.next, replaced) : s_->radiance);
+  return snapshot_of(predict_change(state));
+}
+
+Snapshot Dcp::predict_lights(const Scene& lights) const {
+  return snapshot_of(predict_state(lights, nullptr));
 }
 
 void Dcp::validate(const Scene& lights, const LightState& state) const {
   DcpResult unused;
   for (std::size_t i = 0; i < state.lights.size(); ++i) {
     const LightChange& c = state.lights[i];
+    if (c.removed && !c.added) continue;  // gone: nothing left to judge
     const Light* l = lights.find_light(c.id);
-    if (l == nullptr)
-      throw DcpError("lights[" + std::to_string(i) + "].id", "no light '" + c.id + "'");
+    const std::string field = "lights[" + std::to_string(i) + "]";
+    if (l == nullptr) throw DcpError(field + ".id", "no light '" + c.id + "'");
+    if (c.added) {
+      s_->check_added(*l, field, unused);
+      continue;
+    }
     // Only the fields the change sets: "on" alone needs no check.
     const dcp::LightChecks checks{c.position.has_value(), c.direction.has_value(),
                                   c.intensity.has_value() || c.color.has_value()};
-    s_->check_light(*l, "lights[" + std::to_string(i) + "]", unused, checks);
+    s_->check_light(*l, field, unused, checks);
   }
 }
 
 DcpResult Dcp::add_light(const Light& model) {
-  const auto t0 = Clock::now();
-  State& s = *s_;
-  DcpResult result;
   if (model.id.empty()) throw DcpError("id", "DCP: a new light needs an id");
-  if (s.lights.find_light(model.id) != nullptr)
+  if (s_->lights.find_light(model.id) != nullptr)
     throw DcpError("id", "DCP: light '" + model.id + "' already exists");
-  if (!(model.radius > 0.0f) || !std::isfinite(model.radius))
-    throw DcpError("radius", "light '" + model.id + "': radius must be > 0");
-  s.check_light(model, "light", result);
-  SnapshotFields r = s.response(model, s.responses.size(), &result);
-  s.lights.lights.push_back(model);
-  s.responses.push_back(std::move(r));
-  result.lights_added = 1;
-  result.lights_unchanged = s.lights.lights.size() - 1;
-  s.radiance = s.sum_responses(s.lights);
-  result.seconds = seconds_since(t0);
-  return result;
+  LightChange add;
+  add.id = model.id;
+  add.added = model;
+  return apply(LightState{{add}});
 }
 
 DcpResult Dcp::remove_light(const std::string& id) {
-  const auto t0 = Clock::now();
-  State& s = *s_;
-  DcpResult result;
-  const auto it = std::find_if(s.lights.lights.begin(), s.lights.lights.end(),
-                               [&](const Light& l) { return l.id == id; });
-  if (it == s.lights.lights.end()) throw DcpError("id", "DCP: no light '" + id + "'");
-  const auto index = static_cast<std::size_t>(it - s.lights.lights.begin());
-  s.lights.lights.erase(it);
-  s.responses.erase(s.responses.begin() + static_cast<std::ptrdiff_t>(index));
-  result.lights_removed = 1;
-  result.lights_unchanged = s.lights.lights.size();
-  s.radiance = s.sum_responses(s.lights);
-  result.seconds = seconds_since(t0);
-  return result;
+  if (s_->lights.find_light(id) == nullptr) throw DcpError("id", "DCP: no light '" + id + "'");
+  LightChange remove;
+  remove.id = id;
+  remove.removed = true;
+  return apply(LightState{{remove}});
 }
 
 Snapshot Dcp::snapshot() const {

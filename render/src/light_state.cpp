@@ -9,6 +9,7 @@
 #include "file_bytes.hpp"
 
 #include <tilf/render/json_reader.hpp>
+#include <tilf/render/light_json.hpp>
 #include <tilf/render/light_state.hpp>
 
 namespace tilf {
@@ -77,7 +78,8 @@ Vec3 turned_tangent(const Vec3& from, const Vec3& to, const Vec3& tangent) {
 LightChange read_change(const JsonObject& l) {
   LightChange change;
   change.id = l.string("id");
-  l.allow({"id", "position", "direction", "tangent", "intensity", "color", "on"}, "a light state");
+  l.allow({"id", "position", "direction", "tangent", "intensity", "color", "on", "remove", "add"},
+          "a light state");
   if (l.has("position")) change.position = l.vec3("position");
   if (l.has("direction")) change.direction = l.vec3("direction");
   if (l.has("tangent")) {
@@ -87,6 +89,12 @@ LightChange read_change(const JsonObject& l) {
   if (l.has("intensity")) change.intensity = l.number("intensity", kStateIntensity);
   if (l.has("color")) change.color = l.rgb("color", kStateColor);
   if (l.has("on")) change.on = json_reader::read_bool(l.at("on"), l.field("on"));
+  if (l.has("remove")) change.removed = json_reader::read_bool(l.at("remove"), l.field("remove"));
+  if (l.has("add")) {
+    change.added = light_from_json(l.at("add"), l.field("add"));
+    if (change.added->id != change.id)
+      fail(field_key(l.field("add"), "id"), "an added light's id must be the change's");
+  }
   return change;
 }
 
@@ -118,12 +126,15 @@ void validate_change(LightChange& c, const std::string& field) {
 // The light as the change leaves it must emit a finite amount: the scene's emission times
 // the state's intensity and colour (what the renderer multiplies), and its power (what it
 // picks lights by). Each bound alone does not see a scene whose emission is already huge.
+// An added light is judged whole: its emission and size are new.
 void check_emission(const Light& declared, const LightChange& change, const std::string& field) {
-  if (!change.intensity && !change.color) return;
+  if (!change.intensity && !change.color && !change.added) return;
   Light light = declared;
   light.on = true;
   if (change.intensity) light.intensity = *change.intensity;
   if (change.color) light.color = *change.color;
+  if (!is_finite(light.emission) || !is_finite(light.color) || !std::isfinite(light.intensity))
+    fail(field_key(field, "intensity"), "emission, intensity and colour must be finite");
   const glm::dvec3 product =
       glm::dvec3(light.emission) * static_cast<double>(light.intensity) * glm::dvec3(light.color);
   const double largest = std::max({product.x, product.y, product.z});
@@ -131,7 +142,7 @@ void check_emission(const Light& declared, const LightChange& change, const std:
       std::isfinite(light_power(light))) {
     return;
   }
-  const std::string key = change.intensity ? "intensity" : "color";
+  const std::string key = change.intensity || change.added ? "intensity" : "color";
   fail(field_key(field, key), "intensity x color x the scene's emission " +
                                   json_reader::format_vec(declared.emission) + " is too large (" +
                                   json_reader::format_number(largest) + ")");
@@ -145,6 +156,24 @@ const Light& known_light(const Scene& scene, const std::string& id, const std::s
                             "unknown light id '" + id + "' (" + known_ids(scene) + ")");
   }
   return *light;
+}
+
+bool sets_fields(const LightChange& c) {
+  return c.position || c.direction || c.tangent || c.intensity || c.color || c.on;
+}
+
+// The light a change sets fields of: the one it adds, or the scene's.
+const Light& declared_light(const Scene& scene, const LightChange& c, const std::string& field) {
+  const std::string id_field = field_key(field, "id");
+  if (c.removed) known_light(scene, c.id, field);
+  if (!c.added) {
+    if (c.removed && sets_fields(c)) fail(id_field, "light '" + c.id + "': a removal sets nothing");
+    return known_light(scene, c.id, field);
+  }
+  if (c.added->id != c.id) fail(id_field, "an added light's id must be the change's");
+  if (!c.removed && scene.find_light(c.id) != nullptr)
+    throw LightExistsError(id_field, "light '" + c.id + "' exists already");
+  return *c.added;
 }
 
 // Runs one light's checks, naming the light in the message: "lights[3]" alone is hard to
@@ -177,7 +206,7 @@ LightState validate_light_state(LightState state, const Scene& scene) {
   for (std::size_t i = 0; i < state.lights.size(); ++i) {
     LightChange& c = state.lights[i];
     const std::string field = field_index("lights", i);
-    const Light& declared = known_light(scene, c.id, field);
+    const Light& declared = declared_light(scene, c, field);
     for (std::size_t j = 0; j < i; ++j) {
       if (state.lights[j].id == c.id) {
         fail(field_key(field, "id"),
@@ -188,6 +217,14 @@ LightState validate_light_state(LightState state, const Scene& scene) {
       validate_change(c, field);
       check_emission(declared, c, field);
     });
+  }
+  return state;
+}
+
+LightState validate_light_values(LightState state) {
+  for (std::size_t i = 0; i < state.lights.size(); ++i) {
+    LightChange& c = state.lights[i];
+    for_light(c.id, [&] { validate_change(c, field_index("lights", i)); });
   }
   return state;
 }
@@ -211,17 +248,39 @@ LightState load_light_state(const std::filesystem::path& path, const Scene& scen
   }
 }
 
-void apply_light_state(Scene& scene, const LightState& state) {
-  // Check first, so that a state built in code with a bad change leaves the scene untouched.
+namespace {
+
+// The checks of apply_light_state: every light a change removes or sets is there by then, every
+// light it adds is not.
+void check_applicable(const Scene& scene, const LightState& state) {
+  Scene ids;  // the lights' ids as the changes leave them
+  for (const Light& l : scene.lights)
+    ids.lights.push_back(Light{l.id});
   for (std::size_t i = 0; i < state.lights.size(); ++i) {
     const LightChange& c = state.lights[i];
     const std::string field = field_index("lights", i);
-    known_light(scene, c.id, field);
+    if (c.removed || !c.added) known_light(ids, c.id, field);
+    if (c.removed) std::erase_if(ids.lights, [&](const Light& l) { return l.id == c.id; });
+    if (c.added) {
+      if (ids.find_light(c.id) != nullptr)
+        throw LightExistsError(field_key(field, "id"), "light '" + c.id + "' exists already");
+      ids.lights.push_back(Light{c.id});
+    }
     if (c.direction && !(glm::length(*c.direction) > 0.0f && is_finite(*c.direction))) {
       fail(field_key(field, "direction"), "light '" + c.id + "': direction has zero length");
     }
   }
+}
+
+}  // namespace
+
+void apply_light_state(Scene& scene, const LightState& state) {
+  // Check first, so that a state built in code with a bad change leaves the scene untouched.
+  check_applicable(scene, state);
   for (const LightChange& c : state.lights) {
+    if (c.removed) std::erase_if(scene.lights, [&](const Light& l) { return l.id == c.id; });
+    if (c.added) scene.lights.push_back(*c.added);
+    if (c.removed && !c.added) continue;
     Light& light = *scene.find_light(c.id);
     if (c.position) light.position = *c.position;
     if (c.direction) {
@@ -240,7 +299,7 @@ void apply_light_state(Scene& scene, const LightState& state) {
 LightState complete(const LightState& change, const Scene& before) {
   LightState out = change;
   for (LightChange& c : out.lights) {
-    const Light* light = before.find_light(c.id);
+    const Light* light = c.added ? &*c.added : c.removed ? nullptr : before.find_light(c.id);
     // Only a rect's width edge shows, so only a rect's change needs it.
     if (!c.direction || c.tangent || light == nullptr || light->type != LightType::Rect) continue;
     const Vec3 d = glm::normalize(*c.direction);
@@ -256,6 +315,22 @@ LightState compose(const LightState& a, const LightState& b) {
                            [&](const LightChange& x) { return x.id == c.id; });
     if (it == out.lights.end()) {
       out.lights.push_back(c);
+      continue;
+    }
+    if (c.added || c.removed) {
+      // Whether the light was there before a: then the composition removes it first.
+      const bool there_before = it->removed || !it->added;
+      out.lights.erase(it);
+      if (c.added) {
+        LightChange added = c;
+        added.removed = there_before;
+        out.lights.push_back(std::move(added));  // last, where applying b appends it
+      } else if (there_before) {
+        LightChange removal;
+        removal.id = c.id;
+        removal.removed = true;
+        out.lights.push_back(std::move(removal));  // a removal's place does not matter
+      }
       continue;
     }
     if (c.position) it->position = c.position;
@@ -284,6 +359,8 @@ nlohmann::json to_json(const LightState& state) {
     if (c.intensity) entry["intensity"] = shortest(*c.intensity);
     if (c.color) entry["color"] = to_array(*c.color);
     if (c.on) entry["on"] = *c.on;
+    if (c.removed) entry["remove"] = true;
+    if (c.added) entry["add"] = light_to_json(*c.added);
     lights.push_back(std::move(entry));
   }
   return json{{"lights", std::move(lights)}};

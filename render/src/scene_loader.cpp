@@ -593,6 +593,10 @@ Camera parse_camera(const nlohmann::json& json, const std::string& field) {
   return read_camera(JsonObject(json, field));
 }
 
+Light parse_light(const nlohmann::json& json, const std::string& field) {
+  return read_light(JsonObject(json, field));
+}
+
 Camera load_camera(const std::filesystem::path& path) {
   return with_file(path, [](const json& j, Context&) { return parse_camera(j); });
 }

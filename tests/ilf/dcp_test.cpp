@@ -1160,6 +1160,57 @@ TEST(Dcp, AddedLightAppearsAndRemovingItRestores) {
   EXPECT_THROW(dcp.remove_light("bulb"), ilf::DcpError);
 }
 
+// The lights DCP holds responses for only grow: an addition costs one light's rays, a removal
+// none, and the snapshot of either set of lights is exact whichever set the DCP holds (a past
+// version predicted after a later addition does not see the new light).
+TEST(Dcp, AdditionsCostOneResponseRemovalsNoneAndEitherSetPredictsExactly) {
+  const CapturedRoom& c = captured_room();
+  ilf::Dcp dcp(c.ilf, c.room, current_light_state(c.room), small_options());
+  const Scene at_capture = dcp.lights_scene();
+  const std::vector<Rgb> original = materialized(dcp);
+  LightChange add{"bulb"};
+  add.added = test::point_light("bulb", Vec3(3, 3, -3), 20.0f, 0.05f);
+  const ilf::DcpResult added = dcp.apply(LightState{{add}});
+  EXPECT_EQ(added.lights_added, 1u);
+  EXPECT_EQ(added.lights_unchanged, 1u);
+  EXPECT_EQ(added.lights_moved + added.lights_rescaled, 0u);
+  EXPECT_GT(added.rays, 0u);
+  const Scene with_bulb = dcp.lights_scene();
+  const std::vector<Rgb> lit = materialized(dcp);
+  EXPECT_GT(max_relative_difference(lit, original), 0.1f);
+  EXPECT_EQ(dcp.predict_lights(at_capture).materialize().table, original);
+  EXPECT_EQ(dcp.predict_lights(at_capture).lights().size(), 1u);
+
+  LightChange remove{"bulb"};
+  remove.removed = true;
+  const ilf::DcpResult removed = dcp.apply(LightState{{remove}});
+  EXPECT_EQ(removed.lights_removed, 1u);
+  EXPECT_EQ(removed.rays, 0u);
+  EXPECT_EQ(materialized(dcp), original);
+  EXPECT_EQ(dcp.lights().size(), 1u);
+  EXPECT_EQ(dcp.predict_lights(with_bulb).materialize().table, lit);
+  // Present again as it was: its response is kept.
+  const ilf::DcpResult again = dcp.apply_lights(with_bulb);
+  EXPECT_EQ(again.lights_added, 1u);
+  EXPECT_EQ(again.rays, 0u);
+  EXPECT_EQ(materialized(dcp), lit);
+  // Added elsewhere under the same id: a new response.
+  Scene moved = with_bulb;
+  moved.lights.back().position = Vec3(-3, 3, 3);
+  EXPECT_GT(dcp.apply_lights(moved).rays, 0u);
+  EXPECT_EQ(dcp.predict_lights(with_bulb).materialize().table, lit);
+  EXPECT_EQ(dcp.predict_lights(at_capture).materialize().table, original);
+  // Invalid additions change nothing.
+  const std::vector<Rgb> before = materialized(dcp);
+  LightChange outside{"far"};
+  outside.added = test::point_light("far", Vec3(0, 50, 0), 1.0f, 0.05f);
+  LightChange huge{"huge"};
+  huge.added = test::point_light("huge", Vec3(0, 3, 0), 1.0f, 1e30f);
+  for (const LightChange& bad : {outside, huge})
+    EXPECT_THROW(dcp.apply(LightState{{bad}}), ilf::DcpError) << bad.id;
+  EXPECT_EQ(materialized(dcp), before);
+}
+
 // A model stored outside the room (a coarse capture fitted simple-room's spot at y = 8.4 m, the
 // ceiling at 6 m) must not make the light unchangeable: a change is judged on the fields it
 // sets. Moving it is checked as before, and moving it back inside is accepted.

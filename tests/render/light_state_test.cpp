@@ -541,3 +541,132 @@ TEST(LightState, AStateBuiltInCodeIsValidatedAsItsJsonWouldBe) {
 
 }  // namespace
 }  // namespace tilf
+
+namespace tilf {
+namespace {
+
+LightChange addition(const Light& light) {
+  LightChange c{light.id};
+  c.added = light;
+  return c;
+}
+
+LightChange removal(const std::string& id) {
+  LightChange c{id};
+  c.removed = true;
+  return c;
+}
+
+// A point light of the scene format, as POST /v1/lights takes it.
+Light bulb(const std::string& id, float x) {
+  return parse_light(json{{"id", id},
+                          {"type", "point"},
+                          {"position", {x, 2.0, 0.5}},
+                          {"intensity", {3, 2, 1}},
+                          {"radius", 0.03},
+                          {"color", 0.5}});
+}
+
+std::vector<std::string> ids(const Scene& s) {
+  std::vector<std::string> out;
+  for (const Light& l : s.lights)
+    out.push_back(l.id);
+  return out;
+}
+
+TEST(LightState, AdditionsAndRemovalsAreValidatedAgainstTheLightsAsTheyStand) {
+  const Scene scene = studio();
+  const LightState add{{addition(bulb("bulb", 0.2f))}};
+  EXPECT_NO_THROW(validate_light_state(add, scene));
+  Scene with = scene;
+  apply_light_state(with, add);
+  ASSERT_NE(with.find_light("bulb"), nullptr);
+  expect_same_light(*with.find_light("bulb"), bulb("bulb", 0.2f));
+  // The id exists: the same error whether validated or applied, and nothing changes.
+  for (const auto& check :
+       std::initializer_list<std::function<void()>>{[&] { validate_light_state(add, with); },
+                                                    [&] {
+                                                      Scene copy = with;
+                                                      apply_light_state(copy, add);
+                                                    }}) {
+    try {
+      check();
+      ADD_FAILURE() << "an existing id was added again";
+    } catch (const LightExistsError& e) {
+      EXPECT_EQ(e.field(), "lights[0].id");
+    }
+  }
+  EXPECT_THROW(validate_light_state(LightState{{removal("nothing")}}, scene), UnknownLightError);
+  LightChange remove_and_dim = removal("spot");
+  remove_and_dim.intensity = 0.5f;
+  EXPECT_THROW(validate_light_state(LightState{{remove_and_dim}}, scene), SceneError);
+  Light loud = bulb("loud", 0.0f);
+  loud.emission = Rgb(3e38f);
+  loud.intensity = 10.0f;
+  try {
+    validate_light_state(LightState{{addition(loud)}}, scene);
+    ADD_FAILURE() << "an infinite emission was added";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), "lights[0].intensity");
+  }
+  // Removed, the light is unknown to later changes.
+  Scene without = scene;
+  apply_light_state(without, LightState{{removal("spot")}});
+  EXPECT_EQ(without.find_light("spot"), nullptr);
+  EXPECT_EQ(without.lights.size(), scene.lights.size() - 1);
+  EXPECT_THROW(validate_light_state(LightState{{LightChange{"spot"}}}, without), UnknownLightError);
+}
+
+TEST(LightState, AnAddedLightRoundTripsThroughJsonExactly) {
+  LightChange c = addition(bulb("bulb", 0.1f));
+  c.added->direction = glm::normalize(Vec3(0.3f, -1.0f, 0.1f));  // not what JSON normalises to
+  c.added->cone_angle = 0.7f;
+  const LightState back = read_light_state(to_json(LightState{{c, removal("spot")}}));
+  ASSERT_EQ(back.lights.size(), 2u);
+  ASSERT_TRUE(back.lights[0].added);
+  expect_same_light(*back.lights[0].added, *c.added);
+  EXPECT_FALSE(back.lights[0].removed);
+  EXPECT_TRUE(back.lights[1].removed);
+  EXPECT_FALSE(back.lights[1].added);
+  json bad = to_json(LightState{{c}});
+  bad["lights"][0]["add"]["id"] = "other";
+  EXPECT_THROW(read_light_state(bad), SceneError);
+}
+
+// Random changes with additions, removals and additions of removed ids: one composition
+// applied at once leaves the lights, in the same order, as applying them one by one does.
+TEST(LightState, ComposingAdditionsAndRemovalsEqualsApplyingThemInOrder) {
+  const Scene scene = studio();
+  Rng rng(2026, 23);
+  for (int run = 0; run < 200; ++run) {
+    SCOPED_TRACE(run);
+    Scene in_order = scene;
+    LightState merged;
+    const int n = 1 + static_cast<int>(rng.uniform() * 8);
+    for (int k = 0; k < n; ++k) {
+      LightState change = random_change(in_order, rng);
+      const std::string id = rng.uniform() < 0.3f ? "spot" : "bulb" + std::to_string(k % 3);
+      if (in_order.find_light(id) != nullptr && rng.uniform() < 0.5f) {
+        std::erase_if(change.lights, [&](const LightChange& c) { return c.id == id; });
+        change.lights.push_back(removal(id));
+      } else if (in_order.find_light(id) == nullptr) {
+        change.lights.push_back(addition(bulb(id, rng.uniform())));
+        if (rng.uniform() < 0.5f) change.lights.back().intensity = 2 * rng.uniform();
+      }
+      change = validate_light_state(change, in_order);
+      merged = compose(merged, complete(change, in_order));
+      apply_light_state(in_order, change);
+    }
+    Scene at_once = scene;
+    apply_light_state(at_once, merged);
+    ASSERT_EQ(ids(at_once), ids(in_order));
+    for (const Light& l : in_order.lights)
+      expect_near_light(l, *at_once.find_light(l.id));
+    Scene from_json = scene;
+    apply_light_state(from_json, read_light_state(to_json(merged)));
+    ASSERT_EQ(ids(from_json), ids(in_order));
+  }
+}
+
+}  // namespace
+}  // namespace tilf

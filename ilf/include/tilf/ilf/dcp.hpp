@@ -105,15 +105,23 @@ class Dcp {
   Dcp(const Dcp&) = delete;
   Dcp& operator=(const Dcp&) = delete;
 
-  // Applies a light state (ids must be the models'; see lights_scene() for parsing JSON).
-  // Validated as a whole first: on a DcpError or SceneError nothing changes.
+  // Applies a light state (ids must be the models'; see lights_scene() for parsing JSON), its
+  // additions and removals included. Validated as a whole first: on a DcpError or SceneError
+  // nothing changes. The lights the DCP holds responses for only grow: a removed light keeps
+  // its response (a removal is a sum), so that a light present again with the same geometry
+  // (a past version predicted) costs no rays; a new light costs its response.
   DcpResult apply(const LightState& state);
+  // Makes the present lights exactly `lights` (a scene holding light models only, such as
+  // lights_scene() after changes): each compared by id with what the DCP holds, at the same
+  // cost as the change between them.
+  DcpResult apply_lights(const Scene& lights);
   // Checks, without changing anything, that the lights of `lights` that `state` mentions could
   // be applied (inside the room, not inside a solid, finite), on the fields state sets only (a
   // stored value it leaves alone is not judged again): throws DcpError naming
   // "lights[i].<field>" by the index in state. Safe to call while another thread applies.
   void validate(const Scene& lights, const LightState& state) const;
-  // A light that the capture did not contain, with its absolute emission and state.
+  // A light that the capture did not contain, with its absolute emission and state; apply()
+  // with that addition (or removal).
   DcpResult add_light(const Light& model);
   DcpResult remove_light(const std::string& id);
 
@@ -121,8 +129,11 @@ class Dcp {
   // The snapshot apply(state) would give, without changing anything (safe beside other
   // readers; apply() must not run at the same time). Throws as apply() does.
   Snapshot predict(const LightState& state) const;
-  const std::vector<Light>& lights() const;
-  // A scene holding only the current light models: what parse_light_state validates against.
+  // The snapshot of exactly these lights (apply_lights without changing anything): a past
+  // version's lights, whatever lights the DCP holds now.
+  Snapshot predict_lights(const Scene& lights) const;
+  const std::vector<Light>& lights() const;  // present
+  // A scene holding only the present light models: what parse_light_state validates against.
   const Scene& lights_scene() const;
 
   const DcpPrecomputeReport& precompute_report() const;
@@ -132,7 +143,11 @@ class Dcp {
  private:
   struct State;
   struct Prediction;
-  Prediction predict_state(const LightState& state) const;
+  // state, if given: the change that led to `next`, whose indices errors name.
+  Prediction predict_state(Scene next, const LightState* state) const;
+  Prediction predict_change(const LightState& state) const;
+  DcpResult commit(Prediction p);
+  Snapshot snapshot_of(const Prediction& p) const;
   Snapshot snapshot_of(const Scene& lights, std::shared_ptr<const SnapshotFields> radiance) const;
   std::unique_ptr<State> s_;
 };

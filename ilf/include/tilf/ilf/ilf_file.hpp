@@ -25,6 +25,7 @@
 // Radiance is stored as float: half would halve the file at ~5e-4 relative error, below the
 // noise floor, but DCP's change factors and bit-identical round trips are simpler in float.
 #include <tilf/ilf/ilf.hpp>
+#include <tilf/render/light_json.hpp>
 
 #include <filesystem>
 #include <string>
@@ -40,9 +41,8 @@ void save_ilf(const std::filesystem::path& path, const Ilf& ilf);
 // (the section, or the record's field).
 Ilf load_ilf(const std::filesystem::path& path);
 
-nlohmann::json light_to_json(const Light& light);
-// A light model as light_to_json writes it, every number finite and fitting a float;
-// otherwise a FieldError naming the field under `field` ("lights[0].radius").
-Light light_from_json(const nlohmann::json& j, const std::string& field = "light");
+// The light models' JSON (render/light_json.hpp).
+using tilf::light_from_json;
+using tilf::light_to_json;
 
 }  // namespace tilf::ilf

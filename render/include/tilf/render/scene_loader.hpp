@@ -26,4 +26,9 @@ Scene load_scene(const std::filesystem::path& path);
 Camera parse_camera(const nlohmann::json& json, const std::string& field = "");
 Camera load_camera(const std::filesystem::path& path);
 
+// One light as in a scene's "lights" (docs/scene-format.md: id, type, position, emission, …),
+// with the same checks; field is its JSON path in errors (empty: the document). The checks
+// that need the whole scene (unique ids, the capture region kept free) are the caller's.
+Light parse_light(const nlohmann::json& json, const std::string& field = "");
+
 }  // namespace tilf
