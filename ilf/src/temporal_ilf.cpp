@@ -22,6 +22,8 @@ LightState accept_change(const LightState& change, const Scene& before, const Dc
     completed = complete(validate_light_state(change, before), before);
   } catch (const UnknownLightError& e) {
     throw ChangeError(ChangeErrorCode::UnknownLight, e.field(), e.what());
+  } catch (const LightExistsError& e) {
+    throw ChangeError(ChangeErrorCode::Conflict, e.field(), e.what());
   } catch (const SceneError& e) {
     throw ChangeError(ChangeErrorCode::Invalid, e.field(), e.what());
   }
@@ -97,13 +99,17 @@ Version LightTimeline::at(std::int64_t t_ns) const {
 }
 
 LightState LightTimeline::state_at(std::int64_t id) const {
-  if (id >= last_.id) return current_light_state(lights_);
+  return current_light_state(lights_at(id));
+}
+
+Scene LightTimeline::lights_at(std::int64_t id) const {
+  if (id >= last_.id) return lights_;
   Scene s = at_capture_;
   if (id >= checkpoint_.version.id) {
     s = checkpoint_lights_;
     for (auto it = recent_.begin(); it != recent_.end() && it->id <= id; ++it)
       apply_light_state(s, it->change);
-    return current_light_state(s);
+    return s;
   }
   // Before the newest checkpoint: from the one before it in the store, and its events.
   const Checkpoint c = store_.checkpoint(id).value_or(Checkpoint{});
@@ -120,15 +126,7 @@ LightState LightTimeline::state_at(std::int64_t id) const {
     }
     if (batch.back().id > id) break;
   }
-  return current_light_state(s);
-}
-
-LightState LightTimeline::changes_since(std::int64_t id) const {
-  LightState out = id < checkpoint_.version.id ? checkpoint_.lights : LightState{};
-  for (const LightEvent& e : recent_) {
-    if (e.id > id) out = compose(out, e.change);
-  }
-  return out;
+  return s;
 }
 
 std::optional<SnapshotAt> SnapshotCache::find(std::int64_t version) const {

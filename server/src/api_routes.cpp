@@ -310,8 +310,10 @@ void get_light(const Request& req, Response& res, Context& ctx) {
   const nlohmann::json* light = find_light(now, id);
   if (light == nullptr) throw HttpError(404, "unknown_light", "id", "no light '" + id + "'");
   const nlohmann::json* at_capture = find_light(captured, id);
+  const std::optional<Light> model = ctx.temporal.light(id);
   send_json(res, {{"light", *light},
                   {"captured", at_capture ? *at_capture : nlohmann::json(nullptr)},
+                  {"model", model ? light_to_json(*model) : nlohmann::json(nullptr)},
                   {"event_id", last}});
 }
 
@@ -345,17 +347,18 @@ void post_change(const Request& req, Response& res, Context& ctx) {
   send_json(res, answer, 202);
 }
 
-// POST /v1/changes, with an optional Idempotency-Key: a retry of an answered change gets the
-// first answer again (marked Idempotent-Replayed), not a second event.
-void post_changes(const Request& req, Response& res, Context& ctx) {
-  if (!req.has_header("Idempotency-Key")) return post_change(req, res, ctx);
+// A POST with an optional Idempotency-Key: a retry of an answered request gets the first
+// answer again (marked Idempotent-Replayed), not a second event. Keys are shared by the POST
+// routes; a key reused on another route is another body.
+void with_idempotency(const Request& req, Response& res, Context& ctx, const RouteHandler& post) {
+  if (!req.has_header("Idempotency-Key")) return post(req, res, ctx);
   const std::string key = req.get_header_value("Idempotency-Key");
   if (req.get_header_value_count("Idempotency-Key") > 1 || !IdempotencyCache::valid_key(key)) {
     throw HttpError(400, "invalid", "Idempotency-Key",
                     "Idempotency-Key: one key of 1 to 128 printable characters");
   }
   StoredAnswer first;
-  switch (ctx.idempotency.claim(key, req.body, first)) {
+  switch (ctx.idempotency.claim(key, req.path + "\n" + req.body, first)) {
     case IdempotencyCache::Claim::Replay:
       res.set_header("Idempotent-Replayed", "true");
       if (!first.location.empty()) res.set_header("Location", first.location);
@@ -369,12 +372,70 @@ void post_changes(const Request& req, Response& res, Context& ctx) {
       break;
   }
   try {
-    post_change(req, res, ctx);
+    post(req, res, ctx);
   } catch (...) {
     ctx.idempotency.abandon(key);  // refused or failed: a retry is judged anew
     throw;
   }
   ctx.idempotency.finish(key, {res.status, res.body, res.get_header_value("Location")});
+}
+
+void post_changes(const Request& req, Response& res, Context& ctx) {
+  with_idempotency(req, res, ctx, post_change);
+}
+
+// ---- lights added and removed ------------------------------------------------------------
+
+// A refused addition or removal names the light's own field ("position"), not the change's
+// ("lights[0].position"): the request is one light.
+HttpError light_error(const ChangeError& e, int status) {
+  std::string field = e.field();
+  if (field.starts_with("lights[0].")) field.erase(0, std::string_view("lights[0].").size());
+  return HttpError(status, ilf::change_error_code_name(e.code()), field, e.what());
+}
+
+// Posts an addition or a removal; the 503 of a failed commit as for changes.
+Accepted post_light_event(const Change& change, Response& res, Context& ctx, int unknown_status) {
+  try {
+    return ctx.temporal.post(change, "http");
+  } catch (const ChangeError& e) {
+    const bool unknown = e.code() == ChangeErrorCode::UnknownLight;
+    throw light_error(e, e.code() == ChangeErrorCode::Conflict ? 409
+                         : unknown                             ? unknown_status
+                                                               : 400);
+  } catch (const TimelineError&) {
+    res.set_header("Retry-After", "1");
+    throw HttpError(503, "unavailable", "",
+                    "the timeline could not store the change (nothing changed); retry later");
+  }
+}
+
+nlohmann::json accepted_json(const Accepted& a) {
+  return {{"event_id", a.event_id}, {"version", a.version}, {"t", seconds(a.t_ns)}};
+}
+
+void post_light(const Request& req, Response& res, Context& ctx) {
+  Change change;
+  try {
+    change = parse_light_addition(parse_body(req));
+  } catch (const ChangeError& e) {
+    throw light_error(e, 400);
+  }
+  const std::string id = change.lights.lights.at(0).id;
+  nlohmann::json answer = accepted_json(post_light_event(change, res, ctx, 400));
+  answer["id"] = id;
+  res.set_header("Location", "/v1/lights/" + id);
+  send_json(res, answer, 201);
+}
+
+void post_lights(const Request& req, Response& res, Context& ctx) {
+  with_idempotency(req, res, ctx, post_light);
+}
+
+void delete_light(const Request& req, Response& res, Context& ctx) {
+  const std::string id = req.matches[1];
+  const Accepted a = post_light_event(light_removal(id, time_param(req, "t")), res, ctx, 404);
+  send_json(res, accepted_json(a), 202);
 }
 
 void get_timeline(const Request& req, Response& res, Context& ctx) {
@@ -716,6 +777,8 @@ std::vector<Route> api_routes() {
       {"GET", "/v1/scene", Open, false, get_scene},
       {"GET", "/v1/lights", Open, false, get_lights},
       {"GET", "/v1/lights/{id}", Open, false, get_light},
+      {"POST", "/v1/lights", Write, false, post_lights},
+      {"DELETE", "/v1/lights/{id}", Write, false, delete_light},
       {"POST", "/v1/changes", Write, false, post_changes},
       {"GET", "/v1/timeline", Open, false, get_timeline},
       {"GET", "/v1/timeline/stream", Open, true, get_stream},

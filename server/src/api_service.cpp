@@ -198,8 +198,16 @@ ApiService::ApiService(TemporalIlf& temporal, const ApiOptions& options)
     ++ctx.session_changes;
   };
   PriorSource prior = [&ctx]() -> std::optional<LightState> {
+    // Only the captured lights: one added over the API is no light of the room's, and no
+    // tracker follows it.
+    LightState now = ctx.temporal.lights();
+    const LightState captured = ctx.temporal.lights_at_capture();
+    std::erase_if(now.lights, [&captured](const LightChange& c) {
+      return std::none_of(captured.lights.begin(), captured.lights.end(),
+                          [&c](const LightChange& k) { return k.id == c.id; });
+    });
     try {
-      return validate_light_state(ctx.temporal.lights(), ctx.temporal.room());
+      return validate_light_state(now, ctx.temporal.room());
     } catch (const SceneError&) {
       return std::nullopt;  // the room declares other ids than the ILF: no prior
     }

@@ -31,7 +31,9 @@ constexpr const char* kDocument = R"json({
     "parameters": {
       "t": {"name": "t", "in": "query", "schema": {"type": "number", "minimum": 0, "maximum": 9.2e9},
             "description": "Time in seconds since the Unix epoch (finite, 0 <= t <= 9.2e9, what int64 nanoseconds hold); default: the latest snapshot."},
-      "id": {"name": "id", "in": "path", "required": true, "schema": {"type": "string"}}
+      "id": {"name": "id", "in": "path", "required": true, "schema": {"type": "string"}},
+      "IdempotencyKey": {"name": "Idempotency-Key", "in": "header", "schema": {"type": "string", "minLength": 1, "maxLength": 128, "pattern": "^[ -~]+$"},
+                         "description": "1 to 128 printable characters. A retry with the same key (and route and body) within --idempotency-window seconds (default 600) answers the first answer again and adds no event."}
     },
     "headers": {
       "Retry-After": {"description": "Seconds to wait before retrying.", "schema": {"type": "integer", "minimum": 0}}
@@ -48,7 +50,7 @@ constexpr const char* kDocument = R"json({
                    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "RequestTimeout": {"description": "The whole request (head and body) did not arrive within --request-timeout seconds of its first byte (request_timeout); the connection is closed.",
                          "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
-      "Conflict": {"description": "The change's t is before the timeline's last event (conflict).",
+      "Conflict": {"description": "The change's t is before the timeline's last event, or an added light's id is a present light's (conflict).",
                    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "KeyReused": {"description": "The Idempotency-Key was used within the window for another body (idempotency_key_reused).",
                     "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
@@ -103,7 +105,17 @@ constexpr const char* kDocument = R"json({
       },
       "Accepted": {
         "type": "object",
-        "properties": {"event_id": {"type": "integer"}, "version": {"type": "integer"}, "t": {"type": "number"}}
+        "properties": {"event_id": {"type": "integer"}, "version": {"type": "integer"}, "t": {"type": "number"},
+                       "id": {"type": "string", "description": "POST /v1/lights: the light added"}}
+      },
+      "LightDefinition": {
+        "type": "object", "required": ["id", "type", "position"],
+        "description": "One light in the scene format (docs/scene-format.md, lights[i]: point and spot take intensity (W/sr), rect radiance; radius, direction, cone_angle_deg, falloff, width, height, tangent, two_sided, color, on), validated as a scene's; inside the room, not inside a solid, no larger than the room. id: 1 to 64 of A-Z a-z 0-9 _ - .",
+        "properties": {
+          "id": {"type": "string", "minLength": 1, "maxLength": 64, "pattern": "^[A-Za-z0-9_.-]+$"},
+          "type": {"type": "string", "enum": ["point", "spot", "rect"]},
+          "position": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3},
+          "t": {"type": "number", "minimum": 0, "maximum": 9.2e9, "description": "As a change's t"}}
       },
       "TimelineEvent": {
         "type": "object",
@@ -157,20 +169,35 @@ constexpr const char* kDocument = R"json({
     "/v1/lights": {
       "get": {"operationId": "listLights", "summary": "Every light's full state at the timeline's end, with the last event id.",
               "security": [{}],
-              "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/LightState"}}}}}}
+              "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/LightState"}}}}}},
+      "post": {"operationId": "addLight", "summary": "Add a light to the timeline (an event {\"add\": light}); durable before the answer.",
+               "security": [{"bearerAuth": []}],
+               "parameters": [{"$ref": "#/components/parameters/IdempotencyKey"}],
+               "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/LightDefinition"}}}},
+               "responses": {"201": {"description": "Added: the event id, the snapshot version that will include it, and the light's id (Location: /v1/lights/{id}).",
+                                     "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Accepted"}}}},
+                             "409": {"$ref": "#/components/responses/Conflict"},
+                             "422": {"$ref": "#/components/responses/KeyReused"}}}
     },
     "/v1/lights/{id}": {
-      "get": {"operationId": "getLight", "summary": "One light's state now and at capture.",
+      "get": {"operationId": "getLight", "summary": "One light's state now and at capture, and its model (type, geometry, emission).",
               "security": [{}],
               "parameters": [{"$ref": "#/components/parameters/id"}],
               "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"type": "object"}}}},
-                            "404": {"$ref": "#/components/responses/NotFound"}}}
+                            "404": {"$ref": "#/components/responses/NotFound"}}},
+      "delete": {"operationId": "removeLight", "summary": "Remove a light from the timeline (an event {\"remove\": id}); durable before the answer.",
+                 "security": [{"bearerAuth": []}],
+                 "parameters": [{"$ref": "#/components/parameters/id"},
+                                {"name": "t", "in": "query", "schema": {"type": "number", "minimum": 0, "maximum": 9.2e9}, "description": "When it takes effect (s), as a change's t; default now."}],
+                 "responses": {"202": {"description": "Accepted: the event id and the snapshot version that will include it.",
+                                       "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Accepted"}}}},
+                               "404": {"$ref": "#/components/responses/NotFound"},
+                               "409": {"$ref": "#/components/responses/Conflict"}}}
     },
     "/v1/changes": {
       "post": {"operationId": "postChange", "summary": "Append a light change (one or many lights) to the timeline; durable before the answer.",
                "security": [{"bearerAuth": []}],
-               "parameters": [{"name": "Idempotency-Key", "in": "header", "schema": {"type": "string", "minLength": 1, "maxLength": 128, "pattern": "^[ -~]+$"},
-                               "description": "1 to 128 printable characters. A retry with the same key within --idempotency-window seconds (default 600) answers the first answer again and adds no event."}],
+               "parameters": [{"$ref": "#/components/parameters/IdempotencyKey"}],
                "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Change"}}}},
                "responses": {"200": {"description": "The change changes nothing: no event, the current version.",
                                      "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Accepted"}}}},

@@ -4,6 +4,7 @@
 #include <tilf/server/temporal_ilf.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
@@ -54,14 +55,33 @@ void check_skew(std::int64_t t_ns, double max_future_skew) {
   }
 }
 
-// Stored events as typed changes, validated against the ILF's lights: a stored event that does
-// not fit is an error, never dropped.
-std::vector<ilf::LightEvent> read_stored(const Timeline& store, const Scene& lights,
-                                         std::int64_t after_id, std::size_t limit) {
+// A stored event's JSON as the typed change it was accepted as: {"add": light}, {"remove": id}
+// or a light state, read with the readers that accepted it.
+LightState stored_change(const nlohmann::json& state) {
+  if (state.is_object() && state.size() == 1 && state.contains("add")) {
+    LightChange add;
+    add.added = parse_light(state.at("add"), "add");
+    add.id = add.added->id;
+    return validate_light_values(LightState{{add}});
+  }
+  if (state.is_object() && state.size() == 1 && state.contains("remove")) {
+    LightChange remove;
+    remove.id = json_reader::read_string(state.at("remove"), "remove");
+    remove.removed = true;
+    return LightState{{remove}};
+  }
+  return validate_light_values(read_light_state(state));
+}
+
+// Stored events as typed changes, with the values they were accepted with: a stored event that
+// does not fit is an error, never dropped (one naming a light the ILF does not have is refused
+// where the timeline applies it).
+std::vector<ilf::LightEvent> read_stored(const Timeline& store, std::int64_t after_id,
+                                         std::size_t limit) {
   std::vector<ilf::LightEvent> out;
   for (const TimelineEvent& e : store.after(after_id, limit)) {
     try {
-      out.push_back({e.id, e.t_ns, parse_light_state(e.state, lights)});
+      out.push_back({e.id, e.t_ns, stored_change(e.state)});
     } catch (const SceneError& err) {
       throw TimelineError("timeline " + store.path().string() + ": stored event " +
                           std::to_string(e.id) + " does not fit this ILF's lights: " + err.what());
@@ -76,7 +96,7 @@ std::vector<ilf::LightEvent> read_stored(const Timeline& store, const Scene& lig
 // one).
 class StoredEvents final : public ilf::EventStore {
  public:
-  StoredEvents(Timeline& store, Scene lights) : store_(store), lights_(std::move(lights)) {}
+  explicit StoredEvents(Timeline& store) : store_(store) {}
   ilf::Version last() const override {
     const Timeline::Stamp s = store_.last();
     return {s.id, s.t_ns};
@@ -86,7 +106,7 @@ class StoredEvents final : public ilf::EventStore {
     return {s.id, s.t_ns};
   }
   std::vector<ilf::LightEvent> after(std::int64_t after_id, std::size_t limit) const override {
-    return read_stored(store_, lights_, after_id, limit);
+    return read_stored(store_, after_id, limit);
   }
   std::optional<ilf::Checkpoint> checkpoint(std::int64_t id) const override {
     const auto stored = store_.checkpoint(id);
@@ -113,8 +133,28 @@ class StoredEvents final : public ilf::EventStore {
 
  private:
   Timeline& store_;
-  Scene lights_;
 };
+
+namespace {
+
+// A body's "t" (seconds since the Unix epoch, in [0, kMaxTimeSeconds]) as ns, taken out of it.
+std::optional<std::int64_t> take_time(nlohmann::json& body) {
+  const auto it = body.find("t");
+  if (it == body.end()) return std::nullopt;
+  const double t = json_reader::read_double(*it, "t", {0.0, false, kMaxTimeSeconds, false});
+  body.erase(it);
+  return static_cast<std::int64_t>(std::llround(t * 1e9));
+}
+
+// An added light's id ends up in a URL path and a Location header.
+void check_new_id(const std::string& id) {
+  const bool ok = !id.empty() && id.size() <= 64 && std::all_of(id.begin(), id.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+  });
+  if (!ok) json_reader::fail("id", "a new light's id is 1 to 64 of A-Z a-z 0-9 _ - .");
+}
+
+}  // namespace
 
 Change parse_change(const nlohmann::json& body) {
   if (!body.is_object()) {
@@ -124,16 +164,48 @@ Change parse_change(const nlohmann::json& body) {
   Change change;
   change.posted = body;
   try {
-    if (const auto it = change.posted.find("t"); it != change.posted.end()) {
-      const double t = json_reader::read_double(*it, "t", {0.0, false, kMaxTimeSeconds, false});
-      change.t_ns = static_cast<std::int64_t>(std::llround(t * 1e9));
-      change.posted.erase(it);
-    }
+    change.t_ns = take_time(change.posted);
     change.lights = read_light_state(change.posted);
   } catch (const FieldError& e) {
     throw ChangeError(ChangeErrorCode::Invalid, e.field(), e.what());
   }
+  for (std::size_t i = 0; i < change.lights.lights.size(); ++i) {
+    const LightChange& c = change.lights.lights[i];
+    if (c.added || c.removed) {
+      throw ChangeError(
+          ChangeErrorCode::Invalid,
+          json_reader::field_key(json_reader::field_index("lights", i), c.added ? "add" : "remove"),
+          "lights are added with POST /v1/lights and removed with DELETE "
+          "/v1/lights/{id}");
+    }
+  }
   return change;
+}
+
+Change parse_light_addition(const nlohmann::json& body) {
+  if (!body.is_object())
+    throw ChangeError(ChangeErrorCode::Invalid, "", "a light must be a JSON object");
+  Change change;
+  try {
+    nlohmann::json definition = body;
+    change.t_ns = take_time(definition);
+    LightChange add;
+    add.added = parse_light(definition);
+    add.id = add.added->id;
+    check_new_id(add.id);
+    change.lights.lights.push_back(std::move(add));
+    change.posted = {{"add", std::move(definition)}};
+  } catch (const FieldError& e) {
+    throw ChangeError(ChangeErrorCode::Invalid, e.field(), e.what());
+  }
+  return change;
+}
+
+Change light_removal(const std::string& id, std::optional<std::int64_t> t_ns) {
+  LightChange remove;
+  remove.id = id;
+  remove.removed = true;
+  return {LightState{{remove}}, t_ns, {{"remove", id}}};
 }
 
 // The DCP and the thread that applies the timeline to it. A run holds the DCP exclusively;
@@ -141,8 +213,8 @@ Change parse_change(const nlohmann::json& body) {
 // another read.
 class DcpWorker {
  public:
-  // The change to the timeline's end from version `applied` and that end; nullopt: stop.
-  using Next = std::function<std::optional<std::pair<ilf::Version, LightState>>(std::int64_t)>;
+  // The timeline's end after version `applied` and its lights; nullopt: stop.
+  using Next = std::function<std::optional<std::pair<ilf::Version, Scene>>(std::int64_t)>;
   using Publish = std::function<void(const ilf::Version&, const ilf::Snapshot&,
                                      const ilf::DcpResult&, std::int64_t applied_before)>;
 
@@ -168,17 +240,17 @@ class DcpWorker {
     if (thread_.joinable()) thread_.join();
   }
 
-  ilf::Snapshot predict(const LightState& state) const {
+  ilf::Snapshot predict(const Scene& lights) const {
     const std::shared_lock lock(mutex_);
-    return dcp_->predict(state);
+    return dcp_->predict_lights(lights);
   }
 
  private:
-  std::pair<ilf::DcpResult, ilf::Snapshot> apply(std::int64_t version, const LightState& change) {
+  std::pair<ilf::DcpResult, ilf::Snapshot> apply(std::int64_t version, const Scene& lights) {
     const std::lock_guard lock(mutex_);
     ilf::DcpResult r;
     try {
-      r = dcp_->apply(change);
+      r = dcp_->apply_lights(lights);
     } catch (const std::exception& e) {
       // Validated on acceptance, so this is a bug; the version keeps its predecessor's light.
       spdlog::error("DCP could not apply events up to {}: {}", version, e.what());
@@ -199,7 +271,7 @@ struct TemporalIlf::State {
         ilf(std::move(ilf_)),
         worker(std::make_unique<ilf::Dcp>(ilf, room, capture_state, options.dcp)),
         store(store_),
-        stored(store_, worker.dcp().lights_scene()),
+        stored(store_),
         timeline(worker.dcp().lights_scene(), options.checkpoint_every, stored),
         latest{0, 0, worker.dcp().snapshot()},
         cache(options.snapshot_cache) {
@@ -240,7 +312,12 @@ struct TemporalIlf::State {
   bool stop = false;
 
   void resume() {
-    stored.save(timeline.resume());
+    try {
+      stored.save(timeline.resume());
+    } catch (const SceneError& e) {
+      throw TimelineError("timeline " + store.path().string() +
+                          ": a stored event does not fit this ILF's lights: " + e.what());
+    }
     stats.events = timeline.last().id;
     pending = timeline.lights();
     pending_t = timeline.last().t_ns;
@@ -315,13 +392,13 @@ struct TemporalIlf::State {
     return event.id;
   }
 
-  // The worker's work: every event since its last run composed into one change (DCP compares
-  // the lights a change leaves with its own, so it costs only the lights that differ).
-  std::optional<std::pair<ilf::Version, LightState>> next_change(std::int64_t applied) {
+  // The worker's work: the lights after every event since its last run, at once (DCP compares
+  // them with its own, so a burst costs one run of only the lights that differ).
+  std::optional<std::pair<ilf::Version, Scene>> next_change(std::int64_t applied) {
     std::shared_lock lock(mutex);
     changed.wait(lock, [&] { return stop || timeline.last().id > applied; });
     if (stop) return std::nullopt;
-    return std::pair{timeline.last(), timeline.changes_since(applied)};
+    return std::pair{timeline.last(), timeline.lights()};
   }
 
   void publish(const ilf::Version& v, const ilf::Snapshot& snapshot, const ilf::DcpResult& r,
@@ -382,7 +459,7 @@ Accepted TemporalIlf::post(const Change& posted, const std::string& source) {
     }
     const std::int64_t t = posted.t_ns.value_or(std::max(now_ns(), s.pending_t));
     nlohmann::json record = posted.posted.is_null() ? to_json(posted.lights) : posted.posted;
-    with_tangents(record, change);
+    if (record.contains("lights")) with_tangents(record, change);
     // The event's place in the order is fixed here; the disk sync happens outside the lock, so
     // concurrent posts share one commit. A stage refused (a commit failed meanwhile) changes
     // nothing.
@@ -402,12 +479,12 @@ Accepted TemporalIlf::post(const Change& posted, const std::string& source) {
 SnapshotAt TemporalIlf::at(std::int64_t t_ns) {
   State& s = *s_;
   ilf::Version version;
-  LightState target;
+  Scene target;
   {
     const std::shared_lock lock(s.mutex);
     version = s.timeline.at(t_ns);
     if (std::optional<SnapshotAt> hit = s.cache.find(version.id)) return *std::move(hit);
-    target = s.timeline.state_at(version.id);
+    target = s.timeline.lights_at(version.id);
   }
   // Coalesced away, evicted or not yet applied: predicted from the worker's DCP, which a read
   // never changes.
@@ -441,6 +518,12 @@ std::int64_t TemporalIlf::wait_event(std::int64_t after_id,
 LightState TemporalIlf::lights() const {
   const std::shared_lock lock(s_->mutex);
   return current_light_state(s_->timeline.lights());
+}
+
+std::optional<Light> TemporalIlf::light(const std::string& id) const {
+  const std::shared_lock lock(s_->mutex);
+  const Light* l = s_->timeline.lights().find_light(id);
+  return l != nullptr ? std::optional<Light>(*l) : std::nullopt;
 }
 
 LightState TemporalIlf::lights_at_capture() const {

@@ -5,6 +5,7 @@
 #include <tilf/server/temporal_ilf.hpp>
 
 #include <atomic>
+#include <functional>
 #include <thread>
 
 #include "../ilf/probe_fixture.hpp"
@@ -227,6 +228,117 @@ TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
   EXPECT_EQ(t->stats().coalesced, 2u);
   EXPECT_EQ(samples(t->latest().snapshot.materialize()), before);
   EXPECT_FLOAT_EQ(lights(*t)["lights"][0]["intensity"].get<float>(), 0.7f);
+}
+
+nlohmann::json bulb_at(double x, double t) {
+  return {{"id", "bulb"},    {"type", "point"}, {"position", {x, 3.0, -3.0}},
+          {"intensity", 20}, {"radius", 0.05},  {"t", t}};
+}
+
+Accepted remove_light(TemporalIlf& t, const std::string& id, double t_s) {
+  return t.post(light_removal(id, static_cast<std::int64_t>(t_s * 1e9)), "test");
+}
+
+// Lights added and removed: each version's snapshot is what a DCP of its own gives after the
+// events up to it, also predicted while the worker holds other lights, and after a restart
+// (checkpoints between them) the same bit for bit; refused ones change nothing.
+TEST_F(TemporalIlfTest, LightsAddedAndRemovedAreExactAtEveryVersionAndAfterARestart) {
+  TemporalIlfOptions o = small();
+  o.checkpoint_every = 2;
+  o.snapshot_cache = 0;  // past versions are predicted from the worker's DCP
+  std::vector<std::vector<Rgb>> at_version;
+  const std::int64_t s = 1'000'000'000;
+  {
+    Timeline timeline(db_);
+    auto t = open(timeline, o);
+    EXPECT_EQ(t->post(parse_light_addition(bulb_at(3.0, 10.0)), "test").event_id, 1);
+    post(*t, {{"lights", {{{"id", "bulb"}, {"intensity", 0.5}}}}, {"t", 20.0}}, "test");
+    EXPECT_EQ(remove_light(*t, "spot", 30.0).event_id, 3);
+    ASSERT_TRUE(t->wait_applied(3, 20s));
+    // Refused: nothing stored, nothing changed.
+    const nlohmann::json before = lights(*t);
+    const auto refused = [&](const std::function<void()>& post_it, const std::string& code,
+                             const std::string& field) {
+      try {
+        post_it();
+        ADD_FAILURE() << "accepted";
+      } catch (const ChangeError& e) {
+        EXPECT_EQ(ilf::change_error_code_name(e.code()), code) << e.what();
+        EXPECT_EQ(e.field(), field) << e.what();
+      }
+    };
+    refused([&] { t->post(parse_light_addition(bulb_at(-3.0, 40.0)), "test"); }, "conflict",
+            "lights[0].id");
+    refused([&] { remove_light(*t, "spot", 40.0); }, "unknown_light", "lights[0].id");
+    refused([&] { post(*t, spot({{"on", true}}), "test"); }, "unknown_light", "lights[0].id");
+    nlohmann::json outside = bulb_at(0.0, 40.0);
+    outside["id"] = "far";
+    outside["position"] = {0.0, 50.0, 0.0};
+    refused([&] { t->post(parse_light_addition(outside), "test"); }, "invalid",
+            "lights[0].position");
+    outside["position"] = {0.0, 1e38, 0.0};
+    refused([&] { t->post(parse_light_addition(outside), "test"); }, "invalid",
+            "lights[0].position");
+    outside["position"] = {0.0, 3.0, 0.0};
+    outside["radius"] = 3e38;
+    refused([&] { t->post(parse_light_addition(outside), "test"); }, "invalid", "lights[0].radius");
+    outside["intensity"] = 3e38;
+    outside["radius"] = 0.05;
+    outside["color"] = 1000;
+    refused([&] { t->post(parse_light_addition(outside), "test"); }, "invalid",
+            "lights[0].intensity");
+    refused([&] { parse_light_addition({{"id", "x"}, {"type", "point"}}); }, "invalid", "position");
+    refused(
+        [&] {
+          parse_light_addition(
+              {{"id", "a/b"}, {"type", "point"}, {"position", {0, 3, 0}}, {"intensity", 1}});
+        },
+        "invalid", "id");
+    refused(
+        [&] {
+          parse_change({{"lights", {{{"id", "spot"}, {"remove", true}}}}});
+        },
+        "invalid", "lights[0].remove");
+    EXPECT_EQ(timeline.size(), 3u);
+    EXPECT_EQ(lights(*t), before);
+    ASSERT_EQ(before["lights"].size(), 1u);
+    EXPECT_EQ(before["lights"][0]["id"], "bulb");
+    EXPECT_FALSE(t->light("spot"));
+    EXPECT_EQ(t->light("bulb")->emission, Rgb(20.0f));
+    for (int v = 0; v <= 3; ++v)
+      at_version.push_back(samples(t->at(10 * v * s + s).snapshot.materialize()));
+  }
+  // The reference: a DCP of its own, the events applied one by one.
+  ilf::Dcp dcp(capture().ilf, capture().room, current_light_state(capture().room), small().dcp);
+  EXPECT_EQ(at_version[0], samples(dcp.snapshot().materialize()));
+  dcp.apply(parse_light_addition(bulb_at(3.0, 10.0)).lights);
+  EXPECT_EQ(at_version[1], samples(dcp.snapshot().materialize()));
+  dcp.apply(
+      parse_light_state({{"lights", {{{"id", "bulb"}, {"intensity", 0.5}}}}}, dcp.lights_scene()));
+  EXPECT_EQ(at_version[2], samples(dcp.snapshot().materialize()));
+  dcp.remove_light("spot");
+  EXPECT_EQ(at_version[3], samples(dcp.snapshot().materialize()));
+  EXPECT_NE(at_version[1], at_version[0]);
+  EXPECT_NE(at_version[2], at_version[1]);
+  EXPECT_NE(at_version[3], at_version[2]);
+
+  Timeline timeline(db_);
+  auto t = open(timeline, o);  // replayed
+  ASSERT_TRUE(t->wait_applied(3, 20s));
+  EXPECT_EQ(samples(t->latest().snapshot.materialize()), at_version[3]);
+  for (int v = 0; v <= 3; ++v)
+    EXPECT_EQ(samples(t->at(10 * v * s + s).snapshot.materialize()), at_version[v]) << v;
+  EXPECT_FALSE(t->light("spot"));
+  EXPECT_EQ(t->light("bulb")->intensity, 0.5f);
+  // A removed id may be added again: a new light, the versions before keep the old one.
+  nlohmann::json lamp = bulb_at(-3.0, 40.0);
+  lamp["id"] = "spot";
+  EXPECT_EQ(t->post(parse_light_addition(lamp), "test").event_id, 4);
+  ASSERT_TRUE(t->wait_applied(4, 20s));
+  EXPECT_NE(samples(t->at(41 * s).snapshot.materialize()), at_version[3]);
+  EXPECT_EQ(t->light("spot")->type, LightType::Point);
+  for (int v = 0; v <= 3; ++v)
+    EXPECT_EQ(samples(t->at(10 * v * s + s).snapshot.materialize()), at_version[v]) << v;
 }
 
 double now_s() {

@@ -29,7 +29,7 @@ inline constexpr double kMaxTimeSeconds = 9.2e9;
 enum class ChangeErrorCode {
   Invalid,       // a bad value or type
   UnknownLight,  // an id the ILF has no light for
-  Conflict,      // t before the timeline's last event
+  Conflict,      // t before the timeline's last event, or an added light's id exists
 };
 const char* change_error_code_name(ChangeErrorCode code);  // "invalid", "unknown_light", …
 
@@ -60,7 +60,8 @@ struct Version {
 
 // The checks a change passes before it is accepted onto `before` (the lights as they stand):
 // validate_light_state, then complete() against before, then the DCP's own checks of the
-// lights it leaves. Returns the validated, completed change; throws ChangeError.
+// lights it leaves. Returns the validated, completed change; throws ChangeError (Conflict for
+// an addition whose id exists, UnknownLight for a change or removal of a light not there).
 LightState accept_change(const LightState& change, const Scene& before, const Dcp& dcp);
 
 // The lights after an event, as one change from the capture: every event up to it composed
@@ -106,11 +107,11 @@ class LightTimeline {
 
   // The latest version with t_ns ≤ t (the capture's if none).
   Version at(std::int64_t t_ns) const;
+  // The lights present after the events up to version id (those added by then, none removed),
+  // exactly as applying the events one by one leaves them: what Dcp::predict_lights takes.
+  Scene lights_at(std::int64_t id) const;
   // Every light's full state after the events up to version id.
   LightState state_at(std::int64_t id) const;
-  // One change that takes lights at version id (or any older one) to the timeline's end: the
-  // events in memory composed, after the newest checkpoint when id is older. Reads no store.
-  LightState changes_since(std::int64_t id) const;
 
  private:
   Scene at_capture_, lights_;

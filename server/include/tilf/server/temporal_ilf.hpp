@@ -52,8 +52,15 @@ struct Change {
 };
 
 // The body of POST /v1/changes as a Change: a light-state object, optionally with "t" (seconds
-// since the Unix epoch, in [0, kMaxTimeSeconds]). Throws ChangeError naming the field.
+// since the Unix epoch, in [0, kMaxTimeSeconds]); additions and removals are not changes of
+// this kind. Throws ChangeError naming the field.
 Change parse_change(const nlohmann::json& body);
+// The body of POST /v1/lights as a Change adding that light: one light in the scene format
+// (docs/scene-format.md, read by parse_light, errors naming its fields: "position"), an id of
+// 1 to 64 of [A-Za-z0-9_.-], optionally "t" as above. Stored as {"add": the light}.
+Change parse_light_addition(const nlohmann::json& body);
+// DELETE /v1/lights/{id} as a Change removing that light; stored as {"remove": id}.
+Change light_removal(const std::string& id, std::optional<std::int64_t> t_ns);
 
 struct Accepted {
   std::int64_t event_id = 0;
@@ -105,6 +112,8 @@ class TemporalIlf {
 
   // Every light's full state as accepted (the timeline's end, durable events only).
   LightState lights() const;
+  // The model of a light present there (type, geometry, emission and state), if any.
+  std::optional<Light> light(const std::string& id) const;
   // The same for the lights at version 0 (the capture).
   LightState lights_at_capture() const;
 
