@@ -3,8 +3,9 @@
 
 Starts `tilf serve` on a small studio capture made here, opens the page headless and checks,
 as a user would see it: a frame appears and refines; moving a light with the editor changes
-the frame and adds an event to the timeline; scrubbing back shows the old frame again; a slice
-is picked on the top view; the console stays free of errors. Screenshots go to --out.
+the frame and adds an event to the timeline; scrubbing back shows the old frame again; a light
+is added and removed; a slice is picked on the top view; the console stays free of errors.
+Screenshots go to --out.
 """
 import argparse
 import json
@@ -166,6 +167,23 @@ def scenario(page, base):
     live = d.find_element(By.ID, 'live')
     live.click()
     page.refined(1, 8)
+
+    # A light added with the form, then removed with its button.
+    events = page.events()
+    d.find_element(By.CSS_SELECTOR, '#lights + details > summary').click()
+    d.find_element(By.ID, 'add-light').click()
+    page.wait.until(lambda _: page.light('lamp-1') is not None)
+    check(page.events() == events + 1, 'the add is an event')
+    lit = page.refined(2, 8)
+    check(sum(lit[:3]) > sum(dimmed[:3]), 'the added lamp brightens the frame')
+    page.shot('4-lamp-added')
+    page.light('lamp-1').find_element(By.CSS_SELECTOR, 'button.remove').click()
+    page.wait.until(lambda _: page.light('lamp-1') is None)
+    check(page.events() == events + 2, 'the remove is an event')
+    removed = page.refined(3, 8)
+    check(abs(sum(removed[:3]) - sum(dimmed[:3])) < 0.01 * sum(dimmed[:3]),
+          'without the lamp the frame is the dimmed one again')
+    page.shot('5-lamp-removed')
 
     # The slice view: a point picked on the top view.
     top = d.find_element(By.ID, 'top-view')
