@@ -122,7 +122,8 @@ constexpr const char* kDocument = R"json({
         "properties": {
           "id": {"type": "integer"}, "version": {"type": "integer"}, "t": {"type": "number"},
           "t_ns": {"type": "integer"}, "received": {"type": "number"}, "source": {"type": "string"},
-          "state": {"$ref": "#/components/schemas/LightState"}, "applied": {"type": "boolean"}}
+          "state": {"type": "object", "description": "The event as stored: a change (a light state, as posted, with completed tangents), {\"add\": light} (the body of POST /v1/lights without t) or {\"remove\": id}"},
+          "applied": {"type": "boolean"}}
       },
       "SessionRequest": {
         "type": "object", "required": ["source", "config"], "additionalProperties": false,

@@ -58,6 +58,8 @@ void run_dcp(const DcpArgs& a) {
   const nlohmann::json report = {{"moved", r.lights_moved},
                                  {"rescaled", r.lights_rescaled},
                                  {"unchanged", r.lights_unchanged},
+                                 {"added", r.lights_added},
+                                 {"removed", r.lights_removed},
                                  {"rays", r.rays},
                                  {"upoints_updated", r.upoints_updated},
                                  {"upoints_skipped", r.upoints_skipped},
