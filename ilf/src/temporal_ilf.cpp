@@ -12,6 +12,8 @@ const char* change_error_code_name(ChangeErrorCode code) {
       return "unknown_light";
     case ChangeErrorCode::Conflict:
       return "conflict";
+    case ChangeErrorCode::Limit:
+      return "limit";
   }
   return "invalid";
 }

@@ -423,6 +423,7 @@ Accepted post_light_event(const Change& change, Response& res, Context& ctx, int
   } catch (const ChangeError& e) {
     const bool unknown = e.code() == ChangeErrorCode::UnknownLight;
     throw light_error(e, e.code() == ChangeErrorCode::Conflict ? 409
+                         : e.code() == ChangeErrorCode::Limit  ? 429
                          : unknown                             ? unknown_status
                                                                : 400);
   } catch (const TimelineError&) {

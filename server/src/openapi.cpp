@@ -74,6 +74,8 @@ constexpr const char* kDocument = R"json({
                       "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "TooManySessions": {"description": "--max-sessions sessions are already running (limit).",
                           "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "TooManyLights": {"description": "--max-lights lights are present, or --max-added-lights were added since the service started (limit).",
+                        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "HeaderTooLarge": {"description": "The request line and headers exceed --max-header-bytes, or there are more than --max-headers header lines (header_too_large).",
                          "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "Unavailable": {"description": "Unavailable for now: --max-connections in total or --max-connections-per-client from this address (too_many_connections; the connection is then closed); otherwise unavailable: the route's own pool full (frames and slices: render slots and queue; streams: --max-streams), a timeline commit that failed (the timeline reopens and retries by itself), or the service is stopping.",
@@ -186,7 +188,8 @@ constexpr const char* kDocument = R"json({
                "responses": {"201": {"description": "Added: the event id, the snapshot version that will include it, and the light's id (Location: /v1/lights/{id}).",
                                      "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Accepted"}}}},
                              "409": {"$ref": "#/components/responses/Conflict"},
-                             "422": {"$ref": "#/components/responses/KeyReused"}}}
+                             "422": {"$ref": "#/components/responses/KeyReused"},
+                             "429": {"$ref": "#/components/responses/TooManyLights"}}}
     },
     "/v1/lights/{id}": {
       "get": {"operationId": "getLight", "summary": "One light's state now and at capture, and its model (type, geometry, emission).",

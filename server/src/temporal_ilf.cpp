@@ -4,6 +4,7 @@
 #include <tilf/server/temporal_ilf.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <cmath>
 #include <condition_variable>
@@ -310,6 +311,30 @@ struct TemporalIlf::State {
   ilf::SnapshotCache cache;
   TemporalStats stats;
   bool stop = false;
+  std::atomic<std::size_t> added{0};  // lights added by post() since start
+
+  // The bounds on lights added (options.max_lights, max_added_lights); returns how many the
+  // change adds (post_mutex held).
+  std::size_t check_light_limits(const LightState& change, const Scene& next) const {
+    const auto additions = static_cast<std::size_t>(
+        std::count_if(change.lights.begin(), change.lights.end(),
+                      [](const LightChange& c) { return c.added.has_value(); }));
+    if (additions == 0) return 0;
+    char buf[200];
+    if (next.lights.size() > options.max_lights) {
+      std::snprintf(buf, sizeof buf, "at most %zu lights at once (--max-lights); remove one first",
+                    options.max_lights);
+      throw ChangeError(ChangeErrorCode::Limit, "", buf);
+    }
+    if (added + additions > options.max_added_lights) {
+      std::snprintf(buf, sizeof buf,
+                    "at most %zu lights added while the service runs (--max-added-lights): each "
+                    "keeps its light response in memory",
+                    options.max_added_lights);
+      throw ChangeError(ChangeErrorCode::Limit, "", buf);
+    }
+    return additions;
+  }
 
   void resume() {
     try {
@@ -457,6 +482,7 @@ Accepted TemporalIlf::post(const Change& posted, const std::string& source) {
       if (const std::optional<Accepted> a = s.unchanged(change, lock)) return *a;
       continue;
     }
+    const std::size_t additions = s.check_light_limits(change, next);
     const std::int64_t t = posted.t_ns.value_or(std::max(now_ns(), s.pending_t));
     nlohmann::json record = posted.posted.is_null() ? to_json(posted.lights) : posted.posted;
     if (record.contains("lights")) with_tangents(record, change);
@@ -470,8 +496,15 @@ Accepted TemporalIlf::post(const Change& posted, const std::string& source) {
     }
     s.pending = std::move(next);
     s.pending_t = t;
+    s.added += additions;  // taken here, so that concurrent additions count each other
     lock.unlock();
-    const std::int64_t id = s.commit(ticket);
+    std::int64_t id = 0;
+    try {
+      id = s.commit(ticket);
+    } catch (const TimelineError&) {
+      s.added -= additions;  // never stored
+      throw;
+    }
     return {id, id, t, false};
   }
 }

@@ -374,6 +374,42 @@ TEST_F(TemporalIlfTest, TimesAreBoundedByInt64NsAndBySkewPastTheClock) {
 
 // A change to the values the lights have already: no event, no version; the answer names the
 // current one.
+// Each light added keeps a DCP response for the process's life: the lights present at once and
+// the additions since start are bounded; a refused addition stores nothing.
+TEST_F(TemporalIlfTest, LightsAddedAreBoundedAtOnceAndSinceStart) {
+  TemporalIlfOptions o = small();
+  const std::size_t captured = capture().ilf->lights.size();
+  o.max_lights = captured + 1;
+  o.max_added_lights = 2;
+  Timeline timeline(db_);
+  auto t = open(timeline, o);
+  const auto limited = [&](const std::function<void()>& post_it) {
+    try {
+      post_it();
+      ADD_FAILURE() << "accepted";
+    } catch (const ChangeError& e) {
+      EXPECT_EQ(ilf::change_error_code_name(e.code()), std::string("limit")) << e.what();
+    }
+  };
+  const auto bulb = [](const std::string& id, double t_s) {
+    nlohmann::json b = bulb_at(3.0, t_s);
+    b["id"] = id;
+    return parse_light_addition(b);
+  };
+  ASSERT_EQ(lights(*t)["lights"].size(), captured);
+  t->post(bulb("a", 10.0), "test");
+  limited([&] { t->post(bulb("b", 11.0), "test"); });  // two more than captured at once
+  remove_light(*t, "a", 12.0);
+  t->post(bulb("b", 13.0), "test");  // one more again: the second addition
+  remove_light(*t, "b", 14.0);
+  limited([&] { t->post(bulb("c", 15.0), "test"); });  // room for it, but a third addition
+  EXPECT_EQ(timeline.size(), 4u);
+  EXPECT_EQ(lights(*t)["lights"].size(), captured);
+  // Changes to present lights and removals stay open.
+  remove_light(*t, "spot", 16.0);
+  EXPECT_EQ(timeline.size(), 5u);
+}
+
 TEST_F(TemporalIlfTest, AChangeThatChangesNothingTakesNoVersion) {
   Timeline timeline(db_);
   auto t = open(timeline);

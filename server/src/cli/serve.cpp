@@ -227,6 +227,15 @@ void add_serve_command(CLI::App& app) {
                   "How far (seconds) past the server clock a change's t may be")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 86400.0));
+  cmd->add_option("--max-lights", a->temporal.max_lights,
+                  "Lights present at once, beyond which POST /v1/lights is refused (429)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{4096}));
+  cmd->add_option("--max-added-lights", a->temporal.max_added_lights,
+                  "Lights POST /v1/lights may add while the service runs (each keeps a DCP "
+                  "response in memory, also once removed)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{0}, std::size_t{65536}));
   cmd->add_option("--snapshot-cache", a->temporal.snapshot_cache,
                   "Snapshot versions cached besides the latest")
       ->capture_default_str()

@@ -30,6 +30,7 @@ enum class ChangeErrorCode {
   Invalid,       // a bad value or type
   UnknownLight,  // an id the ILF has no light for
   Conflict,      // t before the timeline's last event, or an added light's id exists
+  Limit,         // more lights than the service keeps
 };
 const char* change_error_code_name(ChangeErrorCode code);  // "invalid", "unknown_light", …
 

@@ -40,6 +40,11 @@ struct TemporalIlfOptions {
   // (bench_timeline, 10^6 events: a random past t took 1.6 ms at p50 with 1024, 0.4 ms with
   // 256; 10^6 / 256 checkpoints are about 4,000 rows).
   std::size_t checkpoint_every = 256;
+  // Lights added through post(): each keeps a DCP response (a snapshot's size) for the
+  // process's life, also once removed, so both the lights present at once and the additions
+  // accepted since start are bounded (ChangeError Limit beyond).
+  std::size_t max_lights = 64;
+  std::size_t max_added_lights = 256;
 };
 
 // A change as the service takes it, from the HTTP layer (parse_change) or a tracking session.
