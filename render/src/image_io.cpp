@@ -116,6 +116,80 @@ std::vector<unsigned char> encode_exr(const Image& image) {
   return stream.take();
 }
 
+namespace {
+
+Imf::Header channels_header(int width, int height, const std::vector<ExrChannel>& channels) {
+  if (width <= 0 || height <= 0) throw std::runtime_error("empty image");
+  Imf::Header header(width, height);
+  header.compression() = Imf::ZIP_COMPRESSION;
+  const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  for (const ExrChannel& c : channels) {
+    if (c.values.size() != n) throw std::runtime_error("channel " + c.name + " has a wrong size");
+    header.channels().insert(c.name, Imf::Channel(Imf::FLOAT));
+  }
+  return header;
+}
+
+void write_channels(Imf::OutputFile& file, int width, const std::vector<ExrChannel>& channels) {
+  Imf::FrameBuffer fb;
+  for (const ExrChannel& c : channels) {
+    // OpenEXR's Slice takes a mutable char*, though it only reads when writing.
+    auto* base = reinterpret_cast<char*>(const_cast<float*>(c.values.data()));
+    fb.insert(c.name, Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * width));
+  }
+  file.setFrameBuffer(fb);
+  file.writePixels(file.header().dataWindow().size().y + 1);
+}
+
+}  // namespace
+
+void write_exr(const std::filesystem::path& path, int width, int height,
+               const std::vector<ExrChannel>& channels) {
+  try {
+    Imf::OutputFile file(path.c_str(), channels_header(width, height, channels));
+    write_channels(file, width, channels);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("write_exr " + path.string() + ": " + e.what());
+  }
+}
+
+std::vector<unsigned char> encode_exr(int width, int height,
+                                      const std::vector<ExrChannel>& channels) {
+  MemoryExrStream stream;
+  try {
+    Imf::OutputFile file(stream, channels_header(width, height, channels));
+    write_channels(file, width, channels);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("encode_exr: ") + e.what());
+  }
+  return stream.take();
+}
+
+std::vector<ExrChannel> read_exr_channels(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path))
+    throw std::runtime_error("read_exr " + path.string() + ": no such file");
+  try {
+    Imf::InputFile file(path.c_str());
+    const Imath::Box2i dw = file.header().dataWindow();
+    const int w = dw.max.x - dw.min.x + 1;
+    const int h = dw.max.y - dw.min.y + 1;
+    std::vector<ExrChannel> out;
+    for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it)
+      out.push_back({it.name(), std::vector<float>(static_cast<std::size_t>(w) * h)});
+    Imf::FrameBuffer fb;
+    for (ExrChannel& c : out) {
+      char* base = reinterpret_cast<char*>(c.values.data()) -
+                   (static_cast<std::ptrdiff_t>(dw.min.y) * w + dw.min.x) * sizeof(float);
+      fb.insert(c.name, Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * w));
+    }
+    file.setFrameBuffer(fb);
+    file.readPixels(dw.min.y, dw.max.y);
+    return out;
+  } catch (const std::exception& e) {
+    throw std::runtime_error("read_exr " + path.string() + ": " + e.what());
+  }
+}
+
 Image read_exr(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path)) {
     throw std::runtime_error("read_exr " + path.string() + ": no such file");
@@ -156,9 +230,10 @@ void write_png(const std::filesystem::path& path, const Image& image, float expo
   }
 }
 
-Image decode_png(const std::vector<unsigned char>& bytes) {
-  const cv::Mat bgr = cv::imdecode(bytes, cv::IMREAD_COLOR);
-  if (bgr.empty()) throw std::runtime_error("decode_png: not a decodable image");
+namespace {
+
+// 8-bit sRGB pixels (OpenCV's B, G, R order) to linear RGB.
+Image from_bgr8(const cv::Mat& bgr) {
   Image image(bgr.cols, bgr.rows);
   for (int y = 0; y < bgr.rows; ++y) {
     const auto* row = bgr.ptr<cv::Vec3b>(y);
@@ -170,10 +245,39 @@ Image decode_png(const std::vector<unsigned char>& bytes) {
   return image;
 }
 
-void write_image(const std::filesystem::path& path, const Image& image, float exposure) {
+}  // namespace
+
+Image decode_png(const std::vector<unsigned char>& bytes) {
+  const cv::Mat bgr = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  if (bgr.empty()) throw std::runtime_error("decode_png: not a decodable image");
+  return from_bgr8(bgr);
+}
+
+namespace {
+
+std::string lower_extension(const std::filesystem::path& path) {
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
+
+}  // namespace
+
+Image read_image(const std::filesystem::path& path) {
+  const std::string ext = lower_extension(path);
+  if (ext == ".exr") return read_exr(path);
+  if (ext == ".png") {
+    const cv::Mat bgr = cv::imread(path.string(), cv::IMREAD_COLOR);
+    if (bgr.empty())
+      throw std::runtime_error("read_image " + path.string() + ": not a readable PNG");
+    return from_bgr8(bgr);
+  }
+  throw std::runtime_error("read_image " + path.string() + ": extension must be .exr or .png");
+}
+
+void write_image(const std::filesystem::path& path, const Image& image, float exposure) {
+  const std::string ext = lower_extension(path);
   if (ext == ".exr") return write_exr(path, image);
   if (ext == ".png") return write_png(path, image, exposure);
   throw std::runtime_error("write_image " + path.string() + ": extension must be .exr or .png");

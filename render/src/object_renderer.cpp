@@ -146,57 +146,66 @@ Rgb ObjectRenderer::room_view(const Ray& ray, const std::optional<Interaction>& 
   return incident_.radiance(Ray{q, len > 0.0f ? d / len : ray.dir});
 }
 
-Rgb ObjectRenderer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts) const {
+Rgb ObjectRenderer::differential_catcher(const Ray& camera_ray, const Rgb& room, Rng& rng,
+                                         RayCounts& counts) const {
+  // (objects + catcher) − (catcher alone), from the same random numbers, so that a path the
+  // objects do not touch gives the same value twice and cancels. Far from the objects the
+  // catcher is then the capture, noise-free. Whether a path touches them does not depend on
+  // the incident light (paths branch on throughput only), so a dark trace finds out first and
+  // untouched paths cost no lookups.
+  Rng dark = rng;
+  PathWatch watch{object_count_};
+  (void)dark_tracer_.radiance(camera_ray, dark, &counts, &watch);
+  if (!watch.touched) return room;
+  Rng same = rng;
+  const Rgb with = local_tracer_.radiance(camera_ray, rng, &counts);
+  const Rgb without = catcher_tracer_.radiance(camera_ray, same, &counts);
+  // Clamped: a shadow deeper than the captured radiance means the simulated catcher disagrees
+  // with the capture there, and radiance cannot be negative.
+  return glm::max(room + with - without, Rgb(0.0f));
+}
+
+ViewSample ObjectRenderer::sample(const Ray& camera_ray, Rng& rng, RayCounts* counts) const {
   RayCounts local;
-  Rgb out(0.0f);
+  ViewSample s;
   if (!is_finite(camera_ray.origin) || !is_finite(camera_ray.dir)) {
-    out = Rgb(NAN);  // dropped and counted below
+    s.value = Rgb(NAN);  // dropped and counted below
   } else {
     const First f = first(camera_ray, local);
+    s.kind = f.kind;
     switch (f.kind) {
       case ViewKind::Object:
-        out = local_tracer_.radiance(camera_ray, rng, &local);
+        s.value = local_tracer_.radiance(camera_ray, rng, &local, nullptr, &s.direct);
         break;
       case ViewKind::Catcher:
-        if (!options_.differential) {
-          out = local_tracer_.radiance(camera_ray, rng, &local);
-        } else {
-          // Differential: (objects + catcher) − (catcher alone), from the same random numbers,
-          // so that a path the objects do not touch gives the same value twice and cancels.
-          // Far from the objects the catcher is then the capture, noise-free. Whether a path
-          // touches them does not depend on the incident light (paths branch on throughput
-          // only), so a dark trace finds out first and untouched paths cost no lookups.
-          out = room_view(camera_ray, f.room, local);
-          Rng dark = rng;
-          PathWatch watch{object_count_};
-          (void)dark_tracer_.radiance(camera_ray, dark, &local, &watch);
-          if (watch.touched) {
-            Rng same = rng;
-            const Rgb with = local_tracer_.radiance(camera_ray, rng, &local);
-            const Rgb without = catcher_tracer_.radiance(camera_ray, same, &local);
-            // Clamped: a shadow deeper than the captured radiance means the simulated catcher
-            // disagrees with the capture there, and radiance cannot be negative.
-            out = glm::max(out + with - without, Rgb(0.0f));
-          }
-        }
+        s.room = room_view(camera_ray, f.room, local);
+        s.value = options_.differential ? differential_catcher(camera_ray, s.room, rng, local)
+                                        : local_tracer_.radiance(camera_ray, rng, &local);
         break;
       case ViewKind::Light:
-        out = options_.camera_sees_lights ? light_radiance(local_.scene().lights[f.local->light],
-                                                           f.local->p, -camera_ray.dir)
-                                          : room_view(camera_ray, f.room, local);
+        s.value =
+            options_.camera_sees_lights
+                ? light_radiance(local_.scene().lights[f.local->light], f.local->p, -camera_ray.dir)
+                : room_view(camera_ray, f.room, local);
+        s.room = s.value;
         break;
       case ViewKind::Room:
       case ViewKind::Nothing:
-        out = room_view(camera_ray, f.room, local);
+        s.value = room_view(camera_ray, f.room, local);
+        s.room = s.value;
         break;
     }
   }
-  if (!is_finite(out) || out.r < 0.0f || out.g < 0.0f || out.b < 0.0f) {
+  const auto valid = [](const Rgb& c) {
+    return is_finite(c) && c.r >= 0.0f && c.g >= 0.0f && c.b >= 0.0f;
+  };
+  if (!valid(s.value)) {
     ++local.dropped;
-    out = Rgb(0.0f);
+    s.value = s.direct = Rgb(0.0f);
   }
+  if (!valid(s.room)) s.room = Rgb(0.0f);
   if (counts != nullptr) *counts += local;
-  return out;
+  return s;
 }
 
 }  // namespace tilf

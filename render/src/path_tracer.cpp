@@ -54,12 +54,13 @@ float PathTracer::light_pmf(int i) const {
   return light_cdf_[i] - (i > 0 ? light_cdf_[i - 1] : 0.0f);
 }
 
-Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts,
-                         PathWatch* watch) const {
+Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts, PathWatch* watch,
+                         Rgb* direct) const {
   RayCounts local;
   const Scene& sc = scene_.scene();
   const float eps = scene_.epsilon();
   Rgb radiance(0.0f);
+  Rgb first_surface(0.0f);  // what reached the first surface straight from an emitter
   Rgb beta(1.0f);
   Ray ray = camera_ray;
   bool specular = true;  // the previous vertex was the camera or a delta lobe
@@ -79,14 +80,17 @@ Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts,
     if (hit->light >= 0) {
       const Light& l = sc.lights[hit->light];
       const Rgb le = light_radiance(l, hit->p, wo);
+      Rgb add(0.0f);
       if (depth == 0) {
-        if (options_.camera_sees_lights) radiance += beta * le;
+        if (options_.camera_sees_lights) add = beta * le;
       } else if (specular || options_.strategy == LightStrategy::BsdfOnly) {
-        radiance += beta * le;
+        add = beta * le;
       } else if (options_.strategy == LightStrategy::Mis) {
         const float nee_pdf = light_pmf(hit->light) * light_pdf(l, prev_p, hit->p);
-        radiance += beta * le * power_heuristic(prev_pdf, nee_pdf);
+        add = beta * le * power_heuristic(prev_pdf, nee_pdf);
       }
+      radiance += add;
+      if (depth <= 1) first_surface += add;
       break;  // emitters do not reflect
     }
     if (depth >= options_.max_depth) break;
@@ -98,7 +102,9 @@ Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts,
     const Onb frame = Onb::from_normal(ns);
     const Vec3 wo_local = frame.to_local(wo);
     const Material& mat = *hit->material;
-    radiance += beta * mat.emission(hit->uv);
+    const Rgb emitted = beta * mat.emission(hit->uv);
+    radiance += emitted;
+    if (depth == 0) first_surface += emitted;
 
     if (!mat.is_delta() && options_.strategy != LightStrategy::BsdfOnly && !sc.lights.empty()) {
       float pmf = 0.0f;
@@ -118,7 +124,9 @@ Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts,
                 options_.strategy == LightStrategy::Mis
                     ? power_heuristic(light_pdf_total, mat.pdf(wo_local, wi_local, hit->uv))
                     : 1.0f;
-            radiance += beta * f * ls.radiance * (w / light_pdf_total);
+            const Rgb add = beta * f * ls.radiance * (w / light_pdf_total);
+            radiance += add;
+            if (depth == 0) first_surface += add;
           }
         }
       }
@@ -144,8 +152,10 @@ Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts,
   if (!is_finite(radiance) || radiance.r < 0.0f || radiance.g < 0.0f || radiance.b < 0.0f) {
     ++local.dropped;
     radiance = Rgb(0.0f);
+    first_surface = Rgb(0.0f);
   }
   if (counts != nullptr) *counts += local;
+  if (direct != nullptr) *direct = glm::clamp(first_surface, Rgb(0.0f), radiance);
   return radiance;
 }
 

@@ -3,6 +3,7 @@
 #include <tilf/render/image_io.hpp>
 #include "test_support.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -26,6 +27,28 @@ TEST(ImageIo, ExrFloatRoundTripIsBitExact) {
   ASSERT_EQ(back.width, image.width);
   ASSERT_EQ(back.height, image.height);
   EXPECT_EQ(std::memcmp(back.pixels.data(), image.pixels.data(), image.size() * sizeof(Rgb)), 0);
+}
+
+TEST(ImageIo, MultichannelExrRoundTripsEveryChannelBitExact) {
+  const std::vector<ExrChannel> channels = {{"R", {0.5f, 1e-20f, 3e5f, -1.0f, 0.0f, 2.0f}},
+                                            {"A", {1.0f, 0.0f, 0.25f, 1.0f, 0.0f, 0.5f}},
+                                            {"matte.G", {1.0f, 0.5f, 1.0f, 0.1f, 1.0f, 1.0f}}};
+  const auto path = temp_path("layers.exr");
+  write_exr(path, 3, 2, channels);
+  const std::vector<ExrChannel> back = read_exr_channels(path);
+  ASSERT_EQ(back.size(), 3u);
+  for (const ExrChannel& c : channels) {
+    const auto it = std::find_if(back.begin(), back.end(),
+                                 [&](const ExrChannel& b) { return b.name == c.name; });
+    ASSERT_NE(it, back.end()) << c.name;
+    EXPECT_EQ(0, std::memcmp(it->values.data(), c.values.data(), c.values.size() * sizeof(float)));
+  }
+  // The in-memory form is the file's bytes; RGB readers see R (G and B absent: 0).
+  const std::vector<unsigned char> bytes = encode_exr(3, 2, channels);
+  EXPECT_GT(bytes.size(), 100u);
+  EXPECT_EQ(read_image(path).at(2, 0), Rgb(3e5f, 0.0f, 0.0f));
+  EXPECT_THROW(write_exr(temp_path("bad.exr"), 4, 2, channels), std::runtime_error);  // sizes
+  EXPECT_THROW(read_image(temp_path("layers.tiff")), std::runtime_error);
 }
 
 TEST(ImageIo, MissingAndCorruptExrAreClearErrors) {

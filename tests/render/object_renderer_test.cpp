@@ -8,6 +8,7 @@
 #include "test_scenes.hpp"
 #include "test_support.hpp"
 
+#include <tilf/render/frame_layers.hpp>
 #include <tilf/render/object_renderer.hpp>
 #include <tilf/render/renderer.hpp>
 
@@ -205,6 +206,114 @@ TEST(ObjectRenderer, CatcherShowsTheShadowAndIsTheRoomViewElsewhere) {
     exact += r.radiance(far, rng) == r.room_view(far) ? 1 : 0;
   }
   EXPECT_GT(exact, 90);
+}
+
+// Whether every corner and the centre of pixel (x, y) see the same kind (that kind), or not.
+std::optional<ViewKind> pure_view(const ObjectRenderer& r, const Camera& c, int x, int y, int w,
+                                  int h) {
+  const float aspect = static_cast<float>(w) / static_cast<float>(h);
+  const ViewKind k = r.view(c.generate(Vec2((x + 0.5f) / w, (y + 0.5f) / h), aspect));
+  for (const Vec2 corner : {Vec2(0.01f), Vec2(0.99f), Vec2(0.01f, 0.99f), Vec2(0.99f, 0.01f)})
+    if (r.view(c.generate(Vec2((x + corner.x) / w, (y + corner.y) / h), aspect)) != k)
+      return std::nullopt;
+  return k;
+}
+
+TEST(ObjectRenderer, LayersAlphaCoversTheObjectsAndTheMatteShowsTheirShadow) {
+  // A point light straight above a diffuse ball over the floor catcher, seen from above.
+  ObjectSet set;
+  set.scene.materials = {make_lambertian(Rgb(0.5f))};
+  set.scene.material_names = {"m"};
+  set.scene.surfaces = {sphere("ball", Vec3(0, 1.0f, 0), 0.3f, 0)};
+  set.catcher = {"floor"};
+  const Constant incident(Rgb(0.2f));
+  const EmbreeDevice device;
+  const ObjectRenderer r(device, floor_room(), set,
+                         {test::point_light("bulb", Vec3(0, 3, 0), 4.0f, 0.05f)}, incident,
+                         kRegion);
+  const Camera cam =
+      Camera::look_at(Vec3(0, 2.4f, 2.2f), Vec3(0, 0.4f, 0), Vec3(0, 1, 0), glm::radians(40.0f));
+  const int w = 32, h = 18;
+  ProgressiveLayers film(r, cam, small(w, h));
+  film.add_samples(4);
+  const FrameLayers l = film.layers();
+  int objects = 0, others = 0, under = 0, far = 0, far_exact = 0;
+  double under_matte = 0.0, direct = 0.0, indirect = 0.0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      for (int c = 0; c < 3; ++c) {
+        ASSERT_TRUE(std::isfinite(l.matte.pixels[i][c]));
+        EXPECT_NEAR(l.direct.pixels[i][c] + l.indirect.pixels[i][c], l.objects.pixels[i][c], 1e-6f);
+      }
+      const auto kind = pure_view(r, cam, x, y, w, h);
+      if (!kind) continue;
+      if (*kind == ViewKind::Object) {
+        ++objects;
+        EXPECT_EQ(l.alpha[i], 1.0f);
+        direct += l.direct.pixels[i].g;
+        indirect += l.indirect.pixels[i].g;
+        continue;
+      }
+      ++others;
+      EXPECT_EQ(l.alpha[i], 0.0f);
+      EXPECT_EQ(l.objects.pixels[i], Rgb(0.0f));
+      if (*kind != ViewKind::Catcher) continue;
+      const Ray ray = cam.generate(Vec2((x + 0.5f) / w, (y + 0.5f) / h), float(w) / h);
+      const Vec3 p = ray.origin - (ray.origin.y / ray.dir.y) * ray.dir;  // on the floor y = 0
+      const float d = glm::length(Vec2(p.x, p.z));
+      if (d < 0.25f) {
+        ++under;
+        under_matte += l.matte.pixels[i].g;
+      } else if (d > 1.5f) {
+        ++far;
+        far_exact += l.matte.pixels[i] == Rgb(1.0f) ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_GT(objects, 10);
+  EXPECT_GT(others, 100);
+  EXPECT_GT(direct, 0.1 * indirect);  // the bulb lights the ball's top, the sky all of it
+  EXPECT_GT(indirect, 0.1 * direct);
+  ASSERT_GT(under, 0);
+  // The catcher alone: 0.5 · 0.2 from the sky + 0.071 from the bulb; under the ball the bulb's
+  // part is gone and the ball hides some of the sky.
+  EXPECT_LT(under_matte / under, 0.75);
+  ASSERT_GT(far, 20);
+  EXPECT_GE(far_exact, far * 9 / 10);  // paths that never meet the ball: exactly 1
+}
+
+TEST(ObjectRenderer, LayersCompositedOverTheRoomViewAreTheFrame) {
+  const Constant incident(Rgb(0.3f, 0.35f, 0.4f));
+  const EmbreeDevice device;
+  const ObjectRenderer r(device, floor_room(), three_balls(), two_lights(), incident, kRegion);
+  // The ILF's own view of the room: the same room and lights without objects.
+  const ObjectRenderer room(device, floor_room(), ObjectSet{}, two_lights(), incident, kRegion);
+  for (const int spp : {1, 3}) {
+    const RenderSettings s = small(32, 18, 3);
+    ProgressiveLayers film(r, kOutside, s);
+    film.add_samples(spp);
+    const FrameLayers l = film.layers();
+    EXPECT_TRUE(same_bits(l.frame, render_image(r, kOutside, s, spp)));
+    const Image c = composite_over(l, render_image(room, kOutside, s, spp));
+    // With one sample, every pixel; with more, those the objects cover wholly or not at all
+    // (at an edge, the samples behind an object are not in the frame).
+    int exact = 0, mixed = 0;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      if (l.alpha[i] > 0.0f && l.alpha[i] < 1.0f) {
+        ++mixed;
+        continue;
+      }
+      ++exact;
+      for (int k = 0; k < 3; ++k)
+        ASSERT_NEAR(c.pixels[i][k], l.frame.pixels[i][k], 1e-5f * (1.0f + l.frame.pixels[i][k]))
+            << "pixel " << i << " at " << spp << " spp";
+    }
+    EXPECT_EQ(mixed == 0, spp == 1);
+    EXPECT_GT(exact, 500);
+  }
+  EXPECT_THROW(composite_over(ProgressiveLayers(r, kOutside, small(8, 4)).layers(), Image(4, 8)),
+               std::invalid_argument);
 }
 
 TEST(ObjectRenderer, CamerasOutsideTheRegionSeeTheRoomThroughIt) {

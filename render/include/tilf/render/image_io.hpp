@@ -16,6 +16,21 @@ std::vector<unsigned char> encode_exr(const Image& image);
 // Reads the R, G, B channels of any EXR (half or float) as float.
 Image read_exr(const std::filesystem::path& path);
 
+// One named float channel of a multichannel EXR, one value per pixel, row-major.
+struct ExrChannel {
+  std::string name;
+  std::vector<float> values;
+};
+// Writes the channels (each width × height values) as 32-bit floats, ZIP-compressed.
+void write_exr(const std::filesystem::path& path, int width, int height,
+               const std::vector<ExrChannel>& channels);
+std::vector<unsigned char> encode_exr(int width, int height,
+                                      const std::vector<ExrChannel>& channels);
+// Every channel of an EXR, as float, in the file's (alphabetical) order.
+std::vector<ExrChannel> read_exr_channels(const std::filesystem::path& path);
+// Reads an EXR (linear) or a PNG (inverse sRGB curve) by the path's extension.
+Image read_image(const std::filesystem::path& path);
+
 // 8-bit sRGB after scaling by 2^exposure and clamping; NaN/Inf pixels are written black.
 std::vector<unsigned char> encode_png(const Image& image, float exposure = 0.0f);
 void write_png(const std::filesystem::path& path, const Image& image, float exposure = 0.0f);

@@ -34,6 +34,15 @@ struct ObjectRenderOptions {
 // What a camera ray meets first.
 enum class ViewKind { Nothing, Room, Light, Catcher, Object };
 
+// One camera sample, split as compositing needs it (frame_layers.hpp).
+struct ViewSample {
+  ViewKind kind = ViewKind::Nothing;
+  Rgb value{0.0f};   // the frame's sample (what radiance() returns)
+  Rgb room{0.0f};    // the same sample without the objects (0 on an object): what the capture
+                     // shows, or a light's emitter
+  Rgb direct{0.0f};  // on an object: the part of value from emitters straight to its surface
+};
+
 class ObjectRenderer final : public RadianceEstimator {
  public:
   // room: the captured room's surfaces and materials (its own lights are not used; the catcher
@@ -44,7 +53,11 @@ class ObjectRenderer final : public RadianceEstimator {
                  std::vector<Light> lights, const IncidentLight& incident, const Bounds3& region,
                  ObjectRenderOptions options = {});
 
-  Rgb radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts = nullptr) const override;
+  Rgb radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts = nullptr) const override {
+    return sample(camera_ray, rng, counts).value;
+  }
+  // The same sample, with its compositing parts. Every part is finite and ≥ 0.
+  ViewSample sample(const Ray& camera_ray, Rng& rng, RayCounts* counts = nullptr) const;
   ViewKind view(const Ray& camera_ray) const;
   // The room without the objects along a camera ray, as the incident light shows it. Where the
   // ray crosses the region before meeting the room, the lookup is along the ray itself (exact);
@@ -63,6 +76,9 @@ class ObjectRenderer final : public RadianceEstimator {
   First first(const Ray& ray, RayCounts& counts) const;
   Rgb room_view(const Ray& ray, const std::optional<Interaction>& room_hit,
                 RayCounts& counts) const;
+  // The catcher's differential estimate (ViewSample::value) over its room view (::room).
+  Rgb differential_catcher(const Ray& camera_ray, const Rgb& room, Rng& rng,
+                           RayCounts& counts) const;
 
   Bounds3 region_;
   std::vector<int> catcher_index_;  // room surfaces

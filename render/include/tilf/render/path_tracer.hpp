@@ -43,8 +43,11 @@ class PathTracer final : public RadianceEstimator {
   Rgb radiance(const Ray& ray, Rng& rng, RayCounts* counts = nullptr) const override {
     return radiance(ray, rng, counts, nullptr);
   }
-  // The same, reporting what the path met (watch may be null).
-  Rgb radiance(const Ray& ray, Rng& rng, RayCounts* counts, PathWatch* watch) const;
+  // The same, reporting what the path met (watch may be null) and, in direct if given, the part
+  // of the radiance that reached the first surface straight from an emitter, or that it emits
+  // itself (compositing's direct layer; the rest is indirect).
+  Rgb radiance(const Ray& ray, Rng& rng, RayCounts* counts, PathWatch* watch,
+               Rgb* direct = nullptr) const;
 
   const RenderScene& scene() const { return scene_; }
   const PathTracerOptions& options() const { return options_; }

@@ -22,6 +22,15 @@ struct RenderSettings {
   Progress* progress = nullptr;  // if set: advanced by the samples taken (the caller expects)
 };
 
+// Samples [first, first + spp) of every pixel, in parallel tiles: sample(pixel, camera_ray, rng,
+// counts) once per sample, a pixel's samples in order on one thread. One seeded stream per
+// (pixel, sample), so the samples are independent of scheduling and of how they were split into
+// passes. Returns the rays counted; advances settings.progress.
+using SampleFn =
+    std::function<void(std::size_t pixel, const Ray& camera_ray, Rng& rng, RayCounts& counts)>;
+RayCounts for_each_sample(const Camera& camera, const RenderSettings& settings, int first, int spp,
+                          const SampleFn& sample);
+
 class ProgressiveRender {
  public:
   ProgressiveRender(const RadianceEstimator& tracer, const Camera& camera,
