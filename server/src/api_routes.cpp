@@ -4,6 +4,7 @@
 #include <tilf/ilf/ilf_file.hpp>
 #include <tilf/ilf/layout.hpp>
 #include <tilf/ilf/slice.hpp>
+#include <tilf/render/frame_layers.hpp>
 #include <tilf/render/image_io.hpp>
 #include <tilf/render/json_reader.hpp>
 
@@ -534,17 +535,21 @@ void get_stream(const Request& req, Response& res, Context& ctx) {
 // ---- ILF slices --------------------------------------------------------------------------
 
 // An image of the snapshot: X-Tilf-Version and X-Tilf-Time name it.
-void send_image(Response& res, const SnapshotAt& snap, const Image& img, ImageFormat format,
-                float exposure) {
+// An image of the snapshot: its version and time in the headers.
+void send_bytes(Response& res, const SnapshotAt& snap, const std::vector<unsigned char>& bytes,
+                const char* type) {
   res.set_header("X-Tilf-Version", std::to_string(snap.version));
   res.set_header("X-Tilf-Time", std::to_string(seconds(snap.t_ns)));
   res.status = 200;
+  res.set_content(reinterpret_cast<const char*>(bytes.data()), bytes.size(), type);
+}
+
+void send_image(Response& res, const SnapshotAt& snap, const Image& img, ImageFormat format,
+                float exposure) {
   if (format == ImageFormat::Png) {
-    const std::vector<unsigned char> png = encode_png(img, exposure);
-    res.set_content(reinterpret_cast<const char*>(png.data()), png.size(), "image/png");
+    send_bytes(res, snap, encode_png(img, exposure), "image/png");
   } else {
-    const std::vector<unsigned char> exr = encode_exr(img);
-    res.set_content(reinterpret_cast<const char*>(exr.data()), exr.size(), "image/x-exr");
+    send_bytes(res, snap, encode_exr(img), "image/x-exr");
   }
 }
 
@@ -637,19 +642,28 @@ void get_frame(const Request& req, Response& res, Context& ctx) {
   }
   f.spp = static_cast<int>(
       integer_param(req, "spp", std::min(limits.spp, limits.max_spp), 1, limits.max_spp));
+  // layers=composite: the compositing layers in one multichannel EXR (docs/rendering.md).
+  const std::optional<std::string> layers = param(req, "layers");
+  if (layers && *layers != "composite")
+    throw HttpError(400, "invalid", "layers", "layers: 'composite' (or leave it out)");
+  if (layers && format != ImageFormat::Exr)
+    throw HttpError(400, "invalid", "layers", "layers: the layers need format=exr");
   const RenderPool::Slot slot = render_slot(res, ctx);
   const SnapshotAt snap = snapshot_param(req, ctx);
   const auto client_gone = [&req, &ctx] {
     return ctx.http != nullptr && !ctx.http->client_connected(req);
   };
-  Image img;
   try {
-    img = frames.render(slot, snap, f, client_gone);
+    if (layers) {
+      const FrameLayers l = frames.render_layers(slot, snap, f, client_gone);
+      send_bytes(res, snap, encode_exr(l.width(), l.height(), exr_channels(l)), "image/x-exr");
+    } else {
+      send_image(res, snap, frames.render(slot, snap, f, client_gone), format, exposure);
+    }
   } catch (const FrameCancelled& e) {
     throw HttpError(503, "cancelled", "", e.what());  // nobody is left to read it
   }
   res.set_header("X-Tilf-Camera", f.camera);
-  send_image(res, snap, img, format, exposure);
 }
 
 // ---- sessions ----------------------------------------------------------------------------

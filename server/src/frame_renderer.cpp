@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 #include <tilf/ilf/object_render.hpp>
+#include <tilf/render/frame_layers.hpp>
 #include <tilf/render/renderer.hpp>
 #include <tilf/server/heap.hpp>
 
@@ -220,10 +221,9 @@ const ObjectRenderer& FrameRenderer::renderer(Prepared& p) {
   return p.lit->renderer();
 }
 
-Image FrameRenderer::render(const RenderPool::Slot&, const SnapshotAt& at,
-                            const FrameRequest& request, const std::function<bool()>& cancelled) {
-  const auto camera = cameras_.find(request.camera);
-  if (camera == cameras_.end())
+const ObjectRenderer& FrameRenderer::checked(const SnapshotAt& at, const FrameRequest& request,
+                                             RenderSettings& settings) {
+  if (!cameras_.contains(request.camera))
     throw std::invalid_argument("frames: no camera '" + request.camera + "'");
   if (request.width < 1 || request.height < 1 || request.spp < 1 ||
       request.spp > options_.max_spp ||
@@ -231,24 +231,24 @@ Image FrameRenderer::render(const RenderPool::Slot&, const SnapshotAt& at,
           options_.max_pixels) {
     throw std::invalid_argument("frames: size or samples beyond the limits");
   }
-  const std::shared_ptr<Prepared> p = prepare(at);
-  const ObjectRenderer& lit = renderer(*p);
-  RenderSettings settings;
   settings.width = request.width;
   settings.height = request.height;
   settings.seed = 1;  // deterministic: one version, one frame
+  return renderer(*prepare(at));
+}
+
+void FrameRenderer::refine(int spp, const std::function<bool()>& cancelled,
+                           const std::function<void()>& add_one) {
   const auto t0 = std::chrono::steady_clock::now();
   // Pass by pass: the same samples, numbered alike, as one render of request.spp.
-  ProgressiveRender progressive(lit, camera->second, settings);
-  for (int pass = 0; pass < request.spp; ++pass) {
+  for (int pass = 0; pass < spp; ++pass) {
     if (cancelled && cancelled()) {
       const std::lock_guard lock(mutex_);
       ++counts_.cancelled;
       throw FrameCancelled("frames: the client went away");
     }
-    progressive.add_samples(1);
+    add_one();
   }
-  Image image = progressive.image();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::lock_guard lock(mutex_);
   ++counts_.frames;
@@ -259,7 +259,25 @@ Image FrameRenderer::render(const RenderPool::Slot&, const SnapshotAt& at,
       break;
     }
   }
-  return image;
+}
+
+Image FrameRenderer::render(const RenderPool::Slot&, const SnapshotAt& at,
+                            const FrameRequest& request, const std::function<bool()>& cancelled) {
+  RenderSettings settings;
+  const ObjectRenderer& lit = checked(at, request, settings);
+  ProgressiveRender film(lit, cameras_.at(request.camera), settings);
+  refine(request.spp, cancelled, [&] { film.add_samples(1); });
+  return film.image();
+}
+
+FrameLayers FrameRenderer::render_layers(const RenderPool::Slot&, const SnapshotAt& at,
+                                         const FrameRequest& request,
+                                         const std::function<bool()>& cancelled) {
+  RenderSettings settings;
+  const ObjectRenderer& lit = checked(at, request, settings);
+  ProgressiveLayers film(lit, cameras_.at(request.camera), settings);
+  refine(request.spp, cancelled, [&] { film.add_samples(1); });
+  return film.layers();
 }
 
 FrameStats FrameRenderer::stats() const {

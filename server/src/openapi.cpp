@@ -211,6 +211,7 @@ constexpr const char* kDocument = R"json({
                 {"name": "height", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 360}, "description": "width x height at most --max-frame-pixels (default 1920x1080)"},
                 {"name": "spp", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 1}, "description": "Samples per pixel, at most --max-spp (default 64)"},
                 {"name": "format", "in": "query", "schema": {"type": "string", "enum": ["png", "exr"], "default": "png"}, "description": "png: 8-bit sRGB, tone-mapped; exr: linear float RGB"},
+                {"name": "layers", "in": "query", "schema": {"type": "string", "enum": ["composite"]}, "description": "With format=exr: a multichannel EXR of the compositing layers (docs/rendering.md): R, G, B, A (the objects premultiplied, their alpha), matte.*, direct.*, indirect.*, difference.*, frame.*"},
                 {"name": "exposure", "in": "query", "schema": {"type": "number", "default": 0, "minimum": -64, "maximum": 64}, "description": "PNG exposure in stops"}],
               "responses": {"200": {"description": "The frame; X-Tilf-Version and X-Tilf-Time name the snapshot, X-Tilf-Camera the camera.",
                                     "content": {"image/png": {"schema": {"type": "string", "format": "binary"}},

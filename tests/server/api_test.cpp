@@ -6,6 +6,8 @@
 #include <barrier>
 #include <chrono>
 #include <cmath>
+#include <fstream>
+#include <map>
 #include <set>
 
 #include "api_fixture.hpp"
@@ -536,6 +538,38 @@ TEST(Frames, AFrameAtTheCaptureIsAPngOrExrOfTheRequestedSize) {
   EXPECT_EQ(metric(c, "tilf_snapshot_materializations_total"), 0.0);  // the capture: none
 }
 
+TEST(Frames, CompositeLayersAreOneMultichannelExrOfTheFrameItsAlphaAndMatte) {
+  Service s("frames-layers", with_objects());
+  auto c = s.client();
+  constexpr int kW = 32, kH = 24;
+  const std::string query = "/v1/frames?camera=closeup&width=32&height=24&spp=1&format=exr";
+  const auto r = c.Get((query + "&layers=composite").c_str());
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(r->get_header_value("Content-Type"), "image/x-exr");
+  EXPECT_EQ(r->get_header_value("X-Tilf-Camera"), "closeup");
+  std::ofstream(s.dir / "layers.exr", std::ios::binary) << r->body;
+  std::map<std::string, std::vector<float>> ch;
+  for (ExrChannel& e : read_exr_channels(s.dir / "layers.exr"))
+    ch[e.name] = std::move(e.values);
+  for (const char* name : {"R", "G", "B", "A", "matte.R", "direct.G", "indirect.B", "difference.R",
+                           "frame.R", "frame.G", "frame.B"})
+    ASSERT_TRUE(ch.contains(name)) << name;
+  // The same samples as the plain frame, bit for bit.
+  const Image plain = exr_image(c.Get(query.c_str()), s.dir);
+  for (std::size_t i = 0; i < plain.size(); ++i)
+    ASSERT_EQ(ch["frame.G"][i], plain.pixels[i].g) << i;
+  // One sample per pixel: alpha is 1 where the pixel's sample meets an object, else 0, and the
+  // objects' colour is premultiplied by it.
+  const std::vector<bool> centres = object_pixels(kW, kH);
+  int covered = 0;
+  for (std::size_t i = 0; i < centres.size(); ++i) {
+    ASSERT_TRUE(ch["A"][i] == 0.0f || ch["A"][i] == 1.0f);
+    EXPECT_EQ(ch["G"][i], ch["A"][i] == 1.0f ? plain.pixels[i].g : 0.0f);
+    covered += ch["A"][i] == 1.0f && centres[i] ? 1 : 0;
+  }
+  EXPECT_GT(covered, 30);
+}
+
 TEST(Frames, WithoutObjectsTheRoomAloneIsRendered) {
   Service s("frames-room");
   auto c = s.client();
@@ -571,6 +605,9 @@ TEST(Frames, BadInputIsRefusedNamingTheParameter) {
       {"t=now", "t"},
       {"exposure=1e300", "exposure"},
       {"exposure=nan", "exposure"},
+      {"layers=all", "layers"},
+      {"layers=composite", "layers"},  // PNG holds no layers
+      {"format=exr&layers=", "layers"},
   };
   for (const auto& [query, field] : cases) {
     SCOPED_TRACE(query);

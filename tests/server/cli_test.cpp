@@ -1,9 +1,11 @@
 #include <gtest/gtest.h>
+#include <tilf/render/image_io.hpp>
 
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -176,6 +178,30 @@ TEST(Cli, RenderIlfLightsTheObjectsAtTheCapturedAndAChangedState) {
   const Output lit = run("render ilf" + common + " --camera closeup --out " + dir + "/lit.exr");
   ASSERT_EQ(lit.status, 0) << lit.text;
   EXPECT_TRUE(std::filesystem::exists(dir + "/lit.exr"));
+  // Compositing layers over a plate of the frame's size (here the frame itself): where no object
+  // covers the pixel and the matte is 1, the composite is the plate.
+  const Output layers = run("render ilf" + common + " --camera closeup --layers --plate " + dir +
+                            "/lit.exr --out " + dir + "/layers.exr");
+  ASSERT_EQ(layers.status, 0) << layers.text;
+  std::map<std::string, std::vector<float>> ch;
+  for (tilf::ExrChannel& c : tilf::read_exr_channels(dir + "/layers.exr"))
+    ch[c.name] = std::move(c.values);
+  ASSERT_TRUE(ch.contains("A") && ch.contains("matte.G") && ch.contains("composite.G"));
+  const tilf::Image plate = tilf::read_exr(dir + "/lit.exr");
+  int background = 0;
+  for (std::size_t i = 0; i < plate.size(); ++i) {
+    if (ch["A"][i] != 0.0f || ch["matte.G"][i] != 1.0f) continue;
+    ++background;
+    EXPECT_EQ(ch["composite.G"][i], plate.pixels[i].g);
+  }
+  EXPECT_GT(background, 100);
+  const Output png_layers =
+      run("render ilf" + common + " --camera closeup --layers --out " + dir + "/layers.png");
+  EXPECT_NE(png_layers.text.find("--layers"), std::string::npos) << png_layers.text;
+  const Output small_plate =
+      run("render ilf --ilf " + dir + "/a.tilf --width 16 --height 18 --objects " + objects +
+          " --camera closeup --plate " + dir + "/lit.exr --out " + dir + "/c.png");
+  EXPECT_NE(small_plate.text.find("--plate"), std::string::npos) << small_plate.text;
   // The light models are what SLF fitted to these few probes: the panels (the spot is too small).
   std::ofstream(dir + "/moved.json")
       << R"({"lights": [{"id": "panel1", "position": [-1.5, 2.9, 0.5], "color": [1, 0.6, 0.3]}]})";

@@ -5,6 +5,7 @@
 #include <tilf/ilf/dcp.hpp>
 #include <tilf/ilf/ilf_file.hpp>
 #include <tilf/ilf/object_render.hpp>
+#include <tilf/render/frame_layers.hpp>
 #include <tilf/render/image_io.hpp>
 #include <tilf/render/light_state.hpp>
 #include <tilf/render/renderer.hpp>
@@ -36,6 +37,8 @@ struct RefOptions {
 struct IlfRenderOptions {
   std::string ilf, objects, state, scene;
   std::string catcher = "differential";
+  std::string plate;    // composite over this background photograph
+  bool layers = false;  // multichannel EXR: the compositing layers
   int passes = 1;
   int upoints = 4096;
   ImageOptions image;
@@ -100,7 +103,48 @@ void run_ref(const RefOptions& o) {
   log_render(o.image, o.image.spp, secs, counts);
 }
 
+// Progressive: each of the passes adds samples and rewrites the image, so a viewer sees it refine.
+template <class Film, class Write>
+void refine(Film& film, const IlfRenderOptions& o, Progress& progress, const Write& write) {
+  const int passes = std::min(o.passes, o.image.spp);
+  const ProgressLine line("render ilf", "samples", progress);
+  for (int p = 0; p < passes; ++p) {
+    const int target = static_cast<int>(static_cast<long long>(o.image.spp) * (p + 1) / passes);
+    film.add_samples(target - film.samples());
+    write();
+    if (passes > 1) spdlog::info("pass {}/{}: {} spp", p + 1, passes, film.samples());
+  }
+}
+
+// --plate: a photograph from the render's camera, at its size.
+Image read_plate(const IlfRenderOptions& o) {
+  Image plate = read_image(o.plate);
+  if (plate.width != o.image.width || plate.height != o.image.height) {
+    throw std::invalid_argument(fmt::format("--plate: {} is {}x{}, the frame {}x{}", o.plate,
+                                            plate.width, plate.height, o.image.width,
+                                            o.image.height));
+  }
+  return plate;
+}
+
+// --layers: every layer (and the composite over --plate) in one EXR; else the composite.
+void write_layers(const IlfRenderOptions& o, const FrameLayers& layers,
+                  const std::optional<Image>& plate) {
+  const std::optional<Image> composite =
+      plate ? std::optional(composite_over(layers, *plate)) : std::nullopt;
+  if (o.layers) {
+    write_exr(o.image.out, layers.width(), layers.height(),
+              exr_channels(layers, composite ? &*composite : nullptr));
+  } else {
+    write_image(o.image.out, *composite, o.image.exposure);
+  }
+}
+
 void run_ilf(const IlfRenderOptions& o) {
+  if (o.layers && std::filesystem::path(o.image.out).extension() != ".exr")
+    throw std::invalid_argument("--layers: the layers need an .exr --out (got " + o.image.out +
+                                ")");
+  const std::optional<Image> plate = o.plate.empty() ? std::nullopt : std::optional(read_plate(o));
   const auto t_load = std::chrono::steady_clock::now();
   const CapturedRoom loaded = load_captured_room(o.ilf, o.scene);
   const std::shared_ptr<const ilf::Ilf>& capture = loaded.ilf;
@@ -128,18 +172,18 @@ void run_ilf(const IlfRenderOptions& o) {
   }
   spdlog::info("loaded and set up in {:.2f} s", seconds_since(t_load));
 
-  // Progressive: each pass adds samples and rewrites the image, so a viewer sees it refine.
   Progress progress;
-  ProgressiveRender render(lit->renderer(), camera, settings_of(o.image, progress));
+  const RenderSettings settings = settings_of(o.image, progress);
   const auto t0 = std::chrono::steady_clock::now();
-  const int passes = std::min(o.passes, o.image.spp);
-  const ProgressLine line("render ilf", "samples", progress);
-  for (int p = 0; p < passes; ++p) {
-    const int target = static_cast<int>(static_cast<long long>(o.image.spp) * (p + 1) / passes);
-    render.add_samples(target - render.samples());
-    write_image(o.image.out, render.image(), o.image.exposure);
-    if (passes > 1) spdlog::info("pass {}/{}: {} spp", p + 1, passes, render.samples());
+  if (!o.layers && o.plate.empty()) {
+    ProgressiveRender render(lit->renderer(), camera, settings);
+    refine(render, o, progress,
+           [&] { write_image(o.image.out, render.image(), o.image.exposure); });
+    log_render(o.image, render.samples(), seconds_since(t0), render.ray_counts());
+    return;
   }
+  ProgressiveLayers render(lit->renderer(), camera, settings);
+  refine(render, o, progress, [&] { write_layers(o, render.layers(), plate); });
   log_render(o.image, render.samples(), seconds_since(t0), render.ray_counts());
 }
 
@@ -200,6 +244,14 @@ void add_render_command(CLI::App& app) {
                   "or rendered like the objects with the room's material (simulated)")
       ->capture_default_str()
       ->check(CLI::IsMember({"differential", "simulated"}));
+  lit->add_option("--plate", ilf_opts->plate,
+                  "Background photograph from the same camera (.exr linear or .png sRGB, the "
+                  "frame's size): the objects and their matte composited over it")
+      ->check(CLI::ExistingFile);
+  lit->add_flag("--layers", ilf_opts->layers,
+                "Write a multichannel EXR: RGBA of the objects, the catcher's matte, the "
+                "objects' direct and indirect light, the catcher's difference, the frame (and "
+                "the composite over --plate)");
   lit->add_option("--upoints", ilf_opts->upoints, "DCP UPoints over the room (with --state)")
       ->capture_default_str()
       ->check(CLI::Range(16, 16384));

@@ -38,7 +38,9 @@
 
 namespace tilf {
 class ObjectRenderer;
-}
+struct FrameLayers;
+struct RenderSettings;
+}  // namespace tilf
 
 namespace tilf::server {
 
@@ -147,6 +149,10 @@ class FrameRenderer {
   // a known camera (std::invalid_argument otherwise).
   Image render(const RenderPool::Slot& held, const SnapshotAt& at, const FrameRequest& request,
                const std::function<bool()>& cancelled = {});
+  // The same frame's compositing layers (frame_layers.hpp; layers().frame is render()'s image).
+  FrameLayers render_layers(const RenderPool::Slot& held, const SnapshotAt& at,
+                            const FrameRequest& request,
+                            const std::function<bool()>& cancelled = {});
 
   // Cameras by name: the objects file's, then the room's (the objects' win on a clash).
   const std::map<std::string, Camera>& cameras() const { return cameras_; }
@@ -163,6 +169,12 @@ class FrameRenderer {
   struct Prepared;
   std::shared_ptr<Prepared> prepare(const SnapshotAt& at);
   const ObjectRenderer& renderer(Prepared& p);
+  // The request checked against the limits, its settings, and the version's renderer.
+  const ObjectRenderer& checked(const SnapshotAt& at, const FrameRequest& request,
+                                RenderSettings& settings);
+  // Runs add_one spp times, asking `cancelled` before each; counts the frame.
+  void refine(int spp, const std::function<bool()>& cancelled,
+              const std::function<void()>& add_one);
 
   const TemporalIlf& temporal_;
   const FrameOptions options_;
