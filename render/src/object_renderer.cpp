@@ -90,11 +90,18 @@ ObjectRenderer::ObjectRenderer(const EmbreeDevice& device, const Scene& room,
     room_catcher_[i] = true;
 }
 
-ObjectRenderer::First ObjectRenderer::first(const Ray& ray, RayCounts& counts) const {
+ObjectRenderer::First ObjectRenderer::first(const Ray& ray, RayCounts& counts,
+                                            bool room_or_nothing) const {
   First f;
-  counts.closest += 2;
-  f.room = room_.intersect(ray);
+  ++counts.closest;
   f.local = local_.intersect(ray);
+  if (!f.local && !room_or_nothing && incident_.answers_anywhere()) {
+    // Nothing local in front: the room view reads the ray itself, wherever it meets the room.
+    f.kind = ViewKind::Room;
+    return f;
+  }
+  ++counts.closest;
+  f.room = room_.intersect(ray);
   if (f.local) {
     // A room wall in front hides the objects; the catcher is in both scenes and never hides.
     const bool wall_in_front = f.room && !room_catcher_[f.room->surface] && f.room->t < f.local->t;
@@ -111,7 +118,7 @@ ObjectRenderer::First ObjectRenderer::first(const Ray& ray, RayCounts& counts) c
 
 ViewKind ObjectRenderer::view(const Ray& camera_ray) const {
   RayCounts ignored;
-  return first(camera_ray, ignored).kind;
+  return first(camera_ray, ignored, true).kind;
 }
 
 Rgb ObjectRenderer::room_view(const Ray& camera_ray, RayCounts* counts) const {
@@ -171,7 +178,7 @@ ViewSample ObjectRenderer::sample(const Ray& camera_ray, Rng& rng, RayCounts* co
   if (!is_finite(camera_ray.origin) || !is_finite(camera_ray.dir)) {
     s.value = Rgb(NAN);  // dropped and counted below
   } else {
-    const First f = first(camera_ray, local);
+    const First f = first(camera_ray, local, false);
     s.kind = f.kind;
     switch (f.kind) {
       case ViewKind::Object:

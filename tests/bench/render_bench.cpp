@@ -8,6 +8,7 @@
 
 #include <chrono>
 
+#include "cpu_time.hpp"
 #include "random_rays.hpp"
 
 namespace {
@@ -61,8 +62,14 @@ void BM_Frame640x360(benchmark::State& state) {
   s.width = 640;
   s.height = 360;
   const int spp = static_cast<int>(state.range(0));
-  for (auto _ : state)
+  double cpu = 0.0;
+  for (auto _ : state) {
+    const double c0 = bench::process_cpu_seconds();
     benchmark::DoNotOptimize(render_image(r.tracer, cam, s, spp));
+    cpu += bench::process_cpu_seconds() - c0;
+  }
+  // The process's CPU time per frame: half of it is the frame's time on two idle cores.
+  state.counters["cpu_ms/frame"] = 1e3 * cpu / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_Frame640x360)->Arg(1)->Arg(16)->Unit(benchmark::kMillisecond)->UseRealTime();
 

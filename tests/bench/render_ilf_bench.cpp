@@ -9,13 +9,12 @@
 #include <tilf/ilf/object_render.hpp>
 #include <tilf/render/renderer.hpp>
 
-#include <sys/resource.h>
-
 #include <chrono>
 #include <cstdio>
 #include <map>
 #include <memory>
 
+#include "cpu_time.hpp"
 #include "random_rays.hpp"
 
 namespace {
@@ -70,14 +69,6 @@ struct Lit {
   }
 };
 
-// CPU seconds of the whole process (all threads): on a shared machine, frame time on two idle
-// cores is about half the CPU time per frame, whatever else runs.
-double process_cpu_seconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
-
 Lit& lit(const std::string& name) {
   static std::map<std::string, std::unique_ptr<Lit>> rooms;  // built once per process
   auto& r = rooms[name];
@@ -102,9 +93,9 @@ void BM_IlfFrame640x360(benchmark::State& state) {
   double seconds = 0.0, cpu = 0.0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = process_cpu_seconds();
+    const double c0 = bench::process_cpu_seconds();
     benchmark::DoNotOptimize(render_image(r, cam, s, spp, &counts));
-    cpu += process_cpu_seconds() - c0;
+    cpu += bench::process_cpu_seconds() - c0;
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   state.counters["cpu_ms/frame"] = 1e3 * cpu / static_cast<double>(state.iterations());

@@ -36,8 +36,9 @@ enum class ViewKind { Nothing, Room, Light, Catcher, Object };
 
 // One camera sample, split as compositing needs it (frame_layers.hpp).
 struct ViewSample {
-  ViewKind kind = ViewKind::Nothing;
-  Rgb value{0.0f};   // the frame's sample (what radiance() returns)
+  ViewKind kind = ViewKind::Nothing;  // Room also for Nothing where the incident light answers
+                                      // anywhere (it needs no room hit)
+  Rgb value{0.0f};                    // the frame's sample (what radiance() returns)
   Rgb room{0.0f};    // the same sample without the objects (0 on an object): what the capture
                      // shows, or a light's emitter
   Rgb direct{0.0f};  // on an object: the part of value from emitters straight to its surface
@@ -73,7 +74,9 @@ class ObjectRenderer final : public RadianceEstimator {
     ViewKind kind = ViewKind::Nothing;
     std::optional<Interaction> room, local;
   };
-  First first(const Ray& ray, RayCounts& counts) const;
+  // room_or_nothing: tell Room from Nothing even where the incident light answers anywhere
+  // (and so needs no room hit to show the room).
+  First first(const Ray& ray, RayCounts& counts, bool room_or_nothing) const;
   Rgb room_view(const Ray& ray, const std::optional<Interaction>& room_hit,
                 RayCounts& counts) const;
   // The catcher's differential estimate (ViewSample::value) over its room view (::room).
