@@ -165,7 +165,13 @@ std::vector<unsigned char> encode_exr(int width, int height,
   return stream.take();
 }
 
-std::vector<ExrChannel> read_exr_channels(const std::filesystem::path& path) {
+namespace {
+
+// Reads an EXR into the frame buffer that slices(header, w, h, origin, fb) fills: w × h pixels,
+// addressed in data-window coordinates (origin: the pixel offset that makes a buffer's first
+// element the window's top-left pixel).
+template <class Slices>
+void read_exr_slices(const std::filesystem::path& path, const Slices& slices) {
   if (!std::filesystem::exists(path))
     throw std::runtime_error("read_exr " + path.string() + ": no such file");
   try {
@@ -173,47 +179,44 @@ std::vector<ExrChannel> read_exr_channels(const std::filesystem::path& path) {
     const Imath::Box2i dw = file.header().dataWindow();
     const int w = dw.max.x - dw.min.x + 1;
     const int h = dw.max.y - dw.min.y + 1;
-    std::vector<ExrChannel> out;
-    for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it)
-      out.push_back({it.name(), std::vector<float>(static_cast<std::size_t>(w) * h)});
     Imf::FrameBuffer fb;
-    for (ExrChannel& c : out) {
-      char* base = reinterpret_cast<char*>(c.values.data()) -
-                   (static_cast<std::ptrdiff_t>(dw.min.y) * w + dw.min.x) * sizeof(float);
-      fb.insert(c.name, Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * w));
-    }
+    slices(file.header(), w, h, static_cast<std::ptrdiff_t>(dw.min.y) * w + dw.min.x, fb);
     file.setFrameBuffer(fb);
     file.readPixels(dw.min.y, dw.max.y);
-    return out;
   } catch (const std::exception& e) {
     throw std::runtime_error("read_exr " + path.string() + ": " + e.what());
   }
 }
 
+}  // namespace
+
+std::vector<ExrChannel> read_exr_channels(const std::filesystem::path& path) {
+  std::vector<ExrChannel> out;
+  read_exr_slices(path, [&](const Imf::Header& header, int w, int h, std::ptrdiff_t origin,
+                            Imf::FrameBuffer& fb) {
+    for (auto it = header.channels().begin(); it != header.channels().end(); ++it)
+      out.push_back({it.name(), std::vector<float>(static_cast<std::size_t>(w) * h)});
+    for (ExrChannel& c : out) {
+      char* base = reinterpret_cast<char*>(c.values.data() - origin);
+      fb.insert(c.name, Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * w));
+    }
+  });
+  return out;
+}
+
 Image read_exr(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) {
-    throw std::runtime_error("read_exr " + path.string() + ": no such file");
-  }
-  try {
-    Imf::InputFile file(path.c_str());
-    const Imath::Box2i dw = file.header().dataWindow();
-    const int w = dw.max.x - dw.min.x + 1;
-    const int h = dw.max.y - dw.min.y + 1;
-    Image image(w, h);
-    // The frame buffer is addressed in data-window coordinates, hence the offset base.
-    char* base = reinterpret_cast<char*>(image.pixels.data()) -
-                 (static_cast<std::ptrdiff_t>(dw.min.y) * w + dw.min.x) * kStride;
-    const std::size_t row = kStride * w;
-    Imf::FrameBuffer fb;
-    fb.insert("R", Imf::Slice(Imf::FLOAT, base, kStride, row, 1, 1, 0.0));
-    fb.insert("G", Imf::Slice(Imf::FLOAT, base + sizeof(float), kStride, row, 1, 1, 0.0));
-    fb.insert("B", Imf::Slice(Imf::FLOAT, base + 2 * sizeof(float), kStride, row, 1, 1, 0.0));
-    file.setFrameBuffer(fb);
-    file.readPixels(dw.min.y, dw.max.y);
-    return image;
-  } catch (const std::exception& e) {
-    throw std::runtime_error("read_exr " + path.string() + ": " + e.what());
-  }
+  Image image;
+  read_exr_slices(
+      path, [&](const Imf::Header&, int w, int h, std::ptrdiff_t origin, Imf::FrameBuffer& fb) {
+        image = Image(w, h);
+        char* base = reinterpret_cast<char*>(image.pixels.data() - origin);
+        const std::size_t row = kStride * w;
+        // Missing channels read as 0.
+        fb.insert("R", Imf::Slice(Imf::FLOAT, base, kStride, row, 1, 1, 0.0));
+        fb.insert("G", Imf::Slice(Imf::FLOAT, base + sizeof(float), kStride, row, 1, 1, 0.0));
+        fb.insert("B", Imf::Slice(Imf::FLOAT, base + 2 * sizeof(float), kStride, row, 1, 1, 0.0));
+      });
+  return image;
 }
 
 std::vector<unsigned char> encode_png(const Image& image, float exposure) {

@@ -174,17 +174,24 @@ TEST(ObjectRenderer, DirectLightNeverComesFromTheIncidentLight) {
   }
 }
 
-TEST(ObjectRenderer, CatcherShowsTheShadowAndIsTheRoomViewElsewhere) {
-  // A point light straight above a diffuse ball over the floor catcher.
+// A diffuse ball over the floor catcher, and a point light straight above it.
+ObjectSet ball_on_catcher() {
   ObjectSet set;
   set.scene.materials = {make_lambertian(Rgb(0.5f))};
   set.scene.material_names = {"m"};
   set.scene.surfaces = {sphere("ball", Vec3(0, 1.0f, 0), 0.3f, 0)};
   set.catcher = {"floor"};
+  return set;
+}
+Light bulb_above() {
+  return test::point_light("bulb", Vec3(0, 3, 0), 4.0f, 0.05f);
+}
+
+TEST(ObjectRenderer, CatcherShowsTheShadowAndIsTheRoomViewElsewhere) {
+  // A point light straight above a diffuse ball over the floor catcher.
   const Constant incident(Rgb(0.2f));
   const EmbreeDevice device;
-  const ObjectRenderer r(device, floor_room(), set,
-                         {test::point_light("bulb", Vec3(0, 3, 0), 4.0f, 0.05f)}, incident,
+  const ObjectRenderer r(device, floor_room(), ball_on_catcher(), {bulb_above()}, incident,
                          kRegion);
   // Under the ball: the light's 4/9 W/m² at the floor (radiance 0.5/π·4/9 = 0.071) is gone.
   const Ray under{Vec3(0.9f, 0.6f, 0), glm::normalize(Vec3(-0.9f, -0.6f, 0))};
@@ -221,15 +228,9 @@ std::optional<ViewKind> pure_view(const ObjectRenderer& r, const Camera& c, int 
 
 TEST(ObjectRenderer, LayersAlphaCoversTheObjectsAndTheMatteShowsTheirShadow) {
   // A point light straight above a diffuse ball over the floor catcher, seen from above.
-  ObjectSet set;
-  set.scene.materials = {make_lambertian(Rgb(0.5f))};
-  set.scene.material_names = {"m"};
-  set.scene.surfaces = {sphere("ball", Vec3(0, 1.0f, 0), 0.3f, 0)};
-  set.catcher = {"floor"};
   const Constant incident(Rgb(0.2f));
   const EmbreeDevice device;
-  const ObjectRenderer r(device, floor_room(), set,
-                         {test::point_light("bulb", Vec3(0, 3, 0), 4.0f, 0.05f)}, incident,
+  const ObjectRenderer r(device, floor_room(), ball_on_catcher(), {bulb_above()}, incident,
                          kRegion);
   const Camera cam =
       Camera::look_at(Vec3(0, 2.4f, 2.2f), Vec3(0, 0.4f, 0), Vec3(0, 1, 0), glm::radians(40.0f));
