@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 #include <tilf/ilf/object_render.hpp>
+#include <tilf/render/frame_layers.hpp>
 #include <tilf/render/renderer.hpp>
 #include <tilf/server/heap.hpp>
 
@@ -255,7 +256,27 @@ Camera FrameRenderer::camera(const FrameRequest& request) const {
   return moved;
 }
 
-void FrameRenderer::count_render(double secs) {
+RenderSettings FrameRenderer::settings(const FrameRequest& request) {
+  RenderSettings s;
+  s.width = request.width;
+  s.height = request.height;
+  s.seed = 1;  // deterministic: one version, one frame
+  return s;
+}
+
+void FrameRenderer::run_passes(int spp, const std::function<bool()>& cancelled,
+                               const std::function<void()>& add_one) {
+  const auto t0 = std::chrono::steady_clock::now();
+  // Pass by pass: the same samples, numbered alike, as one render of request.spp.
+  for (int pass = 0; pass < spp; ++pass) {
+    if (cancelled && cancelled()) {
+      const std::lock_guard lock(mutex_);
+      ++counts_.cancelled;
+      throw FrameCancelled("frames: the client went away");
+    }
+    add_one();
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::lock_guard lock(mutex_);
   ++counts_.frames;
   counts_.render_seconds += secs;
@@ -298,32 +319,28 @@ Image FrameRefinement::image() const {
 FrameRefinement FrameRenderer::refine(const RenderPool::Slot&, const SnapshotAt& at,
                                       const FrameRequest& request) {
   check(request, false);
-  RenderSettings settings;
-  settings.width = request.width;
-  settings.height = request.height;
-  settings.seed = 1;  // deterministic: one version, one frame
-  return FrameRefinement(
-      std::make_unique<FrameRefinement::Work>(*this, prepare(at), camera(request), settings),
-      at.version);
+  return FrameRefinement(std::make_unique<FrameRefinement::Work>(
+                             *this, prepare(at), camera(request), settings(request)),
+                         at.version);
 }
 
-Image FrameRenderer::render(const RenderPool::Slot& held, const SnapshotAt& at,
+Image FrameRenderer::render(const RenderPool::Slot&, const SnapshotAt& at,
                             const FrameRequest& request, const std::function<bool()>& cancelled) {
   check(request, true);
-  FrameRefinement frame = refine(held, at, request);
-  const auto t0 = std::chrono::steady_clock::now();
-  // Pass by pass: the same samples, numbered alike, as one render of request.spp.
-  for (int pass = 0; pass < request.spp; ++pass) {
-    if (cancelled && cancelled()) {
-      const std::lock_guard lock(mutex_);
-      ++counts_.cancelled;
-      throw FrameCancelled("frames: the client went away");
-    }
-    frame.work_->progressive.add_samples(1);
-  }
-  Image image = frame.image();
-  count_render(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  return image;
+  const std::shared_ptr<Prepared> p = prepare(at);  // held while rendering: the cache may evict
+  ProgressiveRender film(renderer(*p), camera(request), settings(request));
+  run_passes(request.spp, cancelled, [&] { film.add_samples(1); });
+  return film.image();
+}
+
+FrameLayers FrameRenderer::render_layers(const RenderPool::Slot&, const SnapshotAt& at,
+                                         const FrameRequest& request,
+                                         const std::function<bool()>& cancelled) {
+  check(request, true);
+  const std::shared_ptr<Prepared> p = prepare(at);
+  ProgressiveLayers film(renderer(*p), camera(request), settings(request));
+  run_passes(request.spp, cancelled, [&] { film.add_samples(1); });
+  return film.layers();
 }
 
 FrameStats FrameRenderer::stats() const {

@@ -253,6 +253,7 @@ constexpr const char* kDocument = R"json({
                 {"$ref": "#/components/parameters/height"},
                 {"name": "spp", "in": "query", "schema": {"type": "integer", "minimum": 1, "default": 1}, "description": "Samples per pixel, at most --max-spp (default 64)"},
                 {"name": "format", "in": "query", "schema": {"type": "string", "enum": ["png", "exr"], "default": "png"}, "description": "png: 8-bit sRGB, tone-mapped; exr: linear float RGB"},
+                {"name": "layers", "in": "query", "schema": {"type": "string", "enum": ["composite"]}, "description": "With format=exr: a multichannel EXR of the compositing layers (docs/rendering.md): R, G, B, A (the objects premultiplied, their alpha), matte.*, direct.*, indirect.*, difference.*, frame.*"},
                 {"$ref": "#/components/parameters/exposure"}],
               "responses": {"200": {"description": "The frame; X-Tilf-Version and X-Tilf-Time name the snapshot, X-Tilf-Camera the camera.",
                                     "content": {"image/png": {"schema": {"type": "string", "format": "binary"}},

@@ -38,7 +38,9 @@
 
 namespace tilf {
 class ObjectRenderer;
-}
+struct FrameLayers;
+struct RenderSettings;
+}  // namespace tilf
 
 namespace tilf::server {
 
@@ -179,6 +181,10 @@ class FrameRenderer {
   // a known camera (std::invalid_argument otherwise).
   Image render(const RenderPool::Slot& held, const SnapshotAt& at, const FrameRequest& request,
                const std::function<bool()>& cancelled = {});
+  // The same frame's compositing layers (frame_layers.hpp; layers().frame is render()'s image).
+  FrameLayers render_layers(const RenderPool::Slot& held, const SnapshotAt& at,
+                            const FrameRequest& request,
+                            const std::function<bool()>& cancelled = {});
   // A frame of the snapshot with no samples yet, to refine pass by pass (request.spp is not
   // used). Validates as render() does; the slot covers the table's materialisation.
   FrameRefinement refine(const RenderPool::Slot& held, const SnapshotAt& at,
@@ -202,8 +208,12 @@ class FrameRenderer {
   friend class FrameRefinement;
   std::shared_ptr<Prepared> prepare(const SnapshotAt& at);
   const ObjectRenderer& renderer(Prepared& p);
+  // The request checked against the limits (spp too, unless the frame is refined pass by pass).
   void check(const FrameRequest& request, bool with_spp) const;
-  void count_render(double seconds);
+  static RenderSettings settings(const FrameRequest& request);
+  // Runs add_one spp times, asking `cancelled` before each; counts the frame.
+  void run_passes(int spp, const std::function<bool()>& cancelled,
+                  const std::function<void()>& add_one);
 
   const TemporalIlf& temporal_;
   const FrameOptions options_;
