@@ -8,6 +8,8 @@ pkg_check_modules(LIBV4L2 REQUIRED IMPORTED_TARGET libv4l2)
 # Debian's cpp-httplib is a compiled library; its .pc carries the CPPHTTPLIB_*_SUPPORT defines
 # that must match the .so's ABI.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# libpq (libpq-dev 15) for the shared PostgreSQL timeline.
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
 find_package(embree 3 REQUIRED)
 find_package(TBB 2021 REQUIRED)

@@ -10,13 +10,17 @@ tilf_module(server
     src/http_service.cpp
     src/idempotency.cpp
     src/openapi.cpp
+    src/pg_connection.cpp
+    src/pg_timeline.cpp
     src/request_head.cpp
     src/sessions.cpp
+    src/sqlite_timeline.cpp
     src/temporal_ilf.cpp
     src/timeline.cpp
     src/tracking_run.cpp
   PUBLIC_DEPS tilf::ilf tilf::tracking
   PRIVATE_DEPS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog SQLite::SQLite3
+               PkgConfig::LIBPQ
                Threads::Threads)
 target_include_directories(tilf_server PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 

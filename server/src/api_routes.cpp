@@ -189,6 +189,29 @@ void get_health(const Request&, Response& res, Context& ctx) {
   send_json(res, body);
 }
 
+// Readiness (a load balancer's): serving is worth it once the worker has applied the timeline
+// as it stood at start (a replica started late has replayed it) and while the timeline can be
+// written; 503 with the reason otherwise.
+void get_ready(const Request&, Response& res, Context& ctx) {
+  const char* reason = ctx.stopping                      ? "stopping"
+                       : ctx.temporal.timeline_failing() ? "timeline unavailable"
+                       : !ctx.temporal.ready()           ? "replaying the timeline"
+                                                         : nullptr;
+  const TemporalStats s = ctx.temporal.stats();
+  nlohmann::json body = {
+      {"ready", reason == nullptr}, {"events", s.events}, {"applied_version", s.applied_version}};
+  if (reason == nullptr) return send_json(res, body);
+  body["reason"] = reason;
+  res.set_header("Retry-After", "1");
+  send_json(res, body, 503);
+}
+
+// Liveness (a restart when it fails): the process answers. A database away is not a reason to
+// restart it, so this stays 200 while /v1/health and /v1/health/ready say 503.
+void get_live(const Request&, Response& res, Context&) {
+  send_json(res, {{"live", true}});
+}
+
 void get_metrics(const Request&, Response& res, Context& ctx) {
   const TemporalStats s = ctx.temporal.stats();
   PrometheusText out;
@@ -711,6 +734,8 @@ std::vector<Route> api_routes() {
   using enum Access;
   return {
       {"GET", "/v1/health", Open, false, get_health},
+      {"GET", "/v1/health/ready", Open, false, get_ready},
+      {"GET", "/v1/health/live", Open, false, get_live},
       {"GET", "/v1/metrics", Open, false, get_metrics},
       {"GET", "/v1/openapi.json", Open, false, get_openapi},
       {"GET", "/v1/scene", Open, false, get_scene},

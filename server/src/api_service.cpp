@@ -101,6 +101,10 @@ void install(httplib::Server& server, ApiService::Context& ctx,
       } catch (const HttpError& e) {
         if (e.status() == 401) res.set_header("WWW-Authenticate", "Bearer");
         send_error(res, e.status(), e.code(), e.what(), e.field());
+      } catch (const TimelineError& e) {
+        // A read of a store that is away (a shared database restarting): worth a retry.
+        res.set_header("Retry-After", "1");
+        send_error(res, 503, "unavailable", e.what());
       } catch (const std::exception& e) {
         spdlog::error("{} {}: {}", req.method, req.path, e.what());
         send_error(res, 500, "internal", e.what());

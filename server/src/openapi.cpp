@@ -139,6 +139,18 @@ constexpr const char* kDocument = R"json({
               "security": [{}],
               "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"type": "object"}}}}}}
     },
+    "/v1/health/ready": {
+      "get": {"operationId": "getReady", "summary": "Readiness: the timeline as it stood at start is applied and the timeline can be written.",
+              "description": "503 with a reason (replaying the timeline, timeline unavailable, stopping) otherwise.",
+              "security": [{}],
+              "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"type": "object"}}}},
+                            "503": {"description": "Not ready", "content": {"application/json": {"schema": {"type": "object"}}}}}}
+    },
+    "/v1/health/live": {
+      "get": {"operationId": "getLive", "summary": "Liveness: the process answers (200 even while the timeline's database is away).",
+              "security": [{}],
+              "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"type": "object"}}}}}}
+    },
     "/v1/metrics": {
       "get": {"operationId": "getMetrics", "summary": "Prometheus text: requests by route and status, latency histograms, DCP runs, coalesced changes, rays, timeline length, sessions, streams, frames rendered and their render time, snapshot materialisations and cache hits.",
               "security": [{}],

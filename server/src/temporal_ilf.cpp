@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <functional>
+#include <limits>
 #include <map>
 #include <shared_mutex>
 #include <thread>
@@ -63,8 +64,8 @@ std::vector<ilf::LightEvent> read_stored(const Timeline& store, const Scene& lig
     try {
       out.push_back({e.id, e.t_ns, parse_light_state(e.state, lights)});
     } catch (const SceneError& err) {
-      throw TimelineError("timeline " + store.path().string() + ": stored event " +
-                          std::to_string(e.id) + " does not fit this ILF's lights: " + err.what());
+      throw TimelineError("timeline " + store.name() + ": stored event " + std::to_string(e.id) +
+                          " does not fit this ILF's lights: " + err.what());
     }
   }
   return out;
@@ -72,7 +73,7 @@ std::vector<ilf::LightEvent> read_stored(const Timeline& store, const Scene& lig
 
 }  // namespace
 
-// The timeline in SQLite as the typed core reads it (not file-local: TemporalIlf::State holds
+// The durable timeline as the typed core reads it (not file-local: TemporalIlf::State holds
 // one).
 class StoredEvents final : public ilf::EventStore {
  public:
@@ -96,7 +97,7 @@ class StoredEvents final : public ilf::EventStore {
       return ilf::Checkpoint{{stored->first.id, stored->first.t_ns},
                              read_light_state(stored->second)};
     } catch (const SceneError& err) {
-      throw TimelineError("timeline " + store_.path().string() + ": checkpoint " +
+      throw TimelineError("timeline " + store_.name() + ": checkpoint " +
                           std::to_string(stored->first.id) + " is unreadable: " + err.what());
     }
   }
@@ -237,14 +238,89 @@ struct TemporalIlf::State {
   SnapshotAt latest;
   ilf::SnapshotCache cache;
   TemporalStats stats;
+  std::int64_t resumed = 0;  // the timeline's end once resumed: ready() when applied
   bool stop = false;
+
+  // A shared store (replicas on one database): every event, this process's own included,
+  // enters the timeline through follow(), in the store's id order; ingest_mutex serialises it.
+  // The follower thread reads what other replicas append.
+  std::mutex ingest_mutex;
+  std::thread follower;
+  static constexpr std::size_t kFollowBatch = 1024;
 
   void resume() {
     stored.save(timeline.resume());
     stats.events = timeline.last().id;
+    resumed = timeline.last().id;
     pending = timeline.lights();
     pending_t = timeline.last().t_ns;
     basis = store.failures();
+  }
+
+  // Reads the store's events after the timeline's end and appends them, until the timeline
+  // holds target or the store has no more. TimelineError when the store cannot be read.
+  void follow(std::int64_t target = std::numeric_limits<std::int64_t>::max()) {
+    std::vector<ilf::Checkpoint> taken;
+    {
+      const std::lock_guard ingest(ingest_mutex);  // the timeline's end moves only in here
+      while (true) {
+        const std::int64_t end = end_id();
+        if (end >= target || ingest_after(end, taken) < kFollowBatch) break;
+      }
+    }
+    stored.save(taken);
+  }
+
+  std::int64_t end_id() const {
+    const std::shared_lock lock(mutex);
+    return timeline.last().id;
+  }
+
+  // Appends the store's next events after end; returns how many (ingest_mutex held).
+  std::size_t ingest_after(std::int64_t end, std::vector<ilf::Checkpoint>& taken) {
+    const std::vector<ilf::LightEvent> events = stored.after(end, kFollowBatch);
+    {
+      const std::unique_lock lock(mutex);
+      for (const ilf::LightEvent& e : events)
+        if (auto c = timeline.append(e)) taken.push_back(std::move(*c));
+      stats.events = timeline.last().id;
+    }
+    changed.notify_all();
+    return events.size();
+  }
+
+  // Shared store: what other replicas committed is read first, so that a change is validated
+  // against it; with none of this process's own events on their way, pending restarts from the
+  // timeline (post_mutex held).
+  void follow_before_post() {
+    follow();
+    const std::shared_lock lock(mutex);
+    if (!inflight.empty()) return;
+    pending = timeline.lights();
+    pending_t = timeline.last().t_ns;
+  }
+
+  // Wakes on the store's announcements, and reads by id every second besides, so that a
+  // notification lost costs at most that second.
+  void follow_loop() {
+    using namespace std::chrono_literals;
+    bool warned = false;
+    for (int idle = 0;;) {
+      {
+        const std::shared_lock lock(mutex);
+        if (stop) return;
+      }
+      if (!store.wait_appended(end_id(), 200ms) && ++idle < 5) continue;
+      idle = 0;
+      try {
+        follow();
+        warned = false;
+      } catch (const std::exception& e) {
+        if (!warned) spdlog::warn("following the timeline: {}", e.what());
+        warned = true;
+        std::this_thread::sleep_for(250ms);
+      }
+    }
   }
 
   // Publishes the committed events at the front of inflight (mutex held).
@@ -287,8 +363,8 @@ struct TemporalIlf::State {
     return std::nullopt;
   }
 
-  // Waits until the staged event is durable and published in ticket order; returns its id.
-  std::int64_t commit(std::uint64_t ticket) {
+  // Waits until the staged event is durable and published in ticket order; returns it.
+  TimelineEvent commit(std::uint64_t ticket) {
     TimelineEvent event;
     try {
       event = store.commit(ticket);  // durable from here on
@@ -301,6 +377,7 @@ struct TemporalIlf::State {
       changed.notify_all();
       throw;
     }
+    if (store.shared()) return commit_shared(ticket, std::move(event));
     // Readers see events in ticket order: publish this one and any committed before it, or
     // wait until the posts before it have published theirs (and so this one).
     std::unique_lock lock(mutex);
@@ -312,7 +389,23 @@ struct TemporalIlf::State {
     taken.swap(unsaved);
     lock.unlock();
     stored.save(taken);  // outside the lock: its own sync
-    return event.id;
+    return event;
+  }
+
+  // Durable: published once read back in the store's order (with the events of other replicas
+  // before it). A read that fails now leaves it to the follower; the change is stored either way.
+  TimelineEvent commit_shared(std::uint64_t ticket, TimelineEvent event) {
+    try {
+      follow(event.id);
+    } catch (const TimelineError& e) {
+      spdlog::warn("event {} is stored, not yet read back: {}", event.id, e.what());
+    }
+    {
+      const std::unique_lock lock(mutex);
+      inflight.erase(ticket);
+    }
+    changed.notify_all();
+    return event;
   }
 
   // The worker's work: every event since its last run composed into one change (DCP compares
@@ -351,6 +444,7 @@ TemporalIlf::TemporalIlf(const Scene& room, std::shared_ptr<const ilf::Ilf> ilf,
   s.worker.start([&s](std::int64_t applied) { return s.next_change(applied); },
                  [&s](const ilf::Version& v, const ilf::Snapshot& snapshot, const ilf::DcpResult& r,
                       std::int64_t before) { s.publish(v, snapshot, r, before); });
+  if (timeline.shared()) s.follower = std::thread([&s] { s.follow_loop(); });
 }
 
 TemporalIlf::~TemporalIlf() {
@@ -359,6 +453,7 @@ TemporalIlf::~TemporalIlf() {
     s_->stop = true;
   }
   s_->changed.notify_all();
+  if (s_->follower.joinable()) s_->follower.join();
   s_->worker.join();
 }
 
@@ -367,6 +462,7 @@ Accepted TemporalIlf::post(const Change& posted, const std::string& source) {
   if (posted.t_ns) check_skew(*posted.t_ns, s.options.max_future_skew);
   for (;;) {
     std::unique_lock lock(s.post_mutex);
+    if (s.store.shared()) s.follow_before_post();
     s.rebase_after_failure();
     const LightState change = ilf::accept_change(posted.lights, s.pending, s.worker.dcp());
     Scene next = s.pending;
@@ -394,8 +490,8 @@ Accepted TemporalIlf::post(const Change& posted, const std::string& source) {
     s.pending = std::move(next);
     s.pending_t = t;
     lock.unlock();
-    const std::int64_t id = s.commit(ticket);
-    return {id, id, t, false};
+    const TimelineEvent stored = s.commit(ticket);
+    return {stored.id, stored.id, stored.t_ns, false};
   }
 }
 
@@ -436,6 +532,11 @@ std::int64_t TemporalIlf::wait_event(std::int64_t after_id,
   s_->changed.wait_for(lock, timeout,
                        [&] { return s_->stop || s_->timeline.last().id > after_id; });
   return s_->timeline.last().id;
+}
+
+bool TemporalIlf::ready() const {
+  const std::shared_lock lock(s_->mutex);
+  return s_->latest.version >= s_->resumed;
 }
 
 LightState TemporalIlf::lights() const {

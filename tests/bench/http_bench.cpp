@@ -20,6 +20,7 @@
 #include <tilf/render/scene_loader.hpp>
 #include <tilf/server/api_service.hpp>
 #include <tilf/server/heap.hpp>
+#include <tilf/server/sqlite_timeline.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -257,7 +258,7 @@ int main(int argc, char** argv) {
   std::filesystem::create_directories(dir);
   const std::filesystem::path db =
       args.db.empty() ? dir / "timeline.sqlite" : std::filesystem::path(args.db);
-  Timeline timeline(db);
+  SqliteTimeline timeline(db);
   TemporalIlfOptions topts;
   if (args.upoints > 0 || args.ilf.empty())
     topts.dcp.upoints = args.upoints > 0 ? args.upoints : 1024;

@@ -10,6 +10,7 @@
 // checkpoints, as it does for a timeline stored before checkpoints were.
 //
 //   bench_timeline [--sizes 1000,100000,1000000] [--posts 200] [--reads 200]
+#include <tilf/server/sqlite_timeline.hpp>
 #include <tilf/server/temporal_ilf.hpp>
 
 #include <algorithm>
@@ -84,13 +85,13 @@ Figures measure(std::int64_t n, int posts, int reads, const std::filesystem::pat
   Figures f;
   f.events = n;
   {
-    Timeline timeline(db);
+    SqliteTimeline timeline(db);
     fill(timeline, n);
     const auto t0 = Clock::now();
     open_latest(timeline, options);  // writes the checkpoints
     f.first_open_s = ms_since(t0) * 1e-3;
   }
-  Timeline timeline(db);
+  SqliteTimeline timeline(db);
   const auto t0 = Clock::now();
   const std::unique_ptr<TemporalIlf> temporal = open_latest(timeline, options);
   f.restart_ms = ms_since(t0);

@@ -9,8 +9,8 @@
 #include <tilf/render/light_state.hpp>
 #include <tilf/render/scene_loader.hpp>
 #include <tilf/server/api_service.hpp>
+#include <tilf/server/sqlite_timeline.hpp>
 #include <tilf/server/temporal_ilf.hpp>
-#include <tilf/server/timeline.hpp>
 
 #include <cstddef>
 #include <cstdint>
@@ -44,7 +44,7 @@ tilf::server::ApiOptions small_service() {
 
 struct Service {
   tilf::Scene room = tilf::load_scene(kSource / "deploy/scenes/studio/scene.json");
-  tilf::server::Timeline timeline{":memory:"};
+  tilf::server::SqliteTimeline timeline{":memory:"};
   tilf::server::TemporalIlf temporal{room,
                                      std::make_shared<const tilf::ilf::Ilf>(tilf::ilf::load_ilf(
                                          kSource / "tests/fuzz/corpus/tilf/studio-2x2x2.tilf")),

@@ -6,8 +6,8 @@
 #include <httplib.h>
 #include <tilf/render/image_io.hpp>
 #include <tilf/server/api_service.hpp>
+#include <tilf/server/sqlite_timeline.hpp>
 #include <tilf/server/temporal_ilf.hpp>
-#include <tilf/server/timeline.hpp>
 
 #include <atomic>
 #include <cstdio>
@@ -50,7 +50,7 @@ struct Service {
     // Idle streams wake up this often, so that readers notice their stop quickly.
     options.heartbeat = std::min(options.heartbeat, std::chrono::milliseconds(250));
     const StudioCapture& c = studio();
-    timeline = std::make_unique<Timeline>(db.value_or(dir / "timeline.sqlite"));
+    timeline = std::make_unique<SqliteTimeline>(db.value_or(dir / "timeline.sqlite"));
     temporal = std::make_unique<TemporalIlf>(c.room, c.ilf, current_light_state(c.room), *timeline,
                                              small_dcp());
     api = std::make_unique<ApiService>(*temporal, options);

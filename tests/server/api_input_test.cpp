@@ -165,14 +165,14 @@ TEST(ApiInput, ASessionsExposureIsBounded) {
 
 TEST(StoredInput, AStoredStateNestedTooDeepIsATimelineError) {
   const std::filesystem::path db = temp_dir("input-stored") / "timeline.sqlite";
-  Timeline(db).append(1, "test", nlohmann::json{{"lights", nlohmann::json::array()}});
+  SqliteTimeline(db).append(1, "test", nlohmann::json{{"lights", nlohmann::json::array()}});
   // Written behind tilf's back: a damaged or foreign file.
   sqlite3* raw = nullptr;
   ASSERT_EQ(sqlite3_open(db.c_str(), &raw), SQLITE_OK);
   const std::string sql = "UPDATE events SET state = '" + nested_arrays(100'000) + "'";
   EXPECT_EQ(sqlite3_exec(raw, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
   sqlite3_close(raw);
-  const Timeline timeline(db);
+  const SqliteTimeline timeline(db);
   try {
     timeline.after(0, 10);
     FAIL() << "read a state nested 100000 deep";

@@ -68,7 +68,7 @@ struct ImpatientService {
   ImpatientService() {
     TimelineOptions options;
     options.busy_timeout = 200ms;
-    timeline = std::make_unique<Timeline>(dir / "timeline.sqlite", options);
+    timeline = std::make_unique<SqliteTimeline>(dir / "timeline.sqlite", options);
     const StudioCapture& c = studio();
     temporal = std::make_unique<TemporalIlf>(c.room, c.ilf, current_light_state(c.room), *timeline,
                                              small_dcp());

@@ -2,6 +2,7 @@
 // at any time t, and identical snapshots after a restart replays the timeline.
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <tilf/server/sqlite_timeline.hpp>
 #include <tilf/server/temporal_ilf.hpp>
 
 #include <atomic>
@@ -110,7 +111,7 @@ void expect_code(TemporalIlf& t, const nlohmann::json& body, const std::string& 
 }
 
 TEST_F(TemporalIlfTest, RejectsBadChangesBeforeStoringAnything) {
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   const Accepted ok = post(*t, spot({{"intensity", 0.5}}), "test");
   EXPECT_EQ(ok.event_id, 1);
@@ -136,7 +137,7 @@ TEST_F(TemporalIlfTest, RejectsBadChangesBeforeStoringAnything) {
 }
 
 TEST_F(TemporalIlfTest, WorkerCoalescesABurstAndPredictsWhatADcpWould) {
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   std::vector<nlohmann::json> changes;
   for (int i = 0; i < 30; ++i) {
@@ -156,7 +157,7 @@ TEST_F(TemporalIlfTest, WorkerCoalescesABurstAndPredictsWhatADcpWould) {
 }
 
 TEST_F(TemporalIlfTest, SnapshotAtTimeIsTheLatestEventAtOrBeforeIt) {
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   nlohmann::json move = spot({{"position", {2.0, 5.5, 0.0}}});
   nlohmann::json dim = spot({{"intensity", 0.3}});
@@ -183,7 +184,7 @@ TEST_F(TemporalIlfTest, StateAtAnyVersionIsTheSameFromCheckpointsAfterARestart) 
   // Checkpoints every 4 events: versions before, at and between them, live and replayed.
   TemporalIlfOptions o = small();
   o.checkpoint_every = 4;
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   std::vector<nlohmann::json> changes;
   {
     auto t = open(timeline, o);
@@ -211,7 +212,7 @@ TEST_F(TemporalIlfTest, StateAtAnyVersionIsTheSameFromCheckpointsAfterARestart) 
 TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
   std::vector<Rgb> before;
   {
-    Timeline timeline(db_);
+    SqliteTimeline timeline(db_);
     auto t = open(timeline);
     post(*t, spot({{"position", {-1.0, 5.0, 1.0}}, {"color", {1.0, 0.5, 0.2}}}), "a");
     post(*t, spot({{"on", false}}), "b");
@@ -219,7 +220,7 @@ TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
     ASSERT_TRUE(t->wait_applied(3, 20s));
     before = samples(t->latest().snapshot.materialize());
   }
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   ASSERT_TRUE(t->wait_applied(3, 20s));
   EXPECT_EQ(t->stats().events, 3);
@@ -236,7 +237,7 @@ double now_s() {
 // One far-future t would push every later change after it (t never decreases): t is bounded by
 // what int64 ns hold and by the allowed skew past the clock.
 TEST_F(TemporalIlfTest, TimesAreBoundedByInt64NsAndBySkewPastTheClock) {
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   nlohmann::json change = spot({{"intensity", 0.2}});
   for (const double bad : {9e9, 9.3e9, 1e11, now_s() + 60.0, -1.0}) {
@@ -249,7 +250,7 @@ TEST_F(TemporalIlfTest, TimesAreBoundedByInt64NsAndBySkewPastTheClock) {
   const Accepted later = post(*t, spot({{"intensity", 0.3}}), "test");  // no t: now, or t's end
   EXPECT_LT(static_cast<double>(later.t_ns) * 1e-9, now_s() + 5.0);
 
-  Timeline lenient_timeline(db_.string() + "-lenient");
+  SqliteTimeline lenient_timeline(db_.string() + "-lenient");
   TemporalIlfOptions lenient = small();
   lenient.max_future_skew = 120.0;
   auto l = open(lenient_timeline, lenient);
@@ -263,7 +264,7 @@ TEST_F(TemporalIlfTest, TimesAreBoundedByInt64NsAndBySkewPastTheClock) {
 // A change to the values the lights have already: no event, no version; the answer names the
 // current one.
 TEST_F(TemporalIlfTest, AChangeThatChangesNothingTakesNoVersion) {
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   const nlohmann::json captured = lights(*t)["lights"][0];
   const Accepted same = post(*t, spot({{"intensity", captured["intensity"]}}), "test");
@@ -298,7 +299,7 @@ TEST_F(TemporalIlfTest, AChangeThatChangesNothingTakesNoVersion) {
 TEST_F(TemporalIlfTest, AFailedCommitChangesNothingAndTheNextChangeIsStored) {
   TimelineOptions options;
   options.busy_timeout = 200ms;
-  Timeline timeline(db_, options);
+  SqliteTimeline timeline(db_, options);
   auto t = open(timeline);
   EXPECT_EQ(post(*t, spot({{"intensity", 0.5}}), "test").event_id, 1);
   const nlohmann::json before = lights(*t);

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
-#include <tilf/server/timeline.hpp>
+#include <tilf/server/sqlite_timeline.hpp>
 
 #include <chrono>
 #include <csignal>
@@ -38,7 +38,7 @@ nlohmann::json dim(double intensity) {
 
 TEST_F(TimelineTest, AppendsInOrderAndPersistsAcrossReopen) {
   {
-    Timeline t(db());
+    SqliteTimeline t(db());
     EXPECT_EQ(t.size(), 0u);
     EXPECT_EQ(t.last_id(), 0);
     for (int i = 0; i < 5; ++i) {
@@ -47,7 +47,7 @@ TEST_F(TimelineTest, AppendsInOrderAndPersistsAcrossReopen) {
       EXPECT_GT(e.received_ns, 0);
     }
   }
-  const Timeline t(db());
+  const SqliteTimeline t(db());
   ASSERT_EQ(t.size(), 5u);
   EXPECT_EQ(t.last_id(), 5);
   const auto events = t.after(0, 100);
@@ -61,7 +61,7 @@ TEST_F(TimelineTest, AppendsInOrderAndPersistsAcrossReopen) {
 }
 
 TEST_F(TimelineTest, RangeIsByTimeAndAfterIsByIdWithLimits) {
-  Timeline t(db());
+  SqliteTimeline t(db());
   t.append(300, "a", dim(0.3));
   t.append(100, "b", dim(0.1));  // an earlier time accepted later
   t.append(200, "c", dim(0.2));
@@ -82,7 +82,7 @@ TEST_F(TimelineTest, RangeIsByTimeAndAfterIsByIdWithLimits) {
 // Concurrent appends are totally ordered, none is lost, and they share syncs (group commit:
 // fewer commits than events).
 TEST_F(TimelineTest, ConcurrentAppendsAreTotallyOrderedAndComplete) {
-  Timeline t(db());
+  SqliteTimeline t(db());
   constexpr int kThreads = 8, kEach = 40;
   std::vector<std::thread> threads;
   for (int w = 0; w < kThreads; ++w) {
@@ -111,7 +111,7 @@ TEST_F(TimelineTest, ConcurrentAppendsAreTotallyOrderedAndComplete) {
 // Group commit: one caller writes everything staged before it in one transaction, in ticket
 // order; the others collect their events without a commit of their own.
 TEST_F(TimelineTest, StagedEventsShareOneCommitInTicketOrder) {
-  Timeline t(db());
+  SqliteTimeline t(db());
   t.append(1, "http", dim(0.1));
   const std::uint64_t a = t.stage(2, "http", dim(0.2));
   const std::uint64_t b = t.stage(3, "session/1", dim(0.3));
@@ -141,7 +141,7 @@ TEST_F(TimelineTest, AcknowledgedEventsSurviveKillNine) {
   ASSERT_GE(child, 0);
   if (child == 0) {
     ::close(pipe_fd[0]);
-    Timeline t(db());
+    SqliteTimeline t(db());
     for (std::int64_t i = 0;; ++i) {
       const TimelineEvent e = t.append(i, "child", dim(static_cast<double>(i)));
       if (::write(pipe_fd[1], &e.id, sizeof e.id) != sizeof e.id) ::_exit(1);
@@ -159,7 +159,7 @@ TEST_F(TimelineTest, AcknowledgedEventsSurviveKillNine) {
   ASSERT_TRUE(WIFSIGNALED(status));
   ASSERT_EQ(acknowledged.size(), 60u);
 
-  const Timeline t(db());
+  const SqliteTimeline t(db());
   const auto events = t.after(0, 100000);
   ASSERT_GE(events.size(), acknowledged.size());
   for (std::size_t i = 0; i < acknowledged.size(); ++i) {
@@ -176,7 +176,7 @@ TEST_F(TimelineTest, AFailedCommitFailsItsEventsAndTheTimelineRecoversByItself) 
   using namespace std::chrono_literals;
   TimelineOptions options;
   options.busy_timeout = 300ms;
-  Timeline t(db(), options);
+  SqliteTimeline t(db(), options);
   t.append(1, "http", dim(0.1));
   EXPECT_FALSE(t.failing());
   {
@@ -220,13 +220,13 @@ TEST_F(TimelineTest, RefusesFilesThatAreNotATimelineAndLeavesThemAlone) {
   }
   const auto size = std::filesystem::file_size(junk);
   try {
-    const Timeline t(junk);
+    const SqliteTimeline t(junk);
     ADD_FAILURE() << "opened a text file";
   } catch (const TimelineError& e) {
     EXPECT_NE(std::string(e.what()).find("notes.txt"), std::string::npos) << e.what();
   }
   EXPECT_EQ(std::filesystem::file_size(junk), size);
-  EXPECT_THROW(Timeline(dir_ / "missing-dir" / "t.sqlite"), TimelineError);
+  EXPECT_THROW(SqliteTimeline(dir_ / "missing-dir" / "t.sqlite"), TimelineError);
 }
 
 }  // namespace

@@ -78,6 +78,16 @@ void raise_file_limit() {
   }
 }
 
+// The timeline --db names, opened before the slow load so that a bad URL or an unreachable
+// database is reported at once, by the option's name.
+std::unique_ptr<server::Timeline> open_db(const std::string& db) {
+  try {
+    return server::open_timeline(db);
+  } catch (const server::TimelineError& e) {
+    throw std::runtime_error(std::string("--db: ") + e.what());
+  }
+}
+
 void run_serve(ServeArgs a) {
   // Every thread started from here on inherits the mask, so SIGINT/SIGTERM reach only the
   // sigwait below and the shutdown runs in order instead of killing the process mid-write.
@@ -91,6 +101,7 @@ void run_serve(ServeArgs a) {
   raise_file_limit();
   server::map_large_blocks();
   if (!a.token_file.empty()) a.api.token = read_token(a.token_file);  // before the slow load
+  const std::unique_ptr<server::Timeline> timeline = open_db(a.db);
   const CapturedRoom loaded = load_captured_room(a.ilf, a.scene);
   const std::shared_ptr<const ilf::Ilf>& captured = loaded.ilf;
   const Scene& room = loaded.room;
@@ -98,12 +109,11 @@ void run_serve(ServeArgs a) {
   a.api.scene_document = read_json_file(loaded.scene_path);
   std::tie(a.api.http.host, a.api.http.port) = parse_bind(a.bind);
 
-  server::Timeline timeline(a.db);
-  server::TemporalIlf temporal(room, captured, ilf::capture_light_state(*captured, room), timeline,
+  server::TemporalIlf temporal(room, captured, ilf::capture_light_state(*captured, room), *timeline,
                                a.temporal);
   const auto& pre = temporal.precompute_report();
   spdlog::info("DCP: {} UPoints precomputed in {:.2f} s; timeline {}: {} events", pre.upoints,
-               pre.seconds, a.db, temporal.stats().events);
+               pre.seconds, timeline->name(), temporal.stats().events);
   server::ApiService api(temporal, a.api);
   spdlog::info(
       "frames: {} ({} cameras, default '{}'), at most {} pixels and {} spp, {} renders "
@@ -113,8 +123,8 @@ void run_serve(ServeArgs a) {
       a.api.frames.max_spp, a.api.frames.max_renders, a.api.frames.render_queue,
       a.api.frames.cache);
   // One line on stdout that scripts and tests read for the address.
-  std::printf("tilf serving %s/v1 (timeline %s, %lld events%s)\n", api.url().c_str(), a.db.c_str(),
-              static_cast<long long>(temporal.stats().events),
+  std::printf("tilf serving %s/v1 (timeline %s, %lld events%s)\n", api.url().c_str(),
+              timeline->name().c_str(), static_cast<long long>(temporal.stats().events),
               a.api.token ? ", token required" : "");
   std::fflush(stdout);
 
@@ -138,7 +148,9 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--objects", a->objects,
                   "Objects JSON that /v1/frames renders (default: the room without objects)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--db", a->db, "Timeline SQLite database (created if missing)")
+  cmd->add_option("--db", a->db,
+                  "Timeline: a SQLite file (created if missing), or a PostgreSQL URL "
+                  "(postgresql://user@host/db) that replicas share")
       ->capture_default_str();
   cmd->add_option("--bind", a->bind, "host:port to listen on (port 0: any free one)")
       ->capture_default_str();

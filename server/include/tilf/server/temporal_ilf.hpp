@@ -1,7 +1,10 @@
 #pragma once
 // The service's temporal ILF (DESIGN.md §1, §5.5): the typed core (ilf/temporal_ilf.hpp)
-// between the durable timeline (SQLite) and a DCP worker that applies changes in timeline
-// order as they arrive.
+// between the durable timeline (timeline.hpp) and a DCP worker that applies changes in timeline
+// order as they arrive. On a shared timeline (replicas on one PostgreSQL) the events other
+// replicas append are followed as they are announced, and every event, this process's own
+// included, enters in the store's order; a post first reads what the others stored, so that it
+// is validated against it.
 //
 // post() validates a typed change as a whole against the lights as accepted so far, appends it
 // to the timeline (durable before it returns) and wakes the worker. The accepted lights move
@@ -110,6 +113,9 @@ class TemporalIlf {
 
   const Timeline& timeline() const { return timeline_; }
   bool timeline_failing() { return timeline_.failing(); }
+  // The worker has applied every event the timeline held when this process started (a replica
+  // started late has replayed it): frames at any t need no catch-up.
+  bool ready() const;
   const ilf::Ilf& ilf() const;
   const Scene& room() const;
   TemporalStats stats() const;
