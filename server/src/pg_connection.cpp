@@ -62,6 +62,9 @@ PGconn* PgConnection::get() {
   conn_.reset(PQconnectdbParams(keys, values, 1));
   if (!conn_) fail("cannot connect (out of memory)");
   if (PQstatus(conn_.get()) != CONNECTION_OK) fail("cannot connect");
+  // Notices ("relation already exists, skipping") would go to stderr; errors are thrown.
+  PQsetNoticeProcessor(
+      conn_.get(), [](void*, const char*) {}, nullptr);
   return conn_.get();
 }
 

@@ -93,6 +93,7 @@ struct PgTimeline::State {
   mutable std::condition_variable notified;
   std::int64_t announced = 0;  // the newest id a NOTIFY or the counter row showed
   bool listening = false;
+  bool lost = false;  // the connection was lost since it last listened
   bool stop = false;
   std::thread thread;
 
@@ -103,6 +104,8 @@ struct PgTimeline::State {
     {
       const std::lock_guard lock(notify_mutex);
       announced = std::max(announced, head);
+      if (lost) spdlog::info("timeline {}: listening again (last id {})", listener.name(), head);
+      lost = false;
       listening = true;
     }
     notified.notify_all();
@@ -121,8 +124,9 @@ struct PgTimeline::State {
       } catch (const TimelineError& e) {
         listener.drop();
         std::unique_lock lock(notify_mutex);
-        if (listening) spdlog::warn("{}; listening again every 250 ms", e.what());
+        if (listening) spdlog::warn("{}; trying again every 250 ms", e.what());
         listening = false;
+        lost = true;
         notified.notify_all();
         notified.wait_for(lock, std::chrono::milliseconds(250), [&] { return stop; });
       }

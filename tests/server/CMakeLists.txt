@@ -5,6 +5,13 @@ tilf_test(server_tests SOURCES http_service_test.cpp cli_test.cpp timeline_test.
 target_compile_definitions(server_tests PRIVATE TILF_EXE="$<TARGET_FILE:tilf>")
 add_dependencies(server_tests tilf)
 
+# Against a real PostgreSQL (a throwaway cluster per run, deploy/tools/pg_scratch.sh): Release
+# only (label pg), a few replicas as processes.
+tilf_test(server_pg_tests SOURCES pg_test.cpp
+  DEPS tilf::server tilf::capture PkgConfig::HTTPLIB nlohmann_json::nlohmann_json LABELS pg)
+target_compile_definitions(server_pg_tests PRIVATE TILF_EXE="$<TARGET_FILE:tilf>")
+add_dependencies(server_pg_tests tilf)
+
 # redocly lint (recommended rules) on the served OpenAPI document; deploy/setup.sh installs the
 # pinned redocly into build/tools. Release ctest runs it (label lint, not unit).
 set(TILF_REDOCLY "${PROJECT_SOURCE_DIR}/build/tools/node_modules/.bin/redocly"

@@ -1,0 +1,406 @@
+// The shared timeline against a real PostgreSQL 15: one throwaway cluster for this binary
+// (pg_cluster.hpp), a database per test. The store's order across writers, two `tilf serve`
+// replicas on one database (the same ids and order on both timelines and SSE streams, the same
+// frames), kill -9 of a replica and a crash of the database during bursts of posts (no
+// acknowledged change lost, recovery without a restart), a replica started after 10^4 events,
+// and bad or unreachable URLs.
+#include <tilf/server/pg_timeline.hpp>
+
+#include <atomic>
+#include <map>
+#include <mutex>
+#include <set>
+
+#include "api_fixture.hpp"
+#include "pg_cluster.hpp"
+#include "serve_process.hpp"
+
+namespace tilf::server::test {
+namespace {
+
+using namespace std::chrono_literals;
+
+class Postgres : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { cluster_ = std::make_unique<PgCluster>(); }
+  static void TearDownTestSuite() { cluster_.reset(); }
+  static const PgCluster& cluster() { return *cluster_; }
+  // A database named after the running test.
+  static std::string database() {
+    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    for (char& c : name)
+      c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return cluster().database(name.substr(0, 60));
+  }
+  static const std::filesystem::path& ilf_file() {
+    static const std::filesystem::path path = saved_ilf(temp_dir("pg-ilf"));
+    return path;
+  }
+
+ private:
+  static inline std::unique_ptr<PgCluster> cluster_;
+};
+
+nlohmann::json dim(const std::string& light, double intensity) {
+  return {{"lights", {{{"id", light}, {"intensity", intensity}}}}};
+}
+
+// A replica: `tilf serve` on the shared database, with the studio's objects for frames.
+struct Replica {
+  ServeProcess process;
+  int port = 0;
+  Replica(const std::string& url, const std::string& tag, const std::filesystem::path& ilf)
+      : process(ilf.parent_path(), ilf, url, tag, {"--objects", kObjects.string()}),
+        port(process.wait_for_port(120s)) {}
+  httplib::Client client() const { return client_on(port); }
+};
+
+// Posters on the given ports (one thread each) until stop(): every 202 is kept as acked.
+class Burst {
+ public:
+  explicit Burst(const std::vector<int>& ports) {
+    const char* lights[] = {"spot", "panel1", "panel2"};
+    for (std::size_t k = 0; k < ports.size(); ++k) {
+      threads_.emplace_back([this, port = ports[k], light = lights[k % 3], k] {
+        auto c = client_on(port);
+        c.set_read_timeout(10, 0);
+        for (int i = 0; !stop_; ++i) {
+          const nlohmann::json body = dim(light, 0.001 * (1 + i) + 0.2 * static_cast<double>(k));
+          const auto r = post_json(c, "/v1/changes", body.dump());
+          if (!r) break;           // the replica is gone: this one was not acknowledged
+          if (r->status == 503) {  // the database is away: try again shortly
+            std::this_thread::sleep_for(20ms);
+            continue;
+          }
+          if (r->status != 202) break;
+          const std::lock_guard lock(mutex_);
+          acked_[body_of(r).at("event_id").get<std::int64_t>()] = body;
+        }
+      });
+    }
+  }
+  ~Burst() { stop(); }
+  void stop() {
+    stop_ = true;
+    for (auto& t : threads_)
+      if (t.joinable()) t.join();
+  }
+  std::size_t acked() const {
+    const std::lock_guard lock(mutex_);
+    return acked_.size();
+  }
+  bool wait_acked(std::size_t n, std::chrono::seconds timeout) const {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (acked() < n && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(2ms);
+    return acked() >= n;
+  }
+  std::map<std::int64_t, nlohmann::json> events() const {
+    const std::lock_guard lock(mutex_);
+    return acked_;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::int64_t, nlohmann::json> acked_;
+  std::atomic<bool> stop_{false};
+  std::vector<std::thread> threads_;
+};
+
+// Every event the replica lists: ids 1, 2, … with times that never decrease, and each
+// acknowledged change at its id as it was sent.
+nlohmann::json expect_whole_timeline(httplib::Client& c,
+                                     const std::map<std::int64_t, nlohmann::json>& acked) {
+  const nlohmann::json all = body_of(c.Get("/v1/timeline?after=0&limit=10000"));
+  const auto& events = all.at("events");
+  for (std::size_t i = 0; i < events.size(); ++i) {
+    EXPECT_EQ(events[i].at("id"), static_cast<std::int64_t>(i + 1));
+    if (i > 0) {
+      EXPECT_GE(events[i].at("t_ns"), events[i - 1].at("t_ns"));
+    }
+  }
+  for (const auto& [id, body] : acked) {
+    EXPECT_LE(id, static_cast<std::int64_t>(events.size())) << "acknowledged event lost";
+    if (id <= static_cast<std::int64_t>(events.size())) {
+      EXPECT_EQ(events[id - 1].at("state"), body) << id;
+    }
+  }
+  return events;
+}
+
+// Waits until the replica's timeline ends at event id (it follows the others).
+bool wait_events(httplib::Client& c, std::int64_t id, std::chrono::seconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    const nlohmann::json health = body_of(c.Get("/v1/health/ready"));
+    if (health.is_object() && health.value("events", std::int64_t{-1}) >= id &&
+        health.value("applied_version", std::int64_t{-1}) >= id)
+      return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return false;
+}
+
+// Waits until path answers status (the replicas notice the database's state on their own).
+int wait_status(httplib::Client& c, const std::string& path, int status,
+                std::chrono::seconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  int got = -1;
+  while ((got = c.Get(path)->status) != status && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(20ms);
+  return got;
+}
+
+// The largest difference between two EXR frames, relative to the brighter pixel.
+float frame_difference(const httplib::Result& a, const httplib::Result& b,
+                       const std::filesystem::path& dir) {
+  const Image x = exr_image(a, dir), y = exr_image(b, dir);
+  EXPECT_EQ(x.pixels.size(), y.pixels.size());
+  float worst = x.pixels.size() == y.pixels.size() ? 0.0f : 1.0f;
+  for (std::size_t i = 0; i < x.pixels.size() && i < y.pixels.size(); ++i) {
+    const Rgb d = glm::abs(x.pixels[i] - y.pixels[i]);
+    worst = std::max(worst, max_component(d) / std::max(1e-6f, max_component(x.pixels[i])));
+  }
+  return worst;
+}
+
+std::string frame_path(double t) {
+  return "/v1/frames?format=exr&width=48&height=27&spp=2&t=" + seconds_text(t);
+}
+
+TEST_F(Postgres, TwoWritersShareOneGaplessOrderAndAnnounceTheirEvents) {
+  const std::string url = database();
+  PgTimeline a(url), b(url);
+  EXPECT_TRUE(a.shared());
+  EXPECT_EQ(a.name().find("password"), std::string::npos);
+  // Four writers, two on each store, in group commits.
+  std::vector<std::thread> writers;
+  for (int w = 0; w < 4; ++w) {
+    writers.emplace_back([&, w] {
+      PgTimeline& store = w % 2 == 0 ? a : b;
+      for (int i = 0; i < 25; ++i)
+        store.append(1000 + i, "writer/" + std::to_string(w), dim("spot", 0.01 * i));
+    });
+  }
+  for (auto& t : writers)
+    t.join();
+  const std::vector<TimelineEvent> seen_a = a.after(0, 1000), seen_b = b.after(0, 1000);
+  ASSERT_EQ(seen_a.size(), 100u);
+  ASSERT_EQ(seen_b.size(), 100u);
+  std::map<std::string, int> per_writer;
+  for (std::size_t i = 0; i < seen_a.size(); ++i) {
+    EXPECT_EQ(seen_a[i].id, static_cast<std::int64_t>(i + 1));
+    EXPECT_EQ(seen_a[i].id, seen_b[i].id);
+    EXPECT_EQ(seen_a[i].state, seen_b[i].state);
+    EXPECT_EQ(seen_a[i].source, seen_b[i].source);
+    if (i > 0) {
+      EXPECT_GE(seen_a[i].t_ns, seen_a[i - 1].t_ns);
+    }
+    ++per_writer[seen_a[i].source];
+  }
+  EXPECT_EQ(per_writer.size(), 4u);
+  for (const auto& [source, n] : per_writer)
+    EXPECT_EQ(n, 25) << source;
+  EXPECT_EQ(b.size(), 100u);
+  EXPECT_EQ(b.last_id(), 100);
+  EXPECT_EQ(b.last().t_ns, seen_a.back().t_ns);
+  EXPECT_EQ(b.latest_at(1000).id, b.range(1000, 1000, 1000).back().id);
+
+  // A time another writer has passed is moved up to the newest, never behind it.
+  const std::int64_t before = b.last_id();
+  const TimelineEvent late = a.append(5, "late", dim("spot", 0.5));
+  EXPECT_EQ(late.id, 101);
+  EXPECT_EQ(late.t_ns, seen_a.back().t_ns);
+  // The other store hears of it (NOTIFY) without polling.
+  EXPECT_TRUE(b.wait_appended(before, 5s));
+  EXPECT_EQ(b.after(before, 10).size(), 1u);
+
+  // Checkpoints: every replica computes the same one; the first stored stays.
+  a.put_checkpoint({50, seen_a[49].t_ns}, dim("spot", 0.25));
+  b.put_checkpoint({50, seen_a[49].t_ns}, dim("spot", 0.75));
+  const auto checkpoint = b.checkpoint(60);
+  ASSERT_TRUE(checkpoint);
+  EXPECT_EQ(checkpoint->first.id, 50);
+  EXPECT_EQ(checkpoint->second, dim("spot", 0.25));
+  EXPECT_FALSE(b.checkpoint(49));
+}
+
+TEST_F(Postgres, BadUrlsAndAnUnreachableDatabaseAreClearErrorsAtStart) {
+  const auto expect_refused = [](const std::string& url, const std::string& says) {
+    try {
+      PgTimeline t(url);
+      ADD_FAILURE() << url << " was accepted";
+    } catch (const TimelineError& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+      EXPECT_EQ(std::string(e.what()).find("s3cret"), std::string::npos) << e.what();
+    }
+  };
+  expect_refused("postgresql://tilf:s3cret@/tilf?host=/nonexistent&port=1", "cannot connect");
+  expect_refused(cluster().unreachable(), "cannot connect");
+  expect_refused("postgresql://[::1/tilf", "not a PostgreSQL URL");
+  expect_refused("postgresql://h/db?nonsense=1", "not a PostgreSQL URL");
+  // The service says which option is wrong and exits before loading anything.
+  const auto dir = ilf_file().parent_path();
+  for (const std::string& url : {std::string("postgresql://[::1/tilf"), cluster().unreachable()}) {
+    ServeProcess p(dir, ilf_file(), url, "bad-url");
+    EXPECT_EQ(p.wait_for_port(30s), 0);
+    EXPECT_NE(p.log().find("--db: "), std::string::npos) << p.log();
+  }
+}
+
+TEST_F(Postgres, TwoReplicasShowTheSameTimelineStreamsAndFrames) {
+  const std::string url = database();
+  Replica a(url, "two-a", ilf_file()), b(url, "two-b", ilf_file());
+  ASSERT_GT(a.port, 0) << a.process.log();
+  ASSERT_GT(b.port, 0) << b.process.log();
+  constexpr std::size_t kEach = 12;
+  const auto changes = [](const std::vector<SseEvent>& e) {
+    return change_ids(e).size() >= 2 * kEach;
+  };
+  SseReader stream_a(a.port, {}, "/v1/timeline/stream?after=0", changes);
+  SseReader stream_b(b.port, {}, "/v1/timeline/stream?after=0", changes);
+  // Posts to both at once: one order for all of them.
+  std::vector<std::thread> posters;
+  for (const Replica* r : {&a, &b}) {
+    posters.emplace_back([r, light = r == &a ? "spot" : "panel1"] {
+      auto c = r->client();
+      for (std::size_t i = 0; i < kEach; ++i)
+        ASSERT_EQ(post_json(c, "/v1/changes", dim(light, 0.05 * (i + 1)).dump())->status, 202);
+    });
+  }
+  for (auto& t : posters)
+    t.join();
+  auto ca = a.client(), cb = b.client();
+  ASSERT_TRUE(wait_events(ca, 2 * kEach, 30s));
+  ASSERT_TRUE(wait_events(cb, 2 * kEach, 30s));
+  const nlohmann::json events_a = expect_whole_timeline(ca, {});
+  const nlohmann::json events_b = expect_whole_timeline(cb, {});
+  ASSERT_EQ(events_a.size(), 2 * kEach);
+  EXPECT_EQ(events_a, events_b);  // ids, times, sources and states
+  EXPECT_EQ(body_of(ca.Get("/v1/lights")), body_of(cb.Get("/v1/lights")));
+
+  ASSERT_TRUE(stream_a.wait(30s));
+  ASSERT_TRUE(stream_b.wait(30s));
+  std::vector<std::pair<std::string, nlohmann::json>> sse_a, sse_b;
+  for (const auto& [stream, out] : {std::pair{&stream_a, &sse_a}, std::pair{&stream_b, &sse_b}})
+    for (const SseEvent& e : stream->events())
+      if (e.event == "change") out->emplace_back(e.id, nlohmann::json::parse(e.data).at("state"));
+  ASSERT_EQ(sse_a.size(), 2 * kEach);
+  EXPECT_EQ(sse_a, sse_b);
+  for (std::size_t i = 0; i < sse_a.size(); ++i) {
+    EXPECT_EQ(sse_a[i].first, std::to_string(i + 1));
+    EXPECT_EQ(sse_a[i].second, events_a[i].at("state"));
+  }
+
+  // Frames at the same times from both: before the changes, midway, at the end.
+  const auto dir = temp_dir("pg-frames");
+  bool bit_exact = true;
+  for (const std::size_t i : {std::size_t{0}, kEach, 2 * kEach - 1}) {
+    const double t = events_a[i].at("t").get<double>() - (i == 0 ? 1e-3 : 0.0);
+    const auto fa = ca.Get(frame_path(t)), fb = cb.Get(frame_path(t));
+    ASSERT_TRUE(fa && fb);
+    ASSERT_EQ(fa->status, 200) << fa->body;
+    ASSERT_EQ(fb->status, 200) << fb->body;
+    EXPECT_EQ(fa->get_header_value("X-Tilf-Version"), fb->get_header_value("X-Tilf-Version"));
+    EXPECT_LE(frame_difference(fa, fb, dir), 1e-5f) << "at event " << i;
+    bit_exact = bit_exact && fa->body == fb->body;
+  }
+  RecordProperty("frames_bit_exact", bit_exact ? "yes" : "no");
+}
+
+TEST_F(Postgres, KillingAReplicaDuringABurstLosesNoAcknowledgedChange) {
+  const std::string url = database();
+  auto a = std::make_unique<Replica>(url, "kill-a", ilf_file());
+  Replica b(url, "kill-b", ilf_file());
+  ASSERT_GT(a->port, 0) << a->process.log();
+  ASSERT_GT(b.port, 0) << b.process.log();
+  Burst burst({a->port, a->port, b.port});
+  ASSERT_TRUE(burst.wait_acked(60, 60s));
+  a->process.signal(SIGKILL);  // mid-burst: its posters are still sending
+  ASSERT_TRUE(burst.wait_acked(burst.acked() + 10, 30s));  // the other replica carries on
+  burst.stop();
+  a.reset();
+  auto cb = b.client();
+  const auto acked = burst.events();
+  ASSERT_TRUE(wait_events(cb, acked.rbegin()->first, 30s));
+  expect_whole_timeline(cb, acked);
+  // A replica started again on the database sees the same.
+  Replica again(url, "kill-again", ilf_file());
+  ASSERT_GT(again.port, 0) << again.process.log();
+  auto cc = again.client();
+  EXPECT_EQ(expect_whole_timeline(cc, acked), expect_whole_timeline(cb, acked));
+}
+
+TEST_F(Postgres, ACrashOfTheDatabaseLosesNothingAndTheReplicasRecover) {
+  const std::string url = database();
+  Replica a(url, "crash-a", ilf_file()), b(url, "crash-b", ilf_file());
+  ASSERT_GT(a.port, 0) << a.process.log();
+  ASSERT_GT(b.port, 0) << b.process.log();
+  auto ca = a.client(), cb = b.client();
+  {
+    Burst burst({a.port, b.port});
+    ASSERT_TRUE(burst.wait_acked(40, 60s));
+    cluster().crash();  // pg_ctl stop -m immediate, mid-burst
+    const std::size_t at_crash = burst.acked();
+    // While it is away: changes and readiness answer 503, liveness 200.
+    expect_error(post_json(ca, "/v1/changes", dim("spot", 0.9).dump()), 503, "unavailable");
+    EXPECT_EQ(ca.Get("/v1/health/live")->status, 200);
+    EXPECT_EQ(wait_status(ca, "/v1/health/ready", 503, 10s), 503);
+    EXPECT_EQ(wait_status(cb, "/v1/health", 503, 10s), 503);
+    EXPECT_LE(burst.acked(), at_crash + 2);  // at most the commits the crash beat to their answer
+    cluster().start();
+    // Back without a restart of the replicas: the posters' retries are accepted again.
+    ASSERT_TRUE(burst.wait_acked(burst.acked() + 20, 60s)) << a.process.log();
+    burst.stop();
+    const auto acked = burst.events();
+    ASSERT_TRUE(wait_events(ca, acked.rbegin()->first, 30s));
+    ASSERT_TRUE(wait_events(cb, acked.rbegin()->first, 30s));
+    EXPECT_EQ(expect_whole_timeline(ca, acked), expect_whole_timeline(cb, acked));
+  }
+  EXPECT_EQ(wait_status(ca, "/v1/health/ready", 200, 10s), 200);
+  EXPECT_EQ(wait_status(cb, "/v1/health", 200, 10s), 200);
+}
+
+TEST_F(Postgres, AReplicaStartedAfterTenThousandEventsIsReadyWithTheSameFrames) {
+  const std::string url = database();
+  Replica a(url, "late-a", ilf_file());
+  ASSERT_GT(a.port, 0) << a.process.log();
+  {
+    // 10^4 changes in a few group commits, straight into the store (HTTP would take a minute).
+    PgTimeline store(url);
+    std::vector<std::uint64_t> tickets;
+    const std::int64_t t0 = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                std::chrono::system_clock::now().time_since_epoch())
+                                .count() -
+                            std::int64_t{10'000'000'000};
+    for (int i = 0; i < 10'000; ++i)
+      tickets.push_back(store.stage(t0 + std::int64_t{i} * 1'000'000, "bulk",
+                                    dim(i % 2 == 0 ? "spot" : "panel2", 0.1 + 1e-4 * i)));
+    for (const std::uint64_t ticket : tickets)
+      store.commit(ticket);
+    EXPECT_LE(store.commit_stats().commits, 10);
+  }
+  auto ca = a.client();
+  ASSERT_TRUE(wait_events(ca, 10'000, 60s));  // the running replica followed them
+  Replica late(url, "late-b", ilf_file());
+  ASSERT_GT(late.port, 0) << late.process.log();
+  auto cl = late.client();
+  const auto ready = cl.Get("/v1/health/ready");
+  ASSERT_TRUE(wait_events(cl, 10'000, 60s));
+  EXPECT_EQ(cl.Get("/v1/health/ready")->status, 200) << ready->body;
+  EXPECT_EQ(body_of(cl.Get("/v1/lights")), body_of(ca.Get("/v1/lights")));
+  const nlohmann::json page = body_of(ca.Get("/v1/timeline?after=4999&limit=1"));
+  const auto dir = temp_dir("pg-late");
+  for (const double t : {page.at("events")[0].at("t").get<double>(), 0.0}) {
+    const std::string path =
+        t > 0.0 ? frame_path(t) : "/v1/frames?format=exr&width=48&height=27&spp=2";
+    const auto fa = ca.Get(path), fl = cl.Get(path);
+    ASSERT_EQ(fa->status, 200) << fa->body;
+    ASSERT_EQ(fl->status, 200) << fl->body;
+    EXPECT_EQ(fa->get_header_value("X-Tilf-Version"), fl->get_header_value("X-Tilf-Version"));
+    EXPECT_LE(frame_difference(fa, fl, dir), 1e-5f) << t;
+  }
+}
+
+}  // namespace
+}  // namespace tilf::server::test
