@@ -289,11 +289,13 @@ struct TemporalIlf::State {
     return events.size();
   }
 
-  // Shared store: what other replicas committed is read first, so that a change is validated
-  // against it; with none of this process's own events on their way, pending restarts from the
-  // timeline (post_mutex held).
+  // Shared store: what other replicas committed (as announced) is read first, so that a change
+  // is validated against it; with none of this process's own events on their way, pending
+  // restarts from the timeline (post_mutex held). A commit not yet announced is concurrent with
+  // this post: either order is one the clients could have seen.
   void follow_before_post() {
-    follow();
+    using namespace std::chrono_literals;
+    if (store.wait_appended(end_id(), 0ms)) follow();
     const std::shared_lock lock(mutex);
     if (!inflight.empty()) return;
     pending = timeline.lights();
@@ -392,11 +394,30 @@ struct TemporalIlf::State {
     return event;
   }
 
+  // This process's own event when it comes next on the timeline: appended as validated, without
+  // a read (its stored record replays to the same lights). False when another replica's events
+  // come before it.
+  bool append_own(std::uint64_t ticket, const TimelineEvent& event) {
+    std::vector<ilf::Checkpoint> taken;
+    {
+      const std::lock_guard ingest(ingest_mutex);
+      const std::unique_lock lock(mutex);
+      if (timeline.last().id >= event.id) return true;  // read back with another already
+      if (timeline.last().id != event.id - 1) return false;
+      if (auto c = timeline.append({event.id, event.t_ns, inflight.at(ticket).change}))
+        taken.push_back(std::move(*c));
+      stats.events = event.id;
+    }
+    changed.notify_all();
+    stored.save(taken);
+    return true;
+  }
+
   // Durable: published once read back in the store's order (with the events of other replicas
   // before it). A read that fails now leaves it to the follower; the change is stored either way.
   TimelineEvent commit_shared(std::uint64_t ticket, TimelineEvent event) {
     try {
-      follow(event.id);
+      if (!append_own(ticket, event)) follow(event.id);
     } catch (const TimelineError& e) {
       spdlog::warn("event {} is stored, not yet read back: {}", event.id, e.what());
     }

@@ -8,6 +8,10 @@
 //
 //   bench_http [--rates 100,250,500,1000,2000] [--seconds 3] [--clients 8] [--streams 100]
 //              [--db :memory:]   (no fsync: what the service costs without the disk)
+//              [--db postgresql://user@host/db]  (the shared store; then also frames per
+//                                 second served by 1 and by 2 replicas on this machine, each
+//                                 replica a TemporalIlf + ApiService of its own on the database,
+//                                 for --replica-seconds, default 5; 0 skips it)
 //              [--frames 5]      (fresh versions to time; 0: no frames)
 //              [--ilf room.tilf] (a built ILF and the scene it records instead, DCP at its
 //                                 default UPoints unless --upoints; RSS is printed beside the
@@ -20,7 +24,7 @@
 #include <tilf/render/scene_loader.hpp>
 #include <tilf/server/api_service.hpp>
 #include <tilf/server/heap.hpp>
-#include <tilf/server/sqlite_timeline.hpp>
+#include <tilf/server/timeline.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -125,7 +129,7 @@ PhaseResult post_phase(int port, double rate, double seconds, int clients,
   return out;
 }
 
-// Every acknowledged id is on the timeline with the state that was sent (durable: SQLite).
+// Every acknowledged id is on the timeline with the state that was sent (durable).
 std::size_t lost_events(const Timeline& timeline, const std::vector<std::int64_t>& ids) {
   std::size_t lost = 0;
   for (const std::int64_t id : ids) {
@@ -142,6 +146,7 @@ struct Args {
   int streams = 100;
   int upoints = 0;  // 0: 1024 on the test studio, the DCP's default on --ilf
   int frames = 5;
+  double replica_seconds = 5.0;
   std::string db;   // default: a file in the temp dir
   std::string ilf;  // default: the server tests' small studio
 };
@@ -168,6 +173,8 @@ Args parse_args(int argc, char** argv) {
       a.upoints = std::stoi(value);
     } else if (key == "--frames") {
       a.frames = std::stoi(value);
+    } else if (key == "--replica-seconds") {
+      a.replica_seconds = std::stod(value);
     } else if (key == "--ilf") {
       a.ilf = value;
     } else {
@@ -219,6 +226,47 @@ void frame_latency(ApiService& api, TemporalIlf& temporal, int rounds,
       (after.render_seconds - before.render_seconds) / (after.frames - before.frames) * 1e3);
 }
 
+// Frames per second that `clients` clients get back to back from the replicas (round robin),
+// each a 320x180 PNG at 4 spp of the latest version, and the mean render time per frame.
+std::pair<double, double> replica_throughput(const std::vector<ApiService*>& replicas,
+                                             double seconds, int clients) {
+  std::atomic<std::uint64_t> served{0};
+  std::atomic<bool> failed{false};
+  double render_seconds = 0.0;
+  std::uint64_t rendered = 0;
+  for (ApiService* r : replicas) {
+    render_seconds -= r->frames().stats().render_seconds;
+    rendered -= r->frames().stats().frames;
+  }
+  const Clock::time_point end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                   std::chrono::duration<double>(seconds));
+  std::vector<std::thread> threads;
+  for (int k = 0; k < clients; ++k) {
+    threads.emplace_back([&, k] {
+      auto c = client(replicas[static_cast<std::size_t>(k) % replicas.size()]->port());
+      c.set_read_timeout(60, 0);
+      while (Clock::now() < end) {
+        const auto r = c.Get("/v1/frames?width=320&height=180&spp=4&format=png");
+        if (r && r->status == 200) {
+          ++served;
+        } else if (!r || r->status != 503) {  // 503: the replica's render queue is full
+          failed = true;
+          return;
+        }
+      }
+    });
+  }
+  for (auto& t : threads)
+    t.join();
+  if (failed) throw std::runtime_error("GET /v1/frames failed on a replica");
+  for (ApiService* r : replicas) {
+    render_seconds += r->frames().stats().render_seconds;
+    rendered += r->frames().stats().frames;
+  }
+  return {static_cast<double>(served) / seconds,
+          rendered > 0 ? render_seconds / static_cast<double>(rendered) * 1e3 : 0.0};
+}
+
 // The ILF served and its room: a built file with the scene it records, or the test studio.
 struct Served {
   std::shared_ptr<const ilf::Ilf> ilf;
@@ -256,9 +304,9 @@ int main(int argc, char** argv) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "tilf-bench-http";
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
-  const std::filesystem::path db =
-      args.db.empty() ? dir / "timeline.sqlite" : std::filesystem::path(args.db);
-  SqliteTimeline timeline(db);
+  const std::string db = args.db.empty() ? (dir / "timeline.sqlite").string() : args.db;
+  const std::unique_ptr<Timeline> store = open_timeline(db);
+  Timeline& timeline = *store;
   TemporalIlfOptions topts;
   if (args.upoints > 0 || args.ilf.empty())
     topts.dcp.upoints = args.upoints > 0 ? args.upoints : 1024;
@@ -283,8 +331,8 @@ int main(int argc, char** argv) {
       "%.0f MB%s\n",
       file_size(capture).c_str(), topts.dcp.upoints, bench::memory().c_str(), before_mb,
       bench::resident_mb() - before_mb, added(0.0).c_str());
-  std::printf("POST /v1/changes on 127.0.0.1, %d clients, %.1f s per rate, SQLite %s\n",
-              args.clients, args.seconds, db.c_str());
+  std::printf("POST /v1/changes on 127.0.0.1, %d clients, %.1f s per rate, %s %s\n", args.clients,
+              args.seconds, timeline.shared() ? "PostgreSQL" : "SQLite", timeline.name().c_str());
   std::printf("%10s %8s %8s %6s %10s %8s %8s %8s %8s\n", "rate", "sent", "ok", "lost", "achieved",
               "p50_ms", "p90_ms", "p99_ms", "max_ms");
   post_phase(port, 200, 0.5, args.clients, counter);  // warm-up: connections, caches
@@ -387,6 +435,24 @@ int main(int argc, char** argv) {
         tables_mb + snapshots_mb, tables_mb, snapshots_mb, topts.snapshot_cache,
         bench::resident_mb() - before_mb - tables_mb - snapshots_mb,
         added(tables_mb + snapshots_mb).c_str());
+  }
+  if (timeline.shared() && args.replica_seconds > 0.0) {
+    // A second replica on the same database, in this process: the cores are the machine's.
+    const std::unique_ptr<Timeline> second_store = open_timeline(db);
+    TemporalIlf second(capture.room, capture.ilf, capture.captured, *second_store, topts);
+    ApiService second_api(second, options);
+    second.wait_applied(timeline.last_id(), std::chrono::seconds(60));
+    constexpr int kClients = 4;
+    const auto [one, one_ms] = replica_throughput({&api}, args.replica_seconds, kClients);
+    const auto [two, two_ms] =
+        replica_throughput({&api, &second_api}, args.replica_seconds, kClients);
+    std::printf(
+        "frames 320x180 4 spp PNG, %d clients back to back for %.1f s: 1 replica %.2f frames/s "
+        "(render %.1f ms per frame), 2 replicas %.2f frames/s (render %.1f ms per frame); ratio "
+        "%.2f on %u cores\n",
+        kClients, args.replica_seconds, one, one_ms, two, two_ms, two / one,
+        std::thread::hardware_concurrency());
+    second_api.stop();
   }
   const TemporalStats s = temporal.stats();
   std::printf("timeline %lld events; DCP runs %llu, coalesced %llu\n",
