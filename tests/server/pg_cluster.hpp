@@ -3,7 +3,6 @@
 // the server as the postgres user when the tests run as root, its socket in a private folder,
 // no TCP), with a database per test, and the crash and restart the tests inflict on it.
 #include <gtest/gtest.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "spawn.hpp"
 #include "studio_capture.hpp"
 
 namespace tilf::server::test {
@@ -54,24 +54,15 @@ class PgCluster {
     const std::string tool = (kRoot / "deploy/tools/pg_scratch.sh").string();
     std::vector<std::string> args = {tool, dir_.string(), port_, what};
     if (!arg.empty()) args.push_back(arg);
-    std::vector<char*> argv;
-    for (std::string& a : args)
-      argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    pid_t pid = -1;
-    const int rc = posix_spawn(&pid, tool.c_str(), &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
+    const pid_t pid = spawn_into(std::move(args), out, false);
     int status = -1;
-    if (rc == 0) waitpid(pid, &status, 0);
+    waitpid(pid, &status, 0);
     std::ifstream in(out);
     std::string text((std::istreambuf_iterator<char>(in)), {});
     std::filesystem::remove(out);
     while (!text.empty() && text.back() == '\n')
       text.pop_back();
-    if (rc != 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
       throw std::runtime_error("pg_scratch.sh " + what + " failed (" + std::to_string(status) +
                                ")");
     return text;

@@ -2,7 +2,6 @@
 // `tilf serve` as a child process for the tests (serve_test.cpp, pg_test.cpp): the studio ILF
 // saved to a file, the process with its log, its port from the line it prints, signals.
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <tilf/ilf/ilf_file.hpp>
 
@@ -13,8 +12,7 @@
 #include <vector>
 
 #include "api_fixture.hpp"
-
-extern char** environ;
+#include "spawn.hpp"
 
 namespace tilf::server::test {
 
@@ -29,17 +27,7 @@ class ServeProcess {
                                      "--scene", kStudio.string(), "--db",      db,
                                      "--bind",  "127.0.0.1:0",    "--upoints", "256"};
     args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    for (std::string& a : args)
-      argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&actions, 1, 2);
-    const int rc = posix_spawn(&pid_, TILF_EXE, &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    if (rc != 0) throw std::runtime_error("cannot start " + std::string(TILF_EXE));
+    pid_ = spawn_into(std::move(args), log_, true);
   }
   ~ServeProcess() {
     if (pid_ > 0) {
