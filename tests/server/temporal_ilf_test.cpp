@@ -2,6 +2,7 @@
 // at any time t, and identical snapshots after a restart replays the timeline.
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <tilf/server/sqlite_timeline.hpp>
 #include <tilf/server/temporal_ilf.hpp>
 
 #include <atomic>
@@ -111,7 +112,7 @@ void expect_code(TemporalIlf& t, const nlohmann::json& body, const std::string& 
 }
 
 TEST_F(TemporalIlfTest, RejectsBadChangesBeforeStoringAnything) {
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   const Accepted ok = post(*t, spot({{"intensity", 0.5}}), "test");
   EXPECT_EQ(ok.event_id, 1);
@@ -137,7 +138,7 @@ TEST_F(TemporalIlfTest, RejectsBadChangesBeforeStoringAnything) {
 }
 
 TEST_F(TemporalIlfTest, WorkerCoalescesABurstAndPredictsWhatADcpWould) {
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   std::vector<nlohmann::json> changes;
   for (int i = 0; i < 30; ++i) {
@@ -157,7 +158,7 @@ TEST_F(TemporalIlfTest, WorkerCoalescesABurstAndPredictsWhatADcpWould) {
 }
 
 TEST_F(TemporalIlfTest, SnapshotAtTimeIsTheLatestEventAtOrBeforeIt) {
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   nlohmann::json move = spot({{"position", {2.0, 5.5, 0.0}}});
   nlohmann::json dim = spot({{"intensity", 0.3}});
@@ -184,7 +185,7 @@ TEST_F(TemporalIlfTest, StateAtAnyVersionIsTheSameFromCheckpointsAfterARestart) 
   // Checkpoints every 4 events: versions before, at and between them, live and replayed.
   TemporalIlfOptions o = small();
   o.checkpoint_every = 4;
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   std::vector<nlohmann::json> changes;
   {
     auto t = open(timeline, o);
@@ -212,7 +213,7 @@ TEST_F(TemporalIlfTest, StateAtAnyVersionIsTheSameFromCheckpointsAfterARestart) 
 TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
   std::vector<Rgb> before;
   {
-    Timeline timeline(db_);
+    SqliteTimeline timeline(db_);
     auto t = open(timeline);
     post(*t, spot({{"position", {-1.0, 5.0, 1.0}}, {"color", {1.0, 0.5, 0.2}}}), "a");
     post(*t, spot({{"on", false}}), "b");
@@ -220,7 +221,7 @@ TEST_F(TemporalIlfTest, RestartReplaysTheTimelineAndRecomputesIdentically) {
     ASSERT_TRUE(t->wait_applied(3, 20s));
     before = samples(t->latest().snapshot.materialize());
   }
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   ASSERT_TRUE(t->wait_applied(3, 20s));
   EXPECT_EQ(t->stats().events, 3);
@@ -249,7 +250,7 @@ TEST_F(TemporalIlfTest, LightsAddedAndRemovedAreExactAtEveryVersionAndAfterARest
   std::vector<std::vector<Rgb>> at_version;
   const std::int64_t s = 1'000'000'000;
   {
-    Timeline timeline(db_);
+    SqliteTimeline timeline(db_);
     auto t = open(timeline, o);
     EXPECT_EQ(t->post(parse_light_addition(bulb_at(3.0, 10.0)), "test").event_id, 1);
     post(*t, {{"lights", {{{"id", "bulb"}, {"intensity", 0.5}}}}, {"t", 20.0}}, "test");
@@ -322,7 +323,7 @@ TEST_F(TemporalIlfTest, LightsAddedAndRemovedAreExactAtEveryVersionAndAfterARest
   EXPECT_NE(at_version[2], at_version[1]);
   EXPECT_NE(at_version[3], at_version[2]);
 
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline, o);  // replayed
   ASSERT_TRUE(t->wait_applied(3, 20s));
   EXPECT_EQ(samples(t->latest().snapshot.materialize()), at_version[3]);
@@ -348,7 +349,7 @@ double now_s() {
 // One far-future t would push every later change after it (t never decreases): t is bounded by
 // what int64 ns hold and by the allowed skew past the clock.
 TEST_F(TemporalIlfTest, TimesAreBoundedByInt64NsAndBySkewPastTheClock) {
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   nlohmann::json change = spot({{"intensity", 0.2}});
   for (const double bad : {9e9, 9.3e9, 1e11, now_s() + 60.0, -1.0}) {
@@ -361,7 +362,7 @@ TEST_F(TemporalIlfTest, TimesAreBoundedByInt64NsAndBySkewPastTheClock) {
   const Accepted later = post(*t, spot({{"intensity", 0.3}}), "test");  // no t: now, or t's end
   EXPECT_LT(static_cast<double>(later.t_ns) * 1e-9, now_s() + 5.0);
 
-  Timeline lenient_timeline(db_.string() + "-lenient");
+  SqliteTimeline lenient_timeline(db_.string() + "-lenient");
   TemporalIlfOptions lenient = small();
   lenient.max_future_skew = 120.0;
   auto l = open(lenient_timeline, lenient);
@@ -381,7 +382,7 @@ TEST_F(TemporalIlfTest, LightsAddedAreBoundedAtOnceAndSinceStart) {
   const std::size_t captured = capture().ilf->lights.size();
   o.max_lights = captured + 1;
   o.max_added_lights = 2;
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline, o);
   const auto limited = [&](const std::function<void()>& post_it) {
     try {
@@ -411,7 +412,7 @@ TEST_F(TemporalIlfTest, LightsAddedAreBoundedAtOnceAndSinceStart) {
 }
 
 TEST_F(TemporalIlfTest, AChangeThatChangesNothingTakesNoVersion) {
-  Timeline timeline(db_);
+  SqliteTimeline timeline(db_);
   auto t = open(timeline);
   const nlohmann::json captured = lights(*t)["lights"][0];
   const Accepted same = post(*t, spot({{"intensity", captured["intensity"]}}), "test");
@@ -446,7 +447,7 @@ TEST_F(TemporalIlfTest, AChangeThatChangesNothingTakesNoVersion) {
 TEST_F(TemporalIlfTest, AFailedCommitChangesNothingAndTheNextChangeIsStored) {
   TimelineOptions options;
   options.busy_timeout = 200ms;
-  Timeline timeline(db_, options);
+  SqliteTimeline timeline(db_, options);
   auto t = open(timeline);
   EXPECT_EQ(post(*t, spot({{"intensity", 0.5}}), "test").event_id, 1);
   const nlohmann::json before = lights(*t);
