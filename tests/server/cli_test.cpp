@@ -19,7 +19,9 @@ struct Output {
 
 // The command's stdout (args may redirect its stderr).
 Output run_stdout_only(const std::string& args) {
-  const std::string cmd = std::string(TILF_EXE) + " " + args;
+  // Appended, not operator+: GCC 12 warns falsely about that chain's memcpy (-Warray-bounds).
+  std::string cmd = TILF_EXE;
+  cmd.append(" ").append(args);
   Output out;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (pipe == nullptr) return out;
