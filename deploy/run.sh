@@ -136,7 +136,9 @@ timeline=$(api "$url/v1/timeline?limit=10000")
 times=$(echo "$timeline" | python3 -c "import json,sys; ev=json.load(sys.stdin)['events']
 if not ev: sys.exit('the session put no change on the timeline')
 t0, t1 = ev[0]['t'], ev[-1]['t']
-print(t0 - 1, *(t0 + (t1 - t0) * k / 3 for k in (1, 2)), t1)")
+# A millisecond past the last event: t in float seconds carries about 0.2 us, which can fall
+# just before the event's own nanosecond.
+print(t0 - 1, *(t0 + (t1 - t0) * k / 3 for k in (1, 2)), t1 + 1e-3)")
 echo "$timeline" | python3 -c "import json,sys; ev=json.load(sys.stdin)['events']
 print(f'   timeline: {len(ev)} events over {ev[-1][\"t\"] - ev[0][\"t\"]:.2f} s')"
 k=0
