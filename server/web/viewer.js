@@ -86,6 +86,10 @@ const state = {
 
 // ---- the frame: a progressive stream, restarted when the view or the time changes --------
 
+// The t that selects an event's version: its time plus a microsecond, since a JSON number holds
+// an epoch time in ns only to about 0.2 us (an event within 1 us after it is one at "the same" t).
+const tOf = (event) => (event ? String(event.t_ns / 1e9 + 1e-6) : '0');
+
 function frameQuery() {
   const v = state.view;
   const q = new URLSearchParams({
@@ -98,7 +102,7 @@ function frameQuery() {
     q.set('target', fmt(v.target));
     q.set('fov', String(v.fov));
   }
-  if (!state.live) q.set('t', state.at ? String(state.at.t_ns / 1e9) : '0');
+  if (!state.live) q.set('t', tOf(state.at));
   return q;
 }
 
@@ -485,7 +489,7 @@ function drawTopView(picked) {
 
 async function showSlice(at) {
   const q = new URLSearchParams({ at: fmt(at), res: '256x128' });
-  if (!state.live) q.set('t', state.at ? String(state.at.t_ns / 1e9) : '0');
+  if (!state.live) q.set('t', tOf(state.at));
   const res = await api.fetch('/v1/ilf/slice?' + q);
   if (!res.ok) throw new Error('slice: ' + res.status + ' ' + (await res.text()));
   const img = $('slice');
