@@ -32,3 +32,9 @@ add_test(NAME viewer_browser
                  --tilf $<TARGET_FILE:tilf> --root ${PROJECT_SOURCE_DIR}
                  --out ${CMAKE_CURRENT_BINARY_DIR}/viewer-browser)
 set_tests_properties(viewer_browser PROPERTIES LABELS browser TIMEOUT 300)
+
+# The Kubernetes manifests and the Containerfile checked without a cluster (python3-yaml).
+add_test(NAME deploy_manifests
+         COMMAND ${TILF_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/manifests_test.py
+                 --tilf $<TARGET_FILE:tilf> --root ${PROJECT_SOURCE_DIR})
+set_tests_properties(deploy_manifests PROPERTIES LABELS lint TIMEOUT 60)
