@@ -825,7 +825,7 @@ struct FrameStream {
 std::pair<SnapshotAt, bool> stream_snapshot(Context& ctx, const FrameStream& st) {
   if (!st.t_ns) return {ctx.temporal.latest(), true};
   const SnapshotAt snap = ctx.temporal.at(*st.t_ns);
-  return {snap, *st.t_ns >= ctx.temporal.timeline().last().t_ns};
+  return {snap, *st.t_ns >= ctx.temporal.last_event().t_ns};
 }
 
 // Samples for the next pass: doubling (1, 1, 2, 4 …, so every refinement halves the noise's

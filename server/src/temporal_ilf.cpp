@@ -645,6 +645,11 @@ SnapshotAt TemporalIlf::at(std::int64_t t_ns) {
   return out;
 }
 
+ilf::Version TemporalIlf::last_event() const {
+  const std::shared_lock lock(s_->mutex);
+  return s_->timeline.last();
+}
+
 SnapshotAt TemporalIlf::latest() const {
   const std::shared_lock lock(s_->mutex);
   return s_->latest;

@@ -111,6 +111,8 @@ class TemporalIlf {
   // The snapshot at time t (ns): the latest event with t_ns ≤ t.
   SnapshotAt at(std::int64_t t_ns);
   SnapshotAt latest() const;  // the worker's newest (never waits for a DCP run)
+  // The timeline's last event as accepted (in memory: no read of the store).
+  ilf::Version last_event() const;
 
   // Blocks until the worker has applied version (or later), or the timeout passes.
   bool wait_applied(std::int64_t version, std::chrono::milliseconds timeout) const;
