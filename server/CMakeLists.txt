@@ -22,8 +22,10 @@ tilf_module(server
     src/idempotency.cpp
     src/openapi.cpp
     src/pg_connection.cpp
+    src/pg_sessions.cpp
     src/pg_timeline.cpp
     src/request_head.cpp
+    src/session_store.cpp
     src/sessions.cpp
     src/sqlite_timeline.cpp
     src/temporal_ilf.cpp

@@ -88,6 +88,21 @@ class ReplayFrameSource final : public FrameSource {
     }
   }
 
+  std::int64_t skip(std::int64_t n) override {
+    std::int64_t skipped = 0;
+    while (skipped < n && !closed_ && !finished_ && !cancelled()) {
+      if (!failure_.empty()) throw FrameSourceError(failure_);
+      try {
+        if (!unpaced_frame()) break;
+      } catch (const FrameSourceError& e) {
+        failure_ = e.what();
+        throw;
+      }
+      ++skipped;
+    }
+    return skipped;
+  }
+
   void close() override {
     closed_ = true;
     video_.reset();
@@ -128,6 +143,25 @@ class ReplayFrameSource final : public FrameSource {
   }
 
   std::optional<Frame> next_frame() {
+    std::optional<Frame> frame = unpaced_frame();
+    if (frame && options_.pace == ReplayPace::Realtime) {
+      // Deliver at the sidecar's spacing from the first delivery on; a slow consumer is not
+      // made up for by bursts, it just gets the frames late.
+      const auto now = std::chrono::steady_clock::now();
+      if (!started_) {
+        started_ = true;
+        start_ = now;
+        first_t_ns_ = frame->timestamp_ns;
+      } else if (cancelled_before(start_ +
+                                  std::chrono::nanoseconds(frame->timestamp_ns - first_t_ns_))) {
+        return std::nullopt;
+      }
+    }
+    return frame;
+  }
+
+  // The next frame of the clip (looping as asked), or nullopt at its end.
+  std::optional<Frame> unpaced_frame() {
     const std::size_t n = timestamps_.size();
     if (index_ == n) {
       // A longer video than its sidecar is as wrong as a shorter one.
@@ -151,19 +185,6 @@ class ReplayFrameSource final : public FrameSource {
     frame.sequence = sequence_++;
     if (!exposures_.empty()) frame.exposure_time = exposures_[index_];
     ++index_;
-    if (options_.pace == ReplayPace::Realtime) {
-      // Deliver at the sidecar's spacing from the first delivery on; a slow consumer is not
-      // made up for by bursts, it just gets the frames late.
-      const auto now = std::chrono::steady_clock::now();
-      if (!started_) {
-        started_ = true;
-        start_ = now;
-        first_t_ns_ = frame.timestamp_ns;
-      } else if (cancelled_before(start_ +
-                                  std::chrono::nanoseconds(frame.timestamp_ns - first_t_ns_))) {
-        return std::nullopt;
-      }
-    }
     return frame;
   }
 

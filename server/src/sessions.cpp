@@ -2,24 +2,23 @@
 #include <tilf/capture/frame_source.hpp>
 #include <tilf/capture/source_policy.hpp>
 #include <tilf/server/sessions.hpp>
+#include <tilf/server/timeline.hpp>
 #include <tilf/server/tracking_run.hpp>
 #include <tilf/tracking/light_tracker.hpp>
 #include <tilf/tracking/tracker_exposure.hpp>
 
+#include "session_store.hpp"
+
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <condition_variable>
 #include <random>
+#include <set>
 #include <thread>
 
 namespace tilf::server {
 namespace {
-
-std::int64_t wall_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 // Random, so that ids of a restarted service do not repeat the sources already on the
 // timeline ("session/<id>").
@@ -32,6 +31,11 @@ std::string new_session_id() {
   for (char& c : id)
     c = kHex[rng() % 16];
   return id;
+}
+
+SessionError limit_error(std::size_t max_running) {
+  return SessionError("limit", "",
+                      "at most " + std::to_string(max_running) + " sessions can run at once");
 }
 
 }  // namespace
@@ -64,17 +68,30 @@ nlohmann::json SessionInfo::to_json() const {
                       {"ended", ended_ns > 0 ? nlohmann::json(static_cast<double>(ended_ns) * 1e-9)
                                              : nlohmann::json(nullptr)},
                       {"lost_lights", lost_lights}};
+  if (!owner.empty()) j["owner"] = owner;
   if (!error.empty()) j["error"] = error;
   if (!last_rejection.empty()) j["last_rejection"] = last_rejection;
   return j;
 }
 
+struct Sessions::Prepared {
+  std::unique_ptr<capture::FrameSource> source;
+  std::unique_ptr<tracking::LightTracker> tracker;
+  std::optional<double> exposure;  // the request's, else what settling the source found
+};
+
 struct Sessions::Session {
   mutable std::mutex mutex;
   mutable std::condition_variable ended;
   SessionInfo info;
-  std::mutex join_mutex;  // stop() and stop_all() may race to join
-  std::jthread thread;    // last: joined before the rest is destroyed
+  SessionRequest request;  // as asked
+  // The time base (sessions.hpp header comment); first_wall_ns 0 until the first frame.
+  std::int64_t first_frame_ns = 0, first_wall_ns = 0;
+  std::int64_t frames_before = 0;        // done by the replicas before this one; fixed
+  std::shared_ptr<SessionLease> lease;   // the hold; the steward publishes through a copy
+  std::atomic<bool> handed_over{false};  // ends here but goes on elsewhere: not finished
+  std::mutex join_mutex;                 // stop() and stop_all() may race to join
+  std::jthread thread;                   // last: joined before the rest is destroyed
 
   void request_stop() {
     const std::lock_guard lock(join_mutex);
@@ -89,26 +106,34 @@ struct Sessions::Session {
     const std::lock_guard lock(mutex);
     return info;
   }
+  SessionRecord record() const {  // mutex held
+    return {info, request, first_frame_ns, first_wall_ns};
+  }
   bool running() const {
     const std::lock_guard lock(mutex);
     return info.state == SessionState::Running;
   }
-  void run(std::stop_token stop, std::unique_ptr<capture::FrameSource> source,
-           std::unique_ptr<tracking::LightTracker> tracker, const SessionRequest& request,
-           const ChangeSink& sink);
+  // Listed as this process's: not while it ends here to go on elsewhere.
+  bool listed_here() const { return !handed_over; }
+  void run(std::stop_token stop, Prepared prepared, const ChangeSink& sink);
+  void end(SessionState state, const std::string& error);
 };
 
 Sessions::Sessions(ChangeSink sink, const SessionsOptions& options, PriorSource prior)
     : sink_(std::move(sink)),
       options_(options),
       policy_(options.media_root),
-      prior_(std::move(prior)) {}
+      prior_(std::move(prior)),
+      store_(options.shared_db ? pg_session_store(*options.shared_db, options.keep_finished)
+                               : solo_session_store()) {
+  if (store_->shared()) steward_ = std::jthread([this](std::stop_token stop) { steward(stop); });
+}
 
 Sessions::~Sessions() {
   stop_all();
 }
 
-std::string Sessions::start(const SessionRequest& request) {
+Sessions::Prepared Sessions::prepare(const SessionRequest& request) const {
   if (request.source.empty())
     throw SessionError("invalid", "source", "source: give a frame-source URI");
   if (request.max_frames < 0)
@@ -124,25 +149,18 @@ std::string Sessions::start(const SessionRequest& request) {
   } catch (const nlohmann::json::exception& e) {
     throw SessionError("invalid", "config", std::string("config: ") + e.what());
   }
-  // The limit counts every session not yet ended; checked again under the lock below, since
-  // opening a device can take a while and must not hold it.
-  if (running() >= options_.max_running) {
-    throw SessionError(
-        "limit", "",
-        "at most " + std::to_string(options_.max_running) + " sessions can run at once");
-  }
-  std::unique_ptr<capture::FrameSource> source;
+  Prepared p;
   try {
-    source = capture::open_frame_source(request.source, policy_);
+    p.source = capture::open_frame_source(request.source, policy_);
   } catch (const std::exception& e) {  // FrameSourceError, or a device library's own
     throw SessionError("invalid", "source", std::string("source: ") + e.what());
   }
   // A live camera is locked as camera.lock asks (the time it took scales the exposure); one
   // without camera.lock is tracked, but the log says its brightness is an estimate.
-  SessionRequest settled = request;
+  p.exposure = request.exposure;
   try {
-    const tracking::TrackerExposure e = tracking::settle_exposure(*source, config.camera, true);
-    if (!settled.exposure) settled.exposure = e.exposure;
+    const tracking::TrackerExposure e = tracking::settle_exposure(*p.source, config.camera, true);
+    if (!p.exposure) p.exposure = e.exposure;
     if (e.estimating) {
       spdlog::warn("session source {}: {}", request.source, e.message);
     } else {
@@ -152,51 +170,61 @@ std::string Sessions::start(const SessionRequest& request) {
     throw SessionError("invalid", "config.camera.lock",
                        std::string("config.camera.lock: ") + e.what());
   }
-  auto tracker = std::make_unique<tracking::LightTracker>(std::move(config));
+  p.tracker = std::make_unique<tracking::LightTracker>(std::move(config));
   if (prior_) {
-    if (const std::optional<LightState> prior = prior_()) tracker->set_prior(*prior);
+    if (const std::optional<LightState> prior = prior_()) p.tracker->set_prior(*prior);
   }
-
-  auto session = std::make_shared<Session>();
-  const std::lock_guard lock(mutex_);
-  const std::size_t now_running = static_cast<std::size_t>(std::count_if(
-      sessions_.begin(), sessions_.end(), [](const auto& s) { return s->running(); }));
-  if (now_running >= options_.max_running) {
-    throw SessionError(
-        "limit", "",
-        "at most " + std::to_string(options_.max_running) + " sessions can run at once");
-  }
-  std::string id = new_session_id();
-  while (std::any_of(sessions_.begin(), sessions_.end(),
-                     [&](const auto& s) { return s->info.id == id; }))
-    id = new_session_id();
-  session->info.id = id;
-  session->info.source = request.source;
-  session->info.started_ns = wall_ns();
-  session->thread = std::jthread([session = session.get(), source = std::move(source),
-                                  tracker = std::move(tracker), request = std::move(settled),
-                                  sink = sink_](std::stop_token stop) mutable {
-    session->run(std::move(stop), std::move(source), std::move(tracker), request, sink);
-  });
-  sessions_.push_back(std::move(session));
-  forget_old();
-  return id;
+  return p;
 }
 
-void Sessions::Session::run(std::stop_token stop, std::unique_ptr<capture::FrameSource> source,
-                            std::unique_ptr<tracking::LightTracker> tracker,
-                            const SessionRequest& request, const ChangeSink& sink) {
+std::string Sessions::start(const SessionRequest& request) {
+  // The limit counts every session not yet ended; checked again under the lock below, since
+  // opening a device can take a while and must not hold it.
+  if (running() >= options_.max_running) throw limit_error(options_.max_running);
+  Prepared prepared = prepare(request);
+  auto session = std::make_shared<Session>();
+  session->request = request;
+  const std::lock_guard lock(mutex_);
+  if (running_locked() >= options_.max_running) throw limit_error(options_.max_running);
+  session->info.source = request.source;
+  session->info.started_ns = wall_clock_ns();
+  session->info.owner = store_->owner();
+  while (!session->lease) {
+    std::string id = new_session_id();
+    if (std::any_of(sessions_.begin(), sessions_.end(),
+                    [&](const auto& s) { return s->info.id == id; }))
+      continue;
+    session->info.id = std::move(id);
+    session->lease = store_->create(session->record());  // nullptr: another replica's id
+  }
+  launch(session, std::move(prepared));
+  return session->info.id;
+}
+
+void Sessions::launch(const std::shared_ptr<Session>& session, Prepared prepared) {
+  session->thread = std::jthread([s = session.get(), prepared = std::move(prepared),
+                                  sink = sink_](std::stop_token stop) mutable {
+    s->run(std::move(stop), std::move(prepared), sink);
+  });
+  sessions_.push_back(session);
+  forget_old();
+}
+
+void Sessions::Session::run(std::stop_token stop, Prepared prepared, const ChangeSink& sink) {
   Session& s = *this;
   const std::string id = s.snapshot().id;
   const auto t0 = std::chrono::steady_clock::now();
-  std::optional<std::int64_t> first_frame_ns;
-  std::int64_t first_wall_ns = 0;
   TrackingRunOptions run;
-  run.max_frames = request.max_frames;
-  run.exposure = request.exposure;
+  // frames_before < max_frames: a successor takes over only a session with frames left.
+  run.max_frames = request.max_frames > 0 ? request.max_frames - frames_before : 0;
+  run.exposure = prepared.exposure;
   TrackingCallbacks callbacks;
+  // Only this thread writes the time base (under the mutex, for the steward's reads).
   callbacks.on_frame_start = [&](const capture::Frame& frame) {
-    if (!first_frame_ns) first_frame_ns = frame.timestamp_ns, first_wall_ns = wall_ns();
+    if (s.first_wall_ns != 0) return;
+    const std::lock_guard lock(s.mutex);
+    s.first_frame_ns = frame.timestamp_ns;
+    s.first_wall_ns = wall_clock_ns();
   };
   callbacks.on_event = [&](const tracking::TrackerEvent& ev) {
     if (ev.kind != tracking::TrackerEvent::Kind::Change) {
@@ -204,7 +232,7 @@ void Sessions::Session::run(std::stop_token stop, std::unique_ptr<capture::Frame
       ++(ev.kind == tracking::TrackerEvent::Kind::Lost ? s.info.lost : s.info.found);
       return;
     }
-    const std::int64_t t = first_wall_ns + (ev.t_ns - first_frame_ns.value_or(ev.t_ns));
+    const std::int64_t t = s.first_wall_ns + (ev.t_ns - s.first_frame_ns);
     try {
       sink(LightState{{ev.state}}, t, id);
       const std::lock_guard lock(s.mutex);
@@ -219,37 +247,57 @@ void Sessions::Session::run(std::stop_token stop, std::unique_ptr<capture::Frame
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const std::lock_guard lock(s.mutex);
-    s.info.frames = t.stats().frames;
-    s.info.fps = wall > 0.0 ? static_cast<double>(s.info.frames) / wall : 0.0;
+    s.info.frames = s.frames_before + t.stats().frames;
+    s.info.fps = wall > 0.0 ? static_cast<double>(t.stats().frames) / wall : 0.0;
     s.info.lost_lights = t.lost_lights();
   };
-  SessionState end = SessionState::Finished;
+  SessionState state = SessionState::Finished;
   std::string error;
   try {
-    run_tracking(*source, *tracker, run, callbacks, stop);
-    if (stop.stop_requested()) end = SessionState::Stopped;
+    run_tracking(*prepared.source, *prepared.tracker, run, callbacks, stop);
+    if (stop.stop_requested()) state = SessionState::Stopped;
   } catch (const std::exception& e) {
-    end = SessionState::Failed;
+    state = SessionState::Failed;
     error = e.what();
   }
   try {
-    source->close();
+    prepared.source->close();
   } catch (const std::exception&) {
     // Closing a failed device may fail too; the session has ended either way.
   }
+  end(state, error);
+}
+
+// Ends the session here and then in the store, so that no other replica takes over a session
+// that has ended; a session handed over publishes its last figures (where to go on) instead.
+void Sessions::Session::end(SessionState state, const std::string& error) {
+  SessionRecord last;
+  std::shared_ptr<SessionLease> held;
   {
-    const std::lock_guard lock(s.mutex);
-    s.info.state = end;
-    s.info.error = error;
-    s.info.ended_ns = wall_ns();
+    const std::lock_guard lock(mutex);
+    if (handed_over) last = record();  // still running: where to go on
+    info.state = state;
+    info.error = error;
+    info.ended_ns = wall_clock_ns();
+    if (!handed_over) last = record();
+    held = std::move(lease);
   }
-  s.ended.notify_all();
+  ended.notify_all();
+  try {
+    if (handed_over) {
+      held->publish(last);
+    } else {
+      held->finish(last);
+    }
+  } catch (const std::exception& e) {  // TimelineError: the store is away
+    spdlog::warn("session {}: its end could not be recorded: {}", last.info.id, e.what());
+  }
 }
 
 std::shared_ptr<Sessions::Session> Sessions::find(const std::string& id) const {
   const std::lock_guard lock(mutex_);
   const auto it = std::find_if(sessions_.begin(), sessions_.end(),
-                               [&](const auto& s) { return s->info.id == id; });
+                               [&](const auto& s) { return s->info.id == id && s->listed_here(); });
   return it == sessions_.end() ? nullptr : *it;
 }
 
@@ -268,37 +316,63 @@ void Sessions::forget_old() {
 }
 
 std::vector<SessionInfo> Sessions::list() const {
-  const std::lock_guard lock(mutex_);
   std::vector<SessionInfo> out;
-  out.reserve(sessions_.size());
-  for (const auto& s : sessions_)
-    out.push_back(s->snapshot());
+  {
+    const std::lock_guard lock(mutex_);
+    out.reserve(sessions_.size());
+    for (const auto& s : sessions_)
+      if (s->listed_here()) out.push_back(s->snapshot());
+  }
+  if (!store_->shared()) return out;
+  // The others' rows: this process's own figures are fresher than what it published.
+  std::set<std::string> here;
+  for (const SessionInfo& i : out)
+    here.insert(i.id);
+  for (SessionInfo& row : store_->list())
+    if (!here.contains(row.id)) out.push_back(std::move(row));
+  std::stable_sort(out.begin(), out.end(), [](const SessionInfo& a, const SessionInfo& b) {
+    return a.started_ns < b.started_ns;
+  });
   return out;
 }
 
 std::optional<SessionInfo> Sessions::get(const std::string& id) const {
-  const auto s = find(id);
-  if (!s) return std::nullopt;
-  return s->snapshot();
+  if (const auto s = find(id)) return s->snapshot();
+  if (!store_->shared()) return std::nullopt;
+  return store_->get(id);
 }
 
 std::optional<SessionInfo> Sessions::stop(const std::string& id) {
-  const auto s = find(id);
-  if (!s) return std::nullopt;
-  // Joined outside mutex_: the session's last callbacks may still be running.
-  s->request_stop();
-  s->join();
-  return s->snapshot();
+  if (const auto s = find(id)) {
+    // Joined outside mutex_: the session's last callbacks may still be running.
+    s->request_stop();
+    s->join();
+    return s->snapshot();
+  }
+  if (!store_->shared() || !store_->request_stop(id)) return std::nullopt;
+  // Its replica notices within a poll; one that is gone left it to request_stop().
+  const auto deadline = std::chrono::steady_clock::now() + 5 * options_.poll;
+  std::optional<SessionInfo> info = store_->get(id);
+  while (info && info->state == SessionState::Running &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    info = store_->get(id);
+  }
+  return info;
 }
 
 void Sessions::stop_all() {
+  steward_.request_stop();  // no take-over while stopping
+  if (steward_.joinable()) steward_.join();
   std::vector<std::shared_ptr<Session>> all;
   {
     const std::lock_guard lock(mutex_);
     all = sessions_;
   }
-  for (const auto& s : all)
+  for (const auto& s : all) {
+    if (store_->shared()) s->handed_over = true;
     s->request_stop();  // all at once, then wait for each
+  }
   for (const auto& s : all)
     s->join();
 }
@@ -312,8 +386,127 @@ bool Sessions::wait(const std::string& id, std::chrono::milliseconds timeout) co
 
 std::size_t Sessions::running() const {
   const std::lock_guard lock(mutex_);
+  return running_locked();
+}
+
+std::size_t Sessions::running_locked() const {
   return static_cast<std::size_t>(std::count_if(sessions_.begin(), sessions_.end(),
                                                 [](const auto& s) { return s->running(); }));
+}
+
+// ---- shared sessions: the steward -------------------------------------------------------
+
+void Sessions::steward(std::stop_token stop) {
+  std::mutex mutex;
+  std::condition_variable_any wake;
+  std::string last_error;  // logged once until it changes or clears
+  while (!stop.stop_requested()) {
+    try {
+      publish_running();
+      adopt_orphans();
+      if (!last_error.empty()) spdlog::info("sessions: the shared table is reachable again");
+      last_error.clear();
+    } catch (const TimelineError& e) {
+      if (e.what() != last_error) spdlog::warn("sessions: {}", e.what());
+      last_error = e.what();
+    }
+    std::unique_lock lock(mutex);
+    wake.wait_for(lock, stop, options_.poll, [] { return false; });
+  }
+}
+
+void Sessions::publish_running() {
+  std::vector<std::shared_ptr<Session>> all;
+  {
+    const std::lock_guard lock(mutex_);
+    all = sessions_;
+  }
+  for (const auto& s : all) {
+    SessionRecord record;
+    std::shared_ptr<SessionLease> lease;
+    {
+      const std::lock_guard lock(s->mutex);
+      if (s->info.state != SessionState::Running || s->handed_over || !s->lease) continue;
+      record = s->record();
+      lease = s->lease;
+    }
+    switch (lease->publish(record)) {
+      case SessionLease::Verdict::Run:
+        break;
+      case SessionLease::Verdict::Stop:
+        s->request_stop();  // its thread ends it (and records that)
+        break;
+      case SessionLease::Verdict::Lost:
+        spdlog::warn(
+            "session {}: its hold was lost with the database connection; another "
+            "replica goes on with it",
+            record.info.id);
+        s->handed_over = true;
+        s->request_stop();
+        break;
+    }
+  }
+}
+
+void Sessions::adopt_orphans() {
+  std::size_t room = 0;
+  std::set<std::string> mine;
+  {
+    const std::lock_guard lock(mutex_);
+    const std::size_t now_running = running_locked();
+    if (now_running >= options_.max_running) return;  // a replica at its limit adopts nothing
+    room = options_.max_running - now_running;
+    for (const auto& s : sessions_)
+      if (s->running()) mine.insert(s->info.id);
+  }
+  for (Orphan& orphan : store_->orphans(room, mine))
+    adopt(std::move(orphan));
+}
+
+// Opens the orphan's source here, skips the frames done, and goes on with the same time base
+// (a recording) or a new one from its next frame (a live source: another camera's clock).
+void Sessions::adopt(Orphan orphan) {
+  SessionRecord& r = orphan.record;
+  const std::int64_t done = r.info.frames;
+  spdlog::info("session {}: its replica is gone; going on with it from frame {}", r.info.id, done);
+  const auto fail = [&](const std::string& error) {
+    spdlog::warn("session {}: cannot go on with it: {}", r.info.id, error);
+    r.info.state = SessionState::Failed;
+    r.info.error = error;
+    r.info.ended_ns = wall_clock_ns();
+    orphan.lease->finish(r);
+  };
+  if (r.request.max_frames > 0 && done >= r.request.max_frames) {
+    r.info.state = SessionState::Finished;  // it had reached its frame limit
+    r.info.ended_ns = wall_clock_ns();
+    orphan.lease->finish(r);
+    return;
+  }
+  Prepared prepared;
+  std::int64_t skipped = 0;
+  try {
+    prepared = prepare(r.request);
+    skipped = prepared.source->skip(done);
+  } catch (const std::exception& e) {  // SessionError, or the source failing while skipping
+    fail(e.what());
+    return;
+  }
+  auto session = std::make_shared<Session>();
+  session->info = r.info;
+  session->info.fps = 0.0;
+  session->request = r.request;
+  session->frames_before = done;
+  if (skipped == done && r.first_wall_ns != 0) {
+    session->first_frame_ns = r.first_frame_ns;
+    session->first_wall_ns = r.first_wall_ns;
+  }
+  session->lease = std::move(orphan.lease);
+  const std::lock_guard lock(mutex_);
+  // A start may have taken the room meanwhile: then the hold goes with `session`, for
+  // another replica to take the session.
+  if (running_locked() >= options_.max_running) return;
+  std::erase_if(sessions_, [&](const auto& s) { return s->info.id == r.info.id; });
+  launch(session, std::move(prepared));
 }
 
 }  // namespace tilf::server

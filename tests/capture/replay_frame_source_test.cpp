@@ -145,6 +145,25 @@ TEST(ReplayFrameSource, AsapIsFastAndRealtimeTakesTheClipDuration) {
   EXPECT_GE(seconds_since(t0), 0.8 * duration);
 }
 
+TEST(ReplayFrameSource, SkipDiscardsFramesWithoutPacingThemAndStopsAtTheEnd) {
+  const fs::path dir = test_dir();
+  // 10 frames 200 ms apart: skipping 6 at that pace would take over a second.
+  const fs::path clip = make_clip(dir, 10, 10, 200'000'000);
+  const auto frames = make_frames(10);
+  const auto ts = make_timestamps(10, 200'000'000);
+  auto source = open_frame_source("replay://" + clip.string() + "?pace=realtime");
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(source->skip(6), 6);
+  const auto f = source->next();
+  EXPECT_LT(seconds_since(t0), 0.5);
+  ASSERT_TRUE(f);
+  EXPECT_TRUE(same_pixels(*f, frames[6]));
+  EXPECT_EQ(f->timestamp_ns, ts.t_ns[6]);
+  EXPECT_EQ(f->sequence, 6);
+  EXPECT_EQ(source->skip(10), 3);  // frames 7, 8, 9: the end
+  EXPECT_FALSE(source->next());
+}
+
 TEST(ReplayFrameSource, LoopKeepsTimestampsIncreasingAcrossTheWrap) {
   const fs::path dir = test_dir();
   const fs::path clip = make_clip(dir, 5, 5);

@@ -102,6 +102,9 @@ void run_serve(ServeArgs a) {
   server::map_large_blocks();
   if (!a.token_file.empty()) a.api.token = read_token(a.token_file);  // before the slow load
   const std::unique_ptr<server::Timeline> timeline = open_db(a.db);
+  // Replicas on one database share their sessions too: each runs some, any lists and stops
+  // them all, and one takes over those of a replica that died.
+  if (timeline->shared()) a.api.sessions.shared_db = a.db;
   const CapturedRoom loaded = load_captured_room(a.ilf, a.scene);
   const std::shared_ptr<const ilf::Ilf>& captured = loaded.ilf;
   const Scene& room = loaded.room;

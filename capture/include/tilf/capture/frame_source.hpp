@@ -55,6 +55,11 @@ class FrameSource {
   // member that may be called while another thread is in next(); close() still releases.
   virtual void cancel() = 0;
   virtual const FrameSourceInfo& info() const = 0;
+  // Discards up to n frames without delivering or pacing them, so that a recording resumes
+  // where another process left it (a session taken over by another replica); returns how many
+  // it discarded (fewer at the end of the stream). A live source has no earlier frames to
+  // skip: it discards none.
+  virtual std::int64_t skip(std::int64_t /*n*/) { return 0; }
   // The camera's exposure when the source can change it between frames (v4l2://,
   // libcamera://: exposure and gain for a bracket), else nullptr. Owned by the source, valid
   // until close().

@@ -1,7 +1,11 @@
 #pragma once
 // Live tracking sessions (DESIGN.md §1, §7): each runs a frame source through a LightTracker
 // on its own thread and hands every detected light change to a sink (the service posts it
-// into the timeline). Sessions are not persisted: the changes they emitted are.
+// into the timeline). Alone (a SQLite timeline) a service keeps its sessions in memory only:
+// the changes they emitted are what persists. Replicas on one PostgreSQL database share them
+// (options.shared_db, pg_sessions.cpp): every replica lists and stops every session, one
+// replica at a time runs each (it holds the session's advisory lock), and when that replica
+// dies another takes the session over where it stopped.
 //
 // Times: a change's time is the wall clock at the session's first frame plus the frame's
 // capture time since that first frame, so a replayed clip keeps its own pacing on the
@@ -19,6 +23,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace tilf::server {
@@ -60,6 +65,7 @@ struct SessionInfo {
   std::int64_t started_ns = 0;           // wall clock, ns since the Unix epoch
   std::int64_t ended_ns = 0;             // 0 while running
   std::vector<std::string> lost_lights;  // markers currently lost
+  std::string owner;                     // the replica running it (shared sessions only)
 
   nlohmann::json to_json() const;
 };
@@ -78,11 +84,21 @@ struct SessionsOptions {
   // Sources come from the network, so they pass capture::SourcePolicy: replay:// files only
   // under this directory (`tilf serve --media-root`); unset: replay:// is refused.
   std::optional<std::filesystem::path> media_root;
+  // A PostgreSQL URL (the shared timeline's): sessions are kept in its table tilf_sessions,
+  // for every replica on it to list, stop and take over; unset: in this process only.
+  std::optional<std::string> shared_db;
+  // How often a replica with shared sessions publishes its sessions' figures, looks for stop
+  // requests and for sessions whose replica is gone.
+  std::chrono::milliseconds poll{1000};
 };
+
+class SessionStore;  // session_store.hpp
+struct Orphan;
 
 class Sessions {
  public:
-  // Throws std::invalid_argument when options.media_root is not a directory.
+  // Throws std::invalid_argument when options.media_root is not a directory, TimelineError
+  // when options.shared_db cannot be reached.
   explicit Sessions(ChangeSink sink, const SessionsOptions& options = {}, PriorSource prior = {});
   ~Sessions();  // stops and joins every session
   Sessions(const Sessions&) = delete;
@@ -92,28 +108,45 @@ class Sessions {
   // or config is refused (SessionError) before any thread starts; returns the new session's id.
   std::string start(const SessionRequest& request);
 
-  std::vector<SessionInfo> list() const;  // in start order
+  // In start order. Shared: every replica's, the others' figures as last published.
+  std::vector<SessionInfo> list() const;
   std::optional<SessionInfo> get(const std::string& id) const;
-  // Stops the session and joins its thread; nullopt for an unknown id. Idempotent.
+  // Stops the session and joins its thread; nullopt for an unknown id. Idempotent. Shared, of
+  // a session another replica runs: asks it to stop and waits (a few seconds at most) until
+  // it has.
   std::optional<SessionInfo> stop(const std::string& id);
+  // Stops every session this process runs. Shared, they are handed over rather than ended:
+  // left running in the table, for another replica (or this one restarted) to take over.
   void stop_all();
   // Blocks until the session has ended (or the timeout passes); false if still running.
   bool wait(const std::string& id, std::chrono::milliseconds timeout) const;
 
-  std::size_t running() const;
+  std::size_t running() const;  // by this process
   const SessionsOptions& options() const { return options_; }
 
  private:
   struct Session;
+  struct Prepared;
+  Prepared prepare(const SessionRequest& request) const;
+  // Starts the session's thread and lists it; mutex_ held.
+  void launch(const std::shared_ptr<Session>& session, Prepared prepared);
+  std::size_t running_locked() const;  // mutex_ held
   std::shared_ptr<Session> find(const std::string& id) const;
   void forget_old();  // mutex_ held
+  // Shared sessions: the steward thread's rounds (publish, stop requests, take-overs).
+  void steward(std::stop_token stop);
+  void publish_running();
+  void adopt_orphans();
+  void adopt(Orphan orphan);
 
   ChangeSink sink_;
   SessionsOptions options_;
   capture::SourcePolicy policy_;
   PriorSource prior_;
+  std::unique_ptr<SessionStore> store_;
   mutable std::mutex mutex_;
-  std::vector<std::shared_ptr<Session>> sessions_;  // in start order
+  std::vector<std::shared_ptr<Session>> sessions_;  // this process's, in start order
+  std::jthread steward_;                            // last: stopped before the rest goes
 };
 
 }  // namespace tilf::server
