@@ -151,7 +151,8 @@ constexpr const char* kDocument = R"json({
           "error": {"type": "string"}, "frames": {"type": "integer"}, "changes": {"type": "integer"},
           "rejected": {"type": "integer"}, "lost": {"type": "integer"}, "found": {"type": "integer"},
           "fps": {"type": "number"}, "started": {"type": "number"}, "ended": {"type": "number", "nullable": true},
-          "lost_lights": {"type": "array", "items": {"type": "string"}}}
+          "lost_lights": {"type": "array", "items": {"type": "string"}},
+          "owner": {"type": "string", "description": "Replicas on one PostgreSQL timeline: the replica running the session (host/tag); its figures are at most about a second old on the others. Absent on a service alone."}}
       }
     }
   },
@@ -306,12 +307,12 @@ constexpr const char* kDocument = R"json({
                                                 "image/x-exr": {"schema": {"type": "string", "format": "binary"}}}}}}
     },
     "/v1/sessions": {
-      "post": {"operationId": "createSession", "summary": "Start a live tracking session; its changes enter the timeline as source session/<id>.",
+      "post": {"operationId": "createSession", "summary": "Start a live tracking session; its changes enter the timeline as source session/<id>. Replicas on one PostgreSQL timeline: this replica runs it (within its --max-sessions); if it dies, another one takes it over where it stopped.",
                "security": [{"bearerAuth": []}],
                "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SessionRequest"}}}},
                "responses": {"201": {"description": "Started", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Session"}}}},
                              "429": {"$ref": "#/components/responses/TooManySessions"}}},
-      "get": {"operationId": "listSessions", "summary": "Running and recently ended sessions.",
+      "get": {"operationId": "listSessions", "summary": "Running and recently ended sessions (replicas on one PostgreSQL timeline: every replica's; max_running is this replica's limit).",
               "security": [{}],
               "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"type": "object",
                               "properties": {"sessions": {"type": "array", "items": {"$ref": "#/components/schemas/Session"}},
@@ -323,7 +324,7 @@ constexpr const char* kDocument = R"json({
               "parameters": [{"$ref": "#/components/parameters/id"}],
               "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Session"}}}},
                             "404": {"$ref": "#/components/responses/NotFound"}}},
-      "delete": {"operationId": "deleteSession", "summary": "Stop a session (its changes so far stay on the timeline).",
+      "delete": {"operationId": "deleteSession", "summary": "Stop a session (its changes so far stay on the timeline). Replicas on one PostgreSQL timeline: any replica stops any session; the answer waits, a few seconds at most, for the replica running it to stop it.",
                  "security": [{"bearerAuth": []}],
                  "parameters": [{"$ref": "#/components/parameters/id"}],
                  "responses": {"200": {"description": "Stopped", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Session"}}}},

@@ -3,7 +3,8 @@
 // replicas on one database (the same ids and order on both timelines and SSE streams, the same
 // frames), kill -9 of a replica and a crash of the database during bursts of posts (no
 // acknowledged change lost, recovery without a restart), a replica started after 10^4 events,
-// and bad or unreachable URLs.
+// bad or unreachable URLs, and tracking sessions shared by two replicas (one runner, stops
+// from either, the other taking over after kill -9).
 #include <tilf/server/pg_timeline.hpp>
 
 #include <atomic>
@@ -49,9 +50,14 @@ nlohmann::json dim(const std::string& light, double intensity) {
 struct Replica {
   ServeProcess process;
   int port = 0;
-  Replica(const std::string& url, const std::string& tag, const std::filesystem::path& ilf)
-      : process(ilf.parent_path(), ilf, url, tag, {"--objects", kObjects.string()}),
+  Replica(const std::string& url, const std::string& tag, const std::filesystem::path& ilf,
+          const std::vector<std::string>& extra = {})
+      : process(ilf.parent_path(), ilf, url, tag, with_objects(extra)),
         port(process.wait_for_port(120s)) {}
+  static std::vector<std::string> with_objects(std::vector<std::string> args) {
+    args.insert(args.begin(), {"--objects", kObjects.string()});
+    return args;
+  }
   httplib::Client client() const { return client_on(port); }
 };
 
@@ -400,6 +406,126 @@ TEST_F(Postgres, AReplicaStartedAfterTenThousandEventsIsReadyWithTheSameFrames) 
     EXPECT_EQ(fa->get_header_value("X-Tilf-Version"), fl->get_header_value("X-Tilf-Version"));
     EXPECT_LE(frame_difference(fa, fl, dir), 1e-5f) << t;
   }
+}
+
+// media/clip.mkv: the studio clip looped with its 45 frames 100 ms apart, so that a session
+// on it keeps running, and shows the clip's light changes every 4.5 s, until stopped.
+std::filesystem::path looped_media(const std::filesystem::path& dir) {
+  const auto media = dir / "media";
+  std::filesystem::create_directories(media);
+  std::filesystem::copy_file(kRoot / "tests/data/studio_short.mkv", media / "clip.mkv",
+                             std::filesystem::copy_options::overwrite_existing);
+  std::string t_ns = "0";
+  for (int i = 1; i < 45; ++i)
+    t_ns.append(", ").append(std::to_string(std::int64_t{100'000'000} * i));
+  std::ofstream(media / "clip.json")
+      << R"({"format": "tilf-frame-timestamps", "version": 1, "t_ns": [)" << t_ns << "]}";
+  return media;
+}
+
+nlohmann::json get_session(httplib::Client& c, const std::string& id) {
+  return body_of(c.Get(("/v1/sessions/" + id).c_str()));
+}
+
+// Polls the session on c until done(it) holds or the timeout passes; the last answer.
+template <typename Done>
+nlohmann::json wait_session(httplib::Client& c, const std::string& id, std::chrono::seconds timeout,
+                            Done done) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  nlohmann::json s = get_session(c, id);
+  while (!(s.is_object() && done(s)) && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(50ms);
+    s = get_session(c, id);
+  }
+  return s;
+}
+
+std::int64_t session_changes_posted(httplib::Client& c) {
+  const auto r = c.Get("/v1/metrics");
+  if (!r) return -1;
+  static const std::string kName = "\ntilf_session_changes_total ";
+  const auto at = r->body.find(kName);
+  return at == std::string::npos ? -1 : std::stoll(r->body.substr(at + kName.size()));
+}
+
+TEST_F(Postgres, ASessionRunsOnOneReplicaAndMovesToAnotherWhenItDies) {
+  const std::string url = database();
+  const auto media = looped_media(temp_dir("pg-sessions"));
+  const std::vector<std::string> args = {"--media-root", media.string()};
+  auto a = std::make_unique<Replica>(url, "sessions-a", ilf_file(), args);
+  Replica b(url, "sessions-b", ilf_file(), args);
+  ASSERT_GT(a->port, 0) << a->process.log();
+  ASSERT_GT(b.port, 0) << b.process.log();
+  auto ca = a->client(), cb = b.client();
+  std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
+  const nlohmann::json request = {{"source", "replay://clip.mkv?loop=1"},
+                                  {"config", nlohmann::json::parse(config)}};
+  const auto first = post_json(ca, "/v1/sessions", request.dump());
+  const auto second = post_json(ca, "/v1/sessions", request.dump());
+  ASSERT_EQ(first->status, 201) << first->body;
+  ASSERT_EQ(second->status, 201) << second->body;
+  const std::string id = body_of(first).at("id"), other = body_of(second).at("id");
+  const std::string owner_a = body_of(first).value("owner", "");
+  ASSERT_FALSE(owner_a.empty()) << first->body;
+
+  // B lists A's sessions under their ids, with A's figures.
+  const nlohmann::json on_b =
+      wait_session(cb, id, 10s, [](const nlohmann::json& s) { return s.at("frames") >= 2; });
+  ASSERT_GE(on_b.value("frames", 0), 2) << on_b << b.process.log();
+  EXPECT_EQ(on_b.at("owner"), owner_a);
+  EXPECT_EQ(on_b.at("state"), "running");
+  const nlohmann::json listed = body_of(cb.Get("/v1/sessions"));
+  ASSERT_EQ(listed.at("sessions").size(), 2u) << listed;
+  EXPECT_EQ(listed.at("sessions")[0].at("id"), id);
+  EXPECT_EQ(listed.at("sessions")[1].at("id"), other);
+
+  // Stopped on B, the other is stopped on both: A ran it and stops it.
+  const auto stopped_on_b = cb.Delete(("/v1/sessions/" + other).c_str());
+  ASSERT_TRUE(stopped_on_b);
+  EXPECT_EQ(stopped_on_b->status, 200) << stopped_on_b->body;
+  EXPECT_EQ(body_of(stopped_on_b).at("state"), "stopped") << stopped_on_b->body;
+  EXPECT_EQ(get_session(ca, other).at("state"), "stopped");
+
+  // Only A runs the first one: B, whose poll saw it several times by now, left it alone.
+  std::this_thread::sleep_for(1500ms);
+  EXPECT_EQ(get_session(cb, id).at("owner"), owner_a);
+  EXPECT_EQ(get_session(ca, id).at("state"), "running");
+  EXPECT_EQ(session_changes_posted(cb), 0);
+
+  // kill -9 of A: B takes the session over and goes on from about where A was.
+  const std::int64_t frames_on_a = get_session(ca, id).at("frames");
+  a->process.signal(SIGKILL);
+  a.reset();
+  const auto killed = std::chrono::steady_clock::now();
+  const nlohmann::json moved = wait_session(cb, id, 10s, [&](const nlohmann::json& s) {
+    return s.at("owner") != owner_a && s.at("frames") > frames_on_a;
+  });
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  ASSERT_NE(moved.at("owner"), owner_a) << moved << b.process.log();
+  EXPECT_FALSE(moved.at("owner").get<std::string>().empty());
+  EXPECT_EQ(moved.at("state"), "running") << moved;
+  EXPECT_GT(moved.at("frames"), frames_on_a);
+  RecordProperty("takeover_seconds", std::to_string(took));
+
+  // Its changes, B's now, reach the timeline as the session's (a loop pass shows two).
+  const auto end = std::chrono::steady_clock::now() + 15s;
+  while (session_changes_posted(cb) < 1 && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(50ms);
+  ASSERT_GE(session_changes_posted(cb), 1) << b.process.log();
+  const nlohmann::json events = body_of(cb.Get("/v1/timeline?after=0&limit=10000")).at("events");
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events.back().at("source"), "session/" + id);
+
+  // DELETE on B stops it there.
+  const auto stopped = cb.Delete(("/v1/sessions/" + id).c_str());
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(stopped->status, 200) << stopped->body;
+  EXPECT_EQ(body_of(stopped).at("state"), "stopped");
+  EXPECT_EQ(body_of(stopped).at("owner"), moved.at("owner"));
+  const std::int64_t frames = body_of(stopped).at("frames");
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(get_session(cb, id).at("frames"), frames);  // no frame after the stop
 }
 
 }  // namespace
