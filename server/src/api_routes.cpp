@@ -239,9 +239,9 @@ void get_metrics(const Request&, Response& res, Context& ctx) {
              "Memory the cached snapshots hold (their model fields; --snapshot-cache).",
              s.snapshot_cache_bytes);
   std::size_t running = 0, ended = 0;
-  for (const SessionInfo& i : ctx.sessions->list())
+  for (const SessionInfo& i : ctx.sessions->local())  // a replica's own: they sum over replicas
     (i.state == SessionState::Running ? running : ended) += 1;
-  out.family("tilf_sessions", "gauge", "Tracking sessions by state.");
+  out.family("tilf_sessions", "gauge", "Tracking sessions this replica runs or ran, by state.");
   out.sample("tilf_sessions", {{"state", "running"}}, running);
   out.sample("tilf_sessions", {{"state", "ended"}}, ended);
   out.single("tilf_session_changes_total", "counter", "Changes sessions put on the timeline.",

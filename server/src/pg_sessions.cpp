@@ -218,6 +218,11 @@ class PgSessionStore final : public SessionStore {
         " ($1, $2, 'running', $3, $4) ON CONFLICT (id) DO NOTHING RETURNING pg_backend_pid()",
         {i.id, request_json(record.request).dump(), owner_, std::to_string(i.started_ns)});
     if (r.rows() == 0) return nullptr;
+    // The ended sessions no list shows any more.
+    conn->exec(
+        "DELETE FROM tilf_sessions WHERE id IN (SELECT id FROM tilf_sessions WHERE state NOT IN"
+        " ('running', 'stopping') ORDER BY ended_ns DESC OFFSET $1)",
+        {keep_});
     return std::make_unique<PgLease>(std::move(conn), owner_, r.integer(0, 0));
   }
 

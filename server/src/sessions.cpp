@@ -271,20 +271,21 @@ void Sessions::Session::run(std::stop_token stop, Prepared prepared, const Chang
 // Ends the session here and then in the store, so that no other replica takes over a session
 // that has ended; a session handed over publishes its last figures (where to go on) instead.
 void Sessions::Session::end(SessionState state, const std::string& error) {
+  const bool handing_over = handed_over;  // set before the stop request that ended the run
   SessionRecord last;
   std::shared_ptr<SessionLease> held;
   {
     const std::lock_guard lock(mutex);
-    if (handed_over) last = record();  // still running: where to go on
+    if (handing_over) last = record();  // still running: where to go on
     info.state = state;
     info.error = error;
     info.ended_ns = wall_clock_ns();
-    if (!handed_over) last = record();
+    if (!handing_over) last = record();
     held = std::move(lease);
   }
   ended.notify_all();
   try {
-    if (handed_over) {
+    if (handing_over) {
       held->publish(last);
     } else {
       held->finish(last);
@@ -315,14 +316,17 @@ void Sessions::forget_old() {
   }
 }
 
-std::vector<SessionInfo> Sessions::list() const {
+std::vector<SessionInfo> Sessions::local() const {
+  const std::lock_guard lock(mutex_);
   std::vector<SessionInfo> out;
-  {
-    const std::lock_guard lock(mutex_);
-    out.reserve(sessions_.size());
-    for (const auto& s : sessions_)
-      if (s->listed_here()) out.push_back(s->snapshot());
-  }
+  out.reserve(sessions_.size());
+  for (const auto& s : sessions_)
+    if (s->listed_here()) out.push_back(s->snapshot());
+  return out;
+}
+
+std::vector<SessionInfo> Sessions::list() const {
+  std::vector<SessionInfo> out = local();
   if (!store_->shared()) return out;
   // The others' rows: this process's own figures are fresher than what it published.
   std::set<std::string> here;
@@ -430,7 +434,14 @@ void Sessions::publish_running() {
       record = s->record();
       lease = s->lease;
     }
-    switch (lease->publish(record)) {
+    SessionLease::Verdict verdict = SessionLease::Verdict::Run;
+    try {
+      verdict = lease->publish(record);
+    } catch (const TimelineError& e) {  // the next round knows whether the hold survived
+      spdlog::warn("session {}: figures not published: {}", record.info.id, e.what());
+      continue;
+    }
+    switch (verdict) {
       case SessionLease::Verdict::Run:
         break;
       case SessionLease::Verdict::Stop:
@@ -468,7 +479,8 @@ void Sessions::adopt_orphans() {
 void Sessions::adopt(Orphan orphan) {
   SessionRecord& r = orphan.record;
   const std::int64_t done = r.info.frames;
-  spdlog::info("session {}: its replica is gone; going on with it from frame {}", r.info.id, done);
+  spdlog::info("session {}: no replica holds it (its own is gone); going on with it from frame {}",
+               r.info.id, done);
   const auto fail = [&](const std::string& error) {
     spdlog::warn("session {}: cannot go on with it: {}", r.info.id, error);
     r.info.state = SessionState::Failed;

@@ -9,7 +9,8 @@ add_dependencies(server_tests tilf)
 # Against a real PostgreSQL (a throwaway cluster per run, deploy/tools/pg_scratch.sh): Release
 # only (label pg), a few replicas as processes.
 tilf_test(server_pg_tests SOURCES pg_test.cpp
-  DEPS tilf::server tilf::capture PkgConfig::HTTPLIB nlohmann_json::nlohmann_json LABELS pg)
+  DEPS tilf::server tilf::capture PkgConfig::HTTPLIB PkgConfig::LIBPQ nlohmann_json::nlohmann_json
+       LABELS pg)
 target_compile_definitions(server_pg_tests PRIVATE TILF_EXE="$<TARGET_FILE:tilf>")
 add_dependencies(server_pg_tests tilf)
 

@@ -5,7 +5,9 @@
 // acknowledged change lost, recovery without a restart), a replica started after 10^4 events,
 // bad or unreachable URLs, and tracking sessions shared by two replicas (one runner, stops
 // from either, the other taking over after kill -9).
+#include <libpq-fe.h>
 #include <tilf/server/pg_timeline.hpp>
+#include <tilf/server/sessions.hpp>
 
 #include <atomic>
 #include <map>
@@ -487,7 +489,7 @@ TEST_F(Postgres, ASessionRunsOnOneReplicaAndMovesToAnotherWhenItDies) {
   EXPECT_EQ(get_session(ca, other).at("state"), "stopped");
 
   // Only A runs the first one: B, whose poll saw it several times by now, left it alone.
-  std::this_thread::sleep_for(1500ms);
+  std::this_thread::sleep_for(1200ms);
   EXPECT_EQ(get_session(cb, id).at("owner"), owner_a);
   EXPECT_EQ(get_session(ca, id).at("state"), "running");
   EXPECT_EQ(session_changes_posted(cb), 0);
@@ -526,6 +528,127 @@ TEST_F(Postgres, ASessionRunsOnOneReplicaAndMovesToAnotherWhenItDies) {
   const std::int64_t frames = body_of(stopped).at("frames");
   std::this_thread::sleep_for(300ms);
   EXPECT_EQ(get_session(cb, id).at("frames"), frames);  // no frame after the stop
+}
+
+// SIGTERM hands a replica's sessions over; a replica at --max-sessions takes none over until
+// it has room; one whose --media-root lacks the clip ends the session as failed.
+TEST_F(Postgres, SessionsAreHandedOverOnSigtermWithinTheLimitAndFailWhereTheSourceIsMissing) {
+  const std::string url = database();
+  const auto dir = temp_dir("pg-sessions-handover");
+  const auto media = looped_media(dir);
+  const auto empty = dir / "empty";
+  std::filesystem::create_directories(empty);
+  auto a = std::make_unique<Replica>(url, "handover-a", ilf_file(),
+                                     std::vector<std::string>{"--media-root", media.string()});
+  auto b = std::make_unique<Replica>(
+      url, "handover-b", ilf_file(),
+      std::vector<std::string>{"--media-root", media.string(), "--max-sessions", "1"});
+  ASSERT_GT(a->port, 0) << a->process.log();
+  ASSERT_GT(b->port, 0) << b->process.log();
+  auto ca = a->client(), cb = b->client();
+  std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
+  const nlohmann::json request = {{"source", "replay://clip.mkv?loop=1"},
+                                  {"config", nlohmann::json::parse(config)}};
+  const auto on_b = post_json(cb, "/v1/sessions", request.dump());
+  const auto on_a = post_json(ca, "/v1/sessions", request.dump());
+  ASSERT_EQ(on_b->status, 201) << on_b->body;
+  ASSERT_EQ(on_a->status, 201) << on_a->body;
+  const std::string id_b = body_of(on_b).at("id"), id = body_of(on_a).at("id");
+  const std::string owner_a = body_of(on_a).at("owner"), owner_b = body_of(on_b).at("owner");
+  wait_session(ca, id, 10s, [](const nlohmann::json& s) { return s.at("frames") >= 2; });
+
+  a->process.signal(SIGTERM);
+  const int status = a->process.wait_exit(30s);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << a->process.log();
+  a.reset();
+  const nlohmann::json left = get_session(cb, id);
+  EXPECT_EQ(left.at("state"), "running") << left;  // handed over, not ended
+  EXPECT_GE(left.at("frames"), 2);
+  std::this_thread::sleep_for(1200ms);
+  EXPECT_EQ(get_session(cb, id).at("owner"), owner_a) << "B is at its limit";
+
+  const auto stopped = cb.Delete(("/v1/sessions/" + id_b).c_str());
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(body_of(stopped).at("state"), "stopped");
+  const nlohmann::json moved = wait_session(cb, id, 10s, [&](const nlohmann::json& s) {
+    return s.at("owner") == owner_b && s.at("frames") > left.at("frames");
+  });
+  EXPECT_EQ(moved.at("owner"), owner_b) << moved << b->process.log();
+  EXPECT_EQ(moved.at("state"), "running");
+  EXPECT_GT(moved.at("frames"), left.at("frames"));
+
+  Replica c(url, "handover-c", ilf_file(), {"--media-root", empty.string()});
+  ASSERT_GT(c.port, 0) << c.process.log();
+  auto cc = c.client();
+  b->process.signal(SIGKILL);
+  b.reset();
+  const nlohmann::json failed =
+      wait_session(cc, id, 10s, [](const nlohmann::json& s) { return s.at("state") != "running"; });
+  EXPECT_EQ(failed.at("state"), "failed") << failed << c.process.log();
+  EXPECT_NE(failed.value("error", "").find("source: replay://clip.mkv"), std::string::npos)
+      << failed;
+  EXPECT_NE(failed.at("owner"), owner_b);
+  EXPECT_EQ(get_session(cc, id_b).at("state"), "stopped");
+}
+
+// Ends the connections that hold sessions' advisory locks (pg_sessions.cpp's lock class), as
+// a network cut or a database failover would; how many.
+int cut_session_holds(const std::string& url) {
+  const std::unique_ptr<PGconn, decltype(&PQfinish)> conn(PQconnectdb(url.c_str()), &PQfinish);
+  if (PQstatus(conn.get()) != CONNECTION_OK) return -1;
+  const std::unique_ptr<PGresult, decltype(&PQclear)> r(
+      PQexec(conn.get(),
+             "SELECT count(pg_terminate_backend(pid)) FROM pg_locks"
+             " WHERE locktype = 'advisory' AND classid = 1953066087 AND granted"),
+      &PQclear);
+  return PQresultStatus(r.get()) == PGRES_TUPLES_OK ? std::atoi(PQgetvalue(r.get(), 0, 0)) : -1;
+}
+
+template <typename Done>
+bool wait_until(std::chrono::seconds timeout, Done done) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (!done() && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(20ms);
+  return done();
+}
+
+// Two Sessions on one database in this process, as two replicas: when the runner's hold is
+// cut (its lock's connection ended, the process alive), the runner stops the session at its
+// next poll and writes nothing more, and the other goes on with it.
+TEST_F(Postgres, ARunnerWhoseHoldIsCutStopsAndTheOtherGoesOn) {
+  SessionsOptions options;
+  options.media_root = looped_media(temp_dir("pg-sessions-cut"));
+  options.shared_db = database();
+  options.poll = 200ms;
+  std::atomic<int> posted_a{0}, posted_b{0};
+  Sessions a([&](const LightState&, std::int64_t, const std::string&) { ++posted_a; }, options);
+  Sessions b([&](const LightState&, std::int64_t, const std::string&) { ++posted_b; }, options);
+  std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
+  const std::string id = a.start({"replay://clip.mkv?loop=1", nlohmann::json::parse(config)});
+  const std::string owner_a = a.get(id)->owner;
+  ASSERT_TRUE(wait_until(10s, [&] { return b.get(id)->frames >= 2; }));
+  EXPECT_EQ(b.get(id)->owner, owner_a);
+  EXPECT_EQ(b.running(), 0u);
+  EXPECT_EQ(b.local().size(), 0u);
+
+  ASSERT_EQ(cut_session_holds(*options.shared_db), 1);
+  ASSERT_TRUE(wait_until(10s, [&] { return a.running() == 0 && b.running() == 1; }))
+      << a.running() << " " << b.running();
+  const std::int64_t frames = b.get(id)->frames;
+  const std::string owner_b = b.get(id)->owner;
+  EXPECT_NE(owner_b, owner_a);
+  EXPECT_EQ(a.get(id)->owner, owner_b);  // A lists the row now, not its ended run
+  EXPECT_EQ(a.get(id)->state, SessionState::Running);
+  EXPECT_TRUE(wait_until(10s, [&] { return b.get(id)->frames > frames; }));
+  const int posted = posted_a;
+  std::this_thread::sleep_for(500ms);
+  EXPECT_EQ(posted_a, posted);  // A tracks no more
+
+  const auto stopped = a.stop(id);  // from A, run by B
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(stopped->state, SessionState::Stopped);
+  EXPECT_EQ(b.get(id)->state, SessionState::Stopped);
+  EXPECT_EQ(b.running(), 0u);
 }
 
 }  // namespace

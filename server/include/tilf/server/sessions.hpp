@@ -108,8 +108,11 @@ class Sessions {
   // or config is refused (SessionError) before any thread starts; returns the new session's id.
   std::string start(const SessionRequest& request);
 
-  // In start order. Shared: every replica's, the others' figures as last published.
+  // In start order. Shared: every replica's, the others' figures as last published
+  // (TimelineError while the database is away).
   std::vector<SessionInfo> list() const;
+  // The sessions this process runs or ran, in start order (list() when alone).
+  std::vector<SessionInfo> local() const;
   std::optional<SessionInfo> get(const std::string& id) const;
   // Stops the session and joins its thread; nullopt for an unknown id. Idempotent. Shared, of
   // a session another replica runs: asks it to stop and waits (a few seconds at most) until
