@@ -450,12 +450,37 @@ std::int64_t session_changes_posted(httplib::Client& c) {
   return at == std::string::npos ? -1 : std::stoll(r->body.substr(at + kName.size()));
 }
 
+// Replicas started together, so that their starts overlap: (tag, extra arguments) each.
+std::vector<std::unique_ptr<Replica>> start_replicas(
+    const std::string& url,
+    const std::vector<std::pair<std::string, std::vector<std::string>>>& specs,
+    const std::filesystem::path& ilf) {
+  std::vector<std::unique_ptr<Replica>> out(specs.size());
+  std::vector<std::thread> starts;
+  for (std::size_t i = 0; i < specs.size(); ++i)
+    starts.emplace_back(
+        [&, i] { out[i] = std::make_unique<Replica>(url, specs[i].first, ilf, specs[i].second); });
+  for (auto& t : starts)
+    t.join();
+  return out;
+}
+
+std::string post_session(httplib::Client& c, const std::string& source, std::string* owner) {
+  std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
+  const nlohmann::json request = {{"source", source}, {"config", nlohmann::json::parse(config)}};
+  const auto r = post_json(c, "/v1/sessions", request.dump());
+  if (!r || r->status != 201) return "";
+  *owner = body_of(r).value("owner", "");
+  return body_of(r).at("id");
+}
+
 TEST_F(Postgres, ASessionRunsOnOneReplicaAndMovesToAnotherWhenItDies) {
   const std::string url = database();
   const auto media = looped_media(temp_dir("pg-sessions"));
   const std::vector<std::string> args = {"--media-root", media.string()};
-  auto a = std::make_unique<Replica>(url, "sessions-a", ilf_file(), args);
-  Replica b(url, "sessions-b", ilf_file(), args);
+  auto replicas = start_replicas(url, {{"sessions-a", args}, {"sessions-b", args}}, ilf_file());
+  std::unique_ptr<Replica>& a = replicas[0];
+  Replica& b = *replicas[1];
   ASSERT_GT(a->port, 0) << a->process.log();
   ASSERT_GT(b.port, 0) << b.process.log();
   auto ca = a->client(), cb = b.client();
@@ -536,58 +561,61 @@ TEST_F(Postgres, SessionsAreHandedOverOnSigtermWithinTheLimitAndFailWhereTheSour
   const std::string url = database();
   const auto dir = temp_dir("pg-sessions-handover");
   const auto media = looped_media(dir);
-  const auto empty = dir / "empty";
-  std::filesystem::create_directories(empty);
-  auto a = std::make_unique<Replica>(url, "handover-a", ilf_file(),
-                                     std::vector<std::string>{"--media-root", media.string()});
-  auto b = std::make_unique<Replica>(
-      url, "handover-b", ilf_file(),
-      std::vector<std::string>{"--media-root", media.string(), "--max-sessions", "1"});
-  ASSERT_GT(a->port, 0) << a->process.log();
-  ASSERT_GT(b->port, 0) << b->process.log();
-  auto ca = a->client(), cb = b->client();
-  std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
-  const nlohmann::json request = {{"source", "replay://clip.mkv?loop=1"},
-                                  {"config", nlohmann::json::parse(config)}};
-  const auto on_b = post_json(cb, "/v1/sessions", request.dump());
-  const auto on_a = post_json(ca, "/v1/sessions", request.dump());
-  ASSERT_EQ(on_b->status, 201) << on_b->body;
-  ASSERT_EQ(on_a->status, 201) << on_a->body;
-  const std::string id_b = body_of(on_b).at("id"), id = body_of(on_a).at("id");
-  const std::string owner_a = body_of(on_a).at("owner"), owner_b = body_of(on_b).at("owner");
+  // C's media root holds the clip under another name only.
+  const auto other = looped_media(dir / "c");
+  std::filesystem::rename(other / "clip.mkv", other / "other.mkv");
+  std::filesystem::rename(other / "clip.json", other / "other.json");
+  auto replicas =
+      start_replicas(url,
+                     {{"handover-a", {"--media-root", media.string()}},
+                      {"handover-b", {"--media-root", media.string(), "--max-sessions", "1"}},
+                      {"handover-c", {"--media-root", other.string(), "--max-sessions", "1"}}},
+                     ilf_file());
+  for (const auto& r : replicas)
+    ASSERT_GT(r->port, 0) << r->process.log();
+  auto ca = replicas[0]->client(), cb = replicas[1]->client(), cc = replicas[2]->client();
+  std::string owner_a, owner_b, owner_c;
+  const std::string id_b = post_session(cb, "replay://clip.mkv?loop=1", &owner_b);
+  const std::string id_c = post_session(cc, "replay://other.mkv?loop=1", &owner_c);
+  const std::string id = post_session(ca, "replay://clip.mkv?loop=1", &owner_a);
+  ASSERT_FALSE(id_b.empty() || id_c.empty() || id.empty());
   wait_session(ca, id, 10s, [](const nlohmann::json& s) { return s.at("frames") >= 2; });
 
-  a->process.signal(SIGTERM);
-  const int status = a->process.wait_exit(30s);
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << a->process.log();
-  a.reset();
+  // SIGTERM of A: its session is left running for another replica, but B and C are full.
+  replicas[0]->process.signal(SIGTERM);
+  const int status = replicas[0]->process.wait_exit(30s);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
+      << status << replicas[0]->process.log();
+  replicas[0].reset();
   const nlohmann::json left = get_session(cb, id);
-  EXPECT_EQ(left.at("state"), "running") << left;  // handed over, not ended
+  EXPECT_EQ(left.at("state"), "running") << left;
   EXPECT_GE(left.at("frames"), 2);
   std::this_thread::sleep_for(1200ms);
-  EXPECT_EQ(get_session(cb, id).at("owner"), owner_a) << "B is at its limit";
+  EXPECT_EQ(get_session(cb, id).at("owner"), owner_a) << "B and C are at their limit";
 
+  // B stops its own session and has room: it takes A's over.
   const auto stopped = cb.Delete(("/v1/sessions/" + id_b).c_str());
   ASSERT_TRUE(stopped);
   EXPECT_EQ(body_of(stopped).at("state"), "stopped");
   const nlohmann::json moved = wait_session(cb, id, 10s, [&](const nlohmann::json& s) {
     return s.at("owner") == owner_b && s.at("frames") > left.at("frames");
   });
-  EXPECT_EQ(moved.at("owner"), owner_b) << moved << b->process.log();
+  EXPECT_EQ(moved.at("owner"), owner_b) << moved << replicas[1]->process.log();
   EXPECT_EQ(moved.at("state"), "running");
   EXPECT_GT(moved.at("frames"), left.at("frames"));
 
-  Replica c(url, "handover-c", ilf_file(), {"--media-root", empty.string()});
-  ASSERT_GT(c.port, 0) << c.process.log();
-  auto cc = c.client();
-  b->process.signal(SIGKILL);
-  b.reset();
+  // C gets room, then B dies: C takes the session over and cannot open its clip.
+  const auto stopped_c = cc.Delete(("/v1/sessions/" + id_c).c_str());
+  ASSERT_TRUE(stopped_c);
+  EXPECT_EQ(body_of(stopped_c).at("state"), "stopped");
+  replicas[1]->process.signal(SIGKILL);
+  replicas[1].reset();
   const nlohmann::json failed =
       wait_session(cc, id, 10s, [](const nlohmann::json& s) { return s.at("state") != "running"; });
-  EXPECT_EQ(failed.at("state"), "failed") << failed << c.process.log();
+  EXPECT_EQ(failed.at("state"), "failed") << failed << replicas[2]->process.log();
   EXPECT_NE(failed.value("error", "").find("source: replay://clip.mkv"), std::string::npos)
       << failed;
-  EXPECT_NE(failed.at("owner"), owner_b);
+  EXPECT_EQ(failed.at("owner"), owner_c);
   EXPECT_EQ(get_session(cc, id_b).at("state"), "stopped");
 }
 
