@@ -648,13 +648,25 @@ TEST_F(Postgres, ARunnerWhoseHoldIsCutStopsAndTheOtherGoesOn) {
   options.media_root = looped_media(temp_dir("pg-sessions-cut"));
   options.shared_db = database();
   options.poll = 200ms;
-  std::atomic<int> posted_a{0}, posted_b{0};
-  Sessions a([&](const LightState&, std::int64_t, const std::string&) { ++posted_a; }, options);
-  Sessions b([&](const LightState&, std::int64_t, const std::string&) { ++posted_b; }, options);
+  // The changes' times, as each posts them.
+  std::mutex mutex;
+  std::vector<std::int64_t> posted_a, posted_b;
+  const auto posts = [&](std::vector<std::int64_t>& to) {
+    return [&](const LightState&, std::int64_t t_ns, const std::string&) {
+      const std::lock_guard lock(mutex);
+      to.push_back(t_ns);
+    };
+  };
+  const auto count = [&](const std::vector<std::int64_t>& posted) {
+    const std::lock_guard lock(mutex);
+    return posted.size();
+  };
+  Sessions a(posts(posted_a), options);
+  Sessions b(posts(posted_b), options);
   std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
   const std::string id = a.start({"replay://clip.mkv?loop=1", nlohmann::json::parse(config)});
   const std::string owner_a = a.get(id)->owner;
-  ASSERT_TRUE(wait_until(10s, [&] { return b.get(id)->frames >= 2; }));
+  ASSERT_TRUE(wait_until(10s, [&] { return b.get(id)->frames >= 2 && count(posted_a) >= 1; }));
   EXPECT_EQ(b.get(id)->owner, owner_a);
   EXPECT_EQ(b.running(), 0u);
   EXPECT_EQ(b.local().size(), 0u);
@@ -668,9 +680,18 @@ TEST_F(Postgres, ARunnerWhoseHoldIsCutStopsAndTheOtherGoesOn) {
   EXPECT_EQ(a.get(id)->owner, owner_b);  // A lists the row now, not its ended run
   EXPECT_EQ(a.get(id)->state, SessionState::Running);
   EXPECT_TRUE(wait_until(10s, [&] { return b.get(id)->frames > frames; }));
-  const int posted = posted_a;
-  std::this_thread::sleep_for(500ms);
-  EXPECT_EQ(posted_a, posted);  // A tracks no more
+  const std::size_t by_a = count(posted_a);
+  ASSERT_TRUE(wait_until(10s, [&] { return count(posted_b) >= 1; }));  // a loop pass: 4.5 s
+  EXPECT_EQ(count(posted_a), by_a);                                    // A tracks no more
+  {
+    // B keeps A's time base: its changes lie a whole number of the clip's 100 ms frames
+    // after A's (a new base would put them anywhere).
+    const std::lock_guard lock(mutex);
+    for (const std::int64_t t : posted_b) {
+      EXPECT_GT(t, posted_a.front());
+      EXPECT_EQ((t - posted_a.front()) % 100'000'000, 0) << t - posted_a.front();
+    }
+  }
 
   const auto stopped = a.stop(id);  // from A, run by B
   ASSERT_TRUE(stopped);
