@@ -3,8 +3,11 @@
 // replicas on one database (the same ids and order on both timelines and SSE streams, the same
 // frames), kill -9 of a replica and a crash of the database during bursts of posts (no
 // acknowledged change lost, recovery without a restart), a replica started after 10^4 events,
-// and bad or unreachable URLs.
+// bad or unreachable URLs, and tracking sessions shared by two replicas (one runner, stops
+// from either, the other taking over after kill -9).
+#include <libpq-fe.h>
 #include <tilf/server/pg_timeline.hpp>
+#include <tilf/server/sessions.hpp>
 
 #include <atomic>
 #include <map>
@@ -49,9 +52,14 @@ nlohmann::json dim(const std::string& light, double intensity) {
 struct Replica {
   ServeProcess process;
   int port = 0;
-  Replica(const std::string& url, const std::string& tag, const std::filesystem::path& ilf)
-      : process(ilf.parent_path(), ilf, url, tag, {"--objects", kObjects.string()}),
+  Replica(const std::string& url, const std::string& tag, const std::filesystem::path& ilf,
+          const std::vector<std::string>& extra = {})
+      : process(ilf.parent_path(), ilf, url, tag, with_objects(extra)),
         port(process.wait_for_port(120s)) {}
+  static std::vector<std::string> with_objects(std::vector<std::string> args) {
+    args.insert(args.begin(), {"--objects", kObjects.string()});
+    return args;
+  }
   httplib::Client client() const { return client_on(port); }
 };
 
@@ -400,6 +408,296 @@ TEST_F(Postgres, AReplicaStartedAfterTenThousandEventsIsReadyWithTheSameFrames) 
     EXPECT_EQ(fa->get_header_value("X-Tilf-Version"), fl->get_header_value("X-Tilf-Version"));
     EXPECT_LE(frame_difference(fa, fl, dir), 1e-5f) << t;
   }
+}
+
+// media/clip.mkv: the studio clip looped with its 45 frames 100 ms apart, so that a session
+// on it keeps running, and shows the clip's light changes every 4.5 s, until stopped.
+std::filesystem::path looped_media(const std::filesystem::path& dir) {
+  const auto media = dir / "media";
+  std::filesystem::create_directories(media);
+  std::filesystem::copy_file(kRoot / "tests/data/studio_short.mkv", media / "clip.mkv",
+                             std::filesystem::copy_options::overwrite_existing);
+  std::string t_ns = "0";
+  for (int i = 1; i < 45; ++i)
+    t_ns.append(", ").append(std::to_string(std::int64_t{100'000'000} * i));
+  std::ofstream(media / "clip.json")
+      << R"({"format": "tilf-frame-timestamps", "version": 1, "t_ns": [)" << t_ns << "]}";
+  return media;
+}
+
+nlohmann::json get_session(httplib::Client& c, const std::string& id) {
+  return body_of(c.Get(("/v1/sessions/" + id).c_str()));
+}
+
+// Polls the session on c until done(it) holds or the timeout passes; the last answer.
+template <typename Done>
+nlohmann::json wait_session(httplib::Client& c, const std::string& id, std::chrono::seconds timeout,
+                            Done done) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  nlohmann::json s = get_session(c, id);
+  while (!(s.is_object() && done(s)) && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(50ms);
+    s = get_session(c, id);
+  }
+  return s;
+}
+
+std::int64_t session_changes_posted(httplib::Client& c) {
+  const auto r = c.Get("/v1/metrics");
+  if (!r) return -1;
+  static const std::string kName = "\ntilf_session_changes_total ";
+  const auto at = r->body.find(kName);
+  return at == std::string::npos ? -1 : std::stoll(r->body.substr(at + kName.size()));
+}
+
+// Replicas started together, so that their starts overlap: (tag, extra arguments) each.
+std::vector<std::unique_ptr<Replica>> start_replicas(
+    const std::string& url,
+    const std::vector<std::pair<std::string, std::vector<std::string>>>& specs,
+    const std::filesystem::path& ilf) {
+  std::vector<std::unique_ptr<Replica>> out(specs.size());
+  std::vector<std::thread> starts;
+  for (std::size_t i = 0; i < specs.size(); ++i)
+    starts.emplace_back(
+        [&, i] { out[i] = std::make_unique<Replica>(url, specs[i].first, ilf, specs[i].second); });
+  for (auto& t : starts)
+    t.join();
+  return out;
+}
+
+std::string post_session(httplib::Client& c, const std::string& source, std::string* owner) {
+  std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
+  const nlohmann::json request = {{"source", source}, {"config", nlohmann::json::parse(config)}};
+  const auto r = post_json(c, "/v1/sessions", request.dump());
+  if (!r || r->status != 201) return "";
+  *owner = body_of(r).value("owner", "");
+  return body_of(r).at("id");
+}
+
+TEST_F(Postgres, ASessionRunsOnOneReplicaAndMovesToAnotherWhenItDies) {
+  const std::string url = database();
+  const auto media = looped_media(temp_dir("pg-sessions"));
+  const std::vector<std::string> args = {"--media-root", media.string()};
+  auto replicas = start_replicas(url, {{"sessions-a", args}, {"sessions-b", args}}, ilf_file());
+  std::unique_ptr<Replica>& a = replicas[0];
+  Replica& b = *replicas[1];
+  ASSERT_GT(a->port, 0) << a->process.log();
+  ASSERT_GT(b.port, 0) << b.process.log();
+  auto ca = a->client(), cb = b.client();
+  std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
+  const nlohmann::json request = {{"source", "replay://clip.mkv?loop=1"},
+                                  {"config", nlohmann::json::parse(config)}};
+  const auto first = post_json(ca, "/v1/sessions", request.dump());
+  const auto second = post_json(ca, "/v1/sessions", request.dump());
+  ASSERT_EQ(first->status, 201) << first->body;
+  ASSERT_EQ(second->status, 201) << second->body;
+  const std::string id = body_of(first).at("id"), other = body_of(second).at("id");
+  const std::string owner_a = body_of(first).value("owner", "");
+  ASSERT_FALSE(owner_a.empty()) << first->body;
+
+  // B lists A's sessions under their ids, with A's figures.
+  const nlohmann::json on_b =
+      wait_session(cb, id, 10s, [](const nlohmann::json& s) { return s.at("frames") >= 2; });
+  ASSERT_GE(on_b.value("frames", 0), 2) << on_b << b.process.log();
+  EXPECT_EQ(on_b.at("owner"), owner_a);
+  EXPECT_EQ(on_b.at("state"), "running");
+  const nlohmann::json listed = body_of(cb.Get("/v1/sessions"));
+  ASSERT_EQ(listed.at("sessions").size(), 2u) << listed;
+  EXPECT_EQ(listed.at("sessions")[0].at("id"), id);
+  EXPECT_EQ(listed.at("sessions")[1].at("id"), other);
+
+  // Stopped on B, the other is stopped on both: A ran it and stops it.
+  const auto stopped_on_b = cb.Delete(("/v1/sessions/" + other).c_str());
+  ASSERT_TRUE(stopped_on_b);
+  EXPECT_EQ(stopped_on_b->status, 200) << stopped_on_b->body;
+  EXPECT_EQ(body_of(stopped_on_b).at("state"), "stopped") << stopped_on_b->body;
+  EXPECT_EQ(get_session(ca, other).at("state"), "stopped");
+
+  // Only A runs the first one: B, whose poll saw it several times by now, left it alone.
+  std::this_thread::sleep_for(1200ms);
+  EXPECT_EQ(get_session(cb, id).at("owner"), owner_a);
+  EXPECT_EQ(get_session(ca, id).at("state"), "running");
+  EXPECT_EQ(session_changes_posted(cb), 0);
+
+  // kill -9 of A: B takes the session over and goes on from about where A was.
+  const std::int64_t frames_on_a = get_session(ca, id).at("frames");
+  a->process.signal(SIGKILL);
+  a.reset();
+  const auto killed = std::chrono::steady_clock::now();
+  const nlohmann::json moved = wait_session(cb, id, 10s, [&](const nlohmann::json& s) {
+    return s.at("owner") != owner_a && s.at("frames") > frames_on_a;
+  });
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  ASSERT_NE(moved.at("owner"), owner_a) << moved << b.process.log();
+  EXPECT_FALSE(moved.at("owner").get<std::string>().empty());
+  EXPECT_EQ(moved.at("state"), "running") << moved;
+  EXPECT_GT(moved.at("frames"), frames_on_a);
+  RecordProperty("takeover_seconds", std::to_string(took));
+
+  // Its changes, B's now, reach the timeline as the session's (a loop pass shows two).
+  const auto end = std::chrono::steady_clock::now() + 15s;
+  while (session_changes_posted(cb) < 1 && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(50ms);
+  ASSERT_GE(session_changes_posted(cb), 1) << b.process.log();
+  const nlohmann::json events = body_of(cb.Get("/v1/timeline?after=0&limit=10000")).at("events");
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events.back().at("source"), "session/" + id);
+
+  // DELETE on B stops it there.
+  const auto stopped = cb.Delete(("/v1/sessions/" + id).c_str());
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(stopped->status, 200) << stopped->body;
+  EXPECT_EQ(body_of(stopped).at("state"), "stopped");
+  EXPECT_EQ(body_of(stopped).at("owner"), moved.at("owner"));
+  const std::int64_t frames = body_of(stopped).at("frames");
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(get_session(cb, id).at("frames"), frames);  // no frame after the stop
+}
+
+// SIGTERM hands a replica's sessions over; a replica at --max-sessions takes none over until
+// it has room; one whose --media-root lacks the clip ends the session as failed.
+TEST_F(Postgres, SessionsAreHandedOverOnSigtermWithinTheLimitAndFailWhereTheSourceIsMissing) {
+  const std::string url = database();
+  const auto dir = temp_dir("pg-sessions-handover");
+  const auto media = looped_media(dir);
+  // C's media root holds the clip under another name only.
+  const auto other = looped_media(dir / "c");
+  std::filesystem::rename(other / "clip.mkv", other / "other.mkv");
+  std::filesystem::rename(other / "clip.json", other / "other.json");
+  auto replicas =
+      start_replicas(url,
+                     {{"handover-a", {"--media-root", media.string()}},
+                      {"handover-b", {"--media-root", media.string(), "--max-sessions", "1"}},
+                      {"handover-c", {"--media-root", other.string(), "--max-sessions", "1"}}},
+                     ilf_file());
+  for (const auto& r : replicas)
+    ASSERT_GT(r->port, 0) << r->process.log();
+  auto ca = replicas[0]->client(), cb = replicas[1]->client(), cc = replicas[2]->client();
+  std::string owner_a, owner_b, owner_c;
+  const std::string id_b = post_session(cb, "replay://clip.mkv?loop=1", &owner_b);
+  const std::string id_c = post_session(cc, "replay://other.mkv?loop=1", &owner_c);
+  const std::string id = post_session(ca, "replay://clip.mkv?loop=1", &owner_a);
+  ASSERT_FALSE(id_b.empty() || id_c.empty() || id.empty());
+  wait_session(ca, id, 10s, [](const nlohmann::json& s) { return s.at("frames") >= 2; });
+
+  // SIGTERM of A: its session is left running for another replica, but B and C are full.
+  replicas[0]->process.signal(SIGTERM);
+  const int status = replicas[0]->process.wait_exit(30s);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
+      << status << replicas[0]->process.log();
+  replicas[0].reset();
+  const nlohmann::json left = get_session(cb, id);
+  EXPECT_EQ(left.at("state"), "running") << left;
+  EXPECT_GE(left.at("frames"), 2);
+  std::this_thread::sleep_for(1200ms);
+  EXPECT_EQ(get_session(cb, id).at("owner"), owner_a) << "B and C are at their limit";
+
+  // B stops its own session and has room: it takes A's over.
+  const auto stopped = cb.Delete(("/v1/sessions/" + id_b).c_str());
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(body_of(stopped).at("state"), "stopped");
+  const nlohmann::json moved = wait_session(cb, id, 10s, [&](const nlohmann::json& s) {
+    return s.at("owner") == owner_b && s.at("frames") > left.at("frames");
+  });
+  EXPECT_EQ(moved.at("owner"), owner_b) << moved << replicas[1]->process.log();
+  EXPECT_EQ(moved.at("state"), "running");
+  EXPECT_GT(moved.at("frames"), left.at("frames"));
+
+  // C gets room, then B dies: C takes the session over and cannot open its clip.
+  const auto stopped_c = cc.Delete(("/v1/sessions/" + id_c).c_str());
+  ASSERT_TRUE(stopped_c);
+  EXPECT_EQ(body_of(stopped_c).at("state"), "stopped");
+  replicas[1]->process.signal(SIGKILL);
+  replicas[1].reset();
+  const nlohmann::json failed =
+      wait_session(cc, id, 10s, [](const nlohmann::json& s) { return s.at("state") != "running"; });
+  EXPECT_EQ(failed.at("state"), "failed") << failed << replicas[2]->process.log();
+  EXPECT_NE(failed.value("error", "").find("source: replay://clip.mkv"), std::string::npos)
+      << failed;
+  EXPECT_EQ(failed.at("owner"), owner_c);
+  EXPECT_EQ(get_session(cc, id_b).at("state"), "stopped");
+}
+
+// Ends the connections that hold sessions' advisory locks (pg_sessions.cpp's lock class), as
+// a network cut or a database failover would; how many.
+int cut_session_holds(const std::string& url) {
+  const std::unique_ptr<PGconn, decltype(&PQfinish)> conn(PQconnectdb(url.c_str()), &PQfinish);
+  if (PQstatus(conn.get()) != CONNECTION_OK) return -1;
+  const std::unique_ptr<PGresult, decltype(&PQclear)> r(
+      PQexec(conn.get(),
+             "SELECT count(pg_terminate_backend(pid)) FROM pg_locks"
+             " WHERE locktype = 'advisory' AND classid = 1953066087 AND granted"),
+      &PQclear);
+  return PQresultStatus(r.get()) == PGRES_TUPLES_OK ? std::atoi(PQgetvalue(r.get(), 0, 0)) : -1;
+}
+
+template <typename Done>
+bool wait_until(std::chrono::seconds timeout, Done done) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (!done() && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(20ms);
+  return done();
+}
+
+// Two Sessions on one database in this process, as two replicas: when the runner's hold is
+// cut (its lock's connection ended, the process alive), the runner stops the session at its
+// next poll and writes nothing more, and the other goes on with it.
+TEST_F(Postgres, ARunnerWhoseHoldIsCutStopsAndTheOtherGoesOn) {
+  SessionsOptions options;
+  options.media_root = looped_media(temp_dir("pg-sessions-cut"));
+  options.shared_db = database();
+  options.poll = 200ms;
+  // The changes' times, as each posts them.
+  std::mutex mutex;
+  std::vector<std::int64_t> posted_a, posted_b;
+  const auto posts = [&](std::vector<std::int64_t>& to) {
+    return [&](const LightState&, std::int64_t t_ns, const std::string&) {
+      const std::lock_guard lock(mutex);
+      to.push_back(t_ns);
+    };
+  };
+  const auto count = [&](const std::vector<std::int64_t>& posted) {
+    const std::lock_guard lock(mutex);
+    return posted.size();
+  };
+  Sessions a(posts(posted_a), options);
+  Sessions b(posts(posted_b), options);
+  std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
+  const std::string id = a.start({"replay://clip.mkv?loop=1", nlohmann::json::parse(config)});
+  const std::string owner_a = a.get(id)->owner;
+  ASSERT_TRUE(wait_until(10s, [&] { return b.get(id)->frames >= 2 && count(posted_a) >= 1; }));
+  EXPECT_EQ(b.get(id)->owner, owner_a);
+  EXPECT_EQ(b.running(), 0u);
+  EXPECT_EQ(b.local().size(), 0u);
+
+  ASSERT_EQ(cut_session_holds(*options.shared_db), 1);
+  ASSERT_TRUE(wait_until(10s, [&] { return a.running() == 0 && b.running() == 1; }))
+      << a.running() << " " << b.running();
+  const std::int64_t frames = b.get(id)->frames;
+  const std::string owner_b = b.get(id)->owner;
+  EXPECT_NE(owner_b, owner_a);
+  EXPECT_EQ(a.get(id)->owner, owner_b);  // A lists the row now, not its ended run
+  EXPECT_EQ(a.get(id)->state, SessionState::Running);
+  EXPECT_TRUE(wait_until(10s, [&] { return b.get(id)->frames > frames; }));
+  const std::size_t by_a = count(posted_a);
+  ASSERT_TRUE(wait_until(10s, [&] { return count(posted_b) >= 1; }));  // a loop pass: 4.5 s
+  EXPECT_EQ(count(posted_a), by_a);                                    // A tracks no more
+  {
+    // B keeps A's time base: its changes lie a whole number of the clip's 100 ms frames
+    // after A's (a new base would put them anywhere).
+    const std::lock_guard lock(mutex);
+    for (const std::int64_t t : posted_b) {
+      EXPECT_GT(t, posted_a.front());
+      EXPECT_EQ((t - posted_a.front()) % 100'000'000, 0) << t - posted_a.front();
+    }
+  }
+
+  const auto stopped = a.stop(id);  // from A, run by B
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(stopped->state, SessionState::Stopped);
+  EXPECT_EQ(b.get(id)->state, SessionState::Stopped);
+  EXPECT_EQ(b.running(), 0u);
 }
 
 }  // namespace
