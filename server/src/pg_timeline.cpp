@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <atomic>
 #include <charconv>
+#include <limits>
+#include <span>
 #include <thread>
 
 #include "pg_connection.hpp"
@@ -30,7 +32,7 @@ constexpr const char* kPgSchema[] = {
     " state text NOT NULL)",
 };
 constexpr const char* kPgChannel = "tilf_events";
-// Rows per INSERT: 5 parameters each, far below libpq's 65535.
+// Rows per append statement: 4 parameters each, far below libpq's 65535.
 constexpr std::size_t kPgRowsPerInsert = 1000;
 
 std::vector<TimelineEvent> pg_events(const PgResult& r, const std::string& name) {
@@ -57,23 +59,62 @@ std::string pg_limit(std::size_t limit) {
   return std::to_string(std::min<std::size_t>(limit, INT64_MAX));
 }
 
-// INSERT of rows [from, from + n) of the batch, then the counter row moved to the last of
-// them and the NOTIFY, in one statement.
-std::string pg_insert_sql(std::size_t n) {
-  std::string sql = "WITH inserted AS (INSERT INTO tilf_events VALUES ";
+// One statement appends n rows ($1.. in fours: t, received, source, state; each t already
+// at least the one before it in the batch): it locks the counter row (a concurrent writer
+// waits here, and then reads the row as that one committed it), inserts the rows with the next
+// ids and each t moved up to the counter's, moves the counter on and queues the NOTIFY. It
+// returns the counter as it was, from which the caller knows the ids and times stored.
+// synchronous_commit is forced on for its transaction, whatever the server's default: run
+// alone (autocommit), the commit that ends it waits for the WAL flush, in one round trip.
+// LIMIT 1 keeps the planner's estimate of the counter at one row: unanalysed, it guesses
+// hundreds, and the cross joins' cost would start JIT compilation (150-300 ms a statement).
+std::string pg_append_sql(std::size_t n) {
+  std::string sql =
+      "WITH head AS (SELECT last_id, last_t_ns, set_config('synchronous_commit', 'on', true)"
+      " FROM tilf_head LIMIT 1 FOR UPDATE), batch(k, t_ns, received_ns, source, state) AS (VALUES ";
   for (std::size_t i = 0; i < n; ++i) {
-    char row[96];
-    const std::size_t p = 5 * i + 1;
-    std::snprintf(row, sizeof row, "%s($%zu, $%zu, $%zu, $%zu, $%zu)", i == 0 ? "" : ", ", p, p + 1,
-                  p + 2, p + 3, p + 4);
-    sql += row;
+    char row[112];
+    const std::size_t p = 4 * i + 1;
+    std::snprintf(row, sizeof row, "%s(%zu, $%zu::bigint, $%zu::bigint, $%zu, $%zu)",
+                  i == 0 ? "" : ", ", i + 1, p, p + 1, p + 2, p + 3);
+    sql.append(row);
   }
-  char head[200];
-  std::snprintf(head, sizeof head,
-                ") UPDATE tilf_head SET last_id = $%zu, last_t_ns = $%zu"
-                " RETURNING pg_notify('%s', last_id::text)",
-                5 * n + 1, 5 * n + 2, kPgChannel);
-  return sql + head;
+  char tail[640];
+  std::snprintf(tail, sizeof tail,
+                "), inserted AS (INSERT INTO tilf_events SELECT head.last_id + batch.k,"
+                " GREATEST(batch.t_ns, head.last_t_ns), batch.received_ns, batch.source,"
+                " batch.state FROM head, batch), moved AS (UPDATE tilf_head SET"
+                " last_id = head.last_id + %zu, last_t_ns = GREATEST(head.last_t_ns, $%zu::bigint)"
+                " FROM head RETURNING tilf_head.last_id) SELECT head.last_id, head.last_t_ns,"
+                " pg_notify('%s', moved.last_id::text) FROM head, moved",
+                n, 4 * n + 1, kPgChannel);
+  return sql.append(tail);
+}
+
+using PgRows = std::span<std::pair<std::uint64_t, TimelineEvent>>;
+
+// Appends the rows with one pg_append_sql statement and gives each the id and t stored: the
+// counter's next ids, and its t moved up to the newest before it, in the batch or stored.
+void pg_append(PgConnection& c, PgRows rows) {
+  if (rows.empty()) return;
+  std::vector<std::string> params;
+  params.reserve(4 * rows.size() + 1);
+  std::int64_t t = std::numeric_limits<std::int64_t>::min();
+  for (const auto& [ticket, e] : rows) {
+    t = std::max(t, e.t_ns);
+    params.push_back(std::to_string(t));
+    params.push_back(std::to_string(e.received_ns));
+    params.push_back(e.source);
+    params.push_back(e.state.dump());
+  }
+  params.push_back(std::to_string(t));
+  const PgResult head = c.exec(pg_append_sql(rows.size()), params);
+  std::int64_t id = head.integer(0, 0);
+  t = head.integer(0, 1);
+  for (auto& [ticket, e] : rows) {
+    e.id = ++id;
+    e.t_ns = t = std::max(t, e.t_ns);
+  }
 }
 
 }  // namespace
@@ -186,36 +227,18 @@ PgTimeline::~PgTimeline() {
   s_->thread.join();
 }
 
-// One transaction: the counter row locked (every other writer waits here, so ids follow
-// commit order), the events inserted with the next ids, each t moved up to the newest before it
-// (another replica may have committed a later one since this one's was checked), the counter
-// moved on and the NOTIFY queued; COMMIT waits for the WAL flush.
+// A batch of up to kPgRowsPerInsert events is one autocommit statement (pg_append_sql): one
+// round trip, its COMMIT the WAL flush. A larger one is chunks of it in one transaction, which
+// holds the counter row's lock from the first chunk to COMMIT.
 void PgTimeline::write(Batch& batch) {
   const std::lock_guard lock(s_->write_mutex);
   PgConnection& c = s_->writer;
+  const PgRows rows(batch);
+  if (rows.size() <= kPgRowsPerInsert) return pg_append(c, rows);
   try {
-    const PgResult head = c.script(
-        "BEGIN; SET LOCAL synchronous_commit = on;"
-        " SELECT last_id, last_t_ns FROM tilf_head FOR UPDATE");
-    std::int64_t id = head.integer(0, 0), t = head.integer(0, 1);
-    for (std::size_t from = 0; from < batch.size(); from += kPgRowsPerInsert) {
-      const std::size_t n = std::min(kPgRowsPerInsert, batch.size() - from);
-      std::vector<std::string> params;
-      params.reserve(5 * n + 2);
-      for (std::size_t i = from; i < from + n; ++i) {
-        TimelineEvent& e = batch[i].second;
-        e.id = ++id;
-        e.t_ns = t = std::max(e.t_ns, t);
-        params.push_back(std::to_string(e.id));
-        params.push_back(std::to_string(e.t_ns));
-        params.push_back(std::to_string(e.received_ns));
-        params.push_back(e.source);
-        params.push_back(e.state.dump());
-      }
-      params.push_back(std::to_string(id));
-      params.push_back(std::to_string(t));
-      c.exec(pg_insert_sql(n), params);
-    }
+    c.exec("BEGIN");
+    for (std::size_t from = 0; from < rows.size(); from += kPgRowsPerInsert)
+      pg_append(c, rows.subspan(from, std::min(kPgRowsPerInsert, rows.size() - from)));
     c.exec("COMMIT");
   } catch (const TimelineError&) {
     try {

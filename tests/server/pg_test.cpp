@@ -14,6 +14,7 @@
 #include <mutex>
 #include <set>
 
+#include "../../server/src/pg_connection.hpp"
 #include "api_fixture.hpp"
 #include "pg_cluster.hpp"
 #include "serve_process.hpp"
@@ -231,6 +232,83 @@ TEST_F(Postgres, TwoWritersShareOneGaplessOrderAndAnnounceTheirEvents) {
   EXPECT_EQ(checkpoint->first.id, 50);
   EXPECT_EQ(checkpoint->second, dim("spot", 0.25));
   EXPECT_FALSE(b.checkpoint(49));
+}
+
+// Writers on connections of their own contend for the counter row at once. Each writer's times
+// start where the one before it ends, so an event committed after another writer's later one
+// shows a decreasing t unless moved up; a follower reading by id all along must never find a
+// gap (an id passed whose event commits later), and every append returns what was stored.
+TEST_F(Postgres, ConcurrentWritersTakeGaplessIdsInCommitOrderAndTimesThatNeverDecrease) {
+  const std::string url = database();
+  constexpr int kWriters = 4, kEach = 40;
+  std::vector<std::unique_ptr<PgTimeline>> stores;
+  for (int w = 0; w < kWriters; ++w)
+    stores.push_back(std::make_unique<PgTimeline>(url));
+  const PgTimeline reader(url);
+  std::atomic<bool> writing{true};
+  std::vector<TimelineEvent> followed;
+  std::thread follower([&] {
+    for (bool last = false; !last;) {
+      last = !writing;
+      for (TimelineEvent& e : reader.after(followed.empty() ? 0 : followed.back().id, 1000))
+        followed.push_back(std::move(e));
+    }
+  });
+  std::vector<std::vector<TimelineEvent>> returned(kWriters);
+  std::vector<std::thread> writers;
+  for (int w = 0; w < kWriters; ++w) {
+    writers.emplace_back([&, w] {
+      for (int i = 0; i < kEach; ++i) {
+        try {
+          returned[w].push_back(stores[w]->append(std::int64_t{1000} * w + i,
+                                                  "writer/" + std::to_string(w), dim("spot", i)));
+        } catch (const TimelineError& e) {
+          ADD_FAILURE() << e.what();
+        }
+      }
+    });
+  }
+  for (auto& t : writers)
+    t.join();
+  writing = false;
+  follower.join();
+  ASSERT_EQ(followed.size(), std::size_t{kWriters * kEach});
+  for (std::size_t i = 0; i < followed.size(); ++i) {
+    ASSERT_EQ(followed[i].id, static_cast<std::int64_t>(i + 1)) << "a gap the follower passed";
+    if (i > 0) {
+      EXPECT_GE(followed[i].t_ns, followed[i - 1].t_ns) << "at id " << followed[i].id;
+    }
+  }
+  for (int w = 0; w < kWriters; ++w) {
+    ASSERT_EQ(returned[w].size(), std::size_t{kEach});
+    for (const TimelineEvent& e : returned[w]) {
+      const TimelineEvent& stored = followed[static_cast<std::size_t>(e.id - 1)];
+      EXPECT_EQ(stored.source, e.source);
+      EXPECT_EQ(stored.t_ns, e.t_ns) << "at id " << e.id;
+      EXPECT_EQ(stored.state, e.state);
+    }
+  }
+  // The writers did interleave: some events were moved up past their own writer's next time.
+  const auto moved = std::count_if(followed.begin(), followed.end(), [](const TimelineEvent& e) {
+    return e.t_ns >= 1000 * (std::stoll(e.source.substr(7)) + 1);
+  });
+  EXPECT_GT(moved, 0);
+}
+
+// Every commit waits for the WAL flush, even on a server (or a connection) whose default is
+// synchronous_commit off: right after an append returns, the WAL is flushed up to its end.
+TEST_F(Postgres, ACommitIsFlushedBeforeItReturnsWhateverTheServersDefault) {
+  const std::string url = database();
+  PgTimeline store(url + "&options=-c%20synchronous_commit%3Doff");
+  PgConnection probe(url, "probe");
+  EXPECT_EQ(probe.exec("SHOW synchronous_commit").text(0, 0), "on");
+  for (int i = 0; i < 10; ++i) {
+    store.append(i, "flushed", dim("spot", 0.1 * i));
+    EXPECT_EQ(
+        probe.exec("SELECT pg_current_wal_flush_lsn() >= pg_current_wal_insert_lsn()").text(0, 0),
+        "t")
+        << "append " << i << " returned before its commit was flushed";
+  }
 }
 
 TEST_F(Postgres, BadUrlsAndAnUnreachableDatabaseAreClearErrorsAtStart) {
