@@ -46,3 +46,9 @@ add_executable(bench_probe_capture probe_capture_bench.cpp)
 target_link_libraries(bench_probe_capture PRIVATE tilf::ilf tilf::capture CLI11::CLI11 tilf_options)
 target_compile_definitions(bench_probe_capture PRIVATE TILF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 tilf_reuse_pch(bench_probe_capture)
+# bench_http's streams phase as a test (5 s): 100 SSE clients and the posters, all from
+# 127.0.0.1, each get every change (the service's per-address connection limit once made the
+# posts fail and the streams wait for ever). It exits 1 when a stream misses a change.
+add_test(NAME bench_http_streams
+         COMMAND bench_http --rates 100 --seconds 0.5 --streams 100 --frames 0)
+set_tests_properties(bench_http_streams PROPERTIES LABELS smoke TIMEOUT 120)

@@ -16,6 +16,7 @@
 //              [--ilf room.tilf] (a built ILF and the scene it records instead, DCP at its
 //                                 default UPoints unless --upoints; RSS is printed beside the
 //                                 file's size at start and after the frames' versions)
+// Exits 1 when the budget at 500 req/s is not met or a stream missed a change.
 // Memory as `tilf serve` holds it (issue 22), without the POST and SSE phases:
 //   bench_http --ilf out/studio/room.tilf --rates '' --streams 0 --frames 5
 #include <httplib.h>
@@ -314,6 +315,10 @@ int main(int argc, char** argv) {
   ApiOptions options;
   options.http.threads = 8;  // as `tilf serve`
   options.max_streams = static_cast<std::size_t>(std::max(args.streams, 1)) + 8;
+  // Every client here is 127.0.0.1: the streams and the posters must fit under the per-address
+  // limit (64 by default), or the posts past it get 503 and the streams wait for them forever.
+  options.http.max_connections_per_client =
+      options.max_streams + static_cast<std::size_t>(std::max(args.clients, 4)) + 8;
   options.heartbeat = std::chrono::milliseconds(1000);
   options.frames.objects = test::kRoot / "deploy/scenes/studio/objects.json";
   ApiService api(temporal, options);
@@ -336,7 +341,7 @@ int main(int argc, char** argv) {
   std::printf("%10s %8s %8s %6s %10s %8s %8s %8s %8s\n", "rate", "sent", "ok", "lost", "achieved",
               "p50_ms", "p90_ms", "p99_ms", "max_ms");
   post_phase(port, 200, 0.5, args.clients, counter);  // warm-up: connections, caches
-  bool budget_met = true;
+  bool budget_met = true, streams_complete = true;
   for (const double rate : args.rates) {
     const PhaseResult r = post_phase(port, rate, args.seconds, args.clients, counter);
     const std::size_t lost = (r.sent - r.ok) + lost_events(timeline, r.ids);
@@ -370,7 +375,8 @@ int main(int argc, char** argv) {
     const std::int64_t first = timeline.last_id() + 1, last = first + kEvents - 1;
     std::mutex mutex;
     std::vector<double> delivery_ms;
-    std::atomic<int> complete{0}, connected{0};
+    std::atomic<int> complete{0}, connected{0}, refused{0}, finished{0};
+    std::atomic<bool> abandoned{false};  // a stream still short of its events gives up
     std::vector<std::thread> readers;
     for (int k = 0; k < args.streams; ++k) {
       readers.emplace_back([&, k] {
@@ -379,34 +385,45 @@ int main(int argc, char** argv) {
         std::string buffer;
         std::vector<double> lat;
         std::int64_t expected = first;
-        bool in_order = true, counted = false;
-        c.Get(("/v1/timeline/stream?after=" + std::to_string(first - 1)).c_str(),
-              [&](const char* data, std::size_t n) {
-                if (!counted) ++connected, counted = true;
-                buffer.append(data, n);
-                for (auto end = buffer.find("\n\n"); end != std::string::npos;
-                     end = buffer.find("\n\n")) {
-                  const std::string block = buffer.substr(0, end);
-                  buffer.erase(0, end + 2);
-                  if (block.find("event: change") == std::string::npos) continue;
-                  const auto d = block.find("data: ");
-                  const nlohmann::json ev = nlohmann::json::parse(block.substr(d + 6));
-                  in_order = in_order && ev.at("id").get<std::int64_t>() == expected;
-                  ++expected;
-                  lat.push_back((wall_seconds() - ev.at("received").get<double>()) * 1e3);
-                }
-                return expected <= last;
-              });
+        bool in_order = true;
+        c.Get(
+            "/v1/timeline/stream?after=" + std::to_string(first - 1),
+            [&](const httplib::Response& r) {
+              ++(r.status == 200 ? connected : refused);  // refused (503): incomplete
+              return r.status == 200;
+            },
+            [&](const char* data, std::size_t n) {
+              buffer.append(data, n);
+              for (auto end = buffer.find("\n\n"); end != std::string::npos;
+                   end = buffer.find("\n\n")) {
+                const std::string block = buffer.substr(0, end);
+                buffer.erase(0, end + 2);
+                if (block.find("event: change") == std::string::npos) continue;
+                const auto d = block.find("data: ");
+                const nlohmann::json ev = nlohmann::json::parse(block.substr(d + 6));
+                in_order = in_order && ev.at("id").get<std::int64_t>() == expected;
+                ++expected;
+                lat.push_back((wall_seconds() - ev.at("received").get<double>()) * 1e3);
+              }
+              return expected <= last && !abandoned;  // heartbeats call it every second
+            });
         (void)k;
+        ++finished;
         const std::lock_guard lock(mutex);
         if (in_order && expected == last + 1) ++complete;
         delivery_ms.insert(delivery_ms.end(), lat.begin(), lat.end());
       });
     }
     const auto wait_end = Clock::now() + std::chrono::seconds(30);
-    while (connected < args.streams && Clock::now() < wait_end)
+    while (connected + refused < args.streams && Clock::now() < wait_end)
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     const PhaseResult posts = post_phase(port, 100, kEvents / 100.0, 2, counter);
+    // A stream that misses a change would wait for it forever: 10 s after the posts, the
+    // streams still open are counted as incomplete.
+    const auto give_up = Clock::now() + std::chrono::seconds(10);
+    while (finished < args.streams && Clock::now() < give_up)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    abandoned = true;
     for (auto& t : readers)
       t.join();
     std::printf(
@@ -417,6 +434,7 @@ int main(int argc, char** argv) {
         percentile(delivery_ms, 0.5), percentile(delivery_ms, 0.99),
         delivery_ms.empty() ? 0.0 : *std::max_element(delivery_ms.begin(), delivery_ms.end()),
         percentile(posts.latency_ms, 0.99));
+    streams_complete = complete == args.streams;
   }
   if (args.frames > 0) {
     frame_latency(api, temporal, args.frames, counter);
@@ -459,5 +477,5 @@ int main(int argc, char** argv) {
               static_cast<long long>(s.events), static_cast<unsigned long long>(s.dcp_runs),
               static_cast<unsigned long long>(s.coalesced));
   api.stop();
-  return budget_met ? 0 : 1;
+  return budget_met && streams_complete ? 0 : 1;
 }
