@@ -125,6 +125,10 @@ struct PgTimeline::State {
 
   mutable std::mutex write_mutex;  // writer: commits and checkpoints
   PgConnection writer;
+  // The writer's server process: its own commits' notifications wake nobody, since the
+  // timeline's caller has those events already (a commit whose answer was lost shows up at the
+  // follower's next read by id).
+  std::atomic<int> writer_pid{0};
   mutable std::mutex read_mutex;
   mutable PgConnection reader;
 
@@ -185,7 +189,7 @@ struct PgTimeline::State {
       const std::string_view payload(n->extra);
       std::int64_t id = 0;
       std::from_chars(payload.data(), payload.data() + payload.size(), id);
-      newest = std::max(newest, id);
+      if (n->be_pid != writer_pid) newest = std::max(newest, id);
       PQfreemem(n);
     }
     if (newest == 0) return;
@@ -233,6 +237,7 @@ PgTimeline::~PgTimeline() {
 void PgTimeline::write(Batch& batch) {
   const std::lock_guard lock(s_->write_mutex);
   PgConnection& c = s_->writer;
+  s_->writer_pid = PQbackendPID(c.get());  // before the commit's notification can arrive
   const PgRows rows(batch);
   if (rows.size() <= kPgRowsPerInsert) return pg_append(c, rows);
   try {

@@ -220,9 +220,11 @@ TEST_F(Postgres, TwoWritersShareOneGaplessOrderAndAnnounceTheirEvents) {
   const TimelineEvent late = a.append(5, "late", dim("spot", 0.5));
   EXPECT_EQ(late.id, 101);
   EXPECT_EQ(late.t_ns, seen_a.back().t_ns);
-  // The other store hears of it (NOTIFY) without polling.
+  // The other store hears of it (NOTIFY) without polling; the writer's own store, which
+  // returned the event, is not woken for it.
   EXPECT_TRUE(b.wait_appended(before, 5s));
   EXPECT_EQ(b.after(before, 10).size(), 1u);
+  EXPECT_FALSE(a.wait_appended(before, 200ms));
 
   // Checkpoints: every replica computes the same one; the first stored stays.
   a.put_checkpoint({50, seen_a[49].t_ns}, dim("spot", 0.25));

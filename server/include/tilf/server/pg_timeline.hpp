@@ -6,8 +6,9 @@
 // sequence hands out ids before commit, so a reader could pass an id whose event commits
 // later). Durable before acknowledged: every commit waits for the WAL to be flushed
 // (synchronous_commit on, whatever the server's default). Each commit sends a NOTIFY with its
-// last id; a listening connection wakes the replica's follower, and after a reconnect it reads
-// the counter, so a notification missed while away costs nothing: the follower reads by id.
+// last id; a listening connection wakes the replica's follower for the other writers' commits
+// (its own it has already), and after a reconnect it reads the counter, so a notification
+// missed while away costs nothing: the follower reads by id.
 #include <tilf/server/timeline.hpp>
 
 #include <memory>
