@@ -28,15 +28,23 @@ Camera Camera::probe(const Vec3& position, const Mat3& orientation) {
 }
 
 Ray Camera::generate(const Vec2& film, float aspect) const {
+  return FilmRays(*this, aspect)(film);
+}
+
+FilmRays::FilmRays(const Camera& camera, float aspect) : camera_(camera), aspect_(aspect) {
+  if (camera.type == CameraType::Perspective) tan_half_fov_ = std::tan(0.5f * camera.fov_y);
+}
+
+Ray FilmRays::operator()(const Vec2& film) const {
   Vec3 local;
-  if (type == CameraType::Equirect) {
+  if (camera_.type == CameraType::Equirect) {
     local = latlong_direction(film);
   } else {
-    const float h = std::tan(0.5f * fov_y);
+    const float h = tan_half_fov_;
     local = glm::normalize(
-        Vec3((2.0f * film.x - 1.0f) * aspect * h, (1.0f - 2.0f * film.y) * h, -1.0f));
+        Vec3((2.0f * film.x - 1.0f) * aspect_ * h, (1.0f - 2.0f * film.y) * h, -1.0f));
   }
-  return Ray{position, glm::normalize(orientation * local)};
+  return Ray{camera_.position, glm::normalize(camera_.orientation * local)};
 }
 
 }  // namespace tilf

@@ -1,10 +1,10 @@
 #include <tilf/render/embree.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
-#include <vector>
 
 static_assert(tilf::kNoGeometry == RTC_INVALID_GEOMETRY_ID);
 
@@ -210,13 +210,25 @@ bool RayScene::occluded(const Ray& ray) const {
   return r.tfar == -INFINITY;  // Embree marks an occluded ray by setting tfar to -inf
 }
 
-void RayScene::intersect(std::span<const Ray> rays, std::span<Hit> out) const {
-  if (out.size() < rays.size()) throw std::invalid_argument("RayScene::intersect: out too small");
+namespace {
+
+RTCIntersectContext stream_context(RayScene::Coherence coherence) {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
-  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
-  constexpr std::size_t kChunk = 256;
-  std::vector<RTCRayHit> buf(std::min(kChunk, rays.size()));
+  ctx.flags = coherence == RayScene::Coherence::Coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
+                                                         : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  return ctx;
+}
+
+// Embree's streams take at most this many rays per call here, staged on the stack.
+constexpr std::size_t kChunk = 256;
+
+}  // namespace
+
+void RayScene::intersect(std::span<const Ray> rays, std::span<Hit> out, Coherence coherence) const {
+  if (out.size() < rays.size()) throw std::invalid_argument("RayScene::intersect: out too small");
+  RTCIntersectContext ctx = stream_context(coherence);
+  std::array<RTCRayHit, kChunk> buf;
   for (std::size_t start = 0; start < rays.size(); start += kChunk) {
     const std::size_t n = std::min(kChunk, rays.size() - start);
     for (std::size_t i = 0; i < n; ++i)
@@ -227,14 +239,12 @@ void RayScene::intersect(std::span<const Ray> rays, std::span<Hit> out) const {
   }
 }
 
-void RayScene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> blocked) const {
+void RayScene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> blocked,
+                        Coherence coherence) const {
   if (blocked.size() < rays.size())
     throw std::invalid_argument("RayScene::occluded: out too small");
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
-  constexpr std::size_t kChunk = 256;
-  std::vector<RTCRay> buf(std::min(kChunk, rays.size()));
+  RTCIntersectContext ctx = stream_context(coherence);
+  std::array<RTCRay, kChunk> buf;
   for (std::size_t start = 0; start < rays.size(); start += kChunk) {
     const std::size_t n = std::min(kChunk, rays.size() - start);
     for (std::size_t i = 0; i < n; ++i) {

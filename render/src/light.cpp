@@ -96,79 +96,125 @@ float spot_profile(const Light& l, float cos_angle) {
   return SpotProfile(l)(cos_angle);
 }
 
-Rgb light_radiance(const Light& l, const Vec3& point, const Vec3& to_viewer) {
-  const Rgb e = l.scaled_emission();
+LightSampler::LightSampler(const Light& l)
+    : light_(l),
+      emission_(l.scaled_emission()),
+      disk_area_(kPi * l.radius * l.radius),
+      emitter_area_(l.emitter_area()) {
+  if (l.type == LightType::Spot) {
+    profile_ = SpotProfile(l);
+    disk_frame_ = Onb::from_normal(l.direction);
+    // Margins: 1e-3 rad on the cone, 1 % on the radius; a cone wider than a hemisphere is not
+    // worth bounding.
+    const float half = 0.5f * l.cone_angle + 1e-3f;
+    bounded_ = half < 0.5f * kPi;
+    bound_cos_ = std::cos(half);
+    bound_sin_ = std::sin(half);
+    bound_radius_ = 1.01f * l.radius;
+  }
+}
+
+bool LightSampler::may_light(const Vec3& ref) const {
+  if (!bounded_) return true;
+  // A disk point q within bound_radius_ of the centre c sees ref at an angle to the axis of at
+  // least angle(ref − c) − asin(bound_radius_ / |ref − c|).
+  const Vec3 v = ref - light_.position;
+  const float d2 = glm::dot(v, v);
+  if (!(d2 > bound_radius_ * bound_radius_)) return true;
+  const float d = std::sqrt(d2);
+  const float sin_b = bound_radius_ / d;
+  const float cos_b = std::sqrt(1.0f - sin_b * sin_b);
+  return glm::dot(v, light_.direction) >= (bound_cos_ * cos_b - bound_sin_ * sin_b) * d;
+}
+
+Rgb LightSampler::radiance(const Vec3& to_viewer) const {
+  const Light& l = light_;
   switch (l.type) {
     case LightType::Point:
-      return e / (kPi * l.radius * l.radius);
+      return emission_ / disk_area_;
     case LightType::Spot: {
       const float c = glm::dot(to_viewer, l.direction);
       if (c <= 0.0f) return Rgb(0.0f);
-      return e * (spot_profile(l, c) / (kPi * l.radius * l.radius));
+      return emission_ * (profile_(c) / disk_area_);
     }
     case LightType::Rect: {
       const float c = glm::dot(to_viewer, l.direction);
-      return (c > 0.0f || (l.two_sided && c < 0.0f)) ? e : Rgb(0.0f);
+      return (c > 0.0f || (l.two_sided && c < 0.0f)) ? emission_ : Rgb(0.0f);
     }
   }
-  (void)point;
   return Rgb(0.0f);
 }
 
-LightSample sample_light(const Light& l, const Vec3& ref, const Vec2& u) {
+LightSample LightSampler::sample(const Vec3& ref, const Vec2& u) const {
+  if (!light_.on) return {};
+  return light_.type == LightType::Point ? sample_point(ref, u) : sample_planar(ref, u);
+}
+
+LightSample LightSampler::sample_point(const Vec3& ref, const Vec2& u) const {
+  const Light& l = light_;
   LightSample s;
-  if (!l.on) return s;
-  switch (l.type) {
-    case LightType::Point: {
-      const SphereCone cone = sphere_cone(l, ref);
-      if (!cone.outside) return s;
-      const Vec3 to_c = l.position - ref;
-      const float dc = glm::length(to_c);
-      const Onb frame = Onb::from_normal(to_c / dc);
-      const float z = 1.0f - u.x * cone.one_minus_cos;
-      const float r = std::sqrt(std::max(0.0f, (1.0f - z) * (1.0f + z)));
-      const float phi = 2.0f * kPi * u.y;
-      s.wi = glm::normalize(frame.to_world(Vec3(r * std::cos(phi), r * std::sin(phi), z)));
-      // Nearest intersection of the sampled ray with the bulb.
-      const float b = glm::dot(to_c, s.wi);
-      const float disc = std::max(0.0f, l.radius * l.radius - (dc * dc - b * b));
-      s.distance = std::max(0.0f, b - std::sqrt(disc));
-      s.point = ref + s.wi * s.distance;
-      s.pdf = 1.0f / (2.0f * kPi * cone.one_minus_cos);
-      s.radiance = light_radiance(l, s.point, -s.wi);
-      return s;
-    }
-    case LightType::Spot:
-    case LightType::Rect: {
-      if (l.type == LightType::Spot) {
-        const Onb frame = Onb::from_normal(l.direction);
-        const Vec2 d = sample_uniform_disk(u) * l.radius;
-        s.point = l.position + frame.to_world(Vec3(d.x, d.y, 0.0f));
-      } else {
-        s.point = l.position + (u.x - 0.5f) * l.width * l.tangent +
-                  (u.y - 0.5f) * l.height * rect_bitangent(l);
-      }
-      if (!faces(l, ref, s.point)) return s;
-      const Vec3 d = s.point - ref;
-      s.distance = glm::length(d);
-      if (!(s.distance > 0.0f)) return s;
-      s.wi = d / s.distance;
-      s.pdf = area_pdf_to_solid_angle(l.emitter_area(), ref, s.point, l.direction);
-      s.radiance = s.pdf > 0.0f ? light_radiance(l, s.point, -s.wi) : Rgb(0.0f);
-      return s;
-    }
-  }
+  const SphereCone cone = sphere_cone(l, ref);
+  if (!cone.outside) return s;
+  const Vec3 to_c = l.position - ref;
+  const float dc = glm::length(to_c);
+  const Onb frame = Onb::from_normal(to_c / dc);
+  const float z = 1.0f - u.x * cone.one_minus_cos;
+  const float r = std::sqrt(std::max(0.0f, (1.0f - z) * (1.0f + z)));
+  const float phi = 2.0f * kPi * u.y;
+  s.wi = glm::normalize(frame.to_world(Vec3(r * std::cos(phi), r * std::sin(phi), z)));
+  // Nearest intersection of the sampled ray with the bulb.
+  const float b = glm::dot(to_c, s.wi);
+  const float disc = std::max(0.0f, l.radius * l.radius - (dc * dc - b * b));
+  s.distance = std::max(0.0f, b - std::sqrt(disc));
+  s.point = ref + s.wi * s.distance;
+  s.pdf = 1.0f / (2.0f * kPi * cone.one_minus_cos);
+  s.radiance = radiance(-s.wi);
   return s;
 }
 
-float light_pdf(const Light& l, const Vec3& ref, const Vec3& hit_point) {
+// Spot disk and rect: a uniform point on the emitter, its area density turned to solid angle.
+LightSample LightSampler::sample_planar(const Vec3& ref, const Vec2& u) const {
+  const Light& l = light_;
+  LightSample s;
+  if (l.type == LightType::Spot) {
+    const Vec2 d = sample_uniform_disk(u) * l.radius;
+    s.point = l.position + disk_frame_.to_world(Vec3(d.x, d.y, 0.0f));
+  } else {
+    s.point = l.position + (u.x - 0.5f) * l.width * l.tangent +
+              (u.y - 0.5f) * l.height * rect_bitangent(l);
+  }
+  if (!faces(l, ref, s.point)) return s;
+  const Vec3 d = s.point - ref;
+  s.distance = glm::length(d);
+  if (!(s.distance > 0.0f)) return s;
+  s.wi = d / s.distance;
+  s.pdf = area_pdf_to_solid_angle(emitter_area_, ref, s.point, l.direction);
+  s.radiance = s.pdf > 0.0f ? radiance(-s.wi) : Rgb(0.0f);
+  return s;
+}
+
+float LightSampler::pdf(const Vec3& ref, const Vec3& hit_point) const {
+  const Light& l = light_;
   if (!l.on) return 0.0f;
   if (l.type == LightType::Point) {
     const SphereCone cone = sphere_cone(l, ref);
     return cone.outside ? 1.0f / (2.0f * kPi * cone.one_minus_cos) : 0.0f;
   }
   if (!faces(l, ref, hit_point)) return 0.0f;
-  return area_pdf_to_solid_angle(l.emitter_area(), ref, hit_point, l.direction);
+  return area_pdf_to_solid_angle(emitter_area_, ref, hit_point, l.direction);
+}
+
+Rgb light_radiance(const Light& l, const Vec3& point, const Vec3& to_viewer) {
+  (void)point;  // every emitter is uniform over its surface
+  return LightSampler(l).radiance(to_viewer);
+}
+
+LightSample sample_light(const Light& l, const Vec3& ref, const Vec2& u) {
+  return LightSampler(l).sample(ref, u);
+}
+
+float light_pdf(const Light& l, const Vec3& ref, const Vec3& hit_point) {
+  return LightSampler(l).pdf(ref, hit_point);
 }
 
 float light_power(const Light& l) {

@@ -3,6 +3,7 @@
 #include <tilf/render/sampling.hpp>
 
 #include <algorithm>
+#include <array>
 
 namespace tilf {
 namespace {
@@ -36,6 +37,9 @@ PathTracer::PathTracer(const RenderScene& scene, const IncidentLight& incident,
   }
   for (float& c : light_cdf_)
     c /= total;
+  lights_.reserve(lights.size());
+  for (const Light& l : lights)
+    lights_.emplace_back(l);
 }
 
 int PathTracer::choose_light(float u, float& pmf) const {
@@ -54,109 +58,194 @@ float PathTracer::light_pmf(int i) const {
   return light_cdf_[i] - (i > 0 ? light_cdf_[i - 1] : 0.0f);
 }
 
-Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts, PathWatch* watch,
-                         Rgb* direct) const {
-  RayCounts local;
-  const Scene& sc = scene_.scene();
-  const float eps = scene_.epsilon();
-  Rgb radiance(0.0f);
-  Rgb first_surface(0.0f);  // what reached the first surface straight from an emitter
-  Rgb beta(1.0f);
-  Ray ray = camera_ray;
+// Everything a path carries from one vertex to the next.
+struct PathTracer::Path {
+  Path(const Ray& camera_ray, const Rng& stream, PathWatch* path_watch)
+      : ray(camera_ray), rng(stream), watch(path_watch) {}
+
+  Ray ray;  // the next to trace
+  Rng rng;
+  PathWatch* watch;
+  Rgb radiance{0.0f};
+  Rgb first_surface{0.0f};  // what reached the first surface straight from an emitter
+  Rgb beta{1.0f};
   bool specular = true;  // the previous vertex was the camera or a delta lobe
   float prev_pdf = 0.0f;
-  Vec3 prev_p(0.0f);
+  Vec3 prev_p{0.0f};
+  int depth = 0;
+  bool done = false;
+  // Next-event estimation waiting for its shadow ray: the segment, and what it adds if clear.
+  bool shadow = false;
+  bool shadow_at_first_surface = false;
+  Vec3 shadow_from{0.0f}, shadow_to{0.0f};
+  Rgb shadow_add{0.0f};
+  RayCounts counts;
+};
 
-  for (int depth = 0;; ++depth) {
-    ++local.closest;
-    const auto hit = scene_.intersect(ray);
-    if (!hit) {
-      radiance += beta * incident_.radiance(ray);
-      break;
-    }
-    if (watch != nullptr && hit->surface >= 0 && hit->surface < watch->watched)
-      watch->touched = true;
-    const Vec3 wo = -ray.dir;
-    if (hit->light >= 0) {
-      const Light& l = sc.lights[hit->light];
-      const Rgb le = light_radiance(l, hit->p, wo);
-      Rgb add(0.0f);
-      if (depth == 0) {
-        if (options_.camera_sees_lights) add = beta * le;
-      } else if (specular || options_.strategy == LightStrategy::BsdfOnly) {
-        add = beta * le;
-      } else if (options_.strategy == LightStrategy::Mis) {
-        const float nee_pdf = light_pmf(hit->light) * light_pdf(l, prev_p, hit->p);
-        add = beta * le * power_heuristic(prev_pdf, nee_pdf);
-      }
-      radiance += add;
-      if (depth <= 1) first_surface += add;
-      break;  // emitters do not reflect
-    }
-    if (depth >= options_.max_depth) break;
+struct PathTracer::Shading {
+  Vec3 ng, ns;  // both facing the viewer
+  Onb frame;    // around ns
+  Vec3 wo_local;
+  const Material& mat;
+};
 
-    // Two-sided shading: both normals face the viewer.
-    Vec3 ng = hit->ng, ns = hit->ns;
-    if (glm::dot(ng, wo) < 0.0f) ng = -ng;
-    if (glm::dot(ns, ng) < 0.0f) ns = -ns;
-    const Onb frame = Onb::from_normal(ns);
-    const Vec3 wo_local = frame.to_local(wo);
-    const Material& mat = *hit->material;
-    const Rgb emitted = beta * mat.emission(hit->uv);
-    radiance += emitted;
-    if (depth == 0) first_surface += emitted;
+Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts, PathWatch* watch,
+                         Rgb* direct) const {
+  Path path(camera_ray, rng, watch);
+  trace(path, scene_.intersect(camera_ray));
+  rng = path.rng;
+  return finish(path, counts, direct);
+}
 
-    if (!mat.is_delta() && options_.strategy != LightStrategy::BsdfOnly && !sc.lights.empty()) {
-      float pmf = 0.0f;
-      const int li = choose_light(rng.uniform(), pmf);
-      const Vec2 u = rng.uniform2();
-      const LightSample ls = pmf > 0.0f ? sample_light(sc.lights[li], hit->p, u) : LightSample{};
-      if (ls.pdf > 0.0f && !is_black(ls.radiance) && glm::dot(ls.wi, ng) > 0.0f) {
-        const Vec3 wi_local = frame.to_local(ls.wi);
-        const Rgb f = mat.eval(wo_local, wi_local, hit->uv);
-        if (!is_black(f)) {
-          ++local.occlusion;
-          const bool blocked = scene_.occluded(offset_origin(hit->p, ng, ls.wi, eps), ls.point);
-          if (blocked && watch != nullptr) watch->touched = true;
-          if (!blocked) {
-            const float light_pdf_total = pmf * ls.pdf;
-            const float w =
-                options_.strategy == LightStrategy::Mis
-                    ? power_heuristic(light_pdf_total, mat.pdf(wo_local, wi_local, hit->uv))
-                    : 1.0f;
-            const Rgb add = beta * f * ls.radiance * (w / light_pdf_total);
-            radiance += add;
-            if (depth == 0) first_surface += add;
-          }
-        }
-      }
-    }
-
-    const float u_lobe = rng.uniform();
-    const auto bs = mat.sample(wo_local, hit->uv, u_lobe, rng.uniform2());
-    if (!bs) break;
-    const Vec3 wi = frame.to_world(bs->wi);
-    if (glm::dot(wi, ng) <= 0.0f) break;  // reflection only: below the geometric surface
-    beta *= bs->weight;
-    specular = bs->delta;
-    prev_pdf = bs->pdf;
-    prev_p = hit->p;
-    ray = Ray{offset_origin(hit->p, ng, wi, eps), wi};
-
-    if (depth + 1 >= options_.rr_start_depth) {
-      const float q = std::min(0.95f, max_component(beta));
-      if (!(q > 0.0f) || rng.uniform() >= q) break;
-      beta /= q;
+void PathTracer::radiance_batch(std::span<CameraSample> samples, std::span<Rgb> out,
+                                RayCounts& counts) const {
+  constexpr std::size_t kStream = 256;
+  std::array<Ray, kStream> rays;
+  std::array<std::optional<Interaction>, kStream> hits;
+  for (std::size_t start = 0; start < samples.size(); start += kStream) {
+    const auto chunk = samples.subspan(start, std::min(kStream, samples.size() - start));
+    for (std::size_t i = 0; i < chunk.size(); ++i)
+      rays[i] = chunk[i].ray;
+    // Camera rays leave one point in neighbouring directions: Embree traces them as packets.
+    scene_.intersect(std::span(rays).first(chunk.size()), hits, RayScene::Coherence::Coherent);
+    for (std::size_t i = 0; i < chunk.size(); ++i) {
+      Path path(chunk[i].ray, chunk[i].rng, nullptr);
+      trace(path, hits[i]);
+      chunk[i].rng = path.rng;
+      out[start + i] = finish(path, &counts, nullptr);
     }
   }
-  if (!is_finite(radiance) || radiance.r < 0.0f || radiance.g < 0.0f || radiance.b < 0.0f) {
-    ++local.dropped;
-    radiance = Rgb(0.0f);
-    first_surface = Rgb(0.0f);
+}
+
+// Follows the path from the vertex its camera ray reached until it ends.
+void PathTracer::trace(Path& path, std::optional<Interaction> hit) const {
+  while (true) {
+    scatter(path, hit);
+    if (path.shadow) resolve_shadow(path, scene_.occluded(path.shadow_from, path.shadow_to));
+    if (path.done) return;
+    hit = scene_.intersect(path.ray);
   }
-  if (counts != nullptr) *counts += local;
-  if (direct != nullptr) *direct = glm::clamp(first_surface, Rgb(0.0f), radiance);
-  return radiance;
+}
+
+// One vertex: what the path's ray reached, then light sampling and the next direction.
+void PathTracer::scatter(Path& p, const std::optional<Interaction>& hit) const {
+  ++p.counts.closest;
+  if (!reach(p, hit)) {
+    p.done = true;
+    return;
+  }
+  // Two-sided shading: both normals face the viewer.
+  const Vec3 wo = -p.ray.dir;
+  Vec3 ng = hit->ng, ns = hit->ns;
+  if (glm::dot(ng, wo) < 0.0f) ng = -ng;
+  if (glm::dot(ns, ng) < 0.0f) ns = -ns;
+  const Onb frame = Onb::from_normal(ns);
+  const Shading shading{ng, ns, frame, frame.to_local(wo), *hit->material};
+  const Rgb emitted = p.beta * shading.mat.emission(hit->uv);
+  p.radiance += emitted;
+  if (p.depth == 0) p.first_surface += emitted;
+  if (!shading.mat.is_delta() && options_.strategy != LightStrategy::BsdfOnly && !lights_.empty())
+    sample_direct(p, *hit, shading);
+  sample_next(p, *hit, shading);
+}
+
+// Where the ray ended: the incident light if it escaped; an emitter's radiance, MIS-weighted,
+// if it hit one (emitters do not reflect). False when the path ends there (or at max_depth).
+bool PathTracer::reach(Path& p, const std::optional<Interaction>& hit) const {
+  if (!hit) {
+    p.radiance += p.beta * incident_.radiance(p.ray);
+    return false;
+  }
+  if (p.watch != nullptr && hit->surface >= 0 && hit->surface < p.watch->watched)
+    p.watch->touched = true;
+  if (hit->light < 0) return p.depth < options_.max_depth;
+  const LightSampler& l = lights_[hit->light];
+  const Rgb le = l.radiance(-p.ray.dir);
+  Rgb add(0.0f);
+  if (p.depth == 0) {
+    if (options_.camera_sees_lights) add = p.beta * le;
+  } else if (p.specular || options_.strategy == LightStrategy::BsdfOnly) {
+    add = p.beta * le;
+  } else if (options_.strategy == LightStrategy::Mis) {
+    const float nee_pdf = light_pmf(hit->light) * l.pdf(p.prev_p, hit->p);
+    add = p.beta * le * power_heuristic(p.prev_pdf, nee_pdf);
+  }
+  p.radiance += add;
+  if (p.depth <= 1) p.first_surface += add;
+  return false;
+}
+
+// Next-event estimation: a point on a light chosen by power; its contribution waits in the path
+// for the shadow ray between them.
+void PathTracer::sample_direct(Path& p, const Interaction& hit, const Shading& shading) const {
+  float pmf = 0.0f;
+  const int li = choose_light(p.rng.uniform(), pmf);
+  const Vec2 u = p.rng.uniform2();
+  const LightSampler& light = lights_[li];
+  const LightSample ls =
+      pmf > 0.0f && light.may_light(hit.p) ? light.sample(hit.p, u) : LightSample{};
+  if (!(ls.pdf > 0.0f && !is_black(ls.radiance) && glm::dot(ls.wi, shading.ng) > 0.0f)) return;
+  const Vec3 wi_local = shading.frame.to_local(ls.wi);
+  const Rgb f = shading.mat.eval(shading.wo_local, wi_local, hit.uv);
+  if (is_black(f)) return;
+  ++p.counts.occlusion;
+  const float light_pdf_total = pmf * ls.pdf;
+  const float w =
+      options_.strategy == LightStrategy::Mis
+          ? power_heuristic(light_pdf_total, shading.mat.pdf(shading.wo_local, wi_local, hit.uv))
+          : 1.0f;
+  p.shadow = true;
+  p.shadow_at_first_surface = p.depth == 0;
+  p.shadow_from = offset_origin(hit.p, shading.ng, ls.wi, scene_.epsilon());
+  p.shadow_to = ls.point;
+  p.shadow_add = p.beta * f * ls.radiance * (w / light_pdf_total);
+}
+
+void PathTracer::resolve_shadow(Path& p, bool blocked) const {
+  p.shadow = false;
+  if (blocked) {
+    if (p.watch != nullptr) p.watch->touched = true;
+    return;
+  }
+  p.radiance += p.shadow_add;
+  if (p.shadow_at_first_surface) p.first_surface += p.shadow_add;
+}
+
+// BSDF sampling of the next direction, then Russian roulette.
+void PathTracer::sample_next(Path& p, const Interaction& hit, const Shading& shading) const {
+  const float u_lobe = p.rng.uniform();
+  const auto bs = shading.mat.sample(shading.wo_local, hit.uv, u_lobe, p.rng.uniform2());
+  const Vec3 wi = bs ? shading.frame.to_world(bs->wi) : Vec3(0.0f);
+  if (!bs || glm::dot(wi, shading.ng) <= 0.0f) {  // reflection only: not below the surface
+    p.done = true;
+    return;
+  }
+  p.beta *= bs->weight;
+  p.specular = bs->delta;
+  p.prev_pdf = bs->pdf;
+  p.prev_p = hit.p;
+  p.ray = Ray{offset_origin(hit.p, shading.ng, wi, scene_.epsilon()), wi};
+  if (p.depth + 1 >= options_.rr_start_depth) {
+    const float q = std::min(0.95f, max_component(p.beta));
+    if (!(q > 0.0f) || p.rng.uniform() >= q) {
+      p.done = true;
+      return;
+    }
+    p.beta /= q;
+  }
+  ++p.depth;
+}
+
+// Drops a non-finite or negative value (counted), then reports.
+Rgb PathTracer::finish(Path& p, RayCounts* counts, Rgb* direct) const {
+  if (!is_finite(p.radiance) || p.radiance.r < 0.0f || p.radiance.g < 0.0f || p.radiance.b < 0.0f) {
+    ++p.counts.dropped;
+    p.radiance = Rgb(0.0f);
+    p.first_surface = Rgb(0.0f);
+  }
+  if (counts != nullptr) *counts += p.counts;
+  if (direct != nullptr) *direct = glm::clamp(p.first_surface, Rgb(0.0f), p.radiance);
+  return p.radiance;
 }
 
 }  // namespace tilf

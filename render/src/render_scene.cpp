@@ -18,6 +18,17 @@ TriangleMesh rect_emitter(const Light& l) {
   return m;
 }
 
+// The unit geometric normal of every triangle, as the right-hand rule of its winding gives it.
+std::vector<Vec3> face_normals(const TriangleMesh& m) {
+  std::vector<Vec3> normals;
+  normals.reserve(m.indices.size());
+  for (const glm::uvec3& tri : m.indices) {
+    normals.push_back(glm::normalize(glm::cross(m.positions[tri.y] - m.positions[tri.x],
+                                                m.positions[tri.z] - m.positions[tri.x])));
+  }
+  return normals;
+}
+
 }  // namespace
 
 RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
@@ -34,8 +45,10 @@ RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
     std::uint32_t id = RTC_INVALID_GEOMETRY_ID;
     if (s.is_sphere) {
       id = rays_.add_spheres(std::span(&s.sphere.center, 1), std::span(&s.sphere.radius, 1));
+      face_normals_.emplace_back();
     } else {
       id = rays_.add_triangles(s.mesh.positions, s.mesh.indices);
+      face_normals_.push_back(face_normals(s.mesh));
     }
     add_ref(id, {static_cast<int>(i), -1});
   }
@@ -67,10 +80,29 @@ RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
 std::optional<Interaction> RenderScene::intersect(const Ray& ray) const {
   const auto hit = rays_.intersect(ray);
   if (!hit) return std::nullopt;
-  const GeomRef& ref = geoms_[hit->geom_id];
+  return interaction(ray, *hit);
+}
+
+void RenderScene::intersect(std::span<const Ray> rays, std::span<std::optional<Interaction>> out,
+                            RayScene::Coherence coherence) const {
+  std::array<Hit, 256> hits;
+  for (std::size_t start = 0; start < rays.size(); start += hits.size()) {
+    const auto chunk = rays.subspan(start, std::min(hits.size(), rays.size() - start));
+    rays_.intersect(chunk, hits, coherence);
+    for (std::size_t i = 0; i < chunk.size(); ++i) {
+      if (hits[i].valid())
+        out[start + i] = interaction(chunk[i], hits[i]);
+      else
+        out[start + i].reset();
+    }
+  }
+}
+
+Interaction RenderScene::interaction(const Ray& ray, const Hit& hit) const {
+  const GeomRef& ref = geoms_[hit.geom_id];
   Interaction it;
-  it.t = hit->t;
-  it.p = ray.origin + hit->t * ray.dir;
+  it.t = hit.t;
+  it.p = ray.origin + hit.t * ray.dir;
   it.light = ref.light;
   it.surface = ref.surface;
   if (ref.light >= 0) {
@@ -92,11 +124,10 @@ std::optional<Interaction> RenderScene::intersect(const Ray& ray) const {
     return it;
   }
   const TriangleMesh& m = s.mesh;
-  const glm::uvec3 tri = m.indices[hit->prim_id];
-  const float b1 = hit->uv.x, b2 = hit->uv.y, b0 = 1.0f - b1 - b2;
+  const glm::uvec3 tri = m.indices[hit.prim_id];
+  const float b1 = hit.uv.x, b2 = hit.uv.y, b0 = 1.0f - b1 - b2;
   it.p = b0 * m.positions[tri.x] + b1 * m.positions[tri.y] + b2 * m.positions[tri.z];
-  it.ng = glm::normalize(
-      glm::cross(m.positions[tri.y] - m.positions[tri.x], m.positions[tri.z] - m.positions[tri.x]));
+  it.ng = face_normals_[ref.surface][hit.prim_id];
   it.ns = it.ng;
   if (!m.normals.empty()) {
     const Vec3 n = b0 * m.normals[tri.x] + b1 * m.normals[tri.y] + b2 * m.normals[tri.z];
@@ -107,10 +138,15 @@ std::optional<Interaction> RenderScene::intersect(const Ray& ray) const {
 }
 
 bool RenderScene::occluded(const Vec3& a, const Vec3& b) const {
+  const auto ray = segment(a, b);
+  return ray && rays_.occluded(*ray);
+}
+
+std::optional<Ray> RenderScene::segment(const Vec3& a, const Vec3& b) const {
   const Vec3 d = b - a;
   const float dist = glm::length(d);
-  if (!(dist > 2.0f * epsilon_)) return false;
-  return rays_.occluded(Ray{a, d / dist, epsilon_, dist - 2.0f * epsilon_});
+  if (!(dist > 2.0f * epsilon_)) return std::nullopt;
+  return Ray{a, d / dist, epsilon_, dist - 2.0f * epsilon_};
 }
 
 }  // namespace tilf

@@ -3,7 +3,9 @@
 #include <tbb/blocked_range2d.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <array>
 #include <stdexcept>
+#include <vector>
 
 namespace tilf {
 
@@ -15,44 +17,67 @@ ProgressiveRender::ProgressiveRender(const RadianceEstimator& tracer, const Came
   sum_.assign(static_cast<std::size_t>(settings.width) * settings.height, glm::dvec3(0.0));
 }
 
-RayCounts for_each_sample(const Camera& camera, const RenderSettings& settings, int first, int spp,
-                          const SampleFn& sample) {
+RayCounts for_each_sample_batch(const Camera& camera, const RenderSettings& settings, int first,
+                                int spp, const SampleBatchFn& batch) {
   if (spp <= 0) return {};
   const int w = settings.width, h = settings.height;
-  const float aspect = static_cast<float>(w) / static_cast<float>(h);
+  const FilmRays film_rays(camera, static_cast<float>(w) / static_cast<float>(h));
   const std::uint64_t seed = Rng::mix(settings.seed);
   tbb::enumerable_thread_specific<RayCounts> counts;
   const int tile = std::max(1, settings.tile);
-  tbb::parallel_for(tbb::blocked_range2d<int>(0, h, tile, 0, w, tile),
-                    [&](const tbb::blocked_range2d<int>& r) {
-                      RayCounts& c = counts.local();
-                      for (int y = r.rows().begin(); y < r.rows().end(); ++y) {
-                        for (int x = r.cols().begin(); x < r.cols().end(); ++x) {
-                          const std::size_t pixel = static_cast<std::size_t>(y) * w + x;
-                          for (int s = first; s < first + spp; ++s) {
-                            Rng rng(seed ^ Rng::mix(pixel), static_cast<std::uint64_t>(s));
-                            const Vec2 jitter = rng.uniform2();
-                            const Vec2 film((x + jitter.x) / w, (y + jitter.y) / h);
-                            sample(pixel, camera.generate(film, aspect), rng, c);
-                          }
-                        }
-                        if (settings.progress != nullptr)
-                          settings.progress->advance(static_cast<std::uint64_t>(r.cols().size()) *
-                                                     static_cast<std::uint64_t>(spp));
-                      }
-                    });
+  const auto sample_at = [&](int x, int y, int s) {
+    const std::size_t pixel = static_cast<std::size_t>(y) * w + x;
+    Rng rng(seed ^ Rng::mix(pixel), static_cast<std::uint64_t>(s));
+    const Vec2 jitter = rng.uniform2();
+    const Vec2 film((x + jitter.x) / w, (y + jitter.y) / h);
+    return CameraSample{film_rays(film), rng, pixel};
+  };
+  tbb::parallel_for(
+      tbb::blocked_range2d<int>(0, h, tile, 0, w, tile), [&](const tbb::blocked_range2d<int>& r) {
+        RayCounts& c = counts.local();
+        std::vector<CameraSample> samples;
+        samples.reserve(kSampleBatch);
+        const auto flush = [&] {
+          batch(samples, c);
+          samples.clear();
+        };
+        for (int y = r.rows().begin(); y < r.rows().end(); ++y) {
+          for (int x = r.cols().begin(); x < r.cols().end(); ++x) {
+            for (int s = first; s < first + spp; ++s) {
+              samples.push_back(sample_at(x, y, s));
+              if (samples.size() == kSampleBatch) flush();
+            }
+          }
+        }
+        if (!samples.empty()) flush();
+        if (settings.progress != nullptr)
+          settings.progress->advance(static_cast<std::uint64_t>(r.rows().size()) * r.cols().size() *
+                                     static_cast<std::uint64_t>(spp));
+      });
   RayCounts total;
   for (const RayCounts& c : counts)
     total += c;
   return total;
 }
 
+RayCounts for_each_sample(const Camera& camera, const RenderSettings& settings, int first, int spp,
+                          const SampleFn& sample) {
+  return for_each_sample_batch(camera, settings, first, spp,
+                               [&](std::span<CameraSample> batch, RayCounts& c) {
+                                 for (CameraSample& s : batch)
+                                   sample(s.pixel, s.ray, s.rng, c);
+                               });
+}
+
 void ProgressiveRender::add_samples(int spp) {
   if (spp <= 0) return;
-  counts_ += for_each_sample(camera_, settings_, samples_, spp,
-                             [&](std::size_t pixel, const Ray& ray, Rng& rng, RayCounts& c) {
-                               sum_[pixel] += glm::dvec3(tracer_.radiance(ray, rng, &c));
-                             });
+  counts_ += for_each_sample_batch(camera_, settings_, samples_, spp,
+                                   [&](std::span<CameraSample> batch, RayCounts& c) {
+                                     std::array<Rgb, kSampleBatch> out;
+                                     tracer_.radiance_batch(batch, out, c);
+                                     for (std::size_t i = 0; i < batch.size(); ++i)
+                                       sum_[batch[i].pixel] += glm::dvec3(out[i]);
+                                   });
   samples_ += spp;
 }
 

@@ -4,7 +4,12 @@
 #include <gtest/gtest.h>
 #include "test_scenes.hpp"
 
+#include <tilf/render/camera.hpp>
 #include <tilf/render/path_tracer.hpp>
+#include <tilf/render/scene_loader.hpp>
+
+#include <cstring>
+#include <vector>
 
 namespace tilf {
 namespace {
@@ -188,6 +193,58 @@ TEST(PathTracer, EscapingRaysTakeTheIncidentLight) {
   const PathTracer tracer(rs, sky);
   const Estimate e = estimate(tracer, ray_to_floor(0.0f), 20000, 2);
   EXPECT_NEAR(e.mean.b, 0.5, 4 * e.stderr_.b + 1e-4);
+}
+
+// The batch form traces the camera rays as coherent Embree streams (packet kernels), then each
+// path on its own: the same pixels bit for bit, the same streams left behind, the same counts.
+void expect_batch_equals_scalar(const Scene& scene, const IncidentLight& incident,
+                                const Camera& camera) {
+  const EmbreeDevice device;
+  const RenderScene rs(device, scene);
+  const PathTracer tracer(rs, incident);
+  const FilmRays rays(camera, 1.5f);
+  std::vector<CameraSample> samples;
+  for (int y = 0; y < 16; ++y) {
+    for (int x = 0; x < 24; ++x) {
+      for (int s = 0; s < 2; ++s) {  // 768 samples: three streams, the last one partial
+        Rng rng(static_cast<std::uint64_t>(y * 24 + x), static_cast<std::uint64_t>(s));
+        const Vec2 jitter = rng.uniform2();
+        samples.push_back({rays(Vec2((x + jitter.x) / 24.0f, (y + jitter.y) / 16.0f)), rng});
+      }
+    }
+  }
+  std::vector<CameraSample> batch = samples;
+  std::vector<Rgb> out(samples.size());
+  RayCounts batch_counts, scalar_counts;
+  tracer.radiance_batch(batch, out, batch_counts);
+  int lit = 0;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const Rgb v = tracer.radiance(samples[i].ray, samples[i].rng, &scalar_counts);
+    ASSERT_EQ(std::memcmp(&v, &out[i], sizeof v), 0) << scene.name << ": sample " << i;
+    ASSERT_EQ(samples[i].rng.next_u32(), batch[i].rng.next_u32()) << scene.name << ": " << i;
+    lit += max_component(v) > 0.0f;
+  }
+  EXPECT_EQ(batch_counts.closest, scalar_counts.closest);
+  EXPECT_EQ(batch_counts.occlusion, scalar_counts.occlusion);
+  EXPECT_GT(scalar_counts.occlusion, 0u) << scene.name;
+  EXPECT_GT(lit, 20) << scene.name;  // the rooms: only paths that find the spot's cone
+}
+
+TEST(PathTracer, BatchEqualsOneByOneBitForBit) {
+  const BlackIncidentLight black;
+  for (const char* name : {"simple-room", "glossy-room"}) {
+    const Scene sc =
+        load_scene(std::string(TILF_SOURCE_DIR "/deploy/scenes/") + name + "/scene.json");
+    expect_batch_equals_scalar(sc, black, sc.cameras.at("main"));
+  }
+  // Open: rays escape to a sky.
+  struct Sky final : IncidentLight {
+    Rgb radiance(const Ray& ray) const override { return Rgb(std::max(ray.dir.y, 0.0f)); }
+  };
+  Scene open = test::floor_scene(0.5f);
+  open.lights.push_back(test::point_light("bulb", Vec3(0, 2, 0), 10.0f, 0.05f));
+  expect_batch_equals_scalar(
+      open, Sky{}, Camera::look_at(Vec3(0, 3, 4), Vec3(0), Vec3(0, 1, 0), glm::radians(70.0f)));
 }
 
 }  // namespace

@@ -23,4 +23,17 @@ struct Camera {
   Ray generate(const Vec2& film, float aspect) const;
 };
 
+// A camera's rays for one film aspect, with what generate() derives on every call (the
+// perspective's tangent) computed once: the same rays bit for bit. The Camera must outlive it.
+class FilmRays {
+ public:
+  FilmRays(const Camera& camera, float aspect);
+  Ray operator()(const Vec2& film) const;
+
+ private:
+  const Camera& camera_;
+  float aspect_;
+  float tan_half_fov_ = 0.0f;  // perspective
+};
+
 }  // namespace tilf

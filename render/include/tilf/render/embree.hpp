@@ -51,9 +51,14 @@ class RayScene {
   std::optional<Hit> intersect(const Ray& ray) const;
   bool occluded(const Ray& ray) const;
 
-  // Batch forms: out[i] / blocked[i] for rays[i]; incoherent streams, no ordering assumed.
-  void intersect(std::span<const Ray> rays, std::span<Hit> out) const;
-  void occluded(std::span<const Ray> rays, std::span<std::uint8_t> blocked) const;
+  // Batch forms: out[i] / blocked[i] for rays[i], through rtcIntersect1M / rtcOccluded1M.
+  // Coherent: rays that start close together in similar directions (a tile's camera rays),
+  // which Embree traces as packets; otherwise incoherent, no ordering assumed.
+  enum class Coherence { Incoherent, Coherent };
+  void intersect(std::span<const Ray> rays, std::span<Hit> out,
+                 Coherence coherence = Coherence::Incoherent) const;
+  void occluded(std::span<const Ray> rays, std::span<std::uint8_t> blocked,
+                Coherence coherence = Coherence::Incoherent) const;
 
   Bounds3 bounds() const;
 

@@ -7,6 +7,7 @@
 //   rect:  a width × height rectangle facing `direction` (one- or two-sided), radiance L.
 // Emission = base emission (scene) × state intensity × state colour, zero when off.
 #include <tilf/render/math.hpp>
+#include <tilf/render/onb.hpp>
 #include <tilf/render/ray.hpp>
 
 #include <optional>
@@ -50,6 +51,50 @@ struct LightSample {
   float pdf = 0.0f;    // solid angle at the reference point; 0: no contribution
 };
 
+// Spot profile in [0,1] for the angle whose cosine with the axis is cos_angle.
+float spot_profile(const Light& light, float cos_angle);
+// The same with the cone's two cosines computed once, for loops over many points.
+struct SpotProfile {
+  SpotProfile() = default;  // no cone: every cosine is inside
+  explicit SpotProfile(const Light& light);
+  float operator()(float cos_angle) const;
+  float cos_outer = -1.0f, cos_inner = -1.0f;
+};
+
+// One light prepared for many queries: what sampling and emission derive from it on every call
+// (the spot cone's cosines, the disk's frame, the emitter's area and radiance scale) computed
+// once. The free functions below answer through it, so both give the same numbers bit for bit.
+// The Light must outlive it.
+class LightSampler {
+ public:
+  explicit LightSampler(const Light& light);
+  const Light& light() const { return light_; }
+  // False only where sample() cannot give any radiance: a spot seen from outside its cone
+  // widened by the disk's angular radius (with a margin far above float rounding). Light
+  // sampling skips its work there.
+  bool may_light(const Vec3& ref) const;
+  // Samples a direction from ref towards the emitter.
+  LightSample sample(const Vec3& ref, const Vec2& u) const;
+  // Density sample() gives to the direction from ref to hit_point on the emitter.
+  float pdf(const Vec3& ref, const Vec3& hit_point) const;
+  // Radiance leaving the emitter at a point towards to_viewer (unit, away from it).
+  Rgb radiance(const Vec3& to_viewer) const;
+
+ private:
+  LightSample sample_point(const Vec3& ref, const Vec2& u) const;
+  LightSample sample_planar(const Vec3& ref, const Vec2& u) const;
+
+  const Light& light_;
+  Rgb emission_;               // scaled_emission()
+  float disk_area_ = 0.0f;     // point/spot: π r², the radiance scale
+  float emitter_area_ = 0.0f;  // emitter_area()
+  SpotProfile profile_;
+  Onb disk_frame_{};  // spot: around the axis
+  // may_light's bound for a spot: the cone's half-angle and the disk's radius, both widened.
+  bool bounded_ = false;
+  float bound_cos_ = -1.0f, bound_sin_ = 0.0f, bound_radius_ = 0.0f;
+};
+
 // Samples a direction from ref towards the light's emitter.
 LightSample sample_light(const Light& light, const Vec3& ref, const Vec2& u);
 // Density sample_light would give to direction wi from ref, when the ray ref + t·wi hits the
@@ -57,14 +102,6 @@ LightSample sample_light(const Light& light, const Vec3& ref, const Vec2& u);
 float light_pdf(const Light& light, const Vec3& ref, const Vec3& hit_point);
 // Radiance leaving the emitter at point towards direction to_viewer (unit, away from it).
 Rgb light_radiance(const Light& light, const Vec3& point, const Vec3& to_viewer);
-// Spot profile in [0,1] for the angle whose cosine with the axis is cos_angle.
-float spot_profile(const Light& light, float cos_angle);
-// The same with the cone's two cosines computed once, for loops over many points.
-struct SpotProfile {
-  explicit SpotProfile(const Light& light);
-  float operator()(float cos_angle) const;
-  float cos_outer = -1.0f, cos_inner = -1.0f;
-};
 // Total emitted power (W), used to choose lights for sampling.
 float light_power(const Light& light);
 // Distance along the ray to the light's emitter (sphere, disk or rectangle), INFINITY if missed.

@@ -2,11 +2,14 @@
 // Unidirectional path tracer: next-event estimation and BSDF sampling combined by multiple
 // importance sampling (power heuristic), Russian roulette after a few bounces.
 #include <tilf/render/incident_light.hpp>
+#include <tilf/render/light.hpp>
 #include <tilf/render/radiance_estimator.hpp>
 #include <tilf/render/render_scene.hpp>
 #include <tilf/render/rng.hpp>
 
 #include <cstdint>
+#include <optional>
+#include <span>
 #include <vector>
 
 namespace tilf {
@@ -48,11 +51,29 @@ class PathTracer final : public RadianceEstimator {
   // itself (compositing's direct layer; the rest is indirect).
   Rgb radiance(const Ray& ray, Rng& rng, RayCounts* counts, PathWatch* watch,
                Rgb* direct = nullptr) const;
+  // The same values as radiance() one by one; the camera rays traced as coherent Embree
+  // streams, which Embree's packet kernels answer faster than one by one.
+  void radiance_batch(std::span<CameraSample> samples, std::span<Rgb> out,
+                      RayCounts& counts) const override;
 
   const RenderScene& scene() const { return scene_; }
   const PathTracerOptions& options() const { return options_; }
 
  private:
+  struct Path;     // one path's state between bounces (path_tracer.cpp)
+  struct Shading;  // the frame and material at a path's vertex
+
+  // The steps of a path (trace()): scatter() at each vertex the path's ray reached (hit empty:
+  // it escaped), then resolve_shadow() if it left a shadow ray, until the path is done;
+  // finish() gives its value.
+  void trace(Path& path, std::optional<Interaction> hit) const;
+  void scatter(Path& path, const std::optional<Interaction>& hit) const;
+  bool reach(Path& path, const std::optional<Interaction>& hit) const;
+  void sample_direct(Path& path, const Interaction& hit, const Shading& shading) const;
+  void sample_next(Path& path, const Interaction& hit, const Shading& shading) const;
+  void resolve_shadow(Path& path, bool blocked) const;
+  Rgb finish(Path& path, RayCounts* counts, Rgb* direct) const;
+
   // Picks a light in proportion to its power (alias-free: a CDF over few lights).
   int choose_light(float u, float& pmf) const;
   float light_pmf(int light) const;
@@ -61,6 +82,7 @@ class PathTracer final : public RadianceEstimator {
   const IncidentLight& incident_;
   PathTracerOptions options_;
   std::vector<float> light_cdf_;
+  std::vector<LightSampler> lights_;  // per scene light
 };
 
 }  // namespace tilf

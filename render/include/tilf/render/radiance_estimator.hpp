@@ -5,7 +5,9 @@
 #include <tilf/render/ray.hpp>
 #include <tilf/render/rng.hpp>
 
+#include <cstddef>
 #include <cstdint>
+#include <span>
 
 namespace tilf {
 
@@ -21,11 +23,25 @@ struct RayCounts {
   }
 };
 
+// One sample of a film: the camera ray, its own random stream, and the pixel it adds to.
+struct CameraSample {
+  Ray ray;
+  Rng rng;
+  std::size_t pixel = 0;
+};
+
 class RadianceEstimator {
  public:
   virtual ~RadianceEstimator() = default;
   // Radiance arriving at ray.origin along -ray.dir; finite. counts, if given, is incremented.
   virtual Rgb radiance(const Ray& ray, Rng& rng, RayCounts* counts = nullptr) const = 0;
+  // radiance() for every sample of a batch, out[i] for samples[i] from samples[i].rng: the
+  // same values. This one takes them one by one; a tracer may advance them together.
+  virtual void radiance_batch(std::span<CameraSample> samples, std::span<Rgb> out,
+                              RayCounts& counts) const {
+    for (std::size_t i = 0; i < samples.size(); ++i)
+      out[i] = radiance(samples[i].ray, samples[i].rng, &counts);
+  }
 };
 
 }  // namespace tilf

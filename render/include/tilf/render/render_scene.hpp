@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <vector>
 
 namespace tilf {
@@ -31,6 +32,13 @@ class RenderScene {
   bool occluded(const Vec3& a, const Vec3& b) const;
   const RayScene& rays() const { return rays_; }
 
+  // Batch forms, the same answers as the single-ray ones (equal within the rounding of Embree's
+  // packet kernels for coherent rays): out[i] for rays[i].
+  void intersect(std::span<const Ray> rays, std::span<std::optional<Interaction>> out,
+                 RayScene::Coherence coherence = RayScene::Coherence::Incoherent) const;
+  // The ray occluded(a, b) traces between a and b; empty when they are too close to block.
+  std::optional<Ray> segment(const Vec3& a, const Vec3& b) const;
+
   // Offset for spawning rays off surfaces, scaled to the scene's size.
   float epsilon() const { return epsilon_; }
 
@@ -39,9 +47,13 @@ class RenderScene {
     int surface = -1;
     int light = -1;
   };
+  // What intersect() reports for Embree's hit of ray.
+  Interaction interaction(const Ray& ray, const Hit& hit) const;
+
   Scene scene_;
   RayScene rays_;
-  std::vector<GeomRef> geoms_;  // indexed by Embree geometry id
+  std::vector<GeomRef> geoms_;                   // indexed by Embree geometry id
+  std::vector<std::vector<Vec3>> face_normals_;  // unit, per surface and triangle
   float epsilon_ = 1e-4f;
 };
 

@@ -11,6 +11,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <span>
 
 namespace tilf {
 
@@ -30,6 +31,14 @@ using SampleFn =
     std::function<void(std::size_t pixel, const Ray& camera_ray, Rng& rng, RayCounts& counts)>;
 RayCounts for_each_sample(const Camera& camera, const RenderSettings& settings, int first, int spp,
                           const SampleFn& sample);
+
+// The same samples in batches: batch(samples, counts) for consecutive runs of at most
+// kSampleBatch samples of one tile, ordered by row, column and sample number, each with its
+// stream already past the jitter. The batches of a tile come in order on one thread.
+inline constexpr std::size_t kSampleBatch = 256;
+using SampleBatchFn = std::function<void(std::span<CameraSample> samples, RayCounts& counts)>;
+RayCounts for_each_sample_batch(const Camera& camera, const RenderSettings& settings, int first,
+                                int spp, const SampleBatchFn& batch);
 
 class ProgressiveRender {
  public:
