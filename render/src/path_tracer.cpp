@@ -117,14 +117,15 @@ void PathTracer::radiance_batch(std::span<CameraSample> samples, std::span<Rgb> 
   }
 }
 
-// Follows the path from the vertex its camera ray reached until it ends.
-void PathTracer::trace(Path& path, std::optional<Interaction> hit) const {
-  while (true) {
+// Follows the path from what its camera ray reached until it ends.
+void PathTracer::trace(Path& path, const std::optional<Interaction>& first) const {
+  const auto vertex = [&](const std::optional<Interaction>& hit) {
     scatter(path, hit);
     if (path.shadow) resolve_shadow(path, scene_.occluded(path.shadow_from, path.shadow_to));
-    if (path.done) return;
-    hit = scene_.intersect(path.ray);
-  }
+  };
+  vertex(first);
+  while (!path.done)
+    vertex(scene_.intersect(path.ray));  // built in place: no copy of the interaction
 }
 
 // One vertex: what the path's ray reached, then light sampling and the next direction.

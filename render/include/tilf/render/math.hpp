@@ -27,8 +27,14 @@ inline bool is_finite(const Vec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
+// std::fmax's answer (a NaN operand is ignored), written out: GCC calls libm for fmax, and the
+// path tracer takes several of these per bounce.
+inline float fmax_inline(float a, float b) {
+  return a >= b ? a : (std::isnan(b) ? a : b);
+}
+
 inline float max_component(const Vec3& v) {
-  return std::fmax(v.x, std::fmax(v.y, v.z));
+  return fmax_inline(v.x, fmax_inline(v.y, v.z));
 }
 
 // Rec. 709 luminance of linear RGB.

@@ -66,7 +66,7 @@ class PathTracer final : public RadianceEstimator {
   // The steps of a path (trace()): scatter() at each vertex the path's ray reached (hit empty:
   // it escaped), then resolve_shadow() if it left a shadow ray, until the path is done;
   // finish() gives its value.
-  void trace(Path& path, std::optional<Interaction> hit) const;
+  void trace(Path& path, const std::optional<Interaction>& first) const;
   void scatter(Path& path, const std::optional<Interaction>& hit) const;
   bool reach(Path& path, const std::optional<Interaction>& hit) const;
   void sample_direct(Path& path, const Interaction& hit, const Shading& shading) const;

@@ -6,19 +6,30 @@
 
 namespace tilf {
 
+// (cos x, sin x) for |x| <= π/4 by Taylor polynomials (degree 10 and 9: truncation below
+// 2e-9, under float rounding), without the call into libm the general sincos needs.
+inline Vec2 cos_sin_quarter(float x) {
+  const float x2 = x * x;
+  const float c =
+      1.0f +
+      x2 * (-1.0f / 2 +
+            x2 * (1.0f / 24 + x2 * (-1.0f / 720 + x2 * (1.0f / 40320 - x2 * (1.0f / 3628800)))));
+  const float s =
+      x *
+      (1.0f + x2 * (-1.0f / 6 + x2 * (1.0f / 120 + x2 * (-1.0f / 5040 + x2 * (1.0f / 362880)))));
+  return {c, s};
+}
+
 // Shirley–Chiu concentric map onto the unit disk.
 inline Vec2 sample_uniform_disk(const Vec2& u) {
   const Vec2 o = 2.0f * u - Vec2(1.0f);
   if (o.x == 0.0f && o.y == 0.0f) return Vec2(0.0f);
-  float r, theta;
   if (std::abs(o.x) > std::abs(o.y)) {
-    r = o.x;
-    theta = (kPi / 4.0f) * (o.y / o.x);
-  } else {
-    r = o.y;
-    theta = kPi / 2.0f - (kPi / 4.0f) * (o.x / o.y);
+    return o.x * cos_sin_quarter((kPi / 4.0f) * (o.y / o.x));  // θ = π/4 · y/x
   }
-  return r * Vec2(std::cos(theta), std::sin(theta));
+  // θ = π/2 − φ with φ = π/4 · x/y: (cos θ, sin θ) = (sin φ, cos φ).
+  const Vec2 cs = cos_sin_quarter((kPi / 4.0f) * (o.x / o.y));
+  return o.y * Vec2(cs.y, cs.x);
 }
 
 // Local frame, z up.
