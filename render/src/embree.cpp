@@ -1,8 +1,12 @@
 #include <tilf/render/embree.hpp>
 
+#include <emmintrin.h>
+
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <stdexcept>
 
@@ -28,22 +32,26 @@ bool valid(const Ray& r) {
          !std::isnan(r.tfar) && r.tnear >= 0.0f;
 }
 
-RTCRayHit to_rtc(const Ray& r) {
-  RTCRayHit rh{};
-  rh.ray.org_x = r.origin.x;
-  rh.ray.org_y = r.origin.y;
-  rh.ray.org_z = r.origin.z;
-  rh.ray.dir_x = r.dir.x;
-  rh.ray.dir_y = r.dir.y;
-  rh.ray.dir_z = r.dir.z;
-  rh.ray.tnear = r.tnear;
-  rh.ray.tfar = r.tfar;
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.ray.flags = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  return rh;
+// Embree reads a ray with 16-byte loads; a ray written just before as separate floats would
+// stall each of them (a store cannot forward to a wider load), so whole 16-byte rows are
+// stored: org + tnear, dir + time, tfar + mask + id + flags.
+static_assert(offsetof(RTCRay, tnear) == 12 && offsetof(RTCRay, time) == 28 &&
+              offsetof(RTCRay, flags) == 44 && sizeof(RTCRay) == 48);
+static_assert(offsetof(RTCRayHit, hit) == 48 && offsetof(RTCHit, v) == 16 &&
+              offsetof(RTCHit, instID) == 28 && sizeof(RTCRayHit) == 80);
+
+void write_rtc(const Ray& r, RTCRay& out) {
+  _mm_store_ps(&out.org_x, _mm_setr_ps(r.origin.x, r.origin.y, r.origin.z, r.tnear));
+  _mm_store_ps(&out.dir_x, _mm_setr_ps(r.dir.x, r.dir.y, r.dir.z, 0.0f));
+  _mm_store_si128(reinterpret_cast<__m128i*>(&out.tfar),
+                  _mm_setr_epi32(std::bit_cast<int>(r.tfar), -1, 0, 0));  // mask: all
+}
+
+// The ray, and a hit that says "none" (geomID, primID and instID invalid).
+void write_rtc(const Ray& r, RTCRayHit& out) {
+  write_rtc(r, out.ray);
+  _mm_store_ps(&out.hit.Ng_x, _mm_setzero_ps());
+  _mm_store_si128(reinterpret_cast<__m128i*>(&out.hit.v), _mm_setr_epi32(0, -1, -1, -1));
 }
 
 // Stands in for an invalid ray in a batch: an empty interval that can hit nothing.
@@ -195,7 +203,8 @@ std::optional<Hit> RayScene::intersect(const Ray& ray) const {
   if (!valid(ray)) return std::nullopt;
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
-  RTCRayHit rh = to_rtc(ray);
+  RTCRayHit rh;
+  write_rtc(ray, rh);
   rtcIntersect1(scene_.get(), &ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
   return from_rtc(rh);
@@ -205,7 +214,8 @@ bool RayScene::occluded(const Ray& ray) const {
   if (!valid(ray)) return false;
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
-  RTCRay r = to_rtc(ray).ray;
+  RTCRay r;
+  write_rtc(ray, r);
   rtcOccluded1(scene_.get(), &ctx, &r);
   return r.tfar == -INFINITY;  // Embree marks an occluded ray by setting tfar to -inf
 }
@@ -232,7 +242,7 @@ void RayScene::intersect(std::span<const Ray> rays, std::span<Hit> out, Coherenc
   for (std::size_t start = 0; start < rays.size(); start += kChunk) {
     const std::size_t n = std::min(kChunk, rays.size() - start);
     for (std::size_t i = 0; i < n; ++i)
-      buf[i] = to_rtc(valid(rays[start + i]) ? rays[start + i] : kEmptyRay);
+      write_rtc(valid(rays[start + i]) ? rays[start + i] : kEmptyRay, buf[i]);
     rtcIntersect1M(scene_.get(), &ctx, buf.data(), static_cast<unsigned>(n), sizeof(RTCRayHit));
     for (std::size_t i = 0; i < n; ++i)
       out[start + i] = from_rtc(buf[i]);
@@ -248,7 +258,7 @@ void RayScene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> block
   for (std::size_t start = 0; start < rays.size(); start += kChunk) {
     const std::size_t n = std::min(kChunk, rays.size() - start);
     for (std::size_t i = 0; i < n; ++i) {
-      buf[i] = to_rtc(valid(rays[start + i]) ? rays[start + i] : kEmptyRay).ray;
+      write_rtc(valid(rays[start + i]) ? rays[start + i] : kEmptyRay, buf[i]);
     }
     rtcOccluded1M(scene_.get(), &ctx, buf.data(), static_cast<unsigned>(n), sizeof(RTCRay));
     for (std::size_t i = 0; i < n; ++i)

@@ -79,8 +79,9 @@ RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
 
 std::optional<Interaction> RenderScene::intersect(const Ray& ray) const {
   const auto hit = rays_.intersect(ray);
-  if (!hit) return std::nullopt;
-  return interaction(ray, *hit);
+  std::optional<Interaction> out;
+  if (hit) interaction(ray, *hit, out.emplace());  // filled in place: no copy on the way out
+  return out;
 }
 
 void RenderScene::intersect(std::span<const Ray> rays, std::span<std::optional<Interaction>> out,
@@ -91,16 +92,15 @@ void RenderScene::intersect(std::span<const Ray> rays, std::span<std::optional<I
     rays_.intersect(chunk, hits, coherence);
     for (std::size_t i = 0; i < chunk.size(); ++i) {
       if (hits[i].valid())
-        out[start + i] = interaction(chunk[i], hits[i]);
+        interaction(chunk[i], hits[i], out[start + i].emplace());
       else
         out[start + i].reset();
     }
   }
 }
 
-Interaction RenderScene::interaction(const Ray& ray, const Hit& hit) const {
+void RenderScene::interaction(const Ray& ray, const Hit& hit, Interaction& it) const {
   const GeomRef& ref = geoms_[hit.geom_id];
-  Interaction it;
   it.t = hit.t;
   it.p = ray.origin + hit.t * ray.dir;
   it.light = ref.light;
@@ -109,7 +109,7 @@ Interaction RenderScene::interaction(const Ray& ray, const Hit& hit) const {
     const Light& l = scene_.lights[ref.light];
     it.ng = l.type == LightType::Point ? glm::normalize(it.p - l.position) : l.direction;
     it.ns = it.ng;
-    return it;
+    return;
   }
   const Surface& s = scene_.surfaces[ref.surface];
   it.material = scene_.materials[s.material].get();
@@ -121,7 +121,7 @@ Interaction RenderScene::interaction(const Ray& ray, const Hit& hit) const {
     it.ns = n;
     it.uv = Vec2(0.5f + std::atan2(n.x, -n.z) / (2.0f * kPi),
                  std::acos(std::clamp(n.y, -1.0f, 1.0f)) / kPi);
-    return it;
+    return;
   }
   const TriangleMesh& m = s.mesh;
   const glm::uvec3 tri = m.indices[hit.prim_id];
@@ -134,7 +134,6 @@ Interaction RenderScene::interaction(const Ray& ray, const Hit& hit) const {
     if (glm::dot(n, n) > 0.0f) it.ns = glm::normalize(n);
   }
   it.uv = m.uvs.empty() ? Vec2(b1, b2) : b0 * m.uvs[tri.x] + b1 * m.uvs[tri.y] + b2 * m.uvs[tri.z];
-  return it;
 }
 
 bool RenderScene::occluded(const Vec3& a, const Vec3& b) const {

@@ -47,8 +47,8 @@ class RenderScene {
     int surface = -1;
     int light = -1;
   };
-  // What intersect() reports for Embree's hit of ray.
-  Interaction interaction(const Ray& ray, const Hit& hit) const;
+  // Fills it (default-constructed) with what intersect() reports for Embree's hit of ray.
+  void interaction(const Ray& ray, const Hit& hit, Interaction& it) const;
 
   Scene scene_;
   RayScene rays_;
