@@ -116,15 +116,15 @@ LightSampler::LightSampler(const Light& l)
 
 bool LightSampler::may_light(const Vec3& ref) const {
   if (!bounded_) return true;
-  // A disk point q within bound_radius_ of the centre c sees ref at an angle to the axis of at
-  // least angle(ref − c) − asin(bound_radius_ / |ref − c|).
+  // A disk point q within R = bound_radius_ of the centre c sees ref at an angle to the axis of
+  // at least angle(ref − c) − β with sin β = R / d, d = |ref − c|; ref is lit only if that is
+  // within the cone's half-angle α: v·axis ≥ cos(α + β) d = cos α √(d² − R²) − sin α R.
   const Vec3 v = ref - light_.position;
+  const float r2 = bound_radius_ * bound_radius_;
   const float d2 = glm::dot(v, v);
-  if (!(d2 > bound_radius_ * bound_radius_)) return true;
-  const float d = std::sqrt(d2);
-  const float sin_b = bound_radius_ / d;
-  const float cos_b = std::sqrt(1.0f - sin_b * sin_b);
-  return glm::dot(v, light_.direction) >= (bound_cos_ * cos_b - bound_sin_ * sin_b) * d;
+  if (!(d2 > r2)) return true;
+  return glm::dot(v, light_.direction) + bound_sin_ * bound_radius_ >=
+         bound_cos_ * std::sqrt(d2 - r2);
 }
 
 Rgb LightSampler::radiance(const Vec3& to_viewer) const {

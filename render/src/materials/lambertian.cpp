@@ -25,9 +25,15 @@ float lambert_pdf(const Vec3& wo, const Vec3& wi) {
 std::optional<BsdfSample> lambert_sample(const Rgb& albedo, const Vec3& wo, const Vec2& u) {
   if (!above(wo) || max_component(albedo) <= 0.0f) return std::nullopt;
   const Vec3 wi = sample_cosine_hemisphere(u);
-  if (!above(wi)) return std::nullopt;
-  // f cos / pdf = (albedo / π) cos / (cos / π): exactly the albedo.
-  return BsdfSample{wi, albedo, cosine_hemisphere_pdf(wi.z), false};
+  std::optional<BsdfSample> out;
+  if (!above(wi)) return out;
+  // Filled in place: a sample built apart and copied into the optional is read back with wider
+  // loads than its stores (a stall on every bounce).
+  BsdfSample& s = out.emplace();
+  s.wi = wi;
+  s.weight = albedo;  // f cos / pdf = (albedo / π) cos / (cos / π): exactly the albedo
+  s.pdf = cosine_hemisphere_pdf(wi.z);
+  return out;
 }
 
 class Lambertian final : public Material {
