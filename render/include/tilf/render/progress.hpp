@@ -1,8 +1,8 @@
 #pragma once
 // Long work made visible: a count of units done towards a total, advanced by the threads that
-// do the work (one relaxed atomic add per unit: a row of samples, a probe, a frame), and a
-// reporter that shows it on stderr from a thread of its own while it lives. No callback runs
-// on the workers, so counting costs nothing measurable.
+// do the work (one relaxed atomic add per batch of units: a tile of samples, a probe, a frame),
+// and a reporter that shows it on stderr from a thread of its own while it lives. No callback
+// runs on the workers, so counting costs nothing measurable.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
