@@ -18,6 +18,17 @@ TriangleMesh rect_emitter(const Light& l) {
   return m;
 }
 
+// The unit geometric normal of every triangle, as the right-hand rule of its winding gives it.
+std::vector<Vec3> face_normals(const TriangleMesh& m) {
+  std::vector<Vec3> normals;
+  normals.reserve(m.indices.size());
+  for (const glm::uvec3& tri : m.indices) {
+    normals.push_back(glm::normalize(glm::cross(m.positions[tri.y] - m.positions[tri.x],
+                                                m.positions[tri.z] - m.positions[tri.x])));
+  }
+  return normals;
+}
+
 }  // namespace
 
 RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
@@ -34,8 +45,10 @@ RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
     std::uint32_t id = RTC_INVALID_GEOMETRY_ID;
     if (s.is_sphere) {
       id = rays_.add_spheres(std::span(&s.sphere.center, 1), std::span(&s.sphere.radius, 1));
+      face_normals_.emplace_back();
     } else {
       id = rays_.add_triangles(s.mesh.positions, s.mesh.indices);
+      face_normals_.push_back(face_normals(s.mesh));
     }
     add_ref(id, {static_cast<int>(i), -1});
   }
@@ -66,18 +79,37 @@ RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
 
 std::optional<Interaction> RenderScene::intersect(const Ray& ray) const {
   const auto hit = rays_.intersect(ray);
-  if (!hit) return std::nullopt;
-  const GeomRef& ref = geoms_[hit->geom_id];
-  Interaction it;
-  it.t = hit->t;
-  it.p = ray.origin + hit->t * ray.dir;
+  std::optional<Interaction> out;
+  if (hit) interaction(ray, *hit, out.emplace());  // filled in place: no copy on the way out
+  return out;
+}
+
+void RenderScene::intersect(std::span<const Ray> rays, std::span<std::optional<Interaction>> out,
+                            RayScene::Coherence coherence) const {
+  std::array<Hit, 256> hits;
+  for (std::size_t start = 0; start < rays.size(); start += hits.size()) {
+    const auto chunk = rays.subspan(start, std::min(hits.size(), rays.size() - start));
+    rays_.intersect(chunk, hits, coherence);
+    for (std::size_t i = 0; i < chunk.size(); ++i) {
+      if (hits[i].valid())
+        interaction(chunk[i], hits[i], out[start + i].emplace());
+      else
+        out[start + i].reset();
+    }
+  }
+}
+
+void RenderScene::interaction(const Ray& ray, const Hit& hit, Interaction& it) const {
+  const GeomRef& ref = geoms_[hit.geom_id];
+  it.t = hit.t;
+  it.p = ray.origin + hit.t * ray.dir;
   it.light = ref.light;
   it.surface = ref.surface;
   if (ref.light >= 0) {
     const Light& l = scene_.lights[ref.light];
     it.ng = l.type == LightType::Point ? glm::normalize(it.p - l.position) : l.direction;
     it.ns = it.ng;
-    return it;
+    return;
   }
   const Surface& s = scene_.surfaces[ref.surface];
   it.material = scene_.materials[s.material].get();
@@ -89,28 +121,31 @@ std::optional<Interaction> RenderScene::intersect(const Ray& ray) const {
     it.ns = n;
     it.uv = Vec2(0.5f + std::atan2(n.x, -n.z) / (2.0f * kPi),
                  std::acos(std::clamp(n.y, -1.0f, 1.0f)) / kPi);
-    return it;
+    return;
   }
   const TriangleMesh& m = s.mesh;
-  const glm::uvec3 tri = m.indices[hit->prim_id];
-  const float b1 = hit->uv.x, b2 = hit->uv.y, b0 = 1.0f - b1 - b2;
+  const glm::uvec3 tri = m.indices[hit.prim_id];
+  const float b1 = hit.uv.x, b2 = hit.uv.y, b0 = 1.0f - b1 - b2;
   it.p = b0 * m.positions[tri.x] + b1 * m.positions[tri.y] + b2 * m.positions[tri.z];
-  it.ng = glm::normalize(
-      glm::cross(m.positions[tri.y] - m.positions[tri.x], m.positions[tri.z] - m.positions[tri.x]));
+  it.ng = face_normals_[ref.surface][hit.prim_id];
   it.ns = it.ng;
   if (!m.normals.empty()) {
     const Vec3 n = b0 * m.normals[tri.x] + b1 * m.normals[tri.y] + b2 * m.normals[tri.z];
     if (glm::dot(n, n) > 0.0f) it.ns = glm::normalize(n);
   }
   it.uv = m.uvs.empty() ? Vec2(b1, b2) : b0 * m.uvs[tri.x] + b1 * m.uvs[tri.y] + b2 * m.uvs[tri.z];
-  return it;
 }
 
 bool RenderScene::occluded(const Vec3& a, const Vec3& b) const {
+  const auto ray = segment(a, b);
+  return ray && rays_.occluded(*ray);
+}
+
+std::optional<Ray> RenderScene::segment(const Vec3& a, const Vec3& b) const {
   const Vec3 d = b - a;
   const float dist = glm::length(d);
-  if (!(dist > 2.0f * epsilon_)) return false;
-  return rays_.occluded(Ray{a, d / dist, epsilon_, dist - 2.0f * epsilon_});
+  if (!(dist > 2.0f * epsilon_)) return std::nullopt;
+  return Ray{a, d / dist, epsilon_, dist - 2.0f * epsilon_};
 }
 
 }  // namespace tilf
