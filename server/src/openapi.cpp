@@ -324,7 +324,7 @@ constexpr const char* kDocument = R"json({
               "parameters": [{"$ref": "#/components/parameters/id"}],
               "responses": {"200": {"description": "OK", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Session"}}}},
                             "404": {"$ref": "#/components/responses/NotFound"}}},
-      "delete": {"operationId": "deleteSession", "summary": "Stop a session (its changes so far stay on the timeline). Replicas on one PostgreSQL timeline: any replica stops any session; the answer waits, a few seconds at most, for the replica running it to stop it.",
+      "delete": {"operationId": "deleteSession", "summary": "Stop a session (its changes so far stay on the timeline). Replicas on one PostgreSQL timeline: any replica stops any session; the answer waits, a few seconds at most, for the replica running it to stop it; while the database is away the stop is refused (503) and the session runs on.",
                  "security": [{"bearerAuth": []}],
                  "parameters": [{"$ref": "#/components/parameters/id"}],
                  "responses": {"200": {"description": "Stopped", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Session"}}}},

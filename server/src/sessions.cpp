@@ -347,13 +347,17 @@ std::optional<SessionInfo> Sessions::get(const std::string& id) const {
 }
 
 std::optional<SessionInfo> Sessions::stop(const std::string& id) {
+  // Shared, the stop is recorded before anything stops: whoever takes the session over then
+  // ends it rather than resuming it. While the store is away this throws (TimelineError) and
+  // the session runs on, so that no stop is acknowledged that a replica could undo.
+  const bool recorded = store_->shared() && store_->request_stop(id);
   if (const auto s = find(id)) {
     // Joined outside mutex_: the session's last callbacks may still be running.
     s->request_stop();
     s->join();
     return s->snapshot();
   }
-  if (!store_->shared() || !store_->request_stop(id)) return std::nullopt;
+  if (!recorded) return std::nullopt;
   // Its replica notices within a poll; one that is gone left it to request_stop().
   const auto deadline = std::chrono::steady_clock::now() + 5 * options_.poll;
   std::optional<SessionInfo> info = store_->get(id);

@@ -780,5 +780,40 @@ TEST_F(Postgres, ARunnerWhoseHoldIsCutStopsAndTheOtherGoesOn) {
   EXPECT_EQ(b.running(), 0u);
 }
 
+// A stop is acknowledged only once it is recorded: while the database is away it is refused
+// (TimelineError, the API's 503) and the session is not ended, since after the database came
+// back another replica would resume a session whose end it never saw.
+TEST_F(Postgres, AStopIsRefusedWhileTheDatabaseIsAwayAndHoldsOnceItIsBack) {
+  SessionsOptions options;
+  options.media_root = looped_media(temp_dir("pg-sessions-away"));
+  options.shared_db = database();
+  options.poll = 200ms;
+  const auto ignore = [](const LightState&, std::int64_t, const std::string&) {};
+  Sessions a(ignore, options);
+  std::ifstream config(kRoot / "deploy/scenes/studio/tracking.json");
+  const std::string id = a.start({"replay://clip.mkv?loop=1", nlohmann::json::parse(config)});
+  ASSERT_TRUE(wait_until(10s, [&] { return a.get(id)->frames >= 2; }));
+
+  cluster().crash();
+  EXPECT_THROW(a.stop(id), TimelineError);
+  cluster().start();
+  // Back: A (the only replica) runs the session again, and a stop now holds for every replica.
+  ASSERT_TRUE(wait_until(20s, [&] {
+    try {
+      return a.running() == 1 && a.get(id)->state == SessionState::Running;
+    } catch (const TimelineError&) {
+      return false;  // reconnecting
+    }
+  }));
+  const auto stopped = a.stop(id);
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(stopped->state, SessionState::Stopped);
+  Sessions b(ignore, options);
+  EXPECT_TRUE(wait_until(5s, [&] { return b.get(id)->state == SessionState::Stopped; }));
+  std::this_thread::sleep_for(4 * options.poll);  // B's steward had rounds to adopt it in
+  EXPECT_EQ(b.running(), 0u);
+  EXPECT_EQ(a.running(), 0u);
+}
+
 }  // namespace
 }  // namespace tilf::server::test

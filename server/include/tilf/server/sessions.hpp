@@ -116,7 +116,8 @@ class Sessions {
   std::optional<SessionInfo> get(const std::string& id) const;
   // Stops the session and joins its thread; nullopt for an unknown id. Idempotent. Shared, of
   // a session another replica runs: asks it to stop and waits (a few seconds at most) until
-  // it has.
+  // it has. Shared, the stop is recorded first: TimelineError, nothing stopped, while the
+  // database is away.
   std::optional<SessionInfo> stop(const std::string& id);
   // Stops every session this process runs. Shared, they are handed over rather than ended:
   // left running in the table, for another replica (or this one restarted) to take over.
