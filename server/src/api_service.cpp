@@ -187,10 +187,7 @@ ApiService::ApiService(TemporalIlf& temporal, const ApiOptions& options)
   // timeline past it (two sessions at once): then it lands at the timeline's end. A replay
   // faster than real time (pace=asap) runs ahead of the clock: its changes land at most now.
   ChangeSink sink = [&ctx](const LightState& state, std::int64_t t_ns, const std::string& id) {
-    const std::int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                 std::chrono::system_clock::now().time_since_epoch())
-                                 .count();
-    Change change{state, std::min(t_ns, now), nullptr};
+    Change change{state, std::min(t_ns, wall_clock_ns()), nullptr};
     try {
       ctx.temporal.post(change, "session/" + id);
     } catch (const ChangeError& e) {

@@ -28,12 +28,6 @@ class SoloSessionStore final : public SessionStore {
 
 }  // namespace
 
-std::int64_t wall_clock_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 std::unique_ptr<SessionStore> solo_session_store() {
   return std::make_unique<SoloSessionStore>();
 }

@@ -74,8 +74,6 @@ class SessionStore {
   virtual std::vector<Orphan> orphans(std::size_t n, const std::set<std::string>& mine) = 0;
 };
 
-std::int64_t wall_clock_ns();  // ns since the Unix epoch
-
 // A process alone: its sessions are in its memory only.
 std::unique_ptr<SessionStore> solo_session_store();
 // The table tilf_sessions of the PostgreSQL database at url (created if missing); ended

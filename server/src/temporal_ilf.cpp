@@ -18,12 +18,6 @@
 namespace tilf::server {
 namespace {
 
-std::int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 // The posted state with each completed tangent written beside its direction (the rest as
 // posted): a replay merges stored changes as exactly as the worker does.
 void with_tangents(nlohmann::json& state, const LightState& change) {
@@ -47,7 +41,7 @@ bool same_lights(const Scene& a, const Scene& b) {
 
 // A change's t may not be so far ahead of the clock that it would hold back every later change.
 void check_skew(std::int64_t t_ns, double max_future_skew) {
-  const double ahead = static_cast<double>(t_ns - now_ns()) * 1e-9;
+  const double ahead = static_cast<double>(t_ns - wall_clock_ns()) * 1e-9;
   if (ahead > max_future_skew) {
     char buf[160];
     std::snprintf(buf, sizeof buf,
@@ -600,7 +594,7 @@ Accepted TemporalIlf::post(const Change& posted, const std::string& source) {
       continue;
     }
     const std::size_t additions = s.check_light_limits(change, next);
-    const std::int64_t t = posted.t_ns.value_or(std::max(now_ns(), s.pending_t));
+    const std::int64_t t = posted.t_ns.value_or(std::max(wall_clock_ns(), s.pending_t));
     nlohmann::json record = posted.posted.is_null() ? to_json(posted.lights) : posted.posted;
     if (record.contains("lights")) with_tangents(record, change);
     // The event's place in the order is fixed here; the disk sync happens outside the lock, so

@@ -11,13 +11,17 @@ TimelineEvent Timeline::append(std::int64_t t_ns, const std::string& source,
   return commit(stage(t_ns, source, state));
 }
 
+std::int64_t wall_clock_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
 std::uint64_t Timeline::stage(std::int64_t t_ns, const std::string& source,
                               const nlohmann::json& state, std::optional<std::uint64_t> basis) {
   TimelineEvent e;
   e.t_ns = t_ns;
-  e.received_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                      std::chrono::system_clock::now().time_since_epoch())
-                      .count();
+  e.received_ns = wall_clock_ns();
   e.source = source;
   e.state = state;
   const std::lock_guard lock(stage_mutex_);

@@ -135,6 +135,9 @@ class Timeline {
   CommitStats stats_;
 };
 
+// The clock of the timeline's times: ns since the Unix epoch, now.
+std::int64_t wall_clock_ns();
+
 // The store --db names: "postgresql://…" or "postgres://…" (libpq's URI form) is PostgreSQL,
 // anything else a SQLite file (created if missing). Throws TimelineError.
 std::unique_ptr<Timeline> open_timeline(const std::string& db, const TimelineOptions& options = {});
