@@ -215,15 +215,15 @@ void PathTracer::resolve_shadow(Path& p, bool blocked) const {
 // BSDF sampling of the next direction, then Russian roulette.
 void PathTracer::sample_next(Path& p, const Interaction& hit, const Shading& shading) const {
   const float u_lobe = p.rng.uniform();
-  const auto bs = shading.mat.sample(shading.wo_local, hit.uv, u_lobe, p.rng.uniform2());
-  const Vec3 wi = bs ? shading.frame.to_world(bs->wi) : Vec3(0.0f);
-  if (!bs || glm::dot(wi, shading.ng) <= 0.0f) {  // reflection only: not below the surface
+  const BsdfSample bs = shading.mat.sample(shading.wo_local, hit.uv, u_lobe, p.rng.uniform2());
+  const Vec3 wi = bs.valid() ? shading.frame.to_world(bs.wi) : Vec3(0.0f);
+  if (!bs.valid() || glm::dot(wi, shading.ng) <= 0.0f) {  // reflection only: not below the surface
     p.done = true;
     return;
   }
-  p.beta *= bs->weight;
-  p.specular = bs->delta;
-  p.prev_pdf = bs->pdf;
+  p.beta *= bs.weight;
+  p.specular = bs.delta;
+  p.prev_pdf = bs.pdf;
   p.prev_p = hit.p;
   p.ray = Ray{offset_origin(hit.p, shading.ng, wi, scene_.epsilon()), wi};
   if (p.depth + 1 >= options_.rr_start_depth) {

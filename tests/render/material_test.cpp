@@ -90,26 +90,26 @@ SampleStats sample_stats(const Material& m, const Vec3& wo, std::uint64_t seed, 
     const float u_lobe = rng.uniform();
     const Vec2 u = rng.uniform2();
     const auto s = m.sample(wo, kUv, u_lobe, u);
-    if (!s) continue;
+    if (!s.valid()) continue;
     ++accepted;
     const bool valid_weight =
-        is_finite(s->weight) && s->weight.r >= 0.0f && s->weight.g >= 0.0f && s->weight.b >= 0.0f;
-    if (!valid_weight || !(s->pdf > 0.0f) || !std::isfinite(s->pdf)) {
+        is_finite(s.weight) && s.weight.r >= 0.0f && s.weight.g >= 0.0f && s.weight.b >= 0.0f;
+    if (!valid_weight || !(s.pdf > 0.0f) || !std::isfinite(s.pdf)) {
       ++st.invalid;
       continue;
     }
-    if (!(s->wi.z > 0.0f)) ++st.below;
-    if (!s->delta) {
-      const float p = m.pdf(wo, s->wi, kUv);
-      const Rgb f = m.eval(wo, s->wi, kUv);
-      bool ok = close_rel(s->pdf, p, 1e-4);
+    if (!(s.wi.z > 0.0f)) ++st.below;
+    if (!s.delta) {
+      const float p = m.pdf(wo, s.wi, kUv);
+      const Rgb f = m.eval(wo, s.wi, kUv);
+      bool ok = close_rel(s.pdf, p, 1e-4);
       for (int c = 0; c < 3; ++c)
-        ok = ok && close_rel(s->weight[c], f[c] / p, 1e-4);
+        ok = ok && close_rel(s.weight[c], f[c] / p, 1e-4);
       if (!ok) ++st.inconsistent;
     }
     for (int c = 0; c < 3; ++c) {
-      sum[c] += s->weight[c];
-      sum2[c] += static_cast<double>(s->weight[c]) * s->weight[c];
+      sum[c] += s.weight[c];
+      sum2[c] += static_cast<double>(s.weight[c]) * s.weight[c];
     }
   }
   for (int c = 0; c < 3; ++c) {
@@ -417,12 +417,12 @@ void expect_histogram_matches_pdf(const Material& m, const Vec3& wo, std::uint64
   for (int n = 0; n < kSamples; ++n) {
     const float u_lobe = rng.uniform();
     const auto s = m.sample(wo, kUv, u_lobe, rng.uniform2());
-    if (!s) {
+    if (!s.valid()) {
       observed.back() += 1.0;
       continue;
     }
-    const double theta = std::acos(std::clamp(static_cast<double>(s->wi.z), -1.0, 1.0));
-    double phi = std::atan2(s->wi.y, s->wi.x);
+    const double theta = std::acos(std::clamp(static_cast<double>(s.wi.z), -1.0, 1.0));
+    double phi = std::atan2(s.wi.y, s.wi.x);
     if (phi < 0.0) phi += 2.0 * std::numbers::pi;
     const int i = std::min(kTheta - 1, static_cast<int>(theta / dtheta));
     const int j = std::min(kPhi - 1, static_cast<int>(phi / dphi));
@@ -495,7 +495,7 @@ TEST(Material, DegenerateDirectionsGiveZerosNeverNaN) {
       EXPECT_EQ(m->pdf(good, w, kUv), 0.0f);
       for (int i = 0; i < 16; ++i) {
         const float u_lobe = rng.uniform();
-        EXPECT_FALSE(m->sample(w, kUv, u_lobe, rng.uniform2()).has_value());
+        EXPECT_FALSE(m->sample(w, kUv, u_lobe, rng.uniform2()).valid());
       }
     }
   }
@@ -523,13 +523,13 @@ TEST(Material, ExtremeParametersAndCornersStayFinite) {
       for (const Vec2& u : corners) {
         for (const float u_lobe : {0.0f, 0.5f, kAlmostOne}) {
           const auto s = m->sample(wo, kUv, u_lobe, u);
-          if (!s) continue;
-          EXPECT_TRUE(is_finite(s->wi) && is_finite(s->weight));
-          EXPECT_GE(std::min({s->weight.r, s->weight.g, s->weight.b}), 0.0f);
-          EXPECT_TRUE(s->pdf > 0.0f && std::isfinite(s->pdf));
-          EXPECT_GT(s->wi.z, 0.0f);
-          const Rgb f = m->eval(wo, s->wi, kUv);
-          EXPECT_TRUE(is_finite(f) && std::isfinite(m->pdf(wo, s->wi, kUv)));
+          if (!s.valid()) continue;
+          EXPECT_TRUE(is_finite(s.wi) && is_finite(s.weight));
+          EXPECT_GE(std::min({s.weight.r, s.weight.g, s.weight.b}), 0.0f);
+          EXPECT_TRUE(s.pdf > 0.0f && std::isfinite(s.pdf));
+          EXPECT_GT(s.wi.z, 0.0f);
+          const Rgb f = m->eval(wo, s.wi, kUv);
+          EXPECT_TRUE(is_finite(f) && std::isfinite(m->pdf(wo, s.wi, kUv)));
         }
       }
       for (const Vec3& wi : wos) {
@@ -559,17 +559,17 @@ TEST(Material, MirrorReflectsExactly) {
     if (wo.z < 1e-3f) continue;
     const float u_lobe = rng.uniform();
     const auto s = m->sample(wo, kUv, u_lobe, rng.uniform2());
-    ASSERT_TRUE(s.has_value());
-    EXPECT_EQ(s->wi, Vec3(-wo.x, -wo.y, wo.z));
-    EXPECT_EQ(s->weight, reflectance);
-    EXPECT_EQ(s->pdf, 1.0f);
-    EXPECT_TRUE(s->delta);
-    EXPECT_EQ(m->eval(wo, s->wi, kUv), Rgb(0.0f));
-    EXPECT_EQ(m->pdf(wo, s->wi, kUv), 0.0f);
+    ASSERT_TRUE(s.valid());
+    EXPECT_EQ(s.wi, Vec3(-wo.x, -wo.y, wo.z));
+    EXPECT_EQ(s.weight, reflectance);
+    EXPECT_EQ(s.pdf, 1.0f);
+    EXPECT_TRUE(s.delta);
+    EXPECT_EQ(m->eval(wo, s.wi, kUv), Rgb(0.0f));
+    EXPECT_EQ(m->pdf(wo, s.wi, kUv), 0.0f);
   }
-  EXPECT_EQ(make_mirror(Rgb(2.0f))->sample(direction_at(0.5f), kUv, 0.5f, Vec2(0.5f))->weight,
+  EXPECT_EQ(make_mirror(Rgb(2.0f))->sample(direction_at(0.5f), kUv, 0.5f, Vec2(0.5f)).weight,
             Rgb(1.0f));
-  EXPECT_FALSE(make_mirror(Rgb(0.0f))->sample(direction_at(0.5f), kUv, 0.5f, Vec2(0.5f)));
+  EXPECT_FALSE(make_mirror(Rgb(0.0f))->sample(direction_at(0.5f), kUv, 0.5f, Vec2(0.5f)).valid());
 }
 
 TEST(Material, OnlyTheMirrorIsDelta) {
@@ -635,8 +635,8 @@ TEST(Material, TexturedLambertianIsBilinearAndWraps) {
   const Vec3 wi = direction_at(0.6f);
   expect_rgb_near(m->eval(wo, wi, {0.5f, 0.5f}), mean * (0.6f / kPi), 1e-6f);
   const auto s = m->sample(wo, {0.5f, 0.5f}, 0.5f, Vec2(0.3f, 0.7f));
-  ASSERT_TRUE(s.has_value());
-  expect_rgb_near(s->weight, mean, 1e-6f);
+  ASSERT_TRUE(s.valid());
+  expect_rgb_near(s.weight, mean, 1e-6f);
 }
 
 TEST(Material, TexturedLambertianClampsAndSurvivesBadInput) {

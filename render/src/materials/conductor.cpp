@@ -27,20 +27,19 @@ class Conductor final : public Material {
     return mf::visible_reflection_pdf(wo, glm::normalize(wo + wi), alpha_);
   }
 
-  std::optional<BsdfSample> sample(const Vec3& wo, const Vec2&, float,
-                                   const Vec2& u) const override {
-    if (!mf::above(wo)) return std::nullopt;
+  BsdfSample sample(const Vec3& wo, const Vec2&, float, const Vec2& u) const override {
+    if (!mf::above(wo)) return {};
     const Vec3 wi = mf::reflect(wo, mf::sample_visible_normal(wo, alpha_, u));
-    if (!mf::above(wi)) return std::nullopt;  // reflected below the horizon: shadowed, absorbed
+    if (!mf::above(wi)) return {};  // reflected below the horizon: shadowed, absorbed
     // The half vector recomputed from wi, as pdf() does, so sample().pdf equals pdf(wo, wi).
     const Vec3 h = glm::normalize(wo + wi);
     const float density = mf::visible_reflection_pdf(wo, h, alpha_);
-    if (!(density > 0.0f) || !std::isfinite(density)) return std::nullopt;
+    if (!(density > 0.0f) || !std::isfinite(density)) return {};
     // eval / pdf with D and the 1/(4 wo.z) cancelled.
     const Rgb weight =
         mf::fresnel_schlick(f0_, glm::dot(wo, h)) * mf::smith_g2_over_g1(wo, wi, alpha_);
-    if (!(max_component(weight) > 0.0f)) return std::nullopt;
-    return BsdfSample{wi, weight, density, false};
+    if (!(max_component(weight) > 0.0f)) return {};
+    return BsdfSample{wi, density, weight, false};
   }
 
   std::optional<GlossyLobe> glossy_lobe() const override {

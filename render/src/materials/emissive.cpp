@@ -16,8 +16,7 @@ class Emissive final : public Material {
   float pdf(const Vec3& wo, const Vec3& wi, const Vec2& uv) const override {
     return base_->pdf(wo, wi, uv);
   }
-  std::optional<BsdfSample> sample(const Vec3& wo, const Vec2& uv, float u_lobe,
-                                   const Vec2& u) const override {
+  BsdfSample sample(const Vec3& wo, const Vec2& uv, float u_lobe, const Vec2& u) const override {
     return base_->sample(wo, uv, u_lobe, u);
   }
   bool is_delta() const override { return base_->is_delta(); }

@@ -22,18 +22,15 @@ float lambert_pdf(const Vec3& wo, const Vec3& wi) {
   return reflects(wo, wi) ? cosine_hemisphere_pdf(wi.z) : 0.0f;
 }
 
-std::optional<BsdfSample> lambert_sample(const Rgb& albedo, const Vec3& wo, const Vec2& u) {
-  if (!above(wo) || max_component(albedo) <= 0.0f) return std::nullopt;
+BsdfSample lambert_sample(const Rgb& albedo, const Vec3& wo, const Vec2& u) {
+  BsdfSample s;
+  if (!above(wo) || max_component(albedo) <= 0.0f) return s;
   const Vec3 wi = sample_cosine_hemisphere(u);
-  std::optional<BsdfSample> out;
-  if (!above(wi)) return out;
-  // Filled in place: a sample built apart and copied into the optional is read back with wider
-  // loads than its stores (a stall on every bounce).
-  BsdfSample& s = out.emplace();
+  if (!above(wi)) return s;
   s.wi = wi;
-  s.weight = albedo;  // f cos / pdf = (albedo / π) cos / (cos / π): exactly the albedo
   s.pdf = cosine_hemisphere_pdf(wi.z);
-  return out;
+  s.weight = albedo;  // f cos / pdf = (albedo / π) cos / (cos / π): exactly the albedo
+  return s;
 }
 
 class Lambertian final : public Material {
@@ -47,8 +44,7 @@ class Lambertian final : public Material {
   float pdf(const Vec3& wo, const Vec3& wi, const Vec2&) const override {
     return lambert_pdf(wo, wi);
   }
-  std::optional<BsdfSample> sample(const Vec3& wo, const Vec2&, float,
-                                   const Vec2& u) const override {
+  BsdfSample sample(const Vec3& wo, const Vec2&, float, const Vec2& u) const override {
     return lambert_sample(albedo_, wo, u);
   }
   Rgb diffuse_albedo(const Vec2&) const override { return albedo_; }
@@ -70,8 +66,7 @@ class TexturedLambertian final : public Material {
   float pdf(const Vec3& wo, const Vec3& wi, const Vec2&) const override {
     return lambert_pdf(wo, wi);
   }
-  std::optional<BsdfSample> sample(const Vec3& wo, const Vec2& uv, float,
-                                   const Vec2& u) const override {
+  BsdfSample sample(const Vec3& wo, const Vec2& uv, float, const Vec2& u) const override {
     return lambert_sample(albedo(uv), wo, u);
   }
   Rgb diffuse_albedo(const Vec2& uv) const override { return albedo(uv); }

@@ -15,9 +15,9 @@ class Mirror final : public Material {
   Rgb eval(const Vec3&, const Vec3&, const Vec2&) const override { return Rgb(0.0f); }
   float pdf(const Vec3&, const Vec3&, const Vec2&) const override { return 0.0f; }
 
-  std::optional<BsdfSample> sample(const Vec3& wo, const Vec2&, float, const Vec2&) const override {
-    if (!microfacet::above(wo) || !(max_component(reflectance_) > 0.0f)) return std::nullopt;
-    return BsdfSample{Vec3(-wo.x, -wo.y, wo.z), reflectance_, 1.0f, true};
+  BsdfSample sample(const Vec3& wo, const Vec2&, float, const Vec2&) const override {
+    if (!microfacet::above(wo) || !(max_component(reflectance_) > 0.0f)) return {};
+    return BsdfSample{Vec3(-wo.x, -wo.y, wo.z), 1.0f, reflectance_, true};
   }
 
   bool is_delta() const override { return true; }

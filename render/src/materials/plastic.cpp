@@ -38,20 +38,19 @@ class Plastic final : public Material {
     return pdf_reflecting(wo, wi, specular_probability(wo));
   }
 
-  std::optional<BsdfSample> sample(const Vec3& wo, const Vec2&, float u_lobe,
-                                   const Vec2& u) const override {
-    if (!mf::above(wo)) return std::nullopt;
+  BsdfSample sample(const Vec3& wo, const Vec2&, float u_lobe, const Vec2& u) const override {
+    if (!mf::above(wo)) return {};
     const float p_spec = specular_probability(wo);
     const Vec3 wi = u_lobe < p_spec ? mf::reflect(wo, mf::sample_visible_normal(wo, alpha_, u))
                                     : sample_cosine_hemisphere(u);
-    if (!mf::above(wi)) return std::nullopt;
+    if (!mf::above(wi)) return {};
     // One-sample MIS over the two lobes: the weight uses the whole BSDF and the mixture pdf,
     // whichever lobe produced wi.
     const float density = pdf_reflecting(wo, wi, p_spec);
-    if (!(density > 0.0f) || !std::isfinite(density)) return std::nullopt;
+    if (!(density > 0.0f) || !std::isfinite(density)) return {};
     const Rgb weight = eval_reflecting(wo, wi) / density;
-    if (!is_finite(weight) || !(max_component(weight) > 0.0f)) return std::nullopt;
-    return BsdfSample{wi, weight, density, false};
+    if (!is_finite(weight) || !(max_component(weight) > 0.0f)) return {};
+    return BsdfSample{wi, density, weight, false};
   }
 
   std::optional<GlossyLobe> glossy_lobe() const override {

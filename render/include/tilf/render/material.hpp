@@ -22,11 +22,16 @@ struct GlossyLobe {
   Rgb f0{0.0f};            // Conductor: reflectance at normal incidence
 };
 
+// A direction sampled by a material; pdf 0 (the default) says the path was absorbed. Returned by
+// value and laid out in 16-byte rows (wi and pdf, then weight and delta): a sample the material
+// writes in whole rows is read back without a load straddling two stores, which a std::optional
+// around it (built apart, then copied with its flag) did not allow on every bounce.
 struct BsdfSample {
   Vec3 wi{0.0f};
-  Rgb weight{0.0f};  // f · |cos θi| / pdf (for delta lobes: the lobe's reflectance)
   float pdf = 0.0f;  // solid-angle density; for delta lobes the probability of picking the lobe
+  Rgb weight{0.0f};  // f · |cos θi| / pdf (for delta lobes: the lobe's reflectance)
   bool delta = false;
+  bool valid() const { return pdf > 0.0f; }
 };
 
 class Material {
@@ -37,9 +42,8 @@ class Material {
   virtual Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2& uv) const = 0;
   // Solid-angle density with which sample() picks wi, non-delta lobes only.
   virtual float pdf(const Vec3& wo, const Vec3& wi, const Vec2& uv) const = 0;
-  // u_lobe picks a lobe where there are several; u warps within it. Empty: absorbed.
-  virtual std::optional<BsdfSample> sample(const Vec3& wo, const Vec2& uv, float u_lobe,
-                                           const Vec2& u) const = 0;
+  // u_lobe picks a lobe where there are several; u warps within it. Not valid(): absorbed.
+  virtual BsdfSample sample(const Vec3& wo, const Vec2& uv, float u_lobe, const Vec2& u) const = 0;
 
   // True when every lobe is a delta (perfect mirror): no light sampling pays there.
   virtual bool is_delta() const { return false; }
