@@ -117,7 +117,8 @@ SurfaceAtlas::Lobe SurfaceAtlas::tabulate_lobe(MaterialPtr material) {
       for (int j = 0; j < kGrid; ++j) {
         const Vec2 u((static_cast<float>(i) + 0.5f) / kGrid,
                      (static_cast<float>(j) + 0.5f) / kGrid);
-        if (const auto s = material->sample(wo, Vec2(0.0f), 0.5f, u); s.valid() && is_finite(s.weight))
+        if (const auto s = material->sample(wo, Vec2(0.0f), 0.5f, u);
+            s.valid() && is_finite(s.weight))
           sum += s.weight;
       }
     lobe.albedo[b] = glm::clamp(sum / static_cast<float>(kGrid * kGrid), Rgb(0.0f), Rgb(1.0f));
