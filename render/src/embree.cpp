@@ -1,7 +1,5 @@
 #include <tilf/render/embree.hpp>
 
-#include <emmintrin.h>
-
 #include <algorithm>
 #include <array>
 #include <bit>
@@ -15,6 +13,10 @@ static_assert(tilf::kNoGeometry == RTC_INVALID_GEOMETRY_ID);
 namespace tilf {
 namespace {
 
+using embree_detail::from_rtc;
+using embree_detail::valid;
+using embree_detail::write_rtc;
+
 void throw_on_error(RTCDevice device, const char* what) {
   const RTCError err = rtcGetDeviceError(device);
   if (err != RTC_ERROR_NONE) {
@@ -23,50 +25,8 @@ void throw_on_error(RTCDevice device, const char* what) {
   }
 }
 
-// Debian's Embree is built with assertions: a NaN/Inf ray aborts the process. Such rays are
-// answered as misses before they reach Embree.
-bool valid(const Ray& r) {
-  constexpr float kLarge = 1e18f;  // below Embree's FLT_LARGE bound on origins
-  return is_finite(r.origin) && is_finite(r.dir) &&
-         glm::all(glm::lessThan(glm::abs(r.origin), Vec3(kLarge))) && !std::isnan(r.tnear) &&
-         !std::isnan(r.tfar) && r.tnear >= 0.0f;
-}
-
-// Embree reads a ray with 16-byte loads; a ray written just before as separate floats would
-// stall each of them (a store cannot forward to a wider load), so whole 16-byte rows are
-// stored: org + tnear, dir + time, tfar + mask + id + flags.
-static_assert(offsetof(RTCRay, tnear) == 12 && offsetof(RTCRay, time) == 28 &&
-              offsetof(RTCRay, flags) == 44 && sizeof(RTCRay) == 48);
-static_assert(offsetof(RTCRayHit, hit) == 48 && offsetof(RTCHit, v) == 16 &&
-              offsetof(RTCHit, instID) == 28 && sizeof(RTCRayHit) == 80);
-
-void write_rtc(const Ray& r, RTCRay& out) {
-  _mm_store_ps(&out.org_x, _mm_setr_ps(r.origin.x, r.origin.y, r.origin.z, r.tnear));
-  _mm_store_ps(&out.dir_x, _mm_setr_ps(r.dir.x, r.dir.y, r.dir.z, 0.0f));
-  _mm_store_si128(reinterpret_cast<__m128i*>(&out.tfar),
-                  _mm_setr_epi32(std::bit_cast<int>(r.tfar), -1, 0, 0));  // mask: all
-}
-
-// The ray, and a hit that says "none" (geomID, primID and instID invalid).
-void write_rtc(const Ray& r, RTCRayHit& out) {
-  write_rtc(r, out.ray);
-  _mm_store_ps(&out.hit.Ng_x, _mm_setzero_ps());
-  _mm_store_si128(reinterpret_cast<__m128i*>(&out.hit.v), _mm_setr_epi32(0, -1, -1, -1));
-}
-
 // Stands in for an invalid ray in a batch: an empty interval that can hit nothing.
 constexpr Ray kEmptyRay{Vec3(0.0f), Vec3(0.0f, 0.0f, 1.0f), 0.0f, -1.0f};
-
-Hit from_rtc(const RTCRayHit& rh) {
-  Hit h;
-  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
-  h.t = rh.ray.tfar;
-  h.geom_id = rh.hit.geomID;
-  h.prim_id = rh.hit.primID;
-  h.uv = Vec2(rh.hit.u, rh.hit.v);
-  h.ng = Vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
-  return h;
-}
 
 }  // namespace
 
@@ -197,27 +157,6 @@ void RayScene::commit() {
   rtcCommitScene(scene_.get());
   throw_on_error(device_, "rtcCommitScene");
   committed_ = true;
-}
-
-std::optional<Hit> RayScene::intersect(const Ray& ray) const {
-  if (!valid(ray)) return std::nullopt;
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  RTCRayHit rh;
-  write_rtc(ray, rh);
-  rtcIntersect1(scene_.get(), &ctx, &rh);
-  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
-  return from_rtc(rh);
-}
-
-bool RayScene::occluded(const Ray& ray) const {
-  if (!valid(ray)) return false;
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  RTCRay r;
-  write_rtc(ray, r);
-  rtcOccluded1(scene_.get(), &ctx, &r);
-  return r.tfar == -INFINITY;  // Embree marks an occluded ray by setting tfar to -inf
 }
 
 namespace {

@@ -29,28 +29,51 @@ std::vector<Vec3> face_normals(const TriangleMesh& m) {
   return normals;
 }
 
+// Per triangle: the unit shading normal where the vertex normals give the same one over the
+// whole triangle, else zero (RenderScene::Geom::flat_normals).
+std::vector<Vec3> flat_normals(const TriangleMesh& m, const std::vector<Vec3>& face) {
+  if (m.normals.empty()) return face;
+  std::vector<Vec3> flat(m.indices.size(), Vec3(0.0f));
+  for (std::size_t i = 0; i < m.indices.size(); ++i) {
+    const glm::uvec3 tri = m.indices[i];
+    const Vec3 n = m.normals[tri.x];
+    if (n != m.normals[tri.y] || n != m.normals[tri.z]) continue;
+    flat[i] = glm::dot(n, n) > 0.0f ? glm::normalize(n) : face[i];
+  }
+  return flat;
+}
+
 }  // namespace
 
 RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
     : scene_(std::move(scene)), rays_(device) {
-  const auto add_ref = [this](std::uint32_t id, GeomRef ref) {
+  const auto add_ref = [this](std::uint32_t id, const Geom& g) {
     if (id >= geoms_.size()) geoms_.resize(id + 1);
-    geoms_[id] = ref;
+    geoms_[id] = g;
   };
+  // The Geoms point into these: sized once, never reallocated.
+  face_normals_.resize(scene_.surfaces.size());
+  flat_normals_.resize(scene_.surfaces.size());
   for (std::size_t i = 0; i < scene_.surfaces.size(); ++i) {
     const Surface& s = scene_.surfaces[i];
     if (s.material < 0 || static_cast<std::size_t>(s.material) >= scene_.materials.size()) {
       throw std::invalid_argument("surface '" + s.name + "': material index out of range");
     }
+    Geom g;
+    g.surface = static_cast<int>(i);
+    g.material = scene_.materials[s.material].get();
     std::uint32_t id = RTC_INVALID_GEOMETRY_ID;
     if (s.is_sphere) {
       id = rays_.add_spheres(std::span(&s.sphere.center, 1), std::span(&s.sphere.radius, 1));
-      face_normals_.emplace_back();
     } else {
       id = rays_.add_triangles(s.mesh.positions, s.mesh.indices);
-      face_normals_.push_back(face_normals(s.mesh));
+      face_normals_[i] = face_normals(s.mesh);
+      flat_normals_[i] = flat_normals(s.mesh, face_normals_[i]);
+      g.mesh = &s.mesh;
+      g.face_normals = face_normals_[i].data();
+      g.flat_normals = flat_normals_[i].data();
     }
-    add_ref(id, {static_cast<int>(i), -1});
+    add_ref(id, g);
   }
   for (std::size_t i = 0; i < scene_.lights.size(); ++i) {
     const Light& l = scene_.lights[i];
@@ -69,19 +92,14 @@ RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
         break;
       }
     }
-    add_ref(id, {-1, static_cast<int>(i)});
+    Geom g;
+    g.light = static_cast<int>(i);
+    add_ref(id, g);
   }
   rays_.commit();
   const Bounds3 b = rays_.bounds();
   const float extent = b.empty() ? 1.0f : max_component(b.extent());
   epsilon_ = std::max(1e-5f, 1e-5f * extent);
-}
-
-std::optional<Interaction> RenderScene::intersect(const Ray& ray) const {
-  const auto hit = rays_.intersect(ray);
-  std::optional<Interaction> out;
-  if (hit) interaction(ray, *hit, out.emplace());  // filled in place: no copy on the way out
-  return out;
 }
 
 void RenderScene::intersect(std::span<const Ray> rays, std::span<std::optional<Interaction>> out,
@@ -99,41 +117,29 @@ void RenderScene::intersect(std::span<const Ray> rays, std::span<std::optional<I
   }
 }
 
-void RenderScene::interaction(const Ray& ray, const Hit& hit, Interaction& it) const {
-  const GeomRef& ref = geoms_[hit.geom_id];
-  it.t = hit.t;
-  it.p = ray.origin + hit.t * ray.dir;
-  it.light = ref.light;
-  it.surface = ref.surface;
-  if (ref.light >= 0) {
-    const Light& l = scene_.lights[ref.light];
-    it.ng = l.type == LightType::Point ? glm::normalize(it.p - l.position) : l.direction;
-    it.ns = it.ng;
-    return;
-  }
-  const Surface& s = scene_.surfaces[ref.surface];
-  it.material = scene_.materials[s.material].get();
-  if (s.is_sphere) {
-    // Re-project onto the sphere: the hit distance carries the float error of the ray.
-    const Vec3 n = glm::normalize(it.p - s.sphere.center);
-    it.p = s.sphere.center + s.sphere.radius * n;
-    it.ng = n;
-    it.ns = n;
-    it.uv = Vec2(0.5f + std::atan2(n.x, -n.z) / (2.0f * kPi),
-                 std::acos(std::clamp(n.y, -1.0f, 1.0f)) / kPi);
-    return;
-  }
-  const TriangleMesh& m = s.mesh;
-  const glm::uvec3 tri = m.indices[hit.prim_id];
-  const float b1 = hit.uv.x, b2 = hit.uv.y, b0 = 1.0f - b1 - b2;
-  it.p = b0 * m.positions[tri.x] + b1 * m.positions[tri.y] + b2 * m.positions[tri.z];
-  it.ng = face_normals_[ref.surface][hit.prim_id];
+void RenderScene::emitter_interaction(const Geom& g, Interaction& it) const {
+  const Light& l = scene_.lights[g.light];
+  it.ng = l.type == LightType::Point ? glm::normalize(it.p - l.position) : l.direction;
   it.ns = it.ng;
-  if (!m.normals.empty()) {
-    const Vec3 n = b0 * m.normals[tri.x] + b1 * m.normals[tri.y] + b2 * m.normals[tri.z];
-    if (glm::dot(n, n) > 0.0f) it.ns = glm::normalize(n);
-  }
-  it.uv = m.uvs.empty() ? Vec2(b1, b2) : b0 * m.uvs[tri.x] + b1 * m.uvs[tri.y] + b2 * m.uvs[tri.z];
+}
+
+void RenderScene::sphere_interaction(const Geom& g, Interaction& it) const {
+  const Sphere& sphere = scene_.surfaces[g.surface].sphere;
+  // Re-project onto the sphere: the hit distance carries the float error of the ray.
+  const Vec3 n = glm::normalize(it.p - sphere.center);
+  it.p = sphere.center + sphere.radius * n;
+  it.ng = n;
+  it.ns = n;
+  it.uv = Vec2(0.5f + std::atan2(n.x, -n.z) / (2.0f * kPi),
+               std::acos(std::clamp(n.y, -1.0f, 1.0f)) / kPi);
+}
+
+void RenderScene::smooth_normal(const Geom& g, const glm::uvec3& tri, float b1, float b2,
+                                Interaction& it) const {
+  const TriangleMesh& m = *g.mesh;
+  const float b0 = 1.0f - b1 - b2;
+  const Vec3 n = b0 * m.normals[tri.x] + b1 * m.normals[tri.y] + b2 * m.normals[tri.z];
+  it.ns = glm::dot(n, n) > 0.0f ? glm::normalize(n) : it.ng;
 }
 
 bool RenderScene::occluded(const Vec3& a, const Vec3& b) const {

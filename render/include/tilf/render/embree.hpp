@@ -6,8 +6,12 @@
 #include <tilf/render/ray.hpp>
 
 #include <embree3/rtcore.h>
+#include <emmintrin.h>
 
 #include <atomic>
+#include <bit>
+#include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -48,6 +52,7 @@ class RayScene {
                           std::span<const Vec3> normals);
   void commit();
 
+  // Single rays, inline below: a path tracer's every bounce goes through them.
   std::optional<Hit> intersect(const Ray& ray) const;
   bool occluded(const Ray& ray) const;
 
@@ -75,5 +80,71 @@ class RayScene {
 };
 
 std::string embree_version();
+
+namespace embree_detail {
+
+// Debian's Embree is built with assertions: a NaN/Inf ray aborts the process. Such rays are
+// answered as misses before they reach Embree.
+inline bool valid(const Ray& r) {
+  constexpr float kLarge = 1e18f;  // below Embree's FLT_LARGE bound on origins
+  return is_finite(r.origin) && is_finite(r.dir) &&
+         glm::all(glm::lessThan(glm::abs(r.origin), Vec3(kLarge))) && !std::isnan(r.tnear) &&
+         !std::isnan(r.tfar) && r.tnear >= 0.0f;
+}
+
+// Embree reads a ray with 16-byte loads; a ray written just before as separate floats would
+// stall each of them (a store cannot forward to a wider load), so whole 16-byte rows are
+// stored: org + tnear, dir + time, tfar + mask + id + flags.
+static_assert(offsetof(RTCRay, tnear) == 12 && offsetof(RTCRay, time) == 28 &&
+              offsetof(RTCRay, flags) == 44 && sizeof(RTCRay) == 48);
+static_assert(offsetof(RTCRayHit, hit) == 48 && offsetof(RTCHit, v) == 16 &&
+              offsetof(RTCHit, instID) == 28 && sizeof(RTCRayHit) == 80);
+inline void write_rtc(const Ray& r, RTCRay& out) {
+  _mm_store_ps(&out.org_x, _mm_setr_ps(r.origin.x, r.origin.y, r.origin.z, r.tnear));
+  _mm_store_ps(&out.dir_x, _mm_setr_ps(r.dir.x, r.dir.y, r.dir.z, 0.0f));
+  _mm_store_si128(reinterpret_cast<__m128i*>(&out.tfar),
+                  _mm_setr_epi32(std::bit_cast<int>(r.tfar), -1, 0, 0));  // mask: all
+}
+
+// The ray, and a hit that says "none" (geomID, primID and instID invalid).
+inline void write_rtc(const Ray& r, RTCRayHit& out) {
+  write_rtc(r, out.ray);
+  _mm_store_ps(&out.hit.Ng_x, _mm_setzero_ps());
+  _mm_store_si128(reinterpret_cast<__m128i*>(&out.hit.v), _mm_setr_epi32(0, -1, -1, -1));
+}
+
+inline Hit from_rtc(const RTCRayHit& rh) {
+  Hit h;
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
+  h.t = rh.ray.tfar;
+  h.geom_id = rh.hit.geomID;
+  h.prim_id = rh.hit.primID;
+  h.uv = Vec2(rh.hit.u, rh.hit.v);
+  h.ng = Vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  return h;
+}
+
+}  // namespace embree_detail
+
+inline std::optional<Hit> RayScene::intersect(const Ray& ray) const {
+  if (!embree_detail::valid(ray)) return std::nullopt;
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  alignas(16) RTCRayHit rh;
+  embree_detail::write_rtc(ray, rh);
+  rtcIntersect1(scene_.get(), &ctx, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+  return embree_detail::from_rtc(rh);
+}
+
+inline bool RayScene::occluded(const Ray& ray) const {
+  if (!embree_detail::valid(ray)) return false;
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  alignas(16) RTCRay r;
+  embree_detail::write_rtc(ray, r);
+  rtcOccluded1(scene_.get(), &ctx, &r);
+  return r.tfar == -INFINITY;  // Embree marks an occluded ray by setting tfar to -inf
+}
 
 }  // namespace tilf

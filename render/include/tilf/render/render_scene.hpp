@@ -27,6 +27,7 @@ class RenderScene {
   RenderScene(const EmbreeDevice& device, Scene scene);
 
   const Scene& scene() const { return scene_; }
+  // Inline below, with interaction(): every bounce of a path goes through them.
   std::optional<Interaction> intersect(const Ray& ray) const;
   // True when something blocks the open segment between a and b (ends offset by epsilon).
   bool occluded(const Vec3& a, const Vec3& b) const;
@@ -43,18 +44,65 @@ class RenderScene {
   float epsilon() const { return epsilon_; }
 
  private:
-  struct GeomRef {
+  // What a hit on one Embree geometry resolves to, gathered in one place so that a hit costs
+  // one lookup. Triangle surfaces have mesh and normals; spheres and emitters neither.
+  struct Geom {
     int surface = -1;
     int light = -1;
+    const Material* material = nullptr;
+    const TriangleMesh* mesh = nullptr;
+    const Vec3* face_normals = nullptr;  // unit, per triangle
+    // Per triangle: the unit shading normal where it is the same over the whole triangle
+    // (flat meshes, quads), else zero: interpolated from the vertex normals.
+    const Vec3* flat_normals = nullptr;
   };
   // Fills it (default-constructed) with what intersect() reports for Embree's hit of ray.
   void interaction(const Ray& ray, const Hit& hit, Interaction& it) const;
+  void emitter_interaction(const Geom& g, Interaction& it) const;
+  void sphere_interaction(const Geom& g, Interaction& it) const;
+  void smooth_normal(const Geom& g, const glm::uvec3& tri, float b1, float b2,
+                     Interaction& it) const;
 
   Scene scene_;
   RayScene rays_;
-  std::vector<GeomRef> geoms_;                   // indexed by Embree geometry id
-  std::vector<std::vector<Vec3>> face_normals_;  // unit, per surface and triangle
+  std::vector<Geom> geoms_;                      // indexed by Embree geometry id
+  std::vector<std::vector<Vec3>> face_normals_;  // per surface (the Geoms point into them)
+  std::vector<std::vector<Vec3>> flat_normals_;  // per surface
   float epsilon_ = 1e-4f;
 };
+
+inline std::optional<Interaction> RenderScene::intersect(const Ray& ray) const {
+  const auto hit = rays_.intersect(ray);
+  std::optional<Interaction> out;
+  if (hit) interaction(ray, *hit, out.emplace());  // filled in place: no copy on the way out
+  return out;
+}
+
+inline void RenderScene::interaction(const Ray& ray, const Hit& hit, Interaction& it) const {
+  const Geom& g = geoms_[hit.geom_id];
+  it.t = hit.t;
+  it.light = g.light;
+  it.surface = g.surface;
+  it.material = g.material;
+  if (g.mesh == nullptr) {
+    it.p = ray.origin + hit.t * ray.dir;
+    if (g.light >= 0)
+      emitter_interaction(g, it);
+    else
+      sphere_interaction(g, it);
+    return;
+  }
+  const TriangleMesh& m = *g.mesh;
+  const glm::uvec3 tri = m.indices[hit.prim_id];
+  const float b1 = hit.uv.x, b2 = hit.uv.y, b0 = 1.0f - b1 - b2;
+  it.p = b0 * m.positions[tri.x] + b1 * m.positions[tri.y] + b2 * m.positions[tri.z];
+  it.ng = g.face_normals[hit.prim_id];
+  const Vec3 flat = g.flat_normals[hit.prim_id];
+  if (flat.x != 0.0f || flat.y != 0.0f || flat.z != 0.0f)
+    it.ns = flat;
+  else
+    smooth_normal(g, tri, b1, b2, it);
+  it.uv = m.uvs.empty() ? Vec2(b1, b2) : b0 * m.uvs[tri.x] + b1 * m.uvs[tri.y] + b2 * m.uvs[tri.z];
+}
 
 }  // namespace tilf
