@@ -4,6 +4,26 @@ add_library(tilf_options INTERFACE)
 target_compile_options(tilf_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                                               -Wnon-virtual-dtor -Wno-missing-field-initializers)
 target_compile_definitions(tilf_options INTERFACE GLM_ENABLE_EXPERIMENTAL)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set(tilf_cpu_level ${TILF_CPU})
+  if(TILF_CPU STREQUAL "auto")
+    include(CheckCXXSourceRuns)
+    check_cxx_source_runs([[
+      int main() {
+        return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+               __builtin_cpu_supports("bmi2") ? 0 : 1;
+      }]] TILF_HOST_HAS_X86_64_V3)
+    if(TILF_HOST_HAS_X86_64_V3)
+      set(tilf_cpu_level x86-64-v3)
+    else()
+      set(tilf_cpu_level x86-64)
+    endif()
+  endif()
+  # No contraction into FMAs: an expression inlined in two places would otherwise round
+  # differently in each, and the renderers promise equal answers from their batch and
+  # one-by-one forms and from differential renders.
+  target_compile_options(tilf_options INTERFACE -march=${tilf_cpu_level} -ffp-contract=off)
+endif()
 if(TILF_WERROR)
   target_compile_options(tilf_options INTERFACE -Werror)
 endif()

@@ -25,5 +25,6 @@ cache="$root/build/$kind/CMakeCache.txt"
 if [[ $kind == asan && -f $cache ]] && ! grep -q '^CMAKE_CXX_COMPILER:.*clang++-14' "$cache"; then
   rm -rf "$root/build/$kind"
 fi
-cmake -S "$root" -B "$root/build/$kind" -G Ninja "${flags[@]}" >/dev/null
+# TILF_CPU (environment): the x86-64 level to compile for, auto by default (CMakeLists.txt).
+cmake -S "$root" -B "$root/build/$kind" -G Ninja "${flags[@]}" "-DTILF_CPU=${TILF_CPU:-auto}" >/dev/null
 cmake --build "$root/build/$kind" -j "$jobs" ${targets[@]:+--target "${targets[@]}"}

@@ -41,8 +41,8 @@ Ray FilmRays::operator()(const Vec2& film) const {
     local = latlong_direction(film);
   } else {
     const float h = tan_half_fov_;
-    local = glm::normalize(
-        Vec3((2.0f * film.x - 1.0f) * aspect_ * h, (1.0f - 2.0f * film.y) * h, -1.0f));
+    // Normalised once, after the rotation (which keeps lengths).
+    local = Vec3((2.0f * film.x - 1.0f) * aspect_ * h, (1.0f - 2.0f * film.y) * h, -1.0f);
   }
   return Ray{camera_.position, glm::normalize(camera_.orientation * local)};
 }

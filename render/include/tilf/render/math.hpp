@@ -33,6 +33,17 @@ inline float fmax_inline(float a, float b) {
   return a >= b ? a : (std::isnan(b) ? a : b);
 }
 
+// a · b + c, fused (one rounding, one instruction) where the CPU compiled for has FMA. The
+// build never contracts a · b + c on its own (TilfTargets.cmake), so every place that says
+// mul_add rounds the same way however it was inlined.
+inline float mul_add(float a, float b, float c) {
+#ifdef __FMA__
+  return std::fma(a, b, c);
+#else
+  return a * b + c;
+#endif
+}
+
 inline float max_component(const Vec3& v) {
   return fmax_inline(v.x, fmax_inline(v.y, v.z));
 }

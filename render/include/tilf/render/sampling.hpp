@@ -7,17 +7,20 @@
 namespace tilf {
 
 // (cos x, sin x) for |x| <= π/4 by Taylor polynomials (degree 10 and 9: truncation below
-// 2e-9, under float rounding), without the call into libm the general sincos needs.
+// 2e-9, under float rounding), without the call into libm the general sincos needs. Horner
+// steps as mul_add: half the latency on every bounce where there is FMA.
 inline Vec2 cos_sin_quarter(float x) {
   const float x2 = x * x;
-  const float c =
-      1.0f +
-      x2 * (-1.0f / 2 +
-            x2 * (1.0f / 24 + x2 * (-1.0f / 720 + x2 * (1.0f / 40320 - x2 * (1.0f / 3628800)))));
-  const float s =
-      x *
-      (1.0f + x2 * (-1.0f / 6 + x2 * (1.0f / 120 + x2 * (-1.0f / 5040 + x2 * (1.0f / 362880)))));
-  return {c, s};
+  float c = mul_add(x2, -1.0f / 3628800, 1.0f / 40320);
+  c = mul_add(x2, c, -1.0f / 720);
+  c = mul_add(x2, c, 1.0f / 24);
+  c = mul_add(x2, c, -1.0f / 2);
+  c = mul_add(x2, c, 1.0f);
+  float s = mul_add(x2, 1.0f / 362880, -1.0f / 5040);
+  s = mul_add(x2, s, 1.0f / 120);
+  s = mul_add(x2, s, -1.0f / 6);
+  s = mul_add(x2, s, 1.0f);
+  return {c, x * s};
 }
 
 // Shirley–Chiu concentric map onto the unit disk.
