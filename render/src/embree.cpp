@@ -1,4 +1,5 @@
 #include <tilf/render/embree.hpp>
+#include <tilf/render/onb.hpp>
 
 #include <algorithm>
 #include <array>
@@ -56,6 +57,11 @@ RayScene::RayScene(const EmbreeDevice& device)
 std::uint32_t RayScene::add_triangles(std::span<const Vec3> vertices,
                                       std::span<const glm::uvec3> indices) {
   if (committed_) throw std::logic_error("RayScene: add_triangles after commit");
+  return attach(new_triangles(vertices, indices));
+}
+
+RTCGeometry RayScene::new_triangles(std::span<const Vec3> vertices,
+                                    std::span<const glm::uvec3> indices) {
   for (const auto& tri : indices) {
     if (tri.x >= vertices.size() || tri.y >= vertices.size() || tri.z >= vertices.size()) {
       throw std::invalid_argument("RayScene: triangle index out of range");
@@ -75,7 +81,7 @@ std::uint32_t RayScene::add_triangles(std::span<const Vec3> vertices,
   }
   std::memcpy(vb, vertices.data(), vertices.size() * sizeof(Vec3));
   std::memcpy(ib, indices.data(), indices.size() * sizeof(glm::uvec3));
-  return attach(geom);
+  return geom;
 }
 
 namespace {
@@ -120,28 +126,37 @@ std::uint32_t RayScene::add_spheres(std::span<const Vec3> centers, std::span<con
   return attach(geom);
 }
 
-std::uint32_t RayScene::add_discs(std::span<const Vec3> centers, std::span<const float> radii,
-                                  std::span<const Vec3> normals) {
-  if (committed_) throw std::logic_error("RayScene: add_discs after commit");
-  check_points(centers, radii);
-  if (normals.size() != centers.size())
-    throw std::invalid_argument("RayScene: one normal per disc");
-  RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT);
-  throw_on_error(device_, "rtcNewGeometry(disc)");
-  try {
-    fill_points(geom, centers, radii);
-    auto* nb = static_cast<float*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_NORMAL, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), normals.size() + 1));
-    if (nb == nullptr) throw std::runtime_error("Embree: rtcSetNewGeometryBuffer returned null");
-    for (std::size_t i = 0; i < normals.size(); ++i) {
-      const Vec3 n = glm::normalize(normals[i]);
-      if (!is_finite(n)) throw std::invalid_argument("RayScene: disc normal of zero length");
-      std::memcpy(nb + 3 * i, &n, sizeof n);
-    }
-  } catch (...) {
-    rtcReleaseGeometry(geom);
-    throw;
+// A candidate hit, at the distance Embree has put in the ray's tfar, counts only within the
+// radius.
+void RayScene::keep_hits_on_the_disc(const RTCFilterFunctionNArguments* args) {
+  const auto& disc = *static_cast<const DiscData*>(args->geometryUserPtr);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] == 0) continue;
+    const float t = RTCRayN_tfar(args->ray, args->N, i);
+    const Vec3 origin(RTCRayN_org_x(args->ray, args->N, i), RTCRayN_org_y(args->ray, args->N, i),
+                      RTCRayN_org_z(args->ray, args->N, i));
+    const Vec3 dir(RTCRayN_dir_x(args->ray, args->N, i), RTCRayN_dir_y(args->ray, args->N, i),
+                   RTCRayN_dir_z(args->ray, args->N, i));
+    const Vec3 d = origin + t * dir - disc.center;
+    if (!(glm::dot(d, d) <= disc.radius2)) args->valid[i] = 0;
   }
+}
+
+std::uint32_t RayScene::add_disc(const Vec3& center, float radius, const Vec3& normal) {
+  if (committed_) throw std::logic_error("RayScene: add_disc after commit");
+  check_points(std::span(&center, 1), std::span(&radius, 1));
+  const Vec3 n = glm::normalize(normal);
+  if (!is_finite(n)) throw std::invalid_argument("RayScene: disc normal of zero length");
+  // The square's half side is the radius and a little: the rim stays inside under rounding.
+  const Onb frame = Onb::from_normal(n);
+  const Vec3 u = 1.001f * radius * frame.s, v = 1.001f * radius * frame.t;
+  const std::array<Vec3, 4> corners{center - u - v, center + u - v, center + u + v, center - u + v};
+  const std::array<glm::uvec3, 2> triangles{glm::uvec3(0, 1, 2), glm::uvec3(0, 2, 3)};
+  discs_.push_back(std::make_unique<const DiscData>(DiscData{center, radius * radius}));
+  RTCGeometry geom = new_triangles(corners, triangles);
+  rtcSetGeometryUserData(geom, const_cast<DiscData*>(discs_.back().get()));
+  rtcSetGeometryIntersectFilterFunction(geom, keep_hits_on_the_disc);
+  rtcSetGeometryOccludedFilterFunction(geom, keep_hits_on_the_disc);
   return attach(geom);
 }
 

@@ -83,8 +83,7 @@ RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
         id = rays_.add_spheres(std::span(&l.position, 1), std::span(&l.radius, 1));
         break;
       case LightType::Spot:
-        id = rays_.add_discs(std::span(&l.position, 1), std::span(&l.radius, 1),
-                             std::span(&l.direction, 1));
+        id = rays_.add_disc(l.position, l.radius, l.direction);
         break;
       case LightType::Rect: {
         const TriangleMesh m = rect_emitter(l);

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 #include <tilf/render/embree.hpp>
+#include <tilf/render/onb.hpp>
 
 #include <array>
 #include <cmath>
@@ -98,6 +99,59 @@ TEST(Embree, NonFiniteRaysInABatchAreMisses) {
   EXPECT_FALSE(hits[2].valid());
   EXPECT_TRUE(hits[3].valid());
   EXPECT_EQ(blocked, (std::vector<std::uint8_t>{1, 0, 0, 1}));
+}
+
+// A disc of radius 0.5 tilted 5 m over a large floor (y = 0): rays along its normal through points
+// of its plane, from both sides, singly and in batches, for intersection and occlusion.
+TEST(Embree, DiscsAreExactCirclesHitFromBothSides) {
+  const EmbreeDevice device;
+  RayScene scene(device);
+  const std::array<Vec3, 4> floor{Vec3(-50, 0, -50), Vec3(50, 0, -50), Vec3(50, 0, 50),
+                                  Vec3(-50, 0, 50)};
+  const std::array<glm::uvec3, 2> tris{glm::uvec3(0, 1, 2), glm::uvec3(0, 2, 3)};
+  const std::uint32_t floor_id = scene.add_triangles(floor, tris);
+  const Vec3 center(0.2f, 5.0f, -0.1f), normal = glm::normalize(Vec3(0.3f, 1.0f, 0.2f));
+  const float radius = 0.5f;
+  EXPECT_THROW(scene.add_disc(center, 0.0f, normal), std::invalid_argument);
+  EXPECT_THROW(scene.add_disc(center, radius, Vec3(0.0f)), std::invalid_argument);
+  EXPECT_THROW(scene.add_disc(Vec3(NAN), radius, normal), std::invalid_argument);
+  const std::uint32_t disc_id = scene.add_disc(center, radius, normal);
+  scene.commit();
+  const Onb frame = Onb::from_normal(normal);
+  int checked = 0;
+  for (int k = 0; k < 16; ++k) {
+    const float phi = 2.0f * kPi * (static_cast<float>(k) + 0.3f) / 16.0f;
+    const Vec3 along = std::cos(phi) * frame.s + std::sin(phi) * frame.t;
+    // Inside the rim, just outside it, and at the square's corners (45° from its sides).
+    for (const float rho : {0.0f, 0.3f, 0.998f, 1.003f, 1.3f}) {
+      const Vec3 q = center + rho * radius * along;
+      const bool on_disc = rho < 1.0f;
+      for (const float side : {1.0f, -1.0f}) {
+        const Ray ray{q + 3.0f * side * normal, -side * normal};
+        const auto hit = scene.intersect(ray);
+        std::vector<Hit> batch(1);
+        scene.intersect(std::span(&ray, 1), batch);
+        const bool blocked = scene.occluded(Ray{ray.origin, ray.dir, 0.0f, 3.5f});
+        EXPECT_EQ(blocked, on_disc) << rho << " " << side;
+        if (on_disc) {
+          ASSERT_TRUE(hit.has_value());
+          EXPECT_EQ(hit->geom_id, disc_id);
+          EXPECT_NEAR(hit->t, 3.0f, 1e-4f);
+          EXPECT_GT(std::abs(glm::dot(glm::normalize(hit->ng), normal)), 0.9999f);
+          EXPECT_EQ(batch[0].geom_id, disc_id);
+        } else if (side > 0.0f) {  // from above: on to the floor
+          ASSERT_TRUE(hit.has_value());
+          EXPECT_EQ(hit->geom_id, floor_id);
+          EXPECT_EQ(batch[0].geom_id, floor_id);
+        } else {  // from below, away from the floor
+          EXPECT_FALSE(hit.has_value());
+          EXPECT_FALSE(batch[0].valid());
+        }
+        ++checked;
+      }
+    }
+  }
+  EXPECT_EQ(checked, 160);
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <vector>
 
 namespace tilf {
 
@@ -47,9 +48,11 @@ class RayScene {
   // Analytic spheres (Embree's sphere points), one geometry; prim_id is the index in the span.
   // Rays starting inside a sphere hit its far side.
   std::uint32_t add_spheres(std::span<const Vec3> centers, std::span<const float> radii);
-  // Analytic discs facing normals (hit from both sides), one geometry.
-  std::uint32_t add_discs(std::span<const Vec3> centers, std::span<const float> radii,
-                          std::span<const Vec3> normals);
+  // An exact disc facing normal, hit from both sides: the two triangles of the square around
+  // it, whose hits outside the radius an Embree filter drops. It shares the triangles' BVH;
+  // Embree's own disc points have a BVH of their own, which cost every ray in the scene about
+  // as much as all of a room's triangles. The hit's ng is along normal; prim_id is 0 or 1.
+  std::uint32_t add_disc(const Vec3& center, float radius, const Vec3& normal);
   void commit();
 
   // Single rays, inline below: a path tracer's every bounce goes through them.
@@ -71,9 +74,20 @@ class RayScene {
   struct Release {
     void operator()(RTCScene s) const { rtcReleaseScene(s); }
   };
+  // A triangle geometry holding the mesh, not yet attached (the caller owns the reference).
+  RTCGeometry new_triangles(std::span<const Vec3> vertices, std::span<const glm::uvec3> indices);
   // Commits geom, attaches it and drops our reference; returns its geometry id.
   std::uint32_t attach(RTCGeometry geom);
 
+  // What a disc's filter reads, at an address that stays put while the scene exists.
+  struct DiscData {
+    Vec3 center;
+    float radius2;
+  };
+  // Embree's filter of a disc's square, for intersection and occlusion alike.
+  static void keep_hits_on_the_disc(const RTCFilterFunctionNArguments* args);
+
+  std::vector<std::unique_ptr<const DiscData>> discs_;
   RTCDevice device_;
   std::unique_ptr<RTCSceneTy, Release> scene_;
   bool committed_ = false;
