@@ -9,7 +9,7 @@ namespace tilf {
 namespace {
 
 // Moves a surface point off the surface, to the side of the direction about to be traced.
-Vec3 offset_origin(const Vec3& p, const Vec3& ng, const Vec3& dir, float eps) {
+inline Vec3 offset_origin(const Vec3& p, const Vec3& ng, const Vec3& dir, float eps) {
   const float scale = eps * (1.0f + max_component(glm::abs(p)));
   return p + (glm::dot(dir, ng) > 0.0f ? ng : -ng) * scale;
 }
@@ -42,7 +42,7 @@ PathTracer::PathTracer(const RenderScene& scene, const IncidentLight& incident,
     lights_.emplace_back(l);
 }
 
-int PathTracer::choose_light(float u, float& pmf) const {
+inline int PathTracer::choose_light(float u, float& pmf) const {
   if (light_cdf_.empty()) {
     pmf = 0.0f;
     return -1;
@@ -54,7 +54,7 @@ int PathTracer::choose_light(float u, float& pmf) const {
   return i;
 }
 
-float PathTracer::light_pmf(int i) const {
+inline float PathTracer::light_pmf(int i) const {
   return light_cdf_[i] - (i > 0 ? light_cdf_[i - 1] : 0.0f);
 }
 
@@ -128,7 +128,9 @@ void PathTracer::trace(Path& path, const std::optional<Interaction>& first) cons
     vertex(scene_.intersect(path.ray));  // built in place: no copy of the interaction
 }
 
-// One vertex: what the path's ray reached, then light sampling and the next direction.
+// One vertex: what the path's ray reached, then light sampling and the next direction. The
+// steps below it are inline (each is called from one place, in this file): inlined, the
+// shading frame stays in registers instead of going through memory to each step.
 void PathTracer::scatter(Path& p, const std::optional<Interaction>& hit) const {
   ++p.counts.closest;
   if (!reach(p, hit)) {
@@ -152,7 +154,7 @@ void PathTracer::scatter(Path& p, const std::optional<Interaction>& hit) const {
 
 // Where the ray ended: the incident light if it escaped; an emitter's radiance, MIS-weighted,
 // if it hit one (emitters do not reflect). False when the path ends there (or at max_depth).
-bool PathTracer::reach(Path& p, const std::optional<Interaction>& hit) const {
+inline bool PathTracer::reach(Path& p, const std::optional<Interaction>& hit) const {
   if (!hit) {
     p.radiance += p.beta * incident_.radiance(p.ray);
     return false;
@@ -178,7 +180,8 @@ bool PathTracer::reach(Path& p, const std::optional<Interaction>& hit) const {
 
 // Next-event estimation: a point on a light chosen by power; its contribution waits in the path
 // for the shadow ray between them.
-void PathTracer::sample_direct(Path& p, const Interaction& hit, const Shading& shading) const {
+inline void PathTracer::sample_direct(Path& p, const Interaction& hit,
+                                      const Shading& shading) const {
   float pmf = 0.0f;
   const int li = choose_light(p.rng.uniform(), pmf);
   const Vec2 u = p.rng.uniform2();
@@ -202,7 +205,7 @@ void PathTracer::sample_direct(Path& p, const Interaction& hit, const Shading& s
   p.shadow_add = p.beta * f * ls.radiance * (w / light_pdf_total);
 }
 
-void PathTracer::resolve_shadow(Path& p, bool blocked) const {
+inline void PathTracer::resolve_shadow(Path& p, bool blocked) const {
   p.shadow = false;
   if (blocked) {
     if (p.watch != nullptr) p.watch->touched = true;
@@ -213,7 +216,7 @@ void PathTracer::resolve_shadow(Path& p, bool blocked) const {
 }
 
 // BSDF sampling of the next direction, then Russian roulette.
-void PathTracer::sample_next(Path& p, const Interaction& hit, const Shading& shading) const {
+inline void PathTracer::sample_next(Path& p, const Interaction& hit, const Shading& shading) const {
   const float u_lobe = p.rng.uniform();
   const BsdfSample bs = shading.mat.sample(shading.wo_local, hit.uv, u_lobe, p.rng.uniform2());
   const Vec3 wi = bs.valid() ? shading.frame.to_world(bs.wi) : Vec3(0.0f);
