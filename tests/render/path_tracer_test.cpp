@@ -74,6 +74,38 @@ TEST(PathTracer, BulbTouchingTheFloorStaysFiniteAndExact) {
   EXPECT_NEAR(e.mean.r, expected, 0.02 * expected);
 }
 
+TEST(PathTracer, SpotFlushWithTheCeilingLightsTheFloorExactly) {
+  // A spot's disc in the plane of a black ceiling (the two coincide over the disc): the floor
+  // below still gets a disc's on-axis irradiance, I / (d² + r²).
+  const float rho = 0.5f, intensity = 20.0f, radius = 0.1f, h = 3.0f;
+  Scene sc = test::floor_scene(rho);
+  sc.materials.push_back(make_lambertian(Rgb(0.0f)));
+  sc.material_names.push_back("black");
+  sc.surfaces.push_back(test::quad_surface("ceiling", 200.0f, h, 1));
+  Light spot;
+  spot.id = "spot";
+  spot.type = LightType::Spot;
+  spot.position = Vec3(0.0f, h, 0.0f);
+  spot.direction = Vec3(0.0f, -1.0f, 0.0f);
+  spot.emission = Rgb(intensity);
+  spot.radius = radius;
+  spot.cone_angle = glm::radians(120.0f);
+  sc.lights.push_back(spot);
+  const EmbreeDevice device;
+  const RenderScene rs(device, sc);
+  const BlackIncidentLight black;
+  const PathTracer tracer(rs, black);
+  const Estimate e = estimate(tracer, ray_to_floor(0.0f), 4000, 9);
+  const double expected = rho / kPi * intensity / (h * h + radius * radius);
+  ASSERT_TRUE(std::isfinite(e.mean.r));
+  EXPECT_NEAR(e.mean.r, expected, 0.02 * expected);
+  // Looking up at the disc and just beside it: finite whichever coincident surface is reported.
+  for (const float x : {0.0f, 0.05f, 0.099f, 0.101f}) {
+    const Estimate up = estimate(tracer, Ray{Vec3(x, 1.0f, 0.0f), Vec3(0.0f, 1.0f, 0.0f)}, 64, 3);
+    EXPECT_TRUE(std::isfinite(up.mean.r) && up.mean.r >= 0.0) << x;
+  }
+}
+
 TEST(PathTracer, WhiteFurnaceClosedDiffuseEnclosure) {
   // Every wall emits Le and reflects rho: radiance is Le / (1 - rho) everywhere inside.
   for (const float rho : {0.3f, 0.5f, 0.8f}) {
