@@ -17,13 +17,13 @@ option(TILF_FUZZ "Build the libFuzzer targets of tests/fuzz (clang, with TILF_SA
 # deploy/build.sh turns it on: project code compiles without a warning under Debian 12's GCC 12
 # and clang 14, and stays so.
 option(TILF_WERROR "Treat warnings in project code as errors" OFF)
+# The x86-64 level the code is compiled for. auto: x86-64-v3 (AVX2, FMA, BMI2) where the
+# building machine has it, else the x86-64 baseline; an image to run on other machines names
+# one (deploy/container/Containerfile). The path tracer takes about 3 % less CPU at v3.
+set(TILF_CPU "auto" CACHE STRING "auto, x86-64, x86-64-v2, x86-64-v3 or x86-64-v4")
 # Unity builds (16 sources per compiler run): the heavy headers (JSON, CLI11, GoogleTest,
 # OpenCV) are parsed once per batch, which roughly halves the build; file-local names must be
 # distinct within a target. A hand build compiles as CI does; OFF builds file by file.
-# The x86-64 level the code is compiled for. auto: x86-64-v3 (AVX2, FMA, BMI2) where the
-# building machine has it, else the x86-64 baseline; an image to run on other machines names
-# one (deploy/container/Containerfile). The path tracer is about 7 % faster at v3.
-set(TILF_CPU "auto" CACHE STRING "auto, x86-64, x86-64-v2, x86-64-v3 or x86-64-v4")
 option(TILF_UNITY_BUILD "Compile 16 sources per compiler run" ON)
 set(CMAKE_UNITY_BUILD ${TILF_UNITY_BUILD})
 set(CMAKE_UNITY_BUILD_BATCH_SIZE 16)

@@ -152,9 +152,9 @@ std::uint32_t RayScene::add_disc(const Vec3& center, float radius, const Vec3& n
   const Vec3 u = 1.001f * radius * frame.s, v = 1.001f * radius * frame.t;
   const std::array<Vec3, 4> corners{center - u - v, center + u - v, center + u + v, center - u + v};
   const std::array<glm::uvec3, 2> triangles{glm::uvec3(0, 1, 2), glm::uvec3(0, 2, 3)};
-  discs_.push_back(std::make_unique<const DiscData>(DiscData{center, radius * radius}));
+  discs_.push_back(std::make_unique<DiscData>(DiscData{center, radius * radius}));
   RTCGeometry geom = new_triangles(corners, triangles);
-  rtcSetGeometryUserData(geom, const_cast<DiscData*>(discs_.back().get()));
+  rtcSetGeometryUserData(geom, discs_.back().get());
   rtcSetGeometryIntersectFilterFunction(geom, keep_hits_on_the_disc);
   rtcSetGeometryOccludedFilterFunction(geom, keep_hits_on_the_disc);
   return attach(geom);

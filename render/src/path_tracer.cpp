@@ -129,7 +129,7 @@ void PathTracer::trace(Path& path, const std::optional<Interaction>& first) cons
 }
 
 // One vertex: what the path's ray reached, then light sampling and the next direction. The
-// steps below it are inline (each is called from one place, in this file): inlined, the
+// steps below it are inline (each is used only in this file): inlined, the
 // shading frame stays in registers instead of going through memory to each step.
 void PathTracer::scatter(Path& p, const std::optional<Interaction>& hit) const {
   ++p.counts.closest;

@@ -29,10 +29,9 @@ std::vector<Vec3> face_normals(const TriangleMesh& m) {
   return normals;
 }
 
-// Per triangle: the unit shading normal where the vertex normals give the same one over the
-// whole triangle, else zero (RenderScene::Geom::flat_normals).
+// Per triangle of a mesh with vertex normals: the unit shading normal where they give the same
+// one over the whole triangle, else zero (RenderScene::Geom::flat_normals).
 std::vector<Vec3> flat_normals(const TriangleMesh& m, const std::vector<Vec3>& face) {
-  if (m.normals.empty()) return face;
   std::vector<Vec3> flat(m.indices.size(), Vec3(0.0f));
   for (std::size_t i = 0; i < m.indices.size(); ++i) {
     const glm::uvec3 tri = m.indices[i];
@@ -68,10 +67,15 @@ RenderScene::RenderScene(const EmbreeDevice& device, Scene scene)
     } else {
       id = rays_.add_triangles(s.mesh.positions, s.mesh.indices);
       face_normals_[i] = face_normals(s.mesh);
-      flat_normals_[i] = flat_normals(s.mesh, face_normals_[i]);
       g.mesh = &s.mesh;
       g.face_normals = face_normals_[i].data();
-      g.flat_normals = flat_normals_[i].data();
+      // Without vertex normals every triangle shades with its face normal.
+      if (s.mesh.normals.empty()) {
+        g.flat_normals = g.face_normals;
+      } else {
+        flat_normals_[i] = flat_normals(s.mesh, face_normals_[i]);
+        g.flat_normals = flat_normals_[i].data();
+      }
     }
     add_ref(id, g);
   }

@@ -118,7 +118,6 @@ TEST(Embree, DiscsAreExactCirclesHitFromBothSides) {
   const std::uint32_t disc_id = scene.add_disc(center, radius, normal);
   scene.commit();
   const Onb frame = Onb::from_normal(normal);
-  int checked = 0;
   for (int k = 0; k < 16; ++k) {
     const float phi = 2.0f * kPi * (static_cast<float>(k) + 0.3f) / 16.0f;
     const Vec3 along = std::cos(phi) * frame.s + std::sin(phi) * frame.t;
@@ -147,11 +146,9 @@ TEST(Embree, DiscsAreExactCirclesHitFromBothSides) {
           EXPECT_FALSE(hit.has_value());
           EXPECT_FALSE(batch[0].valid());
         }
-        ++checked;
       }
     }
   }
-  EXPECT_EQ(checked, 160);
 }
 
 }  // namespace

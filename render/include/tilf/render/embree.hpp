@@ -87,7 +87,7 @@ class RayScene {
   // Embree's filter of a disc's square, for intersection and occlusion alike.
   static void keep_hits_on_the_disc(const RTCFilterFunctionNArguments* args);
 
-  std::vector<std::unique_ptr<const DiscData>> discs_;
+  std::vector<std::unique_ptr<DiscData>> discs_;
   RTCDevice device_;
   std::unique_ptr<RTCSceneTy, Release> scene_;
   bool committed_ = false;

@@ -67,7 +67,7 @@ class RenderScene {
   RayScene rays_;
   std::vector<Geom> geoms_;                      // indexed by Embree geometry id
   std::vector<std::vector<Vec3>> face_normals_;  // per surface (the Geoms point into them)
-  std::vector<std::vector<Vec3>> flat_normals_;  // per surface
+  std::vector<std::vector<Vec3>> flat_normals_;  // per surface with vertex normals
   float epsilon_ = 1e-4f;
 };
 
