@@ -108,23 +108,12 @@ LightSampler::LightSampler(const Light& l)
     // worth bounding.
     const float half = 0.5f * l.cone_angle + 1e-3f;
     bounded_ = half < 0.5f * kPi;
-    bound_cos_ = std::cos(half);
-    bound_sin_ = std::sin(half);
-    bound_radius_ = 1.01f * l.radius;
+    const float cos_half = std::cos(half);
+    const float radius = 1.01f * l.radius;
+    bound_cos2_ = cos_half * cos_half;
+    bound_radius2_ = radius * radius;
+    bound_offset_ = std::sin(half) * radius;
   }
-}
-
-bool LightSampler::may_light(const Vec3& ref) const {
-  if (!bounded_) return true;
-  // A disk point q within R = bound_radius_ of the centre c sees ref at an angle to the axis of
-  // at least angle(ref − c) − β with sin β = R / d, d = |ref − c|; ref is lit only if that is
-  // within the cone's half-angle α: v·axis ≥ cos(α + β) d = cos α √(d² − R²) − sin α R.
-  const Vec3 v = ref - light_.position;
-  const float r2 = bound_radius_ * bound_radius_;
-  const float d2 = glm::dot(v, v);
-  if (!(d2 > r2)) return true;
-  return glm::dot(v, light_.direction) + bound_sin_ * bound_radius_ >=
-         bound_cos_ * std::sqrt(d2 - r2);
 }
 
 Rgb LightSampler::radiance(const Vec3& to_viewer) const {

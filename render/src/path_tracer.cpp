@@ -5,11 +5,15 @@
 #include <algorithm>
 #include <array>
 
+#include "materials/lambert.hpp"
+
 namespace tilf {
 namespace {
 
 // Moves a surface point off the surface, to the side of the direction about to be traced.
-inline Vec3 offset_origin(const Vec3& p, const Vec3& ng, const Vec3& dir, float eps) {
+// Forced inline, as Rng's draws: GCC would call it out of line from the large bounce.
+[[gnu::always_inline]] inline Vec3 offset_origin(const Vec3& p, const Vec3& ng, const Vec3& dir,
+                                                 float eps) {
   const float scale = eps * (1.0f + max_component(glm::abs(p)));
   return p + (glm::dot(dir, ng) > 0.0f ? ng : -ng) * scale;
 }
@@ -17,6 +21,32 @@ inline Vec3 offset_origin(const Vec3& p, const Vec3& ng, const Vec3& dir, float 
 bool is_black(const Rgb& c) {
   return c.r <= 0.0f && c.g <= 0.0f && c.b <= 0.0f;
 }
+
+// The two BSDF types a vertex is shaded with (PathTracer::shade): any material, or a constant
+// Lambertian that emits nothing, whose lobe is inlined instead of called through the vtable.
+struct AnyMaterial {
+  const Material& m;
+  bool is_delta() const { return m.is_delta(); }
+  Rgb emission(const Vec2& uv) const { return m.emission(uv); }
+  Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2& uv) const { return m.eval(wo, wi, uv); }
+  float pdf(const Vec3& wo, const Vec3& wi, const Vec2& uv) const { return m.pdf(wo, wi, uv); }
+  BsdfSample sample(const Vec3& wo, const Vec2& uv, float u_lobe, const Vec2& u) const {
+    return m.sample(wo, uv, u_lobe, u);
+  }
+};
+
+struct PlainDiffuse {
+  const Rgb& albedo;
+  static bool is_delta() { return false; }
+  static Rgb emission(const Vec2&) { return Rgb(0.0f); }
+  Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2&) const {
+    return lambert::eval(albedo, wo, wi);
+  }
+  static float pdf(const Vec3& wo, const Vec3& wi, const Vec2&) { return lambert::pdf(wo, wi); }
+  BsdfSample sample(const Vec3& wo, const Vec2&, float, const Vec2& u) const {
+    return lambert::sample(albedo, wo, u);
+  }
+};
 
 }  // namespace
 
@@ -42,14 +72,20 @@ PathTracer::PathTracer(const RenderScene& scene, const IncidentLight& incident,
     lights_.emplace_back(l);
 }
 
-inline int PathTracer::choose_light(float u, float& pmf) const {
+inline int PathTracer::choose_light(Rng& rng, float& pmf) const {
   if (light_cdf_.empty()) {
     pmf = 0.0f;
     return -1;
   }
-  const auto it = std::upper_bound(light_cdf_.begin(), light_cdf_.end(), u);
-  const int i =
-      std::min(static_cast<int>(it - light_cdf_.begin()), static_cast<int>(light_cdf_.size()) - 1);
+  // The first light whose cumulative share exceeds u, by a scan: rooms have a few lights, and
+  // with one there is nothing to draw.
+  const int last = static_cast<int>(light_cdf_.size()) - 1;
+  int i = 0;
+  if (last > 0) {
+    const float u = rng.uniform();
+    while (i < last && !(u < light_cdf_[i]))
+      ++i;
+  }
   pmf = light_pmf(i);
   return i;
 }
@@ -86,7 +122,6 @@ struct PathTracer::Shading {
   Vec3 ng, ns;  // both facing the viewer
   Onb frame;    // around ns
   Vec3 wo_local;
-  const Material& mat;
 };
 
 Rgb PathTracer::radiance(const Ray& camera_ray, Rng& rng, RayCounts* counts, PathWatch* watch,
@@ -118,20 +153,24 @@ void PathTracer::radiance_batch(std::span<CameraSample> samples, std::span<Rgb> 
 }
 
 // Follows the path from what its camera ray reached until it ends.
+// One call of scatter(), so that it is inlined here: a bounce pays no call of its own.
 void PathTracer::trace(Path& path, const std::optional<Interaction>& first) const {
-  const auto vertex = [&](const std::optional<Interaction>& hit) {
-    scatter(path, hit);
+  const std::optional<Interaction>* hit = &first;
+  std::optional<Interaction> next;
+  for (;;) {
+    scatter(path, *hit);
     if (path.shadow) resolve_shadow(path, scene_.occluded(path.shadow_from, path.shadow_to));
-  };
-  vertex(first);
-  while (!path.done)
-    vertex(scene_.intersect(path.ray));  // built in place: no copy of the interaction
+    if (path.done) return;
+    scene_.intersect(path.ray, next);  // built in place: no copy of the interaction
+    hit = &next;
+  }
 }
 
 // One vertex: what the path's ray reached, then light sampling and the next direction. The
 // steps below it are inline (each is used only in this file): inlined, the
 // shading frame stays in registers instead of going through memory to each step.
-void PathTracer::scatter(Path& p, const std::optional<Interaction>& hit) const {
+[[gnu::always_inline]] inline void PathTracer::scatter(
+    Path& p, const std::optional<Interaction>& hit) const {
   ++p.counts.closest;
   if (!reach(p, hit)) {
     p.done = true;
@@ -143,13 +182,24 @@ void PathTracer::scatter(Path& p, const std::optional<Interaction>& hit) const {
   if (glm::dot(ng, wo) < 0.0f) ng = -ng;
   if (glm::dot(ns, ng) < 0.0f) ns = -ns;
   const Onb frame = Onb::from_normal(ns);
-  const Shading shading{ng, ns, frame, frame.to_local(wo), *hit->material};
-  const Rgb emitted = p.beta * shading.mat.emission(hit->uv);
+  const Shading shading{ng, ns, frame, frame.to_local(wo)};
+  const Material& mat = *hit->material;
+  if (const auto& albedo = mat.plain_diffuse())
+    shade(p, *hit, shading, PlainDiffuse{*albedo});
+  else
+    shade(p, *hit, shading, AnyMaterial{mat});
+}
+
+// The surface's own emission, light sampling and the next direction.
+template <class Bsdf>
+inline void PathTracer::shade(Path& p, const Interaction& hit, const Shading& shading,
+                              const Bsdf& bsdf) const {
+  const Rgb emitted = p.beta * bsdf.emission(hit.uv);
   p.radiance += emitted;
   if (p.depth == 0) p.first_surface += emitted;
-  if (!shading.mat.is_delta() && options_.strategy != LightStrategy::BsdfOnly && !lights_.empty())
-    sample_direct(p, *hit, shading);
-  sample_next(p, *hit, shading);
+  if (!bsdf.is_delta() && options_.strategy != LightStrategy::BsdfOnly && !lights_.empty())
+    sample_direct(p, hit, shading, bsdf);
+  sample_next(p, hit, shading, bsdf);
 }
 
 // Where the ray ended: the incident light if it escaped; an emitter's radiance, MIS-weighted,
@@ -180,23 +230,23 @@ inline bool PathTracer::reach(Path& p, const std::optional<Interaction>& hit) co
 
 // Next-event estimation: a point on a light chosen by power; its contribution waits in the path
 // for the shadow ray between them.
-inline void PathTracer::sample_direct(Path& p, const Interaction& hit,
-                                      const Shading& shading) const {
+template <class Bsdf>
+inline void PathTracer::sample_direct(Path& p, const Interaction& hit, const Shading& shading,
+                                      const Bsdf& bsdf) const {
   float pmf = 0.0f;
-  const int li = choose_light(p.rng.uniform(), pmf);
-  const Vec2 u = p.rng.uniform2();
-  const LightSampler& light = lights_[li];
-  const LightSample ls =
-      pmf > 0.0f && light.may_light(hit.p) ? light.sample(hit.p, u) : LightSample{};
+  const LightSampler& light = lights_[choose_light(p.rng, pmf)];
+  // The point on the light is drawn only where the light may reach (a spot's cone).
+  if (!(pmf > 0.0f && light.may_light(hit.p))) return;
+  const LightSample ls = light.sample(hit.p, p.rng.uniform2());
   if (!(ls.pdf > 0.0f && !is_black(ls.radiance) && glm::dot(ls.wi, shading.ng) > 0.0f)) return;
   const Vec3 wi_local = shading.frame.to_local(ls.wi);
-  const Rgb f = shading.mat.eval(shading.wo_local, wi_local, hit.uv);
+  const Rgb f = bsdf.eval(shading.wo_local, wi_local, hit.uv);
   if (is_black(f)) return;
   ++p.counts.occlusion;
   const float light_pdf_total = pmf * ls.pdf;
   const float w =
       options_.strategy == LightStrategy::Mis
-          ? power_heuristic(light_pdf_total, shading.mat.pdf(shading.wo_local, wi_local, hit.uv))
+          ? power_heuristic(light_pdf_total, bsdf.pdf(shading.wo_local, wi_local, hit.uv))
           : 1.0f;
   p.shadow = true;
   p.shadow_at_first_surface = p.depth == 0;
@@ -216,9 +266,11 @@ inline void PathTracer::resolve_shadow(Path& p, bool blocked) const {
 }
 
 // BSDF sampling of the next direction, then Russian roulette.
-inline void PathTracer::sample_next(Path& p, const Interaction& hit, const Shading& shading) const {
+template <class Bsdf>
+inline void PathTracer::sample_next(Path& p, const Interaction& hit, const Shading& shading,
+                                    const Bsdf& bsdf) const {
   const float u_lobe = p.rng.uniform();
-  const BsdfSample bs = shading.mat.sample(shading.wo_local, hit.uv, u_lobe, p.rng.uniform2());
+  const BsdfSample bs = bsdf.sample(shading.wo_local, hit.uv, u_lobe, p.rng.uniform2());
   const Vec3 wi = bs.valid() ? shading.frame.to_world(bs.wi) : Vec3(0.0f);
   if (!bs.valid() || glm::dot(wi, shading.ng) <= 0.0f) {  // reflection only: not below the surface
     p.done = true;

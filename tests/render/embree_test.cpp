@@ -76,6 +76,42 @@ TEST(Embree, DegenerateTrianglesAndNanRaysAreHarmless) {
   EXPECT_FALSE(scene.occluded(Ray{Vec3(0, 0, 0), Vec3(NAN, NAN, NAN)}));
 }
 
+// Each field of a single ray spoilt on its own: a miss and no occlusion, never Embree's abort.
+TEST(Embree, EveryNonFiniteOrOutOfRangeRayFieldIsAMiss) {
+  const EmbreeDevice device;
+  const RayScene scene = one_triangle(device);
+  const Ray good{Vec3(0, 0, -1), Vec3(0, 0, 1)};
+  ASSERT_TRUE(scene.intersect(good).has_value());
+  ASSERT_TRUE(scene.occluded(good));
+  std::vector<Ray> bad;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (const float v : {NAN, INFINITY, -INFINITY}) {
+      Ray r = good;
+      r.origin[axis] = v;
+      bad.push_back(r);
+      r = good;
+      r.dir[axis] = v;
+      bad.push_back(r);
+    }
+  }
+  for (const float t : {NAN, -1.0f}) {
+    Ray r = good;
+    r.tnear = t;
+    bad.push_back(r);
+  }
+  Ray r = good;
+  r.tfar = NAN;
+  bad.push_back(r);
+  r = good;
+  r.origin.z = -2e18f;  // beyond the bound Embree asserts on
+  r.tfar = 4e18f;
+  bad.push_back(r);
+  for (std::size_t i = 0; i < bad.size(); ++i) {
+    EXPECT_FALSE(scene.intersect(bad[i]).has_value()) << "ray " << i;
+    EXPECT_FALSE(scene.occluded(bad[i])) << "ray " << i;
+  }
+}
+
 TEST(Embree, OutOfRangeIndicesAreRejected) {
   const EmbreeDevice device;
   RayScene scene(device);

@@ -9,6 +9,8 @@
 #include <tilf/render/scene_loader.hpp>
 
 #include <cstring>
+#include <memory>
+#include <utility>
 #include <vector>
 
 namespace tilf {
@@ -277,6 +279,55 @@ TEST(PathTracer, BatchEqualsOneByOneBitForBit) {
   open.lights.push_back(test::point_light("bulb", Vec3(0, 2, 0), 10.0f, 0.05f));
   expect_batch_equals_scalar(
       open, Sky{}, Camera::look_at(Vec3(0, 3, 4), Vec3(0), Vec3(0, 1, 0), glm::radians(70.0f)));
+}
+
+// A material that answers through another one's virtual calls and nothing else: the path
+// tracer cannot tell that it is a plain diffuse one.
+class Forwarding final : public Material {
+ public:
+  explicit Forwarding(MaterialPtr inner) : inner_(std::move(inner)) {}
+  Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2& uv) const override {
+    return inner_->eval(wo, wi, uv);
+  }
+  float pdf(const Vec3& wo, const Vec3& wi, const Vec2& uv) const override {
+    return inner_->pdf(wo, wi, uv);
+  }
+  BsdfSample sample(const Vec3& wo, const Vec2& uv, float u_lobe, const Vec2& u) const override {
+    return inner_->sample(wo, uv, u_lobe, u);
+  }
+  Rgb diffuse_albedo(const Vec2& uv) const override { return inner_->diffuse_albedo(uv); }
+
+ private:
+  MaterialPtr inner_;
+};
+
+// simple-room's Lambertians are shaded inline; behind the forwarding material they go through
+// the virtual calls: the same paths, bit for bit.
+TEST(PathTracer, PlainDiffuseShadedInlineEqualsItsMaterial) {
+  const Scene inline_room = load_scene(TILF_SOURCE_DIR "/deploy/scenes/simple-room/scene.json");
+  Scene virtual_room = inline_room;
+  for (MaterialPtr& m : virtual_room.materials) {
+    ASSERT_TRUE(m->plain_diffuse().has_value());
+    m = std::make_shared<Forwarding>(m);
+  }
+  const EmbreeDevice device;
+  const RenderScene a(device, inline_room), b(device, virtual_room);
+  const BlackIncidentLight black;
+  const PathTracer inline_tracer(a, black), virtual_tracer(b, black);
+  const Camera& cam = inline_room.cameras.at("main");
+  RayCounts ca, cb;
+  int lit = 0;
+  for (int i = 0; i < 4000; ++i) {
+    Rng ra(5, static_cast<std::uint64_t>(i)), rb(5, static_cast<std::uint64_t>(i));
+    const Ray ray = cam.generate(ra.uniform2(), 1.5f);
+    rb.uniform2();
+    const Rgb va = inline_tracer.radiance(ray, ra, &ca), vb = virtual_tracer.radiance(ray, rb, &cb);
+    ASSERT_EQ(std::memcmp(&va, &vb, sizeof va), 0) << "path " << i;
+    lit += max_component(va) > 0.0f;
+  }
+  EXPECT_EQ(ca.closest, cb.closest);
+  EXPECT_EQ(ca.occlusion, cb.occlusion);
+  EXPECT_GT(lit, 100);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // The trig-free warps against libm, and max_component's NaN rule.
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -43,6 +44,21 @@ TEST(Sampling, MaxComponentIgnoresNanAsFmax) {
   EXPECT_EQ(max_component(Vec3(-1.0f, 3.0f, 2.0f)), 3.0f);
   EXPECT_TRUE(std::isnan(max_component(Vec3(NAN))));
   EXPECT_EQ(max_component(Vec3(0.0f, INFINITY, NAN)), INFINITY);
+}
+
+TEST(Sampling, IsFiniteFailsNanAndInfInAnyComponent) {
+  const float lowest = std::numeric_limits<float>::denorm_min();
+  const float big = std::numeric_limits<float>::max();
+  EXPECT_TRUE(is_finite(Vec3(0.0f, -0.0f, lowest)));
+  EXPECT_TRUE(is_finite(Vec3(big, -big, big)));  // x − x stays 0 where x + x would overflow
+  for (int axis = 0; axis < 3; ++axis) {
+    for (const float bad : {NAN, INFINITY, -INFINITY}) {
+      Vec3 v(1.0f);
+      v[axis] = bad;
+      EXPECT_FALSE(is_finite(v)) << axis << " " << bad;
+    }
+  }
+  EXPECT_FALSE(is_finite(Vec3(INFINITY, -INFINITY, 0.0f)));
 }
 
 }  // namespace

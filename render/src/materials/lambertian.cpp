@@ -1,6 +1,7 @@
 #include <cmath>
 #include <utility>
 
+#include "lambert.hpp"
 #include "microfacet.hpp"
 
 #include <tilf/render/material.hpp>
@@ -9,43 +10,20 @@
 namespace tilf {
 namespace {
 
-using microfacet::above;
-using microfacet::reflects;
-
-// The ideal diffuse lobe shared by the constant and the textured albedo.
-Rgb lambert_eval(const Rgb& albedo, const Vec3& wo, const Vec3& wi) {
-  if (!reflects(wo, wi)) return Rgb(0.0f);
-  return albedo * (wi.z * kInvPi);
-}
-
-float lambert_pdf(const Vec3& wo, const Vec3& wi) {
-  return reflects(wo, wi) ? cosine_hemisphere_pdf(wi.z) : 0.0f;
-}
-
-BsdfSample lambert_sample(const Rgb& albedo, const Vec3& wo, const Vec2& u) {
-  BsdfSample s;
-  if (!above(wo) || max_component(albedo) <= 0.0f) return s;
-  const Vec3 wi = sample_cosine_hemisphere(u);
-  if (!above(wi)) return s;
-  s.wi = wi;
-  s.pdf = cosine_hemisphere_pdf(wi.z);
-  s.weight = albedo;  // f cos / pdf = (albedo / π) cos / (cos / π): exactly the albedo
-  return s;
-}
-
 class Lambertian final : public Material {
  public:
   explicit Lambertian(const Rgb& albedo)
-      : albedo_(microfacet::clamp_reflectance(albedo, microfacet::kMaxDiffuseAlbedo)) {}
+      : Material(microfacet::clamp_reflectance(albedo, microfacet::kMaxDiffuseAlbedo)),
+        albedo_(*plain_diffuse()) {}
 
   Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2&) const override {
-    return lambert_eval(albedo_, wo, wi);
+    return lambert::eval(albedo_, wo, wi);
   }
   float pdf(const Vec3& wo, const Vec3& wi, const Vec2&) const override {
-    return lambert_pdf(wo, wi);
+    return lambert::pdf(wo, wi);
   }
   BsdfSample sample(const Vec3& wo, const Vec2&, float, const Vec2& u) const override {
-    return lambert_sample(albedo_, wo, u);
+    return lambert::sample(albedo_, wo, u);
   }
   Rgb diffuse_albedo(const Vec2&) const override { return albedo_; }
 
@@ -61,13 +39,13 @@ class TexturedLambertian final : public Material {
   TexturedLambertian(Image texture, const Rgb& tint) : texture_(std::move(texture)), tint_(tint) {}
 
   Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2& uv) const override {
-    return lambert_eval(albedo(uv), wo, wi);
+    return lambert::eval(albedo(uv), wo, wi);
   }
   float pdf(const Vec3& wo, const Vec3& wi, const Vec2&) const override {
-    return lambert_pdf(wo, wi);
+    return lambert::pdf(wo, wi);
   }
   BsdfSample sample(const Vec3& wo, const Vec2& uv, float, const Vec2& u) const override {
-    return lambert_sample(albedo(uv), wo, u);
+    return lambert::sample(albedo(uv), wo, u);
   }
   Rgb diffuse_albedo(const Vec2& uv) const override { return albedo(uv); }
 

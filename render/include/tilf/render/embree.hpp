@@ -99,11 +99,11 @@ namespace embree_detail {
 
 // Debian's Embree is built with assertions: a NaN/Inf ray aborts the process. Such rays are
 // answered as misses before they reach Embree.
+// The origin's bound also fails NaN and Inf; bitwise &, no branch: rays are almost always valid.
 inline bool valid(const Ray& r) {
   constexpr float kLarge = 1e18f;  // below Embree's FLT_LARGE bound on origins
-  return is_finite(r.origin) && is_finite(r.dir) &&
-         glm::all(glm::lessThan(glm::abs(r.origin), Vec3(kLarge))) && !std::isnan(r.tnear) &&
-         !std::isnan(r.tfar) && r.tnear >= 0.0f;
+  return glm::all(glm::lessThan(glm::abs(r.origin), Vec3(kLarge))) & is_finite(r.dir) &
+         !std::isnan(r.tfar) & (r.tnear >= 0.0f);
 }
 
 // Embree reads a ray with 16-byte loads; a ray written just before as separate floats would

@@ -90,10 +90,25 @@ class LightSampler {
   float emitter_area_ = 0.0f;  // emitter_area()
   SpotProfile profile_;
   Onb disk_frame_{};  // spot: around the axis
-  // may_light's bound for a spot: the cone's half-angle and the disk's radius, both widened.
+  // may_light's bound for a spot, from the cone's half-angle α and the disk's radius R, both
+  // widened: cos² α, R² and sin α · R.
   bool bounded_ = false;
-  float bound_cos_ = -1.0f, bound_sin_ = 0.0f, bound_radius_ = 0.0f;
+  float bound_cos2_ = 1.0f, bound_radius2_ = 0.0f, bound_offset_ = 0.0f;
 };
+
+// Inline: light sampling asks it at every bounce, and for a spot it is mostly false.
+inline bool LightSampler::may_light(const Vec3& ref) const {
+  if (!bounded_) return true;
+  // A disk point q within R of the centre c sees ref at an angle to the axis of at least
+  // angle(ref − c) − β with sin β = R / d, d = |ref − c|; ref is lit only if that is within the
+  // cone's half-angle α: v·axis + sin α R ≥ cos α √(d² − R²). Both sides squared where the left
+  // is not negative (α < π/2, so the right never is).
+  const Vec3 v = ref - light_.position;
+  const float d2 = glm::dot(v, v);
+  if (!(d2 > bound_radius2_)) return true;
+  const float lhs = glm::dot(v, light_.direction) + bound_offset_;
+  return lhs >= 0.0f && lhs * lhs >= bound_cos2_ * (d2 - bound_radius2_);
+}
 
 // Samples a direction from ref towards the light's emitter.
 LightSample sample_light(const Light& light, const Vec3& ref, const Vec2& u);

@@ -23,8 +23,10 @@ using Rgb = glm::vec3;  // linear radiance per channel
 inline constexpr float kPi = std::numbers::pi_v<float>;
 inline constexpr float kInvPi = 1.0f / kPi;
 
+// x − x is 0 for every finite x and NaN for NaN and ±Inf, so one compare answers for all three
+// (the path tracer asks this several times a bounce).
 inline bool is_finite(const Vec3& v) {
-  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+  return (v.x - v.x) + (v.y - v.y) + (v.z - v.z) == 0.0f;
 }
 
 // std::fmax's answer (a NaN operand is ignored), written out: GCC calls libm for fmax, and the

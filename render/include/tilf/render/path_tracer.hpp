@@ -61,21 +61,29 @@ class PathTracer final : public RadianceEstimator {
 
  private:
   struct Path;     // one path's state between bounces (path_tracer.cpp)
-  struct Shading;  // the frame and material at a path's vertex
+  struct Shading;  // the frame at a path's vertex
 
   // The steps of a path (trace()): scatter() at each vertex the path's ray reached (hit empty:
   // it escaped), then resolve_shadow() if it left a shadow ray, until the path is done;
-  // finish() gives its value.
+  // finish() gives its value. The vertex's steps take its BSDF as a type (path_tracer.cpp):
+  // any Material through its virtual calls, or a plain diffuse one inline.
   void trace(Path& path, const std::optional<Interaction>& first) const;
   void scatter(Path& path, const std::optional<Interaction>& hit) const;
   bool reach(Path& path, const std::optional<Interaction>& hit) const;
-  void sample_direct(Path& path, const Interaction& hit, const Shading& shading) const;
-  void sample_next(Path& path, const Interaction& hit, const Shading& shading) const;
+  template <class Bsdf>
+  void shade(Path& path, const Interaction& hit, const Shading& shading, const Bsdf& bsdf) const;
+  template <class Bsdf>
+  void sample_direct(Path& path, const Interaction& hit, const Shading& shading,
+                     const Bsdf& bsdf) const;
+  template <class Bsdf>
+  void sample_next(Path& path, const Interaction& hit, const Shading& shading,
+                   const Bsdf& bsdf) const;
   void resolve_shadow(Path& path, bool blocked) const;
   Rgb finish(Path& path, RayCounts* counts, Rgb* direct) const;
 
-  // Picks a light in proportion to its power (alias-free: a CDF over few lights).
-  int choose_light(float u, float& pmf) const;
+  // Picks a light in proportion to its power (alias-free: a CDF over few lights), drawing from
+  // rng only when there are several.
+  int choose_light(Rng& rng, float& pmf) const;
   float light_pmf(int light) const;
 
   const RenderScene& scene_;

@@ -27,8 +27,10 @@ class RenderScene {
   RenderScene(const EmbreeDevice& device, Scene scene);
 
   const Scene& scene() const { return scene_; }
-  // Inline below, with interaction(): every bounce of a path goes through them.
+  // Inline below, with interaction(): every bounce of a path goes through them. The second form
+  // fills out in place (empty: nothing hit), for loops that keep one.
   std::optional<Interaction> intersect(const Ray& ray) const;
+  void intersect(const Ray& ray, std::optional<Interaction>& out) const;
   // True when something blocks the open segment between a and b (ends offset by epsilon).
   bool occluded(const Vec3& a, const Vec3& b) const;
   const RayScene& rays() const { return rays_; }
@@ -72,10 +74,17 @@ class RenderScene {
 };
 
 inline std::optional<Interaction> RenderScene::intersect(const Ray& ray) const {
-  const auto hit = rays_.intersect(ray);
   std::optional<Interaction> out;
-  if (hit) interaction(ray, *hit, out.emplace());  // filled in place: no copy on the way out
+  intersect(ray, out);  // filled in place: no copy on the way out
   return out;
+}
+
+inline void RenderScene::intersect(const Ray& ray, std::optional<Interaction>& out) const {
+  const auto hit = rays_.intersect(ray);
+  if (hit)
+    interaction(ray, *hit, out.emplace());
+  else
+    out.reset();
 }
 
 inline void RenderScene::interaction(const Ray& ray, const Hit& hit, Interaction& it) const {

@@ -15,7 +15,9 @@ class Rng {
     next_u32();
   }
 
-  std::uint32_t next_u32() {
+  // Forced inline (as the two below): the path tracer's bounce is a large function, in which
+  // GCC would otherwise call these few instructions out of line.
+  [[gnu::always_inline]] std::uint32_t next_u32() {
     const std::uint64_t old = state_;
     state_ = old * 6364136223846793005ULL + inc_;
     const auto xorshifted = static_cast<std::uint32_t>(((old >> 18u) ^ old) >> 27u);
@@ -24,8 +26,8 @@ class Rng {
   }
 
   // Uniform in [0, 1): 24 random bits, so 1.0f is never returned.
-  float uniform() { return static_cast<float>(next_u32() >> 8) * 0x1p-24f; }
-  Vec2 uniform2() {
+  [[gnu::always_inline]] float uniform() { return static_cast<float>(next_u32() >> 8) * 0x1p-24f; }
+  [[gnu::always_inline]] Vec2 uniform2() {
     const float a = uniform();
     return {a, uniform()};
   }

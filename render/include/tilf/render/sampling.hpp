@@ -9,7 +9,7 @@ namespace tilf {
 // (cos x, sin x) for |x| <= π/4 by Taylor polynomials (degree 10 and 9: truncation below
 // 2e-9, under float rounding), without the call into libm the general sincos needs. Horner
 // steps as mul_add: half the latency on every bounce where there is FMA.
-inline Vec2 cos_sin_quarter(float x) {
+[[gnu::always_inline]] inline Vec2 cos_sin_quarter(float x) {
   const float x2 = x * x;
   float c = mul_add(x2, -1.0f / 3628800, 1.0f / 40320);
   c = mul_add(x2, c, -1.0f / 720);
@@ -23,16 +23,18 @@ inline Vec2 cos_sin_quarter(float x) {
   return {c, x * s};
 }
 
-// Shirley–Chiu concentric map onto the unit disk.
+// Shirley–Chiu concentric map onto the unit disk. The larger coordinate is the radius and the
+// other sets the angle within its quadrant, chosen by selects: which one is larger is a coin
+// toss on every call, a branch there would be mispredicted half the time.
 inline Vec2 sample_uniform_disk(const Vec2& u) {
   const Vec2 o = 2.0f * u - Vec2(1.0f);
-  if (o.x == 0.0f && o.y == 0.0f) return Vec2(0.0f);
-  if (std::abs(o.x) > std::abs(o.y)) {
-    return o.x * cos_sin_quarter((kPi / 4.0f) * (o.y / o.x));  // θ = π/4 · y/x
-  }
-  // θ = π/2 − φ with φ = π/4 · x/y: (cos θ, sin θ) = (sin φ, cos φ).
-  const Vec2 cs = cos_sin_quarter((kPi / 4.0f) * (o.x / o.y));
-  return o.y * Vec2(cs.y, cs.x);
+  const bool x_major = std::abs(o.x) > std::abs(o.y);
+  const float r = x_major ? o.x : o.y;
+  if (r == 0.0f) return Vec2(0.0f);  // the centre: both are zero
+  // x major: θ = π/4 · y/x. y major: θ = π/2 − φ with φ = π/4 · x/y, so (cos θ, sin θ) is
+  // (sin φ, cos φ).
+  const Vec2 cs = cos_sin_quarter((kPi / 4.0f) * ((x_major ? o.y : o.x) / r));
+  return r * Vec2(x_major ? cs.x : cs.y, x_major ? cs.y : cs.x);
 }
 
 // Local frame, z up.

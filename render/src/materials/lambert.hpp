@@ -1,0 +1,32 @@
+#pragma once
+// The ideal diffuse lobe, inline: the Lambertian materials answer through it, and the path
+// tracer shades a constant Lambertian (Material::plain_diffuse) with it directly, so both give
+// the same numbers bit for bit.
+#include <tilf/render/material.hpp>
+#include <tilf/render/sampling.hpp>
+
+#include "microfacet.hpp"
+
+namespace tilf::lambert {
+
+inline Rgb eval(const Rgb& albedo, const Vec3& wo, const Vec3& wi) {
+  if (!microfacet::reflects(wo, wi)) return Rgb(0.0f);
+  return albedo * (wi.z * kInvPi);
+}
+
+inline float pdf(const Vec3& wo, const Vec3& wi) {
+  return microfacet::reflects(wo, wi) ? cosine_hemisphere_pdf(wi.z) : 0.0f;
+}
+
+inline BsdfSample sample(const Rgb& albedo, const Vec3& wo, const Vec2& u) {
+  BsdfSample s;
+  if (!microfacet::above(wo) || max_component(albedo) <= 0.0f) return s;
+  const Vec3 wi = sample_cosine_hemisphere(u);
+  if (!microfacet::above(wi)) return s;
+  s.wi = wi;
+  s.pdf = cosine_hemisphere_pdf(wi.z);
+  s.weight = albedo;  // f cos / pdf = (albedo / π) cos / (cos / π): exactly the albedo
+  return s;
+}
+
+}  // namespace tilf::lambert
