@@ -77,14 +77,16 @@ inline int PathTracer::choose_light(Rng& rng, float& pmf) const {
     pmf = 0.0f;
     return -1;
   }
-  // The first light whose cumulative share exceeds u, by a scan: rooms have a few lights, and
-  // with one there is nothing to draw.
+  // The first light whose cumulative share exceeds u, by a scan: rooms have a few lights. With
+  // one there is nothing to choose, but the draw is still taken (the header's promise).
   const int last = static_cast<int>(light_cdf_.size()) - 1;
   int i = 0;
   if (last > 0) {
     const float u = rng.uniform();
     while (i < last && !(u < light_cdf_[i]))
       ++i;
+  } else {
+    rng.skip<1>();
   }
   pmf = light_pmf(i);
   return i;
@@ -235,8 +237,11 @@ inline void PathTracer::sample_direct(Path& p, const Interaction& hit, const Sha
                                       const Bsdf& bsdf) const {
   float pmf = 0.0f;
   const LightSampler& light = lights_[choose_light(p.rng, pmf)];
-  // The point on the light is drawn only where the light may reach (a spot's cone).
-  if (!(pmf > 0.0f && light.may_light(hit.p))) return;
+  // The point on the light is computed only where the light may reach (a spot's cone).
+  if (!(pmf > 0.0f && light.may_light(hit.p))) {
+    p.rng.skip<2>();
+    return;
+  }
   const LightSample ls = light.sample(hit.p, p.rng.uniform2());
   if (!(ls.pdf > 0.0f && !is_black(ls.radiance) && glm::dot(ls.wi, shading.ng) > 0.0f)) return;
   const Vec3 wi_local = shading.frame.to_local(ls.wi);

@@ -281,6 +281,41 @@ TEST(PathTracer, BatchEqualsOneByOneBitForBit) {
       open, Sky{}, Camera::look_at(Vec3(0, 3, 4), Vec3(0), Vec3(0, 1, 0), glm::radians(70.0f)));
 }
 
+// The header's promise: as many draws per vertex whatever the lights. simple-room's spot with its
+// cone widened (its disc unchanged, so the same emitter to hit), switched off, or beside a second,
+// dark light outside the room: every path leaves its stream where it does in the room as it is.
+TEST(PathTracer, ThePathsRandomNumbersDoNotDependOnTheLights) {
+  const Scene room = load_scene(TILF_SOURCE_DIR "/deploy/scenes/simple-room/scene.json");
+  ASSERT_EQ(room.lights.size(), 1u);
+  Scene wide = room, off = room, two = room;
+  wide.lights[0].cone_angle = glm::radians(150.0f);
+  off.lights[0].on = false;
+  two.lights.push_back(test::point_light("dark", Vec3(0, 40, 0), 0.0f, 0.1f));
+  const EmbreeDevice device;
+  const BlackIncidentLight black;
+  const RenderScene base_scene(device, room);
+  const PathTracer base(base_scene, black);
+  const Camera& cam = room.cameras.at("main");
+  for (const auto& [name, variant] : {std::pair{"wide", &wide}, {"off", &off}, {"two", &two}}) {
+    const RenderScene rs(device, *variant);
+    const PathTracer tracer(rs, black);
+    RayCounts cb, cv;
+    int brighter = 0;
+    for (int i = 0; i < 3000; ++i) {
+      Rng rb(8, static_cast<std::uint64_t>(i)), rv(8, static_cast<std::uint64_t>(i));
+      const Ray ray = cam.generate(rb.uniform2(), 1.5f);
+      rv.uniform2();
+      const Rgb vb = base.radiance(ray, rb, &cb), vv = tracer.radiance(ray, rv, &cv);
+      ASSERT_EQ(rb.next_u32(), rv.next_u32()) << name << ": path " << i;
+      brighter += luminance(vv) > luminance(vb);
+    }
+    EXPECT_EQ(cb.closest, cv.closest) << name;
+    if (variant == &wide) {
+      EXPECT_GT(brighter, 100);  // the wider cone lights what the narrow one did not
+    }
+  }
+}
+
 // A material that answers through another one's virtual calls and nothing else: the path
 // tracer cannot tell that it is a plain diffuse one.
 class Forwarding final : public Material {

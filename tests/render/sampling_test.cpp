@@ -46,6 +46,22 @@ TEST(Sampling, MaxComponentIgnoresNanAsFmax) {
   EXPECT_EQ(max_component(Vec3(0.0f, INFINITY, NAN)), INFINITY);
 }
 
+TEST(Rng, SkipMovesOnAsTheDrawsWould) {
+  for (std::uint64_t stream = 0; stream < 4; ++stream) {
+    Rng drawn(11, stream), skipped(11, stream);
+    drawn.uniform();
+    skipped.skip<1>();
+    EXPECT_EQ(drawn.next_u32(), skipped.next_u32());
+    drawn.uniform2();
+    skipped.skip<2>();
+    EXPECT_EQ(drawn.next_u32(), skipped.next_u32());
+    for (int i = 0; i < 5; ++i)
+      drawn.next_u32();
+    skipped.skip<5>();
+    EXPECT_EQ(drawn.next_u32(), skipped.next_u32());
+  }
+}
+
 TEST(Sampling, IsFiniteFailsNanAndInfInAnyComponent) {
   const float lowest = std::numeric_limits<float>::denorm_min();
   const float big = std::numeric_limits<float>::max();

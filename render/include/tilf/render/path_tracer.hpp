@@ -36,6 +36,9 @@ struct PathWatch {
   bool touched = false;
 };
 
+// A vertex draws as many random numbers whatever the lights are (how many, where, which way,
+// how bright, on or off, as long as there is one): renders of two light states follow the same
+// paths, on which the differences DCP takes between them rely.
 class PathTracer final : public RadianceEstimator {
  public:
   PathTracer(const RenderScene& scene, const IncidentLight& incident,
@@ -81,8 +84,7 @@ class PathTracer final : public RadianceEstimator {
   void resolve_shadow(Path& path, bool blocked) const;
   Rgb finish(Path& path, RayCounts* counts, Rgb* direct) const;
 
-  // Picks a light in proportion to its power (alias-free: a CDF over few lights), drawing from
-  // rng only when there are several.
+  // Picks a light in proportion to its power (alias-free: a CDF over few lights).
   int choose_light(Rng& rng, float& pmf) const;
   float light_pmf(int light) const;
 

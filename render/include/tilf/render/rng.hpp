@@ -4,6 +4,7 @@
 #include <tilf/render/math.hpp>
 
 #include <cstdint>
+#include <utility>
 
 namespace tilf {
 
@@ -19,7 +20,7 @@ class Rng {
   // GCC would otherwise call these few instructions out of line.
   [[gnu::always_inline]] std::uint32_t next_u32() {
     const std::uint64_t old = state_;
-    state_ = old * 6364136223846793005ULL + inc_;
+    state_ = old * kMultiplier + inc_;
     const auto xorshifted = static_cast<std::uint32_t>(((old >> 18u) ^ old) >> 27u);
     const auto rot = static_cast<std::uint32_t>(old >> 59u);
     return (xorshifted >> rot) | (xorshifted << ((32u - rot) & 31u));
@@ -32,6 +33,21 @@ class Rng {
     return {a, uniform()};
   }
 
+  // Moves on as N draws would, without computing them: one step of the generator's jump-ahead
+  // (the LCG applied N times is state · a^N + inc · (1 + a + … + a^(N−1))).
+  template <unsigned N>
+  void skip() {
+    constexpr auto jump = [] {
+      std::uint64_t mul = 1, add = 0;
+      for (unsigned i = 0; i < N; ++i) {
+        add = add * kMultiplier + 1;
+        mul *= kMultiplier;
+      }
+      return std::pair{mul, add};
+    }();
+    state_ = state_ * jump.first + inc_ * jump.second;
+  }
+
   // SplitMix64 finaliser, used to derive well-spread seeds from (seed, index) pairs.
   static std::uint64_t mix(std::uint64_t x) {
     x += 0x9E3779B97F4A7C15ULL;
@@ -41,6 +57,7 @@ class Rng {
   }
 
  private:
+  static constexpr std::uint64_t kMultiplier = 6364136223846793005ULL;
   std::uint64_t state_;
   std::uint64_t inc_;
 };
