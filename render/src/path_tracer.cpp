@@ -14,7 +14,10 @@ namespace {
 // Forced inline, as Rng's draws: GCC would call it out of line from the large bounce.
 [[gnu::always_inline]] inline Vec3 offset_origin(const Vec3& p, const Vec3& ng, const Vec3& dir,
                                                  float eps) {
-  const float scale = eps * (1.0f + max_component(glm::abs(p)));
+  // std::max, not max_component's NaN-aware fmax: a NaN point makes a NaN ray either way,
+  // which RayScene answers as a miss.
+  const Vec3 a = glm::abs(p);
+  const float scale = eps * (1.0f + std::max(a.x, std::max(a.y, a.z)));
   return p + (glm::dot(dir, ng) > 0.0f ? ng : -ng) * scale;
 }
 
@@ -26,6 +29,7 @@ bool is_black(const Rgb& c) {
 // Lambertian that emits nothing, whose lobe is inlined instead of called through the vtable.
 struct AnyMaterial {
   const Material& m;
+  static constexpr bool kMayEmit = true;
   bool is_delta() const { return m.is_delta(); }
   Rgb emission(const Vec2& uv) const { return m.emission(uv); }
   Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2& uv) const { return m.eval(wo, wi, uv); }
@@ -37,8 +41,8 @@ struct AnyMaterial {
 
 struct PlainDiffuse {
   const Rgb& albedo;
+  static constexpr bool kMayEmit = false;
   static bool is_delta() { return false; }
-  static Rgb emission(const Vec2&) { return Rgb(0.0f); }
   Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2&) const {
     return lambert::eval(albedo, wo, wi);
   }
@@ -196,9 +200,11 @@ void PathTracer::trace(Path& path, const std::optional<Interaction>& first) cons
 template <class Bsdf>
 inline void PathTracer::shade(Path& p, const Interaction& hit, const Shading& shading,
                               const Bsdf& bsdf) const {
-  const Rgb emitted = p.beta * bsdf.emission(hit.uv);
-  p.radiance += emitted;
-  if (p.depth == 0) p.first_surface += emitted;
+  if constexpr (Bsdf::kMayEmit) {
+    const Rgb emitted = p.beta * bsdf.emission(hit.uv);
+    p.radiance += emitted;
+    if (p.depth == 0) p.first_surface += emitted;
+  }
   if (!bsdf.is_delta() && options_.strategy != LightStrategy::BsdfOnly && !lights_.empty())
     sample_direct(p, hit, shading, bsdf);
   sample_next(p, hit, shading, bsdf);
@@ -292,7 +298,7 @@ inline void PathTracer::sample_next(Path& p, const Interaction& hit, const Shadi
       p.done = true;
       return;
     }
-    p.beta /= q;
+    p.beta *= 1.0f / q;
   }
   ++p.depth;
 }

@@ -21,8 +21,9 @@ inline float pdf(const Vec3& wo, const Vec3& wi) {
 inline BsdfSample sample(const Rgb& albedo, const Vec3& wo, const Vec2& u) {
   BsdfSample s;
   if (!microfacet::above(wo) || max_component(albedo) <= 0.0f) return s;
+  // Only the height to test: a non-finite u leaves a NaN disk point and z = 0 below it.
   const Vec3 wi = sample_cosine_hemisphere(u);
-  if (!microfacet::above(wi)) return s;
+  if (!(wi.z >= microfacet::kMinCos)) return s;
   s.wi = wi;
   s.pdf = cosine_hemisphere_pdf(wi.z);
   s.weight = albedo;  // f cos / pdf = (albedo / π) cos / (cos / π): exactly the albedo
