@@ -99,11 +99,11 @@ namespace embree_detail {
 
 // Debian's Embree is built with assertions: a NaN/Inf ray aborts the process. Such rays are
 // answered as misses before they reach Embree.
-// The origin's bound also fails NaN and Inf; bitwise &, no branch: rays are almost always valid.
+// The origin's bound also fails NaN and Inf, and tnear >= 0 fails NaN.
 inline bool valid(const Ray& r) {
   constexpr float kLarge = 1e18f;  // below Embree's FLT_LARGE bound on origins
-  return glm::all(glm::lessThan(glm::abs(r.origin), Vec3(kLarge))) & is_finite(r.dir) &
-         !std::isnan(r.tfar) & (r.tnear >= 0.0f);
+  return glm::all(glm::lessThan(glm::abs(r.origin), Vec3(kLarge))) && is_finite(r.dir) &&
+         r.tnear >= 0.0f && !std::isnan(r.tfar);
 }
 
 // Embree reads a ray with 16-byte loads; a ray written just before as separate floats would

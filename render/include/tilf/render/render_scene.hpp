@@ -93,8 +93,11 @@ inline void RenderScene::interaction(const Ray& ray, const Hit& hit, Interaction
   it.light = g.light;
   it.surface = g.surface;
   it.material = g.material;
+  // From the ray, also on triangles: interpolating the vertices waits on four loads one after
+  // the other, and the distance's float error (~1e-7 of it) is far below the offset a path's
+  // next ray leaves from (epsilon()).
+  it.p = ray.origin + hit.t * ray.dir;
   if (g.mesh == nullptr) {
-    it.p = ray.origin + hit.t * ray.dir;
     if (g.light >= 0)
       emitter_interaction(g, it);
     else
@@ -104,7 +107,6 @@ inline void RenderScene::interaction(const Ray& ray, const Hit& hit, Interaction
   const TriangleMesh& m = *g.mesh;
   const glm::uvec3 tri = m.indices[hit.prim_id];
   const float b1 = hit.uv.x, b2 = hit.uv.y, b0 = 1.0f - b1 - b2;
-  it.p = b0 * m.positions[tri.x] + b1 * m.positions[tri.y] + b2 * m.positions[tri.z];
   it.ng = g.face_normals[hit.prim_id];
   const Vec3 flat = g.flat_normals[hit.prim_id];
   if (flat.x != 0.0f || flat.y != 0.0f || flat.z != 0.0f)
