@@ -47,8 +47,9 @@ struct PlainDiffuse {
     return lambert::eval(albedo, wo, wi);
   }
   static float pdf(const Vec3& wo, const Vec3& wi, const Vec2&) { return lambert::pdf(wo, wi); }
+  // Of wo only its height: in the path tracer it is a unit vector or NaN, which fails the test.
   BsdfSample sample(const Vec3& wo, const Vec2&, float, const Vec2& u) const {
-    return lambert::sample(albedo, wo, u);
+    return wo.z >= microfacet::kMinCos ? lambert::sample_reflecting(albedo, u) : BsdfSample{};
   }
 };
 

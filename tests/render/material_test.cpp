@@ -579,15 +579,16 @@ TEST(Material, OnlyTheMirrorIsDelta) {
 }
 
 // The path tracer shades these inline (Material::plain_diffuse): only the constant Lambertian
-// qualifies, with the albedo it answers with itself.
+// that reflects something qualifies, with the albedo it answers with itself.
 TEST(Material, OnlyTheConstantLambertianIsPlainDiffuse) {
   const auto plain = make_lambertian(Rgb(0.2f, -1.0f, 1.5f));
   ASSERT_TRUE(plain->plain_diffuse().has_value());
   EXPECT_EQ(*plain->plain_diffuse(), plain->diffuse_albedo(kUv));
   EXPECT_EQ(*plain->plain_diffuse(), Rgb(0.2f, 0.0f, 0.999f));
-  for (const auto& m : {make_lambertian_textured(Image(1, 1, Rgb(0.5f))),
-                        make_conductor(Rgb(0.5f), 0.3f), make_plastic(Rgb(0.5f), 0.3f),
-                        make_mirror(), make_emissive(make_lambertian(Rgb(0.5f)), Rgb(1.0f))}) {
+  for (const auto& m :
+       {make_lambertian_textured(Image(1, 1, Rgb(0.5f))), make_conductor(Rgb(0.5f), 0.3f),
+        make_plastic(Rgb(0.5f), 0.3f), make_mirror(), make_lambertian(Rgb(0.0f, -1.0f, NAN)),
+        make_emissive(make_lambertian(Rgb(0.5f)), Rgb(1.0f))}) {
     EXPECT_FALSE(m->plain_diffuse().has_value());
   }
 }

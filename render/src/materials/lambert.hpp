@@ -18,9 +18,10 @@ inline float pdf(const Vec3& wo, const Vec3& wi) {
   return microfacet::reflects(wo, wi) ? cosine_hemisphere_pdf(wi.z) : 0.0f;
 }
 
-inline BsdfSample sample(const Rgb& albedo, const Vec3& wo, const Vec2& u) {
+// sample() past its checks of wo and the albedo: for wo above the surface and an albedo that
+// reflects something (plain_diffuse() is set only for those).
+inline BsdfSample sample_reflecting(const Rgb& albedo, const Vec2& u) {
   BsdfSample s;
-  if (!microfacet::above(wo) || max_component(albedo) <= 0.0f) return s;
   // Only the height to test: a non-finite u leaves a NaN disk point and z = 0 below it.
   const Vec3 wi = sample_cosine_hemisphere(u);
   if (!(wi.z >= microfacet::kMinCos)) return s;
@@ -28,6 +29,11 @@ inline BsdfSample sample(const Rgb& albedo, const Vec3& wo, const Vec2& u) {
   s.pdf = cosine_hemisphere_pdf(wi.z);
   s.weight = albedo;  // f cos / pdf = (albedo / π) cos / (cos / π): exactly the albedo
   return s;
+}
+
+inline BsdfSample sample(const Rgb& albedo, const Vec3& wo, const Vec2& u) {
+  if (!microfacet::above(wo) || max_component(albedo) <= 0.0f) return {};
+  return sample_reflecting(albedo, u);
 }
 
 }  // namespace tilf::lambert

@@ -13,8 +13,7 @@ namespace {
 class Lambertian final : public Material {
  public:
   explicit Lambertian(const Rgb& albedo)
-      : Material(microfacet::clamp_reflectance(albedo, microfacet::kMaxDiffuseAlbedo)),
-        albedo_(*plain_diffuse()) {}
+      : Material(plain_diffuse_of(clamped(albedo))), albedo_(clamped(albedo)) {}
 
   Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2&) const override {
     return lambert::eval(albedo_, wo, wi);
@@ -28,6 +27,16 @@ class Lambertian final : public Material {
   Rgb diffuse_albedo(const Vec2&) const override { return albedo_; }
 
  private:
+  static Rgb clamped(const Rgb& albedo) {
+    return microfacet::clamp_reflectance(albedo, microfacet::kMaxDiffuseAlbedo);
+  }
+  // Plain diffuse only when it reflects something: the path tracer's inline lobe skips the
+  // check that a black albedo absorbs everything.
+  static std::optional<Rgb> plain_diffuse_of(const Rgb& albedo) {
+    if (max_component(albedo) > 0.0f) return albedo;
+    return std::nullopt;
+  }
+
   Rgb albedo_;
 };
 

@@ -60,14 +60,15 @@ class Material {
     return Rgb(0.0f);
   }
 
-  // The albedo when this is a constant Lambertian that emits nothing, as most of a room's
-  // surfaces are; empty for every other material. The path tracer shades those inline, with
-  // the same functions the Lambertian answers through, instead of four virtual calls a bounce.
+  // The albedo when this is a constant Lambertian that reflects something and emits nothing,
+  // as most of a room's surfaces are; empty for every other material. The path tracer shades
+  // those inline, with the same functions the Lambertian answers through, instead of four
+  // virtual calls a bounce.
   const std::optional<Rgb>& plain_diffuse() const { return plain_diffuse_; }
 
  protected:
   Material() = default;
-  explicit Material(const Rgb& plain_diffuse) : plain_diffuse_(plain_diffuse) {}
+  explicit Material(const std::optional<Rgb>& plain_diffuse) : plain_diffuse_(plain_diffuse) {}
 
  private:
   std::optional<Rgb> plain_diffuse_;

@@ -105,15 +105,19 @@ inline void RenderScene::interaction(const Ray& ray, const Hit& hit, Interaction
     return;
   }
   const TriangleMesh& m = *g.mesh;
-  const glm::uvec3 tri = m.indices[hit.prim_id];
-  const float b1 = hit.uv.x, b2 = hit.uv.y, b0 = 1.0f - b1 - b2;
+  const float b1 = hit.uv.x, b2 = hit.uv.y;
   it.ng = g.face_normals[hit.prim_id];
   const Vec3 flat = g.flat_normals[hit.prim_id];
   if (flat.x != 0.0f || flat.y != 0.0f || flat.z != 0.0f)
     it.ns = flat;
   else
-    smooth_normal(g, tri, b1, b2, it);
-  it.uv = m.uvs.empty() ? Vec2(b1, b2) : b0 * m.uvs[tri.x] + b1 * m.uvs[tri.y] + b2 * m.uvs[tri.z];
+    smooth_normal(g, m.indices[hit.prim_id], b1, b2, it);
+  if (m.uvs.empty()) {
+    it.uv = Vec2(b1, b2);
+  } else {
+    const glm::uvec3 tri = m.indices[hit.prim_id];
+    it.uv = (1.0f - b1 - b2) * m.uvs[tri.x] + b1 * m.uvs[tri.y] + b2 * m.uvs[tri.z];
+  }
 }
 
 }  // namespace tilf
