@@ -24,8 +24,8 @@ namespace tilf {
 }
 
 // Shirley–Chiu concentric map onto the unit disk. The larger coordinate is the radius and the
-// other sets the angle within its quadrant, chosen by selects: which one is larger is a coin
-// toss on every call, a branch there would be mispredicted half the time.
+// other sets the angle within its quadrant, one division and one polynomial for both cases
+// (GCC still branches on which case it is).
 inline Vec2 sample_uniform_disk(const Vec2& u) {
   const Vec2 o = 2.0f * u - Vec2(1.0f);
   const bool x_major = std::abs(o.x) > std::abs(o.y);
