@@ -1,5 +1,4 @@
 #include <tilf/render/camera.hpp>
-#include <tilf/render/latlong.hpp>
 
 #include <stdexcept>
 
@@ -33,18 +32,6 @@ Ray Camera::generate(const Vec2& film, float aspect) const {
 
 FilmRays::FilmRays(const Camera& camera, float aspect) : camera_(camera), aspect_(aspect) {
   if (camera.type == CameraType::Perspective) tan_half_fov_ = std::tan(0.5f * camera.fov_y);
-}
-
-Ray FilmRays::operator()(const Vec2& film) const {
-  Vec3 local;
-  if (camera_.type == CameraType::Equirect) {
-    local = latlong_direction(film);
-  } else {
-    const float h = tan_half_fov_;
-    // Normalised once, after the rotation (which keeps lengths).
-    local = Vec3((2.0f * film.x - 1.0f) * aspect_ * h, (1.0f - 2.0f * film.y) * h, -1.0f);
-  }
-  return Ray{camera_.position, glm::normalize(camera_.orientation * local)};
 }
 
 }  // namespace tilf

@@ -25,12 +25,14 @@ RayCounts for_each_sample_batch(const Camera& camera, const RenderSettings& sett
   const std::uint64_t seed = Rng::mix(settings.seed);
   tbb::enumerable_thread_specific<RayCounts> counts;
   const int tile = std::max(1, settings.tile);
-  const auto sample_at = [&](int x, int y, int s) {
+  // Built in place: a sample copied in from a temporary would be read back with loads wider
+  // than the stores that had just written it.
+  const auto add_sample = [&](int x, int y, int s, std::vector<CameraSample>& samples) {
     const std::size_t pixel = static_cast<std::size_t>(y) * w + x;
     Rng rng(seed ^ Rng::mix(pixel), static_cast<std::uint64_t>(s));
     const Vec2 jitter = rng.uniform2();
     const Vec2 film((x + jitter.x) / w, (y + jitter.y) / h);
-    return CameraSample{film_rays(film), rng, pixel};
+    samples.emplace_back(film_rays(film), rng, pixel);
   };
   tbb::parallel_for(
       tbb::blocked_range2d<int>(0, h, tile, 0, w, tile), [&](const tbb::blocked_range2d<int>& r) {
@@ -44,7 +46,7 @@ RayCounts for_each_sample_batch(const Camera& camera, const RenderSettings& sett
         for (int y = r.rows().begin(); y < r.rows().end(); ++y) {
           for (int x = r.cols().begin(); x < r.cols().end(); ++x) {
             for (int s = first; s < first + spp; ++s) {
-              samples.push_back(sample_at(x, y, s));
+              add_sample(x, y, s, samples);
               if (samples.size() == kSampleBatch) flush();
             }
           }

@@ -1,5 +1,6 @@
 #pragma once
 // Cameras generate primary rays from film coordinates in [0,1)^2 (x right, y down).
+#include <tilf/render/latlong.hpp>
 #include <tilf/render/math.hpp>
 #include <tilf/render/ray.hpp>
 
@@ -28,6 +29,7 @@ struct Camera {
 class FilmRays {
  public:
   FilmRays(const Camera& camera, float aspect);
+  // Inline below: a frame asks it for every sample.
   Ray operator()(const Vec2& film) const;
 
  private:
@@ -35,5 +37,17 @@ class FilmRays {
   float aspect_;
   float tan_half_fov_ = 0.0f;  // perspective
 };
+
+inline Ray FilmRays::operator()(const Vec2& film) const {
+  Vec3 local;
+  if (camera_.type == CameraType::Equirect) {
+    local = latlong_direction(film);
+  } else {
+    const float h = tan_half_fov_;
+    // Normalised once, after the rotation (which keeps lengths).
+    local = Vec3((2.0f * film.x - 1.0f) * aspect_ * h, (1.0f - 2.0f * film.y) * h, -1.0f);
+  }
+  return Ray{camera_.position, glm::normalize(camera_.orientation * local)};
+}
 
 }  // namespace tilf
