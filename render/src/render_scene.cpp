@@ -124,6 +124,7 @@ void RenderScene::emitter_interaction(const Geom& g, Interaction& it) const {
   const Light& l = scene_.lights[g.light];
   it.ng = l.type == LightType::Point ? glm::normalize(it.p - l.position) : l.direction;
   it.ns = it.ng;
+  it.uv = Vec2(0.0f);
 }
 
 void RenderScene::sphere_interaction(const Geom& g, Interaction& it) const {

@@ -8,6 +8,7 @@
 #include "test_support.hpp"
 
 #include <cmath>
+#include <optional>
 
 namespace tilf {
 namespace {
@@ -68,6 +69,44 @@ TEST(RenderScene, AMeshWithoutNormalsShadesWithItsFaceNormal) {
     EXPECT_EQ(it.surface, 0);
     EXPECT_NE(it.material, nullptr);
   }
+}
+
+void expect_same(const std::optional<Interaction>& a, const std::optional<Interaction>& b) {
+  ASSERT_EQ(a.has_value(), b.has_value());
+  if (!a) return;
+  EXPECT_EQ(a->p, b->p);
+  EXPECT_EQ(a->ng, b->ng);
+  EXPECT_EQ(a->ns, b->ns);
+  EXPECT_EQ(a->uv, b->uv);
+  EXPECT_EQ(a->t, b->t);
+  EXPECT_EQ(a->surface, b->surface);
+  EXPECT_EQ(a->light, b->light);
+  EXPECT_EQ(a->material, b->material);
+}
+
+// The in-place form overwrites what the optional holds: every field as a fresh intersect() gives,
+// whichever kind of hit came before (a triangle's texture coordinates before an emitter's).
+TEST(RenderScene, IntersectInPlaceOverwritesEveryField) {
+  Scene sc = two_triangles(true);
+  Light spot;
+  spot.id = "spot";
+  spot.type = LightType::Spot;
+  spot.position = Vec3(5.0f, 0.0f, 1.0f);
+  spot.direction = Vec3(0.0f, 0.0f, -1.0f);
+  spot.radius = 0.5f;
+  sc.lights.push_back(spot);
+  const EmbreeDevice device;
+  const RenderScene scene(device, sc);
+  const auto up_from = [](float x, float y) { return Ray{Vec3(x, y, -1.0f), Vec3(0, 0, 1)}; };
+  std::optional<Interaction> reused;
+  for (const Ray& ray : {up_from(2.3f, 0.4f), up_from(5.1f, 0.1f), up_from(0.2f, 0.2f),
+                         up_from(9.0f, 9.0f), up_from(5.0f, -0.2f), up_from(2.1f, 0.7f)}) {
+    scene.intersect(ray, reused);
+    expect_same(reused, scene.intersect(ray));
+  }
+  EXPECT_EQ(scene.intersect(up_from(5.1f, 0.1f))->light, 0);
+  EXPECT_EQ(scene.intersect(up_from(5.1f, 0.1f))->uv, Vec2(0.0f));
+  EXPECT_FALSE(scene.intersect(up_from(9.0f, 9.0f)).has_value());
 }
 
 }  // namespace

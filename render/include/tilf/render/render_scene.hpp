@@ -58,7 +58,7 @@ class RenderScene {
     // (flat meshes, quads), else zero: interpolated from the vertex normals.
     const Vec3* flat_normals = nullptr;
   };
-  // Fills it (default-constructed) with what intersect() reports for Embree's hit of ray.
+  // Sets every field of it to what intersect() reports for Embree's hit of ray.
   void interaction(const Ray& ray, const Hit& hit, Interaction& it) const;
   void emitter_interaction(const Geom& g, Interaction& it) const;
   void sphere_interaction(const Geom& g, Interaction& it) const;
@@ -81,10 +81,12 @@ inline std::optional<Interaction> RenderScene::intersect(const Ray& ray) const {
 
 inline void RenderScene::intersect(const Ray& ray, std::optional<Interaction>& out) const {
   const auto hit = rays_.intersect(ray);
-  if (hit)
-    interaction(ray, *hit, out.emplace());
-  else
+  if (!hit) {
     out.reset();
+    return;
+  }
+  // One already there is overwritten, not built anew: interaction() sets every field.
+  interaction(ray, *hit, out ? *out : out.emplace());
 }
 
 inline void RenderScene::interaction(const Ray& ray, const Hit& hit, Interaction& it) const {
