@@ -281,6 +281,23 @@ TEST(PathTracer, BatchEqualsOneByOneBitForBit) {
       open, Sky{}, Camera::look_at(Vec3(0, 3, 4), Vec3(0), Vec3(0, 1, 0), glm::radians(70.0f)));
 }
 
+// n paths from cam through both tracers, each pair drawn from the same stream: check(i, value
+// a, value b, stream a, stream b) sees each pair until it returns false; the ray counts of both.
+template <class Check>
+std::pair<RayCounts, RayCounts> trace_pairs(const PathTracer& a, const PathTracer& b,
+                                            const Camera& cam, int n, std::uint64_t seed,
+                                            Check check) {
+  RayCounts ca, cb;
+  for (int i = 0; i < n; ++i) {
+    Rng ra(seed, static_cast<std::uint64_t>(i)), rb(seed, static_cast<std::uint64_t>(i));
+    const Ray ray = cam.generate(ra.uniform2(), 1.5f);
+    rb.uniform2();
+    const Rgb va = a.radiance(ray, ra, &ca), vb = b.radiance(ray, rb, &cb);
+    if (!check(i, va, vb, ra, rb)) break;
+  }
+  return {ca, cb};
+}
+
 // The header's promise: as many draws per vertex whatever the lights. simple-room's spot with its
 // cone widened (its disc unchanged, so the same emitter to hit), switched off, or beside a second,
 // dark light outside the room: every path leaves its stream where it does in the room as it is.
@@ -299,16 +316,13 @@ TEST(PathTracer, ThePathsRandomNumbersDoNotDependOnTheLights) {
   for (const auto& [name, variant] : {std::pair{"wide", &wide}, {"off", &off}, {"two", &two}}) {
     const RenderScene rs(device, *variant);
     const PathTracer tracer(rs, black);
-    RayCounts cb, cv;
     int brighter = 0;
-    for (int i = 0; i < 3000; ++i) {
-      Rng rb(8, static_cast<std::uint64_t>(i)), rv(8, static_cast<std::uint64_t>(i));
-      const Ray ray = cam.generate(rb.uniform2(), 1.5f);
-      rv.uniform2();
-      const Rgb vb = base.radiance(ray, rb, &cb), vv = tracer.radiance(ray, rv, &cv);
-      ASSERT_EQ(rb.next_u32(), rv.next_u32()) << name << ": path " << i;
-      brighter += luminance(vv) > luminance(vb);
-    }
+    const auto [cb, cv] =
+        trace_pairs(base, tracer, cam, 3000, 8, [&](int i, Rgb vb, Rgb vv, Rng& rb, Rng& rv) {
+          EXPECT_EQ(rb.next_u32(), rv.next_u32()) << name << ": path " << i;
+          brighter += luminance(vv) > luminance(vb);
+          return !::testing::Test::HasFailure();
+        });
     EXPECT_EQ(cb.closest, cv.closest) << name;
     if (variant == &wide) {
       EXPECT_GT(brighter, 100);  // the wider cone lights what the narrow one did not
@@ -316,50 +330,28 @@ TEST(PathTracer, ThePathsRandomNumbersDoNotDependOnTheLights) {
   }
 }
 
-// A material that answers through another one's virtual calls and nothing else: the path
-// tracer cannot tell that it is a plain diffuse one.
-class Forwarding final : public Material {
- public:
-  explicit Forwarding(MaterialPtr inner) : inner_(std::move(inner)) {}
-  Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2& uv) const override {
-    return inner_->eval(wo, wi, uv);
-  }
-  float pdf(const Vec3& wo, const Vec3& wi, const Vec2& uv) const override {
-    return inner_->pdf(wo, wi, uv);
-  }
-  BsdfSample sample(const Vec3& wo, const Vec2& uv, float u_lobe, const Vec2& u) const override {
-    return inner_->sample(wo, uv, u_lobe, u);
-  }
-  Rgb diffuse_albedo(const Vec2& uv) const override { return inner_->diffuse_albedo(uv); }
-
- private:
-  MaterialPtr inner_;
-};
-
-// simple-room's Lambertians are shaded inline; behind the forwarding material they go through
-// the virtual calls: the same paths, bit for bit.
+// simple-room's Lambertians are shaded inline; wrapped in an emissive material that emits
+// nothing, they go through the virtual calls: the same paths, bit for bit.
 TEST(PathTracer, PlainDiffuseShadedInlineEqualsItsMaterial) {
   const Scene inline_room = load_scene(TILF_SOURCE_DIR "/deploy/scenes/simple-room/scene.json");
   Scene virtual_room = inline_room;
   for (MaterialPtr& m : virtual_room.materials) {
     ASSERT_TRUE(m->plain_diffuse().has_value());
-    m = std::make_shared<Forwarding>(m);
+    m = make_emissive(m, Rgb(0.0f));
+    ASSERT_FALSE(m->plain_diffuse().has_value());
   }
   const EmbreeDevice device;
   const RenderScene a(device, inline_room), b(device, virtual_room);
   const BlackIncidentLight black;
   const PathTracer inline_tracer(a, black), virtual_tracer(b, black);
   const Camera& cam = inline_room.cameras.at("main");
-  RayCounts ca, cb;
   int lit = 0;
-  for (int i = 0; i < 4000; ++i) {
-    Rng ra(5, static_cast<std::uint64_t>(i)), rb(5, static_cast<std::uint64_t>(i));
-    const Ray ray = cam.generate(ra.uniform2(), 1.5f);
-    rb.uniform2();
-    const Rgb va = inline_tracer.radiance(ray, ra, &ca), vb = virtual_tracer.radiance(ray, rb, &cb);
-    ASSERT_EQ(std::memcmp(&va, &vb, sizeof va), 0) << "path " << i;
-    lit += max_component(va) > 0.0f;
-  }
+  const auto [ca, cb] = trace_pairs(
+      inline_tracer, virtual_tracer, cam, 4000, 5, [&](int i, Rgb va, Rgb vb, Rng&, Rng&) {
+        EXPECT_EQ(std::memcmp(&va, &vb, sizeof va), 0) << "path " << i;
+        lit += max_component(va) > 0.0f;
+        return !::testing::Test::HasFailure();
+      });
   EXPECT_EQ(ca.closest, cb.closest);
   EXPECT_EQ(ca.occlusion, cb.occlusion);
   EXPECT_GT(lit, 100);
