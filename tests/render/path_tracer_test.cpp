@@ -313,7 +313,9 @@ TEST(PathTracer, ThePathsRandomNumbersDoNotDependOnTheLights) {
   const RenderScene base_scene(device, room);
   const PathTracer base(base_scene, black);
   const Camera& cam = room.cameras.at("main");
-  for (const auto& [name, variant] : {std::pair{"wide", &wide}, {"off", &off}, {"two", &two}}) {
+  for (const auto& named : {std::pair{"wide", &wide}, {"off", &off}, {"two", &two}}) {
+    const char* const name = named.first;  // not a structured binding: clang 14 cannot capture one
+    const Scene* const variant = named.second;
     const RenderScene rs(device, *variant);
     const PathTracer tracer(rs, black);
     int brighter = 0;
