@@ -25,7 +25,8 @@ struct RayCounts {
 
 // One sample of a film: the camera ray, its own random stream, and the pixel it adds to.
 struct CameraSample {
-  // A constructor, not only an aggregate, so that a batch can emplace_back() one in place.
+  // A constructor, so that a batch can emplace_back() one in place (clang 14, the ASan build's
+  // compiler, has no parenthesised initialisation of aggregates).
   CameraSample(const Ray& camera_ray, const Rng& stream, std::size_t film_pixel = 0)
       : ray(camera_ray), rng(stream), pixel(film_pixel) {}
   Ray ray;
