@@ -712,12 +712,15 @@ int cut_session_holds(const std::string& url) {
   return PQresultStatus(r.get()) == PGRES_TUPLES_OK ? std::atoi(PQgetvalue(r.get(), 0, 0)) : -1;
 }
 
+// True as soon as done() holds once: asking again could meet a state that has moved on.
 template <typename Done>
 bool wait_until(std::chrono::seconds timeout, Done done) {
   const auto end = std::chrono::steady_clock::now() + timeout;
-  while (!done() && std::chrono::steady_clock::now() < end)
+  for (;;) {
+    if (done()) return true;
+    if (std::chrono::steady_clock::now() >= end) return false;
     std::this_thread::sleep_for(20ms);
-  return done();
+  }
 }
 
 // Two Sessions on one database in this process, as two replicas: when the runner's hold is
@@ -797,10 +800,13 @@ TEST_F(Postgres, AStopIsRefusedWhileTheDatabaseIsAwayAndHoldsOnceItIsBack) {
   cluster().crash();
   EXPECT_THROW(a.stop(id), TimelineError);
   cluster().start();
-  // Back: A (the only replica) runs the session again, and a stop now holds for every replica.
+  // Back: the database answers A, which runs the session (the run from before, until its
+  // steward finds the hold gone with the old connection, then the one it takes over), and a
+  // stop now holds for every replica whichever run it meets. A's own figures need no
+  // database, so they alone cannot say it is back.
   ASSERT_TRUE(wait_until(20s, [&] {
     try {
-      return a.running() == 1 && a.get(id)->state == SessionState::Running;
+      return !a.list().empty() && a.running() == 1 && a.get(id)->state == SessionState::Running;
     } catch (const TimelineError&) {
       return false;  // reconnecting
     }
