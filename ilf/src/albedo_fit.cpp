@@ -177,40 +177,68 @@ void AlbedoFit::fill_unobserved() {
   e_indirect = irradiance(fill);
 }
 
+// The model at `albedo` as the capture saw it, per probe pixel: every bounce, the later ones
+// gathered from the UPoints, the first from the views (whose albedo is set here).
+std::vector<Rgb> AlbedoFit::model_pixels(const std::vector<Rgb>& at) {
+  in.views.set_albedo(at);
+  solve_radiance(in.g, &in.clusters, at, e_direct, in.options.solve, model);
+  std::vector<Rgb> pixels = in.views.gather(later_bounces(model, at, e_direct));
+  for (const std::vector<Rgb>& f : first_bounces())
+    add(pixels, f);
+  return pixels;
+}
+
 // The capture blurs every bounce, across surfaces too (a pixel at a dark wall's edge also sees
 // the bright ceiling), and that blur inflates the observed radiance gathered above, while the
 // fit reads the later bounces sharp. Each round reads the whole model, every bounce at the
-// current albedo, through the capture's views and scales the albedo by what the capture saw
-// over what the model predicts, per UPoint, smoothed as above.
+// current albedo, through the capture's views, and moves the albedo towards what the capture
+// saw over what the model predicts, per UPoint, summed over its neighbourhood as above.
+//
+// The later bounces grow faster than the albedo (as ρ², ρ³, …), so where they dominate (a
+// floor lit by the room, outside the lamp's pool) scaling ρ by seen/model overshoots, and
+// rounds would swing ever wider (docs/dcp.md). A round is a Newton step in log space: the
+// model is read again at the albedo raised by kRaise, and the neighbourhood's gain
+// g = Δln model / Δln ρ divides the step, ρ ← ρ·(seen/model)^(1/g).
 void AlbedoFit::refit_against_blur() {
-  CaptureViews& views = in.views;
+  constexpr float kRaise = 1.05f;
+  constexpr float kMaxGain = 8.0f;
   const Ilf& table = in.table;
   const SnapshotBase& base = in.base;
+  const CaptureViews& views = in.views;
+  // Per UPoint, Σ of the model (per pixel, and per UPoint for entries without views) and Σ T.
+  const auto against_capture = [&](const std::vector<Rgb>& pixels,
+                                   const std::vector<Rgb>& at_upoints) {
+    return sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
+      a = views.viewed(e) ? views.blend(pixels, e, base.line(e)) : base.interpolate(at_upoints, e);
+      b = table.sample(e);
+      return is_finite(a) && is_finite(b) && !views.unseen(e);
+    });
+  };
   for (int round = 0; round < in.options.albedo_rounds && !views.empty(); ++round) {
-    views.set_albedo(albedo);
-    solve_radiance(in.g, &in.clusters, albedo, e_direct, in.options.solve, model);
-    std::vector<Rgb> pixels = views.gather(later_bounces(model, albedo, e_direct));
-    for (const std::vector<Rgb>& f : first_bounces())
-      add(pixels, f);
-    const auto [seen_sum, model_sum] =
-        sum_per_upoint(table, links, n, [&](std::size_t e, Rgb& a, Rgb& b) {
-          a = table.sample(e);
-          b = views.viewed(e) ? views.blend(pixels, e, base.line(e)) : base.interpolate(model, e);
-          return is_finite(a) && is_finite(b) && !views.unseen(e);
-        });
+    std::vector<Rgb> raised = albedo;
+    for (Rgb& v : raised)
+      v *= kRaise;
+    const std::vector<Rgb> raised_pixels = model_pixels(raised);
+    const std::vector<Rgb> raised_sum = against_capture(raised_pixels, model).first;
+    const std::vector<Rgb> pixels = model_pixels(albedo);
+    const auto [model_sum, seen_sum] = against_capture(pixels, model);
     std::vector<Rgb> scaled = albedo;
     for (std::size_t j = 0; j < n; ++j) {
-      Rgb sum(0.0f), wsum(0.0f);
+      Rgb seen_near(0.0f), model_near(0.0f), raised_near(0.0f);
       for (const std::uint32_t k : neighbours[j]) {
         if (!seen[k]) continue;
         const Vec3 d = in.upoints[k].position - in.upoints[j].position;
         const float q = 1.0f - glm::dot(d, d) / (radius * radius);
-        sum += q * q * seen_sum[k];
-        wsum += q * q * model_sum[k];
+        seen_near += q * q * seen_sum[k];
+        model_near += q * q * model_sum[k];
+        raised_near += q * q * raised_sum[k];
       }
       for (int c = 0; c < 3; ++c) {
-        if (wsum[c] > 1e-20f && std::isfinite(sum[c] / wsum[c]))
-          scaled[j][c] = std::clamp(albedo[j][c] * sum[c] / wsum[c], 0.0f, kMaxAlbedo);
+        if (!(model_near[c] > 1e-20f) || !(seen_near[c] >= 0.0f)) continue;
+        const float gain = std::log(raised_near[c] / model_near[c]) / std::log(kRaise);
+        const float g = std::isfinite(gain) ? std::clamp(gain, 1.0f, kMaxGain) : 1.0f;
+        const float step = std::pow(seen_near[c] / model_near[c], 1.0f / g);
+        if (std::isfinite(step)) scaled[j][c] = std::clamp(albedo[j][c] * step, 0.0f, kMaxAlbedo);
       }
     }
     albedo = std::move(scaled);

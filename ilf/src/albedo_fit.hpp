@@ -98,6 +98,9 @@ struct AlbedoFit {
   // Every light's first bounce under the capture state per probe pixel, at the views'
   // current albedo.
   std::vector<std::vector<Rgb>> first_bounces();
+  // The model at albedo `at`, every bounce, per probe pixel as the capture saw it (the views'
+  // albedo set to `at`, `model` its UPoints' radiance).
+  std::vector<Rgb> model_pixels(const std::vector<Rgb>& at);
   // Irradiance from the radiance `from` of the other patches.
   std::vector<Rgb> irradiance(const std::vector<Rgb>& from) const;
   // Per UPoint the least-squares ratio of Σ T·X over Σ X² and its weight, smoothed.

@@ -815,60 +815,83 @@ TEST(CaptureViews, WallPointsOnlyMaskedPixelsSeeAreUnmeasuredNotBlack) {
 
 // DCP on a capture whose probes all mask a floor patch: at the captured state the entries only
 // masked pixels see take DCP's model, their own wall point replayed, not black and not the
-// masked garbage: the floor's radiance there as a path trace finds it, within DCP's own error
-// (its emission calibrated against the capture's blurred pool), where the capture's blurred
-// entries read the pool's centre darker.
+// masked garbage: the floor's radiance there as a path trace finds it, within DCP's own error,
+// where the capture's blurred entries read the pool's centre darker. Over three captures'
+// noise (the model rests on the floor's albedo, fitted from noisy pixels).
 TEST(Dcp, EntriesOnlyMaskedPixelsSeeFollowTheModelNotBlack) {
-  const test::RoomProbes probes("simple-room", {32, 16, 8, 1});
-  const Scene& room = probes.scene;
-  const std::vector<LightProbe> clean = probes.grid({2, 1, 2});
-  Scene surfaces = room;
-  surfaces.lights.clear();
-  const RenderScene rs(probes.device, surfaces);
-  const MaskedPatch patch;
-  const ilf::BuildOptions opts = coarse_build(ilf::Representation::Table);
-  const ilf::Ilf unmasked = ilf::build_ilf(clean, room, room.lights, opts);
-  const auto masked = std::make_shared<const ilf::Ilf>(
-      ilf::build_ilf(patch.mask(clean, rs), room, room.lights, opts));
-  const ilf::Dcp dcp(masked, room, current_light_state(room), small_options());
-  EXPECT_GT(dcp.precompute_report().masked_entries, 0u);
-  const ilf::Snapshot snapshot = dcp.snapshot();
-  const ilf::EntryLinks links =
-      ilf::link_entries(masked->layout, rs, ilf::sample_upoints(surfaces, 256, 1));
-  std::vector<Rgb> got, traced, captured;
-  for (std::size_t e = 0; e < masked->table.size(); ++e) {
-    if (masked->hits[e].kind != ilf::HitKind::Wall || !std::isfinite(links.distance(e))) continue;
-    const Vec3 y = ilf::entry_line(*masked, e, links.distance(e)).wall;
-    if (!patch.inside(y, 0.25f)) continue;
-    EXPECT_TRUE(masked->estimated_sample(e)) << e;
-    got.push_back(snapshot.entry(e));
-    captured.push_back(unmasked.table[e]);
-    Rng rng(e, 3);
-    Rgb sum(0.0f);
-    constexpr int kSpp = 256;
-    for (int k = 0; k < kSpp; ++k)
-      sum +=
-          probes.tracer.radiance(Ray{y + Vec3(0, 0.01f, 0), Vec3(0, -1, 0), 0.0f, INFINITY}, rng);
-    traced.push_back(sum / static_cast<float>(kSpp));
+  for (const std::uint64_t seed : {1, 2, 3}) {
+    SCOPED_TRACE(seed);
+    const test::RoomProbes probes("simple-room", {32, 16, 8, seed});
+    const Scene& room = probes.scene;
+    const std::vector<LightProbe> clean = probes.grid({2, 1, 2});
+    Scene surfaces = room;
+    surfaces.lights.clear();
+    const RenderScene rs(probes.device, surfaces);
+    const MaskedPatch patch;
+    const ilf::BuildOptions opts = coarse_build(ilf::Representation::Table);
+    const ilf::Ilf unmasked = ilf::build_ilf(clean, room, room.lights, opts);
+    const auto masked = std::make_shared<const ilf::Ilf>(
+        ilf::build_ilf(patch.mask(clean, rs), room, room.lights, opts));
+    const ilf::Dcp dcp(masked, room, current_light_state(room), small_options());
+    EXPECT_GT(dcp.precompute_report().masked_entries, 0u);
+    const ilf::Snapshot snapshot = dcp.snapshot();
+    const ilf::EntryLinks links =
+        ilf::link_entries(masked->layout, rs, ilf::sample_upoints(surfaces, 256, 1));
+    std::vector<Rgb> got, traced, captured;
+    for (std::size_t e = 0; e < masked->table.size(); ++e) {
+      if (masked->hits[e].kind != ilf::HitKind::Wall || !std::isfinite(links.distance(e))) continue;
+      const Vec3 y = ilf::entry_line(*masked, e, links.distance(e)).wall;
+      if (!patch.inside(y, 0.25f)) continue;
+      EXPECT_TRUE(masked->estimated_sample(e)) << e;
+      got.push_back(snapshot.entry(e));
+      captured.push_back(unmasked.table[e]);
+      Rng rng(e, 3);
+      traced.push_back(test::mean_radiance(
+          probes.tracer, Ray{y + Vec3(0, 0.01f, 0), Vec3(0, -1, 0), 0.0f, INFINITY}, 256, rng));
+    }
+    ASSERT_GT(got.size(), 20u);
+    const auto ratio = [](const std::vector<Rgb>& a, const std::vector<Rgb>& b) {
+      double sa = 0.0, sb = 0.0;
+      for (std::size_t k = 0; k < a.size(); ++k)
+        sa += luminance(a[k]), sb += luminance(b[k]);
+      return sa / sb;
+    };
+    const ilf::ErrorMetrics m = ilf::compare(got, traced);
+    const ilf::ErrorMetrics c = ilf::compare(captured, traced);
+    std::printf(
+        "capture seed %llu: %zu entries only masked pixels see, against a path trace of the "
+        "floor: DCP's model %.3f (NRMSE %.3f), the unmasked capture %.3f (NRMSE %.3f)\n",
+        static_cast<unsigned long long>(seed), got.size(), ratio(got, traced), m.nrmse_luma,
+        ratio(captured, traced), c.nrmse_luma);
+    // Over capture seeds 1..8: 0.89..1.02 (NRMSE 0.02..0.12); the unmasked capture 0.56..0.71
+    // (0.30..0.44), its pixels' footprints spreading the pool.
+    EXPECT_NEAR(ratio(got, traced), 1.0, 0.2);
+    EXPECT_LT(m.nrmse_luma, 0.2);
+    EXPECT_LT(m.nrmse_luma, c.nrmse_luma);
   }
-  ASSERT_GT(got.size(), 20u);
-  const auto ratio = [](const std::vector<Rgb>& a, const std::vector<Rgb>& b) {
-    double sa = 0.0, sb = 0.0;
-    for (std::size_t k = 0; k < a.size(); ++k)
-      sa += luminance(a[k]), sb += luminance(b[k]);
-    return sa / sb;
-  };
-  const ilf::ErrorMetrics m = ilf::compare(got, traced);
-  const ilf::ErrorMetrics c = ilf::compare(captured, traced);
-  std::printf(
-      "%zu entries only masked pixels see, against a path trace of the floor: DCP's model %.3f "
-      "(NRMSE %.3f), the unmasked capture %.3f (NRMSE %.3f)\n",
-      got.size(), ratio(got, traced), m.nrmse_luma, ratio(captured, traced), c.nrmse_luma);
-  // Measured 1.08 (NRMSE 0.08); the unmasked capture 0.69 (0.32), its pixels' footprints
-  // spreading the pool.
-  EXPECT_NEAR(ratio(got, traced), 1.0, 0.2);
-  EXPECT_LT(m.nrmse_luma, 0.2);
-  EXPECT_LT(m.nrmse_luma, c.nrmse_luma);
+}
+
+// The rounds against blur converge: three more of them move each surface's albedo little. (A
+// step of seen/model overshoots where the later bounces, growing as ρ² and faster, dominate:
+// the floor's albedo then swung wider every round, 0.46, 0.66, 0.32, 0.95.)
+TEST(Dcp, AlbedoRoundsConverge) {
+  const CapturedRoom& c = captured_room();
+  ilf::DcpOptions two = small_options(), five = small_options();
+  two.albedo_rounds = 2;
+  five.albedo_rounds = 5;
+  const ilf::Dcp a(c.ilf, c.room, current_light_state(c.room), two);
+  const ilf::Dcp b(c.ilf, c.room, current_light_state(c.room), five);
+  std::map<int, std::array<double, 3>> per_surface;  // Σ albedo after 2 and 5 rounds, count
+  for (std::size_t j = 0; j < a.albedo().size(); ++j) {
+    auto& [sum_a, sum_b, count] = per_surface[a.upoints()[j].surface];
+    sum_a += luminance(a.albedo()[j]), sum_b += luminance(b.albedo()[j]), count += 1.0;
+  }
+  for (const auto& [surface, sums] : per_surface) {
+    const auto& [sum_a, sum_b, count] = sums;
+    std::printf("surface %d: mean albedo after 2 rounds %.3f, after 5 %.3f\n", surface,
+                sum_a / count, sum_b / count);
+    EXPECT_NEAR(sum_b / sum_a, 1.0, 0.06) << surface;
+  }
 }
 
 // An Ilf's capture record made in code is held to what load_ilf holds a file's to
