@@ -8,6 +8,36 @@
 #include "materials/lambert.hpp"
 
 namespace tilf {
+
+// A vertex's random numbers, in their order: three for light sampling (which light, the point
+// on it), three for the BSDF (its lobe, its direction), then Russian roulette's. The BSDF's
+// three, and the cosine-weighted direction they give, are drawn before the ray that finds the
+// vertex is traced: neither depends on what it hits, so their latency (a division, a
+// polynomial and a root) passes while Embree traverses. Light sampling reads its three at the
+// vertex, from where the vertex's numbers start.
+struct VertexDraws {
+  explicit VertexDraws(Rng& rng) : first(rng) {
+    rng.skip<3>();
+    draw_bsdf(rng);
+  }
+  // A vertex that samples no light takes the BSDF's numbers from its first three, and rng
+  // goes on from there.
+  void bsdf_from_first(Rng& rng) {
+    rng = first;
+    draw_bsdf(rng);
+  }
+  void draw_bsdf(Rng& rng) {
+    u_lobe = rng.uniform();
+    u = rng.uniform2();
+    cosine_wi = sample_cosine_hemisphere(u);
+  }
+
+  Rng first;  // at the vertex's first number
+  float u_lobe = 0.0f;
+  Vec2 u{0.0f};
+  Vec3 cosine_wi{0.0f};
+};
+
 namespace {
 
 // Moves a surface point off the surface, to the side of the direction about to be traced.
@@ -34,8 +64,8 @@ struct AnyMaterial {
   Rgb emission(const Vec2& uv) const { return m.emission(uv); }
   Rgb eval(const Vec3& wo, const Vec3& wi, const Vec2& uv) const { return m.eval(wo, wi, uv); }
   float pdf(const Vec3& wo, const Vec3& wi, const Vec2& uv) const { return m.pdf(wo, wi, uv); }
-  BsdfSample sample(const Vec3& wo, const Vec2& uv, float u_lobe, const Vec2& u) const {
-    return m.sample(wo, uv, u_lobe, u);
+  BsdfSample sample(const Vec3& wo, const Vec2& uv, const VertexDraws& d) const {
+    return m.sample(wo, uv, d.u_lobe, d.u);
   }
 };
 
@@ -48,8 +78,9 @@ struct PlainDiffuse {
   }
   static float pdf(const Vec3& wo, const Vec3& wi, const Vec2&) { return lambert::pdf(wo, wi); }
   // Of wo only its height: in the path tracer it is a unit vector or NaN, which fails the test.
-  BsdfSample sample(const Vec3& wo, const Vec2&, float, const Vec2& u) const {
-    return wo.z >= microfacet::kMinCos ? lambert::sample_reflecting(albedo, u) : BsdfSample{};
+  BsdfSample sample(const Vec3& wo, const Vec2&, const VertexDraws& d) const {
+    return wo.z >= microfacet::kMinCos ? lambert::sample_reflecting(albedo, d.cosine_wi)
+                                       : BsdfSample{};
   }
 };
 
@@ -83,7 +114,8 @@ inline int PathTracer::choose_light(Rng& rng, float& pmf) const {
     return -1;
   }
   // The first light whose cumulative share exceeds u, by a scan: rooms have a few lights. With
-  // one there is nothing to choose, but the draw is still taken (the header's promise).
+  // one there is nothing to choose, and its number is passed over: the point on a light is
+  // always a vertex's second and third (VertexDraws).
   const int last = static_cast<int>(light_cdf_.size()) - 1;
   int i = 0;
   if (last > 0) {
@@ -104,10 +136,11 @@ inline float PathTracer::light_pmf(int i) const {
 // Everything a path carries from one vertex to the next.
 struct PathTracer::Path {
   Path(const Ray& camera_ray, const Rng& stream, PathWatch* path_watch)
-      : ray(camera_ray), rng(stream), watch(path_watch) {}
+      : ray(camera_ray), rng(stream), draws(rng), watch(path_watch) {}
 
   Ray ray;  // the next to trace
   Rng rng;
+  VertexDraws draws;  // for the vertex ray finds
   PathWatch* watch;
   Rgb radiance{0.0f};
   Rgb first_surface{0.0f};  // what reached the first surface straight from an emitter
@@ -168,6 +201,7 @@ void PathTracer::trace(Path& path, const std::optional<Interaction>& first) cons
     scatter(path, *hit);
     if (path.shadow) resolve_shadow(path, scene_.occluded(path.shadow_from, path.shadow_to));
     if (path.done) return;
+    path.draws = VertexDraws(path.rng);
     scene_.intersect(path.ray, next);  // built in place: no copy of the interaction
     hit = &next;
   }
@@ -180,6 +214,7 @@ void PathTracer::trace(Path& path, const std::optional<Interaction>& first) cons
     Path& p, const std::optional<Interaction>& hit) const {
   ++p.counts.closest;
   if (!reach(p, hit)) {
+    p.rng = p.draws.first;  // the path ends drawing nothing here
     p.done = true;
     return;
   }
@@ -208,6 +243,8 @@ inline void PathTracer::shade(Path& p, const Interaction& hit, const Shading& sh
   }
   if (!bsdf.is_delta() && options_.strategy != LightStrategy::BsdfOnly && !lights_.empty())
     sample_direct(p, hit, shading, bsdf);
+  else
+    p.draws.bsdf_from_first(p.rng);
   sample_next(p, hit, shading, bsdf);
 }
 
@@ -242,14 +279,12 @@ inline bool PathTracer::reach(Path& p, const std::optional<Interaction>& hit) co
 template <class Bsdf>
 inline void PathTracer::sample_direct(Path& p, const Interaction& hit, const Shading& shading,
                                       const Bsdf& bsdf) const {
+  Rng rng = p.draws.first;
   float pmf = 0.0f;
-  const LightSampler& light = lights_[choose_light(p.rng, pmf)];
+  const LightSampler& light = lights_[choose_light(rng, pmf)];
   // The point on the light is computed only where the light may reach (a spot's cone).
-  if (!(pmf > 0.0f && light.may_light(hit.p))) {
-    p.rng.skip<2>();
-    return;
-  }
-  const LightSample ls = light.sample(hit.p, p.rng.uniform2());
+  if (!(pmf > 0.0f && light.may_light(hit.p))) return;
+  const LightSample ls = light.sample(hit.p, rng.uniform2());
   if (!(ls.pdf > 0.0f && !is_black(ls.radiance) && glm::dot(ls.wi, shading.ng) > 0.0f)) return;
   const Vec3 wi_local = shading.frame.to_local(ls.wi);
   const Rgb f = bsdf.eval(shading.wo_local, wi_local, hit.uv);
@@ -281,8 +316,7 @@ inline void PathTracer::resolve_shadow(Path& p, bool blocked) const {
 template <class Bsdf>
 inline void PathTracer::sample_next(Path& p, const Interaction& hit, const Shading& shading,
                                     const Bsdf& bsdf) const {
-  const float u_lobe = p.rng.uniform();
-  const BsdfSample bs = bsdf.sample(shading.wo_local, hit.uv, u_lobe, p.rng.uniform2());
+  const BsdfSample bs = bsdf.sample(shading.wo_local, hit.uv, p.draws);
   const Vec3 wi = bs.valid() ? shading.frame.to_world(bs.wi) : Vec3(0.0f);
   if (!bs.valid() || glm::dot(wi, shading.ng) <= 0.0f) {  // reflection only: not below the surface
     p.done = true;

@@ -332,6 +332,45 @@ TEST(PathTracer, ThePathsRandomNumbersDoNotDependOnTheLights) {
   }
 }
 
+// A vertex's numbers come in one order, however many are drawn ahead of its ray: three for the
+// light, three for the BSDF (a vertex that samples no light, such as a mirror's, takes the
+// BSDF's from the first three), Russian roulette's after them; a ray that ends the path (it
+// escapes or meets an emitter) takes none.
+TEST(PathTracer, EachVertexTakesItsNumbersInOneOrder) {
+  const EmbreeDevice device;
+  const BlackIncidentLight black;
+  const auto stream_after = [&](const MaterialPtr& floor, const Ray& ray, std::uint64_t stream) {
+    Scene sc;
+    sc.materials.push_back(floor);
+    sc.material_names.push_back("floor");
+    sc.surfaces.push_back(test::quad_surface("floor", 20.0f, 0.0f, 0));
+    sc.lights.push_back(
+        test::rect_light("panel", Vec3(1.0f, 1.0f, 0.0f), Vec3(0, -1, 0), 0.5f, 5.0f));
+    const RenderScene rs(device, sc);
+    const PathTracer tracer(rs, black);
+    Rng rng(5, stream);
+    tracer.radiance(ray, rng);
+    return rng.next_u32();
+  };
+  const auto skipped = [](std::uint64_t stream, auto skip) {
+    Rng rng(5, stream);
+    skip(rng);
+    return rng.next_u32();
+  };
+  const Ray up{Vec3(0, 1, 0), Vec3(0, 1, 0)},
+      down{Vec3(0, 1, 0), glm::normalize(Vec3(0.5f, -1, 0))};
+  for (std::uint64_t i = 0; i < 20; ++i) {  // a bounce off the floor escapes or meets the panel
+    EXPECT_EQ(stream_after(make_lambertian(Rgb(0.5f)), up, i), skipped(i, [](Rng&) {})) << i;
+    EXPECT_EQ(stream_after(make_mirror(Rgb(0.8f)), down, i),
+              skipped(i, [](Rng& r) { r.skip<3>(); }))
+        << i;
+    const Ray at{Vec3(0.1f * static_cast<float>(i), 1, 0), Vec3(0, -1, 0)};
+    EXPECT_EQ(stream_after(make_lambertian(Rgb(0.5f)), at, i),
+              skipped(i, [](Rng& r) { r.skip<6>(); }))
+        << i;
+  }
+}
+
 // simple-room's Lambertians are shaded inline; wrapped in an emissive material that emits
 // nothing, they go through the virtual calls: the same paths, bit for bit.
 TEST(PathTracer, PlainDiffuseShadedInlineEqualsItsMaterial) {

@@ -18,12 +18,12 @@ inline float pdf(const Vec3& wo, const Vec3& wi) {
   return microfacet::reflects(wo, wi) ? cosine_hemisphere_pdf(wi.z) : 0.0f;
 }
 
-// sample() past its checks of wo and the albedo: for wo above the surface and an albedo that
-// reflects something (plain_diffuse() is set only for those).
-inline BsdfSample sample_reflecting(const Rgb& albedo, const Vec2& u) {
+// sample() past its checks of wo and the albedo, from wi = sample_cosine_hemisphere(u) drawn
+// already: for wo above the surface and an albedo that reflects something (plain_diffuse() is
+// set only for those).
+inline BsdfSample sample_reflecting(const Rgb& albedo, const Vec3& wi) {
   BsdfSample s;
   // Only the height to test: a non-finite u leaves a NaN disk point and z = 0 below it.
-  const Vec3 wi = sample_cosine_hemisphere(u);
   if (!(wi.z >= microfacet::kMinCos)) return s;
   s.wi = wi;
   s.pdf = cosine_hemisphere_pdf(wi.z);
@@ -33,7 +33,7 @@ inline BsdfSample sample_reflecting(const Rgb& albedo, const Vec2& u) {
 
 inline BsdfSample sample(const Rgb& albedo, const Vec3& wo, const Vec2& u) {
   if (!microfacet::above(wo) || max_component(albedo) <= 0.0f) return {};
-  return sample_reflecting(albedo, u);
+  return sample_reflecting(albedo, sample_cosine_hemisphere(u));
 }
 
 }  // namespace tilf::lambert
