@@ -188,6 +188,20 @@ std::vector<Rgb> AlbedoFit::model_pixels(const std::vector<Rgb>& at) {
   return pixels;
 }
 
+// Per UPoint, Σ over its observed neighbours of q²·value, q = 1 − d²/r² as in smooth().
+std::vector<Rgb> AlbedoFit::neighbourhood_sum(const std::vector<Rgb>& value) const {
+  std::vector<Rgb> out(n, Rgb(0.0f));
+  for (std::size_t j = 0; j < n; ++j) {
+    for (const std::uint32_t k : neighbours[j]) {
+      if (!seen[k]) continue;
+      const Vec3 d = in.upoints[k].position - in.upoints[j].position;
+      const float q = 1.0f - glm::dot(d, d) / (radius * radius);
+      out[j] += q * q * value[k];
+    }
+  }
+  return out;
+}
+
 // The capture blurs every bounce, across surfaces too (a pixel at a dark wall's edge also sees
 // the bright ceiling), and that blur inflates the observed radiance gathered above, while the
 // fit reads the later bounces sharp. Each round reads the whole model, every bounce at the
@@ -196,12 +210,16 @@ std::vector<Rgb> AlbedoFit::model_pixels(const std::vector<Rgb>& at) {
 //
 // The later bounces grow faster than the albedo (as ρ², ρ³, …), so where they dominate (a
 // floor lit by the room, outside the lamp's pool) scaling ρ by seen/model overshoots, and
-// rounds would swing ever wider (docs/dcp.md). A round is a Newton step in log space: the
-// model is read again at the albedo raised by kRaise, and the neighbourhood's gain
-// g = Δln model / Δln ρ divides the step, ρ ← ρ·(seen/model)^(1/g).
+// rounds would swing ever wider (docs/dcp.md). A round is a Newton step in log space,
+// ρ ← ρ·(seen/model)^(1/g), with the neighbourhood's gain g = Δln model / Δln ρ: in the first
+// round from the model read again at the albedo raised by kRaise everywhere, then from the
+// change the round before made (a secant). Raised everywhere, the gain also counts the
+// neighbouring surfaces' albedo (a ceiling lit by the floor reads about 2), which the rounds do
+// not move alike; the secant sees how they moved.
 void AlbedoFit::refit_against_blur() {
   constexpr float kRaise = 1.05f;
   constexpr float kMaxGain = 8.0f;
+  constexpr float kMinMove = 1e-3f;  // in ln ρ: below it the secant keeps the gain it had
   const Ilf& table = in.table;
   const SnapshotBase& base = in.base;
   const CaptureViews& views = in.views;
@@ -214,34 +232,38 @@ void AlbedoFit::refit_against_blur() {
       return is_finite(a) && is_finite(b) && !views.unseen(e);
     });
   };
+  std::vector<Rgb> gain(n, Rgb(1.0f)), last_albedo, last_model;
   for (int round = 0; round < in.options.albedo_rounds && !views.empty(); ++round) {
-    std::vector<Rgb> raised = albedo;
-    for (Rgb& v : raised)
-      v *= kRaise;
-    const std::vector<Rgb> raised_pixels = model_pixels(raised);
-    const std::vector<Rgb> raised_sum = against_capture(raised_pixels, model).first;
-    const std::vector<Rgb> pixels = model_pixels(albedo);
-    const auto [model_sum, seen_sum] = against_capture(pixels, model);
+    std::vector<Rgb> raised_near;
+    if (round == 0) {
+      std::vector<Rgb> raised = albedo;
+      for (Rgb& v : raised)
+        v *= kRaise;
+      raised_near = neighbourhood_sum(against_capture(model_pixels(raised), model).first);
+    }
+    const auto [model_sum, seen_sum] = against_capture(model_pixels(albedo), model);
+    const std::vector<Rgb> model_near = neighbourhood_sum(model_sum);
+    const std::vector<Rgb> seen_near = neighbourhood_sum(seen_sum);
     std::vector<Rgb> scaled = albedo;
     for (std::size_t j = 0; j < n; ++j) {
-      Rgb seen_near(0.0f), model_near(0.0f), raised_near(0.0f);
-      for (const std::uint32_t k : neighbours[j]) {
-        if (!seen[k]) continue;
-        const Vec3 d = in.upoints[k].position - in.upoints[j].position;
-        const float q = 1.0f - glm::dot(d, d) / (radius * radius);
-        seen_near += q * q * seen_sum[k];
-        model_near += q * q * model_sum[k];
-        raised_near += q * q * raised_sum[k];
-      }
       for (int c = 0; c < 3; ++c) {
-        if (!(model_near[c] > 1e-20f) || !(seen_near[c] >= 0.0f)) continue;
-        const float gain = std::log(raised_near[c] / model_near[c]) / std::log(kRaise);
-        const float g = std::isfinite(gain) ? std::clamp(gain, 1.0f, kMaxGain) : 1.0f;
-        const float step = std::pow(seen_near[c] / model_near[c], 1.0f / g);
+        const float m = model_near[j][c];
+        if (!(m > 1e-20f) || !(seen_near[j][c] >= 0.0f)) continue;
+        float g = gain[j][c];
+        if (round == 0) {
+          g = std::log(raised_near[j][c] / m) / std::log(kRaise);
+        } else {
+          const float moved = std::log(albedo[j][c] / last_albedo[j][c]);
+          if (std::abs(moved) > kMinMove) g = std::log(m / last_model[j][c]) / moved;
+        }
+        g = std::isfinite(g) ? std::clamp(g, 1.0f, kMaxGain) : 1.0f;
+        gain[j][c] = g;
+        const float step = std::pow(seen_near[j][c] / m, 1.0f / g);
         if (std::isfinite(step)) scaled[j][c] = std::clamp(albedo[j][c] * step, 0.0f, kMaxAlbedo);
       }
     }
-    albedo = std::move(scaled);
+    last_albedo = std::exchange(albedo, std::move(scaled));
+    last_model = model_near;
   }
 }
 

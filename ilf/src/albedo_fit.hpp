@@ -101,6 +101,8 @@ struct AlbedoFit {
   // The model at albedo `at`, every bounce, per probe pixel as the capture saw it (the views'
   // albedo set to `at`, `model` its UPoints' radiance).
   std::vector<Rgb> model_pixels(const std::vector<Rgb>& at);
+  // Per UPoint, value summed over its observed neighbourhood, weighted as smooth() weighs.
+  std::vector<Rgb> neighbourhood_sum(const std::vector<Rgb>& value) const;
   // Irradiance from the radiance `from` of the other patches.
   std::vector<Rgb> irradiance(const std::vector<Rgb>& from) const;
   // Per UPoint the least-squares ratio of Σ T·X over Σ X² and its weight, smoothed.

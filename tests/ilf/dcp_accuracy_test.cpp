@@ -162,7 +162,9 @@ TEST(DcpAccuracy, SharpenedAtlasTexelsAreNearerAPathTraceThanTheCapture) {
         if (!ilf->measured_sample(t)) return;
         const Rgb was = ilf->sample(t), now = snapshot.entry(t);
         if (!(std::abs(luminance(now) - luminance(was)) > 0.1f * luminance(was))) return;
-        if (changed++ % 10 != 0) return;  // ~460 path traces
+        ++changed;
+        // ~390 path traces, every tenth texel by place: the same ones whatever else changes.
+        if (t % 10 != 0) return;
         const auto ray = test::texel_ray(room.render, chart, i, j);
         if (!ray) return;
         Rng rng(t, 1);
@@ -178,7 +180,7 @@ TEST(DcpAccuracy, SharpenedAtlasTexelsAreNearerAPathTraceThanTheCapture) {
       "%zu texels sharpened by more than 10 %%, %zu traced: NRMSE sharpened %.3f, captured "
       "%.3f (two traces %.3f)\n",
       changed, traced.size(), s.nrmse_luma, c.nrmse_luma, floor.nrmse_luma);
-  // Measured (every fifth texel): 0.101 against the captured value's 0.330 and a floor of 0.101.
+  // Measured: 0.098 against the captured value's 0.309 and a floor of 0.087.
   EXPECT_LT(s.nrmse_luma, 0.5f * c.nrmse_luma);
   EXPECT_LT(s.nrmse_luma, 1.25f * floor.nrmse_luma);
 }

@@ -871,9 +871,10 @@ TEST(Dcp, EntriesOnlyMaskedPixelsSeeFollowTheModelNotBlack) {
   }
 }
 
-// The rounds against blur converge: three more of them move each surface's albedo little. (A
-// step of seen/model overshoots where the later bounces, growing as ρ² and faster, dominate:
-// the floor's albedo then swung wider every round, 0.46, 0.66, 0.32, 0.95.)
+// The rounds against blur converge: three more of them move each surface's mean albedo little.
+// (A step of seen/model overshoots where the later bounces, growing as ρ² and faster,
+// dominate: the floor's albedo then swung wider every round, 0.46, 0.66, 0.32, 0.95; with the
+// gain of the albedo raised everywhere, the ceiling crept on by 0.05.)
 TEST(Dcp, AlbedoRoundsConverge) {
   const CapturedRoom& c = captured_room();
   ilf::DcpOptions two = small_options(), five = small_options();
@@ -890,7 +891,8 @@ TEST(Dcp, AlbedoRoundsConverge) {
     const auto& [sum_a, sum_b, count] = sums;
     std::printf("surface %d: mean albedo after 2 rounds %.3f, after 5 %.3f\n", surface,
                 sum_a / count, sum_b / count);
-    EXPECT_NEAR(sum_b / sum_a, 1.0, 0.06) << surface;
+    // Measured: 0.016 at most (the ceiling's).
+    EXPECT_NEAR(sum_b / count, sum_a / count, 0.03) << surface;
   }
 }
 
