@@ -140,6 +140,24 @@ TEST(DcpAccuracy, MoveNearAWallWithFittedLamps) {
   EXPECT_LE(move.dcp.rmse_max, 1.1f * move.floor.rmse_max);
 }
 
+// The exact lamp model calibrated against a capture made with it: the emission scale, which
+// rests on the albedo of the floor outside the pool (lit only by the room's bounces, reached
+// through few paths: docs/dcp.md's figures), stays near 1. On a smaller capture,
+// Dcp.EmissionIsCalibratedAgainstTheWallsTheLampDoesNotLight checks that a model fitted too
+// dim is scaled to what the exact one is.
+TEST(DcpAccuracy, TheExactLampModelKeepsItsEmission) {
+  const Scene room =
+      load_scene(std::filesystem::path(TILF_SOURCE_DIR) / "deploy/scenes/simple-room/scene.json");
+  const auto s0 = capture(room, current_light_state(room), 1, kHalfNoisy, false, {2, 1, 2});
+  ilf::DcpOptions o;
+  o.upoints = 512;
+  const ilf::Dcp dcp(s0, room, current_light_state(room), o);
+  const float k = dcp.precompute_report().emission_scale.at(0);
+  std::printf("emission scale of the exact model: %.3f\n", k);
+  // Over capture seeds 1-8: 1.01-1.10.
+  EXPECT_NEAR(k, 1.0f, 0.15f);
+}
+
 // The studio's atlas from 3×1×3 probes, which see much of the floor and the table's sides only
 // at grazing angles: there a texel holds the wall blurred over a footprint of decimetres. At the
 // captured state DCP's snapshot sharpens such a texel by the model's ratio at its own point

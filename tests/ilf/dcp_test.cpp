@@ -357,8 +357,8 @@ TEST(DcpHalf, Rgb9e5KeepsEachChannelWithinTheLargestsPrecision) {
 struct CapturedRoom {
   Scene room;
   std::shared_ptr<const ilf::Ilf> ilf;
-  explicit CapturedRoom(const capture::ProbeSettings& settings = {32, 16, 8, 1}) {
-    const test::RoomProbes probes("simple-room", settings);
+  CapturedRoom() {
+    const test::RoomProbes probes("simple-room", {32, 16, 8, 1});
     room = probes.scene;
     ilf::BuildOptions opts;
     opts.representation = ilf::Representation::Table;
@@ -967,12 +967,11 @@ TEST(Dcp, WithoutRecordedProbesReadsTheUPoints) {
 }
 
 // A lamp model fitted 30 % too dim: the capture's walls set its emission back, and with it
-// the albedo and a move's prediction, to what the true model gives. The calibration reads the
-// albedo of the floor outside the pool, lit only by light the room bounces, which reaches a
-// probe pixel through few paths: at 32x16 and 8 spp that albedo, and the emission scale with
-// it, spread 0.63-1.31 over capture seeds, so the capture here is 64x32 at 64 spp.
+// the albedo and a move's prediction, to what the true model gives. (How near 1 the true
+// model's own scale stays depends on the capture's noise: DcpAccuracy.TheExactLampModelKeeps
+// ItsEmission, on a capture sized for it.)
 TEST(Dcp, EmissionIsCalibratedAgainstTheWallsTheLampDoesNotLight) {
-  const CapturedRoom c({64, 32, 64, 1});
+  const CapturedRoom& c = captured_room();
   auto dim = std::make_shared<ilf::Ilf>(*c.ilf);
   dim->lights.front().emission *= 0.7f;
   const LightState captured = current_light_state(c.room);
@@ -981,8 +980,6 @@ TEST(Dcp, EmissionIsCalibratedAgainstTheWallsTheLampDoesNotLight) {
   const float k_exact = exact.precompute_report().emission_scale.at(0);
   const float k_dim = calibrated.precompute_report().emission_scale.at(0);
   std::printf("emission scale: exact model %.3f, 0.7x model %.3f\n", k_exact, k_dim);
-  // Over capture seeds 1-8: 1.01-1.10.
-  EXPECT_NEAR(k_exact, 1.0f, 0.15f);
   const Rgb exact_emission = exact.lights().front().emission;
   const Rgb calibrated_emission = calibrated.lights().front().emission;
   for (int ch = 0; ch < 3; ++ch)
