@@ -597,7 +597,8 @@ TEST(CaptureViews, WallPointsNoProbeSeesReplayTheViewAlongTheLine) {
   const ilf::ErrorMetrics hidden = ilf::compare(own, captured);
   std::printf("%zu unseen entries; NRMSE against the capture: replayed %.3f, own point %.3f\n",
               unseen, m.nrmse_luma, hidden.nrmse_luma);
-  EXPECT_LT(m.nrmse_luma, 0.2);  // 0.13 measured, at 256 spp
+  // 0.06-0.21 over eight capture seeds (0.13 on this one), against 3.0 at the own point.
+  EXPECT_LT(m.nrmse_luma, 0.3);
   EXPECT_GT(hidden.nrmse_luma, 3.0 * m.nrmse_luma);
 }
 
@@ -871,28 +872,36 @@ TEST(Dcp, EntriesOnlyMaskedPixelsSeeFollowTheModelNotBlack) {
   }
 }
 
-// The rounds against blur converge: three more of them move each surface's mean albedo little.
-// (A step of seen/model overshoots where the later bounces, growing as ρ² and faster,
-// dominate: the floor's albedo then swung wider every round, 0.46, 0.66, 0.32, 0.95; with the
-// gain of the albedo raised everywhere, the ceiling crept on by 0.05.)
+// The rounds against blur converge: by the fifth round each surface's mean albedo moves by
+// under 0.05. On the capture whose probes mask the pool's centre, the floor's albedo is fitted
+// where later bounces dominate, which grow as ρ² and faster: a step of seen/model overshot
+// there, the rounds swung wider each time, and the fifth moved the floor's albedo by 0.24.
 TEST(Dcp, AlbedoRoundsConverge) {
-  const CapturedRoom& c = captured_room();
-  ilf::DcpOptions two = small_options(), five = small_options();
-  two.albedo_rounds = 2;
-  five.albedo_rounds = 5;
-  const ilf::Dcp a(c.ilf, c.room, current_light_state(c.room), two);
-  const ilf::Dcp b(c.ilf, c.room, current_light_state(c.room), five);
-  std::map<int, std::array<double, 3>> per_surface;  // Σ albedo after 2 and 5 rounds, count
-  for (std::size_t j = 0; j < a.albedo().size(); ++j) {
-    auto& [sum_a, sum_b, count] = per_surface[a.upoints()[j].surface];
-    sum_a += luminance(a.albedo()[j]), sum_b += luminance(b.albedo()[j]), count += 1.0;
+  const test::RoomProbes probes("simple-room", {32, 16, 8, 1});
+  Scene surfaces = probes.scene;
+  surfaces.lights.clear();
+  const RenderScene rs(probes.device, surfaces);
+  const auto masked = std::make_shared<const ilf::Ilf>(
+      ilf::build_ilf(MaskedPatch{}.mask(probes.grid({2, 1, 2}), rs), probes.scene,
+                     probes.scene.lights, coarse_build(ilf::Representation::Table)));
+  std::map<int, std::map<int, double>> mean;  // per round count, per surface
+  for (const int rounds : {4, 5}) {
+    ilf::DcpOptions o = small_options();
+    o.albedo_rounds = rounds;
+    const ilf::Dcp dcp(masked, probes.scene, current_light_state(probes.scene), o);
+    std::map<int, std::pair<double, int>> sums;
+    for (std::size_t j = 0; j < dcp.albedo().size(); ++j) {
+      auto& [sum, count] = sums[dcp.upoints()[j].surface];
+      sum += luminance(dcp.albedo()[j]), ++count;
+    }
+    for (const auto& [surface, sum_count] : sums)
+      mean[rounds][surface] = sum_count.first / sum_count.second;
   }
-  for (const auto& [surface, sums] : per_surface) {
-    const auto& [sum_a, sum_b, count] = sums;
-    std::printf("surface %d: mean albedo after 2 rounds %.3f, after 5 %.3f\n", surface,
-                sum_a / count, sum_b / count);
-    // Measured: 0.016 at most (the ceiling's).
-    EXPECT_NEAR(sum_b / count, sum_a / count, 0.03) << surface;
+  for (const auto& [surface, after_four] : mean[4]) {
+    std::printf("surface %d: mean albedo after 4 rounds %.3f, after 5 %.3f\n", surface, after_four,
+                mean[5][surface]);
+    // Measured over capture seeds 1-6: 0.026 at most (the old step: 0.24-0.66 on the floor).
+    EXPECT_LT(std::abs(mean[5][surface] - after_four), 0.05) << surface;
   }
 }
 
