@@ -864,8 +864,8 @@ TEST(Dcp, EntriesOnlyMaskedPixelsSeeFollowTheModelNotBlack) {
         "floor: DCP's model %.3f (NRMSE %.3f), the unmasked capture %.3f (NRMSE %.3f)\n",
         static_cast<unsigned long long>(seed), got.size(), ratio(got, traced), m.nrmse_luma,
         ratio(captured, traced), c.nrmse_luma);
-    // Over capture seeds 1..8: 0.89..1.02 (NRMSE 0.02..0.12); the unmasked capture 0.56..0.71
-    // (0.30..0.44), its pixels' footprints spreading the pool.
+    // Over capture seeds 1..8: 0.80..1.02 (NRMSE 0.02..0.20; 0.94..0.96 on these three); the
+    // unmasked capture 0.56..0.71 (0.30..0.44), its pixels' footprints spreading the pool.
     EXPECT_NEAR(ratio(got, traced), 1.0, 0.2);
     EXPECT_LT(m.nrmse_luma, 0.2);
     EXPECT_LT(m.nrmse_luma, c.nrmse_luma);
