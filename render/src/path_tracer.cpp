@@ -13,8 +13,9 @@ namespace tilf {
 // on it), three for the BSDF (its lobe, its direction), then Russian roulette's. The BSDF's
 // three, and the cosine-weighted direction they give, are drawn before the ray that finds the
 // vertex is traced: neither depends on what it hits, so their latency (a division, a
-// polynomial and a root) passes while Embree traverses. Light sampling reads its three at the
-// vertex, from where the vertex's numbers start.
+// polynomial and a root) passes while Embree traverses; only a plain diffuse vertex uses the
+// direction, the others sample from the numbers. Light sampling reads its three at the vertex,
+// from where the vertex's numbers start.
 struct VertexDraws {
   explicit VertexDraws(Rng& rng) : first(rng) {
     rng.skip<3>();

@@ -332,11 +332,11 @@ TEST(PathTracer, ThePathsRandomNumbersDoNotDependOnTheLights) {
   }
 }
 
-// A vertex's numbers come in one order, however many are drawn ahead of its ray: three for the
-// light, three for the BSDF (a vertex that samples no light, such as a mirror's, takes the
-// BSDF's from the first three), Russian roulette's after them; a ray that ends the path (it
-// escapes or meets an emitter) takes none.
-TEST(PathTracer, EachVertexTakesItsNumbersInOneOrder) {
+// How far each kind of vertex moves the path's stream, however many numbers are drawn ahead of
+// its ray: six where it samples a light (three for the light, three for the BSDF), three where
+// it samples none (a mirror's), none where the ray ends the path (it escapes or meets an
+// emitter). Russian roulette, from a later depth than these paths reach, draws after them.
+TEST(PathTracer, EachKindOfVertexMovesTheStreamByItsCount) {
   const EmbreeDevice device;
   const BlackIncidentLight black;
   const auto stream_after = [&](const MaterialPtr& floor, const Ray& ray, std::uint64_t stream) {
